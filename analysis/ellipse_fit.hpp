@@ -1,0 +1,72 @@
+// Ellipse-specific direct least-squares fit of the horizontal field
+// (Fitzgibbon, Pilu & Fisher 1999, in the stable form of Halir & Flusser 1998),
+// with parameter uncertainties, fit quality and angular coverage.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <expected>
+#include <span>
+#include <string>
+
+#include <Eigen/Core>
+
+#include "analysis/ellipse.hpp"
+
+namespace swinglab::analysis {
+
+enum class FitErrorKind {
+  TooFewPoints,          // fewer than 5 usable samples
+  NonFinite,             // a NaN or infinite coordinate
+  DegenerateSpread,      // the points barely move: a static sensor
+  Collinear,             // the points lie on a line or the scatter is singular
+  NotAnEllipse,          // the best conic is a hyperbola or parabola
+  InsufficientCoverage,  // the samples cover too little of the turn to fix a centre
+};
+
+struct FitError {
+  FitErrorKind kind;
+  std::string message;  // fixed wording per kind plus the figures that decided it
+};
+
+// One standard deviation of each geometric parameter, in input units (phi in rad).
+struct EllipseUncertainty {
+  double cx = 0.0;
+  double cy = 0.0;
+  double rx = 0.0;
+  double ry = 0.0;
+  double phi = 0.0;
+};
+
+// How much of the turn the samples cover, seen from the fitted centre.
+struct Coverage {
+  static constexpr int kSectorCount = 36;  // 10-degree sectors
+  std::array<std::size_t, kSectorCount> samples_per_sector{};  // sector k spans [10k, 10k+10) deg
+  int occupied_sectors = 0;
+  double largest_gap_deg = 0.0;  // widest empty arc between consecutive samples
+  bool full_turn = false;        // every sector occupied
+};
+
+struct EllipseFit {
+  Ellipse ellipse;
+  // Conic a x^2 + b xy + c y^2 + d x + e y + f = 0 in input coordinates,
+  // scaled so that 4ac - b^2 = 1 (the Fitzgibbon constraint).
+  std::array<double, 6> conic{};
+  EllipseUncertainty sigma;
+  double rms_residual = 0.0;      // RMS geometric (Sampson) distance, input units
+  double rms_residual_pct = 0.0;  // the same as % of the mean radius (rx + ry) / 2
+  double axis_ratio = 1.0;        // rx / ry >= 1
+  bool phi_determined = false;    // false when phi's uncertainty makes it meaningless
+  std::size_t point_count = 0;
+  Coverage coverage;
+};
+
+// Fits the ellipse to the points (columns of a 2xN matrix, e.g. mx; my).
+// Returns the canonical ellipse with uncertainties, quality and coverage, or a
+// FitError naming why no ellipse is determined (never NaN, never a fallback).
+std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points);
+
+// Coverage of the points around a given centre (used by fit_ellipse).
+Coverage angular_coverage(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& center);
+
+}  // namespace swinglab::analysis
