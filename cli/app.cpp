@@ -1,0 +1,34 @@
+// Argument parsing and dispatch for the swinglab executable.
+#include "cli/commands.hpp"
+
+#include <CLI/CLI.hpp>
+
+#include <exception>
+#include <iostream>
+
+namespace swinglab::cli {
+
+int run(int argc, char** argv) {
+  CLI::App app{"swinglab: magnetic compass calibration from rotation logs (compass swings)"};
+  app.require_subcommand(1);
+  app.fallthrough();
+  add_simulate_command(app);
+  add_analyze_command(app);
+  add_import_command(app);
+  add_logs_command(app);
+  add_export_command(app);
+  add_serve_command(app);
+  add_reprocess_command(app);
+  add_calibration_command(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& error) {
+    return app.exit(error);
+  } catch (const CommandFailed& failure) {
+    std::cerr << "swinglab: " << failure.what() << '\n';
+    return failure.exit_code();
+  }
+  return 0;
+}
+
+}  // namespace swinglab::cli
