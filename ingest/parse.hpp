@@ -1,0 +1,98 @@
+// Parsing of uploaded rotation logs into a SampleTable: delimited text with a
+// header (CSV, semicolon, TSV, whitespace), JSON (rows or columns, with optional
+// metadata) and Honeywell HMR3000 NMEA 0183 output. Also the canonical CSV writer.
+#pragma once
+
+#include "core/sample_table.hpp"
+
+#include <cstddef>
+#include <expected>
+#include <map>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace swinglab::ingest {
+
+enum class LogFormat { Auto, Delimited, Json, Nmea };
+
+// "auto", "csv", "json", "nmea".
+std::string_view to_string(LogFormat format);
+// Accepts the names above (case-insensitive; "tsv"/"txt"/"delimited" also mean
+// Delimited); std::nullopt for anything else.
+std::optional<LogFormat> format_from_string(std::string_view name);
+
+inline constexpr std::size_t kDefaultMaxBytes = 64U * 1024U * 1024U;
+// The ellipse fit has 5 free parameters: fewer samples cannot determine it.
+inline constexpr std::size_t kDefaultMinSamples = 5;
+
+struct ParseOptions {
+  LogFormat format = LogFormat::Auto;
+  // Canonical channel name ("mx", "heading_ref", ...) -> source column/key name
+  // (case-insensitive). Overrides the built-in aliases for that channel.
+  std::map<std::string, std::string> column_mapping;
+  std::size_t max_bytes = kDefaultMaxBytes;
+  std::size_t min_samples = kDefaultMinSamples;
+};
+
+// Something accepted but worth telling the uploader (bad NMEA sentence,
+// ignored column, unit conflict). line is 1-based, 0 = whole file.
+struct ParseWarning {
+  std::string code;
+  std::string message;
+  std::size_t line = 0;
+};
+
+struct ParsedLog {
+  SampleTable samples;
+  LogFormat format = LogFormat::Auto;  // the format actually parsed, never Auto
+  std::string unit;                    // field unit if the file states it, else empty
+  std::map<std::string, std::string> metadata;  // JSON "metadata" object (strings)
+  std::vector<std::string> source_columns;      // header/keys as found in the file
+  std::vector<ParseWarning> warnings;
+  std::size_t bad_sentences = 0;  // NMEA sentences refused (checksum, malformed)
+  std::size_t skipped_lines = 0;  // comment/blank lines, unused NMEA sentences
+};
+
+struct ParseError {
+  enum class Kind {
+    TooLarge,        // more than ParseOptions::max_bytes
+    Empty,           // no data (only blanks/comments, header without rows)
+    UnknownFormat,   // content matches no supported format
+    MissingColumns,  // mx/my (or a mapped column) not found; message lists what was
+    BadMapping,      // column_mapping names an unknown channel
+    DuplicateColumn, // two source columns claim the same channel
+    NotANumber,      // a field is not entirely a number
+    NonFinite,       // nan / inf
+    RaggedRow,       // row with a different field count than the header
+    TimeBackwards,   // t strictly decreases between consecutive samples
+    TooFewSamples,   // fewer than ParseOptions::min_samples
+    BadJson,         // JSON syntax error or wrong structure
+    BadNmea,         // no usable NMEA magnetometer sentence
+  };
+  Kind kind;
+  std::string message;      // complete, e.g. line 17, column "my": "1.2.3" is not a number
+  std::size_t line = 0;     // 1-based; 0 = whole file
+  std::size_t column = 0;   // 1-based field index (delimited) or character (JSON); 0 = n/a
+  std::string column_name;  // source column or key, when one is involved
+};
+
+std::string_view to_string(ParseError::Kind kind);
+
+// Parses a whole log held in memory. Returns the samples and what was learnt
+// about the file, or the first reason the file is refused. Time that goes
+// strictly backwards is refused (TimeBackwards): a swing is one recording, and
+// a reordered or concatenated file would silently corrupt the uniform-rotation
+// reference; equal consecutive timestamps are accepted (coarse logger clocks).
+// Linear in the input size; never throws for bad input.
+std::expected<ParsedLog, ParseError> parse_log(std::string_view bytes,
+                                               const ParseOptions& options = {});
+
+// Writes the canonical CSV: header of the channels present in kChannelNames
+// order (field channels suffixed " [unit]" when unit is non-empty), then one
+// row per sample with shortest round-trip numbers, '\n' line ends. parse_log
+// reads it back to an identical SampleTable and the same unit.
+std::string write_csv(const SampleTable& samples, std::string_view unit = {});
+
+}  // namespace swinglab::ingest
