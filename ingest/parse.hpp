@@ -21,7 +21,7 @@ enum class LogFormat { Auto, Delimited, Json, Nmea };
 std::string_view to_string(LogFormat format);
 // Accepts the names above (case-insensitive; "tsv"/"txt"/"delimited" also mean
 // Delimited); std::nullopt for anything else.
-std::optional<LogFormat> format_from_string(std::string_view name);
+std::optional<LogFormat> from_string(std::string_view name);
 
 inline constexpr std::size_t kDefaultMaxBytes = 64U * 1024U * 1024U;
 // The ellipse fit has 5 free parameters: fewer samples cannot determine it.
