@@ -1,0 +1,314 @@
+// The SQLite archive of rotation logs, their analyses and the job table.
+// Store is the only way to reach the database: domain functions, no SQL outside
+// storage/. One Store may be shared by many threads; two processes may share a file.
+#pragma once
+
+#include "core/sample_table.hpp"
+#include "storage/embedded_migrations.hpp"
+
+#include <chrono>
+#include <cstdint>
+#include <expected>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace swinglab::storage {
+
+struct StorageError {
+  enum class Kind {
+    NotFound,      // no row with that id
+    Conflict,      // illegal state transition, unique key clash
+    Busy,          // the database stayed locked past the busy timeout
+    Corrupt,       // not a database, or malformed
+    SchemaTooNew,  // the file was migrated by a newer swinglab
+    Invalid,       // the caller's input is refused (message says why)
+    Io,            // cannot open/read/write the file, or any other SQLite failure
+  };
+  Kind kind;
+  std::string message;
+};
+
+// "not_found", "conflict", "busy", "corrupt", "schema_too_new", "invalid", "io".
+std::string_view to_string(StorageError::Kind kind);
+
+template <typename T>
+using Result = std::expected<T, StorageError>;
+
+// How long a connection waits for another writer (thread or process) before a
+// statement fails with Busy. Imports of large logs hold the write lock for tens
+// of milliseconds; 5 s absorbs a burst of concurrent uploads.
+inline constexpr std::chrono::milliseconds kBusyTimeout{5000};
+// Connections kept per file-backed Store: enough for the HTTP threads plus the
+// job workers of one server without holding many file descriptors.
+inline constexpr std::size_t kDefaultPoolSize = 8;
+// A job is retried after a crash at most this many times in total.
+inline constexpr int kDefaultMaxAttempts = 3;
+
+// Timestamps are ISO-8601 UTC text with milliseconds, "2026-12-13T17:57:30.123Z",
+// so that text order is time order.
+std::string format_timestamp(std::chrono::system_clock::time_point time);
+
+// ---- logs ------------------------------------------------------------------
+
+// Descriptive fields of a log. Empty string = not given.
+struct LogMetadata {
+  std::string file_name;      // original file name as uploaded
+  std::string source_format;  // "csv", "json", "nmea" (ingest::to_string)
+  std::string unit;           // field unit ("counts", "mGauss", "uT", ...)
+  std::string device_id;
+  std::string platform;       // vehicle / turntable
+  std::string case_label;     // original, hard_iron, soft_iron, combined or free text
+  std::string session_id;     // groups the runs of one swing campaign
+  std::vector<std::string> tags;  // stored sorted and without duplicates
+  std::string notes;
+
+  friend bool operator==(const LogMetadata&, const LogMetadata&) = default;
+};
+
+struct NewLog {
+  std::string bytes;    // the file exactly as uploaded; hashed and kept verbatim
+  SampleTable samples;  // parsed once by ingest; mx and my must be present
+  LogMetadata metadata;
+  // When absent the upload time is now; set it to archive old recordings.
+  std::optional<std::string> uploaded_at;
+  // Queue an 'analyze' job for the new log in the same transaction (not for a
+  // duplicate), with this opaque payload.
+  bool enqueue_analysis = false;
+  std::string analysis_payload;
+};
+
+struct LogRecord {
+  std::int64_t id = 0;
+  std::string content_hash;  // SHA-256 of the bytes, lower-case hex
+  LogMetadata metadata;
+  std::string uploaded_at;
+  std::int64_t sample_count = 0;
+  std::vector<Channel> channels;  // present channels, in Channel order
+  std::int64_t byte_size = 0;
+
+  friend bool operator==(const LogRecord&, const LogRecord&) = default;
+};
+
+enum class JobKind { Analyze, Reprocess };
+enum class JobState { Queued, Running, Succeeded, Failed };
+
+// "analyze"/"reprocess" and "queued"/"running"/"succeeded"/"failed", as stored.
+std::string_view to_string(JobKind kind);
+std::string_view to_string(JobState state);
+std::optional<JobKind> job_kind_from_string(std::string_view text);
+std::optional<JobState> job_state_from_string(std::string_view text);
+
+struct JobProgress {
+  std::int64_t done = 0;
+  std::int64_t total = 0;
+  std::int64_t failed = 0;
+  friend bool operator==(const JobProgress&, const JobProgress&) = default;
+};
+
+struct JobRecord {
+  std::int64_t id = 0;
+  JobKind kind = JobKind::Analyze;
+  JobState state = JobState::Queued;
+  std::optional<std::int64_t> log_id;
+  std::string payload;  // opaque to storage (JSON written by the server)
+  int attempts = 0;
+  int max_attempts = kDefaultMaxAttempts;
+  std::optional<std::string> error;
+  JobProgress progress;
+  std::string created_at;
+  std::optional<std::string> started_at;
+  std::optional<std::string> finished_at;
+  std::optional<std::string> lease_expires_at;
+
+  friend bool operator==(const JobRecord&, const JobRecord&) = default;
+};
+
+struct InsertOutcome {
+  LogRecord log;          // the new log, or the existing one for a duplicate
+  bool duplicate = false; // same bytes were stored before; nothing was written
+  // For a duplicate: each metadata field given in the upload that differs from
+  // the stored log, e.g. device_id: stored "hmr-1", upload "hmr-2".
+  std::vector<std::string> metadata_differences;
+  std::optional<JobRecord> job;  // the queued 'analyze' job, if requested
+};
+
+// Every set field must match (AND). Strings match exactly, except text.
+struct LogFilter {
+  std::optional<std::string> device;
+  std::optional<std::string> platform;
+  std::optional<std::string> case_label;
+  std::optional<std::string> session;
+  std::optional<std::string> tag;
+  std::optional<std::string> uploaded_from;  // inclusive, ISO-8601 text compare
+  std::optional<std::string> uploaded_to;    // exclusive, ISO-8601 text compare
+  // Substring of file name or notes, case-insensitive for ASCII; % and _ are
+  // literal characters here, not wildcards.
+  std::optional<std::string> text;
+};
+
+enum class SortField { UploadedAt, Id, FileName, DeviceId, CaseLabel, SampleCount };
+// "uploaded_at", "id", "file_name", "device_id", "case_label", "sample_count".
+std::optional<SortField> sort_field_from_string(std::string_view text);
+
+struct Sort {
+  SortField field = SortField::UploadedAt;
+  bool descending = true;  // ties are broken by id in the same direction
+};
+
+// Largest page a caller may ask for: keeps one response bounded in memory.
+inline constexpr std::int64_t kMaxPageLimit = 1000;
+
+struct Page {
+  std::int64_t limit = 50;  // 1..kMaxPageLimit
+  std::int64_t offset = 0;  // >= 0
+};
+
+struct LogPage {
+  std::vector<LogRecord> rows;
+  std::int64_t total = 0;  // matching logs, ignoring the page
+};
+
+// Fields to change; absent = keep. The content (bytes, samples) never changes.
+struct LogPatch {
+  std::optional<std::string> file_name;
+  std::optional<std::string> unit;
+  std::optional<std::string> device_id;
+  std::optional<std::string> platform;
+  std::optional<std::string> case_label;
+  std::optional<std::string> session_id;
+  std::optional<std::vector<std::string>> tags;  // replaces all tags
+  std::optional<std::string> notes;
+};
+
+struct AnalysisRecord {
+  std::int64_t id = 0;
+  std::int64_t log_id = 0;
+  std::string analysis_version;
+  std::string parameters_key;
+  std::string result;  // opaque JSON text written by the server
+  std::string created_at;
+  friend bool operator==(const AnalysisRecord&, const AnalysisRecord&) = default;
+};
+
+enum class JobOutcome { Succeeded, Failed };
+
+struct JobPage {
+  std::vector<JobRecord> rows;  // newest first
+  std::int64_t total = 0;
+};
+
+struct JobCounts {
+  std::int64_t queued = 0;
+  std::int64_t running = 0;
+  std::int64_t succeeded = 0;
+  std::int64_t failed = 0;
+  friend bool operator==(const JobCounts&, const JobCounts&) = default;
+};
+
+struct StaleJobRecovery {
+  std::int64_t requeued = 0;  // back to 'queued' (attempts left)
+  std::int64_t failed = 0;    // out of attempts: 'failed' with the reason
+};
+
+struct OpenOptions {
+  // The schema to migrate to; tests pass their own lists.
+  std::span<const EmbeddedMigration> migrations = embedded_migrations();
+  std::size_t pool_size = kDefaultPoolSize;  // ":memory:" always uses 1
+};
+
+class Store {
+ public:
+  // Opens (creating if needed) the database at path (":memory:" for a private
+  // in-memory database) and applies the missing migrations, each in its own
+  // transaction. Fails with Invalid for a bad migration list (gap, duplicate,
+  // bad name), SchemaTooNew when the file holds a newer schema than the
+  // newest migration, Corrupt for a file that is not a database, Io otherwise.
+  static Result<Store> open(const std::string& path, const OpenOptions& options = {});
+
+  Store(Store&&) noexcept;
+  Store& operator=(Store&&) noexcept;
+  ~Store();
+
+  // Highest applied migration version.
+  Result<int> schema_version();
+
+  // Stores a parsed log: bytes, columnar samples, metadata, tags, and optionally
+  // an 'analyze' job, all in one transaction. Same bytes as a stored log →
+  // that log with duplicate = true and nothing written. Invalid (nothing
+  // written): empty bytes, no samples, mx or my missing, channels of different
+  // lengths, empty tag, malformed uploaded_at. Values are stored bit-exact.
+  Result<InsertOutcome> insert_log(const NewLog& log);
+  // NotFound for an unknown id.
+  Result<LogRecord> get_log(std::int64_t id);
+  // Matching logs, sorted and paged, with the total. Invalid for a bad page.
+  Result<LogPage> find_logs(const LogFilter& filter, const Sort& sort = {}, const Page& page = {});
+  // Ids of every matching log, ascending (for batch reprocessing).
+  Result<std::vector<std::int64_t>> find_log_ids(const LogFilter& filter);
+  // The logs of one session, oldest first.
+  Result<std::vector<LogRecord>> logs_in_session(const std::string& session_id);
+  // The updated log; NotFound for an unknown id.
+  Result<LogRecord> update_log_metadata(std::int64_t id, const LogPatch& patch);
+  // Deletes the log with its bytes, samples, tags, analyses and jobs. NotFound.
+  Result<void> delete_log(std::int64_t id);
+  // The original bytes, byte for byte. NotFound.
+  Result<std::string> load_original(std::int64_t id);
+  // The samples, bit-identical to those inserted. NotFound; Corrupt if a blob
+  // does not hold sample_count doubles.
+  Result<SampleTable> load_samples(std::int64_t id);
+  Result<std::int64_t> count_logs();
+
+  // Saves a result; saving again under the same (log, version, parameters)
+  // replaces it (idempotent re-runs). NotFound for an unknown log.
+  Result<AnalysisRecord> save_analysis(std::int64_t log_id, const std::string& analysis_version,
+                                       const std::string& parameters_key,
+                                       const std::string& result);
+  // std::nullopt when the log exists but has no such result; NotFound when the
+  // log does not exist.
+  Result<std::optional<AnalysisRecord>> find_analysis(std::int64_t log_id,
+                                                      const std::string& analysis_version,
+                                                      const std::string& parameters_key);
+  // The most recently saved result of that version, any parameters.
+  Result<std::optional<AnalysisRecord>> latest_analysis(std::int64_t log_id,
+                                                        const std::string& analysis_version);
+
+  // A new 'queued' job. NotFound if log_id names no log; Invalid if
+  // max_attempts < 1.
+  Result<JobRecord> create_job(JobKind kind, std::optional<std::int64_t> log_id,
+                               const std::string& payload,
+                               int max_attempts = kDefaultMaxAttempts);
+  // Atomically takes the oldest queued job: running, attempts + 1, started_at
+  // now, lease until now + lease. std::nullopt when nothing is queued.
+  Result<std::optional<JobRecord>> claim_next_job(std::chrono::seconds lease);
+  // running → succeeded/failed (error kept for failed). Conflict from any
+  // other state; NotFound for an unknown id.
+  Result<JobRecord> finish_job(std::int64_t id, JobOutcome outcome, const std::string& error = {});
+  // running → queued (graceful shutdown); the interrupted attempt is not
+  // counted. Conflict from any other state; NotFound.
+  Result<JobRecord> requeue_job(std::int64_t id);
+  // Progress of a running batch job. Conflict if not running; NotFound.
+  Result<void> update_job_progress(std::int64_t id, std::int64_t done, std::int64_t total,
+                                   std::int64_t failed);
+  // Pushes a running job's lease to now + lease (long batch jobs). Conflict/NotFound.
+  Result<void> extend_job_lease(std::int64_t id, std::chrono::seconds lease);
+  // At startup: running jobs whose lease ended before now go back to queued
+  // if attempts < max_attempts, else fail with a reason.
+  Result<StaleJobRecovery> recover_stale_jobs(std::chrono::system_clock::time_point now);
+  Result<JobRecord> get_job(std::int64_t id);
+  // The newest job of the log (any kind/state), std::nullopt if none.
+  Result<std::optional<JobRecord>> latest_job_for_log(std::int64_t log_id);
+  // Jobs, newest first, optionally of one state.
+  Result<JobPage> list_jobs(std::optional<JobState> state, const Page& page = {});
+  Result<JobCounts> count_jobs_by_state();
+
+  struct Impl;
+
+ private:
+  explicit Store(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace swinglab::storage
