@@ -1,0 +1,122 @@
+// Charts drawn with Plotly (plotly.js-basic-dist-min, loaded as window.Plotly) and
+// the small geometry the charts need: ellipse outline, ellipse→circle map, headings.
+
+import { RAD_TO_DEG } from './format.js';
+
+// Colours of the cases in overlaid plots (colour-blind friendly Okabe–Ito set).
+export const CASE_COLOURS = ['#0072B2', '#D55E00', '#009E73', '#CC79A7', '#E69F00', '#56B4E9', '#000000', '#F0E442'];
+
+// Points on an outline: enough that the polygon looks smooth at laptop size.
+const OUTLINE_POINTS = 181;
+
+const PLOT_CONFIG = { responsive: true, displaylogo: false, scrollZoom: true };
+
+// Returns {x[], y[]} on the ellipse {cx, cy, rx, ry, phi} (phi in rad, counter-clockwise from +x).
+export function ellipseOutline(e, n = OUTLINE_POINTS) {
+  const x = [], y = [];
+  const c = Math.cos(e.phi ?? 0), s = Math.sin(e.phi ?? 0);
+  for (let i = 0; i < n; i++) {
+    const t = (2 * Math.PI * i) / (n - 1);
+    const u = e.rx * Math.cos(t), v = e.ry * Math.sin(t);
+    x.push(e.cx + c * u - s * v);
+    y.push(e.cy + s * u + c * v);
+  }
+  return { x, y };
+}
+
+// Maps raw points onto the compensating circle: p' = R(phi)·diag(1, rx/ry)·R(−phi)·(p − c)
+// (domain primer, "Compensation"); the circle's radius is rx, centred at the origin.
+export function compensate(xs, ys, e) {
+  const c = Math.cos(e.phi ?? 0), s = Math.sin(e.phi ?? 0), k = e.rx / e.ry;
+  const x = new Array(xs.length), y = new Array(xs.length);
+  for (let i = 0; i < xs.length; i++) {
+    const dx = xs[i] - e.cx, dy = ys[i] - e.cy;
+    const u = c * dx + s * dy, v = (-s * dx + c * dy) * k;
+    x[i] = c * u - s * v;
+    y[i] = s * u + c * v;
+  }
+  return { x, y };
+}
+
+// Compass heading in degrees [0, 360) for x forward, y right: psi = atan2(−y, x).
+export function heading(x, y) {
+  const h = Math.atan2(-y, x) * RAD_TO_DEG;
+  return h < 0 ? h + 360 : h;
+}
+
+// Wraps an angle difference to (−180, 180].
+export function wrap180(d) {
+  let w = ((d + 180) % 360 + 360) % 360 - 180;
+  if (w === -180) w = 180;
+  return w;
+}
+
+// The A–E deviation model delta(psi) = A + B sin psi + C cos psi + D sin 2psi + E cos 2psi, in degrees.
+export function smithCurve(k, n = OUTLINE_POINTS) {
+  const x = [], y = [];
+  for (let i = 0; i < n; i++) {
+    const h = (360 * i) / (n - 1), r = h / RAD_TO_DEG;
+    x.push(h);
+    y.push((k.A ?? 0) + (k.B ?? 0) * Math.sin(r) + (k.C ?? 0) * Math.cos(r) + (k.D ?? 0) * Math.sin(2 * r) + (k.E ?? 0) * Math.cos(2 * r));
+  }
+  return { x, y };
+}
+
+export const hasCoefficients = (k) => ['A', 'B', 'C', 'D', 'E'].every((key) => Number.isFinite(k?.[key]));
+
+// Draws an mx–my scatter with equal axis scale. Returns Plotly's promise.
+export function drawScatter(node, traces, { title, unit }) {
+  const axisTitle = (name) => ({ text: unit ? `${name} (${unit})` : name });
+  const layout = {
+    title: { text: title },
+    xaxis: { title: axisTitle('mx'), zeroline: true },
+    // scaleanchor keeps one unit the same length on both axes, so a circle looks round.
+    yaxis: { title: axisTitle('my'), scaleanchor: 'x', scaleratio: 1, zeroline: true },
+    legend: { orientation: 'h', y: -0.2 },
+    margin: { l: 70, r: 20, t: 40, b: 40 },
+    hovermode: 'closest',
+  };
+  return window.Plotly.newPlot(node, traces, layout, PLOT_CONFIG);
+}
+
+// Draws heading error against heading (deg, 0..360). Returns Plotly's promise.
+export function drawHeadingError(node, traces, { title }) {
+  const layout = {
+    title: { text: title },
+    xaxis: { title: { text: 'compass heading (deg)' }, range: [0, 360], dtick: 45 },
+    yaxis: { title: { text: 'heading error (deg)' }, zeroline: true },
+    legend: { orientation: 'h', y: -0.25 },
+    margin: { l: 60, r: 20, t: 40, b: 40 },
+    hovermode: 'closest',
+  };
+  return window.Plotly.newPlot(node, traces, layout, PLOT_CONFIG);
+}
+
+// Draws the samples per 10° sector of the turn as bars. Returns Plotly's promise.
+export function drawCoverage(node, sectors) {
+  const width = 360 / sectors.length;
+  const trace = {
+    type: 'bar', name: 'samples',
+    x: sectors.map((_, k) => k * width + width / 2), y: sectors,
+    width: width * 0.9,
+    marker: { color: sectors.map((n) => (n > 0 ? '#0072B2' : '#D55E00')) },
+    hovertemplate: '%{x}°: %{y} samples<extra></extra>',
+  };
+  const layout = {
+    title: { text: 'Coverage: samples per sector' },
+    xaxis: { title: { text: 'angle around the centre (deg)' }, range: [0, 360], dtick: 45 },
+    yaxis: { title: { text: 'samples' } },
+    margin: { l: 60, r: 20, t: 40, b: 40 },
+  };
+  return window.Plotly.newPlot(node, [trace], layout, PLOT_CONFIG);
+}
+
+// A chart container with an accessible name.
+export function chartBox(label, testid) {
+  const div = document.createElement('div');
+  div.className = 'chart';
+  div.setAttribute('role', 'img');
+  div.setAttribute('aria-label', label);
+  if (testid) div.dataset.testid = testid;
+  return div;
+}

@@ -1,0 +1,105 @@
+// Reprocess page: start one batch job that re-analyses every log matching a
+// filter with the current analysis version, and follow its progress bar.
+
+import { get, post, query, sleep } from '../api.js';
+import { isCurrent, navigate, setTitle } from '../app.js';
+import { el, field, notice, replace } from '../dom.js';
+import { dateTime } from '../format.js';
+import { LIST_FILTERS, jobView, isTerminal } from '../models.js';
+import { problemView } from './problem.js';
+
+// A batch updates its progress after each log; once a second is smooth enough.
+const POLL_INTERVAL_MS = 1000;
+const RECENT_JOBS = 10;
+
+export async function renderReprocess(main, g) {
+  setTitle('Reprocess');
+  const params = new URLSearchParams(location.search);
+  const inputs = {};
+  const form = el('form', { class: 'filters', 'aria-label': 'Logs to reprocess' });
+  for (const [name, label, type] of LIST_FILTERS) {
+    const f = field(label, name, { type });
+    inputs[name] = f.input;
+    form.append(f.wrapper);
+  }
+  const start = el('button', { type: 'submit', text: 'Start reprocessing' });
+  form.append(el('div', { class: 'actions' }, start));
+  const progressBox = el('div', { class: 'job-progress', 'aria-live': 'polite' });
+  const jobsBox = el('div');
+  replace(main, el('h1', { text: 'Reprocess logs' }),
+    el('p', { text: 'Re-analyses every matching log with the current analysis version. An empty filter means every stored log.' }),
+    form, progressBox, el('h2', { text: 'Recent jobs' }), jobsBox);
+
+  form.addEventListener('submit', async (event) => {
+    event.preventDefault();
+    const filter = {};
+    for (const [name, input] of Object.entries(inputs)) {
+      const v = input.value.trim();
+      if (!v) continue;
+      filter[name] = input.type === 'date' ? `${v}T00:00:00.000Z` : v;
+    }
+    start.disabled = true;
+    const r = await post('/reprocess', { filter });
+    start.disabled = false;
+    if (!r.ok) {
+      replace(progressBox, problemView(r.problem));
+      return;
+    }
+    navigate(`/reprocess${query({ job: jobView(r.data).id })}`, { replace: true });
+  });
+
+  const jobId = Number(params.get('job')) || null;
+  loadJobs(jobsBox, g);
+  if (jobId) await follow(jobId, progressBox, jobsBox, g);
+}
+
+async function loadJobs(box, g) {
+  const r = await get(`/jobs${query({ limit: RECENT_JOBS })}`);
+  if (!isCurrent(g)) return;
+  if (!r.ok) {
+    replace(box, problemView(r.problem));
+    return;
+  }
+  const rows = (r.data?.items ?? r.data?.jobs ?? (Array.isArray(r.data) ? r.data : [])).map(jobView);
+  if (!rows.length) {
+    replace(box, notice('info', 'No jobs yet.'));
+    return;
+  }
+  replace(box, el('table', { class: 'data', 'aria-label': 'Recent jobs' },
+    el('thead', {}, el('tr', {}, ['Id', 'Kind', 'Log', 'State', 'Progress', 'Created', 'Finished', 'Error'].map((h) => el('th', { scope: 'col', text: h })))),
+    el('tbody', {}, rows.map((j) => el('tr', {},
+      el('td', {}, j.kind === 'reprocess' ? el('a', { href: `/reprocess?job=${j.id}`, 'data-link': true, text: j.id }) : String(j.id)),
+      el('td', { text: j.kind }),
+      el('td', {}, j.log_id ? el('a', { href: `/logs/${j.log_id}`, 'data-link': true, text: `#${j.log_id}` }) : ''),
+      el('td', { text: j.state }),
+      el('td', { text: j.progress.total ? `${j.progress.done}/${j.progress.total}` : '' }),
+      el('td', { text: dateTime(j.created_at) }),
+      el('td', { text: dateTime(j.finished_at) }),
+      el('td', { text: j.error }))))));
+}
+
+// Polls GET /jobs/{id} until the job ends, drawing done/total and failures.
+async function follow(id, box, jobsBox, g) {
+  const bar = el('progress', { max: 1, value: 0, 'aria-label': `Progress of job ${id}` });
+  const text = el('span', { class: 'job-state', 'data-testid': 'job-state' });
+  replace(box, el('h2', { text: `Job #${id}` }), el('div', { class: 'upload-head' }, bar, text));
+  for (;;) {
+    const r = await get(`/jobs/${id}`);
+    if (!isCurrent(g)) return;
+    if (!r.ok) {
+      box.append(problemView(r.problem));
+      return;
+    }
+    const job = jobView(r.data);
+    const { done, total, failed } = job.progress;
+    bar.max = Math.max(1, total);
+    bar.value = done;
+    text.textContent = `${job.state}: ${done} of ${total} logs${failed ? `, ${failed} failed` : ''}`;
+    if (isTerminal(job.state)) {
+      if (job.error) box.append(problemView({ title: 'Job failed', detail: job.error }));
+      loadJobs(jobsBox, g);
+      return;
+    }
+    await sleep(POLL_INTERVAL_MS);
+  }
+}

@@ -1,0 +1,123 @@
+// Upload page: drop or pick one or many logs, add metadata, watch each file's
+// upload progress and then its analysis; refused files show the server's problem.
+
+import { get, sleep, uploadFile } from '../api.js';
+import { setTitle } from '../app.js';
+import { el, field, replace } from '../dom.js';
+import { bytes, num } from '../format.js';
+import { METADATA_FIELDS, analysisView, jobView, logView, pick } from '../models.js';
+import { problemView } from './problem.js';
+
+// Analysis of a 100,000-sample log takes well under a second; polling twice a
+// second shows progress promptly without loading the server.
+const POLL_INTERVAL_MS = 500;
+// Give up watching (not the job) after this long, e.g. when the queue is long.
+const POLL_TIMEOUT_MS = 5 * 60 * 1000;
+
+export function renderUpload(main) {
+  setTitle('Upload');
+  const files = [];
+  const picker = el('input', { type: 'file', id: 'upload-files', name: 'files', multiple: true, accept: '.csv,.txt,.tsv,.json,.nmea,.log,text/*,application/json' });
+  const chosen = el('ul', { class: 'chosen', 'aria-live': 'polite' });
+  const showChosen = () => replace(chosen, files.map((f) => el('li', { text: `${f.name} (${bytes(f.size)})` })));
+  const addFiles = (list) => {
+    for (const f of list) if (!files.some((g) => g.name === f.name && g.size === f.size)) files.push(f);
+    showChosen();
+    submit.disabled = files.length === 0;
+  };
+  picker.addEventListener('change', () => addFiles(picker.files));
+
+  const zone = el('div', { class: 'dropzone', 'data-testid': 'dropzone' },
+    el('label', { for: 'upload-files', text: 'Drop rotation logs here, or choose files (CSV, JSON, NMEA):' }),
+    picker, chosen);
+  for (const type of ['dragenter', 'dragover']) {
+    zone.addEventListener(type, (e) => { e.preventDefault(); zone.classList.add('over'); });
+  }
+  for (const type of ['dragleave', 'drop']) zone.addEventListener(type, () => zone.classList.remove('over'));
+  zone.addEventListener('drop', (e) => {
+    e.preventDefault();
+    if (e.dataTransfer?.files?.length) addFiles(e.dataTransfer.files);
+  });
+
+  const meta = {};
+  const fieldset = el('fieldset', {}, el('legend', { text: 'Metadata (applies to every file of this upload)' }));
+  for (const [name, label] of METADATA_FIELDS) {
+    const f = field(label, name, { type: name === 'notes' ? 'textarea' : 'text' });
+    meta[name] = f.input;
+    fieldset.append(f.wrapper);
+  }
+  const submit = el('button', { type: 'submit', disabled: true, text: 'Upload' });
+  const results = el('ol', { class: 'uploads', 'aria-label': 'Uploads', 'aria-live': 'polite' });
+  const form = el('form', { class: 'upload-form' }, zone, fieldset, el('div', { class: 'actions' }, submit));
+  form.addEventListener('submit', async (event) => {
+    event.preventDefault();
+    const batch = files.splice(0, files.length);
+    showChosen();
+    picker.value = '';
+    submit.disabled = true;
+    const metadata = {};
+    for (const [name, input] of Object.entries(meta)) metadata[name] = input.value.trim();
+    // One file at a time keeps each progress bar meaningful; analyses run meanwhile.
+    for (const file of batch) await uploadOne(file, metadata, results);
+  });
+
+  replace(main, el('h1', { text: 'Upload logs' }), form, el('h2', { text: 'Uploads' }), results);
+}
+
+async function uploadOne(file, metadata, results) {
+  const bar = el('progress', { max: 1, value: 0, 'aria-label': `Upload progress of ${file.name}` });
+  const state = el('span', { class: 'state', text: 'uploading' });
+  const detail = el('div', { class: 'upload-detail' });
+  const item = el('li', { class: 'upload', dataset: { file: file.name } },
+    el('div', { class: 'upload-head' }, el('span', { class: 'file-name', text: file.name }), el('span', { class: 'muted', text: bytes(file.size) }), bar, state),
+    detail);
+  results.append(item);
+
+  const result = await uploadFile(file, metadata, (fraction) => { bar.value = fraction; });
+  if (!result.ok) {
+    item.classList.add('failed');
+    state.textContent = 'refused';
+    replace(detail, problemView(result.problem));
+    return;
+  }
+  const log = logView(result.data);
+  const duplicate = result.status === 200 || pick(result.data, 'duplicate') === true;
+  const link = el('a', { href: `/logs/${log.id}`, 'data-link': true, text: `Open log #${log.id}` });
+  state.textContent = duplicate ? 'already stored' : 'queued';
+  item.dataset.logId = log.id;
+  replace(detail, duplicate ? el('p', {}, 'The same file was stored before. ', link) : el('p', {}, link));
+  await watchAnalysis(log.id, state, detail, link);
+}
+
+// Polls GET /logs/{id}/analysis until a result or a failure, showing the job state.
+async function watchAnalysis(id, state, detail, link) {
+  const deadline = Date.now() + POLL_TIMEOUT_MS;
+  while (Date.now() < deadline) {
+    const r = await get(`/logs/${id}/analysis`);
+    if (r.ok && r.status === 200) {
+      const a = analysisView(r.data);
+      state.textContent = 'analysed';
+      state.closest('li').classList.add('done');
+      const e = a.ellipse;
+      replace(detail, el('p', {}, link, ` — centre (${num(e.cx)}, ${num(e.cy)}), Rx ${num(e.rx)}, Ry ${num(e.ry)}, ` +
+        `${a.warnings.length} warning${a.warnings.length === 1 ? '' : 's'}`));
+      return;
+    }
+    if (r.ok) {
+      const job = jobView(r.data);
+      if (job.state === 'failed') {
+        state.textContent = 'analysis failed';
+        replace(detail, el('p', {}, link), problemView({ title: 'Analysis failed', detail: job.error }));
+        return;
+      }
+      state.textContent = job.state || 'queued';
+    } else {
+      state.textContent = 'analysis failed';
+      state.closest('li').classList.add('failed');
+      replace(detail, el('p', {}, link), problemView(r.problem));
+      return;
+    }
+    await sleep(POLL_INTERVAL_MS);
+  }
+  state.textContent = 'still waiting (see the log page)';
+}
