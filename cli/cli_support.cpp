@@ -1,0 +1,44 @@
+// File and database helpers for the subcommands.
+#include "cli/cli_support.hpp"
+
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <iterator>
+#include <sstream>
+
+#include "cli/commands.hpp"
+
+namespace swinglab::cli {
+
+std::string read_file_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw CommandFailed(path + ": cannot open: " + std::strerror(errno));
+  std::ostringstream bytes;
+  bytes << in.rdbuf();
+  if (in.bad()) throw CommandFailed(path + ": read failed");
+  return std::move(bytes).str();
+}
+
+void write_file_bytes(const std::string& path, const std::string& bytes) {
+  if (path == "-") {
+    std::cout.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    std::cout.flush();
+    if (!std::cout) throw CommandFailed("writing to standard output failed");
+    return;
+  }
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (!out) throw CommandFailed(path + ": cannot create: " + std::strerror(errno));
+  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  out.close();
+  if (!out) throw CommandFailed(path + ": write failed");
+}
+
+storage::Store open_store(const std::string& path) {
+  storage::Result<storage::Store> store = storage::Store::open(path);
+  if (!store) throw CommandFailed(path + ": " + store.error().message);
+  return std::move(*store);
+}
+
+}  // namespace swinglab::cli

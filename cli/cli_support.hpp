@@ -1,0 +1,22 @@
+// Small helpers shared by the subcommands: files in and out, opening the store.
+#pragma once
+
+#include <string>
+
+#include "storage/store.hpp"
+
+namespace swinglab::cli {
+
+// The database used when --db is not given (and SWINGLAB_DB is unset).
+inline constexpr const char* kDefaultDatabasePath = "swinglab.db";
+
+// The whole file as bytes; throws CommandFailed naming the file when it cannot be read.
+std::string read_file_bytes(const std::string& path);
+
+// Writes bytes to path ("-" = standard output); throws CommandFailed on failure.
+void write_file_bytes(const std::string& path, const std::string& bytes);
+
+// Opens (and migrates) the database; throws CommandFailed with the storage message.
+storage::Store open_store(const std::string& path);
+
+}  // namespace swinglab::cli

@@ -1,0 +1,67 @@
+// `swinglab serve`: flags and environment variables for the HTTP server.
+#include "cli/commands.hpp"
+
+#include <CLI/CLI.hpp>
+
+#include <memory>
+
+#include "server/config.hpp"
+#include "server/serve.hpp"
+
+namespace swinglab::cli {
+
+void add_serve_command(CLI::App& app) {
+  auto config = std::make_shared<server::ServerConfig>();
+  CLI::App* serve = app.add_subcommand("serve", "Run the HTTP server and the analysis workers");
+  serve->add_option("--address", config->address, "Listen address")->envname("SWINGLAB_ADDRESS")->capture_default_str();
+  serve->add_option("--port", config->port, "Listen port (0 = any free port)")
+      ->envname("SWINGLAB_PORT")
+      ->capture_default_str();
+  serve->add_option("--db", config->db_path, "SQLite database file")->envname("SWINGLAB_DB")->capture_default_str();
+  serve->add_option("--web-root", config->web_root, "Folder with the web UI")
+      ->envname("SWINGLAB_WEB_ROOT")
+      ->capture_default_str();
+  serve->add_option("--io-threads", config->io_threads, "Threads answering HTTP requests")
+      ->envname("SWINGLAB_IO_THREADS")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
+  serve->add_option("--workers", config->worker_threads, "Analysis worker threads")
+      ->envname("SWINGLAB_WORKERS")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
+  serve->add_option("--body-limit", config->body_limit, "Largest request body in bytes (413 above)")
+      ->envname("SWINGLAB_BODY_LIMIT")
+      ->capture_default_str();
+  serve->add_option("--header-limit", config->header_limit, "Largest request header block in bytes")
+      ->envname("SWINGLAB_HEADER_LIMIT")
+      ->capture_default_str();
+  auto read_timeout = std::make_shared<long long>(config->read_timeout.count());
+  serve->add_option("--read-timeout", *read_timeout, "Seconds a client has to send one request")
+      ->envname("SWINGLAB_READ_TIMEOUT")
+      ->check(CLI::Range(1LL, 3600LL))
+      ->capture_default_str();
+  auto idle_timeout = std::make_shared<long long>(config->idle_timeout.count());
+  serve->add_option("--idle-timeout", *idle_timeout, "Seconds an idle keep-alive connection stays open")
+      ->envname("SWINGLAB_IDLE_TIMEOUT")
+      ->check(CLI::Range(1LL, 3600LL))
+      ->capture_default_str();
+  auto no_keep_alive = std::make_shared<bool>(false);
+  serve->add_flag("--no-keep-alive", *no_keep_alive, "Close every connection after one response")
+      ->envname("SWINGLAB_NO_KEEP_ALIVE");
+  serve->add_option("--max-connections", config->max_connections, "Open connections before new ones get 503")
+      ->envname("SWINGLAB_MAX_CONNECTIONS")
+      ->capture_default_str();
+  serve->add_option("--token", config->write_token, "Bearer token required for requests that change state")
+      ->envname("SWINGLAB_TOKEN");
+  serve->add_option("--read-token", config->read_token, "Bearer token required for reads as well")
+      ->envname("SWINGLAB_READ_TOKEN");
+  serve->callback([config, read_timeout, idle_timeout, no_keep_alive] {
+    config->read_timeout = std::chrono::seconds(*read_timeout);
+    config->idle_timeout = std::chrono::seconds(*idle_timeout);
+    config->keep_alive = !*no_keep_alive;
+    std::expected<void, std::string> served = server::serve(*config);
+    if (!served) throw CommandFailed(served.error());
+  });
+}
+
+}  // namespace swinglab::cli
