@@ -4,5 +4,6 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
-SWINGLAB_BUILD_BENCH=OFF scripts/build.sh -DSWINGLAB_BUILD_BENCH=OFF
+scripts/build.sh -DSWINGLAB_BUILD_BENCH=OFF
+[[ -x web/install.sh ]] && web/install.sh
 exec build/cli/swinglab serve "$@"
