@@ -1,0 +1,121 @@
+// JSON form of analysis results, analysis parameters and analysis errors: the one
+// place that fixes their field names. Exposed as text because nlohmann_json is
+// private to the server library; the CLI and the HTTP handlers both call these.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <expected>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "analysis/compensation.hpp"
+#include "analysis/reference.hpp"
+#include "analysis/swing_analysis.hpp"
+#include "core/sample_table.hpp"
+
+namespace swinglab::server {
+
+// What a stored result depends on besides the samples and the analysis version.
+// JSON: {"reference_mode": "auto"|"column"|"uniform_rotation",
+//        "reference_column": "heading_ref", "axes": "x,y",
+//        "rate_mode": "auto"|"free"|"whole_turns", "baseline_zero_deg": number|null}
+struct AnalysisParameters {
+  analysis::ReferenceMode reference_mode = analysis::ReferenceMode::Auto;
+  Channel reference_column = Channel::heading_ref;
+  analysis::AxisConvention convention;
+  analysis::RateMode rate_mode = analysis::RateMode::Auto;
+  std::optional<double> baseline_zero_deg;  // the paper's baseline-run zero
+
+  friend bool operator==(const AnalysisParameters&, const AnalysisParameters&) = default;
+};
+
+struct ParametersError {
+  enum class Kind {
+    Malformed,     // not JSON, or not a JSON object
+    InvalidField,  // unknown field, wrong type or a value outside its set
+  };
+  Kind kind;
+  std::string message;  // names the field and the offending value
+};
+
+// Parses parameters JSON (an object; absent fields keep their defaults, so "" and
+// "{}" give the defaults). Fails with Malformed or InvalidField; unknown fields are
+// refused so a typo does not silently run the default analysis.
+std::expected<AnalysisParameters, ParametersError> parse_analysis_parameters(std::string_view json_text);
+
+// The parameters as a JSON object with every field (the form parse reads).
+std::string analysis_parameters_text(const AnalysisParameters& parameters);
+
+// The canonical key under which a result is stored: compact JSON with sorted keys
+// and every field present, so equal parameters always give the same key.
+std::string parameters_key(const AnalysisParameters& parameters);
+
+// Per-sample series in a stored result are decimated to this many points: every
+// half degree of one turn, enough for any chart and ~40 kB per result instead of
+// the full log (a 10,000-log archive stays well under a gigabyte).
+inline constexpr std::size_t kStoredSeriesPoints = 720;
+
+// Where a result came from, written beside the analysis.
+struct ResultContext {
+  std::optional<std::int64_t> log_id;
+  std::string unit;  // the log's field unit; field values are in it
+  AnalysisParameters parameters;
+};
+
+// The indices of at most max_points samples out of count, evenly spread and always
+// including the first and last sample (all of them when count <= max_points;
+// max_points 0 gives none, 1 gives the first).
+std::vector<std::size_t> decimation_indices(std::size_t count, std::size_t max_points);
+
+// The result document, status "ok":
+//  {"status":"ok", "analysis_version", "parameters", "parameters_key", "log_id",
+//   "unit", "sample_count",
+//   "ellipse": {cx, cy, rx, ry, phi (rad), phi_deg, sigma {cx, cy, rx, ry, phi, phi_deg}},
+//   "fit": {rms_residual, rms_residual_pct, axis_ratio, phi_determined, point_count, conic[6]},
+//   "coverage": {sector_count, sector_width_deg, samples_per_sector[], occupied_sectors,
+//                largest_gap_deg, full_turn},
+//   "compensation": {center [x, y], matrix [[..],[..]], radius},
+//   "axes": "x,y",
+//   "reference": {source, baseline_zero_applied, zero_deg, uniform {...}|null},
+//   "deviation": {stats, coefficients|null, card[]|null, after_smith|null,   (compensated heading)
+//                 before {stats, coefficients, card, after_smith}},           (raw heading)
+//   "warnings": [{code, message}],
+//   "series": {max_points, sample_count, index[], t[]|null,
+//              raw {x[], y[]}, compensated {x[], y[]}, raw_heading_deg[],
+//              compensated_heading_deg[], reference_heading_deg[],
+//              deviation_raw_deg[], deviation_compensated_deg[]}}
+// Headings and deviations are degrees, phi radians with phi_deg beside it, field
+// values (centre, radii, residuals, points) in the input unit. points are the
+// (mx; my) the analysis ran on, time_s its time column (may be empty). Throws
+// std::invalid_argument (a bug) when points or time_s do not match the analysis.
+std::string analysis_result_text(const analysis::SwingAnalysis& result,
+                                 Eigen::Ref<const Eigen::Matrix2Xd> points,
+                                 std::span<const double> time_s, const ResultContext& context,
+                                 std::size_t max_series_points = kStoredSeriesPoints);
+
+// {"kind": "too_few_points", "message": "..."}.
+std::string analysis_error_text(const analysis::AnalysisError& error);
+
+// The stored form of a refused analysis (bad data, not retried):
+// {"status":"refused", "analysis_version", "parameters", "parameters_key",
+//  "log_id", "unit", "error": {kind, message}}.
+std::string refused_result_text(const analysis::AnalysisError& error, const ResultContext& context);
+
+// What a handler needs to choose the status code of a stored result.
+struct ResultStatus {
+  bool refused = false;
+  std::string error_kind;     // for refused results
+  std::string error_message;  // for refused results
+};
+
+// Reads the status of a stored result document; a message when the text is not
+// one of the documents above (a corrupt row).
+std::expected<ResultStatus, std::string> read_result_status(std::string_view result_text);
+
+}  // namespace swinglab::server

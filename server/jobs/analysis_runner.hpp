@@ -1,0 +1,124 @@
+// Runs the analysis of one stored log and saves its result, and re-analyses a
+// filtered set of logs (batch reprocessing). Shared by the job workers and the
+// offline `swinglab reprocess`.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <expected>
+#include <functional>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "analysis/swing_analysis.hpp"
+#include "core/sample_table.hpp"
+#include "server/analysis_json.hpp"
+#include "storage/store.hpp"
+
+namespace swinglab::server::jobs {
+
+// Why a run produced no result at all. A refusal of the data by the analysis is
+// not a RunError: it is a result (RunOutcome::refusal), stored like any other.
+struct RunError {
+  enum class Kind {
+    NotFound,        // the log is gone (deleted meanwhile): permanent
+    InvalidPayload,  // the job's parameters or filter are malformed: permanent
+    Busy,            // the database stayed locked: worth retrying
+    Storage,         // any other storage failure (corrupt, I/O): permanent
+  };
+  Kind kind;
+  std::string message;
+
+  bool retryable() const { return kind == Kind::Busy; }
+};
+
+// "not_found", "invalid_payload", "busy", "storage".
+std::string_view to_string(RunError::Kind kind);
+
+// The analysis input taken from a log's samples: (mx; my), t if present, and the
+// reference column if the parameters name one the log has.
+struct PipelineInput {
+  Eigen::Matrix2Xd points;
+  std::vector<double> time_s;
+  std::vector<double> reference_deg;
+};
+
+// Copies the columns the analysis reads. Never fails: a missing reference is the
+// analysis' decision (MissingReference in Column mode, uniform rotation in Auto).
+PipelineInput make_pipeline_input(const SampleTable& samples, const AnalysisParameters& parameters);
+
+// Runs the analysis on a prepared input: analyze_swing with the parameters.
+std::expected<analysis::SwingAnalysis, analysis::AnalysisError> run_pipeline(
+    const PipelineInput& input, const AnalysisParameters& parameters);
+
+struct RunOutcome {
+  storage::AnalysisRecord record;                   // the saved row (status ok or refused)
+  std::optional<analysis::AnalysisError> refusal;   // set when the data was refused
+};
+
+// Loads the log's samples, analyses them with the current kAnalysisVersion and
+// saves the result under (log, version, parameters_key): saving again replaces the
+// row, so re-running is idempotent. A refusal is saved as a "refused" result and
+// returned in RunOutcome::refusal. Fails with NotFound, Busy or Storage.
+std::expected<RunOutcome, RunError> run_analysis(storage::Store& store, std::int64_t log_id,
+                                                 const AnalysisParameters& parameters,
+                                                 std::size_t series_points = kStoredSeriesPoints);
+
+// A batch: re-analyse every log matching the filter.
+// JSON (POST /reprocess body and job payload): {"filter": {"device", "platform",
+// "case_label", "session", "tag", "q", "from", "to"}, "parameters": {...}}, every
+// field optional; "q" is the text search, "from" inclusive, "to" exclusive.
+struct ReprocessRequest {
+  storage::LogFilter filter;
+  AnalysisParameters parameters;
+};
+
+// Parses a reprocess request; "" means every log with default parameters. Fails
+// with Malformed or InvalidField (unknown or mistyped field).
+std::expected<ReprocessRequest, ParametersError> parse_reprocess_request(std::string_view json_text);
+
+// The canonical JSON of a request (the form parse reads), for job payloads.
+std::string reprocess_request_text(const ReprocessRequest& request);
+
+struct BatchFailure {
+  std::int64_t log_id = 0;
+  std::string message;  // the refusal or error, prefixed with its kind
+};
+
+// Failures kept in a BatchResult: the count is exact, the list is a sample so a
+// batch over a broken archive stays bounded in memory.
+inline constexpr std::size_t kMaxReportedFailures = 100;
+
+struct BatchResult {
+  storage::JobProgress progress;      // done counts every processed log, failed included
+  bool stopped = false;               // should_stop ended the batch early
+  std::vector<BatchFailure> failures; // the first kMaxReportedFailures failures
+};
+
+struct BatchCallbacks {
+  // Called after the list is known and then at most every progress_interval logs
+  // and at the end; may be empty.
+  std::function<void(const storage::JobProgress&)> on_progress;
+  // Checked before each log; true ends the batch early (stopped = true).
+  std::function<bool()> should_stop;
+  std::size_t progress_interval = 1;
+};
+
+// Re-analyses every log matching the request, in ascending id order, skipping the
+// first resume_from.done of them (a batch resumed after a shutdown). A log whose
+// analysis is refused or whose run fails permanently counts as failed; a Busy
+// database is retried (kBatchBusyRetries) before the log counts as failed. Fails
+// only when the list of logs cannot be read.
+std::expected<BatchResult, RunError> run_batch(storage::Store& store, const ReprocessRequest& request,
+                                               const storage::JobProgress& resume_from,
+                                               const BatchCallbacks& callbacks);
+
+// Attempts per log inside a batch when the database reports Busy: the busy timeout
+// already waited seconds each time, so a few more tries cover a long writer.
+inline constexpr int kBatchBusyRetries = 3;
+
+}  // namespace swinglab::server::jobs
