@@ -1,0 +1,55 @@
+// Test logs generated in the test: the six cases of the seed paper's Table 1 as
+// CSV (t,mx,my,heading_ref), and a CSV with a malformed number at line 5.
+
+// Table 1 as printed (raw sensor scale, phi in rad); rx lies along phi.
+export const TABLE1 = [
+  { name: 'original', cx: -287.8, cy: -310.8, rx: 6497.2, ry: 6427.7, phi: 0.7 },
+  { name: 'hard1', cx: 480.8, cy: 5734.0, rx: 6491.1, ry: 6436.9, phi: -0.2 },
+  { name: 'hard2', cx: 4665.3, cy: -1940.8, rx: 6494.4, ry: 6434.3, phi: 0.6 },
+  { name: 'soft1', cx: -261.7, cy: -72.1, rx: 7140.4, ry: 7083.2, phi: 0.9 },
+  { name: 'soft2', cx: -104.0, cy: 558.5, rx: 6550.9, ry: 6218.3, phi: 0.3 },
+  { name: 'combined', cx: -627.8, cy: 5847.4, rx: 7196.0, ry: 7246.8, phi: 0.8 },
+];
+
+// One turn in 720 samples at 10 Hz: a 72 s swing, every 10-degree sector holds 20 samples.
+const SAMPLES = 720;
+const RATE_HZ = 10;
+// Noise of 0.2 % of the radius, like a good magnetometer on a turntable.
+const NOISE_FRACTION = 0.002;
+
+// Deterministic uniform numbers in [-1, 1) (a 32-bit LCG), so every run uploads the same bytes.
+function lcg(seed) {
+  let s = seed >>> 0;
+  return () => {
+    s = (Math.imul(s, 1664525) + 1013904223) >>> 0;
+    return s / 2 ** 31 - 1;
+  };
+}
+
+// The case as CSV: heading psi turns clockwise from north; the level field in
+// sensor axes (x forward, y right) is (cos psi, -sin psi), mapped by
+// S = R(phi) diag(rx, ry) R(-phi) and shifted by the centre, so the noise-free
+// points lie exactly on the row's ellipse.
+export function caseCsv(c, { seed = 1 } = {}) {
+  const rand = lcg(seed + c.name.length * 7919);
+  const cos = Math.cos(c.phi), sin = Math.sin(c.phi);
+  const noise = NOISE_FRACTION * (c.rx + c.ry) / 2;
+  const lines = ['t,mx,my,heading_ref'];
+  for (let i = 0; i < SAMPLES; i++) {
+    const psiDeg = (360 * i) / SAMPLES;
+    const psi = (psiDeg * Math.PI) / 180;
+    const ux = Math.cos(psi), uy = -Math.sin(psi);
+    const u = cos * ux + sin * uy, v = -sin * ux + cos * uy;
+    const x = c.cx + cos * c.rx * u - sin * c.ry * v + noise * rand();
+    const y = c.cy + sin * c.rx * u + cos * c.ry * v + noise * rand();
+    lines.push(`${(i / RATE_HZ).toFixed(2)},${x.toFixed(2)},${y.toFixed(2)},${psiDeg.toFixed(3)}`);
+  }
+  return `${lines.join('\n')}\n`;
+}
+
+// A small valid-looking CSV whose line 5 has "1.2.3" as its my value.
+export function badCsv() {
+  const rows = ['t,mx,my,heading_ref', '0.0,100.0,0.0,0.0', '0.1,0.0,-100.0,90.0', '0.2,-100.0,0.0,180.0',
+    '0.3,0.0,1.2.3,270.0', '0.4,100.0,0.0,360.0', '0.5,70.0,-70.0,45.0'];
+  return `${rows.join('\n')}\n`;
+}

@@ -1,0 +1,299 @@
+// Browser tests of the swinglab web UI against the real server: starts
+// `swinglab serve` on a free loopback port with a temporary database, drives
+// headless Debian Chromium with playwright-core, saves a screenshot per page.
+// Prints "N passed, M failed" last and exits non-zero when a test fails.
+
+import { spawn } from 'node:child_process';
+import { mkdtempSync, mkdirSync, rmSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import path from 'node:path';
+import { parseArgs } from 'node:util';
+import { chromium } from 'playwright-core';
+import { TABLE1, badCsv, caseCsv } from './fixtures.mjs';
+
+const { values: opts } = parseArgs({ options: { 'build-dir': { type: 'string' }, repo: { type: 'string' }, filter: { type: 'string' } } });
+const buildDir = path.resolve(opts['build-dir']);
+const repo = path.resolve(opts.repo);
+const shotsDir = path.join(buildDir, 'screenshots');
+mkdirSync(shotsDir, { recursive: true });
+
+// Generous for a 2-core machine shared with compilers: waiting ends as soon as the page is ready.
+const STARTUP_TIMEOUT_MS = 30_000;
+const ANALYSIS_TIMEOUT_MS = 90_000;
+const CHROMIUM = process.env.SWINGLAB_CHROMIUM || '/usr/bin/chromium';
+// A laptop screen: the layout must work at this size.
+const VIEWPORT = { width: 1366, height: 900 };
+
+// ---- server ---------------------------------------------------------------
+
+function startServer(dbPath) {
+  const exe = path.join(buildDir, 'cli', 'swinglab');
+  const child = spawn(exe, ['serve', '--port', '0', '--db', dbPath, '--web-root', path.join(repo, 'web')], { stdio: ['ignore', 'pipe', 'pipe'] });
+  let log = '';
+  const onData = (chunk) => { log += chunk.toString(); };
+  child.stderr.on('data', onData);
+  return new Promise((resolve, reject) => {
+    const timer = setTimeout(() => reject(new Error(`server did not print its address within ${STARTUP_TIMEOUT_MS} ms:\n${log}`)), STARTUP_TIMEOUT_MS);
+    child.on('exit', (code) => { clearTimeout(timer); reject(new Error(`server exited with ${code} before listening:\n${log}`)); });
+    let out = '';
+    child.stdout.on('data', (chunk) => {
+      out += chunk.toString();
+      onData(chunk);
+      const m = out.match(/listening on (http:\/\/[^\s]+)/);
+      if (m) {
+        clearTimeout(timer);
+        child.removeAllListeners('exit');
+        resolve({ child, base: m[1].replace(/\/$/, ''), log: () => log });
+      }
+    });
+  });
+}
+
+function stopServer(server) {
+  return new Promise((resolve) => {
+    if (server.child.exitCode !== null) return resolve();
+    const kill = setTimeout(() => server.child.kill('SIGKILL'), 10_000);
+    server.child.on('exit', () => { clearTimeout(kill); resolve(); });
+    server.child.kill('SIGTERM');
+  });
+}
+
+// ---- tiny test runner -----------------------------------------------------
+
+const tests = [];
+const test = (name, fn) => tests.push({ name, fn });
+
+class AssertionError extends Error {}
+function assert(condition, message) {
+  if (!condition) throw new AssertionError(message);
+}
+function assertNear(actual, expected, tolerance, what) {
+  assert(Number.isFinite(actual) && Math.abs(actual - expected) <= tolerance,
+    `${what}: ${actual} is not within ${tolerance} of ${expected}`);
+}
+
+// ---- shared state between the tests (they run in order) -------------------
+
+const ctx = { ids: {} };
+
+async function api(pathname, init) {
+  const r = await fetch(`${ctx.base}/api/v1${pathname}`, init);
+  const text = await r.text();
+  let body = text;
+  try { body = JSON.parse(text); } catch { /* keep text */ }
+  return { status: r.status, body };
+}
+
+async function shot(page, name) {
+  await page.screenshot({ path: path.join(shotsDir, `${name}.png`), fullPage: true });
+}
+
+// Uploads files through the Upload page; returns {name: li element handle}.
+async function uploadThroughPage(page, files, metadata) {
+  await page.goto(`${ctx.base}/upload`);
+  await page.setInputFiles('#upload-files', files.map((f) => ({ name: f.name, mimeType: 'text/csv', buffer: Buffer.from(f.text) })));
+  for (const [label, value] of Object.entries(metadata)) await page.getByLabel(label, { exact: true }).fill(value);
+  await page.getByRole('button', { name: 'Upload', exact: true }).click();
+}
+
+// Waits until the upload of `name` reaches one of the final states; returns its state text.
+async function uploadState(page, name, states) {
+  const item = page.locator('li.upload').filter({ has: page.locator('.file-name', { hasText: name }) });
+  await item.locator('.state').filter({ hasText: new RegExp(`^(${states.join('|')})$`) }).waitFor({ timeout: ANALYSIS_TIMEOUT_MS });
+  return { item, state: await item.locator('.state').textContent(), logId: Number(await item.getAttribute('data-log-id')) };
+}
+
+// Number of drawn markers in a Plotly chart container.
+const markerCount = (page, testid) => page.locator(`[data-testid="${testid}"] .scatterlayer path.point`).count();
+
+// ---- tests ----------------------------------------------------------------
+
+test('UploadShowsChartAndFittedFigures', async (page) => {
+  const original = TABLE1.find((c) => c.name === 'original');
+  await uploadThroughPage(page, [{ name: 'original.csv', text: caseCsv(original) }],
+    { 'Case label': 'original', Session: 'table1', Device: 'sim-hmr3000', Tags: 'table1, simulated', Notes: 'Seed paper Table 1, original field' });
+  const { state, logId } = await uploadState(page, 'original.csv', ['analysed', 'analysis failed', 'refused']);
+  await shot(page, 'upload');
+  assert(state === 'analysed', `upload ended "${state}"`);
+  ctx.ids.original = logId;
+
+  await page.getByRole('link', { name: `Open log #${logId}` }).click();
+  await page.waitForURL(`**/logs/${logId}`);
+  await page.locator('[data-testid="fit-figures"]').waitFor();
+  await page.locator('[data-testid="scatter"] .main-svg').first().waitFor();
+  const points = await markerCount(page, 'scatter');
+  assert(points >= 2 * 200, `scatter shows ${points} markers, expected raw and compensated samples`);
+  assert(await markerCount(page, 'heading-error') > 100, 'heading error chart has no points');
+  assert(await page.locator('[data-testid="deviation-card"] tbody tr').count() === 24, 'deviation card is not 24 rows');
+  assert((await page.title()).includes('original.csv'), `page title "${await page.title()}"`);
+
+  const result = await api(`/logs/${logId}/analysis`);
+  assert(result.status === 200, `analysis answered ${result.status}`);
+  const e = ellipseOf(result.body);
+  for (const key of ['cx', 'cy', 'rx', 'ry']) {
+    const text = await page.locator(`[data-testid="fit-figures"] tr[data-field="${key}"] td`).textContent();
+    const shown = Number(text.split('±')[0].trim());
+    assert(shown.toFixed(1) === e[key].toFixed(1), `${key}: page shows ${text}, API has ${e[key]}`);
+    const truth = { cx: original.cx, cy: original.cy, rx: Math.max(original.rx, original.ry), ry: Math.min(original.rx, original.ry) }[key];
+    assertNear(shown, truth, 0.01 * original.rx, `${key} against the simulated truth`);
+  }
+  await shot(page, 'log-detail');
+});
+
+test('CompareClassifiesTable1Cases', async (page) => {
+  assert(ctx.ids.original, 'needs the original upload of the first test');
+  const cases = TABLE1.filter((c) => c.name !== 'original');
+  await uploadThroughPage(page, cases.map((c) => ({ name: `${c.name}.csv`, text: caseCsv(c) })), { Session: 'table1', Tags: 'table1' });
+  for (const c of cases) {
+    const { state, logId } = await uploadState(page, `${c.name}.csv`, ['analysed', 'analysis failed', 'refused']);
+    assert(state === 'analysed', `${c.name} ended "${state}"`);
+    ctx.ids[c.name] = logId;
+  }
+  const ids = cases.map((c) => ctx.ids[c.name]);
+  await page.goto(`${ctx.base}/compare?baseline=${ctx.ids.original}&logs=${ids.join(',')}`);
+  await page.locator('[data-testid="comparison"] td.classification').first().waitFor();
+  const expected = { hard1: /hard/i, hard2: /hard/i, soft1: /soft/i, soft2: /soft/i, combined: /combined/i };
+  for (const c of cases) {
+    const text = await page.locator(`[data-testid="comparison"] tr[data-log-id="${ctx.ids[c.name]}"] td.classification`).textContent();
+    assert(expected[c.name].test(text), `${c.name} classified as "${text}"`);
+    if (c.name.startsWith('hard')) assert(!/soft|combined/i.test(text), `${c.name} classified as "${text}"`);
+    if (c.name.startsWith('soft')) assert(!/hard|combined/i.test(text), `${c.name} classified as "${text}"`);
+  }
+  await page.locator('[data-testid="compare-scatter"] .main-svg').first().waitFor();
+  const points = await markerCount(page, 'compare-scatter');
+  assert(points >= 6 * 100, `overlaid scatter shows ${points} markers`);
+  const legend = await page.locator('[data-testid="compare-scatter"] .legend .traces').count();
+  assert(legend >= 6, `overlaid scatter legend has ${legend} entries`);
+  await shot(page, 'compare');
+});
+
+test('LogsPageFiltersAndSorts', async (page) => {
+  await page.goto(`${ctx.base}/?session=table1&sort=file_name&order=asc`);
+  await page.locator('table.data tbody tr').first().waitFor();
+  const names = await page.locator('table.data tbody .log-name').allTextContents();
+  const expected = TABLE1.map((c) => `${c.name}.csv`).sort();
+  assert(JSON.stringify(names) === JSON.stringify(expected), `rows ${JSON.stringify(names)}`);
+  assert((await page.locator('.pager').textContent()).includes('of 6'), 'pager does not show the total');
+  await shot(page, 'logs');
+  // Select two logs and follow "Compare selected": the first becomes the baseline.
+  await page.getByLabel(`Select log ${ctx.ids.original}`).check();
+  await page.getByLabel(`Select log ${ctx.ids.hard1}`).check();
+  await page.getByRole('button', { name: 'Compare selected' }).click();
+  await page.waitForURL(`**/compare?baseline=${ctx.ids.original}&logs=${ctx.ids.hard1}`);
+  await page.locator('[data-testid="comparison"] td.classification').first().waitFor();
+});
+
+test('XssFileNameRendersAsText', async (page) => {
+  const name = '<img src=x onerror=alert(1)>';
+  const dialogs = [];
+  page.on('dialog', (d) => { dialogs.push(d.message()); d.dismiss(); });
+  const hard2 = TABLE1.find((c) => c.name === 'hard2');
+  await uploadThroughPage(page, [{ name, text: caseCsv(hard2, { seed: 99 }) }], { Notes: '<script>alert(2)</script>', Tags: '<b>bold</b>' });
+  const { state, logId } = await uploadState(page, name, ['analysed', 'analysis failed', 'refused']);
+  assert(state === 'analysed', `upload ended "${state}"`);
+  await shot(page, 'xss-upload');
+  await page.goto(`${ctx.base}/?q=onerror`);
+  const cell = page.locator(`tr[data-log-id="${logId}"] .log-name`);
+  assert((await cell.textContent()) === name, 'the name is not shown as text in the logs table');
+  await page.goto(`${ctx.base}/logs/${logId}`);
+  await page.locator('.log-title').waitFor();
+  assert((await page.locator('.log-title').textContent()) === name, 'the name is not shown as text on the detail page');
+  assert(await page.locator('main img').count() === 0, 'an <img> element was injected');
+  assert(await page.locator('main script, main b').count() === 0, 'markup from the notes or tags was injected');
+  await page.locator('[data-testid="scatter"] .main-svg').first().waitFor();
+  await shot(page, 'xss-detail');
+  assert(dialogs.length === 0, `a dialog fired: ${dialogs.join(', ')}`);
+
+  // Delete it through the Logs page after confirming in the page's own dialog.
+  await page.goto(`${ctx.base}/?q=onerror`);
+  await page.getByRole('button', { name: `Delete log ${logId}` }).click();
+  await page.locator('dialog#confirm').waitFor();
+  await page.locator('dialog#confirm button[value="ok"]').click();
+  await page.locator(`tr[data-log-id="${logId}"]`).waitFor({ state: 'detached' });
+  assert((await api(`/logs/${logId}`)).status === 404, 'the deleted log is still served');
+});
+
+test('BadFileShowsServerLineColumnError', async (page) => {
+  const text = badCsv();
+  await uploadThroughPage(page, [{ name: 'bad.csv', text }], {});
+  const { state, item } = await uploadState(page, 'bad.csv', ['analysed', 'analysis failed', 'refused', 'queued']);
+  assert(state === 'refused', `bad upload ended "${state}"`);
+  const shown = await item.locator('[role="alert"]').textContent();
+  // The server's own answer for the same bytes, to compare the wording.
+  const form = new FormData();
+  form.append('file', new Blob([text], { type: 'text/csv' }), 'bad.csv');
+  const problem = await api('/logs', { method: 'POST', body: form });
+  assert(problem.status >= 400 && problem.status < 500, `server answered ${problem.status}`);
+  assert(typeof problem.body.detail === 'string' && shown.includes(problem.body.detail), `page shows "${shown}", server wrote "${problem.body.detail}"`);
+  assert(/line 5/.test(shown), `no line number in "${shown}"`);
+  assert(/column/i.test(shown), `no column in "${shown}"`);
+  await shot(page, 'bad-file');
+});
+
+test('ReprocessShowsProgressToTheEnd', async (page) => {
+  await page.goto(`${ctx.base}/reprocess`);
+  await page.getByLabel('Session', { exact: true }).fill('table1');
+  await page.getByRole('button', { name: 'Start reprocessing' }).click();
+  await page.waitForURL(/\/reprocess\?job=\d+/);
+  const state = page.locator('[data-testid="job-state"]');
+  await state.filter({ hasText: /^(succeeded|failed)/ }).waitFor({ timeout: ANALYSIS_TIMEOUT_MS });
+  const text = await state.textContent();
+  assert(/^succeeded: 6 of 6 logs$/.test(text), `job ended "${text}"`);
+  assert(await page.locator('progress').evaluate((p) => p.value === p.max), 'progress bar is not full');
+  await shot(page, 'reprocess');
+});
+
+// Reads the ellipse of an analysis result (the API's DTO).
+function ellipseOf(body) {
+  const e = body.ellipse ?? body.fit?.ellipse ?? body.analysis?.ellipse;
+  const c = e.center ?? [e.cx, e.cy];
+  return { cx: Array.isArray(c) ? c[0] : c.x, cy: Array.isArray(c) ? c[1] : c.y, rx: e.rx, ry: e.ry, phi: e.phi };
+}
+
+// ---- main -----------------------------------------------------------------
+
+const work = mkdtempSync(path.join(tmpdir(), 'swinglab-web-'));
+let passed = 0, failed = 0;
+let server, browser;
+try {
+  server = await startServer(path.join(work, 'test.db'));
+  ctx.base = server.base;
+  browser = await chromium.launchPersistentContext(path.join(work, 'profile'), {
+    executablePath: CHROMIUM,
+    headless: true,
+    viewport: VIEWPORT,
+    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+      '--disable-background-networking', '--disable-component-update', '--disable-sync'],
+  });
+  for (const t of tests) {
+    if (opts.filter && !t.name.includes(opts.filter)) continue;
+    const page = await browser.newPage();
+    const pageErrors = [];
+    page.on('pageerror', (error) => pageErrors.push(error.message));
+    page.on('console', (m) => { if (m.type() === 'error') pageErrors.push(`console: ${m.text()}`); });
+    const started = Date.now();
+    try {
+      await t.fn(page);
+      const unexpected = pageErrors.filter((m) => !/status of 4\d\d/.test(m));
+      assert(unexpected.length === 0, `errors in the page: ${unexpected.join(' | ')}`);
+      passed++;
+      console.log(`ok ${t.name} (${Date.now() - started} ms)`);
+    } catch (error) {
+      failed++;
+      console.log(`FAIL ${t.name}: ${error.message}`);
+      await page.screenshot({ path: path.join(shotsDir, `failed-${t.name}.png`), fullPage: true }).catch(() => {});
+    }
+    await page.close();
+  }
+} catch (error) {
+  failed++;
+  console.log(`FAIL setup: ${error.stack || error.message}`);
+  if (server) console.log(server.log());
+} finally {
+  if (browser) await browser.close().catch(() => {});
+  if (server) await stopServer(server);
+  rmSync(work, { recursive: true, force: true });
+}
+console.log(`screenshots in ${shotsDir}`);
+console.log(`${passed} passed, ${failed} failed`);
+process.exit(failed ? 1 : 0);
