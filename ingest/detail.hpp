@@ -1,0 +1,81 @@
+// Internal pieces shared by the format parsers: column-name aliases, number
+// parsing, error construction and the final checks. Not part of the public API.
+#pragma once
+
+#include "ingest/parse.hpp"
+
+#include <cstddef>
+#include <expected>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace swinglab::ingest::detail {
+
+// At most this many warnings are kept; a noisy NMEA capture could otherwise
+// produce one per line. The last kept one says that more were left out.
+inline constexpr std::size_t kMaxWarnings = 100;
+
+// How a source column (CSV header field or JSON key) feeds a channel.
+struct ColumnBinding {
+  std::optional<Channel> channel;  // nullopt: column not used
+  double scale = 1.0;              // applied to every value (ms -> s, rad -> deg)
+};
+
+// A source name split into its comparable base ("mag_x") and a unit hint
+// taken from "[uT]", "(mG)" or a known suffix ("_deg", "_ms").
+struct NormalizedName {
+  std::string base;
+  std::string unit;
+};
+NormalizedName normalize_name(std::string_view raw);
+
+// Binds source names to channels: explicit mapping first, then aliases.
+// Fills `unit` from the field channels' unit hints and adds warnings (unused
+// columns, conflicting units). Fails with BadMapping, MissingColumns (mx/my
+// or a mapped name absent; the message lists what was found) or DuplicateColumn.
+std::expected<std::vector<ColumnBinding>, ParseError> bind_columns(
+    std::span<const std::string> names, const ParseOptions& options, std::string& unit,
+    std::vector<ParseWarning>& warnings);
+
+// True when bind_columns would find both mx and my (used to locate the header).
+bool names_have_required(std::span<const std::string> names, const ParseOptions& options);
+
+enum class NumberStatus { Ok, NotANumber, NonFinite };
+// Parses the whole of `text` (surrounding blanks allowed, a leading '+' allowed)
+// as a double; decimal_point is '.' or ','.
+NumberStatus parse_number(std::string_view text, double& value, char decimal_point = '.');
+
+// Shortest text that reads back to the same double.
+std::string format_double(double value);
+
+ParseError make_error(ParseError::Kind kind, std::string message, std::size_t line = 0,
+                      std::size_t column = 0, std::string column_name = {});
+
+// "line 17, column \"my\": \"1.2.3\" is not a number" and its non-finite twin.
+ParseError number_error(NumberStatus status, std::string_view text, std::size_t line,
+                        std::size_t column, std::string_view column_name);
+
+// Appends a warning while fewer than kMaxWarnings are held.
+void add_warning(std::vector<ParseWarning>& warnings, std::string code, std::string message,
+                 std::size_t line = 0);
+
+// Checks the sample count against options.min_samples (TooFewSamples).
+std::expected<void, ParseError> check_sample_count(const SampleTable& samples,
+                                                   const ParseOptions& options);
+
+// ASCII lower-case copy.
+std::string to_lower(std::string_view text);
+std::string_view trim(std::string_view text);
+
+// The individual parsers; bytes are already size-checked and BOM-stripped.
+std::expected<ParsedLog, ParseError> parse_delimited(std::string_view bytes,
+                                                     const ParseOptions& options);
+std::expected<ParsedLog, ParseError> parse_json(std::string_view bytes,
+                                                const ParseOptions& options);
+std::expected<ParsedLog, ParseError> parse_nmea(std::string_view bytes,
+                                                const ParseOptions& options);
+
+}  // namespace swinglab::ingest::detail

@@ -1,0 +1,151 @@
+// Entry points: size and encoding checks, format detection, and the
+// canonical CSV writer that parse_log reads back exactly.
+#include "ingest/parse.hpp"
+
+#include "ingest/detail.hpp"
+
+#include <cstring>
+
+namespace swinglab::ingest {
+namespace {
+
+constexpr std::string_view kUtf8Bom = "\xEF\xBB\xBF";
+
+bool starts_like_nmea(std::string_view line) {
+  line = detail::trim(line);
+  if (line.starts_with('$')) return true;
+  // A logger timestamp before the sentence: "12.50 $HCXDR,..." or "12.50,$HCXDR,...".
+  const std::size_t dollar = line.find('$');
+  if (dollar == std::string_view::npos || dollar == 0) return false;
+  std::string_view prefix = detail::trim(line.substr(0, dollar));
+  if (prefix.ends_with(',')) prefix.remove_suffix(1);
+  double ignored = 0.0;
+  return detail::parse_number(prefix, ignored) == detail::NumberStatus::Ok;
+}
+
+LogFormat detect(std::string_view bytes) {
+  std::size_t pos = 0;
+  while (pos < bytes.size()) {
+    const std::size_t end = bytes.find('\n', pos);
+    const std::size_t stop = end == std::string_view::npos ? bytes.size() : end;
+    const std::string_view line = detail::trim(bytes.substr(pos, stop - pos));
+    pos = stop + 1;
+    if (line.empty() || line.starts_with('#') || line.starts_with("//")) continue;
+    if (line.starts_with('{') || line.starts_with('[')) return LogFormat::Json;
+    if (starts_like_nmea(line)) return LogFormat::Nmea;
+    return LogFormat::Delimited;
+  }
+  return LogFormat::Delimited;
+}
+
+}  // namespace
+
+std::string_view to_string(LogFormat format) {
+  switch (format) {
+    case LogFormat::Auto: return "auto";
+    case LogFormat::Delimited: return "csv";
+    case LogFormat::Json: return "json";
+    case LogFormat::Nmea: return "nmea";
+  }
+  return "auto";
+}
+
+std::optional<LogFormat> from_string(std::string_view name) {
+  const std::string lower = detail::to_lower(name);
+  if (lower == "auto") return LogFormat::Auto;
+  if (lower == "csv" || lower == "tsv" || lower == "txt" || lower == "delimited") {
+    return LogFormat::Delimited;
+  }
+  if (lower == "json") return LogFormat::Json;
+  if (lower == "nmea") return LogFormat::Nmea;
+  return std::nullopt;
+}
+
+std::string_view to_string(ParseError::Kind kind) {
+  using Kind = ParseError::Kind;
+  switch (kind) {
+    case Kind::TooLarge: return "too_large";
+    case Kind::Empty: return "empty";
+    case Kind::UnknownFormat: return "unknown_format";
+    case Kind::MissingColumns: return "missing_columns";
+    case Kind::BadMapping: return "bad_mapping";
+    case Kind::DuplicateColumn: return "duplicate_column";
+    case Kind::NotANumber: return "not_a_number";
+    case Kind::NonFinite: return "non_finite";
+    case Kind::RaggedRow: return "ragged_row";
+    case Kind::TimeBackwards: return "time_backwards";
+    case Kind::TooFewSamples: return "too_few_samples";
+    case Kind::BadJson: return "bad_json";
+    case Kind::BadNmea: return "bad_nmea";
+  }
+  return "unknown";
+}
+
+std::expected<ParsedLog, ParseError> parse_log(std::string_view bytes,
+                                               const ParseOptions& options) {
+  using Kind = ParseError::Kind;
+  if (bytes.size() > options.max_bytes) {
+    return std::unexpected(detail::make_error(
+        Kind::TooLarge, "file is " + std::to_string(bytes.size()) + " bytes, more than the limit of " +
+                            std::to_string(options.max_bytes)));
+  }
+  if (bytes.starts_with(kUtf8Bom)) bytes.remove_prefix(kUtf8Bom.size());
+  if (bytes.starts_with("\xFF\xFE") || bytes.starts_with("\xFE\xFF")) {
+    return std::unexpected(detail::make_error(
+        Kind::UnknownFormat, "UTF-16 text is not supported; save the log as UTF-8"));
+  }
+  if (const void* nul = std::memchr(bytes.data(), '\0', bytes.size()); nul != nullptr) {
+    const auto offset = static_cast<std::size_t>(static_cast<const char*>(nul) - bytes.data());
+    return std::unexpected(detail::make_error(
+        Kind::UnknownFormat, "binary content (NUL byte at offset " + std::to_string(offset) +
+                                 "); expected CSV, JSON or NMEA text"));
+  }
+  if (detail::trim(bytes).find_first_not_of(" \t\r\n") == std::string_view::npos) {
+    return std::unexpected(detail::make_error(Kind::Empty, "file is empty"));
+  }
+
+  const LogFormat format = options.format == LogFormat::Auto ? detect(bytes) : options.format;
+  switch (format) {
+    case LogFormat::Json: return detail::parse_json(bytes, options);
+    case LogFormat::Nmea: return detail::parse_nmea(bytes, options);
+    case LogFormat::Delimited:
+    case LogFormat::Auto: break;
+  }
+  return detail::parse_delimited(bytes, options);
+}
+
+std::string write_csv(const SampleTable& samples, std::string_view unit) {
+  std::vector<std::size_t> present;
+  for (std::size_t i = 0; i < kChannelCount; ++i) {
+    if (!samples.channels[i].empty()) present.push_back(i);
+  }
+  std::string out;
+  // About 12 characters per shortest-form value.
+  constexpr std::size_t kCharsPerValue = 12;
+  out.reserve((samples.size() + 1) * present.size() * kCharsPerValue);
+  for (std::size_t k = 0; k < present.size(); ++k) {
+    if (k > 0) out += ',';
+    const auto channel = static_cast<Channel>(present[k]);
+    out += channel_name(channel);
+    const bool field =
+        channel == Channel::mx || channel == Channel::my || channel == Channel::mz;
+    if (field && !unit.empty()) {
+      out += " [";
+      out += unit;
+      out += ']';
+    }
+  }
+  out += '\n';
+  for (std::size_t row = 0; row < samples.size(); ++row) {
+    for (std::size_t k = 0; k < present.size(); ++k) {
+      if (k > 0) out += ',';
+      const std::vector<double>& column = samples.channels[present[k]];
+      // A channel shorter than mx breaks the SampleTable invariant; write what exists.
+      if (row < column.size()) out += detail::format_double(column[row]);
+    }
+    out += '\n';
+  }
+  return out;
+}
+
+}  // namespace swinglab::ingest
