@@ -1,0 +1,234 @@
+// Analysis of stored logs: load the samples, run the pipeline, store the result
+// (or the refusal) under (log, version, parameters); and the batch over a filter.
+#include "server/jobs/analysis_runner.hpp"
+
+#include <algorithm>
+#include <utility>
+
+#include <nlohmann/json.hpp>
+
+namespace swinglab::server::jobs {
+namespace {
+
+using nlohmann::json;
+
+RunError from_storage(const storage::StorageError& error) {
+  switch (error.kind) {
+    case storage::StorageError::Kind::NotFound:
+      return RunError{RunError::Kind::NotFound, error.message};
+    case storage::StorageError::Kind::Busy:
+      return RunError{RunError::Kind::Busy, error.message};
+    default:
+      return RunError{RunError::Kind::Storage, std::string(storage::to_string(error.kind)) + ": " + error.message};
+  }
+}
+
+// The filter fields of a reprocess request, in the names of GET /logs' query.
+struct FilterField {
+  const char* name;
+  std::optional<std::string> storage::LogFilter::*member;
+};
+
+constexpr FilterField kFilterFields[] = {
+    {"device", &storage::LogFilter::device},         {"platform", &storage::LogFilter::platform},
+    {"case_label", &storage::LogFilter::case_label}, {"session", &storage::LogFilter::session},
+    {"tag", &storage::LogFilter::tag},               {"q", &storage::LogFilter::text},
+    {"from", &storage::LogFilter::uploaded_from},    {"to", &storage::LogFilter::uploaded_to},
+};
+
+ParametersError invalid(std::string message) {
+  return ParametersError{ParametersError::Kind::InvalidField, std::move(message)};
+}
+
+std::expected<storage::LogFilter, ParametersError> parse_filter(const json& object) {
+  storage::LogFilter filter;
+  if (object.is_null()) return filter;
+  if (!object.is_object()) return std::unexpected(invalid("\"filter\" must be an object"));
+  for (const auto& [key, value] : object.items()) {
+    const auto* field = std::find_if(std::begin(kFilterFields), std::end(kFilterFields),
+                                     [&key](const FilterField& f) { return key == f.name; });
+    if (field == std::end(kFilterFields)) {
+      return std::unexpected(invalid("unknown filter field \"" + key +
+                                     "\"; known: device, platform, case_label, session, tag, q, from, to"));
+    }
+    if (value.is_null()) continue;
+    if (!value.is_string()) return std::unexpected(invalid("filter field \"" + key + "\" must be a string"));
+    std::string text = value.get<std::string>();
+    // An empty form field means "any", as in GET /logs.
+    if (!text.empty()) filter.*(field->member) = std::move(text);
+  }
+  return filter;
+}
+
+std::string failure_message(const analysis::AnalysisError& error) {
+  return std::string("refused: ") + std::string(analysis::to_string(error.kind)) + ": " + error.message;
+}
+
+std::string failure_message(const RunError& error) {
+  return std::string(to_string(error.kind)) + ": " + error.message;
+}
+
+}  // namespace
+
+std::string_view to_string(RunError::Kind kind) {
+  switch (kind) {
+    case RunError::Kind::NotFound:
+      return "not_found";
+    case RunError::Kind::InvalidPayload:
+      return "invalid_payload";
+    case RunError::Kind::Busy:
+      return "busy";
+    case RunError::Kind::Storage:
+      return "storage";
+  }
+  return "storage";
+}
+
+PipelineInput make_pipeline_input(const SampleTable& samples, const AnalysisParameters& parameters) {
+  PipelineInput input;
+  const std::vector<double>& mx = samples[Channel::mx];
+  const std::vector<double>& my = samples[Channel::my];
+  const std::size_t n = std::min(mx.size(), my.size());
+  input.points.resize(2, static_cast<Eigen::Index>(n));
+  for (std::size_t i = 0; i < n; ++i) {
+    input.points(0, static_cast<Eigen::Index>(i)) = mx[i];
+    input.points(1, static_cast<Eigen::Index>(i)) = my[i];
+  }
+  input.time_s = samples[Channel::t];
+  if (parameters.reference_mode != analysis::ReferenceMode::UniformRotation) {
+    input.reference_deg = samples[parameters.reference_column];
+  }
+  return input;
+}
+
+std::expected<analysis::SwingAnalysis, analysis::AnalysisError> run_pipeline(const PipelineInput& input,
+                                                                             const AnalysisParameters& parameters) {
+  analysis::SwingOptions options;
+  options.time_s = input.time_s;
+  options.reference_deg = input.reference_deg;
+  options.reference_mode = parameters.reference_mode;
+  options.rate_mode = parameters.rate_mode;
+  options.convention = parameters.convention;
+  options.baseline_zero_deg = parameters.baseline_zero_deg;
+  return analysis::analyze_swing(input.points, options);
+}
+
+std::expected<RunOutcome, RunError> run_analysis(storage::Store& store, std::int64_t log_id,
+                                                 const AnalysisParameters& parameters, std::size_t series_points) {
+  storage::Result<storage::LogRecord> log = store.get_log(log_id);
+  if (!log) return std::unexpected(from_storage(log.error()));
+  storage::Result<SampleTable> samples = store.load_samples(log_id);
+  if (!samples) return std::unexpected(from_storage(samples.error()));
+
+  const PipelineInput input = make_pipeline_input(*samples, parameters);
+  const ResultContext context{log_id, log->metadata.unit, parameters};
+  std::expected<analysis::SwingAnalysis, analysis::AnalysisError> result = run_pipeline(input, parameters);
+
+  RunOutcome outcome;
+  std::string text;
+  if (result) {
+    text = analysis_result_text(*result, input.points, input.time_s, context, series_points);
+  } else {
+    text = refused_result_text(result.error(), context);
+    outcome.refusal = result.error();
+  }
+  storage::Result<storage::AnalysisRecord> saved =
+      store.save_analysis(log_id, std::string(analysis::kAnalysisVersion), parameters_key(parameters), text);
+  if (!saved) return std::unexpected(from_storage(saved.error()));
+  outcome.record = std::move(*saved);
+  return outcome;
+}
+
+std::expected<ReprocessRequest, ParametersError> parse_reprocess_request(std::string_view json_text) {
+  ReprocessRequest request;
+  if (json_text.find_first_not_of(" \t\r\n") == std::string_view::npos) return request;
+  const json doc = json::parse(json_text, nullptr, false);
+  if (doc.is_discarded()) {
+    return std::unexpected(ParametersError{ParametersError::Kind::Malformed, "reprocess request is not valid JSON"});
+  }
+  if (!doc.is_object()) {
+    return std::unexpected(
+        ParametersError{ParametersError::Kind::Malformed, "reprocess request must be a JSON object"});
+  }
+  for (const auto& [key, value] : doc.items()) {
+    if (key == "filter") {
+      std::expected<storage::LogFilter, ParametersError> filter = parse_filter(value);
+      if (!filter) return std::unexpected(filter.error());
+      request.filter = std::move(*filter);
+    } else if (key == "parameters") {
+      if (value.is_null()) continue;
+      if (!value.is_object()) return std::unexpected(invalid("\"parameters\" must be an object"));
+      std::expected<AnalysisParameters, ParametersError> parameters = parse_analysis_parameters(value.dump());
+      if (!parameters) return std::unexpected(parameters.error());
+      request.parameters = *parameters;
+    } else {
+      return std::unexpected(invalid("unknown reprocess field \"" + key + "\"; known: filter, parameters"));
+    }
+  }
+  return request;
+}
+
+std::string reprocess_request_text(const ReprocessRequest& request) {
+  json filter = json::object();
+  for (const FilterField& field : kFilterFields) {
+    const std::optional<std::string>& value = request.filter.*(field.member);
+    if (value) filter[field.name] = *value;
+  }
+  json out = json::object();
+  out["filter"] = std::move(filter);
+  out["parameters"] = json::parse(analysis_parameters_text(request.parameters));
+  return out.dump();
+}
+
+std::expected<BatchResult, RunError> run_batch(storage::Store& store, const ReprocessRequest& request,
+                                               const storage::JobProgress& resume_from,
+                                               const BatchCallbacks& callbacks) {
+  storage::Result<std::vector<std::int64_t>> ids = store.find_log_ids(request.filter);
+  if (!ids) return std::unexpected(from_storage(ids.error()));
+
+  BatchResult batch;
+  batch.progress.total = static_cast<std::int64_t>(ids->size());
+  // A resumed batch skips what it already did; if logs were deleted meanwhile the
+  // list is shorter and the remainder is simply redone (results are idempotent).
+  if (resume_from.done > 0 && resume_from.done <= batch.progress.total) {
+    batch.progress.done = resume_from.done;
+    batch.progress.failed = std::min(resume_from.failed, resume_from.done);
+  }
+  const auto report = [&] {
+    if (callbacks.on_progress) callbacks.on_progress(batch.progress);
+  };
+  const auto record_failure = [&](std::int64_t log_id, std::string message) {
+    ++batch.progress.failed;
+    if (batch.failures.size() < kMaxReportedFailures) batch.failures.push_back({log_id, std::move(message)});
+  };
+  report();
+
+  const std::size_t interval = std::max<std::size_t>(1, callbacks.progress_interval);
+  std::size_t since_report = 0;
+  for (std::size_t i = static_cast<std::size_t>(batch.progress.done); i < ids->size(); ++i) {
+    if (callbacks.should_stop && callbacks.should_stop()) {
+      batch.stopped = true;
+      break;
+    }
+    const std::int64_t log_id = (*ids)[i];
+    std::expected<RunOutcome, RunError> outcome = run_analysis(store, log_id, request.parameters);
+    for (int attempt = 1; !outcome && outcome.error().retryable() && attempt < kBatchBusyRetries; ++attempt) {
+      outcome = run_analysis(store, log_id, request.parameters);
+    }
+    if (!outcome) {
+      // A log deleted since the list was read has nothing left to analyse.
+      if (outcome.error().kind != RunError::Kind::NotFound) record_failure(log_id, failure_message(outcome.error()));
+    } else if (outcome->refusal) {
+      record_failure(log_id, failure_message(*outcome->refusal));
+    }
+    ++batch.progress.done;
+    if (++since_report >= interval) {
+      since_report = 0;
+      report();
+    }
+  }
+  report();
+  return batch;
+}
+
+}  // namespace swinglab::server::jobs

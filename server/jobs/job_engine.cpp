@@ -1,0 +1,226 @@
+// Job workers over the SQLite job table: claim, run, finish; leases renewed while
+// a job runs; stale jobs of crashed processes re-queued.
+#include "server/jobs/job_engine.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+#include "server/jobs/analysis_runner.hpp"
+
+namespace swinglab::server::jobs {
+namespace {
+
+// Finishing a job is retried this often on Busy; if it still fails the job stays
+// running until its lease ends and recovery re-queues it (the result is saved and
+// idempotent, so running it again is harmless).
+constexpr int kFinishRetries = 5;
+
+}  // namespace
+
+JobEngine::JobEngine(storage::Store& store, JobEngineOptions options)
+    : store_(store), options_(std::move(options)) {}
+
+JobEngine::~JobEngine() { stop(); }
+
+std::expected<storage::StaleJobRecovery, storage::StorageError> JobEngine::start() {
+  if (started_) throw std::logic_error("JobEngine::start called twice");
+  storage::Result<storage::StaleJobRecovery> recovered =
+      store_.recover_stale_jobs(std::chrono::system_clock::now());
+  if (!recovered) return std::unexpected(recovered.error());
+  started_ = true;
+  const int count = std::max(1, options_.workers);
+  for (int i = 0; i < count; ++i) workers_.emplace_back([this] { worker_loop(); });
+  maintenance_ = std::thread([this] { maintenance_loop(); });
+  return *recovered;
+}
+
+void JobEngine::wake() {
+  {
+    std::lock_guard lock(mutex_);
+    ++wake_count_;
+  }
+  wake_cv_.notify_all();
+}
+
+void JobEngine::stop() {
+  {
+    std::lock_guard lock(mutex_);
+    stopping_.store(true);
+  }
+  wake_cv_.notify_all();
+  for (std::thread& worker : workers_) {
+    if (worker.joinable()) worker.join();
+  }
+  if (maintenance_.joinable()) maintenance_.join();
+}
+
+JobEngineStats JobEngine::stats() const {
+  std::lock_guard lock(mutex_);
+  return stats_;
+}
+
+void JobEngine::worker_loop() {
+  while (!stopping()) {
+    std::uint64_t seen = 0;
+    {
+      std::lock_guard lock(mutex_);
+      seen = wake_count_;
+    }
+    storage::Result<std::optional<storage::JobRecord>> claimed = store_.claim_next_job(options_.lease);
+    if (claimed && *claimed) {
+      run_job(**claimed);
+      continue;
+    }
+    // Nothing queued (or the database is busy): sleep until woken or the poll
+    // interval passes, whichever is first. A wake() since `seen` returns at once.
+    std::unique_lock lock(mutex_);
+    wake_cv_.wait_for(lock, options_.poll_interval, [&] { return stopping_.load() || wake_count_ != seen; });
+  }
+}
+
+void JobEngine::maintenance_loop() {
+  using Clock = std::chrono::steady_clock;
+  Clock::time_point next_renewal = Clock::now() + options_.lease_renewal;
+  Clock::time_point next_stale_check = Clock::now() + options_.stale_check_interval;
+  std::unique_lock lock(mutex_);
+  while (!stopping_.load()) {
+    wake_cv_.wait_until(lock, std::min(next_renewal, next_stale_check), [&] { return stopping_.load(); });
+    if (stopping_.load()) break;
+    const Clock::time_point now = Clock::now();
+    if (now >= next_renewal) {
+      next_renewal = now + options_.lease_renewal;
+      const std::set<std::int64_t> running = running_;
+      lock.unlock();
+      // A job may finish between the copy and the call: Conflict then, harmless.
+      for (std::int64_t id : running) (void)store_.extend_job_lease(id, options_.lease);
+      lock.lock();
+    }
+    if (now >= next_stale_check) {
+      next_stale_check = now + options_.stale_check_interval;
+      lock.unlock();
+      storage::Result<storage::StaleJobRecovery> recovered =
+          store_.recover_stale_jobs(std::chrono::system_clock::now());
+      lock.lock();
+      if (recovered && recovered->requeued > 0) {
+        ++wake_count_;
+        wake_cv_.notify_all();
+      }
+    }
+  }
+}
+
+void JobEngine::run_job(const storage::JobRecord& job) {
+  {
+    std::lock_guard lock(mutex_);
+    running_.insert(job.id);
+    ++stats_.claimed;
+  }
+  if (options_.on_claimed) options_.on_claimed(job);
+  if (job.kind == storage::JobKind::Reprocess) {
+    run_reprocess_job(job);
+  } else {
+    run_analyze_job(job);
+  }
+  std::lock_guard lock(mutex_);
+  running_.erase(job.id);
+}
+
+void JobEngine::run_analyze_job(const storage::JobRecord& job) {
+  std::expected<AnalysisParameters, ParametersError> parameters = parse_analysis_parameters(job.payload);
+  if (!parameters) {
+    finish(job, storage::JobOutcome::Failed, "invalid analysis parameters: " + parameters.error().message);
+    return;
+  }
+  if (!job.log_id) {
+    finish(job, storage::JobOutcome::Failed, "analyze job names no log");
+    return;
+  }
+  // Busy is retried here, each try counting as an attempt against max_attempts
+  // (the claim counted the first); bad data and missing logs fail at once.
+  int attempts = job.attempts;
+  std::expected<RunOutcome, RunError> outcome = run_analysis(store_, *job.log_id, *parameters, options_.series_points);
+  while (!outcome && outcome.error().retryable() && attempts < job.max_attempts && !stopping()) {
+    std::this_thread::sleep_for(options_.busy_backoff);
+    ++attempts;
+    outcome = run_analysis(store_, *job.log_id, *parameters, options_.series_points);
+  }
+  if (!outcome) {
+    const RunError& error = outcome.error();
+    if (error.retryable() && stopping()) {
+      // Shutting down mid-retry: the job goes back to the queue for the next start.
+      if (store_.requeue_job(job.id)) {
+        std::lock_guard lock(mutex_);
+        ++stats_.requeued;
+        return;
+      }
+    }
+    std::string message = std::string(to_string(error.kind)) + ": " + error.message;
+    if (error.retryable()) message += " (after " + std::to_string(attempts) + " attempts)";
+    finish(job, storage::JobOutcome::Failed, message);
+    return;
+  }
+  if (outcome->refusal) {
+    finish(job, storage::JobOutcome::Failed,
+           std::string("analysis refused: ") + std::string(analysis::to_string(outcome->refusal->kind)) + ": " +
+               outcome->refusal->message);
+    return;
+  }
+  finish(job, storage::JobOutcome::Succeeded, {});
+}
+
+void JobEngine::run_reprocess_job(const storage::JobRecord& job) {
+  std::expected<ReprocessRequest, ParametersError> request = parse_reprocess_request(job.payload);
+  if (!request) {
+    finish(job, storage::JobOutcome::Failed, "invalid reprocess request: " + request.error().message);
+    return;
+  }
+  BatchCallbacks callbacks;
+  callbacks.progress_interval = options_.batch_progress_interval;
+  callbacks.should_stop = [this] { return stopping(); };
+  callbacks.on_progress = [this, &job](const storage::JobProgress& progress) {
+    // Progress is advisory; a Busy write is caught up by the next one.
+    (void)store_.update_job_progress(job.id, progress.done, progress.total, progress.failed);
+  };
+  int attempts = job.attempts;
+  std::expected<BatchResult, RunError> batch = run_batch(store_, *request, job.progress, callbacks);
+  while (!batch && batch.error().retryable() && attempts < job.max_attempts && !stopping()) {
+    std::this_thread::sleep_for(options_.busy_backoff);
+    ++attempts;
+    batch = run_batch(store_, *request, job.progress, callbacks);
+  }
+  if ((batch && batch->stopped) || (!batch && batch.error().retryable() && stopping())) {
+    if (store_.requeue_job(job.id)) {
+      std::lock_guard lock(mutex_);
+      ++stats_.requeued;
+      return;
+    }
+  }
+  if (!batch) {
+    finish(job, storage::JobOutcome::Failed,
+           std::string(to_string(batch.error().kind)) + ": " + batch.error().message);
+    return;
+  }
+  // Logs refused by the analysis are counted in progress.failed and have their
+  // refusal stored as their result; the batch itself succeeded.
+  finish(job, storage::JobOutcome::Succeeded, {});
+}
+
+void JobEngine::finish(const storage::JobRecord& job, storage::JobOutcome outcome, const std::string& error) {
+  storage::Result<storage::JobRecord> finished = store_.finish_job(job.id, outcome, error);
+  for (int attempt = 1; !finished && finished.error().kind == storage::StorageError::Kind::Busy &&
+                        attempt < kFinishRetries;
+       ++attempt) {
+    std::this_thread::sleep_for(options_.busy_backoff);
+    finished = store_.finish_job(job.id, outcome, error);
+  }
+  std::lock_guard lock(mutex_);
+  if (outcome == storage::JobOutcome::Succeeded) {
+    ++stats_.succeeded;
+  } else {
+    ++stats_.failed;
+  }
+}
+
+}  // namespace swinglab::server::jobs
