@@ -1,0 +1,137 @@
+// `swinglab reprocess`: re-analyse the matching stored logs with the current
+// analysis version, offline, on the same database the server uses.
+#include "cli/commands.hpp"
+
+#include <CLI/CLI.hpp>
+#include <unistd.h>
+
+#include <cstdint>
+#include <cstdio>
+#include <iostream>
+#include <expected>
+#include <memory>
+#include <optional>
+#include <string>
+#include <utility>
+
+#include "cli/cli_support.hpp"
+#include "server/analysis_json.hpp"
+#include "server/jobs/analysis_runner.hpp"
+#include "storage/store.hpp"
+
+namespace swinglab::cli {
+namespace {
+
+struct ReprocessOptions {
+  std::string db = kDefaultDatabasePath;
+  std::string device, platform, case_label, session, tag, from, to, text;
+  std::string parameters;  // JSON, as POST /reprocess takes it
+};
+
+// Width of the terminal progress bar, in characters: fits an 80-column line
+// with the counts beside it.
+constexpr int kBarWidth = 40;
+// Without a terminal (logs, CI) one line per this many percent keeps the output short.
+constexpr std::int64_t kLinePercentStep = 10;
+
+void set_if(std::optional<std::string>& field, const std::string& value) {
+  if (!value.empty()) field = value;
+}
+
+// Draws the progress on stderr: a redrawn bar on a terminal, else a line per 10%.
+class ProgressPrinter {
+ public:
+  ProgressPrinter() : tty_(isatty(STDERR_FILENO) == 1) {}
+
+  void update(const storage::JobProgress& progress) {
+    const std::int64_t percent = progress.total > 0 ? progress.done * 100 / progress.total : 100;
+    if (tty_) {
+      if (percent == last_percent_ && progress.done != progress.total) return;
+      last_percent_ = percent;
+      const int filled = static_cast<int>(percent * kBarWidth / 100);
+      std::string bar(static_cast<std::size_t>(filled), '#');
+      bar.append(static_cast<std::size_t>(kBarWidth - filled), '-');
+      std::fprintf(stderr, "\r[%s] %3lld%% %lld/%lld logs, %lld failed", bar.c_str(), static_cast<long long>(percent),
+                   static_cast<long long>(progress.done), static_cast<long long>(progress.total),
+                   static_cast<long long>(progress.failed));
+      drawn_ = true;
+      return;
+    }
+    const std::int64_t step = percent / kLinePercentStep * kLinePercentStep;
+    if (step <= last_percent_) return;
+    last_percent_ = step;
+    std::fprintf(stderr, "reprocess: %lld%% (%lld/%lld logs, %lld failed)\n", static_cast<long long>(step),
+                 static_cast<long long>(progress.done), static_cast<long long>(progress.total),
+                 static_cast<long long>(progress.failed));
+  }
+
+  void finish() {
+    if (tty_ && drawn_) std::fputc('\n', stderr);
+  }
+
+ private:
+  bool tty_;
+  bool drawn_ = false;
+  std::int64_t last_percent_ = -1;
+};
+
+void run_reprocess(const ReprocessOptions& options) {
+  std::expected<server::jobs::ReprocessRequest, server::ParametersError> parsed =
+      server::jobs::parse_reprocess_request(options.parameters.empty() ? std::string{}
+                                                                        : "{\"parameters\":" + options.parameters + "}");
+  if (!parsed) throw CommandFailed("--parameters: " + parsed.error().message, 2);
+  server::jobs::ReprocessRequest request = std::move(*parsed);
+  set_if(request.filter.device, options.device);
+  set_if(request.filter.platform, options.platform);
+  set_if(request.filter.case_label, options.case_label);
+  set_if(request.filter.session, options.session);
+  set_if(request.filter.tag, options.tag);
+  set_if(request.filter.uploaded_from, options.from);
+  set_if(request.filter.uploaded_to, options.to);
+  set_if(request.filter.text, options.text);
+
+  storage::Store store = open_store(options.db);
+  ProgressPrinter printer;
+  server::jobs::BatchCallbacks callbacks;
+  callbacks.on_progress = [&printer](const storage::JobProgress& progress) { printer.update(progress); };
+  std::expected<server::jobs::BatchResult, server::jobs::RunError> batch =
+      server::jobs::run_batch(store, request, {}, callbacks);
+  printer.finish();
+  if (!batch) {
+    throw CommandFailed("reprocess failed: " + std::string(server::jobs::to_string(batch.error().kind)) + ": " +
+                        batch.error().message);
+  }
+  const storage::JobProgress& progress = batch->progress;
+  std::cout << "reprocessed " << progress.done << " of " << progress.total << " logs with analysis version "
+            << analysis::kAnalysisVersion << ": " << (progress.done - progress.failed) << " analysed, "
+            << progress.failed << " failed\n";
+  for (const server::jobs::BatchFailure& failure : batch->failures) {
+    std::cout << "  log " << failure.log_id << ": " << failure.message << '\n';
+  }
+  if (static_cast<std::int64_t>(batch->failures.size()) < progress.failed) {
+    std::cout << "  ... and " << (progress.failed - static_cast<std::int64_t>(batch->failures.size()))
+              << " more\n";
+  }
+}
+
+}  // namespace
+
+void add_reprocess_command(CLI::App& app) {
+  auto options = std::make_shared<ReprocessOptions>();
+  CLI::App* command = app.add_subcommand(
+      "reprocess", "Re-analyse the matching stored logs with the current analysis version (offline)");
+  command->add_option("--db", options->db, "SQLite database file")->envname("SWINGLAB_DB");
+  command->add_option("--device", options->device, "Only this device");
+  command->add_option("--platform", options->platform, "Only this platform");
+  command->add_option("--case", options->case_label, "Only this case label");
+  command->add_option("--session", options->session, "Only this session");
+  command->add_option("--tag", options->tag, "Only logs with this tag");
+  command->add_option("--from", options->from, "Uploaded at or after (ISO-8601)");
+  command->add_option("--to", options->to, "Uploaded before (ISO-8601)");
+  command->add_option("--text", options->text, "Substring of the file name or notes");
+  command->add_option("--parameters", options->parameters,
+                      "Analysis parameters as JSON, e.g. {\"reference_mode\":\"uniform_rotation\",\"axes\":\"x,y\"}");
+  command->callback([options] { run_reprocess(*options); });
+}
+
+}  // namespace swinglab::cli
