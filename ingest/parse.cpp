@@ -89,6 +89,13 @@ std::expected<ParsedLog, ParseError> parse_log(std::string_view bytes,
         Kind::TooLarge, "file is " + std::to_string(bytes.size()) + " bytes, more than the limit of " +
                             std::to_string(options.max_bytes)));
   }
+  for (const auto& [channel, source] : options.column_mapping) {
+    if (!channel_from_name(channel)) {
+      return std::unexpected(detail::make_error(
+          Kind::BadMapping, "column mapping names unknown channel \"" + channel +
+                                "\"; channels are t, mx, my, mz, heading_ref, pitch, roll, ax, ay, az"));
+    }
+  }
   if (bytes.starts_with(kUtf8Bom)) bytes.remove_prefix(kUtf8Bom.size());
   if (bytes.starts_with("\xFF\xFE") || bytes.starts_with("\xFE\xFF")) {
     return std::unexpected(detail::make_error(
