@@ -74,7 +74,7 @@ struct NewLog {
   SampleTable samples;  // parsed once by ingest; mx and my must be present
   LogMetadata metadata;
   // When absent the upload time is now; set it to archive old recordings.
-  std::optional<std::string> uploaded_at;
+  std::optional<std::string> uploaded_at{};
   // Queue an 'analyze' job for the new log in the same transaction (not for a
   // duplicate), with this opaque payload.
   bool enqueue_analysis = false;
@@ -138,16 +138,16 @@ struct InsertOutcome {
 
 // Every set field must match (AND). Strings match exactly, except text.
 struct LogFilter {
-  std::optional<std::string> device;
-  std::optional<std::string> platform;
-  std::optional<std::string> case_label;
-  std::optional<std::string> session;
-  std::optional<std::string> tag;
-  std::optional<std::string> uploaded_from;  // inclusive, ISO-8601 text compare
-  std::optional<std::string> uploaded_to;    // exclusive, ISO-8601 text compare
+  std::optional<std::string> device{};
+  std::optional<std::string> platform{};
+  std::optional<std::string> case_label{};
+  std::optional<std::string> session{};
+  std::optional<std::string> tag{};
+  std::optional<std::string> uploaded_from{};  // inclusive, ISO-8601 text compare
+  std::optional<std::string> uploaded_to{};    // exclusive, ISO-8601 text compare
   // Substring of file name or notes, case-insensitive for ASCII; % and _ are
   // literal characters here, not wildcards.
-  std::optional<std::string> text;
+  std::optional<std::string> text{};
 };
 
 enum class SortField { UploadedAt, Id, FileName, DeviceId, CaseLabel, SampleCount };
@@ -174,14 +174,14 @@ struct LogPage {
 
 // Fields to change; absent = keep. The content (bytes, samples) never changes.
 struct LogPatch {
-  std::optional<std::string> file_name;
-  std::optional<std::string> unit;
-  std::optional<std::string> device_id;
-  std::optional<std::string> platform;
-  std::optional<std::string> case_label;
-  std::optional<std::string> session_id;
-  std::optional<std::vector<std::string>> tags;  // replaces all tags
-  std::optional<std::string> notes;
+  std::optional<std::string> file_name{};
+  std::optional<std::string> unit{};
+  std::optional<std::string> device_id{};
+  std::optional<std::string> platform{};
+  std::optional<std::string> case_label{};
+  std::optional<std::string> session_id{};
+  std::optional<std::vector<std::string>> tags{};  // replaces all tags
+  std::optional<std::string> notes{};
 };
 
 struct AnalysisRecord {
