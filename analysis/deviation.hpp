@@ -1,0 +1,79 @@
+// Deviation of a compass against a reference heading: statistics, the Archibald
+// Smith A-E model fitted by least squares, and the deviation card derived from it.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <expected>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace swinglab::analysis {
+
+// delta wrapped to (-180, 180] degrees.
+double wrap_180(double deg);
+
+// Per-sample deviation delta = reference - compass, wrapped to (-180, 180].
+// Both spans must have the same length; extra samples of the longer one are ignored.
+std::vector<double> deviations_deg(std::span<const double> reference_deg, std::span<const double> compass_deg);
+
+// The seed paper's two figures and the absolute ones, all in degrees.
+struct DeviationStats {
+  double zero_offset_deg = 0.0;   // circular mean of delta (safe across +-180)
+  double relative_max_deg = 0.0;  // max |delta - zero_offset| (variation around the mean)
+  double relative_rms_deg = 0.0;  // RMS of delta - zero_offset
+  double absolute_max_deg = 0.0;  // max |delta|
+  double absolute_rms_deg = 0.0;  // RMS of delta
+  std::size_t count = 0;
+};
+
+// delta(psi) = A + B sin psi + C cos psi + D sin 2psi + E cos 2psi, in degrees,
+// psi the compass heading.
+struct SmithCoefficients {
+  double a = 0.0;
+  double b = 0.0;
+  double c = 0.0;
+  double d = 0.0;
+  double e = 0.0;
+  double residual_rms_deg = 0.0;  // RMS of delta - model over the fitted samples
+  std::size_t count = 0;
+};
+
+struct DeviationCardRow {
+  double compass_heading_deg = 0.0;
+  double deviation_deg = 0.0;  // add to the compass reading to get the reference heading
+};
+
+inline constexpr std::size_t kDeviationCardRows = 24;  // every 15 deg of compass heading
+using DeviationCard = std::array<DeviationCardRow, kDeviationCardRows>;
+
+enum class DeviationErrorKind {
+  Empty,             // no samples
+  LengthMismatch,    // headings and deviations differ in length
+  NonFinite,         // a NaN or infinite value
+  Undetermined,      // the headings cover too little to determine the five terms
+};
+
+struct DeviationError {
+  DeviationErrorKind kind;
+  std::string message;
+};
+
+// Returns the statistics of a deviation series, or Empty / NonFinite.
+std::expected<DeviationStats, DeviationError> deviation_stats(std::span<const double> deviation_deg);
+
+// Least-squares A-E fit (QR) of deviation against compass heading. Returns the
+// coefficients and residual, or Empty, LengthMismatch, NonFinite, or Undetermined
+// when fewer than 5 samples or the headings' spread leaves the design
+// ill-conditioned (e.g. a short arc, where sin and cos terms cannot be told apart).
+std::expected<SmithCoefficients, DeviationError> fit_smith(std::span<const double> compass_heading_deg,
+                                                           std::span<const double> deviation_deg);
+
+// The model's deviation at a compass heading (degrees).
+double smith_deviation(const SmithCoefficients& coefficients, double compass_heading_deg);
+
+// The model at 0, 15, ..., 345 deg of compass heading.
+DeviationCard deviation_card(const SmithCoefficients& coefficients);
+
+}  // namespace swinglab::analysis
