@@ -52,11 +52,20 @@ struct EllipseFit {
   // Conic a x^2 + b xy + c y^2 + d x + e y + f = 0 in input coordinates,
   // scaled so that 4ac - b^2 = 1 (the Fitzgibbon constraint).
   std::array<double, 6> conic{};
+  // Linearised 1-sigma: sigma^2 (J'J)^-1 with J the Sampson residual's Jacobian
+  // in (cx, cy, rx, ry, phi) and sigma^2 = sum r^2 / (N - 5). sigma.phi is capped
+  // at pi/sqrt(12) (phi uniform over its range: a circle). With exactly 5 points
+  // there is no residual to estimate it from: all sigmas stay 0.
   EllipseUncertainty sigma;
   double rms_residual = 0.0;      // RMS geometric (Sampson) distance, input units
   double rms_residual_pct = 0.0;  // the same as % of the mean radius (rx + ry) / 2
   double axis_ratio = 1.0;        // rx / ry >= 1
-  bool phi_determined = false;    // false when phi's uncertainty makes it meaningless
+  // false when phi's uncertainty makes it meaningless: sigma.phi > 2 deg, or
+  // axis_ratio - 1 < 2% (below that the orientation is set by effects the model
+  // does not contain -- sensor cross-axis and nonlinearity, turntable tilt --
+  // which is why the seed paper's phi jumps between repeated runs, Table 1
+  // rows 1-3), or exactly 5 points.
+  bool phi_determined = false;
   std::size_t point_count = 0;
   Coverage coverage;
 };

@@ -1,0 +1,435 @@
+// Ellipse-specific direct least squares (Halir & Flusser 1998) on centred and
+// scaled coordinates, with Sampson residuals, linearised parameter covariance
+// and the angular coverage seen from the fitted centre.
+#include "analysis/ellipse_fit.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <numbers>
+#include <optional>
+#include <vector>
+
+#include <Eigen/Dense>
+#include <Eigen/Eigenvalues>
+
+namespace swinglab::analysis {
+namespace {
+
+// Five geometric parameters need at least five points (Fitzgibbon 1999, Sec. 1).
+constexpr std::size_t kMinPoints = 5;
+
+// Normalised coordinates (x - mean) / spread keep about 16 - log10(|mean| / spread)
+// significant digits; below 1e-9 of the coordinate magnitude fewer than 7 remain,
+// and the samples are constant for every practical purpose.
+constexpr double kMinRelativeSpread = 1e-9;
+
+// S3 (the moments of x, y, 1) is rank-deficient when the points are collinear.
+// Its pivots scale with the variance along each direction, so 1e-10 means a
+// minor spread below 1e-5 of the major one: the solve for (d, e, f) would keep
+// fewer than ~6 of double's 16 digits.
+constexpr double kCollinearPivotRatio = 1e-10;
+
+// Eigenvalues of the 3x3 reduced problem (Halir eq. 28) whose imaginary part is
+// below this fraction of the largest modulus are rounding noise on a real root.
+constexpr double kRealEigenTolerance = 1e-9;
+
+// 4ac - b^2 below this fraction of (a^2 + b^2/2 + c^2) is a parabola within
+// rounding: the semi-axes would be dominated by cancellation.
+constexpr double kParabolaTolerance = 1e-12;
+
+// A curve traced by a turning sensor stays within a few % of its ellipse even
+// with strong distortion (the seed paper's soft-iron runs, real logs: < 3%).
+// A static sensor's noise blob fitted around its own centre scatters by about
+// half its fitted radius (Rayleigh spread 0.66 sigma around a mean of 1.25 sigma),
+// so a quarter of the radius separates the two with a factor ~2 either side.
+constexpr double kMaxResidualFraction = 0.25;
+
+// Another real eigenvector of the reduced problem (a hyperbola or parabola)
+// that fits with less than half the ellipse's Sampson residual means the
+// points trace that conic, not an ellipse.
+constexpr double kNotEllipseResidualRatio = 0.5;
+
+// Less than half a turn cannot fix a centre: an arc of under 180 degrees is fitted
+// equally well by ellipses of very different size and position.
+constexpr double kMaxGapDeg = 180.0;
+
+// phi is reported as meaningful only when its 1-sigma uncertainty is below 2 deg.
+constexpr double kMaxPhiSigma = 2.0 * std::numbers::pi / 180.0;
+
+// Below a 2% axis excess the orientation is set by effects the ellipse model does
+// not contain (sensor cross-axis and nonlinearity, turntable tilt): the seed
+// paper's phi jumps between repeated runs of that kind (Table 1, rows 1-3).
+constexpr double kMinAxisRatioExcess = 0.02;
+
+// The standard deviation of an angle spread uniformly over its whole range of
+// pi: the most a linearised sigma of phi can meaningfully say.
+constexpr double kPhiSigmaUndetermined = std::numbers::pi / 3.4641016151377544;  // pi / sqrt(12)
+
+// A normalised information-matrix pivot below this is a parameter the data do
+// not constrain (phi of an exact circle has an identically zero derivative).
+constexpr double kInformationPivotTolerance = 1e-12;
+
+// Fine angle bins for the largest gap: memory stays fixed whatever N, and the
+// gap is exact whenever it exceeds one bin (0.1 deg), far below any threshold.
+constexpr int kGapBins = 3600;
+
+constexpr double kRadToDeg = 180.0 / std::numbers::pi;
+
+std::string number(double value, int significant = 6) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof buffer, "%.*g", significant, value);
+  return buffer;
+}
+
+std::unexpected<FitError> fail(FitErrorKind kind, std::string message) {
+  return std::unexpected(FitError{kind, std::move(message)});
+}
+
+using Conic = Eigen::Matrix<double, 6, 1>;
+
+// Sampson distance squared of one point from a conic: F^2 / |grad F|^2, the
+// first-order geometric distance. A zero gradient (the point at a degenerate
+// conic's singular point) counts as distance zero only when F is zero too.
+double sampson_squared(const Conic& q, double x, double y) {
+  const double f = q[0] * x * x + q[1] * x * y + q[2] * y * y + q[3] * x + q[4] * y + q[5];
+  const double gx = 2.0 * q[0] * x + q[1] * y + q[3];
+  const double gy = q[1] * x + 2.0 * q[2] * y + q[4];
+  const double g2 = gx * gx + gy * gy;
+  if (g2 > 0.0) return f * f / g2;
+  return f == 0.0 ? 0.0 : std::numeric_limits<double>::max();
+}
+
+// Geometric parameters in normalised coordinates.
+struct Geometry {
+  double cx, cy, rx, ry, phi;
+};
+
+double wrap_half_turn(double phi) {
+  // Canonical range (-pi/2, pi/2]: an axis direction is defined modulo pi.
+  while (phi > std::numbers::pi / 2.0) phi -= std::numbers::pi;
+  while (phi <= -std::numbers::pi / 2.0) phi += std::numbers::pi;
+  return phi;
+}
+
+// Centre, semi-axes and orientation of an ellipse conic; nullopt when the conic
+// is a parabola, a hyperbola or an ellipse with no real points.
+std::optional<Geometry> geometry_of(Conic q) {
+  if (q[0] + q[2] < 0.0) q = -q;  // make the quadratic form positive definite
+  const double a = q[0], b = q[1], c = q[2], d = q[3], e = q[4], f = q[5];
+  const double disc = 4.0 * a * c - b * b;
+  if (!(disc > kParabolaTolerance * (a * a + 0.5 * b * b + c * c))) return std::nullopt;
+  // Centre: [2a b; b 2c] (x0, y0) = -(d, e).
+  const double x0 = (b * e - 2.0 * c * d) / disc;
+  const double y0 = (b * d - 2.0 * a * e) / disc;
+  // Conic value at the centre: the quadratic form equals -f0 on the curve.
+  const double f0 = f + 0.5 * (d * x0 + e * y0);
+  if (!(f0 < 0.0)) return std::nullopt;
+  // Eigenvalues of [[a, b/2], [b/2, c]]; the smaller one belongs to the major axis.
+  // lambda_min from det / lambda_max avoids cancellation for eccentric ellipses.
+  const double rho = std::hypot(0.5 * (a - c), 0.5 * b);
+  const double lambda_max = 0.5 * (a + c) + rho;
+  const double lambda_min = (0.25 * disc) / lambda_max;
+  // The form a cos^2 t + b cos t sin t + c sin^2 t = (a+c)/2 + rho cos(2t - atan2(b, a-c))
+  // is largest along atan2(b, a-c)/2 (the minor axis); the major axis is a quarter turn on.
+  const double phi = wrap_half_turn(0.5 * std::atan2(b, a - c) + std::numbers::pi / 2.0);
+  return Geometry{x0, y0, std::sqrt(-f0 / lambda_min), std::sqrt(-f0 / lambda_max), rho == 0.0 ? 0.0 : phi};
+}
+
+// The conic A xn^2 + B xn yn + C yn^2 + D xn + E yn + F = 0 in xn = (x - m) / s,
+// multiplied by s^2 and expanded in x, then scaled to 4ac - b^2 = 1 with a > 0.
+std::array<double, 6> denormalise(const Conic& qn, const Eigen::Vector2d& m, double s) {
+  const double A = qn[0], B = qn[1], C = qn[2], D = qn[3], E = qn[4], F = qn[5];
+  const double mx = m.x(), my = m.y();
+  Conic q;
+  q << A, B, C, -2.0 * A * mx - B * my + D * s, -B * mx - 2.0 * C * my + E * s,
+      A * mx * mx + B * mx * my + C * my * my - D * s * mx - E * s * my + F * s * s;
+  const double scale = std::sqrt(4.0 * A * C - B * B);
+  q /= (A > 0.0 ? scale : -scale);
+  return {q[0], q[1], q[2], q[3], q[4], q[5]};
+}
+
+struct Accumulated {
+  double sum_r2 = 0.0;                                   // Sampson distances squared
+  Eigen::Matrix<double, 5, 5> info = Eigen::Matrix<double, 5, 5>::Zero();  // J^T J
+  std::array<double, 2> alternative_r2{0.0, 0.0};        // other real conics
+};
+
+}  // namespace
+
+Coverage angular_coverage(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& center) {
+  Coverage coverage;
+  // Per fine bin, the smallest and largest angle seen: the widest empty arc lies
+  // between one occupied bin's maximum and the next occupied bin's minimum.
+  std::vector<double> bin_min(kGapBins, std::numeric_limits<double>::infinity());
+  std::vector<double> bin_max(kGapBins, -std::numeric_limits<double>::infinity());
+  for (Eigen::Index i = 0; i < points.cols(); ++i) {
+    double deg = std::atan2(points(1, i) - center.y(), points(0, i) - center.x()) * kRadToDeg;
+    if (deg < 0.0) deg += 360.0;
+    if (deg >= 360.0) deg = 0.0;  // -tiny + 360 rounds to 360
+    const int sector = std::min(static_cast<int>(deg / 10.0), Coverage::kSectorCount - 1);
+    ++coverage.samples_per_sector[static_cast<std::size_t>(sector)];
+    const int bin = std::min(static_cast<int>(deg * (kGapBins / 360.0)), kGapBins - 1);
+    bin_min[static_cast<std::size_t>(bin)] = std::min(bin_min[static_cast<std::size_t>(bin)], deg);
+    bin_max[static_cast<std::size_t>(bin)] = std::max(bin_max[static_cast<std::size_t>(bin)], deg);
+  }
+  coverage.occupied_sectors = static_cast<int>(std::count_if(
+      coverage.samples_per_sector.begin(), coverage.samples_per_sector.end(), [](std::size_t n) { return n > 0; }));
+  coverage.full_turn = coverage.occupied_sectors == Coverage::kSectorCount;
+
+  double first_min = 0.0;
+  double previous_max = 0.0;
+  bool any = false;
+  double gap = 0.0;
+  for (std::size_t bin = 0; bin < static_cast<std::size_t>(kGapBins); ++bin) {
+    if (!(bin_min[bin] <= bin_max[bin])) continue;  // empty bin
+    if (!any) {
+      first_min = bin_min[bin];
+      any = true;
+    } else {
+      gap = std::max(gap, bin_min[bin] - previous_max);
+    }
+    previous_max = bin_max[bin];
+  }
+  // The wrap from the last sample round to the first; a single sample leaves 360.
+  coverage.largest_gap_deg = any ? std::max(gap, first_min + 360.0 - previous_max) : 360.0;
+  return coverage;
+}
+
+std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points) {
+  const std::size_t n = static_cast<std::size_t>(points.cols());
+  if (n < kMinPoints) {
+    return fail(FitErrorKind::TooFewPoints,
+                "too few points: " + std::to_string(n) + " given, at least " + std::to_string(kMinPoints) +
+                    " are needed to determine an ellipse");
+  }
+
+  // Pass 1: mean and RMS distance from it (the normalisation of Halir Sec. 3).
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  for (Eigen::Index i = 0; i < points.cols(); ++i) {
+    const double x = points(0, i), y = points(1, i);
+    if (!std::isfinite(x) || !std::isfinite(y)) {
+      return fail(FitErrorKind::NonFinite, "non-finite coordinate at point " + std::to_string(i) + ": (" +
+                                               number(x) + ", " + number(y) + ")");
+    }
+    sum += points.col(i);
+  }
+  const double count = static_cast<double>(n);
+  const Eigen::Vector2d mean = sum / count;
+  double sum_d2 = 0.0;
+  for (Eigen::Index i = 0; i < points.cols(); ++i) sum_d2 += (points.col(i) - mean).squaredNorm();
+  const double spread = std::sqrt(sum_d2 / count);
+  const double magnitude = mean.cwiseAbs().maxCoeff();
+  if (!(spread > kMinRelativeSpread * magnitude)) {
+    return fail(FitErrorKind::DegenerateSpread,
+                "the points do not move: RMS spread " + number(spread) + " around (" + number(mean.x()) + ", " +
+                    number(mean.y()) + "), below " + number(kMinRelativeSpread) + " of the coordinate magnitude");
+  }
+
+  // Pass 2: the 15 distinct moments x^i y^j (i + j <= 4) of the normalised points
+  // give the scatter matrices S1 = D1'D1, S2 = D1'D2, S3 = D2'D2 (Halir eq. 16)
+  // without building the N x 6 design matrix.
+  const double inv_spread = 1.0 / spread;
+  double m40 = 0, m31 = 0, m22 = 0, m13 = 0, m04 = 0, m30 = 0, m21 = 0, m12 = 0, m03 = 0, m20 = 0, m11 = 0,
+         m02 = 0, m10 = 0, m01 = 0;
+  for (Eigen::Index i = 0; i < points.cols(); ++i) {
+    const double x = (points(0, i) - mean.x()) * inv_spread;
+    const double y = (points(1, i) - mean.y()) * inv_spread;
+    const double xx = x * x, xy = x * y, yy = y * y;
+    m40 += xx * xx;
+    m31 += xx * xy;
+    m22 += xx * yy;
+    m13 += xy * yy;
+    m04 += yy * yy;
+    m30 += xx * x;
+    m21 += xx * y;
+    m12 += x * yy;
+    m03 += yy * y;
+    m20 += xx;
+    m11 += xy;
+    m02 += yy;
+    m10 += x;
+    m01 += y;
+  }
+  Eigen::Matrix3d s1;
+  s1 << m40, m31, m22, m31, m22, m13, m22, m13, m04;
+  Eigen::Matrix3d s2;
+  s2 << m30, m21, m20, m21, m12, m11, m12, m03, m02;
+  Eigen::Matrix3d s3;
+  s3 << m20, m11, m10, m11, m02, m01, m10, m01, count;
+
+  // T = -S3^-1 S2' (Halir eq. 20), by a rank-revealing QR rather than an inverse.
+  Eigen::ColPivHouseholderQR<Eigen::Matrix3d> qr(s3);
+  qr.setThreshold(kCollinearPivotRatio);
+  if (qr.rank() < 3) {
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> principal(s3.topLeftCorner<2, 2>() / count);
+    const double minor = std::sqrt(std::max(principal.eigenvalues()(0), 0.0));
+    const double major = std::sqrt(std::max(principal.eigenvalues()(1), 0.0));
+    return fail(FitErrorKind::Collinear, "the points lie on a line: spread across it is " +
+                                             number(major > 0.0 ? minor / major : 0.0, 3) +
+                                             " of the spread along it (scatter matrix singular)");
+  }
+  const Eigen::Matrix3d t = -qr.solve(s2.transpose());
+
+  // Reduced scatter M = C1^-1 (S1 + S2 T) (Halir eq. 29) with C1^-1 written out:
+  // C1 = [[0, 0, 2], [0, -1, 0], [2, 0, 0]], so C1^-1 = [[0, 0, 1/2], [0, -1, 0], [1/2, 0, 0]].
+  const Eigen::Matrix3d reduced = s1 + s2 * t;
+  Eigen::Matrix3d m;
+  m.row(0) = 0.5 * reduced.row(2);
+  m.row(1) = -reduced.row(1);
+  m.row(2) = 0.5 * reduced.row(0);
+
+  const Eigen::EigenSolver<Eigen::Matrix3d> solver(m);
+  if (solver.info() != Eigen::Success) {
+    return fail(FitErrorKind::NotAnEllipse, "no conic found: the eigen-decomposition of the reduced scatter failed");
+  }
+  const Eigen::Vector3cd lambdas = solver.eigenvalues();
+  const Eigen::Matrix3cd vectors = solver.eigenvectors();
+  const double largest = lambdas.cwiseAbs().maxCoeff();
+
+  // Ellipse: the real eigenvector with 4ac - b^2 > 0 (Halir eq. 30); if rounding
+  // leaves several, the smallest eigenvalue is the smallest algebraic cost.
+  std::optional<int> ellipse_index;
+  std::vector<int> others;
+  for (int k = 0; k < 3; ++k) {
+    if (std::abs(lambdas(k).imag()) > kRealEigenTolerance * largest) continue;
+    const Eigen::Vector3d v = vectors.col(k).real();
+    const double constraint = 4.0 * v(0) * v(2) - v(1) * v(1);
+    if (constraint > 0.0) {
+      if (ellipse_index && lambdas(*ellipse_index).real() <= lambdas(k).real()) {
+        others.push_back(k);
+        continue;
+      }
+      if (ellipse_index) others.push_back(*ellipse_index);
+      ellipse_index = k;
+    } else {
+      others.push_back(k);
+    }
+  }
+  auto conic_of = [&](int k) {
+    const Eigen::Vector3d a1 = vectors.col(k).real();
+    const Eigen::Vector3d a2 = t * a1;  // (d, e, f) = T (a, b, c), Halir eq. 24
+    Conic q;
+    q << a1, a2;
+    return q;
+  };
+  if (!ellipse_index) {
+    return fail(FitErrorKind::NotAnEllipse,
+                "the points do not fit an ellipse: no solution of the reduced problem has 4ac - b^2 > 0");
+  }
+  const Conic qn = conic_of(*ellipse_index);
+  const std::optional<Geometry> g = geometry_of(qn);
+  if (!g) {
+    const double disc = 4.0 * qn[0] * qn[2] - qn[1] * qn[1];
+    return fail(FitErrorKind::NotAnEllipse, "the best ellipse-constrained conic is degenerate (a parabola or "
+                                            "an ellipse without real points): 4ac - b^2 = " +
+                                                number(disc / (qn[0] * qn[0] + qn[2] * qn[2])) +
+                                                " relative to a^2 + c^2");
+  }
+  std::vector<Conic> alternatives;
+  for (int k : others) {
+    if (alternatives.size() < 2) alternatives.push_back(conic_of(k));
+  }
+
+  // Pass 3: Sampson residuals r = G / |grad G| of the geometric form
+  // G = u^2/rx^2 + v^2/ry^2 - 1 (u, v along the axes) and their derivatives with
+  // respect to (cx, cy, rx, ry, phi). J keeps dG/dtheta / |grad G|, the exact
+  // derivative on the curve; the omitted G d(1/|grad G|)/dtheta is of the order
+  // of the residual, negligible against it for the covariance.
+  const double cphi = std::cos(g->phi), sphi = std::sin(g->phi);
+  const double irx2 = 1.0 / (g->rx * g->rx), iry2 = 1.0 / (g->ry * g->ry);
+  Accumulated acc;
+  for (Eigen::Index i = 0; i < points.cols(); ++i) {
+    const double x = (points(0, i) - mean.x()) * inv_spread;
+    const double y = (points(1, i) - mean.y()) * inv_spread;
+    const double dx = x - g->cx, dy = y - g->cy;
+    const double u = cphi * dx + sphi * dy;
+    const double v = -sphi * dx + cphi * dy;
+    const double ur = u * irx2, vr = v * iry2;
+    const double gvalue = u * ur + v * vr - 1.0;
+    const double gradient = 2.0 * std::sqrt(ur * ur + vr * vr);
+    if (gradient == 0.0) continue;  // a point at the exact centre: no direction to measure along
+    const double ig = 1.0 / gradient;
+    const double r = gvalue * ig;
+    acc.sum_r2 += r * r;
+    Eigen::Matrix<double, 5, 1> j;
+    j << 2.0 * (-cphi * ur + sphi * vr) * ig, 2.0 * (-sphi * ur - cphi * vr) * ig, -2.0 * u * ur / g->rx * ig,
+        -2.0 * v * vr / g->ry * ig, 2.0 * u * v * (irx2 - iry2) * ig;
+    acc.info.selfadjointView<Eigen::Lower>().rankUpdate(j);
+    for (std::size_t k = 0; k < alternatives.size(); ++k) acc.alternative_r2[k] += sampson_squared(alternatives[k], x, y);
+  }
+  acc.info = acc.info.selfadjointView<Eigen::Lower>();
+
+  EllipseFit fit;
+  fit.point_count = n;
+  fit.ellipse.center = mean + spread * Eigen::Vector2d(g->cx, g->cy);
+  fit.ellipse.rx = spread * g->rx;
+  fit.ellipse.ry = spread * g->ry;
+  fit.ellipse.phi = g->phi;
+  fit.conic = denormalise(qn, mean, spread);
+  fit.axis_ratio = g->rx / g->ry;
+  const double mean_radius_n = 0.5 * (g->rx + g->ry);
+  const double rms_n = std::sqrt(acc.sum_r2 / count);
+  fit.rms_residual = spread * rms_n;
+  fit.rms_residual_pct = 100.0 * rms_n / mean_radius_n;
+
+  if (rms_n > kMaxResidualFraction * mean_radius_n) {
+    for (std::size_t k = 0; k < alternatives.size(); ++k) {
+      const double alt_rms = std::sqrt(acc.alternative_r2[k] / count);
+      if (alt_rms < kNotEllipseResidualRatio * rms_n) {
+        return fail(FitErrorKind::NotAnEllipse,
+                    "the points trace a hyperbola or parabola, not an ellipse: that conic's RMS Sampson residual is " +
+                        number(100.0 * alt_rms / mean_radius_n, 3) + "% of the ellipse's mean radius, the ellipse's " +
+                        number(fit.rms_residual_pct, 3) + "%");
+      }
+    }
+    return fail(FitErrorKind::DegenerateSpread,
+                "the points do not trace a curve (static sensor?): RMS residual " + number(fit.rms_residual) +
+                    " is " + number(fit.rms_residual_pct, 3) + "% of the fitted mean radius " +
+                    number(spread * mean_radius_n) + ", above the " + number(100.0 * kMaxResidualFraction, 3) +
+                    "% limit");
+  }
+
+  fit.coverage = angular_coverage(points, fit.ellipse.center);
+  if (fit.coverage.largest_gap_deg > kMaxGapDeg) {
+    return fail(FitErrorKind::InsufficientCoverage,
+                "the samples cover only " + number(360.0 - fit.coverage.largest_gap_deg, 4) +
+                    " deg of the turn around the fitted centre (largest gap " +
+                    number(fit.coverage.largest_gap_deg, 4) + " deg); at least " + number(360.0 - kMaxGapDeg, 4) +
+                    " deg are needed to fix a centre");
+  }
+
+  // Covariance sigma^2 (J'J)^-1, sigma^2 = sum r^2 / (N - 5). The information
+  // matrix is scaled to unit diagonal first so the pivot test is scale-free.
+  if (n > kMinPoints) {
+    const double sigma2 = acc.sum_r2 / static_cast<double>(n - kMinPoints);
+    const Eigen::Matrix<double, 5, 1> diagonal = acc.info.diagonal();
+    const double max_diagonal = diagonal.maxCoeff();
+    const bool phi_constrained = diagonal(4) > kInformationPivotTolerance * max_diagonal;
+    const int used = phi_constrained ? 5 : 4;
+    const Eigen::MatrixXd block = acc.info.topLeftCorner(used, used);
+    const Eigen::VectorXd scale = block.diagonal().cwiseSqrt().cwiseInverse();
+    const Eigen::MatrixXd normalised = scale.asDiagonal() * block * scale.asDiagonal();
+    const Eigen::LDLT<Eigen::MatrixXd> ldlt(normalised);
+    const Eigen::VectorXd pivots = ldlt.vectorD();
+    if (ldlt.info() != Eigen::Success || !(pivots.minCoeff() > kInformationPivotTolerance)) {
+      return fail(FitErrorKind::Collinear,
+                  "the points do not constrain the ellipse: the parameter information matrix is singular "
+                  "(smallest normalised pivot " +
+                      number(pivots.minCoeff(), 3) + ")");
+    }
+    const Eigen::MatrixXd covariance_n =
+        sigma2 * scale.asDiagonal() * ldlt.solve(Eigen::MatrixXd::Identity(used, used)) * scale.asDiagonal();
+    const Eigen::VectorXd sd = covariance_n.diagonal().cwiseMax(0.0).cwiseSqrt();
+    fit.sigma.cx = spread * sd(0);
+    fit.sigma.cy = spread * sd(1);
+    fit.sigma.rx = spread * sd(2);
+    fit.sigma.ry = spread * sd(3);
+    fit.sigma.phi = phi_constrained ? std::min(sd(4), kPhiSigmaUndetermined) : kPhiSigmaUndetermined;
+    fit.phi_determined = fit.sigma.phi <= kMaxPhiSigma && fit.axis_ratio - 1.0 >= kMinAxisRatioExcess;
+  }
+  return fit;
+}
+
+}  // namespace swinglab::analysis
