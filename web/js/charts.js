@@ -1,5 +1,5 @@
 // Charts drawn with Plotly (plotly.js-basic-dist-min, loaded as window.Plotly) and
-// the small geometry the charts need: ellipse outline, ellipse→circle map, headings.
+// the outlines they draw: the fitted ellipse, the compensated circle, the A–E curve.
 
 import { RAD_TO_DEG } from './format.js';
 
@@ -24,33 +24,6 @@ export function ellipseOutline(e, n = OUTLINE_POINTS) {
   return { x, y };
 }
 
-// Maps raw points onto the compensating circle: p' = R(phi)·diag(1, rx/ry)·R(−phi)·(p − c)
-// (domain primer, "Compensation"); the circle's radius is rx, centred at the origin.
-export function compensate(xs, ys, e) {
-  const c = Math.cos(e.phi ?? 0), s = Math.sin(e.phi ?? 0), k = e.rx / e.ry;
-  const x = new Array(xs.length), y = new Array(xs.length);
-  for (let i = 0; i < xs.length; i++) {
-    const dx = xs[i] - e.cx, dy = ys[i] - e.cy;
-    const u = c * dx + s * dy, v = (-s * dx + c * dy) * k;
-    x[i] = c * u - s * v;
-    y[i] = s * u + c * v;
-  }
-  return { x, y };
-}
-
-// Compass heading in degrees [0, 360) for x forward, y right: psi = atan2(−y, x).
-export function heading(x, y) {
-  const h = Math.atan2(-y, x) * RAD_TO_DEG;
-  return h < 0 ? h + 360 : h;
-}
-
-// Wraps an angle difference to (−180, 180].
-export function wrap180(d) {
-  let w = ((d + 180) % 360 + 360) % 360 - 180;
-  if (w === -180) w = 180;
-  return w;
-}
-
 // The A–E deviation model delta(psi) = A + B sin psi + C cos psi + D sin 2psi + E cos 2psi, in degrees.
 export function smithCurve(k, n = OUTLINE_POINTS) {
   const x = [], y = [];
@@ -61,8 +34,6 @@ export function smithCurve(k, n = OUTLINE_POINTS) {
   }
   return { x, y };
 }
-
-export const hasCoefficients = (k) => ['A', 'B', 'C', 'D', 'E'].every((key) => Number.isFinite(k?.[key]));
 
 // Draws an mx–my scatter with equal axis scale. Returns Plotly's promise.
 export function drawScatter(node, traces, { title, unit }) {

@@ -98,69 +98,68 @@ export function jobView(raw) {
 
 export const isTerminal = (state) => state === 'succeeded' || state === 'failed';
 
-// The parts of an analysis result the pages draw. Angles: phi in rad, headings in deg.
-export function analysisView(raw) {
-  const a = pick(raw, 'analysis', 'result') ?? raw;
-  const ellipse = pick(a, 'ellipse', 'fit.ellipse') ?? {};
-  const sigma = pick(a, 'ellipse.sigma', 'ellipse.uncertainty', 'fit.sigma', 'sigma', 'uncertainty') ?? {};
-  const center = pick(ellipse, 'center') ?? {};
-  const cx = Array.isArray(center) ? center[0] : pick(ellipse, 'cx', 'center.x');
-  const cy = Array.isArray(center) ? center[1] : pick(ellipse, 'cy', 'center.y');
-  const coeffRaw = pick(a, 'deviation.coefficients', 'coefficients', 'smith', 'deviation.smith') ?? {};
-  const card = pick(a, 'deviation.card', 'card', 'deviation_card') ?? [];
-  const coverage = pick(a, 'coverage', 'fit.coverage', 'ellipse.coverage') ?? {};
-  const warnings = pick(a, 'warnings') ?? [];
+// A–E coefficients {A..E} from the result's {a, b, c, d, e, residual_rms_deg}, or null.
+function smith(raw) {
+  if (!raw || typeof raw !== 'object') return null;
+  const k = { A: raw.a ?? raw.A, B: raw.b ?? raw.B, C: raw.c ?? raw.C, D: raw.d ?? raw.D, E: raw.e ?? raw.E };
+  return ['A', 'B', 'C', 'D', 'E'].every((key) => Number.isFinite(k[key])) ? { ...k, residual: raw.residual_rms_deg } : null;
+}
+
+// One deviation report {stats, coefficients, card[], after_smith} of the result.
+function report(raw) {
   return {
-    version: pick(a, 'analysis_version', 'version') ?? '',
+    stats: pick(raw, 'stats') ?? null,
+    coefficients: smith(pick(raw, 'coefficients')),
+    card: (pick(raw, 'card') ?? []).map((row) => ({ heading: row.heading_deg, deviation: row.deviation_deg })),
+    after_smith: pick(raw, 'after_smith') ?? null,
+  };
+}
+
+// The parts of an analysis result (GET /logs/{id}/analysis, status "ok") the pages
+// draw. phi in rad, headings and deviations in degrees, field values in `unit`.
+export function analysisView(raw) {
+  const a = raw ?? {};
+  const ellipse = pick(a, 'ellipse') ?? {};
+  const sigma = pick(ellipse, 'sigma') ?? {};
+  const coverage = pick(a, 'coverage') ?? {};
+  const series = pick(a, 'series') ?? {};
+  const after = report(pick(a, 'deviation'));
+  const before = report(pick(a, 'deviation.before'));
+  return {
+    version: pick(a, 'analysis_version') ?? '',
     unit: pick(a, 'unit') ?? '',
-    ellipse: {
-      cx, cy,
-      rx: pick(ellipse, 'rx', 'semi_major'),
-      ry: pick(ellipse, 'ry', 'semi_minor'),
-      phi: pick(ellipse, 'phi', 'angle'),
-    },
-    sigma: {
-      cx: pick(sigma, 'cx'), cy: pick(sigma, 'cy'), rx: pick(sigma, 'rx'),
-      ry: pick(sigma, 'ry'), phi: pick(sigma, 'phi'),
-    },
+    axes: pick(a, 'axes') ?? '',
+    sample_count: pick(a, 'sample_count'),
+    ellipse: { cx: ellipse.cx, cy: ellipse.cy, rx: ellipse.rx, ry: ellipse.ry, phi: ellipse.phi },
+    sigma: { cx: sigma.cx, cy: sigma.cy, rx: sigma.rx, ry: sigma.ry, phi: sigma.phi },
     quality: {
-      rms: pick(a, 'fit.rms_residual', 'rms_residual', 'ellipse.rms_residual'),
-      rms_pct: pick(a, 'fit.rms_residual_pct', 'rms_residual_pct', 'ellipse.rms_residual_pct'),
-      axis_ratio: pick(a, 'fit.axis_ratio', 'axis_ratio', 'ellipse.axis_ratio'),
-      phi_determined: pick(a, 'fit.phi_determined', 'phi_determined', 'ellipse.phi_determined'),
-      points: pick(a, 'fit.point_count', 'point_count', 'ellipse.point_count'),
+      rms: pick(a, 'fit.rms_residual'),
+      rms_pct: pick(a, 'fit.rms_residual_pct'),
+      axis_ratio: pick(a, 'fit.axis_ratio'),
+      phi_determined: pick(a, 'fit.phi_determined'),
+      points: pick(a, 'fit.point_count'),
     },
     coverage: {
-      sectors: pick(coverage, 'samples_per_sector', 'sectors') ?? [],
+      sectors: pick(coverage, 'samples_per_sector') ?? [],
+      width: pick(coverage, 'sector_width_deg') ?? 10,
       occupied: pick(coverage, 'occupied_sectors'),
       gap: pick(coverage, 'largest_gap_deg'),
       full: pick(coverage, 'full_turn'),
     },
-    coefficients: Array.isArray(coeffRaw)
-      ? { A: coeffRaw[0], B: coeffRaw[1], C: coeffRaw[2], D: coeffRaw[3], E: coeffRaw[4] }
-      : { A: pick(coeffRaw, 'A', 'a'), B: pick(coeffRaw, 'B', 'b'), C: pick(coeffRaw, 'C', 'c'),
-          D: pick(coeffRaw, 'D', 'd'), E: pick(coeffRaw, 'E', 'e') },
-    card: card.map((row) => ({
-      heading: pick(row, 'heading', 'heading_deg', 'compass_heading') ?? row[0],
-      deviation: pick(row, 'deviation', 'deviation_deg', 'correction') ?? row[1],
-    })),
-    stats: pick(a, 'deviation.stats', 'deviation_stats', 'stats', 'compensation.stats') ?? {},
-    compensation: pick(a, 'compensation') ?? {},
-    reference: pick(a, 'reference.source', 'reference_source', 'reference') ?? '',
-    warnings: warnings.map((w) => (typeof w === 'string' ? { code: '', message: w } : { code: pick(w, 'code') ?? '', message: pick(w, 'message', 'detail') ?? JSON.stringify(w) })),
-    raw: a,
+    reference: pick(a, 'reference') ?? {},
+    after, before,
+    coefficients: after.coefficients,
+    card: after.card,
+    series: {
+      raw: pick(series, 'raw') ?? { x: [], y: [] },
+      compensated: pick(series, 'compensated') ?? { x: [], y: [] },
+      raw_heading: pick(series, 'raw_heading_deg') ?? [],
+      compensated_heading: pick(series, 'compensated_heading_deg') ?? [],
+      deviation_raw: pick(series, 'deviation_raw_deg') ?? [],
+      deviation_compensated: pick(series, 'deviation_compensated_deg') ?? [],
+    },
+    warnings: (pick(a, 'warnings') ?? []).map((w) => (typeof w === 'string' ? { code: '', message: w } : { code: w.code ?? '', message: w.message ?? '' })),
   };
-}
-
-// Decimated samples from GET /logs/{id}/samples as columns {t, mx, my, heading_ref, ...}.
-export function sampleColumns(raw) {
-  const src = pick(raw, 'columns', 'channels', 'samples') ?? raw;
-  if (Array.isArray(src)) {
-    const out = {};
-    for (const row of src) for (const [k, v] of Object.entries(row)) (out[k] ??= []).push(v);
-    return out;
-  }
-  return src ?? {};
 }
 
 // A comparison from POST /comparisons: {baseline, rows[{log_id, name, cx..phi, d_*, classification}]}.

@@ -4,17 +4,12 @@
 
 import { get, post, query } from '../api.js';
 import { isCurrent, navigate, setTitle } from '../app.js';
-import {
-  CASE_COLOURS, chartBox, compensate, drawHeadingError, drawScatter, ellipseOutline,
-  hasCoefficients, heading, smithCurve, wrap180,
-} from '../charts.js';
+import { CASE_COLOURS, chartBox, drawHeadingError, drawScatter, ellipseOutline, smithCurve } from '../charts.js';
 import { el, field, notice, replace } from '../dom.js';
 import { num, signed } from '../format.js';
-import { analysisView, comparisonView, logPage, sampleColumns } from '../models.js';
+import { analysisView, comparisonView, logPage } from '../models.js';
 import { problemView } from './problem.js';
 
-// Overlays hold up to eight cases: fewer points each keeps the SVG responsive.
-const OVERLAY_MAX_POINTS = 800;
 // Logs offered in the pickers; larger archives are narrowed on the Logs page.
 const PICKER_LIMIT = 500;
 
@@ -107,39 +102,35 @@ function comparisonTable(cmp, baselineId, names) {
 
 async function drawOverlays(scatterNode, errorNode, ids, names, g) {
   const loaded = await Promise.all(ids.map(async (id) => {
-    const [s, a] = await Promise.all([get(`/logs/${id}/samples${query({ max_points: OVERLAY_MAX_POINTS })}`), get(`/logs/${id}/analysis`)]);
-    return { id, cols: s.ok ? sampleColumns(s.data) : null, analysis: a.ok && a.status === 200 ? analysisView(a.data) : null };
+    const a = await get(`/logs/${id}/analysis`);
+    return { id, analysis: a.ok && a.status === 200 ? analysisView(a.data) : null };
   }));
   if (!isCurrent(g)) return;
   const scatterTraces = [], errorTraces = [];
-  loaded.forEach(({ id, cols, analysis }, i) => {
+  loaded.forEach(({ id, analysis }, i) => {
+    if (!analysis) return;
     const colour = CASE_COLOURS[i % CASE_COLOURS.length];
-    const label = `#${id} ${names.get(id)?.case_label || names.get(id)?.name || ''}`.trim();
-    const e = analysis?.ellipse;
-    const haveEllipse = e && [e.cx, e.cy, e.rx, e.ry].every(Number.isFinite);
-    if (cols?.mx) scatterTraces.push({ type: 'scatter', mode: 'markers', name: label, legendgroup: String(id), x: cols.mx, y: cols.my, marker: { size: 3, color: colour, opacity: 0.5 } });
-    if (haveEllipse) {
+    const known = names.get(id);
+    const label = `#${id} ${known?.case_label || known?.name || ''}`.trim();
+    const group = String(id);
+    const e = analysis.ellipse;
+    const s = analysis.series;
+    scatterTraces.push({ type: 'scatter', mode: 'markers', name: label, legendgroup: group, x: s.raw.x, y: s.raw.y, marker: { size: 3, color: colour, opacity: 0.45 } });
+    if ([e.cx, e.cy, e.rx, e.ry].every(Number.isFinite)) {
       const o = ellipseOutline({ ...e, phi: e.phi ?? 0 });
-      scatterTraces.push({ type: 'scatter', mode: 'lines', name: `${label} fit`, legendgroup: String(id), showlegend: false, x: o.x, y: o.y, line: { color: colour, width: 2 } });
+      scatterTraces.push({ type: 'scatter', mode: 'lines', name: `${label} fit`, legendgroup: group, showlegend: false, x: o.x, y: o.y, line: { color: colour, width: 2 }, hoverinfo: 'skip' });
+      scatterTraces.push({ type: 'scatter', mode: 'markers', name: `${label} centre`, legendgroup: group, showlegend: false, x: [e.cx], y: [e.cy], marker: { size: 10, symbol: 'x', color: colour } });
     }
-    if (cols?.heading_ref && cols?.mx && haveEllipse) {
-      const comp = compensate(cols.mx, cols.my, { ...e, phi: e.phi ?? 0 });
-      const x = [], y = [];
-      for (let k = 0; k < cols.heading_ref.length; k++) {
-        if (!Number.isFinite(cols.heading_ref[k])) continue;
-        const h = heading(comp.x[k], comp.y[k]);
-        x.push(h); y.push(wrap180(cols.heading_ref[k] - h));
-      }
-      errorTraces.push({ type: 'scatter', mode: 'markers', name: label, legendgroup: String(id), x, y, marker: { size: 3, color: colour, opacity: 0.4 } });
+    if (s.compensated_heading.length) {
+      errorTraces.push({ type: 'scatter', mode: 'markers', name: label, legendgroup: group, x: s.compensated_heading, y: s.deviation_compensated, marker: { size: 3, color: colour, opacity: 0.4 } });
     }
-    if (analysis && hasCoefficients(analysis.coefficients)) {
-      const c = smithCurve(analysis.coefficients);
-      errorTraces.push({ type: 'scatter', mode: 'lines', name: `${label} A–E`, legendgroup: String(id), x: c.x, y: c.y, line: { color: colour, width: 2 } });
+    if (analysis.after.coefficients) {
+      const c = smithCurve(analysis.after.coefficients);
+      errorTraces.push({ type: 'scatter', mode: 'lines', name: `${label} A–E`, legendgroup: group, showlegend: false, x: c.x, y: c.y, line: { color: colour, width: 2 } });
     }
   });
-  if (scatterTraces.length) drawScatter(scatterNode, scatterTraces, { title: 'mx–my, one colour per case' });
-  else scatterNode.replaceWith(notice('info', 'No samples to draw.'));
+  if (scatterTraces.length) drawScatter(scatterNode, scatterTraces, { title: 'mx–my, one colour per case', unit: loaded.find((l) => l.analysis)?.analysis.unit });
+  else scatterNode.replaceWith(notice('info', 'No analysed samples to draw.'));
   if (errorTraces.length) drawHeadingError(errorNode, errorTraces, { title: 'reference − compensated heading' });
-  else errorNode.replaceWith(notice('info', 'No heading error to draw (no reference heading, no A–E fit).'));
+  else errorNode.replaceWith(notice('info', 'No heading error to draw.'));
 }
-

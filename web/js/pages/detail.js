@@ -2,29 +2,22 @@
 // ellipse, heading error before/after compensation with the A–E curve, the
 // deviation card, fit figures with uncertainties, coverage, warnings, downloads.
 
-import { API, get, query, sleep } from '../api.js';
+import { API, get, sleep } from '../api.js';
 import { isCurrent, setTitle } from '../app.js';
 import {
-  CASE_COLOURS, chartBox, compensate, drawCoverage, drawHeadingError, drawScatter,
-  ellipseOutline, hasCoefficients, heading, smithCurve, wrap180,
+  CASE_COLOURS, chartBox, drawCoverage, drawHeadingError, drawScatter, ellipseOutline, smithCurve,
 } from '../charts.js';
 import { el, notice, replace } from '../dom.js';
 import { RAD_TO_DEG, bytes, dateTime, num, withSigma } from '../format.js';
-import { analysisView, jobView, logView, sampleColumns } from '../models.js';
+import { analysisView, jobView, logView } from '../models.js';
 import { problemView } from './problem.js';
 
-// Points per chart trace: SVG scatter stays fluid up to a few thousand markers,
-// and 2,000 points still show every sector of a 100,000-sample swing.
-export const CHART_MAX_POINTS = 2000;
 const POLL_INTERVAL_MS = 500;
 
 export async function renderDetail(main, id, g) {
   setTitle(`Log ${id}`);
   replace(main, el('h1', { text: `Log #${id}` }), notice('info', 'Loading…'));
-  const [logR, samplesR] = await Promise.all([
-    get(`/logs/${id}`),
-    get(`/logs/${id}/samples${query({ max_points: CHART_MAX_POINTS })}`),
-  ]);
+  const logR = await get(`/logs/${id}`);
   if (!isCurrent(g)) return;
   if (!logR.ok) {
     replace(main, el('h1', { text: `Log #${id}` }), problemView(logR.problem));
@@ -49,9 +42,7 @@ export async function renderDetail(main, id, g) {
     replace(analysisBox, el('h2', { text: 'Analysis' }), problemView(analysisR.problem));
     return;
   }
-  const analysis = analysisView(analysisR.data);
-  const columns = samplesR.ok ? sampleColumns(samplesR.data) : null;
-  renderAnalysis(analysisBox, log, analysis, columns, samplesR.ok ? null : samplesR.problem);
+  renderAnalysis(analysisBox, log, analysisView(analysisR.data));
 }
 
 function metadataSection(log) {
@@ -74,7 +65,7 @@ function downloads(id) {
       el('li', {}, el('a', { href: `${API}/logs/${id}/analysis`, download: `log-${id}-analysis.json`, text: 'Analysis result (JSON)' }))));
 }
 
-function renderAnalysis(box, log, a, columns, samplesProblem) {
+function renderAnalysis(box, log, a) {
   const unit = a.unit || log.unit;
   const e = a.ellipse;
   const scatter = chartBox('Raw and compensated horizontal field with the fitted ellipse', 'scatter');
@@ -87,15 +78,15 @@ function renderAnalysis(box, log, a, columns, samplesProblem) {
       el('section', { 'aria-labelledby': 'fit-h' }, el('h3', { id: 'fit-h', text: 'Fitted ellipse' }), fitTable(a, unit)),
       el('section', { 'aria-labelledby': 'dev-h' }, el('h3', { id: 'dev-h', text: 'Deviation' }), deviationSummary(a))),
     el('section', { 'aria-labelledby': 'sc-h' }, el('h3', { id: 'sc-h', text: 'Horizontal field (mx–my, equal scale)' }),
-      samplesProblem ? problemView(samplesProblem) : scatter),
+      scatter),
     el('section', { 'aria-labelledby': 'he-h' }, el('h3', { id: 'he-h', text: 'Heading error' }), errorChart),
     el('div', { class: 'grid2' },
       el('section', { 'aria-labelledby': 'card-h' }, el('h3', { id: 'card-h', text: 'Deviation card' }), cardTable(a)),
       el('section', { 'aria-labelledby': 'cov-h' }, el('h3', { id: 'cov-h', text: 'Coverage' }), coverageSummary(a), coverageChart)));
 
   const haveEllipse = [e.cx, e.cy, e.rx, e.ry].every(Number.isFinite);
-  if (columns && Array.isArray(columns.mx) && haveEllipse) drawFieldChart(scatter, columns, a, unit);
-  drawErrorChart(errorChart, columns, a);
+  if (haveEllipse) drawFieldChart(scatter, a, unit);
+  drawErrorChart(errorChart, a);
   if (a.coverage.sectors.length) drawCoverage(coverageChart, a.coverage.sectors);
   else coverageChart.replaceWith(notice('info', 'No coverage sectors in the result.'));
 }
@@ -126,20 +117,28 @@ function fitTable(a, unit) {
     el('tbody', {}, rows.map(([k, v, key]) => el('tr', { dataset: { field: key } }, el('th', { scope: 'row', text: k }), el('td', { class: 'num', text: v })))));
 }
 
+// The paper's figures (zero offset, relative error) and the absolute ones, and the
+// A–E terms, for the raw heading and for the compensated heading side by side.
+const STAT_ROWS = [
+  ['zero_offset_deg', 'Zero offset (deg)'], ['relative_max_deg', 'Relative error, max (deg)'],
+  ['relative_rms_deg', 'Relative error, RMS (deg)'], ['absolute_max_deg', 'Absolute error, max (deg)'],
+  ['absolute_rms_deg', 'Absolute error, RMS (deg)'],
+];
+
 function deviationSummary(a) {
-  const k = a.coefficients;
-  const rows = [];
-  if (hasCoefficients(k)) {
-    for (const key of ['A', 'B', 'C', 'D', 'E']) rows.push([`${key} (deg)`, num(k[key], 2), key]);
-  }
-  for (const [key, value] of Object.entries(a.stats ?? {})) {
-    if (typeof value === 'number') rows.push([key.replaceAll('_', ' '), num(value, 2), key]);
-    else if (typeof value === 'string' || typeof value === 'boolean') rows.push([key.replaceAll('_', ' '), String(value), key]);
-  }
-  if (a.reference && typeof a.reference === 'string') rows.push(['reference heading', a.reference, 'reference']);
-  if (!rows.length) return notice('info', 'No deviation figures in the result.');
-  return el('table', { class: 'figures', 'data-testid': 'deviation-figures' },
-    el('tbody', {}, rows.map(([name, v, key]) => el('tr', { dataset: { field: key } }, el('th', { scope: 'row', text: name }), el('td', { class: 'num', text: v })))));
+  const b = a.before, c = a.after;
+  if (!b.stats && !c.stats) return notice('info', 'No deviation figures in the result.');
+  const rows = STAT_ROWS.map(([key, label]) => [label, b.stats?.[key], c.stats?.[key], key]);
+  for (const key of ['A', 'B', 'C', 'D', 'E']) rows.push([`${key} (deg)`, b.coefficients?.[key], c.coefficients?.[key], `smith-${key}`]);
+  rows.push(['Left after A–E, RMS (deg)', b.after_smith?.relative_rms_deg, c.after_smith?.relative_rms_deg, 'after-smith']);
+  const ref = a.reference ?? {};
+  return el('div', {},
+    el('table', { class: 'data figures-2', 'data-testid': 'deviation-figures' },
+      el('thead', {}, el('tr', {}, el('th', { scope: 'col', text: '' }), el('th', { scope: 'col', class: 'num', text: 'raw heading' }), el('th', { scope: 'col', class: 'num', text: 'compensated' }))),
+      el('tbody', {}, rows.map(([label, before, after, key]) => el('tr', { dataset: { field: key } },
+        el('th', { scope: 'row', text: label }), el('td', { class: 'num', text: num(before, 2) }), el('td', { class: 'num', text: num(after, 2) }))))),
+    el('p', { class: 'muted', text: `Reference heading: ${String(ref.source ?? 'unknown').replaceAll('_', ' ')}` +
+      `${Number.isFinite(ref.zero_deg) ? `, zero ${num(ref.zero_deg, 2)}°` : ''}${ref.baseline_zero_applied ? ' (baseline zero)' : ''}; axes ${a.axes || 'x,y'}.` }));
 }
 
 function cardTable(a) {
@@ -156,52 +155,45 @@ function coverageSummary(a) {
     (c.full === undefined ? '' : c.full ? 'full turn.' : 'not a full turn.') });
 }
 
-function drawFieldChart(node, cols, a, unit) {
+function drawFieldChart(node, a, unit) {
   const e = a.ellipse;
   const phi = e.phi ?? 0;
   const outline = ellipseOutline({ ...e, phi });
-  const comp = cols.mx_comp && cols.my_comp ? { x: cols.mx_comp, y: cols.my_comp } : compensate(cols.mx, cols.my, { ...e, phi });
-  const circle = ellipseOutline({ cx: 0, cy: 0, rx: e.rx, ry: e.rx, phi: 0 });
+  const radius = e.rx;
+  const circle = ellipseOutline({ cx: 0, cy: 0, rx: radius, ry: radius, phi: 0 });
   const axis = (len, angle) => ({ x: [e.cx - len * Math.cos(angle), e.cx + len * Math.cos(angle)], y: [e.cy - len * Math.sin(angle), e.cy + len * Math.sin(angle)] });
   const major = axis(e.rx, phi), minor = axis(e.ry, phi + Math.PI / 2);
+  const { raw, compensated } = a.series;
   const traces = [
-    { type: 'scatter', mode: 'markers', name: 'raw samples', x: cols.mx, y: cols.my, marker: { size: 4, color: CASE_COLOURS[0], opacity: 0.6 } },
+    { type: 'scatter', mode: 'markers', name: 'raw samples', x: raw.x, y: raw.y, marker: { size: 4, color: CASE_COLOURS[0], opacity: 0.6 } },
     { type: 'scatter', mode: 'lines', name: 'fitted ellipse', x: outline.x, y: outline.y, line: { color: CASE_COLOURS[1], width: 2 } },
     { type: 'scatter', mode: 'lines', name: 'major axis (Rx)', x: major.x, y: major.y, line: { color: CASE_COLOURS[1], dash: 'dash', width: 1 } },
     { type: 'scatter', mode: 'lines', name: 'minor axis (Ry)', x: minor.x, y: minor.y, line: { color: CASE_COLOURS[1], dash: 'dot', width: 1 } },
-    { type: 'scatter', mode: 'markers', name: 'centre', x: [e.cx], y: [e.cy], marker: { size: 10, symbol: 'x', color: CASE_COLOURS[1] } },
-    { type: 'scatter', mode: 'markers', name: 'compensated', x: comp.x, y: comp.y, marker: { size: 4, color: CASE_COLOURS[2], opacity: 0.6 } },
+    { type: 'scatter', mode: 'markers', name: 'centre', x: [e.cx], y: [e.cy], marker: { size: 11, symbol: 'x', color: CASE_COLOURS[1] } },
+    { type: 'scatter', mode: 'markers', name: 'compensated', x: compensated.x, y: compensated.y, marker: { size: 4, color: CASE_COLOURS[2], opacity: 0.6 } },
     { type: 'scatter', mode: 'lines', name: 'compensated circle', x: circle.x, y: circle.y, line: { color: CASE_COLOURS[3], width: 1.5 } },
   ];
-  drawScatter(node, traces, { title: 'mx–my', unit });
+  drawScatter(node, traces, { title: `mx–my (${raw.x.length} of ${a.sample_count ?? raw.x.length} samples)`, unit });
 }
 
-// Per-sample heading error needs a reference heading; without one only the A–E curve is drawn.
-function drawErrorChart(node, cols, a) {
-  const e = a.ellipse;
+// Heading error (reference − compass) per sample before and after the ellipse map,
+// each with its fitted A–E curve.
+function drawErrorChart(node, a) {
+  const s = a.series;
   const traces = [];
-  const ref = cols?.heading_ref;
-  if (Array.isArray(ref) && ref.length && Array.isArray(cols.mx) && [e.cx, e.rx, e.ry].every(Number.isFinite)) {
-    const comp = compensate(cols.mx, cols.my, { ...e, phi: e.phi ?? 0 });
-    const before = { x: [], y: [] }, after = { x: [], y: [] };
-    for (let i = 0; i < ref.length; i++) {
-      if (!Number.isFinite(ref[i])) continue;
-      const hb = heading(cols.mx[i], cols.my[i]);
-      const ha = heading(comp.x[i], comp.y[i]);
-      before.x.push(hb); before.y.push(wrap180(ref[i] - hb));
-      after.x.push(ha); after.y.push(wrap180(ref[i] - ha));
-    }
-    traces.push({ type: 'scatter', mode: 'markers', name: 'before compensation', x: before.x, y: before.y, marker: { size: 3, color: CASE_COLOURS[1], opacity: 0.5 } });
-    traces.push({ type: 'scatter', mode: 'markers', name: 'after compensation', x: after.x, y: after.y, marker: { size: 3, color: CASE_COLOURS[0], opacity: 0.6 } });
+  if (s.raw_heading.length) traces.push({ type: 'scatter', mode: 'markers', name: 'before compensation', x: s.raw_heading, y: s.deviation_raw, marker: { size: 3, color: CASE_COLOURS[1], opacity: 0.5 } });
+  if (a.before.coefficients) {
+    const c = smithCurve(a.before.coefficients);
+    traces.push({ type: 'scatter', mode: 'lines', name: 'A–E fit before', x: c.x, y: c.y, line: { color: CASE_COLOURS[1], width: 2, dash: 'dash' } });
   }
-  if (hasCoefficients(a.coefficients)) {
-    const curve = smithCurve(a.coefficients);
-    traces.push({ type: 'scatter', mode: 'lines', name: 'A–E fit', x: curve.x, y: curve.y, line: { color: '#000', width: 2 } });
+  if (s.compensated_heading.length) traces.push({ type: 'scatter', mode: 'markers', name: 'after compensation', x: s.compensated_heading, y: s.deviation_compensated, marker: { size: 3, color: CASE_COLOURS[0], opacity: 0.6 } });
+  if (a.after.coefficients) {
+    const c = smithCurve(a.after.coefficients);
+    traces.push({ type: 'scatter', mode: 'lines', name: 'A–E fit after', x: c.x, y: c.y, line: { color: '#000', width: 2 } });
   }
   if (!traces.length) {
-    node.replaceWith(notice('info', 'This log has no reference heading and the result has no A–E coefficients: no heading error to draw.'));
+    node.replaceWith(notice('info', 'The result has no heading series: no heading error to draw.'));
     return;
   }
   drawHeadingError(node, traces, { title: 'reference − compass heading' });
 }
-
