@@ -11,7 +11,7 @@ import { el, replace } from './dom.js';
 const ROUTES = [
   [/^\/(?:logs\/?)?$/, 'logs', () => renderLogs],
   [/^\/upload\/?$/, 'upload', () => renderUpload],
-  [/^\/logs\/(\d+)\/?$/, 'logs', (m) => (main) => renderDetail(main, Number(m[1]))],
+  [/^\/logs\/(\d+)\/?$/, 'logs', (m) => (main, g) => renderDetail(main, Number(m[1]), g)],
   [/^\/compare\/?$/, 'compare', () => renderCompare],
   [/^\/reprocess\/?$/, 'reprocess', () => renderReprocess],
 ];

@@ -43,7 +43,7 @@ export function drawScatter(node, traces, { title, unit }) {
     xaxis: { title: axisTitle('mx'), zeroline: true },
     // scaleanchor keeps one unit the same length on both axes, so a circle looks round.
     yaxis: { title: axisTitle('my'), scaleanchor: 'x', scaleratio: 1, zeroline: true },
-    legend: { orientation: 'h', y: -0.2 },
+    legend: { orientation: 'h', y: -0.2, itemsizing: 'constant' },
     margin: { l: 70, r: 20, t: 40, b: 40 },
     hovermode: 'closest',
   };
@@ -56,7 +56,7 @@ export function drawHeadingError(node, traces, { title }) {
     title: { text: title },
     xaxis: { title: { text: 'compass heading (deg)' }, range: [0, 360], dtick: 45 },
     yaxis: { title: { text: 'heading error (deg)' }, zeroline: true },
-    legend: { orientation: 'h', y: -0.25 },
+    legend: { orientation: 'h', y: -0.25, itemsizing: 'constant' },
     margin: { l: 60, r: 20, t: 40, b: 40 },
     hovermode: 'closest',
   };

@@ -77,9 +77,9 @@ function renderAnalysis(box, log, a) {
     el('div', { class: 'grid2' },
       el('section', { 'aria-labelledby': 'fit-h' }, el('h3', { id: 'fit-h', text: 'Fitted ellipse' }), fitTable(a, unit)),
       el('section', { 'aria-labelledby': 'dev-h' }, el('h3', { id: 'dev-h', text: 'Deviation' }), deviationSummary(a))),
-    el('section', { 'aria-labelledby': 'sc-h' }, el('h3', { id: 'sc-h', text: 'Horizontal field (mx–my, equal scale)' }),
-      scatter),
-    el('section', { 'aria-labelledby': 'he-h' }, el('h3', { id: 'he-h', text: 'Heading error' }), errorChart),
+    el('div', { class: 'grid2' },
+      el('section', { 'aria-labelledby': 'sc-h' }, el('h3', { id: 'sc-h', text: 'Horizontal field (mx–my, equal scale)' }), scatter),
+      el('section', { 'aria-labelledby': 'he-h' }, el('h3', { id: 'he-h', text: 'Heading error' }), errorChart)),
     el('div', { class: 'grid2' },
       el('section', { 'aria-labelledby': 'card-h' }, el('h3', { id: 'card-h', text: 'Deviation card' }), cardTable(a)),
       el('section', { 'aria-labelledby': 'cov-h' }, el('h3', { id: 'cov-h', text: 'Coverage' }), coverageSummary(a), coverageChart)));
