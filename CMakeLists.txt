@@ -10,6 +10,12 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
 endif()
 
+# Several build folders of one tree (debug, release, sanitizers) share compiled objects.
+find_program(SWINGLAB_CCACHE ccache)
+if(SWINGLAB_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${SWINGLAB_CCACHE})
+endif()
+
 option(SWINGLAB_WERROR "Treat compiler warnings as errors" OFF)
 option(SWINGLAB_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(SWINGLAB_BUILD_BENCH "Build the Google Benchmark programs in bench/" ON)
