@@ -92,7 +92,7 @@ export async function renderLogs(main, g) {
       const r = await del(`/logs/${log.id}`);
       if (!r.ok) replace(status, problemView(r.problem));
       else navigate(location.pathname + location.search, { replace: true });
-    }));
+    }, state));
   }
   const first = page.total ? state.offset + 1 : 0;
   const last = Math.min(state.offset + page.items.length, page.total);
@@ -103,8 +103,9 @@ export async function renderLogs(main, g) {
     last < page.total ? el('a', { href: pageUrl(state.offset + state.limit), 'data-link': true, class: 'button secondary', text: 'Next →' }) : null);
 }
 
-function logsTable(items, selected, onSelect, onDelete) {
-  const head = ['Select', 'Id', 'Name', 'Case', 'Device', 'Platform', 'Session', 'Tags', 'Samples', 'Uploaded', 'Status', ''];
+function logsTable(items, selected, onSelect, onDelete, sort) {
+  const head = [['Select'], ['Id', 'id'], ['Name', 'file_name'], ['Case', 'case_label'], ['Device', 'device_id'], ['Platform'],
+    ['Session'], ['Tags'], ['Samples', 'sample_count'], ['Uploaded', 'uploaded_at'], ['Status'], ['']];
   const body = items.map((log) => {
     const box = el('input', { type: 'checkbox', 'aria-label': `Select log ${log.id}`, value: log.id });
     box.addEventListener('change', () => {
@@ -128,6 +129,16 @@ function logsTable(items, selected, onSelect, onDelete) {
       el('td', {}, el('button', { type: 'button', class: 'danger small', 'aria-label': `Delete log ${log.id}`, text: 'Delete', onclick: () => onDelete(log) })));
   });
   return el('table', { class: 'data', 'aria-label': 'Stored logs' },
-    el('thead', {}, el('tr', {}, head.map((h) => el('th', { scope: 'col', text: h })))),
+    el('thead', {}, el('tr', {}, head.map(([h, key]) => headerCell(h, key, sort)))),
     el('tbody', {}, body));
+}
+
+// A column header; sortable columns hold a button that sorts by them (again: reverses).
+function headerCell(label, key, state) {
+  if (!key) return el('th', { scope: 'col', text: label });
+  const active = state.sort === key;
+  const order = active && state.order === 'desc' ? 'asc' : 'desc';
+  const params = { ...Object.fromEntries(new URLSearchParams(location.search)), sort: key, order, offset: 0 };
+  return el('th', { scope: 'col', 'aria-sort': active ? (state.order === 'asc' ? 'ascending' : 'descending') : undefined },
+    el('a', { href: `/${query(params)}`, 'data-link': true, class: 'sort', text: `${label}${active ? (state.order === 'asc' ? ' ▲' : ' ▼') : ''}` }));
 }
