@@ -71,8 +71,9 @@ export function uploadFile(file, metadata, onProgress) {
     });
     xhr.addEventListener('load', () => {
       const text = xhr.responseText;
+      // An answer, even a refusal, means every byte was sent.
+      onProgress(1);
       if (xhr.status >= 200 && xhr.status < 300) {
-        onProgress(1);
         let data = null;
         try { data = JSON.parse(text); } catch { data = text; }
         resolve({ ok: true, status: xhr.status, data });

@@ -66,7 +66,7 @@ export function logView(raw) {
     byte_size: pick(log, 'byte_size'),
     channels: pick(log, 'channels') ?? [],
     content_hash: pick(log, 'content_hash') ?? '',
-    status: pick(log, 'analysis_status', 'status', 'analysis.state', 'job.state') ?? '',
+    status: pick(raw, 'latest_job.state', 'job.state') ?? pick(log, 'analysis_status') ?? '',
   };
 }
 

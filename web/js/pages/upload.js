@@ -57,7 +57,7 @@ export function renderUpload(main) {
     submit.disabled = true;
     const metadata = {};
     for (const [name, input] of Object.entries(meta)) metadata[name] = input.value.trim();
-    // One file at a time keeps each progress bar meaningful; analyses run meanwhile.
+    // One upload at a time keeps each progress bar meaningful; analyses run meanwhile.
     for (const file of batch) await uploadOne(file, metadata, results);
   });
 
@@ -86,7 +86,16 @@ async function uploadOne(file, metadata, results) {
   state.textContent = duplicate ? 'already stored' : 'queued';
   item.dataset.logId = log.id;
   replace(detail, duplicate ? el('p', {}, 'The same file was stored before. ', link) : el('p', {}, link));
-  await watchAnalysis(log.id, state, detail, link);
+  const parseWarnings = pick(result.data, 'warnings') ?? [];
+  const differences = pick(result.data, 'metadata_differences') ?? [];
+  const notes = [
+    ...parseWarnings.map((w) => `${w.line ? `line ${w.line}: ` : ''}${w.message}`),
+    ...differences.map((d) => `metadata differs from the stored log: ${d}`),
+  ];
+  // Kept beside the analysis state, which replaces the rest of the detail.
+  if (notes.length) item.append(el('ul', { class: 'upload-warnings warnings' }, notes.map((n) => el('li', { text: n }))));
+  // Not awaited: the next file uploads while this one is analysed.
+  watchAnalysis(log.id, state, detail, link);
 }
 
 // Polls GET /logs/{id}/analysis until a result or a failure, showing the job state.
