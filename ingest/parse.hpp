@@ -81,11 +81,35 @@ struct ParseError {
 std::string_view to_string(ParseError::Kind kind);
 
 // Parses a whole log held in memory. Returns the samples and what was learnt
-// about the file, or the first reason the file is refused. Time that goes
-// strictly backwards is refused (TimeBackwards): a swing is one recording, and
-// a reordered or concatenated file would silently corrupt the uniform-rotation
-// reference; equal consecutive timestamps are accepted (coarse logger clocks).
-// Linear in the input size; never throws for bad input.
+// about the file, or the first reason the file is refused. Never throws for
+// bad input. Choices, common to all formats:
+// - Time that goes strictly backwards is refused (TimeBackwards): a swing is one
+//   recording, and a reordered or concatenated file would silently corrupt the
+//   uniform-rotation reference. Equal consecutive timestamps are accepted
+//   (coarse logger clocks, held samples). A log without time has no t channel.
+// - Only mx and my are required. Columns that match no alias and no mapping are
+//   ignored and listed in an "unused_columns" warning; gyro-integrated or EKF
+//   yaw columns are not taken as heading_ref unless mapped explicitly.
+// - Units: time columns in ms/us (name or hint) become seconds, angle columns
+//   marked rad become degrees; the field keeps its unit, reported in `unit`.
+// Delimited: the header is the first non-comment line naming mx and my; up to
+//   16 "key,value" lines before it (e.g. "Fs,50.00") and "# key: value"
+//   comments become metadata, and a sample rate there (fs, sample_rate,
+//   sampling_rate, rate_hz) gives t = index / rate when there is no time
+//   column. A ';', tab or whitespace separated file may use decimal commas.
+// JSON: a DOM parse (memory several times the file size); quoted numbers are
+//   accepted; keys of the first sample object define the columns.
+// NMEA (HMR3000): checksums are required and verified. Samples come from
+//   $--XDR sentences with MAGX and MAGY (unit "mG"), or, if there are none,
+//   from $PTNTCCD (unit "counts", pitch/roll = atan(tilt / 32768)). Attitude is
+//   the sentence's own PITCH/ROLL or the latest $PTNTHPR; samples before the
+//   first attitude are dropped (warning). HPR/HDG/HDT headings are the
+//   compass's own output, not an independent reference, so they are never
+//   stored as heading_ref; $PTNTRCD (raw A/D) is not used. A number before the
+//   '$' ("12.50 $HCXDR,...") is a logger timestamp in seconds. Bad sentences
+//   are counted in bad_sentences with a warning each; none valid is BadNmea.
+// Linear in the input size; delimited and NMEA memory is the file plus the
+// columns (reserved once from the line count).
 std::expected<ParsedLog, ParseError> parse_log(std::string_view bytes,
                                                const ParseOptions& options = {});
 
