@@ -150,7 +150,8 @@ std::string Statement::blob_at(int column) const {
 
 // ---- Connection -------------------------------------------------------------
 
-Result<std::unique_ptr<Connection>> Connection::open(const std::string& path) {
+Result<std::unique_ptr<Connection>> Connection::open(const std::string& path,
+                                                     std::chrono::milliseconds busy_timeout) {
   sqlite3* db = nullptr;
   // NOMUTEX: the pool hands each connection to one thread at a time.
   const int flags = SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX;
@@ -163,13 +164,13 @@ Result<std::unique_ptr<Connection>> Connection::open(const std::string& path) {
   }
   std::unique_ptr<Connection> connection(new Connection(db));
   sqlite3_extended_result_codes(db, 1);
-  sqlite3_busy_timeout(db, static_cast<int>(kBusyTimeout.count()));
+  sqlite3_busy_timeout(db, static_cast<int>(busy_timeout.count()));
 
   if (auto ok = run_pragma(*connection, "PRAGMA foreign_keys = ON"); !ok) {
     return std::unexpected(ok.error());
   }
   std::optional<std::string> mode;
-  const auto deadline = std::chrono::steady_clock::now() + kBusyTimeout;
+  const auto deadline = std::chrono::steady_clock::now() + busy_timeout;
   while (true) {
     auto ok = run_pragma(*connection, "PRAGMA journal_mode = WAL", &mode);
     if (ok) break;

@@ -7,6 +7,7 @@
 
 #include <sqlite3.h>
 
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -61,7 +62,8 @@ class Connection {
   // Opens and configures a connection: extended result codes, busy timeout,
   // foreign_keys=ON, journal_mode=WAL (file databases), synchronous=NORMAL.
   // Corrupt for a file that is not a database; Io when it cannot be opened.
-  static Result<std::unique_ptr<Connection>> open(const std::string& path);
+  static Result<std::unique_ptr<Connection>> open(const std::string& path,
+                                                  std::chrono::milliseconds busy_timeout);
 
   Connection(const Connection&) = delete;
   Connection& operator=(const Connection&) = delete;

@@ -514,6 +514,7 @@ struct Store::Impl {
   std::condition_variable returned;
   std::vector<std::unique_ptr<Connection>> idle;
   std::size_t open_count = 0;
+  std::chrono::milliseconds busy_timeout = kBusyTimeout;
 
   // A connection borrowed by one thread; goes back to the pool on destruction.
   class Lease {
@@ -544,7 +545,7 @@ struct Store::Impl {
     }
     ++open_count;
     lock.unlock();
-    auto connection = Connection::open(path);
+    auto connection = Connection::open(path, busy_timeout);
     if (!connection) {
       lock.lock();
       --open_count;
@@ -588,7 +589,8 @@ Result<Store> Store::open(const std::string& path, const OpenOptions& options) {
   impl->path = path.empty() ? ":memory:" : path;
   // Each connection to ":memory:" would be a separate database.
   impl->max_connections = is_memory_path(path) ? 1 : std::max<std::size_t>(1, options.pool_size);
-  auto connection = Connection::open(impl->path);
+  impl->busy_timeout = options.busy_timeout;
+  auto connection = Connection::open(impl->path, impl->busy_timeout);
   if (!connection) return std::unexpected(connection.error());
   auto version = migrate(**connection, *migrations);
   if (!version) return std::unexpected(version.error());

@@ -218,6 +218,7 @@ struct OpenOptions {
   // The schema to migrate to; tests pass their own lists.
   std::span<const EmbeddedMigration> migrations = embedded_migrations();
   std::size_t pool_size = kDefaultPoolSize;  // ":memory:" always uses 1
+  std::chrono::milliseconds busy_timeout = kBusyTimeout;
 };
 
 class Store {

@@ -3,6 +3,7 @@
 #include "storage/store.hpp"
 
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 
 #include <sys/wait.h>
 #include <unistd.h>
@@ -120,6 +121,34 @@ TEST_F(TwoProcesses, ImportIntoOneExistingFile) {
 TEST_F(TwoProcesses, CreateAndMigrateOneNewFile) {
   // Neither process finds a database: both race to switch to WAL and migrate.
   run_two_importers((dir / "fresh.db").string());
+}
+
+TEST_F(TwoProcesses, BusyAfterTimeoutWhileReadersContinue) {
+  const std::string path = (dir / "locked.db").string();
+  // A short timeout keeps the test quick; the wait itself is SQLite's.
+  constexpr std::chrono::milliseconds kShortTimeout{200};
+  auto store = Store::open(path, OpenOptions{.busy_timeout = kShortTimeout});
+  ASSERT_TRUE(store.has_value()) << store.error().message;
+  ASSERT_TRUE(store->insert_log(make_log("before")).has_value());
+
+  // Another writer (as another process would) holds the write lock.
+  sqlite3* other = nullptr;
+  ASSERT_EQ(sqlite3_open(path.c_str(), &other), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(other, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr), SQLITE_OK);
+  const auto started = std::chrono::steady_clock::now();
+  auto blocked = store->insert_log(make_log("during"));
+  const auto waited = std::chrono::steady_clock::now() - started;
+  ASSERT_FALSE(blocked.has_value());
+  EXPECT_EQ(blocked.error().kind, StorageError::Kind::Busy) << blocked.error().message;
+  EXPECT_GE(waited, kShortTimeout);
+  EXPECT_EQ(store->count_logs().value(), 1);  // WAL: reads go on meanwhile
+  ASSERT_EQ(sqlite3_exec(other, "ROLLBACK", nullptr, nullptr, nullptr), SQLITE_OK);
+  sqlite3_close(other);
+
+  auto after = store->insert_log(make_log("during"));
+  ASSERT_TRUE(after.has_value()) << after.error().message;
+  EXPECT_FALSE(after->duplicate);  // the refused attempt stored nothing
+  EXPECT_EQ(store->count_logs().value(), 2);
 }
 
 TEST(ThreadsSharingOneStore, ImportAndReadAtOnce) {
