@@ -39,11 +39,11 @@ constexpr double kRealEigenTolerance = 1e-9;
 // rounding: the semi-axes would be dominated by cancellation.
 constexpr double kParabolaTolerance = 1e-12;
 
-// A curve traced by a turning sensor stays within a few % of its ellipse even
-// with strong distortion (the seed paper's soft-iron runs, real logs: < 3%).
-// A static sensor's noise blob fitted around its own centre scatters by about
-// half its fitted radius (Rayleigh spread 0.66 sigma around a mean of 1.25 sigma),
-// so a quarter of the radius separates the two with a factor ~2 either side.
+// A curve traced by a turning sensor stays close to its ellipse even when
+// distorted (a hand-held real HMC5883L swing: 10% of the radius). A static
+// sensor's noise blob fitted around its own centre scatters by about half its
+// fitted radius (Rayleigh spread 0.66 sigma around a mean of 1.25 sigma). A
+// quarter, of the RMS spread and of the minor semi-axis, separates the two.
 constexpr double kMaxResidualFraction = 0.25;
 
 // Another real eigenvector of the reduced problem (a hyperbola or parabola)
@@ -374,21 +374,30 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
   fit.rms_residual = spread * rms_n;
   fit.rms_residual_pct = 100.0 * rms_n / mean_radius_n;
 
-  if (rms_n > kMaxResidualFraction * mean_radius_n) {
+  // Relative to the RMS spread (1 in normalised units): do the points trace a curve?
+  if (rms_n > kMaxResidualFraction) {
     for (std::size_t k = 0; k < alternatives.size(); ++k) {
       const double alt_rms = std::sqrt(acc.alternative_r2[k] / count);
-      if (alt_rms < kNotEllipseResidualRatio * rms_n) {
+      if (alt_rms < kNotEllipseResidualRatio * rms_n && alt_rms <= kMaxResidualFraction) {
         return fail(FitErrorKind::NotAnEllipse,
                     "the points trace a hyperbola or parabola, not an ellipse: that conic's RMS Sampson residual is " +
-                        number(100.0 * alt_rms / mean_radius_n, 3) + "% of the ellipse's mean radius, the ellipse's " +
-                        number(fit.rms_residual_pct, 3) + "%");
+                        number(100.0 * alt_rms, 3) + "% of the points' RMS spread, the best ellipse's " +
+                        number(100.0 * rms_n, 3) + "%");
       }
     }
     return fail(FitErrorKind::DegenerateSpread,
-                "the points do not trace a curve (static sensor?): RMS residual " + number(fit.rms_residual) +
-                    " is " + number(fit.rms_residual_pct, 3) + "% of the fitted mean radius " +
-                    number(spread * mean_radius_n) + ", above the " + number(100.0 * kMaxResidualFraction, 3) +
-                    "% limit");
+                "the points do not trace a curve (static sensor?): RMS residual " + number(fit.rms_residual) + " is " +
+                    number(100.0 * rms_n, 3) + "% of the points' RMS spread " + number(spread) + ", above the " +
+                    number(100.0 * kMaxResidualFraction, 3) + "% limit");
+  }
+  // Relative to the minor semi-axis: is the ellipse wider than the scatter? A thin
+  // ellipse hugging a noisy short arc has its centre among the points and so
+  // passes the gap test below while determining nothing.
+  if (rms_n > kMaxResidualFraction * g->ry) {
+    return fail(FitErrorKind::InsufficientCoverage,
+                "the samples do not resolve an ellipse, as on a short arc: RMS residual " + number(fit.rms_residual) +
+                    " is " + number(100.0 * rms_n / g->ry, 3) + "% of the fitted minor semi-axis " +
+                    number(fit.ellipse.ry) + ", above the " + number(100.0 * kMaxResidualFraction, 3) + "% limit");
   }
 
   fit.coverage = angular_coverage(points, fit.ellipse.center);
