@@ -13,12 +13,14 @@ constexpr std::array<std::string_view, 7> kPresetNames = {"original", "hard1", "
                                                           "soft2", "combined", "dipole"};
 
 // The dipole preset's geometry: the sensor sits 0.10 length units forward of the
-// turntable axis, the dipole 0.25 north of it, so the sensor passes 0.15 from it.
-// The moment is chosen so that the dipole field at closest approach is about half
-// the horizontal earth field: strong enough for the paper's > 10 deg residual.
+// turntable axis, the dipole 0.50 north of it, so the sensor passes 0.40 from it.
+// The moment (east) gives a dipole field of 0.3 H at closest approach: the
+// compensated heading then still swings by about 16 deg (the paper's > 10 deg),
+// and the field varies smoothly enough (distance ratio 0.6/0.4) for A-E to fit it.
 constexpr double kDipoleSensorRadius = 0.10;
-constexpr double kDipoleDistance = 0.25;
-constexpr double kDipoleMoment = 8.0e-4;  // field-unit * length^3, with H = 1
+constexpr double kDipoleDistance = 0.50;
+constexpr double kDipoleClosest = kDipoleDistance - kDipoleSensorRadius;
+constexpr double kDipoleMoment = 0.3 * kDipoleClosest * kDipoleClosest * kDipoleClosest;  // H = 1
 
 SwingSpec table1_spec(const Table1Row& row) {
   SwingSpec spec;
