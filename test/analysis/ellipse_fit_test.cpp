@@ -125,6 +125,31 @@ TEST(EllipseFit, NoisyFitWithinTolerance) {
   EXPECT_TRUE(fit->coverage.full_turn);
 }
 
+TEST(EllipseFit, RecoversTableOneCasesAndFlagsNearCircularPhi) {
+  // The seed paper's six fitted ellipses (Table 1), simulated with 0.5% noise.
+  const Truth cases[] = {{-287.8, -310.8, 6497.2, 6427.7, 0.7}, {480.8, 5734.0, 6491.1, 6436.9, -0.2},
+                         {4665.3, -1940.8, 6494.4, 6434.3, 0.6}, {-261.7, -72.1, 7140.4, 7083.2, 0.9},
+                         {-104.0, 558.5, 6550.9, 6218.3, 0.3},   {-627.8, 5847.4, 7196.0, 7246.8, 0.8}};
+  unsigned seed = 100;
+  for (const Truth& paper : cases) {
+    // Canonical form: the combined case lists Rx < Ry, i.e. the major axis at phi + 90 deg.
+    const Truth truth = paper.rx >= paper.ry ? paper : Truth{paper.cx, paper.cy, paper.ry, paper.rx, paper.phi + kPi / 2};
+    const double radius = 0.5 * (truth.rx + truth.ry);
+    const std::expected<EllipseFit, FitError> fit = fit_ellipse(ellipse_points(truth, 3600, 0.005 * radius, ++seed));
+    ASSERT_TRUE(fit) << fit.error().message;
+    EXPECT_NEAR(fit->ellipse.center.x(), truth.cx, 0.002 * radius) << "case cx " << paper.cx;
+    EXPECT_NEAR(fit->ellipse.center.y(), truth.cy, 0.002 * radius) << "case cx " << paper.cx;
+    EXPECT_NEAR(fit->ellipse.rx, truth.rx, 0.002 * radius) << "case cx " << paper.cx;
+    EXPECT_NEAR(fit->ellipse.ry, truth.ry, 0.002 * radius) << "case cx " << paper.cx;
+    if (truth.rx / truth.ry - 1.0 > 0.02) {
+      EXPECT_TRUE(fit->phi_determined) << "case cx " << paper.cx;
+      EXPECT_LT(axis_difference(fit->ellipse.phi, truth.phi), 1.0 * kDeg) << "case cx " << paper.cx;
+    } else {
+      EXPECT_FALSE(fit->phi_determined) << "case cx " << paper.cx;
+    }
+  }
+}
+
 TEST(EllipseFit, SigmaConsistentWithErrorsOverSeeds) {
   const Truth truth{-287.8, -310.8, 6800.0, 6300.0, -0.4};
   const double radius = 0.5 * (truth.rx + truth.ry);
