@@ -83,9 +83,6 @@ void BM_Import1000Logs(benchmark::State& state) {
   }
   state.counters["logs_per_s"] =
       benchmark::Counter(static_cast<double>(kLogs), benchmark::Counter::kIsIterationInvariantRate);
-  state.counters["ms_per_log"] = benchmark::Counter(
-      static_cast<double>(kLogs) / 1000.0,
-      benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
   state.SetBytesProcessed(state.iterations() * bytes);
   fs::remove_all(dir);
 }
