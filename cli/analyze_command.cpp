@@ -1,0 +1,155 @@
+// `swinglab analyze`: the whole analysis of one log file, offline, as a readable
+// summary or (with --json) the same result document the server stores.
+#include "cli/commands.hpp"
+
+#include <CLI/CLI.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <numbers>
+#include <optional>
+#include <string>
+
+#include "analysis/swing_analysis.hpp"
+#include "cli/cli_support.hpp"
+#include "ingest/parse.hpp"
+#include "server/analysis_json.hpp"
+#include "server/jobs/analysis_runner.hpp"
+
+namespace swinglab::cli {
+namespace {
+
+struct AnalyzeOptions {
+  std::string file;
+  std::optional<std::string> baseline_file;
+  std::optional<std::string> reference_column;
+  std::string reference_mode = "auto";
+  std::string axes = "x,y";
+  std::string format = "auto";
+  bool json = false;
+};
+
+struct LoadedLog {
+  ingest::ParsedLog parsed;
+  server::jobs::PipelineInput input;
+};
+
+LoadedLog load_log(const std::string& path, const AnalyzeOptions& options,
+                   const server::AnalysisParameters& parameters) {
+  ingest::ParseOptions parse_options;
+  std::optional<ingest::LogFormat> format = ingest::from_string(options.format);
+  if (!format) throw CommandFailed("unknown --format \"" + options.format + "\" (auto, csv, json, nmea)", 2);
+  parse_options.format = *format;
+  if (options.reference_column) parse_options.column_mapping["heading_ref"] = *options.reference_column;
+  std::expected<ingest::ParsedLog, ingest::ParseError> parsed = ingest::parse_log(read_file_bytes(path), parse_options);
+  if (!parsed) throw CommandFailed(path + ": " + parsed.error().message);
+  for (const ingest::ParseWarning& warning : parsed->warnings) {
+    std::cerr << path << ": warning: " << warning.message << '\n';
+  }
+  server::jobs::PipelineInput input = server::jobs::make_pipeline_input(parsed->samples, parameters);
+  return LoadedLog{std::move(*parsed), std::move(input)};
+}
+
+analysis::SwingAnalysis analyze_or_fail(const std::string& path, const server::jobs::PipelineInput& input,
+                                        const server::AnalysisParameters& parameters) {
+  std::expected<analysis::SwingAnalysis, analysis::AnalysisError> result = server::jobs::run_pipeline(input, parameters);
+  if (!result) throw CommandFailed(path + ": analysis refused (" + std::string(analysis::to_string(result.error().kind)) + "): " + result.error().message);
+  return std::move(*result);
+}
+
+std::string format(const char* pattern, double value) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof buffer, pattern, value);
+  return buffer;
+}
+
+void print_deviation(const char* title, const analysis::DeviationReport& report) {
+  const analysis::DeviationStats& stats = report.stats;
+  std::cout << title << ": zero offset " << format("%+.2f", stats.zero_offset_deg) << " deg, relative error max "
+            << format("%.2f", stats.relative_max_deg) << " / RMS " << format("%.2f", stats.relative_rms_deg)
+            << " deg, absolute max " << format("%.2f", stats.absolute_max_deg) << " / RMS "
+            << format("%.2f", stats.absolute_rms_deg) << " deg\n";
+  if (report.smith) {
+    const analysis::SmithCoefficients& s = *report.smith;
+    std::cout << "  A-E: A " << format("%+.2f", s.a) << "  B " << format("%+.2f", s.b) << "  C " << format("%+.2f", s.c)
+              << "  D " << format("%+.2f", s.d) << "  E " << format("%+.2f", s.e) << " deg, residual RMS "
+              << format("%.2f", s.residual_rms_deg) << " deg\n";
+  }
+}
+
+void print_summary(const std::string& path, const ingest::ParsedLog& parsed, const analysis::SwingAnalysis& result) {
+  const analysis::EllipseFit& fit = result.fit;
+  const analysis::Ellipse& e = fit.ellipse;
+  const std::string unit = parsed.unit.empty() ? "" : " " + parsed.unit;
+  std::cout << path << ": " << fit.point_count << " samples (" << ingest::to_string(parsed.format) << ")\n";
+  std::cout << "ellipse: centre (" << format("%.1f", e.center.x()) << " +- " << format("%.1f", fit.sigma.cx) << ", "
+            << format("%.1f", e.center.y()) << " +- " << format("%.1f", fit.sigma.cy) << ")" << unit << ", rx "
+            << format("%.1f", e.rx) << " +- " << format("%.1f", fit.sigma.rx) << ", ry " << format("%.1f", e.ry)
+            << " +- " << format("%.1f", fit.sigma.ry) << ", phi " << format("%.3f", e.phi) << " rad ("
+            << format("%.1f", e.phi * 180.0 / std::numbers::pi) << " deg +- "
+            << format("%.1f", fit.sigma.phi * 180.0 / std::numbers::pi) << ")"
+            << (fit.phi_determined ? "" : " undetermined") << '\n';
+  std::cout << "fit: RMS residual " << format("%.3g", fit.rms_residual) << unit << " ("
+            << format("%.3f", fit.rms_residual_pct) << " % of the radius), axis ratio " << format("%.4f", fit.axis_ratio)
+            << ", coverage " << fit.coverage.occupied_sectors << "/" << analysis::Coverage::kSectorCount
+            << " sectors, largest gap " << format("%.1f", fit.coverage.largest_gap_deg) << " deg\n";
+  std::cout << "reference: " << analysis::to_string(result.reference.source)
+            << (result.reference.baseline_zero_applied ? " with the baseline's zero" : "") << ", zero "
+            << format("%.2f", result.reference.zero_deg) << " deg\n";
+  print_deviation("before compensation", result.before);
+  print_deviation("after compensation ", result.after);
+  if (result.after.card) {
+    std::cout << "deviation card (compensated heading -> add deg):\n";
+    int column = 0;
+    for (const analysis::DeviationCardRow& row : *result.after.card) {
+      std::cout << "  " << format("%5.0f", row.compass_heading_deg) << ": " << format("%+6.2f", row.deviation_deg);
+      if (++column % 6 == 0) std::cout << '\n';
+    }
+  }
+  for (const analysis::Warning& warning : result.warnings) {
+    std::cout << "warning (" << analysis::to_string(warning.code) << "): " << warning.message << '\n';
+  }
+}
+
+void run_analyze(const AnalyzeOptions& options) {
+  std::string parameters_json = "{\"reference_mode\":\"" + options.reference_mode + "\",\"axes\":\"" + options.axes + "\"}";
+  std::expected<server::AnalysisParameters, server::ParametersError> parameters =
+      server::parse_analysis_parameters(parameters_json);
+  if (!parameters) throw CommandFailed(parameters.error().message, 2);
+
+  if (options.baseline_file) {
+    LoadedLog baseline = load_log(*options.baseline_file, options, *parameters);
+    analysis::SwingAnalysis baseline_result = analyze_or_fail(*options.baseline_file, baseline.input, *parameters);
+    parameters->baseline_zero_deg = analysis::baseline_zero_deg(baseline_result);
+  }
+  LoadedLog log = load_log(options.file, options, *parameters);
+  analysis::SwingAnalysis result = analyze_or_fail(options.file, log.input, *parameters);
+  if (options.json) {
+    server::ResultContext context{std::nullopt, log.parsed.unit, *parameters};
+    std::cout << server::analysis_result_text(result, log.input.points, log.input.time_s, context) << '\n';
+    return;
+  }
+  print_summary(options.file, log.parsed, result);
+}
+
+}  // namespace
+
+void add_analyze_command(CLI::App& app) {
+  auto options = std::make_shared<AnalyzeOptions>();
+  CLI::App* command = app.add_subcommand("analyze", "Analyse one rotation log: ellipse fit, compensation, deviation");
+  command->add_option("file", options->file, "Log file (CSV/TSV, JSON, HMR3000 NMEA)")->required()->check(CLI::ExistingFile);
+  command->add_option("--baseline", options->baseline_file, "Baseline run whose compensated zero is the true zero")->check(CLI::ExistingFile);
+  command->add_option("--reference-column", options->reference_column, "Column holding the reference heading (degrees)");
+  command->add_option("--reference", options->reference_mode, "auto, column or uniform_rotation")->capture_default_str();
+  command->add_option("--axes", options->axes, "Sensor axes pointing FORWARD,RIGHT, e.g. x,y or y,-x")->capture_default_str();
+  command->add_option("--format", options->format, "auto, csv, json or nmea")->capture_default_str();
+  command->add_flag("--json", options->json, "Print the full result as JSON");
+  command->callback([options] {
+    if (options->reference_column && options->reference_mode == "auto") options->reference_mode = "column";
+    run_analyze(*options);
+  });
+}
+
+}  // namespace swinglab::cli

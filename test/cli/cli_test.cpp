@@ -1,0 +1,147 @@
+// End-to-end tests of the swinglab executable: simulate, analyze (JSON numbers
+// against the simulated truth), import/export byte round trip, and refusals.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <sys/wait.h>
+
+#include "simulation/presets.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct CommandResult {
+  int exit_code = -1;
+  std::string output;  // standard output and standard error together
+};
+
+// Runs the real executable through the shell; arguments are test-controlled paths.
+CommandResult run_swinglab(const std::string& arguments) {
+  std::string command = std::string("'") + SWINGLAB_EXECUTABLE + "' " + arguments + " 2>&1";
+  CommandResult result;
+  FILE* pipe = popen(command.c_str(), "r");
+  if (pipe == nullptr) return result;
+  std::array<char, 4096> buffer{};
+  std::size_t read = 0;
+  while ((read = std::fread(buffer.data(), 1, buffer.size(), pipe)) > 0) result.output.append(buffer.data(), read);
+  int status = pclose(pipe);
+  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return result;
+}
+
+std::string read_bytes(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream bytes;
+  bytes << in.rdbuf();
+  return bytes.str();
+}
+
+class CliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    directory_ = fs::temp_directory_path() /
+                 ("swinglab-cli-" + std::to_string(::getpid()) + "-" +
+                  ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(directory_);
+    fs::create_directories(directory_);
+  }
+  void TearDown() override { fs::remove_all(directory_); }
+  std::string path(const std::string& name) const { return (directory_ / name).string(); }
+
+  fs::path directory_;
+};
+
+TEST_F(CliTest, AnalyzeJsonRecoversSimulatedSoftIronEllipse) {
+  ASSERT_EQ(run_swinglab("simulate --case soft2 --seed 3 --channels t,mx,my,heading_ref -o " + path("soft2.csv")).exit_code, 0);
+  CommandResult analyzed = run_swinglab("analyze --json " + path("soft2.csv"));
+  ASSERT_EQ(analyzed.exit_code, 0) << analyzed.output;
+  nlohmann::json result = nlohmann::json::parse(analyzed.output);
+
+  const swinglab::simulation::Table1Row& row = swinglab::simulation::kTable1[4];
+  ASSERT_EQ(row.name, "soft2");
+  swinglab::analysis::Ellipse truth = swinglab::simulation::canonical(row);
+  const double radius = (truth.rx + truth.ry) / 2.0;
+  const double tolerance = 0.002 * radius;  // issue 2: within 0.2% of the radius
+  EXPECT_EQ(result.at("status"), "ok");
+  EXPECT_NEAR(result.at("ellipse").at("cx").get<double>(), truth.center.x(), tolerance);
+  EXPECT_NEAR(result.at("ellipse").at("cy").get<double>(), truth.center.y(), tolerance);
+  EXPECT_NEAR(result.at("ellipse").at("rx").get<double>(), truth.rx, tolerance);
+  EXPECT_NEAR(result.at("ellipse").at("ry").get<double>(), truth.ry, tolerance);
+  EXPECT_NEAR(result.at("ellipse").at("phi_deg").get<double>(), truth.phi * 180.0 / M_PI, 1.0);
+  EXPECT_TRUE(result.at("fit").at("phi_determined").get<bool>());
+  EXPECT_EQ(result.at("reference").at("source"), "column");
+  // Body-fixed soft iron is fully undone by the ellipse map (issue 2: < 0.5 deg RMS).
+  EXPECT_LT(result.at("deviation").at("stats").at("absolute_rms_deg").get<double>(), 0.5);
+  EXPECT_GT(result.at("deviation").at("before").at("stats").at("relative_max_deg").get<double>(), 1.0);
+}
+
+TEST_F(CliTest, AnalyzeSummaryNamesTheFitAndTheReference) {
+  ASSERT_EQ(run_swinglab("simulate --case hard1 --seed 5 -o " + path("hard1.csv")).exit_code, 0);
+  CommandResult analyzed = run_swinglab("analyze " + path("hard1.csv"));
+  ASSERT_EQ(analyzed.exit_code, 0) << analyzed.output;
+  EXPECT_NE(analyzed.output.find("ellipse: centre (480."), std::string::npos) << analyzed.output;
+  EXPECT_NE(analyzed.output.find("undetermined"), std::string::npos) << analyzed.output;
+  EXPECT_NE(analyzed.output.find("reference: column"), std::string::npos) << analyzed.output;
+}
+
+TEST_F(CliTest, AnalyzeWithBaselineUsesTheBaselineZero) {
+  ASSERT_EQ(run_swinglab("simulate --case original --seed 1 --channels t,mx,my -o " + path("original.csv")).exit_code, 0);
+  ASSERT_EQ(run_swinglab("simulate --case soft1 --seed 2 --channels t,mx,my -o " + path("soft1.csv")).exit_code, 0);
+  CommandResult analyzed = run_swinglab("analyze --json --baseline " + path("original.csv") + " " + path("soft1.csv"));
+  ASSERT_EQ(analyzed.exit_code, 0) << analyzed.output;
+  nlohmann::json result = nlohmann::json::parse(analyzed.output);
+  EXPECT_EQ(result.at("reference").at("source"), "uniform_rotation");
+  EXPECT_TRUE(result.at("reference").at("baseline_zero_applied").get<bool>());
+}
+
+TEST_F(CliTest, AnalyzeRefusesABadFileWithLineAndColumn) {
+  std::ofstream(path("bad.csv")) << "t,mx,my\n0,1,2\n0.1,1.5,2.5\n0.2,1.2.3,2\n";
+  CommandResult analyzed = run_swinglab("analyze " + path("bad.csv"));
+  EXPECT_EQ(analyzed.exit_code, 1);
+  EXPECT_NE(analyzed.output.find("line 4"), std::string::npos) << analyzed.output;
+  EXPECT_NE(analyzed.output.find("\"1.2.3\" is not a number"), std::string::npos) << analyzed.output;
+}
+
+TEST_F(CliTest, ImportThenExportReturnsTheOriginalBytes) {
+  ASSERT_EQ(run_swinglab("simulate --case combined --seed 9 -o " + path("combined.csv")).exit_code, 0);
+  const std::string db = path("archive.db");
+  CommandResult imported = run_swinglab("import --db " + db + " --case combined --session s1 --tag lab " + path("combined.csv"));
+  ASSERT_EQ(imported.exit_code, 0) << imported.output;
+  EXPECT_NE(imported.output.find("stored as log 1 (3600 samples"), std::string::npos) << imported.output;
+
+  CommandResult again = run_swinglab("import --db " + db + " --case other " + path("combined.csv"));
+  ASSERT_EQ(again.exit_code, 0) << again.output;
+  EXPECT_NE(again.output.find("already stored as log 1"), std::string::npos) << again.output;
+  EXPECT_NE(again.output.find("case_label"), std::string::npos) << again.output;
+
+  ASSERT_EQ(run_swinglab("export 1 --db " + db + " -o " + path("copy.csv")).exit_code, 0);
+  EXPECT_EQ(read_bytes(path("copy.csv")), read_bytes(path("combined.csv")));
+
+  CommandResult listed = run_swinglab("logs --db " + db + " --session s1");
+  ASSERT_EQ(listed.exit_code, 0) << listed.output;
+  EXPECT_NE(listed.output.find("1 of 1 logs"), std::string::npos) << listed.output;
+}
+
+TEST_F(CliTest, ImportOfABadFileStoresNothing) {
+  ASSERT_EQ(run_swinglab("simulate --case original --seed 1 -o " + path("good.csv")).exit_code, 0);
+  std::ofstream(path("bad.csv")) << "t,mx\n0,1\n";
+  const std::string db = path("archive.db");
+  CommandResult imported = run_swinglab("import --db " + db + " " + path("good.csv") + " " + path("bad.csv"));
+  EXPECT_EQ(imported.exit_code, 1);
+  EXPECT_NE(imported.output.find("bad.csv: refused"), std::string::npos) << imported.output;
+  CommandResult listed = run_swinglab("logs --db " + db);
+  EXPECT_NE(listed.output.find("1 of 1 logs"), std::string::npos) << listed.output;
+  EXPECT_NE(run_swinglab("export 2 --db " + db).exit_code, 0);
+}
+
+}  // namespace
