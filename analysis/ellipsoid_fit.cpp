@@ -17,9 +17,17 @@ namespace {
 // The full quadric has 10 coefficients; fewer samples cannot determine it.
 constexpr std::size_t kMinPoints = 10;
 
-// Largest principal spread below 2 % of the RMS field magnitude: the field
-// direction moves by about a degree, i.e. the sensor did not rotate.
-constexpr double kStaticSpreadRatio = 0.02;
+// The best sphere misses the samples by more than 30 % of their largest
+// spread: they form a blob, not a surface, i.e. the sensor did not rotate and
+// the spread is noise. (A blob of isotropic noise leaves about 0.6; a rotated
+// sensor leaves its noise, a few % of the spread. A ratio to the field
+// magnitude would refuse large hard-iron offsets.)
+constexpr double kStaticResidualRatio = 0.3;
+
+// Noise is roughly isotropic (per-axis noise within a factor 2); when the
+// samples trace no surface yet spread twice as far along one direction as
+// across, the sensor moved, but through too small an arc.
+constexpr double kMotionAnisotropyRatio = 0.5;
 
 // Smallest principal spread below 10 % of the largest: the samples lie close to
 // a plane (one rotation axis) and the quadric's terms across that plane are set
@@ -289,21 +297,11 @@ std::expected<EllipsoidFit, EllipsoidError> fit_ellipsoid(Eigen::Ref<const Eigen
   const Eigen::Matrix3d covariance = centred * centred.transpose() / count;
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> pca(covariance);
   Eigen::Vector3d spread = pca.eigenvalues().cwiseMax(0.0).cwiseSqrt().reverse();  // descending
-  const double rms_magnitude = std::sqrt(points.colwise().squaredNorm().sum() / count);
-  if (!(spread(0) > kStaticSpreadRatio * rms_magnitude)) {
-    return std::unexpected(EllipsoidError{
-        EllipsoidErrorKind::DegenerateSpread,
-        "the field barely changes (largest spread " + fixed(100.0 * spread(0) / rms_magnitude, 2) +
-            " % of its magnitude): the sensor was not rotated"});
-  }
-  if (spread(2) < kPlanarSpreadRatio * spread(0)) {
-    return std::unexpected(EllipsoidError{
-        EllipsoidErrorKind::Planar,
-        "rotation about one axis only (smallest spread " + fixed(100.0 * spread(2) / spread(0), 1) +
-            " % of the largest): tilt/roll the sensor through other orientations"});
-  }
-
   norm.scale = std::sqrt(centred.colwise().squaredNorm().sum() / count);
+  if (!(norm.scale > 0.0)) {
+    return std::unexpected(EllipsoidError{EllipsoidErrorKind::DegenerateSpread,
+                                          "all samples are identical: the sensor was not rotated"});
+  }
   Matrix10d scatter = Matrix10d::Zero();
   for (Eigen::Index i = 0; i < centred.cols(); ++i) {
     const Vector10d row = design_row(centred.col(i) / norm.scale);
@@ -312,15 +310,38 @@ std::expected<EllipsoidFit, EllipsoidError> fit_ellipsoid(Eigen::Ref<const Eigen
   scatter = scatter.selfadjointView<Eigen::Lower>();
 
   std::optional<EllipsoidCalibration> sphere = fit_sphere(scatter, norm);
+  if (sphere) sphere->residual = magnitude_residual(*sphere, points);
+  if (sphere && !(sphere->residual.rms < kStaticResidualRatio * spread(0)) &&
+      spread(2) < kMotionAnisotropyRatio * spread(0)) {
+    return std::unexpected(EllipsoidError{
+        EllipsoidErrorKind::ThinCoverage,
+        "too thin coverage of the sphere: the samples trace no surface (best sphere misses by " +
+            fixed(100.0 * sphere->residual.rms / spread(0), 0) + " % of their spread, which is " +
+            fixed(100.0 * spread(0) / norm.mean.norm(), 1) +
+            " % of the field): the sensor turned through a small arc only; rotate it through full turns and "
+            "tilt it over"});
+  }
+  if (sphere && !(sphere->residual.rms < kStaticResidualRatio * spread(0))) {
+    return std::unexpected(EllipsoidError{
+        EllipsoidErrorKind::DegenerateSpread,
+        "the field does not move over a surface (best sphere misses by " +
+            fixed(100.0 * sphere->residual.rms / spread(0), 0) +
+            " % of the spread): the sensor was not rotated, the spread is noise"});
+  }
+  if (spread(2) < kPlanarSpreadRatio * spread(0)) {
+    return std::unexpected(EllipsoidError{
+        EllipsoidErrorKind::Planar,
+        "rotation about one axis only: tilt/roll the sensor through other orientations (smallest spread " +
+            fixed(100.0 * spread(2) / spread(0), 1) + " % of the largest)"});
+  }
   if (!sphere) {
-    return std::unexpected(
-        EllipsoidError{EllipsoidErrorKind::NotAnEllipsoid, "no sphere fits the samples (singular scatter)"});
+    return std::unexpected(EllipsoidError{EllipsoidErrorKind::DegenerateSpread,
+                                          "no sphere fits the samples (singular scatter): the sensor was not rotated"});
   }
   EllipsoidFit fit;
   fit.point_count = n;
   fit.principal_spread = spread;
   fit.sphere = *sphere;
-  fit.sphere.residual = magnitude_residual(fit.sphere, points);
   fit.diagonal = fit_li_griffiths<3>(scatter, norm, EllipsoidModel::Diagonal, 6);
   if (fit.diagonal) fit.diagonal->residual = magnitude_residual(*fit.diagonal, points);
   fit.full = fit_li_griffiths<6>(scatter, norm, EllipsoidModel::Full, 9);

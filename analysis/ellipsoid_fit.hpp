@@ -18,10 +18,9 @@ namespace swinglab::analysis {
 enum class EllipsoidErrorKind {
   TooFewPoints,      // fewer samples than the full quadric has coefficients
   NonFinite,         // a NaN or infinite coordinate
-  DegenerateSpread,  // the field barely changes: a static sensor
+  DegenerateSpread,  // no surface in the samples: a static sensor, spread by noise only
   Planar,            // rotation about one axis only: no 3-D information
   ThinCoverage,      // too few directions of the sphere sampled (says which are missing)
-  NotAnEllipsoid,    // no model of the ladder gave a closed ellipsoid
 };
 
 struct EllipsoidError {
