@@ -52,6 +52,7 @@ function metadataSection(log) {
     ['Notes', log.notes], ['Format', log.source_format], ['Unit', log.unit],
     ['Samples', log.sample_count ?? ''], ['Channels', log.channels.join(', ')],
     ['Size', bytes(log.byte_size)], ['Uploaded', dateTime(log.uploaded_at)], ['SHA-256', log.content_hash],
+    ['Latest job', log.status],
   ];
   return el('section', { 'aria-labelledby': 'meta-h' }, el('h2', { id: 'meta-h', text: 'Metadata' }),
     el('dl', { class: 'meta' }, rows.filter(([, v]) => v !== '' && v !== undefined).flatMap(([k, v]) => [el('dt', { text: k }), el('dd', { text: v })])));

@@ -105,7 +105,7 @@ export async function renderLogs(main, g) {
 
 function logsTable(items, selected, onSelect, onDelete, sort) {
   const head = [['Select'], ['Id', 'id'], ['Name', 'file_name'], ['Case', 'case_label'], ['Device', 'device_id'], ['Platform'],
-    ['Session'], ['Tags'], ['Samples', 'sample_count'], ['Uploaded', 'uploaded_at'], ['Status'], ['']];
+    ['Session'], ['Tags'], ['Samples', 'sample_count'], ['Uploaded', 'uploaded_at'], ['']];
   const body = items.map((log) => {
     const box = el('input', { type: 'checkbox', 'aria-label': `Select log ${log.id}`, value: log.id });
     box.addEventListener('change', () => {
@@ -125,7 +125,6 @@ function logsTable(items, selected, onSelect, onDelete, sort) {
       el('td', {}, log.tags.map((t) => el('span', { class: 'tag', text: t }))),
       el('td', { class: 'num', text: log.sample_count ?? '' }),
       el('td', { text: dateTime(log.uploaded_at) }),
-      el('td', { text: log.status }),
       el('td', {}, el('button', { type: 'button', class: 'danger small', 'aria-label': `Delete log ${log.id}`, text: 'Delete', onclick: () => onDelete(log) })));
   });
   return el('table', { class: 'data', 'aria-label': 'Stored logs' },
