@@ -162,36 +162,46 @@ export function analysisView(raw) {
   };
 }
 
-// A comparison from POST /comparisons: {baseline, rows[{log_id, name, cx..phi, d_*, classification}]}.
+// A comparison from POST /comparisons: {baseline_id, baseline, rows[]}, each row
+// {log_id, name, cx, cy, rx, ry, phi, d{cx, cy, rx, ry, phi, center}, classification,
+// explanation, zero_offset, relative_error}.
 export function comparisonView(raw) {
   const c = pick(raw, 'comparison') ?? raw;
-  const rows = pick(c, 'rows', 'cases', 'logs', 'items') ?? [];
-  const base = pick(c, 'baseline') ?? {};
+  const rows = pick(c, 'cases', 'rows', 'logs', 'items') ?? [];
+  const base = pick(c, 'baseline') ?? null;
   const toRow = (r) => {
-    const e = pick(r, 'ellipse') ?? r;
+    const e = pick(r, 'row.ellipse', 'ellipse') ?? r;
     const center = pick(e, 'center');
-    const delta = pick(r, 'change', 'changes', 'delta', 'vs_baseline') ?? {};
+    const change = pick(r, 'change', 'changes', 'delta') ?? {};
+    const dev = pick(r, 'against_baseline', 'deviation') ?? {};
     return {
-      log_id: pick(r, 'log_id', 'id', 'log.id'),
-      name: pick(r, 'file_name', 'name', 'log.file_name', 'case_label') ?? '',
+      log_id: pick(r, 'log_id', 'row.log_id', 'id', 'log.id'),
+      name: pick(r, 'file_name', 'log.file_name', 'row.name', 'name') ?? '',
       case_label: pick(r, 'case_label', 'log.case_label') ?? '',
       cx: Array.isArray(center) ? center[0] : pick(e, 'cx'),
       cy: Array.isArray(center) ? center[1] : pick(e, 'cy'),
       rx: pick(e, 'rx'), ry: pick(e, 'ry'), phi: pick(e, 'phi'),
       d: {
-        cx: pick(delta, 'cx', 'dcx'), cy: pick(delta, 'cy', 'dcy'),
-        rx: pick(delta, 'rx', 'drx'), ry: pick(delta, 'ry', 'dry'), phi: pick(delta, 'phi', 'dphi'),
-        center: pick(delta, 'center_shift', 'center', 'shift'),
+        cx: pick(change, 'dcx', 'cx'), cy: pick(change, 'dcy', 'cy'),
+        rx: pick(change, 'drx', 'rx'), ry: pick(change, 'dry', 'ry'), phi: pick(change, 'dphi', 'phi'),
+        center: pick(change, 'center_shift'),
       },
-      classification: pick(r, 'classification.kind', 'classification.label', 'classification', 'class', 'disturbance') ?? '',
-      explanation: pick(r, 'classification.reason', 'classification.explanation', 'reason', 'explanation') ?? '',
-      zero_offset: pick(r, 'zero_offset_deg', 'zero_offset', 'deviation.zero_offset_deg'),
-      relative_error: pick(r, 'relative_error_deg', 'relative_error', 'deviation.relative_error_deg'),
+      classification: pick(r, 'disturbance', 'classification.kind', 'classification') ?? '',
+      explanation: pick(r, 'reason', 'classification.reason') ?? '',
+      zero_offset: pick(dev, 'zero_offset_deg'),
+      relative_error: pick(dev, 'relative_max_deg'),
     };
   };
+  const baseRow = base ? toRow(base) : null;
+  if (baseRow) {
+    const dev = pick(c, 'baseline_deviation') ?? {};
+    baseRow.zero_offset ??= pick(dev, 'zero_offset_deg');
+    baseRow.relative_error ??= pick(dev, 'relative_max_deg');
+    baseRow.log_id ??= pick(c, 'baseline_id', 'baseline_log_id');
+  }
   return {
-    baseline: Object.keys(base).length ? toRow(base) : null,
-    baseline_id: pick(base, 'log_id', 'id') ?? pick(c, 'baseline_id'),
+    baseline: baseRow,
+    baseline_id: baseRow?.log_id ?? pick(c, 'baseline_id'),
     rows: rows.map(toRow),
     warnings: pick(c, 'warnings') ?? [],
   };

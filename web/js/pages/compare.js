@@ -77,27 +77,35 @@ function picker(items, baseline, logs) {
 }
 
 function comparisonTable(cmp, baselineId, names) {
-  const rows = cmp.baseline ? [cmp.baseline, ...cmp.rows.filter((r) => r.log_id !== cmp.baseline.log_id)] : cmp.rows;
-  const base = cmp.baseline ?? rows.find((r) => r.log_id === baselineId) ?? null;
+  const base = cmp.baseline ?? cmp.rows.find((r) => r.log_id === baselineId) ?? null;
+  if (base && base.log_id === undefined) base.log_id = baselineId;
+  const rows = base ? [base, ...cmp.rows.filter((r) => r !== base && r.log_id !== base.log_id)] : cmp.rows;
+  // The server's change when it sends one, else case minus baseline.
   const change = (r, key) => {
     if (r === base) return '';
     const d = r.d[key] ?? (base && Number.isFinite(r[key]) && Number.isFinite(base[key]) ? r[key] - base[key] : undefined);
     return signed(d, key === 'phi' ? 2 : 1);
   };
-  const header = ['Log', 'Case', 'Cx', 'Cy', 'Rx', 'Ry', 'φ (rad)', 'ΔCx', 'ΔCy', 'ΔRx', 'ΔRy', 'Δφ', 'Classification'];
-  return el('table', { class: 'data compare', 'data-testid': 'comparison' },
+  const header = ['Log', 'Case', 'Cx', 'Cy', 'Rx', 'Ry', 'φ (rad)', 'ΔCx', 'ΔCy', 'ΔRx', 'ΔRy', 'Δφ', 'Centre shift',
+    'Zero offset (°)', 'Relative error (°)', 'Classification', 'Why'];
+  return el('div', { class: 'table-box' }, el('table', { class: 'data compare', 'data-testid': 'comparison' },
     el('thead', {}, el('tr', {}, header.map((h) => el('th', { scope: 'col', text: h })))),
     el('tbody', {}, rows.map((r) => {
       const known = names.get(r.log_id);
-      const name = r.name || known?.name || '';
+      const name = known?.name || r.name || '';
+      const shift = r === base ? '' : num(r.d.center ?? (base ? Math.hypot(r.cx - base.cx, r.cy - base.cy) : undefined));
       return el('tr', { dataset: { logId: r.log_id, baseline: r === base ? 'true' : 'false' } },
         el('td', {}, el('a', { href: `/logs/${r.log_id}`, 'data-link': true, text: `#${r.log_id} ${name}` })),
-        el('td', { text: r.case_label || known?.case_label || '' }),
+        el('td', { text: known?.case_label || r.case_label || '' }),
         ...['cx', 'cy', 'rx', 'ry'].map((k) => el('td', { class: 'num', text: num(r[k]) })),
         el('td', { class: 'num', text: num(r.phi, 2) }),
         ...['cx', 'cy', 'rx', 'ry', 'phi'].map((k) => el('td', { class: 'num', text: change(r, k) })),
-        el('td', { class: 'classification', title: r.explanation || undefined, text: r === base ? 'baseline' : String(r.classification).replaceAll('_', ' ') }));
-    })));
+        el('td', { class: 'num', text: shift }),
+        el('td', { class: 'num', text: num(r.zero_offset, 2) }),
+        el('td', { class: 'num', text: num(r.relative_error, 2) }),
+        el('td', { class: 'classification', text: r === base ? 'baseline' : String(r.classification).replaceAll('_', ' ') }),
+        el('td', { class: 'reason', text: r === base ? '' : r.explanation }));
+    }))));
 }
 
 async function drawOverlays(scatterNode, errorNode, ids, names, g) {
