@@ -1,0 +1,27 @@
+// REST handlers of /api/v1: each takes the request and the services and
+// returns the response (a problem+json one on failure); none touches a socket.
+#pragma once
+
+#include "server/http_message.hpp"
+#include "server/services.hpp"
+
+namespace swinglab::server {
+
+Response handle_healthz(const Request& request, Services& services);
+Response handle_metrics(const Request& request, Services& services);
+Response handle_openapi(const Request& request, Services& services);
+
+Response handle_upload_log(const Request& request, Services& services);
+Response handle_list_logs(const Request& request, Services& services);
+Response handle_get_log(const Request& request, Services& services);
+Response handle_patch_log(const Request& request, Services& services);
+Response handle_delete_log(const Request& request, Services& services);
+Response handle_log_raw(const Request& request, Services& services);
+Response handle_log_samples(const Request& request, Services& services);
+Response handle_log_analysis(const Request& request, Services& services);
+
+Response handle_get_job(const Request& request, Services& services);
+Response handle_list_jobs(const Request& request, Services& services);
+Response handle_reprocess(const Request& request, Services& services);
+
+}  // namespace swinglab::server

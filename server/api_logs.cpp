@@ -1,0 +1,341 @@
+// /api/v1/logs: upload, search, metadata, raw bytes, samples and analysis.
+#include <algorithm>
+#include <array>
+#include <limits>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "analysis/swing_analysis.hpp"
+#include "ingest/parse.hpp"
+#include "server/analysis_json.hpp"
+#include "server/api_dto.hpp"
+#include "server/api_handlers.hpp"
+#include "server/multipart.hpp"
+
+namespace swinglab::server {
+namespace {
+
+using nlohmann::json;
+
+std::vector<std::string> split_tags(const std::vector<std::string>& values) {
+  std::vector<std::string> tags;
+  for (const std::string& value : values) {
+    std::stringstream stream(value);
+    std::string tag;
+    while (std::getline(stream, tag, ',')) {
+      const std::size_t first = tag.find_first_not_of(" \t");
+      if (first == std::string::npos) continue;
+      const std::size_t last = tag.find_last_not_of(" \t");
+      tags.push_back(tag.substr(first, last - first + 1));
+    }
+  }
+  return tags;
+}
+
+struct Upload {
+  std::string bytes;
+  std::string file_name;
+  std::string content_type;
+  std::vector<std::pair<std::string, std::string>> fields;
+
+  std::string field(std::string_view name) const {
+    for (const auto& [key, value] : fields) {
+      if (key == name) return value;
+    }
+    return {};
+  }
+  std::vector<std::string> all(std::string_view name) const {
+    std::vector<std::string> out;
+    for (const auto& [key, value] : fields) {
+      if (key == name) out.push_back(value);
+    }
+    return out;
+  }
+};
+
+std::expected<Upload, Response> read_upload(const Request& request) {
+  Upload upload;
+  const std::string content_type(request.header("content-type").value_or(""));
+  if (std::optional<std::string> boundary = multipart_boundary(content_type)) {
+    std::expected<std::vector<MultipartPart>, std::string> parts = parse_multipart(request.body, *boundary);
+    if (!parts) return std::unexpected(bad_request("Malformed multipart body: " + parts.error(), request));
+    bool have_file = false;
+    for (MultipartPart& part : *parts) {
+      if (part.name == "file") {
+        upload.bytes = std::move(part.body);
+        upload.file_name = part.file_name;
+        upload.content_type = part.content_type;
+        have_file = true;
+      } else {
+        upload.fields.emplace_back(part.name, std::move(part.body));
+      }
+    }
+    if (!have_file) return std::unexpected(bad_request("The multipart body has no \"file\" part.", request));
+  } else {
+    upload.bytes = request.body;
+    upload.content_type = content_type;
+    upload.fields = request.query;
+  }
+  if (const std::string name = upload.field("file_name"); !name.empty()) upload.file_name = name;
+  if (upload.bytes.empty()) return std::unexpected(bad_request("The uploaded file is empty.", request));
+  return upload;
+}
+
+// A content type chooses the parser when no format field is given; anything
+// else (text/plain, octet-stream) is left to detection.
+ingest::LogFormat format_for_content_type(std::string_view content_type) {
+  const std::string type = to_lower(content_type.substr(0, content_type.find(';')));
+  if (type == "application/json") return ingest::LogFormat::Json;
+  if (type == "text/csv" || type == "text/tab-separated-values") return ingest::LogFormat::Delimited;
+  if (type == "application/x-nmea" || type == "text/x-nmea") return ingest::LogFormat::Nmea;
+  return ingest::LogFormat::Auto;
+}
+
+json job_or_null(const std::optional<storage::JobRecord>& job) { return job ? json(*job) : json(nullptr); }
+
+void set_if(std::optional<std::string>& target, const Request& request, std::string_view name) {
+  if (std::optional<std::string_view> value = request.query_param(name); value && !value->empty()) {
+    target = std::string(*value);
+  }
+}
+
+}  // namespace
+
+Response handle_upload_log(const Request& request, Services& services) {
+  std::expected<Upload, Response> upload = read_upload(request);
+  if (!upload) return std::move(upload.error());
+  ingest::ParseOptions options;
+  options.format = format_for_content_type(upload->content_type);
+  if (const std::string format = upload->field("format"); !format.empty()) {
+    std::optional<ingest::LogFormat> chosen = ingest::from_string(format);
+    if (!chosen) return bad_request("Unknown format \"" + format + "\" (auto, csv, json, nmea).", request);
+    options.format = *chosen;
+  }
+  std::expected<ingest::ParsedLog, ingest::ParseError> parsed = ingest::parse_log(upload->bytes, options);
+  if (!parsed) return problem_response(api_error(parsed.error()), request.path);
+
+  storage::NewLog log;
+  log.metadata.file_name = upload->file_name;
+  log.metadata.source_format = std::string(ingest::to_string(parsed->format));
+  log.metadata.unit = parsed->unit;
+  log.metadata.device_id = upload->field("device_id");
+  log.metadata.platform = upload->field("platform");
+  log.metadata.case_label = upload->field("case_label");
+  log.metadata.session_id = upload->field("session_id");
+  log.metadata.notes = upload->field("notes");
+  if (const std::string unit = upload->field("unit"); !unit.empty()) log.metadata.unit = unit;
+  log.metadata.tags = split_tags(upload->all("tags"));
+  log.samples = std::move(parsed->samples);
+  log.bytes = std::move(upload->bytes);
+  log.enqueue_analysis = true;
+  log.analysis_payload = analysis_parameters_text(AnalysisParameters{});
+  storage::Result<storage::InsertOutcome> inserted = services.store.insert_log(log);
+  if (!inserted) return storage_problem(inserted.error(), request);
+  if (inserted->duplicate) {
+    return json_response(200, dump(json{{"log", inserted->log},
+                                        {"duplicate", true},
+                                        {"metadata_differences", inserted->metadata_differences}}));
+  }
+  if (services.wake_workers) services.wake_workers();
+  json warnings = json::array();
+  for (const ingest::ParseWarning& warning : parsed->warnings) {
+    warnings.push_back(json{{"code", warning.code}, {"message", warning.message}, {"line", warning.line}});
+  }
+  Response response = json_response(
+      201, dump(json{{"log", inserted->log}, {"job", job_or_null(inserted->job)}, {"duplicate", false},
+                     {"warnings", std::move(warnings)}}));
+  response.headers.emplace_back("Location", "/api/v1/logs/" + std::to_string(inserted->log.id));
+  return response;
+}
+
+Response handle_list_logs(const Request& request, Services& services) {
+  storage::LogFilter filter;
+  set_if(filter.device, request, "device");
+  set_if(filter.platform, request, "platform");
+  set_if(filter.case_label, request, "case_label");
+  set_if(filter.session, request, "session");
+  set_if(filter.tag, request, "tag");
+  set_if(filter.uploaded_from, request, "from");
+  set_if(filter.uploaded_to, request, "to");
+  set_if(filter.text, request, "q");
+  storage::Sort sort;
+  if (std::optional<std::string_view> field = request.query_param("sort")) {
+    std::optional<storage::SortField> parsed = storage::sort_field_from_string(*field);
+    if (!parsed) {
+      return bad_request("Unknown sort field \"" + std::string(*field) +
+                             "\" (uploaded_at, id, file_name, device_id, case_label, sample_count).",
+                         request);
+    }
+    sort.field = *parsed;
+  }
+  if (std::optional<std::string_view> order = request.query_param("order")) {
+    if (*order != "asc" && *order != "desc") return bad_request("order must be asc or desc.", request);
+    sort.descending = *order == "desc";
+  }
+  storage::Page page;
+  auto limit = int_param(request, "limit", 1, storage::kMaxPageLimit);
+  if (!limit) return bad_request(limit.error(), request);
+  auto offset = int_param(request, "offset", 0, std::numeric_limits<std::int64_t>::max());
+  if (!offset) return bad_request(offset.error(), request);
+  if (*limit) page.limit = **limit;
+  if (*offset) page.offset = **offset;
+  storage::Result<storage::LogPage> found = services.store.find_logs(filter, sort, page);
+  if (!found) return storage_problem(found.error(), request);
+  return json_response(
+      200, dump(json{{"items", found->rows}, {"total", found->total}, {"limit", page.limit}, {"offset", page.offset}}));
+}
+
+Response handle_get_log(const Request& request, Services& services) {
+  const std::optional<std::int64_t> id = parse_id(request.path_param("id"));
+  if (!id) return problem_response({ApiErrorKind::NotFound, "No log with this id.", {}, {}}, request.path);
+  storage::Result<storage::LogRecord> log = services.store.get_log(*id);
+  if (!log) return storage_problem(log.error(), request);
+  storage::Result<std::optional<storage::JobRecord>> job = services.store.latest_job_for_log(*id);
+  if (!job) return storage_problem(job.error(), request);
+  return json_response(200, dump(json{{"log", *log}, {"latest_job", job_or_null(*job)}}));
+}
+
+Response handle_patch_log(const Request& request, Services& services) {
+  const std::optional<std::int64_t> id = parse_id(request.path_param("id"));
+  if (!id) return problem_response({ApiErrorKind::NotFound, "No log with this id.", {}, {}}, request.path);
+  const json body = json::parse(request.body, nullptr, false);
+  if (body.is_discarded() || !body.is_object()) return bad_request("The body must be a JSON object.", request);
+  storage::LogPatch patch;
+  const std::array<std::pair<std::string_view, std::optional<std::string>*>, 7> text_fields = {{
+      {"file_name", &patch.file_name},
+      {"unit", &patch.unit},
+      {"device_id", &patch.device_id},
+      {"platform", &patch.platform},
+      {"case_label", &patch.case_label},
+      {"session_id", &patch.session_id},
+      {"notes", &patch.notes},
+  }};
+  for (const auto& [key, value] : body.items()) {
+    const auto field = std::find_if(text_fields.begin(), text_fields.end(),
+                                    [&](const auto& entry) { return entry.first == key; });
+    if (field != text_fields.end()) {
+      if (!value.is_string()) return bad_request("Field \"" + key + "\" must be a string.", request);
+      *field->second = value.get<std::string>();
+    } else if (key == "tags") {
+      if (!value.is_array()) return bad_request("Field \"tags\" must be an array of strings.", request);
+      std::vector<std::string> tags;
+      for (const json& tag : value) {
+        if (!tag.is_string()) return bad_request("Field \"tags\" must be an array of strings.", request);
+        tags.push_back(tag.get<std::string>());
+      }
+      patch.tags = std::move(tags);
+    } else {
+      return bad_request("Unknown or read-only field \"" + key + "\".", request);
+    }
+  }
+  storage::Result<storage::LogRecord> updated = services.store.update_log_metadata(*id, patch);
+  if (!updated) return storage_problem(updated.error(), request);
+  return json_response(200, dump(json{{"log", *updated}}));
+}
+
+Response handle_delete_log(const Request& request, Services& services) {
+  const std::optional<std::int64_t> id = parse_id(request.path_param("id"));
+  if (!id) return problem_response({ApiErrorKind::NotFound, "No log with this id.", {}, {}}, request.path);
+  storage::Result<void> deleted = services.store.delete_log(*id);
+  if (!deleted) return storage_problem(deleted.error(), request);
+  Response response;
+  response.status = 204;
+  response.content_type = "application/json";
+  return response;
+}
+
+Response handle_log_raw(const Request& request, Services& services) {
+  const std::optional<std::int64_t> id = parse_id(request.path_param("id"));
+  if (!id) return problem_response({ApiErrorKind::NotFound, "No log with this id.", {}, {}}, request.path);
+  storage::Result<storage::LogRecord> log = services.store.get_log(*id);
+  if (!log) return storage_problem(log.error(), request);
+  storage::Result<std::string> bytes = services.store.load_original(*id);
+  if (!bytes) return storage_problem(bytes.error(), request);
+  std::string name = log->metadata.file_name.empty() ? "log-" + std::to_string(*id) : log->metadata.file_name;
+  // Quotes and control characters would break the header's quoted-string.
+  std::replace_if(name.begin(), name.end(), [](char c) { return c == '"' || c == '\\' || static_cast<unsigned char>(c) < 0x20; }, '_');
+  Response response;
+  response.content_type = "application/octet-stream";
+  response.headers.emplace_back("Content-Disposition", "attachment; filename=\"" + name + "\"");
+  response.body = std::move(*bytes);
+  return response;
+}
+
+Response handle_log_samples(const Request& request, Services& services) {
+  const std::optional<std::int64_t> id = parse_id(request.path_param("id"));
+  if (!id) return problem_response({ApiErrorKind::NotFound, "No log with this id.", {}, {}}, request.path);
+  const std::string format(request.query_param("format").value_or("json"));
+  if (format != "json" && format != "csv") return bad_request("format must be json or csv.", request);
+  // One chart point per screen pixel is the most a chart can use.
+  constexpr std::int64_t kMaxChartPoints = 100000;
+  auto max_points = int_param(request, "max_points", 2, kMaxChartPoints);
+  if (!max_points) return bad_request(max_points.error(), request);
+  storage::Result<storage::LogRecord> log = services.store.get_log(*id);
+  if (!log) return storage_problem(log.error(), request);
+  storage::Result<SampleTable> samples = services.store.load_samples(*id);
+  if (!samples) return storage_problem(samples.error(), request);
+  const std::size_t count = samples->size();
+  const std::vector<std::size_t> keep =
+      decimation_indices(count, *max_points ? static_cast<std::size_t>(**max_points) : count);
+  SampleTable picked;
+  for (std::size_t c = 0; c < kChannelCount; ++c) {
+    const std::vector<double>& column = samples->channels[c];
+    if (column.empty()) continue;
+    for (std::size_t index : keep) picked.channels[c].push_back(column[index]);
+  }
+  if (format == "csv") {
+    Response response;
+    response.content_type = "text/csv; charset=utf-8";
+    response.body = ingest::write_csv(picked, log->metadata.unit);
+    return response;
+  }
+  json channels = json::object();
+  for (std::size_t c = 0; c < kChannelCount; ++c) {
+    if (!picked.channels[c].empty()) channels[std::string(kChannelNames[c])] = picked.channels[c];
+  }
+  return json_response(200, dump(json{{"log_id", *id},
+                                      {"unit", log->metadata.unit},
+                                      {"sample_count", count},
+                                      {"returned", keep.size()},
+                                      {"index", keep},
+                                      {"channels", std::move(channels)}}));
+}
+
+Response handle_log_analysis(const Request& request, Services& services) {
+  const std::optional<std::int64_t> id = parse_id(request.path_param("id"));
+  if (!id) return problem_response({ApiErrorKind::NotFound, "No log with this id.", {}, {}}, request.path);
+  const std::string version(analysis::kAnalysisVersion);
+  storage::Result<std::optional<storage::AnalysisRecord>> result = services.store.latest_analysis(*id, version);
+  if (!result) return storage_problem(result.error(), request);
+  if (*result) {
+    std::expected<ResultStatus, std::string> status = read_result_status((*result)->result);
+    if (!status) {
+      return problem_response({ApiErrorKind::Internal, "stored result unreadable: " + status.error(), {}, {}},
+                              request.path);
+    }
+    if (status->refused) {
+      return problem_response(
+          {ApiErrorKind::AnalysisRefused, status->error_kind + ": " + status->error_message, {}, {}}, request.path);
+    }
+    return json_response(200, (*result)->result);
+  }
+  storage::Result<std::optional<storage::JobRecord>> job = services.store.latest_job_for_log(*id);
+  if (!job) return storage_problem(job.error(), request);
+  if (*job && ((*job)->state == storage::JobState::Queued || (*job)->state == storage::JobState::Running)) {
+    return json_response(202, dump(json{{"job", **job}}));
+  }
+  if (*job && (*job)->state == storage::JobState::Failed && (*job)->kind == storage::JobKind::Analyze) {
+    return problem_response({ApiErrorKind::AnalysisRefused,
+                             "The analysis job failed: " + (*job)->error.value_or("no reason recorded"), {}, {}},
+                            request.path);
+  }
+  // No result for the current version (archived under an older one): queue it.
+  storage::Result<storage::JobRecord> created = services.store.create_job(
+      storage::JobKind::Analyze, *id, analysis_parameters_text(AnalysisParameters{}));
+  if (!created) return storage_problem(created.error(), request);
+  if (services.wake_workers) services.wake_workers();
+  return json_response(202, dump(json{{"job", *created}}));
+}
+
+}  // namespace swinglab::server

@@ -1,0 +1,50 @@
+// Settings of `swinglab serve`, each with the reason for its default. Filled
+// from flags and environment by the serve command.
+#pragma once
+
+#include <chrono>
+#include <cstddef>
+#include <cstdint>
+#include <string>
+
+#ifndef SWINGLAB_DEFAULT_WEB_ROOT
+#define SWINGLAB_DEFAULT_WEB_ROOT "web"
+#endif
+
+namespace swinglab::server {
+
+struct ServerConfig {
+  // Loopback by default: the archive is not meant to be exposed without a token.
+  std::string address = "127.0.0.1";
+  // 0 asks the kernel for a free port (tests); the chosen port is printed.
+  std::uint16_t port = 8080;
+  std::string db_path = "./swinglab.db";
+  // The built web UI; the compile definition points at the source tree's web/.
+  std::string web_root = SWINGLAB_DEFAULT_WEB_ROOT;
+  // Requests are short (SQLite reads, parsing); two threads keep one slow
+  // upload from stalling every other client on a 2-core machine.
+  int io_threads = 2;
+  // Analysis is CPU-bound: one worker per core is the useful maximum.
+  int worker_threads = 2;
+  // Matches ingest's 64 MiB file limit, so every file the parser accepts can be
+  // uploaded; a multipart envelope adds only a few hundred bytes.
+  std::size_t body_limit = 64U * 1024U * 1024U + 64U * 1024U;
+  // Real clients send well under 8 KiB of headers; 16 KiB leaves room for
+  // cookies while bounding what a hostile client can make us buffer.
+  std::size_t header_limit = 16U * 1024U;
+  // A whole request (headers and body) must arrive within this time: 64 MiB
+  // takes a few seconds even on a slow LAN; slower clients are dropped.
+  std::chrono::seconds read_timeout{30};
+  // Idle keep-alive connections are closed after this, freeing their slot.
+  std::chrono::seconds idle_timeout{15};
+  // Keep-alive saves a TCP handshake per chart request from the web UI.
+  bool keep_alive = true;
+  // Bounds sockets and buffers; above it new connections get a 503 and close.
+  std::size_t max_connections = 256;
+  // When non-empty, state-changing requests need "Authorization: Bearer <token>".
+  std::string write_token;
+  // When non-empty, reads need the read or the write token as well.
+  std::string read_token;
+};
+
+}  // namespace swinglab::server

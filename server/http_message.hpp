@@ -1,0 +1,61 @@
+// Socket-free HTTP request and response: what handlers see and return, so the
+// route table can be exercised by tests without Beast or a network.
+#pragma once
+
+#include <map>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+namespace swinglab::server {
+
+struct Request {
+  std::string method;  // upper case, as sent: "GET", "POST", ...
+  std::string path;    // percent-decoded path, no query string
+  std::vector<std::pair<std::string, std::string>> query;    // decoded, in order
+  std::vector<std::pair<std::string, std::string>> headers;  // names lower-cased
+  std::string body;
+  std::map<std::string, std::string, std::less<>> path_params;  // filled by dispatch
+
+  // The first header with this (case-insensitive) name, or nullopt.
+  std::optional<std::string_view> header(std::string_view name) const;
+  // The first query parameter with this name, or nullopt.
+  std::optional<std::string_view> query_param(std::string_view name) const;
+  // Every value of a repeated query parameter, in order (empty when absent).
+  std::vector<std::string> query_params(std::string_view name) const;
+  // The {name} segment captured by the route pattern; empty when absent.
+  std::string_view path_param(std::string_view name) const;
+};
+
+struct Response {
+  int status = 200;
+  std::string content_type = "application/json";
+  std::vector<std::pair<std::string, std::string>> headers;  // extra headers
+  std::string body;
+
+  // Value of an extra header (case-insensitive), or nullopt.
+  std::optional<std::string_view> header(std::string_view name) const;
+};
+
+// Builds a Request from a raw request target ("/api/v1/logs?tag=a%20b");
+// percent-decoding the path and query, '+' as space in the query. Never fails:
+// malformed escapes are kept literally.
+Request make_request(std::string method, std::string_view target,
+                     std::vector<std::pair<std::string, std::string>> headers = {},
+                     std::string body = {});
+
+// Percent-decodes `text`; '+' becomes a space when `plus_is_space`.
+std::string percent_decode(std::string_view text, bool plus_is_space);
+
+// Splits an application/x-www-form-urlencoded string into decoded pairs.
+std::vector<std::pair<std::string, std::string>> parse_query(std::string_view query);
+
+// Lower-cases ASCII letters.
+std::string to_lower(std::string_view text);
+
+// A JSON response with the given status.
+Response json_response(int status, std::string body);
+
+}  // namespace swinglab::server

@@ -1,0 +1,346 @@
+// Beast listener and per-connection session. The session only reads, calls
+// dispatch() and writes; all API behaviour lives in the route table.
+#include "server/http_server.hpp"
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <mutex>
+#include <optional>
+#include <sstream>
+#include <unordered_map>
+
+#include <boost/asio/dispatch.hpp>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/post.hpp>
+#include <boost/asio/strand.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+
+#include "server/problem.hpp"
+#include "server/router.hpp"
+
+namespace swinglab::server {
+
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+using tcp = asio::ip::tcp;
+
+namespace {
+
+// After a 413 the client may still be sending; reading (and discarding) for a
+// moment before closing lets it see the response instead of a TCP reset.
+constexpr std::chrono::seconds kLingerTimeout{2};
+constexpr std::size_t kLingerMaxBytes = 1U << 20;
+
+class Session;
+
+}  // namespace
+
+struct HttpServer::State : std::enable_shared_from_this<HttpServer::State> {
+  State(asio::io_context& io_context, const ServerConfig& server_config, Services& server_services)
+      : io(io_context), config(server_config), services(server_services), acceptor(asio::make_strand(io_context)) {}
+
+  asio::io_context& io;
+  const ServerConfig& config;
+  Services& services;
+  tcp::acceptor acceptor;
+  std::atomic<bool> stopping{false};
+  std::atomic<std::size_t> active{0};
+  std::mutex sessions_mutex;
+  std::unordered_map<Session*, std::weak_ptr<Session>> sessions;
+
+  void accept();
+  void on_accept(boost::beast::error_code ec, boost::asio::ip::tcp::socket socket);
+};
+
+namespace {
+
+void write_access_log(const std::string& method, const std::string& path, int status, std::size_t bytes,
+                      double milliseconds) {
+  // One fputs per line keeps lines whole when several io threads log at once.
+  std::ostringstream line;
+  line.setf(std::ios::fixed);
+  line.precision(1);
+  line << method << ' ' << path << ' ' << status << ' ' << bytes << "B " << milliseconds << "ms\n";
+  std::fputs(line.str().c_str(), stderr);
+}
+
+std::string_view to_std(boost::beast::string_view view) { return {view.data(), view.size()}; }
+
+std::string target_path(std::string_view target) {
+  return std::string(target.substr(0, target.find('?')));
+}
+
+class Session : public std::enable_shared_from_this<Session> {
+ public:
+  Session(tcp::socket socket, std::shared_ptr<HttpServer::State> state)
+      : stream_(std::move(socket)), state_(std::move(state)) {}
+
+  ~Session() {
+    state_->active.fetch_sub(1);
+    std::lock_guard lock(state_->sessions_mutex);
+    state_->sessions.erase(this);
+  }
+
+  void run() {
+    {
+      std::lock_guard lock(state_->sessions_mutex);
+      state_->sessions.emplace(this, weak_from_this());
+    }
+    asio::dispatch(stream_.get_executor(), [self = shared_from_this()] { self->read_header(); });
+  }
+
+  // Runs on the session's strand: an idle connection is closed now, a busy
+  // one after its response.
+  void stop_if_idle() {
+    if (!busy_) close();
+  }
+
+  asio::any_io_executor executor() { return stream_.get_executor(); }
+
+ private:
+  void read_header() {
+    if (state_->stopping.load()) return close();
+    parser_.emplace();
+    parser_->header_limit(static_cast<std::uint32_t>(state_->config.header_limit));
+    parser_->body_limit(state_->config.body_limit);
+    stream_.expires_after(first_request_ ? state_->config.read_timeout : state_->config.idle_timeout);
+    http::async_read_header(stream_, buffer_, *parser_,
+                            [self = shared_from_this()](beast::error_code ec, std::size_t) { self->on_header(ec); });
+  }
+
+  void on_header(beast::error_code ec) {
+    if (ec) {
+      if (ec == http::error::header_limit) {
+        started_ = std::chrono::steady_clock::now();
+        return write_problem({ApiErrorKind::MalformedRequest, "The request headers exceed the header limit.", {}, {}},
+                             431, "-", "-");
+      }
+      if (ec == http::error::end_of_stream || ec == beast::error::timeout || ec == asio::error::operation_aborted) {
+        return close();
+      }
+      started_ = std::chrono::steady_clock::now();
+      return write_problem({ApiErrorKind::MalformedRequest, "The request is not valid HTTP/1.1.", {}, {}}, 400, "-",
+                           "-");
+    }
+    busy_ = true;
+    first_request_ = false;
+    started_ = std::chrono::steady_clock::now();
+    const auto& header = parser_->get();
+    method_ = std::string(header.method_string());
+    path_ = target_path(to_std(header.target()));
+    const boost::optional<std::uint64_t> length = parser_->content_length();
+    if (length && *length > state_->config.body_limit) return reject_too_large();
+    const auto expect = header.find(http::field::expect);
+    if (expect != header.end() && beast::iequals(expect->value(), "100-continue")) {
+      auto cont = std::make_shared<http::response<http::empty_body>>(http::status::continue_, header.version());
+      stream_.expires_after(state_->config.read_timeout);
+      return http::async_write(stream_, *cont,
+                               [self = shared_from_this(), cont](beast::error_code write_ec, std::size_t) {
+                                 if (write_ec) return self->close();
+                                 self->read_body();
+                               });
+    }
+    read_body();
+  }
+
+  void read_body() {
+    stream_.expires_after(state_->config.read_timeout);
+    http::async_read(stream_, buffer_, *parser_,
+                     [self = shared_from_this()](beast::error_code ec, std::size_t) { self->on_body(ec); });
+  }
+
+  void on_body(beast::error_code ec) {
+    if (ec == http::error::body_limit) return reject_too_large();
+    if (ec) return close();
+    http::request<http::string_body> message = parser_->release();
+    std::vector<std::pair<std::string, std::string>> headers;
+    for (const auto& field : message) headers.emplace_back(std::string(field.name_string()), std::string(field.value()));
+    Request request = make_request(method_, to_std(message.target()), std::move(headers), std::move(message.body()));
+    const bool head = message.method() == http::verb::head;
+    const bool client_keep_alive = message.keep_alive();
+    Response response = dispatch(std::move(request), state_->services);
+    write(std::move(response), message.version(), head, !client_keep_alive);
+  }
+
+  void reject_too_large() {
+    linger_ = true;
+    write_problem({ApiErrorKind::PayloadTooLarge,
+                   "The request body exceeds the limit of " + std::to_string(state_->config.body_limit) + " bytes.",
+                   {},
+                   {}},
+                  413, method_, path_);
+  }
+
+  void write_problem(const ApiError& error, int status, const std::string& method, const std::string& path) {
+    if (method_.empty()) method_ = method;
+    if (path_.empty()) path_ = path;
+    Response response = problem_response(error, path_);
+    response.status = status;
+    write(std::move(response), 11, false, true);
+  }
+
+  void write(Response response, unsigned version, bool head, bool close_after) {
+    auto message = std::make_shared<http::response<http::string_body>>(
+        static_cast<http::status>(response.status), version);
+    message->set(http::field::server, "swinglab");
+    message->set(http::field::content_type, response.content_type);
+    for (const auto& [name, value] : response.headers) message->set(name, value);
+    message->body() = std::move(response.body);
+    message->prepare_payload();
+    const std::size_t bytes = message->body().size();
+    if (head) message->body().clear();
+    const bool keep = !close_after && !linger_ && state_->config.keep_alive && !state_->stopping.load();
+    message->keep_alive(keep);
+    status_ = response.status;
+    stream_.expires_after(state_->config.read_timeout);
+    http::async_write(stream_, *message,
+                      [self = shared_from_this(), message, keep, bytes](beast::error_code ec, std::size_t) {
+                        self->on_write(ec, keep, bytes);
+                      });
+  }
+
+  void on_write(beast::error_code ec, bool keep, std::size_t bytes) {
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started_).count();
+    write_access_log(method_, path_, status_, bytes, ms);
+    state_->services.metrics.observe(status_, ms / 1000.0);
+    method_.clear();
+    path_.clear();
+    busy_ = false;
+    if (ec) return close();
+    if (linger_) return linger();
+    if (!keep) return close();
+    read_header();
+  }
+
+  void linger() {
+    beast::error_code ignored;
+    stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
+    stream_.expires_after(kLingerTimeout);
+    drain_.resize(64 * 1024);
+    drain();
+  }
+
+  void drain() {
+    stream_.async_read_some(asio::buffer(drain_), [self = shared_from_this()](beast::error_code ec, std::size_t n) {
+      self->drained_ += n;
+      if (ec || self->drained_ > kLingerMaxBytes) return self->close();
+      self->drain();
+    });
+  }
+
+  void close() {
+    beast::error_code ignored;
+    stream_.socket().shutdown(tcp::socket::shutdown_both, ignored);
+    stream_.socket().close(ignored);
+  }
+
+  beast::tcp_stream stream_;
+  std::shared_ptr<HttpServer::State> state_;
+  beast::flat_buffer buffer_;
+  std::optional<http::request_parser<http::string_body>> parser_;
+  bool busy_ = false;
+  bool first_request_ = true;
+  bool linger_ = false;
+  std::vector<char> drain_;
+  std::size_t drained_ = 0;
+  std::string method_;
+  std::string path_;
+  int status_ = 0;
+  std::chrono::steady_clock::time_point started_;
+};
+
+// Answers a connection above max_connections without reading it.
+void reject_connection(tcp::socket socket) {
+  static const std::string kBody =
+      "{\"type\":\"/problems/busy\",\"title\":\"Too many connections\",\"status\":503,"
+      "\"detail\":\"The server is at its connection limit; retry in a moment.\"}";
+  static const std::string kBusy =
+      "HTTP/1.1 503 Service Unavailable\r\nContent-Type: application/problem+json\r\nConnection: close\r\n"
+      "Retry-After: 1\r\nContent-Length: " + std::to_string(kBody.size()) + "\r\n\r\n" + kBody;
+  auto holder = std::make_shared<tcp::socket>(std::move(socket));
+  asio::async_write(*holder, asio::buffer(kBusy), [holder](beast::error_code, std::size_t) {
+    beast::error_code ignored;
+    holder->shutdown(tcp::socket::shutdown_both, ignored);
+    holder->close(ignored);
+  });
+}
+
+}  // namespace
+
+void HttpServer::State::accept() {
+  acceptor.async_accept(asio::make_strand(io), [self = shared_from_this()](beast::error_code ec, tcp::socket socket) {
+    self->on_accept(ec, std::move(socket));
+  });
+}
+
+void HttpServer::State::on_accept(beast::error_code ec, tcp::socket socket) {
+  {
+    if (stopping.load() || !acceptor.is_open()) return;
+    if (!ec) {
+      if (active.load() >= config.max_connections) {
+        reject_connection(std::move(socket));
+      } else {
+        active.fetch_add(1);
+        std::make_shared<Session>(std::move(socket), shared_from_this())->run();
+      }
+    }
+    accept();
+  }
+}
+
+HttpServer::HttpServer(std::shared_ptr<State> state) : state_(std::move(state)) {}
+
+HttpServer::~HttpServer() = default;
+
+std::expected<std::unique_ptr<HttpServer>, std::string> HttpServer::create(asio::io_context& io,
+                                                                           const ServerConfig& config,
+                                                                           Services& services) {
+  auto state = std::make_shared<State>(io, config, services);
+  beast::error_code ec;
+  const asio::ip::address address = asio::ip::make_address(config.address, ec);
+  if (ec) return std::unexpected("invalid listen address \"" + config.address + "\": " + ec.message());
+  const tcp::endpoint endpoint(address, config.port);
+  const std::string where = config.address + ":" + std::to_string(config.port);
+  state->acceptor.open(endpoint.protocol(), ec);
+  if (ec) return std::unexpected("cannot open a socket for " + where + ": " + ec.message());
+  state->acceptor.set_option(asio::socket_base::reuse_address(true), ec);
+  if (ec) return std::unexpected("cannot set SO_REUSEADDR on " + where + ": " + ec.message());
+  state->acceptor.bind(endpoint, ec);
+  if (ec) return std::unexpected("cannot bind " + where + ": " + ec.message());
+  state->acceptor.listen(asio::socket_base::max_listen_connections, ec);
+  if (ec) return std::unexpected("cannot listen on " + where + ": " + ec.message());
+  return std::unique_ptr<HttpServer>(new HttpServer(std::move(state)));
+}
+
+std::uint16_t HttpServer::port() const {
+  beast::error_code ec;
+  return state_->acceptor.local_endpoint(ec).port();
+}
+
+void HttpServer::start() {
+  asio::dispatch(state_->acceptor.get_executor(), [state = state_] { state->accept(); });
+}
+
+void HttpServer::shutdown() {
+  if (state_->stopping.exchange(true)) return;
+  asio::dispatch(state_->acceptor.get_executor(), [state = state_] {
+    beast::error_code ignored;
+    state->acceptor.close(ignored);
+  });
+  std::vector<std::shared_ptr<Session>> live;
+  {
+    std::lock_guard lock(state_->sessions_mutex);
+    for (auto& [raw, weak] : state_->sessions) {
+      if (std::shared_ptr<Session> session = weak.lock()) live.push_back(std::move(session));
+    }
+  }
+  for (std::shared_ptr<Session>& session : live) {
+    asio::post(session->executor(), [session] { session->stop_if_idle(); });
+  }
+}
+
+}  // namespace swinglab::server

@@ -1,0 +1,137 @@
+// Route matching, access control and exception containment.
+#include "server/router.hpp"
+
+#include <algorithm>
+#include <exception>
+#include <optional>
+#include <string_view>
+
+#include <nlohmann/json.hpp>
+
+#include "server/problem.hpp"
+#include "server/services.hpp"
+#include "server/static_files.hpp"
+
+namespace swinglab::server {
+namespace {
+
+constexpr std::string_view kApiPrefix = "/api/";
+constexpr std::string_view kBearerPrefix = "Bearer ";
+
+std::vector<std::string_view> split_segments(std::string_view path) {
+  std::vector<std::string_view> out;
+  std::size_t start = 0;
+  while (start <= path.size()) {
+    const std::size_t end = std::min(path.find('/', start), path.size());
+    out.push_back(path.substr(start, end - start));
+    start = end + 1;
+  }
+  return out;
+}
+
+// nullopt when the request may proceed, else the 401/403 problem.
+std::optional<ApiError> check_access(const Request& request, Access access, const ServerConfig& config) {
+  if (access == Access::Open) return std::nullopt;
+  // Writes need the write token; with only a read token configured, writes
+  // need that one, so writing is never more open than reading.
+  std::vector<std::string_view> accepted;
+  if (access == Access::Write) {
+    if (!config.write_token.empty()) {
+      accepted.push_back(config.write_token);
+    } else if (!config.read_token.empty()) {
+      accepted.push_back(config.read_token);
+    }
+  } else if (!config.read_token.empty()) {
+    accepted.push_back(config.read_token);
+    if (!config.write_token.empty()) accepted.push_back(config.write_token);
+  }
+  if (accepted.empty()) return std::nullopt;
+  const std::optional<std::string_view> header = request.header("authorization");
+  if (!header || header->size() < kBearerPrefix.size() ||
+      to_lower(header->substr(0, kBearerPrefix.size())) != to_lower(kBearerPrefix)) {
+    return ApiError{ApiErrorKind::Unauthorized, "This request needs an Authorization: Bearer token.", {}, {}};
+  }
+  const std::string_view token = header->substr(kBearerPrefix.size());
+  bool ok = false;
+  for (std::string_view candidate : accepted) ok = constant_time_equal(token, candidate) || ok;
+  if (!ok) return ApiError{ApiErrorKind::Forbidden, "The token does not grant this request.", {}, {}};
+  return std::nullopt;
+}
+
+}  // namespace
+
+bool constant_time_equal(std::string_view a, std::string_view b) {
+  // Compare over the longer length so neither content nor a shared prefix
+  // shows in the timing; only the fact of a length mismatch is folded in.
+  const std::size_t n = std::max(a.size(), b.size());
+  unsigned diff = a.size() == b.size() ? 0U : 1U;
+  for (std::size_t i = 0; i < n; ++i) {
+    const unsigned char x = i < a.size() ? static_cast<unsigned char>(a[i]) : 0;
+    const unsigned char y = i < b.size() ? static_cast<unsigned char>(b[i]) : 0;
+    diff |= static_cast<unsigned>(x ^ y);
+  }
+  return diff == 0;
+}
+
+bool match_pattern(const std::string& pattern, const std::string& path,
+                   std::map<std::string, std::string, std::less<>>& params) {
+  const std::vector<std::string_view> want = split_segments(pattern);
+  const std::vector<std::string_view> have = split_segments(path);
+  if (want.size() != have.size()) return false;
+  std::map<std::string, std::string, std::less<>> captured;
+  for (std::size_t i = 0; i < want.size(); ++i) {
+    const std::string_view w = want[i];
+    if (w.size() >= 2 && w.front() == '{' && w.back() == '}') {
+      if (have[i].empty()) return false;
+      captured.emplace(std::string(w.substr(1, w.size() - 2)), std::string(have[i]));
+    } else if (w != have[i]) {
+      return false;
+    }
+  }
+  params = std::move(captured);
+  return true;
+}
+
+Response dispatch(Request request, Services& services) { return dispatch(std::move(request), services, routes()); }
+
+Response dispatch(Request request, Services& services, const std::vector<Route>& table) {
+  const std::string instance = request.path;
+  // HEAD is answered like GET; the session drops the body.
+  const std::string method = request.method == "HEAD" ? "GET" : request.method;
+  std::vector<std::string> allow;
+  for (const Route& route : table) {
+    std::map<std::string, std::string, std::less<>> params;
+    if (!match_pattern(route.pattern, request.path, params)) continue;
+    if (route.method != method) {
+      allow.push_back(route.method);
+      continue;
+    }
+    if (std::optional<ApiError> denied = check_access(request, route.access, services.config)) {
+      return problem_response(*denied, instance);
+    }
+    request.path_params = std::move(params);
+    try {
+      return route.handler(request, services);
+    } catch (const nlohmann::json::exception& error) {
+      return problem_response({ApiErrorKind::MalformedRequest, std::string("Invalid JSON body: ") + error.what(), {}, {}},
+                              instance);
+    } catch (const std::exception& error) {
+      return problem_response({ApiErrorKind::Internal, error.what(), {}, {}}, instance);
+    }
+  }
+  if (!allow.empty()) {
+    return problem_response({ApiErrorKind::MethodNotAllowed, request.method + " is not allowed on this path.", {}, allow},
+                            instance);
+  }
+  if (request.path.starts_with(kApiPrefix)) {
+    return problem_response({ApiErrorKind::NotFound, "No API route matches this path.", {}, {}}, instance);
+  }
+  // Everything outside /api/ that is not a route is the web UI.
+  if (method != "GET") {
+    return problem_response({ApiErrorKind::MethodNotAllowed, "Static files are read-only.", {}, {"GET", "HEAD"}},
+                            instance);
+  }
+  return serve_static(services.config.web_root, request.path);
+}
+
+}  // namespace swinglab::server

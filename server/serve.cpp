@@ -1,0 +1,64 @@
+// Process wiring for the server: archive, job workers, io threads, signals.
+#include "server/serve.hpp"
+
+#include <algorithm>
+#include <csignal>
+#include <iostream>
+#include <thread>
+#include <vector>
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/signal_set.hpp>
+
+#include "server/http_server.hpp"
+#include "server/jobs/job_engine.hpp"
+#include "server/metrics.hpp"
+#include "server/services.hpp"
+#include "storage/store.hpp"
+
+namespace swinglab::server {
+
+std::expected<void, std::string> serve(const ServerConfig& config) {
+  storage::Result<storage::Store> opened = storage::Store::open(config.db_path);
+  if (!opened) return std::unexpected("cannot open database " + config.db_path + ": " + opened.error().message);
+  storage::Store store = std::move(*opened);
+
+  jobs::JobEngineOptions engine_options;
+  engine_options.workers = std::max(1, config.worker_threads);
+  jobs::JobEngine engine(store, engine_options);
+  std::expected<storage::StaleJobRecovery, storage::StorageError> recovered = engine.start();
+  if (!recovered) return std::unexpected("cannot recover the job queue: " + recovered.error().message);
+  if (recovered->requeued > 0 || recovered->failed > 0) {
+    std::cerr << "job queue: " << recovered->requeued << " interrupted jobs requeued, " << recovered->failed
+              << " out of attempts\n";
+  }
+
+  Metrics metrics;
+  Services services{store, config, metrics, [&engine] { engine.wake(); }};
+
+  const int io_threads = std::max(1, config.io_threads);
+  boost::asio::io_context io(io_threads);
+  std::expected<std::unique_ptr<HttpServer>, std::string> server = HttpServer::create(io, config, services);
+  if (!server) return std::unexpected(server.error());
+
+  boost::asio::signal_set signals(io, SIGINT, SIGTERM);
+  signals.async_wait([&](const boost::system::error_code& ec, int) {
+    if (ec) return;
+    std::cerr << "shutting down: finishing requests in flight\n";
+    (*server)->shutdown();
+  });
+
+  (*server)->start();
+  std::cout << "listening on http://" << config.address << ':' << (*server)->port() << std::endl;
+
+  std::vector<std::thread> threads;
+  for (int i = 1; i < io_threads; ++i) threads.emplace_back([&io] { io.run(); });
+  io.run();
+  for (std::thread& thread : threads) thread.join();
+  // Requests are done; running analyses finish, a running batch is requeued.
+  engine.stop();
+  std::cerr << "stopped\n";
+  return {};
+}
+
+}  // namespace swinglab::server

@@ -1,0 +1,22 @@
+// What handlers may use: the archive, the configuration, the metrics and a way
+// to wake the job workers. Owned by the serve wiring; tests build their own.
+#pragma once
+
+#include <functional>
+
+#include "server/config.hpp"
+#include "server/metrics.hpp"
+#include "storage/store.hpp"
+
+namespace swinglab::server {
+
+struct Services {
+  storage::Store& store;
+  const ServerConfig& config;
+  Metrics& metrics;
+  // Called after a job is queued so an idle worker picks it up at once;
+  // empty when no job engine runs (dispatch-level tests).
+  std::function<void()> wake_workers;
+};
+
+}  // namespace swinglab::server

@@ -1,0 +1,97 @@
+// Static file serving for the web UI.
+#include "server/static_files.hpp"
+
+#include <algorithm>
+#include <array>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+#include <sstream>
+#include <utility>
+
+#include "server/problem.hpp"
+
+namespace swinglab::server {
+namespace {
+
+constexpr std::array<std::pair<std::string_view, std::string_view>, 16> kMimeTypes = {{
+    {".html", "text/html; charset=utf-8"},
+    {".htm", "text/html; charset=utf-8"},
+    {".js", "text/javascript; charset=utf-8"},
+    {".mjs", "text/javascript; charset=utf-8"},
+    {".css", "text/css; charset=utf-8"},
+    {".json", "application/json"},
+    {".map", "application/json"},
+    {".svg", "image/svg+xml"},
+    {".png", "image/png"},
+    {".jpg", "image/jpeg"},
+    {".jpeg", "image/jpeg"},
+    {".ico", "image/x-icon"},
+    {".woff2", "font/woff2"},
+    {".txt", "text/plain; charset=utf-8"},
+    {".csv", "text/csv; charset=utf-8"},
+    {".wasm", "application/wasm"},
+}};
+
+// A path is safe when no segment climbs out of the root and nothing can be
+// read as an absolute or Windows path once joined.
+bool is_safe(const std::string& path) {
+  if (path.empty() || path.front() != '/') return false;
+  if (path.find('\\') != std::string::npos || path.find('\0') != std::string::npos) return false;
+  std::size_t start = 1;
+  while (start <= path.size()) {
+    const std::size_t end = std::min(path.find('/', start), path.size());
+    const std::string_view segment(path.data() + start, end - start);
+    if (segment == "..") return false;
+    start = end + 1;
+  }
+  return true;
+}
+
+std::optional<std::string> read_file(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) return std::nullopt;
+  std::ostringstream content;
+  content << in.rdbuf();
+  return std::move(content).str();
+}
+
+}  // namespace
+
+std::string_view mime_type(std::string_view file_name) {
+  const std::size_t dot = file_name.rfind('.');
+  if (dot == std::string_view::npos) return "application/octet-stream";
+  const std::string extension = to_lower(file_name.substr(dot));
+  for (const auto& [ext, type] : kMimeTypes) {
+    if (ext == extension) return type;
+  }
+  return "application/octet-stream";
+}
+
+Response serve_static(const std::string& web_root, const std::string& path) {
+  if (!is_safe(path)) {
+    return problem_response({ApiErrorKind::MalformedRequest, "The path is not allowed.", {}, {}}, path);
+  }
+  std::error_code ec;
+  const std::filesystem::path root = std::filesystem::weakly_canonical(web_root, ec);
+  std::filesystem::path file = root / std::filesystem::path(path.substr(1));
+  if (path.size() <= 1 || !std::filesystem::is_regular_file(file, ec)) {
+    file = root / "index.html";
+  }
+  // Symlinks must not lead outside the web root either.
+  const std::filesystem::path resolved = std::filesystem::weakly_canonical(file, ec);
+  const std::string root_text = root.string();
+  if (ec || resolved.string().compare(0, root_text.size(), root_text) != 0) {
+    return problem_response({ApiErrorKind::NotFound, "No such file.", {}, {}}, path);
+  }
+  std::optional<std::string> content = read_file(resolved);
+  if (!content) return problem_response({ApiErrorKind::NotFound, "No such file.", {}, {}}, path);
+  Response response;
+  response.content_type = std::string(mime_type(resolved.filename().string()));
+  response.body = std::move(*content);
+  // index.html names hashed assets; it must be revalidated on each load.
+  response.headers.emplace_back("Cache-Control", "no-cache");
+  return response;
+}
+
+}  // namespace swinglab::server
