@@ -78,6 +78,23 @@ TEST(Deviation, SmithRefusesShortArc) {
   EXPECT_EQ(fit_smith(std::vector{1.0, 2.0}, std::vector{1.0, 2.0}).error().kind, DeviationErrorKind::Undetermined);
 }
 
+TEST(Deviation, SmithNeedsAboutHalfATurn) {
+  // The conditioning limit sits between a 150-deg and a 165-deg arc.
+  auto arc_fit = [](double arc) {
+    std::vector<double> h;
+    std::vector<double> d;
+    for (int i = 0; i < 1000; ++i) {
+      h.push_back(arc * i / 1000.0);
+      d.push_back(0.5);
+    }
+    return fit_smith(h, d);
+  };
+  EXPECT_FALSE(arc_fit(150.0).has_value());
+  const auto half = arc_fit(180.0);
+  ASSERT_TRUE(half.has_value());
+  EXPECT_NEAR(half->a, 0.5, 1e-9);
+}
+
 TEST(Deviation, RejectsBadInput) {
   EXPECT_EQ(deviation_stats(std::vector<double>{}).error().kind, DeviationErrorKind::Empty);
   EXPECT_EQ(deviation_stats(std::vector<double>{NAN}).error().kind, DeviationErrorKind::NonFinite);
