@@ -1,0 +1,194 @@
+// Tests of the analysis JSON documents: parameters and their canonical key,
+// series decimation, result and refusal documents, against simulated truth.
+#include "server/analysis_json.hpp"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <numbers>
+
+#include "server/jobs/analysis_runner.hpp"
+#include "simulation/presets.hpp"
+#include "simulation/simulator.hpp"
+
+namespace swinglab::server {
+namespace {
+
+using nlohmann::json;
+
+// The fit must recover a preset's centre within 0.2% of the radius (issue 2's
+// acceptance figure for 0.5% noise); the JSON must carry exactly those numbers.
+constexpr double kCentreTolerance = 0.002;
+
+simulation::SimulatedLog simulated(std::string_view preset, std::size_t samples, std::uint64_t seed) {
+  std::expected<simulation::SwingSpec, simulation::SimulationError> spec = simulation::preset(preset);
+  EXPECT_TRUE(spec.has_value());
+  spec->sample_count = samples;
+  std::expected<simulation::SimulatedLog, simulation::SimulationError> log = simulation::simulate(*spec, seed);
+  EXPECT_TRUE(log.has_value());
+  return std::move(*log);
+}
+
+TEST(AnalysisParameters, EmptyTextGivesDefaults) {
+  ASSERT_TRUE(parse_analysis_parameters("").has_value());
+  EXPECT_EQ(*parse_analysis_parameters(""), AnalysisParameters{});
+  EXPECT_EQ(*parse_analysis_parameters(" {} "), AnalysisParameters{});
+}
+
+TEST(AnalysisParameters, RoundTripsEveryField) {
+  AnalysisParameters parameters;
+  parameters.reference_mode = analysis::ReferenceMode::UniformRotation;
+  parameters.reference_column = Channel::roll;
+  parameters.convention = *analysis::parse_axis_convention("y,-x");
+  parameters.rate_mode = analysis::RateMode::WholeTurns;
+  parameters.baseline_zero_deg = -12.375;
+  std::expected<AnalysisParameters, ParametersError> parsed =
+      parse_analysis_parameters(analysis_parameters_text(parameters));
+  ASSERT_TRUE(parsed.has_value()) << parsed.error().message;
+  EXPECT_EQ(*parsed, parameters);
+}
+
+TEST(AnalysisParameters, KeyIgnoresFieldOrderAndDefaults) {
+  std::expected<AnalysisParameters, ParametersError> a =
+      parse_analysis_parameters(R"({"axes":"x,y","reference_mode":"column"})");
+  std::expected<AnalysisParameters, ParametersError> b =
+      parse_analysis_parameters(R"({"reference_mode":"column","reference_column":"heading_ref","axes":"x,y"})");
+  ASSERT_TRUE(a && b);
+  EXPECT_EQ(parameters_key(*a), parameters_key(*b));
+  EXPECT_NE(parameters_key(*a), parameters_key(AnalysisParameters{}));
+  EXPECT_EQ(parameters_key(AnalysisParameters{}),
+            R"({"axes":"x,y","baseline_zero_deg":null,"rate_mode":"auto","reference_column":"heading_ref",)"
+            R"("reference_mode":"auto"})");
+}
+
+TEST(AnalysisParameters, RefusesMalformedAndUnknownFields) {
+  EXPECT_EQ(parse_analysis_parameters("{").error().kind, ParametersError::Kind::Malformed);
+  EXPECT_EQ(parse_analysis_parameters("[1]").error().kind, ParametersError::Kind::Malformed);
+  std::expected<AnalysisParameters, ParametersError> typo = parse_analysis_parameters(R"({"refrence_mode":"auto"})");
+  ASSERT_FALSE(typo);
+  EXPECT_EQ(typo.error().kind, ParametersError::Kind::InvalidField);
+  EXPECT_NE(typo.error().message.find("refrence_mode"), std::string::npos);
+  EXPECT_FALSE(parse_analysis_parameters(R"({"reference_mode":"sideways"})"));
+  EXPECT_FALSE(parse_analysis_parameters(R"({"reference_column":"nope"})"));
+  EXPECT_FALSE(parse_analysis_parameters(R"({"axes":"x,x"})"));
+  EXPECT_FALSE(parse_analysis_parameters(R"({"rate_mode":3})"));
+  EXPECT_FALSE(parse_analysis_parameters(R"({"baseline_zero_deg":"10"})"));
+}
+
+TEST(DecimationIndices, KeepsEndsAndSpreadsEvenly) {
+  const std::vector<std::size_t> all = decimation_indices(5, 10);
+  EXPECT_EQ(all, (std::vector<std::size_t>{0, 1, 2, 3, 4}));
+  const std::vector<std::size_t> picked = decimation_indices(3600, 720);
+  ASSERT_EQ(picked.size(), 720U);
+  EXPECT_EQ(picked.front(), 0U);
+  EXPECT_EQ(picked.back(), 3599U);
+  for (std::size_t k = 1; k < picked.size(); ++k) {
+    EXPECT_GT(picked[k], picked[k - 1]);
+    // 3599 / 719 = 5.006: every gap is 5 or 6 samples.
+    EXPECT_LE(picked[k] - picked[k - 1], 6U);
+  }
+  EXPECT_TRUE(decimation_indices(10, 0).empty());
+  EXPECT_EQ(decimation_indices(10, 1), (std::vector<std::size_t>{0}));
+  EXPECT_EQ(decimation_indices(10, 2), (std::vector<std::size_t>{0, 9}));
+}
+
+TEST(AnalysisResultJson, CarriesTheFittedEllipseAndDecimatedSeries) {
+  const simulation::SimulatedLog log = simulated("soft2", 3600, 7);
+  const jobs::PipelineInput input = jobs::make_pipeline_input(log.table, {});
+  std::expected<analysis::SwingAnalysis, analysis::AnalysisError> result = jobs::run_pipeline(input, {});
+  ASSERT_TRUE(result.has_value()) << result.error().message;
+  const ResultContext context{42, "counts", {}};
+  const json doc = json::parse(analysis_result_text(*result, input.points, input.time_s, context, 360));
+
+  EXPECT_EQ(doc.at("status"), "ok");
+  EXPECT_EQ(doc.at("analysis_version"), std::string(analysis::kAnalysisVersion));
+  EXPECT_EQ(doc.at("log_id"), 42);
+  EXPECT_EQ(doc.at("unit"), "counts");
+  EXPECT_EQ(doc.at("parameters_key"), parameters_key({}));
+  EXPECT_EQ(doc.at("sample_count"), 3600);
+
+  const analysis::Ellipse& truth = log.truth.horizontal_ellipse;
+  const json& ellipse = doc.at("ellipse");
+  EXPECT_NEAR(ellipse.at("cx").get<double>(), truth.center.x(), kCentreTolerance * log.truth.radius);
+  EXPECT_NEAR(ellipse.at("cy").get<double>(), truth.center.y(), kCentreTolerance * log.truth.radius);
+  EXPECT_NEAR(ellipse.at("rx").get<double>(), truth.rx, kCentreTolerance * log.truth.radius);
+  EXPECT_NEAR(ellipse.at("ry").get<double>(), truth.ry, kCentreTolerance * log.truth.radius);
+  EXPECT_DOUBLE_EQ(ellipse.at("phi").get<double>(), result->fit.ellipse.phi);
+  EXPECT_DOUBLE_EQ(ellipse.at("phi_deg").get<double>(), result->fit.ellipse.phi * 180.0 / std::numbers::pi);
+  EXPECT_DOUBLE_EQ(ellipse.at("sigma").at("cx").get<double>(), result->fit.sigma.cx);
+  EXPECT_EQ(doc.at("fit").at("point_count"), 3600);
+  EXPECT_EQ(doc.at("fit").at("conic").size(), 6U);
+  EXPECT_EQ(doc.at("coverage").at("samples_per_sector").size(), 36U);
+  EXPECT_EQ(doc.at("coverage").at("full_turn"), result->fit.coverage.full_turn);
+  EXPECT_EQ(doc.at("reference").at("source"), "column");
+  EXPECT_EQ(doc.at("axes"), "x,y");
+
+  const json& deviation = doc.at("deviation");
+  EXPECT_DOUBLE_EQ(deviation.at("stats").at("relative_rms_deg").get<double>(), result->after.stats.relative_rms_deg);
+  EXPECT_DOUBLE_EQ(deviation.at("before").at("stats").at("relative_rms_deg").get<double>(),
+                   result->before.stats.relative_rms_deg);
+  ASSERT_TRUE(result->after.smith.has_value());
+  EXPECT_DOUBLE_EQ(deviation.at("coefficients").at("b").get<double>(), result->after.smith->b);
+  ASSERT_EQ(deviation.at("card").size(), analysis::kDeviationCardRows);
+  EXPECT_DOUBLE_EQ(deviation.at("card")[1].at("heading_deg").get<double>(), 15.0);
+
+  const json& series = doc.at("series");
+  ASSERT_EQ(series.at("index").size(), 360U);
+  EXPECT_EQ(series.at("index").back(), 3599);
+  EXPECT_DOUBLE_EQ(series.at("raw").at("x")[0].get<double>(), input.points(0, 0));
+  EXPECT_DOUBLE_EQ(series.at("raw").at("y").back().get<double>(), input.points(1, 3599));
+  EXPECT_DOUBLE_EQ(series.at("t").back().get<double>(), input.time_s.back());
+  EXPECT_DOUBLE_EQ(series.at("compensated_heading_deg").back().get<double>(),
+                   result->compensated_heading_deg.back());
+  // Compensated points lie on the circle of the compensation's radius (noise aside).
+  const double radius = doc.at("compensation").at("radius").get<double>();
+  for (std::size_t k = 0; k < 360; k += 45) {
+    const double x = series.at("compensated").at("x")[k].get<double>();
+    const double y = series.at("compensated").at("y")[k].get<double>();
+    EXPECT_NEAR(std::hypot(x, y), radius, 0.03 * radius);
+  }
+  for (const char* name : {"raw_heading_deg", "reference_heading_deg", "deviation_raw_deg",
+                           "deviation_compensated_deg"}) {
+    EXPECT_EQ(series.at(name).size(), 360U) << name;
+  }
+  const std::expected<ResultStatus, std::string> status =
+      read_result_status(analysis_result_text(*result, input.points, input.time_s, context));
+  ASSERT_TRUE(status.has_value());
+  EXPECT_FALSE(status->refused);
+}
+
+TEST(AnalysisResultJson, RefusalCarriesKindAndMessage) {
+  // Three points cannot determine five ellipse parameters.
+  SampleTable table;
+  table[Channel::mx] = {1.0, 0.0, -1.0};
+  table[Channel::my] = {0.0, 1.0, 0.0};
+  const jobs::PipelineInput input = jobs::make_pipeline_input(table, {});
+  std::expected<analysis::SwingAnalysis, analysis::AnalysisError> result = jobs::run_pipeline(input, {});
+  ASSERT_FALSE(result.has_value());
+  EXPECT_EQ(result.error().kind, analysis::AnalysisErrorKind::TooFewPoints);
+
+  const json error = json::parse(analysis_error_text(result.error()));
+  EXPECT_EQ(error.at("kind"), "too_few_points");
+  EXPECT_EQ(error.at("message"), result.error().message);
+
+  const std::string stored = refused_result_text(result.error(), ResultContext{7, "uT", {}});
+  const json doc = json::parse(stored);
+  EXPECT_EQ(doc.at("status"), "refused");
+  EXPECT_EQ(doc.at("log_id"), 7);
+  std::expected<ResultStatus, std::string> status = read_result_status(stored);
+  ASSERT_TRUE(status.has_value());
+  EXPECT_TRUE(status->refused);
+  EXPECT_EQ(status->error_kind, "too_few_points");
+  EXPECT_EQ(status->error_message, result.error().message);
+}
+
+TEST(AnalysisResultJson, ReadStatusRejectsForeignDocuments) {
+  EXPECT_FALSE(read_result_status("not json"));
+  EXPECT_FALSE(read_result_status(R"({"ellipse":{}})"));
+  EXPECT_FALSE(read_result_status(R"({"status":"maybe"})"));
+  EXPECT_FALSE(read_result_status(R"({"status":"refused"})"));
+}
+
+}  // namespace
+}  // namespace swinglab::server
