@@ -19,6 +19,7 @@ int run(int argc, char** argv) {
   add_export_command(app);
   add_serve_command(app);
   add_reprocess_command(app);
+  add_calibration_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& error) {
