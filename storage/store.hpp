@@ -221,6 +221,10 @@ struct OpenOptions {
   std::chrono::milliseconds busy_timeout = kBusyTimeout;
 };
 
+// Every member may also fail with Busy (another writer held the lock past the
+// busy timeout), Corrupt (damaged file) or Io (any other SQLite failure); the
+// comments below list only the other kinds. Each call borrows one pooled
+// connection for its duration, so a Store is shared freely between threads.
 class Store {
  public:
   // Opens (creating if needed) the database at path (":memory:" for a private
@@ -260,6 +264,7 @@ class Store {
   // The samples, bit-identical to those inserted. NotFound; Corrupt if a blob
   // does not hold sample_count doubles.
   Result<SampleTable> load_samples(std::int64_t id);
+  // Number of stored logs.
   Result<std::int64_t> count_logs();
 
   // Saves a result; saving again under the same (log, version, parameters)
@@ -298,11 +303,14 @@ class Store {
   // At startup: running jobs whose lease ended before now go back to queued
   // if attempts < max_attempts, else fail with a reason.
   Result<StaleJobRecovery> recover_stale_jobs(std::chrono::system_clock::time_point now);
+  // NotFound for an unknown id.
   Result<JobRecord> get_job(std::int64_t id);
   // The newest job of the log (any kind/state), std::nullopt if none.
   Result<std::optional<JobRecord>> latest_job_for_log(std::int64_t log_id);
-  // Jobs, newest first, optionally of one state.
+  // Jobs, newest first, optionally of one state, with the total. Invalid for
+  // a bad page.
   Result<JobPage> list_jobs(std::optional<JobState> state, const Page& page = {});
+  // Number of jobs in each state (for /metrics).
   Result<JobCounts> count_jobs_by_state();
 
   struct Impl;
