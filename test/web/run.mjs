@@ -111,7 +111,7 @@ const markerCount = (page, testid) => page.locator(`[data-testid="${testid}"] .s
 test('UploadShowsChartAndFittedFigures', async (page) => {
   const original = TABLE1.find((c) => c.name === 'original');
   await uploadThroughPage(page, [{ name: 'original.csv', text: caseCsv(original) }],
-    { 'Case label': 'original', Session: 'table1', Device: 'sim-hmr3000', Tags: 'table1, simulated', Notes: 'Seed paper Table 1, original field' });
+    { 'Case label': 'original', Session: 'table1', Device: 'sim-hmr3000', 'Tags (comma separated)': 'table1, simulated', Notes: 'Seed paper Table 1, original field' });
   const { state, logId } = await uploadState(page, 'original.csv', ['analysed', 'analysis failed', 'refused']);
   await shot(page, 'upload');
   assert(state === 'analysed', `upload ended "${state}"`);
@@ -143,7 +143,7 @@ test('UploadShowsChartAndFittedFigures', async (page) => {
 test('CompareClassifiesTable1Cases', async (page) => {
   assert(ctx.ids.original, 'needs the original upload of the first test');
   const cases = TABLE1.filter((c) => c.name !== 'original');
-  await uploadThroughPage(page, cases.map((c) => ({ name: `${c.name}.csv`, text: caseCsv(c) })), { Session: 'table1', Tags: 'table1' });
+  await uploadThroughPage(page, cases.map((c) => ({ name: `${c.name}.csv`, text: caseCsv(c) })), { Session: 'table1', 'Tags (comma separated)': 'table1' });
   for (const c of cases) {
     const { state, logId } = await uploadState(page, `${c.name}.csv`, ['analysed', 'analysis failed', 'refused']);
     assert(state === 'analysed', `${c.name} ended "${state}"`);
@@ -188,7 +188,7 @@ test('XssFileNameRendersAsText', async (page) => {
   const dialogs = [];
   page.on('dialog', (d) => { dialogs.push(d.message()); d.dismiss(); });
   const hard2 = TABLE1.find((c) => c.name === 'hard2');
-  await uploadThroughPage(page, [{ name, text: caseCsv(hard2, { seed: 99 }) }], { Notes: '<script>alert(2)</script>', Tags: '<b>bold</b>' });
+  await uploadThroughPage(page, [{ name, text: caseCsv(hard2, { seed: 99 }) }], { Notes: '<script>alert(2)</script>', 'Tags (comma separated)': '<b>bold</b>' });
   const { state, logId } = await uploadState(page, name, ['analysed', 'analysis failed', 'refused']);
   assert(state === 'analysed', `upload ended "${state}"`);
   await shot(page, 'xss-upload');
