@@ -3,7 +3,9 @@
 // Returns `value` with `digits` decimals, or an en dash for a missing value.
 export function num(value, digits = 1) {
   if (value === null || value === undefined || Number.isNaN(Number(value))) return '–';
-  return Number(value).toFixed(digits);
+  const text = Number(value).toFixed(digits);
+  // A tiny negative value rounds to "-0.00": show it as zero.
+  return /^-0\.?0*$/.test(text) ? text.slice(1) : text;
 }
 
 // Returns "value ± sigma" or just the value when no uncertainty is known.
