@@ -92,6 +92,34 @@ TEST(SwingAnalysis, WarnsOnMissingTimeForUniformReference) {
   EXPECT_LT(a.after.stats.relative_rms_deg, 0.5);
 }
 
+TEST(SwingAnalysis, WarnsOnPartialCoverageOfThreeQuarterTurn) {
+  simulation::SwingSpec spec = simulation::preset("soft2").value();
+  spec.rotation.turns = 0.75;
+  const simulation::SimulatedLog log = simulation::simulate(spec, 8u).value();
+  SwingOptions options;
+  options.reference_deg = log.table[Channel::heading_ref];
+  const SwingAnalysis a = analyze_swing(points_of(log.table), options).value();
+  EXPECT_TRUE(has_warning(a, WarningCode::PartialCoverage));
+  EXPECT_LT(a.after.stats.relative_rms_deg, 1.0);
+}
+
+TEST(SwingAnalysis, AxisConventionAnalysesRotatedMount) {
+  // The same log read by a sensor mounted with y forward and x to the left:
+  // (mx', my') = (-my, mx). With the matching convention the headings agree.
+  const simulation::SimulatedLog log = simulation::simulate(simulation::preset("soft1").value(), 9u).value();
+  const Eigen::Matrix2Xd points = points_of(log.table);
+  Eigen::Matrix2Xd mounted(2, points.cols());
+  mounted.row(0) = -points.row(1);
+  mounted.row(1) = points.row(0);
+  SwingOptions options;
+  options.reference_deg = log.table[Channel::heading_ref];
+  const SwingAnalysis plain = analyze_swing(points, options).value();
+  options.convention = parse_axis_convention("y,-x").value();
+  const SwingAnalysis turned = analyze_swing(mounted, options).value();
+  EXPECT_NEAR(turned.after.stats.zero_offset_deg, plain.after.stats.zero_offset_deg, 1e-6);
+  EXPECT_NEAR(wrap_180(turned.compensated_heading_deg[1234] - plain.compensated_heading_deg[1234]), 0.0, 1e-6);
+}
+
 TEST(SwingAnalysis, ErrorKinds) {
   const simulation::SimulatedLog log = simulation::simulate(simulation::preset("original").value(), 3u).value();
   const Eigen::Matrix2Xd points = points_of(log.table);
