@@ -442,6 +442,28 @@ TEST(LogFormatNames, RoundTrip) {
   EXPECT_EQ(from_string("xml"), std::nullopt);
 }
 
+// Every prefix of every fixture (cut mid-line, mid-quote, mid-sentence) must
+// give either samples or an error with a message; run under ASan/UBSan in CI.
+TEST(ParseRobustness, EveryTruncationGivesValueOrMessage) {
+  for (const char* name : {"basic.csv", "crlf_bom.csv", "whitespace.txt", "aliases.csv",
+                           "preamble.csv", "rows.json", "columns.json", "hmr3000.nmea",
+                           "hmr3000_ccd.nmea", "semicolon_decimal_comma.csv"}) {
+    const std::string bytes = fixture(name);
+    for (std::size_t size = 0; size <= bytes.size(); ++size) {
+      auto parsed = parse_log(std::string_view(bytes).substr(0, size));
+      if (parsed) {
+        EXPECT_GE(parsed->samples.size(), kDefaultMinSamples) << name << " cut at " << size;
+        for (const std::vector<double>& column : parsed->samples.channels) {
+          EXPECT_TRUE(column.empty() || column.size() == parsed->samples.size());
+        }
+      } else {
+        EXPECT_FALSE(parsed.error().message.empty()) << name << " cut at " << size;
+      }
+    }
+    EXPECT_TRUE(parse_log(bytes).has_value()) << name;
+  }
+}
+
 // ---- real recordings ---------------------------------------------------------
 
 struct RealLog {
