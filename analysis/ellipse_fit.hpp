@@ -73,9 +73,16 @@ struct EllipseFit {
 // Fits the ellipse to the points (columns of a 2xN matrix, e.g. mx; my).
 // Returns the canonical ellipse with uncertainties, quality and coverage, or a
 // FitError naming why no ellipse is determined (never NaN, never a fallback).
+// Refusals beyond the obvious: DegenerateSpread when the RMS Sampson residual
+// exceeds 25% of the points' RMS spread (a static sensor's noise blob);
+// NotAnEllipse when a hyperbola/parabola fits with under half that residual;
+// InsufficientCoverage when the largest gap seen from the fitted centre exceeds
+// 180 deg, or the residual exceeds 25% of the minor semi-axis (a thin ellipse
+// hugging a noisy short arc). Memory does not grow with N: three passes.
 std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points);
 
-// Coverage of the points around a given centre (used by fit_ellipse).
+// Coverage of the points around a given centre (used by fit_ellipse). Never fails;
+// no points give largest_gap_deg = 360. The gap is exact above 0.1 deg (fixed bins).
 Coverage angular_coverage(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& center);
 
 }  // namespace swinglab::analysis
