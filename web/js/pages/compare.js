@@ -87,7 +87,7 @@ function comparisonTable(cmp, baselineId, names) {
     return signed(d, key === 'phi' ? 2 : 1);
   };
   const header = ['Log', 'Case', 'Cx', 'Cy', 'Rx', 'Ry', 'φ (rad)', 'ΔCx', 'ΔCy', 'ΔRx', 'ΔRy', 'Δφ', 'Centre shift',
-    'Zero offset (°)', 'Relative error (°)', 'Classification', 'Why'];
+    'Zero offset (°)', 'Relative error (°)', 'Classification'];
   return el('div', { class: 'table-box' }, el('table', { class: 'data compare', 'data-testid': 'comparison' },
     el('thead', {}, el('tr', {}, header.map((h) => el('th', { scope: 'col', text: h })))),
     el('tbody', {}, rows.map((r) => {
@@ -103,9 +103,12 @@ function comparisonTable(cmp, baselineId, names) {
         el('td', { class: 'num', text: shift }),
         el('td', { class: 'num', text: num(r.zero_offset, 2) }),
         el('td', { class: 'num', text: num(r.relative_error, 2) }),
-        el('td', { class: 'classification', text: r === base ? 'baseline' : String(r.classification).replaceAll('_', ' ') }),
-        el('td', { class: 'reason', text: r === base ? '' : r.explanation }));
-    }))));
+        el('td', { class: 'classification', text: r === base ? 'baseline' : String(r.classification).replaceAll('_', ' ') }));
+    }))),
+  // The deciding figures, as the server wrote them, below the table to keep it narrow.
+  el('ul', { class: 'reasons', 'aria-label': 'Why each case was classified so' },
+    rows.filter((r) => r !== base && r.explanation).map((r) => el('li', {},
+      el('strong', { text: `#${r.log_id} ${names.get(r.log_id)?.name || r.name || ''}: ` }), r.explanation))));
 }
 
 async function drawOverlays(scatterNode, errorNode, ids, names, g) {
