@@ -20,6 +20,9 @@ Response handle_log_raw(const Request& request, Services& services);
 Response handle_log_samples(const Request& request, Services& services);
 Response handle_log_analysis(const Request& request, Services& services);
 
+Response handle_post_comparison(const Request& request, Services& services);
+Response handle_session_comparison(const Request& request, Services& services);
+
 Response handle_get_job(const Request& request, Services& services);
 Response handle_list_jobs(const Request& request, Services& services);
 Response handle_reprocess(const Request& request, Services& services);

@@ -73,7 +73,7 @@ json openapi_document() {
       parameters.push_back({{"name", route.pattern.substr(start + 1, end - start - 1)},
                             {"in", "path"},
                             {"required", true},
-                            {"schema", {{"type", "integer"}, {"minimum", 1}}}});
+                            {"schema", route.pattern.starts_with("/api/v1/sessions/") ? json{{"type", "string"}} : json{{"type", "integer"}, {"minimum", 1}}}});
       start = end;
     }
     for (const std::string& name : route.query) {

@@ -118,9 +118,11 @@ class Session : public std::enable_shared_from_this<Session> {
         return write_problem({ApiErrorKind::MalformedRequest, "The request headers exceed the header limit.", {}, {}},
                              431, "-", "-");
       }
-      if (ec == http::error::end_of_stream || ec == beast::error::timeout || ec == asio::error::operation_aborted) {
-        return close();
-      }
+      // Only a genuine HTTP syntax error earns a 400; a closed, reset or
+      // timed-out connection has nobody left to answer.
+      const bool syntax_error = ec.category() == beast::error_code(http::error::bad_method).category() &&
+                                ec != http::error::end_of_stream && ec != http::error::partial_message;
+      if (!syntax_error) return close();
       started_ = std::chrono::steady_clock::now();
       return write_problem({ApiErrorKind::MalformedRequest, "The request is not valid HTTP/1.1.", {}, {}}, 400, "-",
                            "-");
