@@ -113,6 +113,14 @@ class Session : public std::enable_shared_from_this<Session> {
 
   void on_header(beast::error_code ec) {
     if (ec) {
+      // Beast refuses a Content-Length above the body limit as soon as the
+      // header is complete.
+      if (ec == http::error::body_limit) {
+        started_ = std::chrono::steady_clock::now();
+        method_ = std::string(parser_->get().method_string());
+        path_ = target_path(to_std(parser_->get().target()));
+        return reject_too_large();
+      }
       if (ec == http::error::header_limit) {
         started_ = std::chrono::steady_clock::now();
         return write_problem({ApiErrorKind::MalformedRequest, "The request headers exceed the header limit.", {}, {}},

@@ -1,0 +1,275 @@
+// Real-socket tests: start the swinglab executable on a free loopback port
+// with a temporary database and talk HTTP to it with a small Beast client.
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <thread>
+
+#include <boost/asio/connect.hpp>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "ingest/parse.hpp"
+#include "simulation/presets.hpp"
+#include "simulation/simulator.hpp"
+
+namespace swinglab::server {
+namespace {
+
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+using nlohmann::json;
+
+// A whole analysis takes milliseconds, but a job left running by a killed
+// server is reclaimed only when its 60 s lease ends: allow for that and a
+// loaded test machine.
+constexpr std::chrono::seconds kAnalysisDeadline{120};
+
+std::string preset_csv(std::string_view name, std::size_t samples = 720, std::uint64_t seed = 11) {
+  std::expected<simulation::SwingSpec, simulation::SimulationError> spec = simulation::preset(name);
+  if (!spec) ADD_FAILURE() << spec.error().message;
+  spec->sample_count = samples;
+  std::expected<simulation::SimulatedLog, simulation::SimulationError> log = simulation::simulate(*spec, seed);
+  if (!log) ADD_FAILURE() << log.error().message;
+  return ingest::write_csv(log->table, "counts");
+}
+
+struct Reply {
+  int status = 0;
+  std::map<std::string, std::string> headers;
+  std::string body;
+  json parsed() const { return json::parse(body, nullptr, false); }
+};
+
+class ServerProcess {
+ public:
+  ServerProcess(const std::filesystem::path& db, std::vector<std::string> extra = {}) : db_(db) {
+    std::vector<std::string> args = {SWINGLAB_EXECUTABLE, "serve", "--port", "0", "--db", db.string()};
+    args.insert(args.end(), extra.begin(), extra.end());
+    int out[2];
+    if (pipe(out) != 0) throw std::runtime_error("pipe failed");
+    pid_ = fork();
+    if (pid_ == 0) {
+      dup2(out[1], STDOUT_FILENO);
+      const int log = open((db.string() + ".log").c_str(), O_WRONLY | O_CREAT | O_APPEND, 0600);
+      if (log >= 0) dup2(log, STDERR_FILENO);
+      close(out[0]);
+      std::vector<char*> argv;
+      for (std::string& arg : args) argv.push_back(arg.data());
+      argv.push_back(nullptr);
+      execv(argv[0], argv.data());
+      _exit(127);
+    }
+    close(out[1]);
+    stdout_ = fdopen(out[0], "r");
+    char line[256];
+    const std::string prefix = "listening on http://127.0.0.1:";
+    while (std::fgets(line, sizeof line, stdout_) != nullptr) {
+      const std::string text(line);
+      if (text.starts_with(prefix)) {
+        port_ = static_cast<unsigned short>(std::stoi(text.substr(prefix.size())));
+        break;
+      }
+    }
+    if (port_ == 0) ADD_FAILURE() << "server did not report its port";
+  }
+
+  ~ServerProcess() { stop(SIGTERM); }
+
+  // Sends the signal and waits for the process; returns its exit status.
+  int stop(int signal_number) {
+    if (pid_ <= 0) return -1;
+    kill(pid_, signal_number);
+    int status = 0;
+    waitpid(pid_, &status, 0);
+    pid_ = -1;
+    if (stdout_ != nullptr) std::fclose(stdout_);
+    stdout_ = nullptr;
+    return status;
+  }
+
+  Reply request(http::verb method, const std::string& target, std::string body = {},
+                std::string content_type = "text/csv", std::string token = {}) const {
+    asio::io_context io;
+    asio::ip::tcp::socket socket(io);
+    socket.connect({asio::ip::make_address("127.0.0.1"), port_});
+    http::request<http::string_body> req(method, target, 11);
+    req.set(http::field::host, "127.0.0.1");
+    if (!body.empty()) req.set(http::field::content_type, content_type);
+    if (!token.empty()) req.set(http::field::authorization, "Bearer " + token);
+    req.body() = std::move(body);
+    req.prepare_payload();
+    http::write(socket, req);
+    beast::flat_buffer buffer;
+    http::response_parser<http::string_body> parser;
+    parser.body_limit(256U * 1024U * 1024U);
+    http::read(socket, buffer, parser);
+    Reply reply;
+    reply.status = static_cast<int>(parser.get().result_int());
+    for (const auto& field : parser.get()) {
+      reply.headers[std::string(field.name_string())] = std::string(field.value());
+    }
+    reply.body = parser.get().body();
+    return reply;
+  }
+
+  Reply get(const std::string& target) const { return request(http::verb::get, target); }
+
+  // Polls until the log's analysis is no longer pending (202).
+  Reply wait_for_analysis(std::int64_t id) const {
+    const auto deadline = std::chrono::steady_clock::now() + kAnalysisDeadline;
+    Reply reply;
+    while (std::chrono::steady_clock::now() < deadline) {
+      reply = get("/api/v1/logs/" + std::to_string(id) + "/analysis");
+      if (reply.status != 202) return reply;
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    return reply;
+  }
+
+  std::int64_t log_count() const { return get("/api/v1/logs?limit=1").parsed().at("total").get<std::int64_t>(); }
+
+ private:
+  std::filesystem::path db_;
+  pid_t pid_ = -1;
+  FILE* stdout_ = nullptr;
+  unsigned short port_ = 0;
+};
+
+class Integration : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("swinglab-it-" + std::to_string(getpid()) + "-" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  std::filesystem::path db() const { return dir_ / "swinglab.db"; }
+
+  std::filesystem::path dir_;
+};
+
+TEST_F(Integration, UploadIsAnalysedWithTheTable1Centre) {
+  ServerProcess server(db());
+  const Reply created = server.request(http::verb::post, "/api/v1/logs?case_label=hard_iron", preset_csv("hard1"));
+  ASSERT_EQ(created.status, 201) << created.body;
+  const std::int64_t id = created.parsed().at("log").at("id").get<std::int64_t>();
+  const Reply result = server.wait_for_analysis(id);
+  ASSERT_EQ(result.status, 200) << result.body;
+  const json ellipse = result.parsed().at("ellipse");
+  // Noise is 0.5% of a 6460 radius (32 units); over 720 samples the centre's
+  // sigma is about 2 units, so 15 units is a five-sigma bound.
+  constexpr double kCentreTolerance = 15.0;
+  EXPECT_NEAR(ellipse.at("cx").get<double>(), 480.8, kCentreTolerance);
+  EXPECT_NEAR(ellipse.at("cy").get<double>(), 5734.0, kCentreTolerance);
+
+  const Reply duplicate = server.request(http::verb::post, "/api/v1/logs", preset_csv("hard1"));
+  EXPECT_EQ(duplicate.status, 200);
+  EXPECT_TRUE(duplicate.parsed().at("duplicate").get<bool>());
+  EXPECT_EQ(server.log_count(), 1);
+  EXPECT_EQ(server.get("/healthz").status, 200);
+  EXPECT_EQ(server.stop(SIGTERM), 0);
+}
+
+TEST_F(Integration, ErrorsAreProblemsAndLeaveTheDatabaseUnchanged) {
+  ServerProcess server(db(), {"--body-limit", "4096"});
+  ASSERT_EQ(server.request(http::verb::post, "/api/v1/logs", preset_csv("original", 40)).status, 201);
+  const Reply bad = server.request(http::verb::post, "/api/v1/logs", "t,mx,my\n0,1,2\n1,abc,3\n");
+  EXPECT_EQ(bad.status, 422);
+  EXPECT_EQ(bad.headers.at("Content-Type"), "application/problem+json");
+  EXPECT_EQ(bad.parsed().at("errors").at(0).at("line"), 3);
+  const Reply large = server.request(http::verb::post, "/api/v1/logs", std::string(20000, '1'));
+  EXPECT_EQ(large.status, 413);
+  EXPECT_EQ(server.get("/api/v1/logs/12345").status, 404);
+  const Reply wrong = server.request(http::verb::delete_, "/api/v1/logs");
+  EXPECT_EQ(wrong.status, 405);
+  EXPECT_NE(wrong.headers.at("Allow").find("POST"), std::string::npos);
+  EXPECT_EQ(server.log_count(), 1);
+}
+
+TEST_F(Integration, TokenGuardsWritesWhenConfigured) {
+  ServerProcess server(db(), {"--token", "sekret"});
+  const std::string csv = preset_csv("original", 40);
+  EXPECT_EQ(server.request(http::verb::post, "/api/v1/logs", csv).status, 401);
+  EXPECT_EQ(server.request(http::verb::post, "/api/v1/logs", csv, "text/csv", "wrong").status, 403);
+  EXPECT_EQ(server.request(http::verb::post, "/api/v1/logs", csv, "text/csv", "sekret").status, 201);
+  EXPECT_EQ(server.get("/api/v1/logs").status, 200);
+  EXPECT_EQ(server.log_count(), 1);
+}
+
+TEST_F(Integration, SessionComparisonClassifiesTable1Cases) {
+  ServerProcess server(db());
+  std::map<std::string, std::string> expected = {{"hard1", "hard_iron"}, {"hard2", "hard_iron"},
+                                                 {"soft1", "soft_iron"}, {"soft2", "soft_iron"},
+                                                 {"combined", "combined"}};
+  std::map<std::int64_t, std::string> names;
+  for (const simulation::Table1Row& row : simulation::kTable1) {
+    const std::string label = row.name == std::string_view("original") ? "original" : std::string(row.name);
+    const Reply created = server.request(http::verb::post, "/api/v1/logs?session_id=t1&case_label=" + label,
+                                         preset_csv(row.name, 3600));
+    ASSERT_EQ(created.status, 201) << created.body;
+    names[created.parsed().at("log").at("id").get<std::int64_t>()] = std::string(row.name);
+  }
+  const Reply comparison = server.get("/api/v1/sessions/t1/comparison");
+  ASSERT_EQ(comparison.status, 200) << comparison.body;
+  const json cases = comparison.parsed().at("cases");
+  ASSERT_EQ(cases.size(), 5U);
+  for (const json& c : cases) {
+    const std::string name = names.at(c.at("log_id").get<std::int64_t>());
+    EXPECT_EQ(c.at("classification"), expected.at(name)) << name << ": " << c.at("reason");
+  }
+}
+
+TEST_F(Integration, ReprocessReportsProgressAndFinishes) {
+  ServerProcess server(db());
+  constexpr int kLogs = 4;
+  for (int i = 0; i < kLogs; ++i) {
+    ASSERT_EQ(server.request(http::verb::post, "/api/v1/logs", preset_csv("original", 200, 100 + i)).status, 201);
+  }
+  const Reply queued = server.request(http::verb::post, "/api/v1/reprocess", "{}", "application/json");
+  ASSERT_EQ(queued.status, 202) << queued.body;
+  const std::string path = "/api/v1/jobs/" + std::to_string(queued.parsed().at("job").at("id").get<std::int64_t>());
+  const auto deadline = std::chrono::steady_clock::now() + kAnalysisDeadline;
+  json job;
+  while (std::chrono::steady_clock::now() < deadline) {
+    job = server.get(path).parsed();
+    if (job.at("state") == "succeeded" || job.at("state") == "failed") break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  EXPECT_EQ(job.at("state"), "succeeded") << job.dump();
+  EXPECT_EQ(job.at("progress").at("total"), kLogs);
+  EXPECT_EQ(job.at("progress").at("done"), kLogs);
+  EXPECT_EQ(job.at("progress").at("failed"), 0);
+}
+
+TEST_F(Integration, SigkillWithQueuedJobsLosesNothing) {
+  constexpr int kLogs = 8;
+  std::vector<std::int64_t> ids;
+  {
+    ServerProcess server(db(), {"--workers", "1"});
+    for (int i = 0; i < kLogs; ++i) {
+      const Reply created = server.request(http::verb::post, "/api/v1/logs", preset_csv("soft1", 3600, 200 + i));
+      ASSERT_EQ(created.status, 201);
+      ids.push_back(created.parsed().at("log").at("id").get<std::int64_t>());
+    }
+    server.stop(SIGKILL);
+  }
+  ServerProcess restarted(db());
+  EXPECT_EQ(restarted.log_count(), kLogs);
+  for (std::int64_t id : ids) EXPECT_EQ(restarted.wait_for_analysis(id).status, 200) << "log " << id;
+}
+
+}  // namespace
+}  // namespace swinglab::server
