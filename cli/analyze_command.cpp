@@ -79,11 +79,16 @@ void print_deviation(const char* title, const analysis::DeviationReport& report)
   }
 }
 
-void print_summary(const std::string& path, const ingest::ParsedLog& parsed, const analysis::SwingAnalysis& result) {
+void print_summary(const std::string& path, const ingest::ParsedLog& parsed, const server::jobs::PipelineInput& input,
+                   const analysis::SwingAnalysis& result) {
   const analysis::EllipseFit& fit = result.fit;
   const analysis::Ellipse& e = fit.ellipse;
   const std::string unit = parsed.unit.empty() ? "" : " " + parsed.unit;
   std::cout << path << ": " << fit.point_count << " samples (" << ingest::to_string(parsed.format) << ")\n";
+  if (input.horizontal_source != "sensor_xy") {
+    std::cout << "horizontal field: " << input.horizontal_source << " (attitude from " << input.attitude_source << ")\n";
+  }
+  for (const std::string& warning : input.warnings) std::cout << "warning (tilt): " << warning << '\n';
   std::cout << "ellipse: centre (" << format("%.1f", e.center.x()) << " +- " << format("%.1f", fit.sigma.cx) << ", "
             << format("%.1f", e.center.y()) << " +- " << format("%.1f", fit.sigma.cy) << ")" << unit << ", rx "
             << format("%.1f", e.rx) << " +- " << format("%.1f", fit.sigma.rx) << ", ry " << format("%.1f", e.ry)
@@ -127,11 +132,11 @@ void run_analyze(const AnalyzeOptions& options) {
   LoadedLog log = load_log(options.file, options, *parameters);
   analysis::SwingAnalysis result = analyze_or_fail(options.file, log.input, *parameters);
   if (options.json) {
-    server::ResultContext context{std::nullopt, log.parsed.unit, *parameters};
+    server::ResultContext context = server::jobs::result_context(log.input, std::nullopt, log.parsed.unit, *parameters);
     std::cout << server::analysis_result_text(result, log.input.points, log.input.time_s, context) << '\n';
     return;
   }
-  print_summary(options.file, log.parsed, result);
+  print_summary(options.file, log.parsed, log.input, result);
 }
 
 }  // namespace

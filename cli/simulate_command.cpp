@@ -34,6 +34,8 @@ struct SimulateOptions {
   std::optional<double> outlier_fraction;
   std::optional<double> reference_offset_deg;
   std::optional<double> reference_noise_deg;
+  std::optional<double> pitch_deg;
+  std::optional<double> roll_deg;
   std::vector<std::string> channels;
   std::string unit;
 };
@@ -79,6 +81,8 @@ void run_simulate(const SimulateOptions& options) {
     spec->noise.outlier_fraction = *options.outlier_fraction;
     if (spec->noise.outlier_size == 0.0) spec->noise.outlier_size = 0.3;  // 30% of the radius: clearly off the ellipse
   }
+  if (options.pitch_deg) spec->attitude.pitch_deg = *options.pitch_deg;
+  if (options.roll_deg) spec->attitude.roll_deg = *options.roll_deg;
   if (options.reference_offset_deg) spec->reference.offset_deg = *options.reference_offset_deg;
   if (options.reference_noise_deg) spec->reference.noise_deg = *options.reference_noise_deg;
 
@@ -110,6 +114,8 @@ void add_simulate_command(CLI::App& app) {
   command->add_option("--outliers", options->outlier_fraction, "Share of samples replaced by outliers")->check(CLI::Range(0.0, 1.0));
   command->add_option("--reference-offset", options->reference_offset_deg, "Constant offset of the reference column, degrees");
   command->add_option("--reference-noise", options->reference_noise_deg, "Noise of the reference column, degrees");
+  command->add_option("--pitch", options->pitch_deg, "Constant pitch of the sensor, degrees (nose up positive)");
+  command->add_option("--roll", options->roll_deg, "Constant roll of the sensor, degrees (right side down positive)");
   command->add_option("--channels", options->channels, "Channels to write (default all), e.g. t,mx,my,heading_ref")->delimiter(',');
   command->add_option("--unit", options->unit, "Field unit written into the header");
   command->callback([options] { run_simulate(*options); });

@@ -172,6 +172,9 @@ json header_json(std::string_view status, const ResultContext& context) {
   out["parameters_key"] = parameters_key(context.parameters);
   out["log_id"] = context.log_id ? json(*context.log_id) : json(nullptr);
   out["unit"] = context.unit;
+  out["horizontal"] = json{{"source", context.horizontal_source},
+                           {"attitude", context.attitude_source.empty() ? json(nullptr) : json(context.attitude_source)},
+                           {"warnings", context.input_warnings}};
   return out;
 }
 

@@ -63,9 +63,15 @@ inline constexpr std::size_t kStoredSeriesPoints = 720;
 
 // Where a result came from, written beside the analysis.
 struct ResultContext {
-  std::optional<std::int64_t> log_id;
-  std::string unit;  // the log's field unit; field values are in it
-  AnalysisParameters parameters;
+  std::optional<std::int64_t> log_id = {};
+  std::string unit = {};  // the log's field unit; field values are in it
+  AnalysisParameters parameters = {};
+  // Where the horizontal (mx; my) came from: "sensor_xy" (a level log) or
+  // "tilt_compensated" (projected with pitch/roll, paper eq. 2-3), and what the
+  // projection noticed (e.g. samples in motion corrupting accelerometer tilt).
+  std::string horizontal_source = "sensor_xy";
+  std::string attitude_source = {};  // "pitch_roll_columns", "accelerometer" or empty
+  std::vector<std::string> input_warnings = {};
 };
 
 // The indices of at most max_points samples out of count, evenly spread and always

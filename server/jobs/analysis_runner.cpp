@@ -7,6 +7,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "analysis/tilt.hpp"
+
 namespace swinglab::server::jobs {
 namespace {
 
@@ -68,6 +70,48 @@ std::string failure_message(const RunError& error) {
   return std::string(to_string(error.kind)) + ": " + error.message;
 }
 
+// Replaces the sensor's (mx; my) by the horizontal components when the log has
+// mz and an attitude. The pitch/roll columns win over the accelerometer: they
+// come from the logger's own attitude filter, which copes with motion.
+void project_tilted_field(const SampleTable& samples, PipelineInput& input) {
+  if (!samples.has(Channel::mz)) return;
+  std::vector<double> pitch_deg;
+  std::vector<double> roll_deg;
+  if (samples.has(Channel::pitch) && samples.has(Channel::roll)) {
+    pitch_deg = samples[Channel::pitch];
+    roll_deg = samples[Channel::roll];
+    input.attitude_source = "pitch_roll_columns";
+  } else if (samples.has(Channel::ax) && samples.has(Channel::ay) && samples.has(Channel::az)) {
+    std::expected<analysis::AccelTilt, analysis::TiltError> tilt =
+        analysis::tilt_from_accelerometer(samples[Channel::ax], samples[Channel::ay], samples[Channel::az]);
+    if (!tilt) {
+      input.warnings.push_back("accelerometer not used for tilt: " + tilt.error().message);
+      return;
+    }
+    if (!tilt->warning.empty()) input.warnings.push_back(tilt->warning);
+    pitch_deg = std::move(tilt->pitch_deg);
+    roll_deg = std::move(tilt->roll_deg);
+    input.attitude_source = "accelerometer";
+  } else {
+    return;
+  }
+  const std::size_t n = samples.size();
+  Eigen::Matrix3Xd field(3, static_cast<Eigen::Index>(n));
+  for (std::size_t i = 0; i < n; ++i) {
+    field.col(static_cast<Eigen::Index>(i)) << samples[Channel::mx][i], samples[Channel::my][i],
+        samples[Channel::mz][i];
+  }
+  std::expected<Eigen::Matrix2Xd, analysis::TiltError> horizontal =
+      analysis::horizontal_components(field, pitch_deg, roll_deg);
+  if (!horizontal) {
+    input.warnings.push_back("tilt compensation not applied: " + horizontal.error().message);
+    input.attitude_source.clear();
+    return;
+  }
+  input.points = std::move(*horizontal);
+  input.horizontal_source = "tilt_compensated";
+}
+
 }  // namespace
 
 std::string_view to_string(RunError::Kind kind) {
@@ -98,7 +142,20 @@ PipelineInput make_pipeline_input(const SampleTable& samples, const AnalysisPara
   if (parameters.reference_mode != analysis::ReferenceMode::UniformRotation) {
     input.reference_deg = samples[parameters.reference_column];
   }
+  project_tilted_field(samples, input);
   return input;
+}
+
+ResultContext result_context(const PipelineInput& input, std::optional<std::int64_t> log_id, std::string unit,
+                             const AnalysisParameters& parameters) {
+  ResultContext context;
+  context.log_id = log_id;
+  context.unit = std::move(unit);
+  context.parameters = parameters;
+  context.horizontal_source = input.horizontal_source;
+  context.attitude_source = input.attitude_source;
+  context.input_warnings = input.warnings;
+  return context;
 }
 
 std::expected<analysis::SwingAnalysis, analysis::AnalysisError> run_pipeline(const PipelineInput& input,
@@ -121,7 +178,7 @@ std::expected<RunOutcome, RunError> run_analysis(storage::Store& store, std::int
   if (!samples) return std::unexpected(from_storage(samples.error()));
 
   const PipelineInput input = make_pipeline_input(*samples, parameters);
-  const ResultContext context{log_id, log->metadata.unit, parameters};
+  const ResultContext context = result_context(input, log_id, log->metadata.unit, parameters);
   std::expected<analysis::SwingAnalysis, analysis::AnalysisError> result = run_pipeline(input, parameters);
 
   RunOutcome outcome;

@@ -45,11 +45,24 @@ struct PipelineInput {
   Eigen::Matrix2Xd points;
   std::vector<double> time_s;
   std::vector<double> reference_deg;
+  // "sensor_xy", or "tilt_compensated" when mz and an attitude (pitch/roll
+  // columns, else a static accelerometer) projected the field onto the horizontal.
+  std::string horizontal_source = "sensor_xy";
+  std::string attitude_source;  // "pitch_roll_columns", "accelerometer" or empty
+  std::vector<std::string> warnings;  // from the tilt estimate, for the result
 };
 
-// Copies the columns the analysis reads. Never fails: a missing reference is the
-// analysis' decision (MissingReference in Column mode, uniform rotation in Auto).
+// Copies the columns the analysis reads. A three-axis log with an attitude
+// (pitch/roll columns, else ax/ay/az) is projected onto the horizontal first
+// (seed paper eq. 2-3), so tilted swings are analysed in the level plane. Never
+// fails: a missing reference is the analysis' decision (MissingReference in
+// Column mode, uniform rotation in Auto); an unusable accelerometer leaves the
+// sensor's x-y plane and says so in warnings.
 PipelineInput make_pipeline_input(const SampleTable& samples, const AnalysisParameters& parameters);
+
+// The result context of an input: where its horizontal field came from.
+ResultContext result_context(const PipelineInput& input, std::optional<std::int64_t> log_id, std::string unit,
+                             const AnalysisParameters& parameters);
 
 // Runs the analysis on a prepared input: analyze_swing with the parameters.
 std::expected<analysis::SwingAnalysis, analysis::AnalysisError> run_pipeline(

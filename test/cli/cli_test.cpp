@@ -145,3 +145,29 @@ TEST_F(CliTest, ImportOfABadFileStoresNothing) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST_F(CliTest, TiltedThreeAxisLogIsProjectedOntoTheHorizontal) {
+  ASSERT_EQ(run_swinglab("simulate --case hard2 --seed 4 --pitch 25 --roll -15 -o " + path("tilted.csv")).exit_code, 0);
+  CommandResult analyzed = run_swinglab("analyze --json " + path("tilted.csv"));
+  ASSERT_EQ(analyzed.exit_code, 0) << analyzed.output;
+  nlohmann::json result = nlohmann::json::parse(analyzed.output);
+  EXPECT_EQ(result.at("horizontal").at("source"), "tilt_compensated");
+  EXPECT_EQ(result.at("horizontal").at("attitude"), "pitch_roll_columns");
+  // Eq. 2-3 undo the tilt, the ellipse map the iron: the 0.5% noise alone remains.
+  EXPECT_LT(result.at("deviation").at("stats").at("absolute_rms_deg").get<double>(), 0.5);
+
+  // The same log without its attitude columns is analysed in the tilted sensor
+  // plane: the ellipse map absorbs part of a constant tilt, but the vertical
+  // field still leaks into the heading (about 3.4 deg RMS at this attitude).
+  ASSERT_EQ(run_swinglab("simulate --case hard2 --seed 4 --pitch 25 --roll -15 --channels t,mx,my,heading_ref -o " +
+                         path("flat.csv")).exit_code, 0);
+  CommandResult flat = run_swinglab("analyze --json " + path("flat.csv"));
+  ASSERT_EQ(flat.exit_code, 0) << flat.output;
+  nlohmann::json flat_result = nlohmann::json::parse(flat.output);
+  EXPECT_EQ(flat_result.at("horizontal").at("source"), "sensor_xy");
+  EXPECT_GT(flat_result.at("deviation").at("stats").at("absolute_rms_deg").get<double>(), 2.0);
+}
+
+}  // namespace
