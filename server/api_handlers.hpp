@@ -17,6 +17,7 @@ Response handle_get_log(const Request& request, Services& services);
 Response handle_patch_log(const Request& request, Services& services);
 Response handle_delete_log(const Request& request, Services& services);
 Response handle_log_raw(const Request& request, Services& services);
+Response handle_log_calibration(const Request& request, Services& services);
 Response handle_log_samples(const Request& request, Services& services);
 Response handle_log_analysis(const Request& request, Services& services);
 

@@ -8,6 +8,8 @@
 
 #include <string>
 
+#include "server/router.hpp"
+#include "server/services.hpp"
 #include "simulation/simulator.hpp"
 #include "storage/store.hpp"
 
@@ -112,6 +114,28 @@ TEST_F(CalibrationExportTest, CountsCannotBeExportedToAnAutopilot) {
   const std::int64_t id = insert(tumbling_spec(), true, "counts");
   EXPECT_EQ(export_calibration(*store_, id, "ardupilot").error().kind, CalibrationError::Kind::Unit);
   EXPECT_TRUE(export_calibration(*store_, id, "c-header").has_value());
+}
+
+TEST_F(CalibrationExportTest, RouteAnswersEachFormatAndRefusalWithItsStatus) {
+  const std::int64_t tumbled = insert(tumbling_spec(), true, "mGauss");
+  simulation::SwingSpec level = tumbling_spec();
+  level.attitude = simulation::Attitude{};
+  const std::int64_t planar = insert(level, true, "mGauss");
+  ServerConfig config;
+  Metrics metrics;
+  Services services{*store_, config, metrics, {}};
+  auto get = [&](const std::string& target) { return dispatch(make_request("GET", target, {}, {}), services); };
+
+  Response px4 = get("/api/v1/logs/" + std::to_string(tumbled) + "/calibration?format=px4");
+  EXPECT_EQ(px4.status, 200);
+  EXPECT_NE(px4.body.find("CAL_MAG0_XOFF"), std::string::npos);
+  EXPECT_EQ(px4.header("Content-Disposition").value_or(""), "attachment; filename=\"log-1-px4.txt\"");
+  EXPECT_EQ(get("/api/v1/logs/" + std::to_string(tumbled) + "/calibration").status, 200);
+  EXPECT_EQ(get("/api/v1/logs/" + std::to_string(tumbled) + "/calibration?format=yaml").status, 400);
+  Response refused = get("/api/v1/logs/" + std::to_string(planar) + "/calibration");
+  EXPECT_EQ(refused.status, 422);
+  EXPECT_EQ(refused.content_type, "application/problem+json");
+  EXPECT_EQ(get("/api/v1/logs/999/calibration").status, 404);
 }
 
 }  // namespace
