@@ -1,9 +1,6 @@
 # Pure analysis library: ellipse and ellipsoid fitting, compensation, deviation.
 # Links only Eigen; no I/O, JSON, SQL, clocks or globals.
 file(GLOB swinglab_analysis_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-if(NOT swinglab_analysis_sources)  # module not started yet (bootstrap guard, removed once it has sources)
-  return()
-endif()
 add_library(swinglab_analysis ${swinglab_analysis_sources})
 add_library(swinglab::analysis ALIAS swinglab_analysis)
 target_include_directories(swinglab_analysis PUBLIC ${PROJECT_SOURCE_DIR})

@@ -1,7 +1,4 @@
 # Command-line front end; the `swinglab` executable itself is only main.cpp.
-if(NOT TARGET swinglab::server OR NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)  # bootstrap guard
-  return()
-endif()
 file(GLOB swinglab_cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(REMOVE_ITEM swinglab_cli_sources ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
 add_library(swinglab_cli ${swinglab_cli_sources})

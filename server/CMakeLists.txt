@@ -1,8 +1,5 @@
 # HTTP server (Boost.Beast), REST API, JSON DTOs and the job engine.
 file(GLOB_RECURSE swinglab_server_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-if(NOT swinglab_server_sources)  # module not started yet (bootstrap guard, removed once it has sources)
-  return()
-endif()
 add_library(swinglab_server ${swinglab_server_sources})
 add_library(swinglab::server ALIAS swinglab_server)
 target_include_directories(swinglab_server PUBLIC ${PROJECT_SOURCE_DIR})

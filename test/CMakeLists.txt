@@ -1,9 +1,6 @@
 # One GoogleTest binary per module, each from the *_test.cpp files of its folder.
 function(swinglab_add_module_test module)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/*_test.cpp)
-  if(NOT sources OR NOT TARGET swinglab::${module})
-    return()
-  endif()
   add_executable(${module}_test ${sources})
   target_link_libraries(${module}_test PRIVATE ${ARGN} GTest::gtest_main GTest::gmock)
   target_include_directories(${module}_test PRIVATE ${PROJECT_SOURCE_DIR})
