@@ -131,12 +131,21 @@ void run_analyze(const AnalyzeOptions& options) {
   }
   LoadedLog log = load_log(options.file, options, *parameters);
   analysis::SwingAnalysis result = analyze_or_fail(options.file, log.input, *parameters);
+  const server::ResultContext context =
+      server::jobs::result_context(log.parsed.samples, log.input, std::nullopt, log.parsed.unit, *parameters);
   if (options.json) {
-    server::ResultContext context = server::jobs::result_context(log.input, std::nullopt, log.parsed.unit, *parameters);
     std::cout << server::analysis_result_text(result, log.input.points, log.input.time_s, context) << '\n';
     return;
   }
   print_summary(options.file, log.parsed, log.input, result);
+  if (context.model_comparison) {
+    std::cout << "models (heading error RMS about the zero offset):";
+    for (const analysis::ModelScore& score : context.model_comparison->scores) {
+      std::cout << "  " << analysis::heading_model_name(score.model) << " "
+                << (score.available ? format("%.2f", score.rms_deg) + " deg" : std::string("n/a"));
+    }
+    std::cout << "\nrecommended: " << context.model_comparison->recommendation << '\n';
+  }
 }
 
 }  // namespace

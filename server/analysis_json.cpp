@@ -178,6 +178,27 @@ json header_json(std::string_view status, const ResultContext& context) {
   return out;
 }
 
+json model_comparison_json(const ResultContext& context) {
+  if (!context.model_comparison) {
+    return json{{"available", false}, {"reason", context.model_comparison_unavailable}};
+  }
+  const analysis::ModelComparison& comparison = *context.model_comparison;
+  json scores = json::array();
+  for (const analysis::ModelScore& score : comparison.scores) {
+    scores.push_back(json{{"model", analysis::heading_model_name(score.model)},
+                          {"available", score.available},
+                          {"reason", score.reason},
+                          {"zero_offset_deg", score.zero_offset_deg},
+                          {"rms_deg", score.rms_deg},
+                          {"max_abs_deg", score.max_abs_deg}});
+  }
+  return json{{"available", true},
+              {"recommended", analysis::heading_model_name(comparison.recommended)},
+              {"recommendation", comparison.recommendation},
+              {"expected_rms_deg", comparison.expected_rms_deg},
+              {"scores", std::move(scores)}};
+}
+
 json error_json(const analysis::AnalysisError& error) {
   return json{{"kind", analysis::to_string(error.kind)}, {"message", error.message}};
 }
@@ -299,6 +320,7 @@ std::string analysis_result_text(const analysis::SwingAnalysis& result, Eigen::R
     warnings.push_back(json{{"code", analysis::to_string(warning.code)}, {"message", warning.message}});
   }
   out["warnings"] = std::move(warnings);
+  out["model_comparison"] = model_comparison_json(context);
 
   const std::vector<std::size_t> indices = decimation_indices(n, max_series_points);
   const Eigen::Matrix2Xd compensated = analysis::compensate(result.compensation, points);

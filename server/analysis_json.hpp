@@ -15,6 +15,7 @@
 #include <Eigen/Core>
 
 #include "analysis/compensation.hpp"
+#include "analysis/model_comparison.hpp"
 #include "analysis/reference.hpp"
 #include "analysis/swing_analysis.hpp"
 #include "core/sample_table.hpp"
@@ -72,6 +73,11 @@ struct ResultContext {
   std::string horizontal_source = "sensor_xy";
   std::string attitude_source = {};  // "pitch_roll_columns", "accelerometer" or empty
   std::vector<std::string> input_warnings = {};
+  // Heading error of each model (none, ellipse, ellipsoid+tilt, ellipse+A-E)
+  // against the log's reference column, with the recommended one; absent when
+  // the log has no reference column (the reason is then in the document).
+  std::optional<analysis::ModelComparison> model_comparison = {};
+  std::string model_comparison_unavailable = {};
 };
 
 // The indices of at most max_points samples out of count, evenly spread and always
@@ -92,6 +98,9 @@ std::vector<std::size_t> decimation_indices(std::size_t count, std::size_t max_p
 //   "deviation": {stats, coefficients|null, card[]|null, after_smith|null,   (compensated heading)
 //                 before {stats, coefficients, card, after_smith}},           (raw heading)
 //   "warnings": [{code, message}],
+//   "model_comparison": {available, reason|recommended, recommendation,
+//                        expected_rms_deg, scores [{model, available, reason,
+//                        zero_offset_deg, rms_deg, max_abs_deg}]},
 //   "series": {max_points, sample_count, index[], t[]|null,
 //              raw {x[], y[]}, compensated {x[], y[]}, raw_heading_deg[],
 //              compensated_heading_deg[], reference_heading_deg[],

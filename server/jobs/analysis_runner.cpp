@@ -146,7 +146,8 @@ PipelineInput make_pipeline_input(const SampleTable& samples, const AnalysisPara
   return input;
 }
 
-ResultContext result_context(const PipelineInput& input, std::optional<std::int64_t> log_id, std::string unit,
+ResultContext result_context(const SampleTable& samples, const PipelineInput& input,
+                             std::optional<std::int64_t> log_id, std::string unit,
                              const AnalysisParameters& parameters) {
   ResultContext context;
   context.log_id = log_id;
@@ -155,6 +156,16 @@ ResultContext result_context(const PipelineInput& input, std::optional<std::int6
   context.horizontal_source = input.horizontal_source;
   context.attitude_source = input.attitude_source;
   context.input_warnings = input.warnings;
+  if (samples.has(Channel::heading_ref)) {
+    std::expected<analysis::ModelComparison, analysis::ComparisonError> models = analysis::compare_models(samples);
+    if (models) {
+      context.model_comparison = std::move(*models);
+    } else {
+      context.model_comparison_unavailable = models.error().message;
+    }
+  } else {
+    context.model_comparison_unavailable = "the log has no heading_ref column to score the models against";
+  }
   return context;
 }
 
@@ -178,7 +189,7 @@ std::expected<RunOutcome, RunError> run_analysis(storage::Store& store, std::int
   if (!samples) return std::unexpected(from_storage(samples.error()));
 
   const PipelineInput input = make_pipeline_input(*samples, parameters);
-  const ResultContext context = result_context(input, log_id, log->metadata.unit, parameters);
+  const ResultContext context = result_context(*samples, input, log_id, log->metadata.unit, parameters);
   std::expected<analysis::SwingAnalysis, analysis::AnalysisError> result = run_pipeline(input, parameters);
 
   RunOutcome outcome;

@@ -60,8 +60,10 @@ struct PipelineInput {
 // sensor's x-y plane and says so in warnings.
 PipelineInput make_pipeline_input(const SampleTable& samples, const AnalysisParameters& parameters);
 
-// The result context of an input: where its horizontal field came from.
-ResultContext result_context(const PipelineInput& input, std::optional<std::int64_t> log_id, std::string unit,
+// The result context of an input: where its horizontal field came from, and
+// the per-log comparison of heading models when the log has a reference column.
+ResultContext result_context(const SampleTable& samples, const PipelineInput& input,
+                             std::optional<std::int64_t> log_id, std::string unit,
                              const AnalysisParameters& parameters);
 
 // Runs the analysis on a prepared input: analyze_swing with the parameters.

@@ -171,3 +171,31 @@ TEST_F(CliTest, TiltedThreeAxisLogIsProjectedOntoTheHorizontal) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST_F(CliTest, LabFixedDipoleRecommendsTheDeviationCorrection) {
+  ASSERT_EQ(run_swinglab("simulate --case dipole --seed 2 -o " + path("dipole.csv")).exit_code, 0);
+  CommandResult analyzed = run_swinglab("analyze --json " + path("dipole.csv"));
+  ASSERT_EQ(analyzed.exit_code, 0) << analyzed.output;
+  nlohmann::json models = nlohmann::json::parse(analyzed.output).at("model_comparison");
+  ASSERT_TRUE(models.at("available").get<bool>()) << models.dump();
+  // No ellipse map undoes a lab-fixed dipole; the A-E card fitted on the reference does.
+  EXPECT_EQ(models.at("recommended"), "ellipse+A-E");
+  const nlohmann::json& scores = models.at("scores");
+  ASSERT_EQ(scores.size(), 4U);
+  EXPECT_EQ(scores.at(1).at("model"), "ellipse");
+  EXPECT_GT(scores.at(1).at("rms_deg").get<double>(), 3.0);
+  EXPECT_LT(scores.at(3).at("rms_deg").get<double>(), 0.5 * scores.at(1).at("rms_deg").get<double>());
+}
+
+TEST_F(CliTest, LogWithoutReferenceSaysWhyModelsAreNotCompared) {
+  ASSERT_EQ(run_swinglab("simulate --case original --seed 2 --channels t,mx,my -o " + path("plain.csv")).exit_code, 0);
+  CommandResult analyzed = run_swinglab("analyze --json " + path("plain.csv"));
+  ASSERT_EQ(analyzed.exit_code, 0) << analyzed.output;
+  nlohmann::json models = nlohmann::json::parse(analyzed.output).at("model_comparison");
+  EXPECT_FALSE(models.at("available").get<bool>());
+  EXPECT_NE(models.at("reason").get<std::string>().find("heading_ref"), std::string::npos);
+}
+
+}  // namespace
