@@ -25,6 +25,10 @@ void add_serve_command(CLI::App& app) {
       ->envname("SWINGLAB_IO_THREADS")
       ->check(CLI::Range(1, 64))
       ->capture_default_str();
+  serve->add_option("--handler-threads", config->handler_threads, "Threads running request handlers")
+      ->envname("SWINGLAB_HANDLER_THREADS")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   serve->add_option("--workers", config->worker_threads, "Analysis worker threads")
       ->envname("SWINGLAB_WORKERS")
       ->check(CLI::Range(1, 64))

@@ -24,6 +24,10 @@ struct ServerConfig {
   // Requests are short (SQLite reads, parsing); two threads keep one slow
   // upload from stalling every other client on a 2-core machine.
   int io_threads = 2;
+  // Handlers (parsing an upload, comparing cases, fitting a calibration) run
+  // on their own pool so a slow one never stalls the io threads that read and
+  // write every other connection; four covers two cores plus SQLite waits.
+  int handler_threads = 4;
   // Analysis is CPU-bound: one worker per core is the useful maximum.
   int worker_threads = 2;
   // Matches ingest's 64 MiB file limit, so every file the parser accepts can be

@@ -2,6 +2,7 @@
 // dispatch() and writes; all API behaviour lives in the route table.
 #include "server/http_server.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -11,9 +12,11 @@
 #include <unordered_map>
 
 #include <boost/asio/dispatch.hpp>
+#include <boost/asio/executor_work_guard.hpp>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/post.hpp>
 #include <boost/asio/strand.hpp>
+#include <boost/asio/thread_pool.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 
@@ -40,12 +43,17 @@ class Session;
 
 struct HttpServer::State : std::enable_shared_from_this<HttpServer::State> {
   State(asio::io_context& io_context, const ServerConfig& server_config, Services& server_services)
-      : io(io_context), config(server_config), services(server_services), acceptor(asio::make_strand(io_context)) {}
+      : io(io_context),
+        config(server_config),
+        services(server_services),
+        acceptor(asio::make_strand(io_context)),
+        handlers(static_cast<std::size_t>(std::max(1, server_config.handler_threads))) {}
 
   asio::io_context& io;
   const ServerConfig& config;
   Services& services;
   tcp::acceptor acceptor;
+  asio::thread_pool handlers;
   std::atomic<bool> stopping{false};
   std::atomic<std::size_t> active{0};
   std::mutex sessions_mutex;
@@ -171,8 +179,18 @@ class Session : public std::enable_shared_from_this<Session> {
     Request request = make_request(method_, to_std(message.target()), std::move(headers), std::move(message.body()));
     const bool head = message.method() == http::verb::head;
     const bool client_keep_alive = message.keep_alive();
-    Response response = dispatch(std::move(request), state_->services);
-    write(std::move(response), message.version(), head, !client_keep_alive);
+    const unsigned version = message.version();
+    // The handler runs on the handler pool; the work guard keeps io.run()
+    // going (graceful shutdown included) until the response is back on this
+    // session's strand and written.
+    asio::post(state_->handlers, [self = shared_from_this(), request = std::move(request), version, head,
+                                  client_keep_alive, work = asio::make_work_guard(state_->io)]() mutable {
+      Response response = dispatch(std::move(request), self->state_->services);
+      asio::post(self->stream_.get_executor(),
+                 [self, response = std::move(response), version, head, client_keep_alive, work]() mutable {
+                   self->write(std::move(response), version, head, !client_keep_alive);
+                 });
+    });
   }
 
   void reject_too_large() {
