@@ -1,5 +1,5 @@
 // Request counters and a latency histogram for GET /metrics (Prometheus text).
-// Updated from every io thread, so the counters are atomics.
+// Updated from every io and handler thread, so the counters are atomics.
 #pragma once
 
 #include <array>
