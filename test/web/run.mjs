@@ -126,6 +126,10 @@ test('UploadShowsChartAndFittedFigures', async (page) => {
   assert(await markerCount(page, 'heading-error') > 100, 'heading error chart has no points');
   assert(await page.locator('[data-testid="deviation-card"] tbody tr').count() === 24, 'deviation card is not 24 rows');
   assert((await page.title()).includes('original.csv'), `page title "${await page.title()}"`);
+  // The log has a reference column, so the page scores the heading models and names one.
+  const models = page.locator('[data-testid="model-comparison"]');
+  assert(await models.locator('tbody tr').count() === 4, 'model comparison is not 4 rows');
+  assert((await models.locator('tbody th').allTextContents()).some((t) => t.includes('(recommended)')), 'no model recommended');
 
   const result = await api(`/logs/${logId}/analysis`);
   assert(result.status === 200, `analysis answered ${result.status}`);

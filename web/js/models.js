@@ -159,6 +159,8 @@ export function analysisView(raw) {
       deviation_compensated: pick(series, 'deviation_compensated_deg') ?? [],
     },
     warnings: (pick(a, 'warnings') ?? []).map((w) => (typeof w === 'string' ? { code: '', message: w } : { code: w.code ?? '', message: w.message ?? '' })),
+    models: pick(a, 'model_comparison') ?? null,
+    horizontal: pick(a, 'horizontal') ?? null,
   };
 }
 

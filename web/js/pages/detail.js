@@ -8,7 +8,7 @@ import {
   CASE_COLOURS, chartBox, drawCoverage, drawHeadingError, drawScatter, ellipseOutline, smithCurve,
 } from '../charts.js';
 import { el, notice, replace } from '../dom.js';
-import { RAD_TO_DEG, bytes, dateTime, num, withSigma } from '../format.js';
+import { RAD_TO_DEG, bytes, dateTime, num, signed, withSigma } from '../format.js';
 import { analysisView, jobView, logView } from '../models.js';
 import { problemView } from './problem.js';
 
@@ -28,7 +28,7 @@ export async function renderDetail(main, id, g) {
   const analysisBox = el('div', { class: 'analysis', 'aria-live': 'polite' });
   replace(main,
     el('h1', {}, el('span', { class: 'log-title', text: log.name || `Log ${id}` }), el('span', { class: 'muted', text: ` #${id}` })),
-    metadataSection(log), downloads(id), analysisBox);
+    metadataSection(log), downloads(id, log), analysisBox);
 
   let analysisR = await get(`/logs/${id}/analysis`);
   while (analysisR.ok && analysisR.status === 202 && isCurrent(g)) {
@@ -58,12 +58,20 @@ function metadataSection(log) {
     el('dl', { class: 'meta' }, rows.filter(([, v]) => v !== '' && v !== undefined).flatMap(([k, v]) => [el('dt', { text: k }), el('dd', { text: v })])));
 }
 
-function downloads(id) {
+function downloads(id, log) {
+  const links = [
+    el('li', {}, el('a', { href: `${API}/logs/${id}/raw`, download: '', text: 'Original file' })),
+    el('li', {}, el('a', { href: `${API}/logs/${id}/samples?format=csv`, download: `log-${id}-samples.csv`, text: 'Samples (CSV)' })),
+    el('li', {}, el('a', { href: `${API}/logs/${id}/analysis`, download: `log-${id}-analysis.json`, text: 'Analysis result (JSON)' })),
+  ];
+  // A three-axis log can also be calibrated for an autopilot (ellipsoid fit).
+  if ((log.channels || []).includes('mz')) {
+    for (const [format, label] of [['json', 'Calibration (JSON)'], ['ardupilot', 'ArduPilot parameters'], ['px4', 'PX4 parameters'], ['c-header', 'C header']]) {
+      links.push(el('li', {}, el('a', { href: `${API}/logs/${id}/calibration?format=${format}`, text: label })));
+    }
+  }
   return el('section', { 'aria-labelledby': 'dl-h' }, el('h2', { id: 'dl-h', text: 'Downloads' }),
-    el('ul', { class: 'downloads' },
-      el('li', {}, el('a', { href: `${API}/logs/${id}/raw`, download: '', text: 'Original file' })),
-      el('li', {}, el('a', { href: `${API}/logs/${id}/samples?format=csv`, download: `log-${id}-samples.csv`, text: 'Samples (CSV)' })),
-      el('li', {}, el('a', { href: `${API}/logs/${id}/analysis`, download: `log-${id}-analysis.json`, text: 'Analysis result (JSON)' }))));
+    el('ul', { class: 'downloads' }, links));
 }
 
 function renderAnalysis(box, log, a) {
@@ -75,6 +83,7 @@ function renderAnalysis(box, log, a) {
   replace(box,
     el('h2', { text: 'Analysis' }),
     warningsSection(a),
+    modelsSection(a),
     el('div', { class: 'grid2' },
       el('section', { 'aria-labelledby': 'fit-h' }, el('h3', { id: 'fit-h', text: 'Fitted ellipse' }), fitTable(a, unit)),
       el('section', { 'aria-labelledby': 'dev-h' }, el('h3', { id: 'dev-h', text: 'Deviation' }), deviationSummary(a))),
@@ -90,6 +99,30 @@ function renderAnalysis(box, log, a) {
   drawErrorChart(errorChart, a);
   if (a.coverage.sectors.length) drawCoverage(coverageChart, a.coverage.sectors);
   else coverageChart.replaceWith(notice('info', 'No coverage sectors in the result.'));
+}
+
+// Which heading model to use for this log, scored against its reference column.
+function modelsSection(a) {
+  const m = a.models;
+  const source = a.horizontal && a.horizontal.source === 'tilt_compensated'
+    ? el('p', { class: 'muted', text: `Horizontal field tilt-compensated (attitude from ${a.horizontal.attitude}).` })
+    : null;
+  if (!m) return source;
+  if (!m.available) {
+    return el('section', { 'aria-labelledby': 'models-h' }, el('h3', { id: 'models-h', text: 'Model comparison' }), source,
+      el('p', { class: 'muted', text: `Not compared: ${m.reason}` }));
+  }
+  return el('section', { 'aria-labelledby': 'models-h', 'data-testid': 'model-comparison' },
+    el('h3', { id: 'models-h', text: 'Model comparison' }), source,
+    el('table', { class: 'data' },
+      el('thead', {}, el('tr', {}, ['Model', 'RMS (deg)', 'Max (deg)', 'Zero offset (deg)', 'Note'].map((t) => el('th', { scope: 'col', text: t })))),
+      el('tbody', {}, m.scores.map((s) => el('tr', { dataset: { model: s.model } },
+        el('th', { scope: 'row', text: s.model + (s.model === m.recommended ? ' (recommended)' : '') }),
+        el('td', { class: 'num', text: s.available ? num(s.rms_deg, 2) : '–' }),
+        el('td', { class: 'num', text: s.available ? num(s.max_abs_deg, 2) : '–' }),
+        el('td', { class: 'num', text: s.available ? signed(s.zero_offset_deg, 2) : '–' }),
+        el('td', { text: s.available ? '' : s.reason }))))),
+    el('p', { text: m.recommendation }));
 }
 
 function warningsSection(a) {
