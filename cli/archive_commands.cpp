@@ -88,7 +88,7 @@ void run_import(const ImportOptions& options) {
 
 struct ListOptions {
   std::string db = kDefaultDatabasePath;
-  std::optional<std::string> device, platform, case_label, session, tag, from, to, text;
+  storage::LogFilter filter;
   std::string sort = "uploaded_at";
   bool ascending = false;
   std::int64_t limit = 50;
@@ -99,10 +99,8 @@ void run_list(const ListOptions& options) {
   std::optional<storage::SortField> sort_field = storage::sort_field_from_string(options.sort);
   if (!sort_field) throw CommandFailed("unknown --sort \"" + options.sort + "\"", 2);
   storage::Store store = open_store(options.db);
-  storage::LogFilter filter{options.device, options.platform, options.case_label, options.session,
-                            options.tag,    options.from,     options.to,         options.text};
   storage::Result<storage::LogPage> page =
-      store.find_logs(filter, storage::Sort{*sort_field, !options.ascending},
+      store.find_logs(options.filter, storage::Sort{*sort_field, !options.ascending},
                       storage::Page{options.limit, options.offset});
   if (!page) throw CommandFailed(page.error().message);
   std::cout << std::left << std::setw(6) << "id" << std::setw(26) << "uploaded_at" << std::setw(12) << "case"
@@ -138,14 +136,7 @@ void add_logs_command(CLI::App& app) {
   auto options = std::make_shared<ListOptions>();
   CLI::App* command = app.add_subcommand("logs", "List stored logs");
   command->add_option("--db", options->db, "SQLite database file")->envname("SWINGLAB_DB");
-  command->add_option("--device", options->device, "Only this device");
-  command->add_option("--platform", options->platform, "Only this platform");
-  command->add_option("--case", options->case_label, "Only this case label");
-  command->add_option("--session", options->session, "Only this session");
-  command->add_option("--tag", options->tag, "Only logs with this tag");
-  command->add_option("--from", options->from, "Uploaded at or after (ISO-8601)");
-  command->add_option("--to", options->to, "Uploaded before (ISO-8601)");
-  command->add_option("--text", options->text, "Substring of the file name or notes");
+  add_log_filter_options(*command, options->filter);
   command->add_option("--sort", options->sort, "uploaded_at, id, file_name, device_id, case_label, sample_count");
   command->add_flag("--asc", options->ascending, "Ascending order (default: descending)");
   command->add_option("--limit", options->limit, "Rows per page")->check(CLI::Range(std::int64_t{1}, storage::kMaxPageLimit));

@@ -1,6 +1,8 @@
 // File and database helpers for the subcommands.
 #include "cli/cli_support.hpp"
 
+#include <CLI/CLI.hpp>
+
 #include <cerrno>
 #include <cstring>
 #include <fstream>
@@ -39,6 +41,17 @@ storage::Store open_store(const std::string& path) {
   storage::Result<storage::Store> store = storage::Store::open(path);
   if (!store) throw CommandFailed(path + ": " + store.error().message);
   return std::move(*store);
+}
+
+void add_log_filter_options(CLI::App& command, storage::LogFilter& filter) {
+  command.add_option("--device", filter.device, "Only this device");
+  command.add_option("--platform", filter.platform, "Only this platform");
+  command.add_option("--case", filter.case_label, "Only this case label");
+  command.add_option("--session", filter.session, "Only this session");
+  command.add_option("--tag", filter.tag, "Only logs with this tag");
+  command.add_option("--from", filter.uploaded_from, "Uploaded at or after (ISO-8601)");
+  command.add_option("--to", filter.uploaded_to, "Uploaded before (ISO-8601)");
+  command.add_option("--text", filter.text, "Substring of the file name or notes");
 }
 
 }  // namespace swinglab::cli

@@ -5,6 +5,10 @@
 
 #include "storage/store.hpp"
 
+namespace CLI {
+class App;
+}
+
 namespace swinglab::cli {
 
 // The database used when --db is not given (and SWINGLAB_DB is unset).
@@ -18,5 +22,9 @@ void write_file_bytes(const std::string& path, const std::string& bytes);
 
 // Opens (and migrates) the database; throws CommandFailed with the storage message.
 storage::Store open_store(const std::string& path);
+
+// Registers the log filter flags (--device, --platform, --case, --session, --tag,
+// --from, --to, --text) on a command; each given flag sets its field of filter.
+void add_log_filter_options(CLI::App& command, storage::LogFilter& filter);
 
 }  // namespace swinglab::cli

@@ -24,7 +24,7 @@ namespace {
 
 struct ReprocessOptions {
   std::string db = kDefaultDatabasePath;
-  std::string device, platform, case_label, session, tag, from, to, text;
+  storage::LogFilter filter;
   std::string parameters;  // JSON, as POST /reprocess takes it
 };
 
@@ -33,10 +33,6 @@ struct ReprocessOptions {
 constexpr int kBarWidth = 40;
 // Without a terminal (logs, CI) one line per this many percent keeps the output short.
 constexpr std::int64_t kLinePercentStep = 10;
-
-void set_if(std::optional<std::string>& field, const std::string& value) {
-  if (!value.empty()) field = value;
-}
 
 // Draws the progress on stderr: a redrawn bar on a terminal, else a line per 10%.
 class ProgressPrinter {
@@ -81,14 +77,7 @@ void run_reprocess(const ReprocessOptions& options) {
                                                                         : "{\"parameters\":" + options.parameters + "}");
   if (!parsed) throw CommandFailed("--parameters: " + parsed.error().message, 2);
   server::jobs::ReprocessRequest request = std::move(*parsed);
-  set_if(request.filter.device, options.device);
-  set_if(request.filter.platform, options.platform);
-  set_if(request.filter.case_label, options.case_label);
-  set_if(request.filter.session, options.session);
-  set_if(request.filter.tag, options.tag);
-  set_if(request.filter.uploaded_from, options.from);
-  set_if(request.filter.uploaded_to, options.to);
-  set_if(request.filter.text, options.text);
+  request.filter = options.filter;
 
   storage::Store store = open_store(options.db);
   ProgressPrinter printer;
@@ -121,14 +110,7 @@ void add_reprocess_command(CLI::App& app) {
   CLI::App* command = app.add_subcommand(
       "reprocess", "Re-analyse the matching stored logs with the current analysis version (offline)");
   command->add_option("--db", options->db, "SQLite database file")->envname("SWINGLAB_DB");
-  command->add_option("--device", options->device, "Only this device");
-  command->add_option("--platform", options->platform, "Only this platform");
-  command->add_option("--case", options->case_label, "Only this case label");
-  command->add_option("--session", options->session, "Only this session");
-  command->add_option("--tag", options->tag, "Only logs with this tag");
-  command->add_option("--from", options->from, "Uploaded at or after (ISO-8601)");
-  command->add_option("--to", options->to, "Uploaded before (ISO-8601)");
-  command->add_option("--text", options->text, "Substring of the file name or notes");
+  add_log_filter_options(*command, options->filter);
   command->add_option("--parameters", options->parameters,
                       "Analysis parameters as JSON, e.g. {\"reference_mode\":\"uniform_rotation\",\"axes\":\"x,y\"}");
   command->callback([options] { run_reprocess(*options); });
