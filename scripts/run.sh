@@ -6,4 +6,4 @@ cd "$(dirname "$0")/.."
 scripts/install-deps.sh
 scripts/build.sh -DSWINGLAB_BUILD_BENCH=OFF
 [[ -x web/install.sh ]] && web/install.sh
-exec build/cli/swinglab serve "$@"
+exec "${BUILD_DIR:-build}/cli/swinglab" serve "$@"
