@@ -1,6 +1,8 @@
 // DTO serialisation and error conversion for the REST API.
 #include "server/api_dto.hpp"
 
+#include <limits>
+
 #include <charconv>
 
 namespace swinglab::storage {
@@ -106,6 +108,17 @@ std::expected<std::optional<std::int64_t>, std::string> int_param(const Request&
 
 std::string dump(const nlohmann::json& value) {
   return value.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
+std::expected<storage::Page, std::string> page_param(const Request& request) {
+  storage::Page page;
+  auto limit = int_param(request, "limit", 1, storage::kMaxPageLimit);
+  if (!limit) return std::unexpected(limit.error());
+  auto offset = int_param(request, "offset", 0, std::numeric_limits<std::int64_t>::max());
+  if (!offset) return std::unexpected(offset.error());
+  if (*limit) page.limit = **limit;
+  if (*offset) page.offset = **offset;
+  return page;
 }
 
 }  // namespace swinglab::server

@@ -25,13 +25,9 @@ Response handle_list_jobs(const Request& request, Services& services) {
     state = storage::job_state_from_string(*text);
     if (!state) return bad_request("state must be queued, running, succeeded or failed.", request);
   }
-  storage::Page page;
-  auto limit = int_param(request, "limit", 1, storage::kMaxPageLimit);
-  if (!limit) return bad_request(limit.error(), request);
-  auto offset = int_param(request, "offset", 0, std::numeric_limits<std::int64_t>::max());
-  if (!offset) return bad_request(offset.error(), request);
-  if (*limit) page.limit = **limit;
-  if (*offset) page.offset = **offset;
+  std::expected<storage::Page, std::string> requested_page = page_param(request);
+  if (!requested_page) return bad_request(requested_page.error(), request);
+  const storage::Page page = *requested_page;
   storage::Result<storage::JobPage> jobs = services.store.list_jobs(state, page);
   if (!jobs) return storage_problem(jobs.error(), request);
   return json_response(

@@ -173,13 +173,9 @@ Response handle_list_logs(const Request& request, Services& services) {
     if (*order != "asc" && *order != "desc") return bad_request("order must be asc or desc.", request);
     sort.descending = *order == "desc";
   }
-  storage::Page page;
-  auto limit = int_param(request, "limit", 1, storage::kMaxPageLimit);
-  if (!limit) return bad_request(limit.error(), request);
-  auto offset = int_param(request, "offset", 0, std::numeric_limits<std::int64_t>::max());
-  if (!offset) return bad_request(offset.error(), request);
-  if (*limit) page.limit = **limit;
-  if (*offset) page.offset = **offset;
+  std::expected<storage::Page, std::string> requested_page = page_param(request);
+  if (!requested_page) return bad_request(requested_page.error(), request);
+  const storage::Page page = *requested_page;
   storage::Result<storage::LogPage> found = services.store.find_logs(filter, sort, page);
   if (!found) return storage_problem(found.error(), request);
   return json_response(
