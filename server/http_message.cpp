@@ -23,7 +23,31 @@ bool iequals(std::string_view a, std::string_view b) {
   return true;
 }
 
+// RFC 3986 section 3.3: pchar = unreserved / pct-encoded / sub-delims / ":" / "@".
+bool is_path_char(unsigned char c) {
+  if (std::isalnum(c) != 0 && c < 0x80) return true;
+  constexpr std::string_view kOthers = "-._~!$&'()*+,;=:@/";
+  return kOthers.find(static_cast<char>(c)) != std::string_view::npos;
+}
+
 }  // namespace
+
+std::string percent_encode_path(std::string_view path) {
+  constexpr std::string_view kHex = "0123456789ABCDEF";
+  std::string out;
+  out.reserve(path.size());
+  for (const char c : path) {
+    const auto byte = static_cast<unsigned char>(c);
+    if (is_path_char(byte)) {
+      out.push_back(c);
+      continue;
+    }
+    out.push_back('%');
+    out.push_back(kHex[byte >> 4U]);
+    out.push_back(kHex[byte & 0x0FU]);
+  }
+  return out;
+}
 
 std::string to_lower(std::string_view text) {
   std::string out(text);

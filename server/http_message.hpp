@@ -49,6 +49,11 @@ Request make_request(std::string method, std::string_view target,
 // Percent-decodes `text`; '+' becomes a space when `plus_is_space`.
 std::string percent_decode(std::string_view text, bool plus_is_space);
 
+// `path` as an RFC 3986 path: every byte outside pchar and '/' (controls,
+// spaces, '%', non-ASCII and invalid UTF-8 alike) becomes %XX, so the result
+// is printable ASCII that JSON and log lines carry unchanged.
+std::string percent_encode_path(std::string_view path);
+
 // Splits an application/x-www-form-urlencoded string into decoded pairs.
 std::vector<std::pair<std::string, std::string>> parse_query(std::string_view query);
 

@@ -65,13 +65,17 @@ struct HttpServer::State : std::enable_shared_from_this<HttpServer::State> {
 
 namespace {
 
+// `note` names the limit behind a response that no request produced.
 void write_access_log(const std::string& method, const std::string& path, int status, std::size_t bytes,
-                      double milliseconds) {
+                      double milliseconds, const char* note = nullptr) {
   // One fputs per line keeps lines whole when several io threads log at once.
   std::ostringstream line;
   line.setf(std::ios::fixed);
   line.precision(1);
-  line << method << ' ' << path << ' ' << status << ' ' << bytes << "B " << milliseconds << "ms\n";
+  // The path is re-encoded so that a client cannot forge lines or write raw bytes.
+  line << method << ' ' << percent_encode_path(path) << ' ' << status << ' ' << bytes << "B " << milliseconds << "ms";
+  if (note != nullptr) line << ' ' << note;
+  line << '\n';
   std::fputs(line.str().c_str(), stderr);
 }
 
@@ -79,6 +83,17 @@ std::string_view to_std(boost::beast::string_view view) { return {view.data(), v
 
 std::string target_path(std::string_view target) {
   return std::string(target.substr(0, target.find('?')));
+}
+
+// dispatch() contains handler failures itself; this catch is the last resort
+// so that nothing escapes into the handler pool, where it would end the process.
+Response answer(Request request, Services& services) {
+  try {
+    return dispatch(std::move(request), services);
+  } catch (...) {
+    std::fputs("error: a request escaped dispatch with an exception\n", stderr);
+    return internal_error_response();
+  }
 }
 
 class Session : public std::enable_shared_from_this<Session> {
@@ -185,7 +200,7 @@ class Session : public std::enable_shared_from_this<Session> {
     // session's strand and written.
     asio::post(state_->handlers, [self = shared_from_this(), request = std::move(request), version, head,
                                   client_keep_alive, work = asio::make_work_guard(state_->io)]() mutable {
-      Response response = dispatch(std::move(request), self->state_->services);
+      Response response = answer(std::move(request), self->state_->services);
       asio::post(self->stream_.get_executor(),
                  [self, response = std::move(response), version, head, client_keep_alive, work]() mutable {
                    self->write(std::move(response), version, head, !client_keep_alive);

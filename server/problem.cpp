@@ -72,11 +72,13 @@ Response problem_response(const ApiError& error, const std::string& instance) {
       {"type", std::string("/problems/") + type_slug(error.kind)},
       {"title", title_for(error.kind)},
       {"status", status},
-      {"instance", instance},
+      // The decoded path may hold any byte; re-encoded it is a valid URI
+      // reference (RFC 9457 section 3.1.5) and valid UTF-8.
+      {"instance", percent_encode_path(instance)},
   };
   if (error.kind == ApiErrorKind::Internal) {
     // Internals (SQL text, paths) stay in the server log.
-    std::cerr << "error: " << instance << ": " << error.detail << '\n';
+    std::cerr << "error: " << percent_encode_path(instance) << ": " << error.detail << '\n';
     body["detail"] = "The server failed to handle the request; see the server log.";
   } else {
     body["detail"] = error.detail;
@@ -95,7 +97,9 @@ Response problem_response(const ApiError& error, const std::string& instance) {
   Response response;
   response.status = status;
   response.content_type = "application/problem+json";
-  response.body = body.dump();
+  // Details and field errors quote client input, which need not be UTF-8:
+  // replacing invalid bytes keeps serialisation total.
+  response.body = body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
   if (!error.allow.empty()) {
     std::string allow;
     for (const std::string& method : error.allow) {
@@ -105,6 +109,16 @@ Response problem_response(const ApiError& error, const std::string& instance) {
     response.headers.emplace_back("Allow", allow);
   }
   if (error.kind == ApiErrorKind::Unauthorized) response.headers.emplace_back("WWW-Authenticate", "Bearer");
+  return response;
+}
+
+Response internal_error_response() {
+  Response response;
+  response.status = 500;
+  response.content_type = "application/problem+json";
+  response.body =
+      R"({"type":"/problems/internal","title":"Internal server error","status":500,)"
+      R"("detail":"The server failed to handle the request; see the server log."})";
   return response;
 }
 

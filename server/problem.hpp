@@ -50,4 +50,8 @@ const char* title_for(ApiErrorKind kind);
 // Internal errors are written to stderr and answered with a generic detail.
 Response problem_response(const ApiError& error, const std::string& instance);
 
+// A fixed 500 problem built without the JSON library, for the last-resort
+// catch blocks around dispatch: it depends on nothing that can fail but memory.
+Response internal_error_response();
+
 }  // namespace swinglab::server

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <exception>
+#include <iostream>
 #include <optional>
 #include <string_view>
 
@@ -94,7 +95,9 @@ bool match_pattern(const std::string& pattern, const std::string& path,
 
 Response dispatch(Request request, Services& services) { return dispatch(std::move(request), services, routes()); }
 
-Response dispatch(Request request, Services& services, const std::vector<Route>& table) {
+namespace {
+
+Response dispatch_unguarded(Request request, Services& services, const std::vector<Route>& table) {
   const std::string instance = request.path;
   // HEAD is answered like GET; the session drops the body.
   const std::string method = request.method == "HEAD" ? "GET" : request.method;
@@ -132,6 +135,21 @@ Response dispatch(Request request, Services& services, const std::vector<Route>&
                             instance);
   }
   return serve_static(services.config.web_root, request.path);
+}
+
+}  // namespace
+
+Response dispatch(Request request, Services& services, const std::vector<Route>& table) {
+  // The route catch blocks build problems themselves; should that (or the
+  // matching, or static files) throw, the client still gets a problem.
+  try {
+    return dispatch_unguarded(std::move(request), services, table);
+  } catch (const std::exception& error) {
+    std::cerr << "error: dispatch failed: " << error.what() << '\n';
+  } catch (...) {
+    std::cerr << "error: dispatch failed with a non-standard exception\n";
+  }
+  return internal_error_response();
 }
 
 }  // namespace swinglab::server

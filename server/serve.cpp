@@ -18,6 +18,26 @@
 
 namespace swinglab::server {
 
+namespace {
+
+// Sessions catch what they expect; anything else thrown by a completion
+// handler leaves io.run(). Logging it and running on costs that one
+// connection, never the process.
+void run_io(boost::asio::io_context& io) {
+  while (true) {
+    try {
+      io.run();
+      return;
+    } catch (const std::exception& error) {
+      std::cerr << "error: an io handler failed: " << error.what() << '\n';
+    } catch (...) {
+      std::cerr << "error: an io handler failed with a non-standard exception\n";
+    }
+  }
+}
+
+}  // namespace
+
 std::expected<void, std::string> serve(const ServerConfig& config) {
   storage::Result<storage::Store> opened = storage::Store::open(config.db_path);
   if (!opened) return std::unexpected("cannot open database " + config.db_path + ": " + opened.error().message);
@@ -52,8 +72,8 @@ std::expected<void, std::string> serve(const ServerConfig& config) {
   std::cout << "listening on http://" << config.address << ':' << (*server)->port() << std::endl;
 
   std::vector<std::thread> threads;
-  for (int i = 1; i < io_threads; ++i) threads.emplace_back([&io] { io.run(); });
-  io.run();
+  for (int i = 1; i < io_threads; ++i) threads.emplace_back([&io] { run_io(io); });
+  run_io(io);
   for (std::thread& thread : threads) thread.join();
   // Requests are done; running analyses finish, a running batch is requeued.
   engine.stop();
