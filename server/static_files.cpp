@@ -33,19 +33,28 @@ constexpr std::array<std::pair<std::string_view, std::string_view>, 16> kMimeTyp
     {".wasm", "application/wasm"},
 }};
 
-// A path is safe when no segment climbs out of the root and nothing can be
-// read as an absolute or Windows path once joined.
+// A path is safe when it is a sequence of plain names: no segment climbs out
+// of the root, and no empty segment ("//", or "/%2f" once decoded) can make
+// the rest an absolute path that replaces the root when joined.
 bool is_safe(const std::string& path) {
   if (path.empty() || path.front() != '/') return false;
   if (path.find('\\') != std::string::npos || path.find('\0') != std::string::npos) return false;
   std::size_t start = 1;
-  while (start <= path.size()) {
+  while (start < path.size()) {
     const std::size_t end = std::min(path.find('/', start), path.size());
     const std::string_view segment(path.data() + start, end - start);
-    if (segment == "..") return false;
+    // A trailing '/' (a folder URL) is the only empty segment allowed.
+    if (segment == ".." || segment == "." || (segment.empty() && end != path.size())) return false;
     start = end + 1;
   }
   return true;
+}
+
+// True when `file` lies inside `root`, both canonical: compared by path
+// components, so a sibling "web-secret" is not inside "web".
+bool is_within(const std::filesystem::path& root, const std::filesystem::path& file) {
+  const auto [root_end, file_end] = std::mismatch(root.begin(), root.end(), file.begin(), file.end());
+  return root_end == root.end() && file_end != file.end();
 }
 
 std::optional<std::string> read_file(const std::filesystem::path& file) {
@@ -72,20 +81,18 @@ Response serve_static(const std::string& web_root, const std::string& path) {
   if (!is_safe(path)) {
     return problem_response({ApiErrorKind::MalformedRequest, "The path is not allowed.", {}, {}}, path);
   }
+  const Response not_found = problem_response({ApiErrorKind::NotFound, "No such file.", {}, {}}, path);
   std::error_code ec;
-  const std::filesystem::path root = std::filesystem::weakly_canonical(web_root, ec);
-  std::filesystem::path file = root / std::filesystem::path(path.substr(1));
-  if (path.size() <= 1 || !std::filesystem::is_regular_file(file, ec)) {
-    file = root / "index.html";
-  }
-  // Symlinks must not lead outside the web root either.
-  const std::filesystem::path resolved = std::filesystem::weakly_canonical(file, ec);
-  const std::string root_text = root.string();
-  if (ec || resolved.string().compare(0, root_text.size(), root_text) != 0) {
-    return problem_response({ApiErrorKind::NotFound, "No such file.", {}, {}}, path);
-  }
+  // canonical() resolves every symlink, so a link inside the root that points
+  // out of it is judged by where it leads.
+  const std::filesystem::path root = std::filesystem::canonical(web_root, ec);
+  if (ec) return not_found;
+  std::filesystem::path file = root / std::filesystem::path(path.substr(1)).relative_path();
+  if (path.size() <= 1 || !std::filesystem::is_regular_file(file, ec)) file = root / "index.html";
+  const std::filesystem::path resolved = std::filesystem::canonical(file, ec);
+  if (ec || !is_within(root, resolved) || !std::filesystem::is_regular_file(resolved, ec)) return not_found;
   std::optional<std::string> content = read_file(resolved);
-  if (!content) return problem_response({ApiErrorKind::NotFound, "No such file.", {}, {}}, path);
+  if (!content) return not_found;
   Response response;
   response.content_type = std::string(mime_type(resolved.filename().string()));
   response.body = std::move(*content);

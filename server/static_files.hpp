@@ -13,8 +13,10 @@ namespace swinglab::server {
 std::string_view mime_type(std::string_view file_name);
 
 // The file at `path` (a decoded URL path) under `web_root`; index.html of the
-// root when no such file exists. 400 problem for a path with "..", a
-// backslash or NUL; 404 problem when even index.html is missing.
+// root when no such file exists. 400 problem for a path with a "." or ".."
+// segment, an empty segment ("//"), a backslash or NUL; 404 problem when the
+// file resolves (through symlinks) outside the web root, or when even
+// index.html is missing.
 Response serve_static(const std::string& web_root, const std::string& path);
 
 }  // namespace swinglab::server

@@ -92,6 +92,71 @@ TEST_F(HardeningTest, LastResortProblemIsValidJson) {
   EXPECT_EQ(body.at("type"), "/problems/internal");
 }
 
+// A web root with siblings whose names start with its own, and links that
+// lead out of it.
+class WebRootFixture {
+ public:
+  WebRootFixture()
+      : base_(std::filesystem::temp_directory_path() / ("swinglab-webroot-" + std::to_string(getpid()))) {
+    namespace fs = std::filesystem;
+    fs::remove_all(base_);
+    fs::create_directories(web());
+    fs::create_directories(base_ / "web-secret");
+    fs::create_directories(base_ / "web.bak");
+    std::ofstream(web() / "index.html") << "<html>index</html>";
+    std::ofstream(web() / "app.js") << "console.log(1)";
+    std::ofstream(base_ / "web-secret" / "secret.txt") << "SECRET-SIBLING";
+    std::ofstream(base_ / "web.bak" / "old.txt") << "SECRET-BACKUP";
+    std::ofstream(base_ / "secret.txt") << "SECRET-PARENT";
+    fs::create_symlink("../web-secret/secret.txt", web() / "sibling-link");
+    fs::create_symlink("../web.bak", web() / "backup-link");
+    fs::create_symlink(base_ / "secret.txt", web() / "parent-link");
+  }
+  ~WebRootFixture() { std::filesystem::remove_all(base_); }
+
+  std::filesystem::path web() const { return base_ / "web"; }
+  std::filesystem::path base() const { return base_; }
+
+ private:
+  std::filesystem::path base_;
+};
+
+bool leaks_secret(const Response& response) { return response.body.find("SECRET") != std::string::npos; }
+
+TEST_F(HardeningTest, StaticPathsCannotLeaveTheWebRoot) {
+  const WebRootFixture files;
+  config_.web_root = files.web().string();
+  const std::string sibling = (files.base() / "web-secret" / "secret.txt").string();
+  std::string encoded = sibling;
+  for (std::size_t at = encoded.find('/'); at != std::string::npos; at = encoded.find('/', at + 3)) {
+    encoded.replace(at, 1, "%2f");
+  }
+  const std::vector<std::pair<std::string, int>> refused = {
+      {"/" + sibling, 400},       // "//tmp/.../secret.txt": an absolute path once joined
+      {"/" + encoded, 400},       // "/%2ftmp%2f...": the same, encoded
+      {"/a//b", 400},             // any empty segment
+      {"/./app.js", 400},
+      {"/sibling-link", 404},     // a link into "web-secret", which starts with "web"
+      {"/backup-link/old.txt", 404},
+      {"/parent-link", 404},
+  };
+  for (const auto& [target, status] : refused) {
+    const Response response = call("GET", target);
+    EXPECT_EQ(response.status, status) << target;
+    EXPECT_FALSE(leaks_secret(response)) << target << ": " << response.body;
+  }
+  EXPECT_EQ(call("GET", "/app.js").body, "console.log(1)");
+  EXPECT_EQ(call("GET", "/logs/42").body, "<html>index</html>");
+  EXPECT_EQ(call("GET", "/logs/").body, "<html>index</html>");
+}
+
+TEST_F(HardeningTest, WebRootGivenWithDotsOrTrailingSlashStillServes) {
+  const WebRootFixture files;
+  config_.web_root = (files.web() / ".." / "web" / "").string();
+  EXPECT_EQ(call("GET", "/app.js").body, "console.log(1)");
+  EXPECT_EQ(call("GET", "/sibling-link").status, 404);
+}
+
 class ServedHardening : public testing::ServerTest {};
 
 // The reproductions of the crash, sent as raw bytes: each answers a problem
@@ -116,6 +181,18 @@ TEST_F(ServedHardening, InvalidUtf8PathsNeverEndTheProcess) {
   const std::string log = server.log_text();
   EXPECT_NE(log.find("GET /api/%FF 404"), std::string::npos) << log;
   EXPECT_EQ(log.find('\xFF'), std::string::npos);
+}
+
+TEST_F(ServedHardening, AbsoluteStaticPathsAreRefused) {
+  const WebRootFixture files;
+  ServerProcess server(db(), {"--web-root", files.web().string()});
+  const std::string sibling = (files.base() / "web-secret" / "secret.txt").string();
+  for (const std::string& target : {"/" + sibling, "/%2f" + sibling.substr(1), std::string("/sibling-link")}) {
+    const Reply reply = server.raw("GET " + target + " HTTP/1.1\r\nHost: h\r\n\r\n");
+    EXPECT_GE(reply.status, 400) << target;
+    EXPECT_EQ(reply.body.find("SECRET"), std::string::npos) << target;
+  }
+  EXPECT_EQ(server.get("/app.js").body, "console.log(1)");
 }
 
 }  // namespace
