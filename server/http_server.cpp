@@ -96,6 +96,32 @@ Response answer(Request request, Services& services) {
   }
 }
 
+// The framing rules of RFC 9112 that Beast leaves to the application: an
+// HTTP/1.1 request names exactly one Host (section 3.2), and a body in a
+// transfer coding other than plain chunked cannot be delimited or decoded here
+// (section 6.1), so it must not be read as "no body". nullopt when acceptable.
+std::optional<ApiError> refuse_framing(const http::request_header<>& header) {
+  const auto [first_host, end_host] = header.equal_range(http::field::host);
+  const std::ptrdiff_t hosts = std::distance(first_host, end_host);
+  if (hosts > 1) return ApiError{ApiErrorKind::MalformedRequest, "The request has more than one Host header.", {}, {}};
+  if (hosts == 0 && header.version() >= 11) {
+    return ApiError{ApiErrorKind::MalformedRequest, "An HTTP/1.1 request needs a Host header.", {}, {}};
+  }
+  std::vector<std::string> codings;
+  const auto [first_coding, end_coding] = header.equal_range(http::field::transfer_encoding);
+  for (auto field = first_coding; field != end_coding; ++field) {
+    for (const auto& coding : http::token_list{field->value()}) codings.push_back(to_lower(to_std(coding)));
+  }
+  if (codings.empty() || (codings.size() == 1 && codings.front() == "chunked")) return std::nullopt;
+  for (const std::string& coding : codings) {
+    if (coding != "chunked") {
+      return ApiError{ApiErrorKind::NotImplemented,
+                      "Transfer-Encoding \"" + coding + "\" is not supported; send chunked or Content-Length.", {}, {}};
+    }
+  }
+  return ApiError{ApiErrorKind::MalformedRequest, "The request is chunked more than once.", {}, {}};
+}
+
 class Session : public std::enable_shared_from_this<Session> {
  public:
   Session(tcp::socket socket, std::shared_ptr<HttpServer::State> state)
@@ -164,6 +190,11 @@ class Session : public std::enable_shared_from_this<Session> {
     const auto& header = parser_->get();
     method_ = std::string(header.method_string());
     path_ = target_path(to_std(header.target()));
+    if (std::optional<ApiError> refused = refuse_framing(header)) {
+      // The body cannot be delimited: answer, then drain and close.
+      linger_ = true;
+      return write_problem(*refused, status_for(refused->kind), method_, path_);
+    }
     const boost::optional<std::uint64_t> length = parser_->content_length();
     if (length && *length > state_->config.body_limit) return reject_too_large();
     const auto expect = header.find(http::field::expect);

@@ -21,6 +21,7 @@ int status_for(ApiErrorKind kind) {
     case ApiErrorKind::AnalysisRefused: return 422;
     case ApiErrorKind::Busy: return 503;
     case ApiErrorKind::Internal: return 500;
+    case ApiErrorKind::NotImplemented: return 501;
   }
   return 500;
 }
@@ -39,6 +40,7 @@ const char* title_for(ApiErrorKind kind) {
     case ApiErrorKind::AnalysisRefused: return "Analysis refused";
     case ApiErrorKind::Busy: return "Database busy";
     case ApiErrorKind::Internal: return "Internal server error";
+    case ApiErrorKind::NotImplemented: return "Not implemented";
   }
   return "Internal server error";
 }
@@ -60,6 +62,7 @@ const char* type_slug(ApiErrorKind kind) {
     case ApiErrorKind::AnalysisRefused: return "analysis-refused";
     case ApiErrorKind::Busy: return "busy";
     case ApiErrorKind::Internal: return "internal";
+    case ApiErrorKind::NotImplemented: return "not-implemented";
   }
   return "internal";
 }

@@ -23,6 +23,7 @@ enum class ApiErrorKind {
   AnalysisRefused,       // 422: the analysis refused the data (FitError)
   Busy,                  // 503: the database stayed locked past its busy timeout
   Internal,              // 500: anything else (details logged, never sent)
+  NotImplemented,        // 501: a transfer coding the server does not decode
 };
 
 // One located problem in an uploaded file (RFC 9457 extension member "errors").
