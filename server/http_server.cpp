@@ -37,6 +37,12 @@ namespace {
 constexpr std::chrono::seconds kLingerTimeout{2};
 constexpr std::size_t kLingerMaxBytes = 1U << 20;
 
+// Sent with every response: browsers must not guess a type other than the
+// one declared (a stored log served as HTML), and a response that is not the
+// UI may load nothing and be framed by no one.
+constexpr char kNoSniff[] = "nosniff";
+constexpr char kDefaultContentSecurityPolicy[] = "default-src 'none'; frame-ancestors 'none'";
+
 class Session;
 
 }  // namespace
@@ -261,6 +267,9 @@ class Session : public std::enable_shared_from_this<Session> {
         static_cast<http::status>(response.status), version);
     message->set(http::field::server, "swinglab");
     message->set(http::field::content_type, response.content_type);
+    message->set("X-Content-Type-Options", kNoSniff);
+    message->set("Content-Security-Policy", kDefaultContentSecurityPolicy);
+    // A route's own policy (the UI's) replaces the default.
     for (const auto& [name, value] : response.headers) message->set(name, value);
     message->body() = std::move(response.body);
     message->prepare_payload();

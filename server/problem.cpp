@@ -12,6 +12,7 @@ int status_for(ApiErrorKind kind) {
     case ApiErrorKind::MalformedRequest: return 400;
     case ApiErrorKind::Unauthorized: return 401;
     case ApiErrorKind::Forbidden: return 403;
+    case ApiErrorKind::CrossSite: return 403;
     case ApiErrorKind::NotFound: return 404;
     case ApiErrorKind::MethodNotAllowed: return 405;
     case ApiErrorKind::Conflict: return 409;
@@ -31,6 +32,7 @@ const char* title_for(ApiErrorKind kind) {
     case ApiErrorKind::MalformedRequest: return "Malformed request";
     case ApiErrorKind::Unauthorized: return "Authentication required";
     case ApiErrorKind::Forbidden: return "Invalid token";
+    case ApiErrorKind::CrossSite: return "Cross-site request refused";
     case ApiErrorKind::NotFound: return "Not found";
     case ApiErrorKind::MethodNotAllowed: return "Method not allowed";
     case ApiErrorKind::Conflict: return "Conflict";
@@ -53,6 +55,7 @@ const char* type_slug(ApiErrorKind kind) {
     case ApiErrorKind::MalformedRequest: return "malformed-request";
     case ApiErrorKind::Unauthorized: return "unauthorized";
     case ApiErrorKind::Forbidden: return "forbidden";
+    case ApiErrorKind::CrossSite: return "cross-site";
     case ApiErrorKind::NotFound: return "not-found";
     case ApiErrorKind::MethodNotAllowed: return "method-not-allowed";
     case ApiErrorKind::Conflict: return "conflict";

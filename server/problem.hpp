@@ -14,6 +14,7 @@ enum class ApiErrorKind {
   MalformedRequest,      // 400: bad JSON, bad parameter, bad multipart
   Unauthorized,          // 401: a token is required and none was sent
   Forbidden,             // 403: the token sent is wrong
+  CrossSite,             // 403: a browser sent a state-changing request from another site
   NotFound,              // 404: unknown route or id
   MethodNotAllowed,      // 405: the path exists with other methods
   Conflict,              // 409: illegal state (e.g. deleting a log with a running job)

@@ -59,6 +59,58 @@ std::optional<ApiError> check_access(const Request& request, Access access, cons
   return std::nullopt;
 }
 
+// Browsers send these with every request (Fetch Metadata, Origin); other
+// clients (the CLI, curl, scripts) send neither and are not affected.
+constexpr std::string_view kSafeMethods[] = {"GET", "HEAD", "OPTIONS"};
+
+// The authority of a URL origin ("http://host:8080" -> "host:8080"), lower
+// case, without the scheme's default port, so it compares with a Host header.
+std::string origin_authority(std::string_view origin) {
+  const std::size_t scheme_end = origin.find("://");
+  if (scheme_end == std::string_view::npos) return {};
+  const std::string scheme = to_lower(origin.substr(0, scheme_end));
+  std::string authority = to_lower(origin.substr(scheme_end + 3));
+  const std::string default_port = scheme == "https" ? ":443" : scheme == "http" ? ":80" : "";
+  if (!default_port.empty() && authority.ends_with(default_port)) authority.resize(authority.size() - default_port.size());
+  return authority;
+}
+
+std::string host_authority(std::string_view host) {
+  std::string authority = to_lower(host);
+  if (authority.ends_with(":80")) authority.resize(authority.size() - 3);
+  return authority;
+}
+
+// A page on another site can make a browser send a "simple" POST (text/plain,
+// form data) that no CORS preflight stops, with the user's network position;
+// with no token configured nothing else would refuse it. nullopt when the
+// request is safe, same-origin, or from a non-browser client.
+std::optional<ApiError> refuse_cross_site(const Request& request) {
+  for (std::string_view safe : kSafeMethods) {
+    if (request.method == safe) return std::nullopt;
+  }
+  // "same-site" includes other ports and subdomains of the same host (another
+  // local service), so only same-origin and user-initiated ("none") pass.
+  if (const std::optional<std::string_view> site = request.header("sec-fetch-site")) {
+    const std::string value = to_lower(*site);
+    if (value != "same-origin" && value != "none") {
+      return ApiError{ApiErrorKind::CrossSite,
+                      "A state-changing request from another site is refused (Sec-Fetch-Site: " + value + ").", {}, {}};
+    }
+  }
+  if (const std::optional<std::string_view> origin = request.header("origin")) {
+    const std::optional<std::string_view> host = request.header("host");
+    if (!host || origin_authority(*origin) != host_authority(*host)) {
+      return ApiError{ApiErrorKind::CrossSite,
+                      "A state-changing request from another origin is refused (Origin: " + std::string(*origin) +
+                          ", Host: " + std::string(host.value_or("none")) + ").",
+                      {},
+                      {}};
+    }
+  }
+  return std::nullopt;
+}
+
 }  // namespace
 
 bool constant_time_equal(std::string_view a, std::string_view b) {
@@ -101,6 +153,7 @@ Response dispatch_unguarded(Request request, Services& services, const std::vect
   const std::string instance = request.path;
   // HEAD is answered like GET; the session drops the body.
   const std::string method = request.method == "HEAD" ? "GET" : request.method;
+  if (std::optional<ApiError> refused = refuse_cross_site(request)) return problem_response(*refused, instance);
   std::vector<std::string> allow;
   for (const Route& route : table) {
     std::map<std::string, std::string, std::less<>> params;

@@ -40,8 +40,10 @@ bool match_pattern(const std::string& pattern, const std::string& path,
 
 // Answers one request: API routes from routes(), anything else outside /api/
 // from the web root. Unknown API path → 404 problem, known path with another
-// method → 405 with Allow; tokens are checked per route. Never throws: a JSON
-// error in a handler becomes 400, any other exception 500.
+// method → 405 with Allow; tokens are checked per route. A state-changing
+// request that a browser marks as cross-site (Sec-Fetch-Site other than
+// same-origin/none, or an Origin that is not the Host) → 403 problem. Never
+// throws: a JSON error in a handler becomes 400, any other exception 500.
 Response dispatch(Request request, Services& services);
 
 // Same, against a caller's table (tests use small tables).

@@ -33,6 +33,14 @@ constexpr std::array<std::pair<std::string_view, std::string_view>, 16> kMimeTyp
     {".wasm", "application/wasm"},
 }};
 
+// The UI loads only its own scripts (no inline script, no eval); Plotly sets
+// inline styles, hence 'unsafe-inline' for styles only; the favicon is a
+// data: URL. Framing is refused so no other page can overlay the UI
+// (X-Frame-Options for browsers without frame-ancestors).
+constexpr std::string_view kUiContentSecurityPolicy =
+    "default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; img-src 'self' data: blob:; "
+    "connect-src 'self'; object-src 'none'; base-uri 'none'; form-action 'self'; frame-ancestors 'none'";
+
 // A path is safe when it is a sequence of plain names: no segment climbs out
 // of the root, and no empty segment ("//", or "/%2f" once decoded) can make
 // the rest an absolute path that replaces the root when joined.
@@ -98,6 +106,8 @@ Response serve_static(const std::string& web_root, const std::string& path) {
   response.body = std::move(*content);
   // index.html names hashed assets; it must be revalidated on each load.
   response.headers.emplace_back("Cache-Control", "no-cache");
+  response.headers.emplace_back("Content-Security-Policy", std::string(kUiContentSecurityPolicy));
+  response.headers.emplace_back("X-Frame-Options", "DENY");
   return response;
 }
 

@@ -157,6 +157,52 @@ TEST_F(HardeningTest, WebRootGivenWithDotsOrTrailingSlashStillServes) {
   EXPECT_EQ(call("GET", "/sibling-link").status, 404);
 }
 
+TEST_F(HardeningTest, CrossSiteWritesAreRefusedAndChangeNothing) {
+  using Headers = std::vector<std::pair<std::string, std::string>>;
+  const std::vector<Headers> cross_site = {
+      {{"Host", "127.0.0.1:8080"}, {"Origin", "http://evil.example"}},
+      {{"Host", "127.0.0.1:8080"}, {"Origin", "http://127.0.0.1:3000"}},  // another local service
+      {{"Host", "127.0.0.1:8080"}, {"Origin", "null"}},                  // sandboxed frame, file: page
+      {{"Host", "127.0.0.1:8080"}, {"Sec-Fetch-Site", "cross-site"}},
+      {{"Host", "127.0.0.1:8080"}, {"Sec-Fetch-Site", "same-site"}},
+      {{"Origin", "http://127.0.0.1:8080"}},  // no Host to compare with
+  };
+  for (const Headers& headers : cross_site) {
+    const Response reprocess = call("POST", "/api/v1/reprocess", "{}", headers);
+    EXPECT_EQ(reprocess.status, 403) << headers.back().second;
+    EXPECT_EQ(json::parse(reprocess.body).at("type"), "/problems/cross-site");
+    const Response upload = call("POST", "/api/v1/logs", "t,mx,my\n0,1,2\n", headers);
+    EXPECT_EQ(upload.status, 403);
+  }
+  EXPECT_EQ(json::parse(call("GET", "/api/v1/jobs").body).at("total"), 0);
+  EXPECT_EQ(*store_.count_logs(), 0);
+}
+
+TEST_F(HardeningTest, SameOriginAndNonBrowserWritesPass) {
+  using Headers = std::vector<std::pair<std::string, std::string>>;
+  const std::vector<Headers> allowed = {
+      {},  // curl, the CLI
+      {{"Host", "127.0.0.1:8080"}, {"Origin", "http://127.0.0.1:8080"}, {"Sec-Fetch-Site", "same-origin"}},
+      {{"Host", "Swinglab.local"}, {"Origin", "http://swinglab.local:80"}},
+      {{"Host", "127.0.0.1:8080"}, {"Sec-Fetch-Site", "none"}},  // typed by the user
+  };
+  for (const Headers& headers : allowed) EXPECT_EQ(call("POST", "/api/v1/reprocess", "{}", headers).status, 202);
+  // Reads stay open to any origin: they change nothing.
+  EXPECT_EQ(call("GET", "/api/v1/jobs", {}, {{"Origin", "http://evil.example"}, {"Sec-Fetch-Site", "cross-site"}}).status,
+            200);
+}
+
+TEST_F(HardeningTest, StaticResponsesCarryTheUiPolicy) {
+  const WebRootFixture files;
+  config_.web_root = files.web().string();
+  const Response page = call("GET", "/");
+  const std::string policy(page.header("content-security-policy").value_or(""));
+  EXPECT_NE(policy.find("script-src 'self'"), std::string::npos) << policy;
+  EXPECT_NE(policy.find("frame-ancestors 'none'"), std::string::npos) << policy;
+  EXPECT_EQ(policy.find("script-src 'self' 'unsafe-inline'"), std::string::npos) << policy;
+  EXPECT_EQ(page.header("x-frame-options").value_or(""), "DENY");
+}
+
 class ServedHardening : public testing::ServerTest {};
 
 // The reproductions of the crash, sent as raw bytes: each answers a problem
@@ -193,6 +239,31 @@ TEST_F(ServedHardening, AbsoluteStaticPathsAreRefused) {
     EXPECT_EQ(reply.body.find("SECRET"), std::string::npos) << target;
   }
   EXPECT_EQ(server.get("/app.js").body, "console.log(1)");
+}
+
+TEST_F(ServedHardening, EveryResponseForbidsSniffing) {
+  const WebRootFixture files;
+  ServerProcess server(db(), {"--web-root", files.web().string()});
+  const std::vector<Reply> replies = {server.get("/healthz"), server.get("/api/v1/nope"), server.get("/app.js"),
+                                      server.raw("GET / HTTP/1.1\r\n\r\n")};
+  for (const Reply& reply : replies) {
+    EXPECT_EQ(reply.header("X-Content-Type-Options"), "nosniff") << reply.status;
+    EXPECT_NE(reply.header("Content-Security-Policy").find("frame-ancestors 'none'"), std::string::npos);
+  }
+  EXPECT_NE(replies[2].header("Content-Security-Policy").find("script-src 'self'"), std::string::npos);
+  EXPECT_EQ(replies[0].header("Content-Security-Policy"), "default-src 'none'; frame-ancestors 'none'");
+}
+
+TEST_F(ServedHardening, CrossSitePostFromABrowserIsRefused) {
+  ServerProcess server(db());
+  const Reply refused = server.request(boost::beast::http::verb::post, "/api/v1/reprocess", "{}",
+                                       {{"Content-Type", "text/plain"}, {"Origin", "http://evil.example"}});
+  EXPECT_EQ(refused.status, 403);
+  EXPECT_EQ(refused.parsed().at("type"), "/problems/cross-site");
+  const Reply same = server.request(boost::beast::http::verb::post, "/api/v1/reprocess", "{}",
+                                    {{"Origin", "http://127.0.0.1:" + std::to_string(server.port())}});
+  EXPECT_EQ(same.status, 202) << same.body;
+  EXPECT_EQ(server.get("/api/v1/jobs").parsed().at("total"), 1);
 }
 
 }  // namespace
