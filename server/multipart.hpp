@@ -2,6 +2,7 @@
 // and the metadata fields of the upload form.
 #pragma once
 
+#include <cstddef>
 #include <expected>
 #include <optional>
 #include <string>
@@ -10,9 +11,15 @@
 
 namespace swinglab::server {
 
+// The upload form sends one file and about ten text fields. Without a cap, a
+// body of millions of empty parts costs ~200 bytes of bookkeeping per 11
+// bytes of input (a 44 MB body reached 880 MB); 64 parts bound that to a
+// few kilobytes whatever the body size.
+constexpr std::size_t kMaxMultipartParts = 64;
+
 struct MultipartPart {
   std::string name;       // form field name
-  std::string file_name;  // empty for plain fields
+  std::string file_name;  // empty for plain fields; filename* (RFC 8187) decoded to UTF-8 when present
   std::string content_type;
   std::string body;
 };
@@ -20,8 +27,10 @@ struct MultipartPart {
 // The boundary parameter of a multipart Content-Type, or nullopt.
 std::optional<std::string> multipart_boundary(std::string_view content_type);
 
-// Splits the body into its parts. Fails with a message when a delimiter, the
-// closing delimiter or a part's header block is missing.
+// Splits the body into its parts; parameter values may be quoted strings
+// with backslash escapes. Fails with a message when a delimiter, the closing
+// delimiter or a part's header block is missing, or when the body has more
+// than kMaxMultipartParts parts (the message names the limit).
 std::expected<std::vector<MultipartPart>, std::string> parse_multipart(std::string_view body,
                                                                        std::string_view boundary);
 
