@@ -71,6 +71,27 @@ struct HttpServer::State : std::enable_shared_from_this<HttpServer::State> {
 
 namespace {
 
+// The request target as sent, with every byte that is not printable ASCII
+// (controls, spaces, non-ASCII) as %XX, so that a client can neither forge
+// log lines nor write raw bytes into the log; the target's own %XX escapes
+// stay as they are.
+std::string printable_target(std::string_view target) {
+  constexpr std::string_view kHex = "0123456789ABCDEF";
+  std::string out;
+  out.reserve(target.size());
+  for (const char c : target) {
+    const auto byte = static_cast<unsigned char>(c);
+    if (byte > 0x20 && byte < 0x7F) {
+      out.push_back(c);
+      continue;
+    }
+    out.push_back('%');
+    out.push_back(kHex[byte >> 4U]);
+    out.push_back(kHex[byte & 0x0FU]);
+  }
+  return out;
+}
+
 // `note` names the limit behind a response that no request produced.
 void write_access_log(const std::string& method, const std::string& path, int status, std::size_t bytes,
                       double milliseconds, const char* note = nullptr) {
@@ -78,8 +99,7 @@ void write_access_log(const std::string& method, const std::string& path, int st
   std::ostringstream line;
   line.setf(std::ios::fixed);
   line.precision(1);
-  // The path is re-encoded so that a client cannot forge lines or write raw bytes.
-  line << method << ' ' << percent_encode_path(path) << ' ' << status << ' ' << bytes << "B " << milliseconds << "ms";
+  line << method << ' ' << printable_target(path) << ' ' << status << ' ' << bytes << "B " << milliseconds << "ms";
   if (note != nullptr) line << ' ' << note;
   line << '\n';
   std::fputs(line.str().c_str(), stderr);
