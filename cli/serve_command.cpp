@@ -39,8 +39,14 @@ void add_serve_command(CLI::App& app) {
   serve->add_option("--header-limit", config->header_limit, "Largest request header block in bytes")
       ->envname("SWINGLAB_HEADER_LIMIT")
       ->capture_default_str();
+  auto header_timeout = std::make_shared<long long>(config->header_timeout.count());
+  serve->add_option("--header-timeout", *header_timeout,
+                    "Seconds a new connection has to send its request headers (not renewed per byte)")
+      ->envname("SWINGLAB_HEADER_TIMEOUT")
+      ->check(CLI::Range(1LL, 3600LL))
+      ->capture_default_str();
   auto read_timeout = std::make_shared<long long>(config->read_timeout.count());
-  serve->add_option("--read-timeout", *read_timeout, "Seconds a client has to send one request")
+  serve->add_option("--read-timeout", *read_timeout, "Seconds a client has to send a request body")
       ->envname("SWINGLAB_READ_TIMEOUT")
       ->check(CLI::Range(1LL, 3600LL))
       ->capture_default_str();
@@ -52,14 +58,20 @@ void add_serve_command(CLI::App& app) {
   auto no_keep_alive = std::make_shared<bool>(false);
   serve->add_flag("--no-keep-alive", *no_keep_alive, "Close every connection after one response")
       ->envname("SWINGLAB_NO_KEEP_ALIVE");
-  serve->add_option("--max-connections", config->max_connections, "Open connections before new ones get 503")
+  serve->add_option("--max-connections", config->max_connections, "Open connections; at the limit a slow one is closed, else new ones get 503")
       ->envname("SWINGLAB_MAX_CONNECTIONS")
+      ->capture_default_str();
+  serve->add_option("--max-connections-per-client", config->max_connections_per_client,
+                    "Open connections one client address may hold before new ones get 503")
+      ->envname("SWINGLAB_MAX_CONNECTIONS_PER_CLIENT")
+      ->check(CLI::PositiveNumber)
       ->capture_default_str();
   serve->add_option("--token", config->write_token, "Bearer token required for requests that change state")
       ->envname("SWINGLAB_TOKEN");
   serve->add_option("--read-token", config->read_token, "Bearer token required for reads as well")
       ->envname("SWINGLAB_READ_TOKEN");
-  serve->callback([config, read_timeout, idle_timeout, no_keep_alive] {
+  serve->callback([config, header_timeout, read_timeout, idle_timeout, no_keep_alive] {
+    config->header_timeout = std::chrono::seconds(*header_timeout);
     config->read_timeout = std::chrono::seconds(*read_timeout);
     config->idle_timeout = std::chrono::seconds(*idle_timeout);
     config->keep_alive = !*no_keep_alive;

@@ -36,15 +36,30 @@ struct ServerConfig {
   // Real clients send well under 8 KiB of headers; 16 KiB leaves room for
   // cookies while bounding what a hostile client can make us buffer.
   std::size_t header_limit = 16U * 1024U;
-  // A whole request (headers and body) must arrive within this time: 64 MiB
-  // takes a few seconds even on a slow LAN; slower clients are dropped.
+  // The request line and headers of a new connection must arrive within this
+  // time, counted once from the accept (not renewed per byte). Real clients
+  // send them in one packet within milliseconds; 10 s covers a poor mobile
+  // link while a client that trickles header bytes frees its slot three times
+  // sooner than with read_timeout.
+  std::chrono::seconds header_timeout{10};
+  // A request body must arrive within this time: 64 MiB takes a few seconds
+  // even on a slow LAN; slower clients are dropped.
   std::chrono::seconds read_timeout{30};
   // Idle keep-alive connections are closed after this, freeing their slot.
   std::chrono::seconds idle_timeout{15};
   // Keep-alive saves a TCP handshake per chart request from the web UI.
   bool keep_alive = true;
-  // Bounds sockets and buffers; above it new connections get a 503 and close.
-  std::size_t max_connections = 256;
+  // Bounds sockets and buffers; at the limit, the connection that has waited
+  // longest for its request headers (a slow or idle client) is closed to make
+  // room, and only when none is waiting does a new connection get a 503. A
+  // benchmark or a busy browser user keeps hundreds of keep-alive connections:
+  // 1024 leaves headroom over wrk's 256 plus reconnects, and serve raises the
+  // descriptor limit to fit it.
+  std::size_t max_connections = 1024;
+  // One client address may hold at most this many connections (503 above), so
+  // no single client can take every slot; half of max_connections leaves the
+  // other half to everyone else while still fitting a 256-connection benchmark.
+  std::size_t max_connections_per_client = 512;
   // When non-empty, state-changing requests need "Authorization: Bearer <token>".
   std::string write_token;
   // When non-empty, reads need the read or the write token as well.

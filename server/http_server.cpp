@@ -3,9 +3,11 @@
 #include "server/http_server.hpp"
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <map>
 #include <mutex>
 #include <optional>
 #include <sstream>
@@ -15,11 +17,13 @@
 #include <boost/asio/executor_work_guard.hpp>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/post.hpp>
+#include <boost/asio/steady_timer.hpp>
 #include <boost/asio/strand.hpp>
 #include <boost/asio/thread_pool.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 
+#include "server/metrics.hpp"
 #include "server/problem.hpp"
 #include "server/router.hpp"
 
@@ -31,6 +35,19 @@ namespace http = beast::http;
 using tcp = asio::ip::tcp;
 
 namespace {
+
+// At the connection limit, only a connection that has waited at least this
+// long for its request headers is closed for a newcomer: a real client sends
+// them within milliseconds, and a connection between two keep-alive requests
+// of a busy client waits microseconds.
+constexpr std::chrono::seconds kEvictionMinWait{1};
+// A 503 for a connection over a limit is written and drained like a 413;
+// more rejections in flight than this are closed at once so that a flood of
+// connections cannot hold descriptors through the rejection path.
+constexpr std::size_t kMaxRejectionsInFlight = 64;
+// Accept fails while the process is out of descriptors (EMFILE); retrying at
+// once would spin, so it waits this long for connections to close.
+constexpr std::chrono::milliseconds kAcceptRetryDelay{50};
 
 // After a 413 the client may still be sending; reading (and discarding) for a
 // moment before closing lets it see the response instead of a TCP reset.
@@ -62,11 +79,19 @@ struct HttpServer::State : std::enable_shared_from_this<HttpServer::State> {
   asio::thread_pool handlers;
   std::atomic<bool> stopping{false};
   std::atomic<std::size_t> active{0};
+  std::atomic<std::size_t> rejecting{0};
+  asio::steady_timer accept_retry{acceptor.get_executor()};
   std::mutex sessions_mutex;
   std::unordered_map<Session*, std::weak_ptr<Session>> sessions;
+  // Open connections per client address; guarded by sessions_mutex.
+  std::map<asio::ip::address, std::size_t> per_client;
 
   void accept();
   void on_accept(boost::beast::error_code ec, boost::asio::ip::tcp::socket socket);
+  // Picks the connection that has waited longest for request headers and
+  // closes it; false when none has waited long enough to be a slow client.
+  bool evict_slowest();
+  void reject(tcp::socket socket, Metrics::Rejection reason);
 };
 
 namespace {
@@ -150,13 +175,33 @@ std::optional<ApiError> refuse_framing(const http::request_header<>& header) {
 
 class Session : public std::enable_shared_from_this<Session> {
  public:
-  Session(tcp::socket socket, std::shared_ptr<HttpServer::State> state)
-      : stream_(std::move(socket)), state_(std::move(state)) {}
+  Session(tcp::socket socket, asio::ip::address client, std::shared_ptr<HttpServer::State> state)
+      : stream_(std::move(socket)), client_(std::move(client)), state_(std::move(state)) {}
 
   ~Session() {
     state_->active.fetch_sub(1);
     std::lock_guard lock(state_->sessions_mutex);
     state_->sessions.erase(this);
+    const auto count = state_->per_client.find(client_);
+    if (count != state_->per_client.end() && --count->second == 0) state_->per_client.erase(count);
+  }
+
+  // Since when the connection has waited for request headers (nullopt while
+  // a request is in progress); read from the acceptor's strand.
+  std::optional<std::chrono::steady_clock::time_point> waiting_since() const {
+    const std::int64_t ticks = waiting_since_.load();
+    if (ticks == 0) return std::nullopt;
+    return std::chrono::steady_clock::time_point(std::chrono::steady_clock::duration(ticks));
+  }
+
+  // Claims the session for eviction; false when another accept already has.
+  bool claim_for_eviction() { return !evicting_.exchange(true); }
+
+  // Runs on the session's strand: closes the connection if it is still only
+  // waiting for headers (a request that has started is left to finish).
+  void evict() {
+    if (waiting_since_.load() != 0) return close();
+    evicting_.store(false);  // its request arrived meanwhile: it may be picked again later
   }
 
   void run() {
@@ -181,12 +226,16 @@ class Session : public std::enable_shared_from_this<Session> {
     parser_.emplace();
     parser_->header_limit(static_cast<std::uint32_t>(state_->config.header_limit));
     parser_->body_limit(state_->config.body_limit);
-    stream_.expires_after(first_request_ ? state_->config.read_timeout : state_->config.idle_timeout);
+    // One deadline for the whole header, set once: trickling bytes does not
+    // extend it.
+    stream_.expires_after(first_request_ ? state_->config.header_timeout : state_->config.idle_timeout);
+    waiting_since_.store(std::chrono::steady_clock::now().time_since_epoch().count());
     http::async_read_header(stream_, buffer_, *parser_,
                             [self = shared_from_this()](beast::error_code ec, std::size_t) { self->on_header(ec); });
   }
 
   void on_header(beast::error_code ec) {
+    waiting_since_.store(0);
     if (ec) {
       // Beast refuses a Content-Length above the body limit as soon as the
       // header is complete.
@@ -342,7 +391,10 @@ class Session : public std::enable_shared_from_this<Session> {
   }
 
   beast::tcp_stream stream_;
+  asio::ip::address client_;
   std::shared_ptr<HttpServer::State> state_;
+  std::atomic<std::chrono::steady_clock::rep> waiting_since_{0};
+  std::atomic<bool> evicting_{false};
   beast::flat_buffer buffer_;
   std::optional<http::request_parser<http::string_body>> parser_;
   bool busy_ = false;
@@ -356,21 +408,53 @@ class Session : public std::enable_shared_from_this<Session> {
   std::chrono::steady_clock::time_point started_;
 };
 
-// Answers a connection above max_connections without reading it.
-void reject_connection(tcp::socket socket) {
-  static const std::string kBody =
-      "{\"type\":\"/problems/busy\",\"title\":\"Too many connections\",\"status\":503,"
-      "\"detail\":\"The server is at its connection limit; retry in a moment.\"}";
-  static const std::string kBusy =
-      "HTTP/1.1 503 Service Unavailable\r\nContent-Type: application/problem+json\r\nConnection: close\r\n"
-      "Retry-After: 1\r\nContent-Length: " + std::to_string(kBody.size()) + "\r\n\r\n" + kBody;
-  auto holder = std::make_shared<tcp::socket>(std::move(socket));
-  asio::async_write(*holder, asio::buffer(kBusy), [holder](beast::error_code, std::size_t) {
-    beast::error_code ignored;
-    holder->shutdown(tcp::socket::shutdown_both, ignored);
-    holder->close(ignored);
-  });
-}
+// The 503 for a connection over a limit: written without reading the
+// request, then the connection is drained for a moment like after a 413 so
+// the client sees the answer rather than a reset.
+class Rejection : public std::enable_shared_from_this<Rejection> {
+ public:
+  Rejection(tcp::socket socket, std::atomic<std::size_t>& in_flight)
+      : stream_(std::move(socket)), in_flight_(in_flight), started_(std::chrono::steady_clock::now()) {}
+  ~Rejection() { in_flight_.fetch_sub(1); }
+
+  // Writes the 503 and returns its size in bytes.
+  std::size_t run() {
+    static const std::string kBody =
+        "{\"type\":\"/problems/busy\",\"title\":\"Too many connections\",\"status\":503,"
+        "\"detail\":\"The server is at its connection limit; retry in a moment.\"}";
+    static const std::string kBusy =
+        "HTTP/1.1 503 Service Unavailable\r\nServer: swinglab\r\nContent-Type: application/problem+json\r\n"
+        "Connection: close\r\nX-Content-Type-Options: nosniff\r\nRetry-After: 1\r\nContent-Length: " +
+        std::to_string(kBody.size()) + "\r\n\r\n" + kBody;
+    stream_.expires_after(kLingerTimeout);
+    asio::async_write(stream_, asio::buffer(kBusy), [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      if (ec) return;
+      beast::error_code ignored;
+      self->stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
+      self->drain();
+    });
+    return kBody.size();
+  }
+
+  double elapsed_ms() const {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started_).count();
+  }
+
+ private:
+  void drain() {
+    stream_.async_read_some(asio::buffer(buffer_), [self = shared_from_this()](beast::error_code ec, std::size_t n) {
+      self->drained_ += n;
+      if (ec || self->drained_ > kLingerMaxBytes) return;
+      self->drain();
+    });
+  }
+
+  beast::tcp_stream stream_;
+  std::atomic<std::size_t>& in_flight_;
+  std::chrono::steady_clock::time_point started_;
+  std::array<char, 4096> buffer_{};
+  std::size_t drained_ = 0;
+};
 
 }  // namespace
 
@@ -381,18 +465,80 @@ void HttpServer::State::accept() {
 }
 
 void HttpServer::State::on_accept(beast::error_code ec, tcp::socket socket) {
+  if (stopping.load() || !acceptor.is_open()) return;
+  if (ec) {
+    std::fprintf(stderr, "error: accept failed: %s\n", ec.message().c_str());
+    accept_retry.expires_after(kAcceptRetryDelay);
+    accept_retry.async_wait([self = shared_from_this()](beast::error_code) { self->accept(); });
+    return;
+  }
+  beast::error_code peer_ec;
+  const asio::ip::address client = socket.remote_endpoint(peer_ec).address();
+  if (peer_ec) {
+    accept();  // reset before we looked: nobody to answer
+    return;
+  }
+  std::optional<Metrics::Rejection> refused;
   {
-    if (stopping.load() || !acceptor.is_open()) return;
-    if (!ec) {
-      if (active.load() >= config.max_connections) {
-        reject_connection(std::move(socket));
-      } else {
-        active.fetch_add(1);
-        std::make_shared<Session>(std::move(socket), shared_from_this())->run();
+    std::lock_guard lock(sessions_mutex);
+    const auto held = per_client.find(client);
+    if (held != per_client.end() && held->second >= config.max_connections_per_client) {
+      refused = Metrics::Rejection::ClientLimit;
+    }
+  }
+  if (!refused && active.load() >= config.max_connections && !evict_slowest()) {
+    refused = Metrics::Rejection::ConnectionLimit;
+  }
+  if (refused) {
+    reject(std::move(socket), *refused);
+  } else {
+    active.fetch_add(1);
+    {
+      std::lock_guard lock(sessions_mutex);
+      ++per_client[client];
+    }
+    std::make_shared<Session>(std::move(socket), client, shared_from_this())->run();
+  }
+  accept();
+}
+
+bool HttpServer::State::evict_slowest() {
+  const auto now = std::chrono::steady_clock::now();
+  std::shared_ptr<Session> slowest;
+  std::chrono::steady_clock::time_point oldest = now - kEvictionMinWait;
+  {
+    std::lock_guard lock(sessions_mutex);
+    for (auto& [raw, weak] : sessions) {
+      std::shared_ptr<Session> session = weak.lock();
+      if (!session) continue;
+      const std::optional<std::chrono::steady_clock::time_point> since = session->waiting_since();
+      if (since && *since <= oldest) {
+        oldest = *since;
+        slowest = std::move(session);
       }
     }
-    accept();
   }
+  if (!slowest || !slowest->claim_for_eviction()) return false;
+  services.metrics.evict();
+  asio::post(slowest->executor(), [slowest] { slowest->evict(); });
+  return true;
+}
+
+void HttpServer::State::reject(tcp::socket socket, Metrics::Rejection reason) {
+  services.metrics.reject(reason);
+  const char* limit = reason == Metrics::Rejection::ClientLimit ? "max_connections_per_client" : "max_connections";
+  if (rejecting.fetch_add(1) >= kMaxRejectionsInFlight) {
+    rejecting.fetch_sub(1);
+    beast::error_code ignored;
+    socket.close(ignored);
+    write_access_log("-", "-", 503, 0, 0.0, limit);
+    services.metrics.observe(503, 0.0);
+    return;
+  }
+  auto rejection = std::make_shared<Rejection>(std::move(socket), rejecting);
+  const std::size_t bytes = rejection->run();
+  write_access_log("-", "-", 503, bytes, rejection->elapsed_ms(), limit);
+  services.metrics.observe(503, rejection->elapsed_ms() / 1000.0);
 }
 
 HttpServer::HttpServer(std::shared_ptr<State> state) : state_(std::move(state)) {}

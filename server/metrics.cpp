@@ -24,6 +24,12 @@ void Metrics::observe(int status, double seconds) {
 
 std::uint64_t Metrics::requests_total() const { return count_.load(std::memory_order_relaxed); }
 
+void Metrics::reject(Rejection reason) {
+  (reason == Rejection::ConnectionLimit ? rejected_limit_ : rejected_client_).fetch_add(1, std::memory_order_relaxed);
+}
+
+void Metrics::evict() { evicted_.fetch_add(1, std::memory_order_relaxed); }
+
 std::string Metrics::prometheus_text() const {
   std::ostringstream out;
   out << "# HELP swinglab_http_requests_total HTTP requests answered, by status code.\n"
@@ -44,7 +50,17 @@ std::string Metrics::prometheus_text() const {
   out << "swinglab_http_request_duration_seconds_bucket{le=\"+Inf\"} " << count << '\n'
       << "swinglab_http_request_duration_seconds_sum "
       << static_cast<double>(sum_microseconds_.load(std::memory_order_relaxed)) / 1e6 << '\n'
-      << "swinglab_http_request_duration_seconds_count " << count << '\n';
+      << "swinglab_http_request_duration_seconds_count " << count << '\n'
+      << "# HELP swinglab_http_connections_rejected_total Connections answered 503 unread, by the limit reached.\n"
+      << "# TYPE swinglab_http_connections_rejected_total counter\n"
+      << "swinglab_http_connections_rejected_total{reason=\"max_connections\"} "
+      << rejected_limit_.load(std::memory_order_relaxed) << '\n'
+      << "swinglab_http_connections_rejected_total{reason=\"max_connections_per_client\"} "
+      << rejected_client_.load(std::memory_order_relaxed) << '\n'
+      << "# HELP swinglab_http_connections_evicted_total Connections still waiting for request headers, closed to "
+         "admit a new one at the connection limit.\n"
+      << "# TYPE swinglab_http_connections_evicted_total counter\n"
+      << "swinglab_http_connections_evicted_total " << evicted_.load(std::memory_order_relaxed) << '\n';
   return out.str();
 }
 

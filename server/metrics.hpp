@@ -25,12 +25,22 @@ class Metrics {
 
   std::uint64_t requests_total() const;
 
+  // Why a connection was answered 503 before any request was read.
+  enum class Rejection { ConnectionLimit, ClientLimit };
+  // Counts one such connection (the 503 itself is counted by observe()).
+  void reject(Rejection reason);
+  // Counts one connection closed to make room for a new one.
+  void evict();
+
  private:
   static constexpr int kStatusSlots = 600;  // status codes 0..599
   std::array<std::atomic<std::uint64_t>, kStatusSlots> by_status_{};
   std::array<std::atomic<std::uint64_t>, kLatencyBuckets.size()> bucket_counts_{};
   std::atomic<std::uint64_t> count_{0};
   std::atomic<std::uint64_t> sum_microseconds_{0};
+  std::atomic<std::uint64_t> rejected_limit_{0};
+  std::atomic<std::uint64_t> rejected_client_{0};
+  std::atomic<std::uint64_t> evicted_{0};
 };
 
 }  // namespace swinglab::server

@@ -1,6 +1,8 @@
 // Process wiring for the server: archive, job workers, io threads, signals.
 #include "server/serve.hpp"
 
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <csignal>
 #include <iostream>
@@ -36,9 +38,29 @@ void run_io(boost::asio::io_context& io) {
   }
 }
 
+// Descriptors beyond the connections: the database and its WAL, the
+// listening socket, stdio, and connections being rejected.
+constexpr rlim_t kDescriptorsBesidesConnections = 128;
+
+// Debian's default soft limit (1024) is below max_connections plus what the
+// process needs besides; at the limit accept fails with EMFILE. Raises the
+// soft limit towards the hard one and warns when even that is too low.
+void fit_descriptor_limit(std::size_t max_connections) {
+  rlimit limit{};
+  if (getrlimit(RLIMIT_NOFILE, &limit) != 0) return;
+  const rlim_t wanted = static_cast<rlim_t>(max_connections) + kDescriptorsBesidesConnections;
+  if (limit.rlim_cur >= wanted) return;
+  limit.rlim_cur = limit.rlim_max == RLIM_INFINITY ? wanted : std::min(wanted, limit.rlim_max);
+  if (setrlimit(RLIMIT_NOFILE, &limit) != 0 || limit.rlim_cur < wanted) {
+    std::cerr << "warning: the descriptor limit (" << limit.rlim_cur << ") is below max_connections + "
+              << kDescriptorsBesidesConnections << "; new connections may fail\n";
+  }
+}
+
 }  // namespace
 
 std::expected<void, std::string> serve(const ServerConfig& config) {
+  fit_descriptor_limit(config.max_connections);
   storage::Result<storage::Store> opened = storage::Store::open(config.db_path);
   if (!opened) return std::unexpected("cannot open database " + config.db_path + ": " + opened.error().message);
   storage::Store store = std::move(*opened);
