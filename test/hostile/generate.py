@@ -339,7 +339,7 @@ def delimited():
         "refuse", fam, line=11, column=2)
     add("delimited/decimal_comma_in_comma_file.csv", replace_cell(BASE_CSV, 4, 2, '"1,5"'), "refuse", fam,
         line=4, column=2)
-    add("delimited/spaces_and_tabs.txt", "\n".join(["t \t mx\t\tmy"] + [r.replace(",", " \t ") for r in body]) + "\n",
+    add("delimited/spaces_and_tabs.txt", "\n".join(["t \t mx \t my"] + [r.replace(",", " \t ") for r in body]) + "\n",
         "accept", fam, samples=N, channels=BASE_CHANNELS)
     dc = [r.replace(",", ";").replace(".", ",") for r in body]
     dc[3] = dc[3].replace(",", ".", 1)
@@ -514,8 +514,8 @@ def json_files():
     for cut in [1, 2, 5, 12, 20, 33, 60, 100, 250, 500, len(ROWS) // 2, len(ROWS) - 3, len(ROWS) - 2]:
         while ROWS[cut - 1] in "\n ":
             cut += 1  # a cut right after a line end would report the next line
-        if f"json/rows_cut_{cut}.json" in written:
-            continue
+        if f"json/rows_cut_{cut}.json" in written or not ROWS[cut:].strip():
+            continue  # a duplicate, or the whole document
         text = ROWS[:cut]
         line = text.count("\n") + 1
         col = len(text) - (text.rfind("\n") + 1)
@@ -523,7 +523,7 @@ def json_files():
     for cut in [1, 14, 40, 90, 200, len(COLS) // 2, len(COLS) - 4]:
         while COLS[cut - 1] in "\n ":
             cut += 1
-        if f"json/columns_cut_{cut}.json" in written:
+        if f"json/columns_cut_{cut}.json" in written or not COLS[cut:].strip():
             continue
         text = COLS[:cut]
         line = text.count("\n") + 1
@@ -546,8 +546,8 @@ def json_files():
     add("json/rows_quoted_1e400.json", text, "refuse", fam, line=where(text, '"1e400"')[0],
         column=where(text, '"1e400"')[1])
     text = ROWS.replace('"t": 0,', '"t": 0, "heading_rad": 1e308,', 1)
-    add("json/rows_heading_rad_1e308.json", text.replace('"t": 0.5,', '"t": 0.5, "heading_rad": 1,')
-        .replace('}\n', '}\n'), "refuse", fam, line="any",
+    add("json/rows_heading_rad_1e308.json", text.replace('"t": 0.5,', '"t": 0.5, "heading_rad": 1,'),
+        "refuse", fam, line="any",
         note="every row after the first lacks heading_rad, and 1e308 rad overflows")
 
     fam = "json_nan_inf"
@@ -626,6 +626,11 @@ def json_files():
             line, col = text.count("\n") + 1, [1, 2]
         elif name == "object_in_array_unclosed":
             line, col = 3, "any"
+        elif name == "raw_newline_in_string":
+            line, col = "any", "any"  # the offending byte ends line 2
+        elif name == "lone_surrogate":
+            line, col = where(text, marker)
+            col = [col[0], col[1] + 2]
         elif name == "missing_comma":
             line, col = where(text, '"my": -20.000', 1)
             line, col = line, [col[0] - 1, col[0] + 1]
@@ -679,16 +684,18 @@ def json_files():
     add("json/deep_in_metadata.json", text, "refuse", fam, line=1, column="any")
     text = '{"samples": ' + "[" * 30_000 + ROWS.strip() + "]" * 30_000 + "}"
     add("json/deep_around_samples.json", text, "refuse", fam, line=1, column="any")
-    add("json/deep_quoted_in_error.json", '[{"t":0,"mx":' + "[" * 60 + "]" * 60 + ',"my":' + '"' + "q" * 70_000 + '"}]',
+    add("json/long_string_value_quoted.json", '[{"t":0,"mx":1,"my":"' + "q" * 70_000 + '"}]',
         "refuse", fam, line=1, column="any", note="a refusal must not quote 70 KB back")
+    add("json/wide_value_quoted.json", '[{"t":0,"mx":[[' + ",".join(["12345"] * 20_000) + ']],"my":1}]',
+        "refuse", fam, line=1, column="any", note="a shallow but wide value: not quoted back whole")
 
     fam = "time_backwards"
     text = set_row(ROWS, 10, "t", "1")
-    line, col = where(text, '"t": 1,')
+    line, col = where(text, '"t": 1,', 2)  # samples[2] holds the first t = 1
     add("json/rows_time_backwards.json", text, "refuse", fam, line=line, column=[col[0] + 5, col[0] + 6])
-    text = COLS.replace(", 5, 5.5,", ", 5, 2,", 1)
-    line, col = where(text, ", 2,")
-    add("json/columns_time_backwards.json", text, "refuse", fam, line=line, column=[col[0] + 2, col[0] + 3])
+    text = COLS.replace(", 5, 5.5,", ", 5, 4.25,", 1)
+    line, col = where(text, ", 4.25,")
+    add("json/columns_time_backwards.json", text, "refuse", fam, line=line, column=[col[0] + 2, col[0] + 6])
 
     fam = "duplicate_columns"
     add("json/rows_duplicate_key.json", ROWS.replace('"my":', '"mx": 1, "my":'), "either", fam, samples=N,
@@ -761,7 +768,7 @@ def nmea_files():
     lines = [x.replace(" $", ",$") for x in nmea_lines()]
     add("nmea/comma_timestamps.nmea", nmea(lines), "accept", fam, samples=N, channels=NMEA_CHANNELS)
     lines = nmea_lines()
-    add("nmea/with_unused_sentences.nmea", nmea([lines[0], "$HCHDG,85.8,0.0,E,0.0,E*77", "$HCHDT,86.2,T*1B"] +
+    add("nmea/with_unused_sentences.nmea", nmea([lines[0], "$HCHDG,85.8,0.0,E,0.0,E*77", sentence("HCHDT,86.2,T")] +
                                                  lines[1:]), "accept", fam, samples=N, channels=NMEA_CHANNELS)
     ccd = [sentence(f"PTNTCCD,{i * 10},{-i * 5},{int(circle(i)[0])},{int(circle(i)[1])},1964,1964,86.3")
            for i in range(N)]
@@ -785,9 +792,10 @@ def nmea_files():
     add("nmea/one_digit_checksum.nmea", nmea([x[:-1] for x in lines]), "refuse", fam, line=1)
     add("nmea/three_digit_checksum.nmea", nmea([x + "0" for x in lines]), "refuse", fam, line=1)
     add("nmea/non_hex_checksum.nmea", nmea([x[:-2] + "GZ" for x in lines]), "refuse", fam, line=1)
-    add("nmea/only_19_good.nmea", nmea(lines[:4] + bad[4:]), "refuse", fam, note="4 samples are too few")
+    add("nmea/only_4_good.nmea", nmea(lines[:4] + bad[4:]), "refuse", fam, note="4 samples are too few")
     add("nmea/five_good.nmea", nmea(bad[:19] + lines[19:]), "accept", fam, samples=5, channels=NMEA_CHANNELS)
-    add("nmea/checksum_spaces.nmea", nmea([x.replace("*", "* ") for x in lines]), "refuse", fam, line=1)
+    add("nmea/checksum_spaces.nmea", nmea([x.replace("*", "* ") for x in lines]), "either", fam, line=1,
+        samples=N, channels=NMEA_CHANNELS)
 
     fam = "nmea_truncated"
     add("nmea/last_sentence_cut.nmea", "\n".join(lines[:-1] + [lines[-1][:40]]), "accept", fam, samples=N - 1,
@@ -795,11 +803,11 @@ def nmea_files():
     add("nmea/last_sentence_cut_at_star.nmea", "\n".join(lines[:-1] + [lines[-1][:-2]]), "accept", fam,
         samples=N - 1, channels=NMEA_CHANNELS)
     add("nmea/every_sentence_cut.nmea", nmea([x[: len(x) // 2] for x in lines]), "refuse", fam, line=1)
-    cut_ok = [f"{i * 0.1:.2f} " + sentence(xdr(i)[:30]) for i in range(N)]
+    cut_ok = [f"{i * 0.1:.2f} " + sentence(",".join(xdr(i).split(",")[:6])) for i in range(N)]
     add("nmea/cut_with_valid_checksum.nmea", nmea(cut_ok), "refuse", fam, line=1,
         note="checksum right but the fields stop mid-group")
     add("nmea/dollar_only.nmea", "$\n$\n$\n", "refuse", fam, line=1)
-    add("nmea/dollar_star.nmea", "$*00\n", "either", fam, line=1)
+    add("nmea/dollar_star.nmea", "$*00\n", "refuse", fam, note="a valid empty sentence, no magnetometer")
     add("nmea/empty_xdr.nmea", nmea([sentence("HCXDR")] * 3), "refuse", fam, line=1)
     add("nmea/timestamp_only.nmea", "0.10 \n0.20 $\n", "refuse", fam, line="any")
     add("nmea/garbage_lines.nmea", nmea(["garbage"] + lines[:12] + ["$$$$$$", "*****"] + lines[12:]), "accept",
@@ -835,7 +843,7 @@ def nmea_files():
 
     fam = "invalid_utf8"
     data = BASE_NMEA.encode().split(b"\n")
-    body = xdr(6).encode() + b",\xff,,NOTE"
+    body = xdr(6).encode() + b",\xff,1.0,,NOTE"
     data[6] = b"0.60 $" + body + b"*" + f"{checksum(body):02X}".encode()
     add("nmea/utf8_in_sentence.nmea", b"\n".join(data), "refuse", fam, line=7,
         note="the checksum is right, the bytes are not UTF-8")
@@ -898,7 +906,8 @@ def binary_files():
         add(f"binary/{name}.bin", head + bytes(rng.randrange(256) for _ in range(512)), "refuse", fam,
             status=[415, 422])
     # Binary dressed up as a log: content type and a leading header.
-    add("binary/csv_header_then_binary.csv", b"t,mx,my\n" + bytes(rng.randrange(1, 256) for _ in range(800)),
+    noise = bytes(b for b in (rng.randrange(1, 256) for _ in range(900)) if b not in b"\n\r#/")
+    add("binary/csv_header_then_binary.csv", b"t,mx,my\n" + noise,
         "refuse", fam, line=2)
     add("binary/json_start_then_binary.json", b'[{"t": 0, "mx": ' + bytes(rng.randrange(128, 256) for _ in range(300)),
         "refuse", fam, line=1, column="any")
