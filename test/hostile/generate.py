@@ -632,8 +632,7 @@ def json_files():
             line, col = where(text, marker)
             col = [col[0], col[1] + 2]
         elif name == "missing_comma":
-            line, col = where(text, '"my": -20.000', 1)
-            line, col = line, [col[0] - 1, col[0] + 1]
+            line, col = where(text, '"my"', 1)  # the string that should have followed a comma
         else:
             line, col = where(text, marker, occurrence)
         add(f"json/syntax_{name}.json", text, "refuse", fam, line=line, column=col)
