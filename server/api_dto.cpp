@@ -28,7 +28,13 @@ void to_json(nlohmann::json& out, const LogRecord& log) {
 }
 
 void to_json(nlohmann::json& out, const JobProgress& progress) {
-  out = nlohmann::json{{"done", progress.done}, {"total", progress.total}, {"failed", progress.failed}};
+  // done + skipped = total once a batch has finished; skipped logs were deleted
+  // before the batch reached them. The cursor is the last log id processed.
+  out = nlohmann::json{{"done", progress.done},
+                       {"total", progress.total},
+                       {"failed", progress.failed},
+                       {"skipped", progress.skipped},
+                       {"cursor", progress.cursor ? nlohmann::json(*progress.cursor) : nlohmann::json(nullptr)}};
 }
 
 void to_json(nlohmann::json& out, const JobRecord& job) {

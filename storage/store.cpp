@@ -351,7 +351,8 @@ std::vector<std::string> metadata_differences(const LogMetadata& stored, const L
 
 constexpr const char* kJobColumns =
     "id, kind, state, log_id, payload, attempts, max_attempts, error, progress_done, progress_total, "
-    "progress_failed, created_at, started_at, finished_at, lease_expires_at";
+    "progress_failed, created_at, started_at, finished_at, lease_expires_at, progress_skipped, "
+    "progress_cursor, progress_through";
 
 JobRecord read_job_row(const Statement& row) {
   JobRecord job;
@@ -363,7 +364,8 @@ JobRecord read_job_row(const Statement& row) {
   job.attempts = static_cast<int>(row.int64_at(5));
   job.max_attempts = static_cast<int>(row.int64_at(6));
   job.error = row.optional_text_at(7);
-  job.progress = JobProgress{row.int64_at(8), row.int64_at(9), row.int64_at(10)};
+  job.progress = JobProgress{row.int64_at(8),  row.int64_at(9),           row.int64_at(10),
+                             row.int64_at(15), row.optional_int64_at(16), row.optional_int64_at(17)};
   job.created_at = row.text_at(11);
   job.started_at = row.optional_text_at(12);
   job.finished_at = row.optional_text_at(13);
@@ -422,23 +424,58 @@ Result<void> require_running(Connection& connection, std::int64_t id, std::strin
   return {};
 }
 
+// A job's batch cursor (the last log id it processed), or NotFound.
+Result<std::optional<std::int64_t>> job_cursor(Connection& connection, std::int64_t id) {
+  auto statement = connection.prepare("SELECT progress_cursor FROM jobs WHERE id = ?1");
+  if (!statement) return std::unexpected(statement.error());
+  statement->bind(1, id);
+  auto row = statement->step();
+  if (!row) return std::unexpected(row.error());
+  if (!*row) return std::unexpected(error(Kind::NotFound, "no job with id " + std::to_string(id)));
+  return statement->optional_int64_at(0);
+}
+
 std::string lease_end(std::chrono::seconds lease) {
   return format_timestamp(std::chrono::system_clock::now() + lease);
 }
 
 AnalysisRecord read_analysis_row(const Statement& row) {
-  return AnalysisRecord{row.int64_at(0), row.int64_at(1), row.text_at(2),
-                        row.text_at(3),  row.text_at(4),  row.text_at(5)};
+  return AnalysisRecord{row.int64_at(0), row.int64_at(1), row.text_at(2), row.text_at(3),
+                        row.text_at(4),  row.text_at(5),  row.int64_at(6)};
 }
 
 constexpr const char* kAnalysisColumns =
-    "id, log_id, analysis_version, parameters_key, result, created_at";
+    "id, log_id, analysis_version, parameters_key, result, created_at, revision";
 
 Result<std::optional<AnalysisRecord>> single_analysis(Statement& statement) {
   auto row = statement.step();
   if (!row) return std::unexpected(row.error());
   if (!*row) return std::nullopt;
   return read_analysis_row(statement);
+}
+
+// Inserts or replaces a result inside the caller's transaction. NotFound for
+// an unknown log.
+Result<AnalysisRecord> upsert_analysis(Connection& connection, std::int64_t log_id, const NewAnalysis& analysis) {
+  if (auto exists = require_log(connection, log_id); !exists) return std::unexpected(exists.error());
+  auto statement = connection.prepare(
+      std::string("INSERT INTO analyses (log_id, analysis_version, parameters_key, result, created_at) "
+                  "VALUES (?1, ?2, ?3, ?4, ?5) "
+                  "ON CONFLICT (log_id, analysis_version, parameters_key) "
+                  "DO UPDATE SET result = excluded.result, created_at = excluded.created_at, "
+                  "revision = analyses.revision + 1 RETURNING ") +
+      kAnalysisColumns);
+  if (!statement) return std::unexpected(statement.error());
+  statement->bind(1, log_id);
+  statement->bind(2, std::string_view(analysis.analysis_version));
+  statement->bind(3, std::string_view(analysis.parameters_key));
+  statement->bind(4, std::string_view(analysis.result));
+  statement->bind(5, std::string_view(now_text()));
+  auto saved = single_analysis(*statement);
+  if (!saved) return std::unexpected(saved.error());
+  if (!*saved) return std::unexpected(error(Kind::Io, "saving an analysis returned no row"));
+  if (auto rest = statement->run(); !rest) return std::unexpected(rest.error());
+  return std::move(**saved);
 }
 
 // WHERE clause and its text parameters for a LogFilter. Only fixed fragments
@@ -859,25 +896,10 @@ Result<AnalysisRecord> Store::save_analysis(std::int64_t log_id, const std::stri
                                             const std::string& parameters_key, const std::string& result) {
   SWINGLAB_LEASE(db);
   SWINGLAB_BEGIN(transaction, db, Immediate);
-  SWINGLAB_TRY(require_log(db, log_id));
-  auto statement = db.prepare(
-      std::string("INSERT INTO analyses (log_id, analysis_version, parameters_key, result, created_at) "
-                  "VALUES (?1, ?2, ?3, ?4, ?5) "
-                  "ON CONFLICT (log_id, analysis_version, parameters_key) "
-                  "DO UPDATE SET result = excluded.result, created_at = excluded.created_at RETURNING ") +
-      kAnalysisColumns);
-  if (!statement) return std::unexpected(statement.error());
-  statement->bind(1, log_id);
-  statement->bind(2, std::string_view(analysis_version));
-  statement->bind(3, std::string_view(parameters_key));
-  statement->bind(4, std::string_view(result));
-  statement->bind(5, std::string_view(now_text()));
-  auto saved = single_analysis(*statement);
+  auto saved = upsert_analysis(db, log_id, NewAnalysis{analysis_version, parameters_key, result});
   if (!saved) return std::unexpected(saved.error());
-  if (!*saved) return std::unexpected(error(Kind::Io, "saving an analysis returned no row"));
-  SWINGLAB_TRY(statement->run());
   SWINGLAB_TRY(transaction->commit());
-  return std::move(**saved);
+  return saved;
 }
 
 Result<std::optional<AnalysisRecord>> Store::find_analysis(std::int64_t log_id,
@@ -997,6 +1019,69 @@ Result<void> Store::update_job_progress(std::int64_t id, std::int64_t done, std:
   statement->bind(4, failed);
   SWINGLAB_TRY(statement->run());
   return transaction->commit();
+}
+
+Result<void> Store::update_job_progress(std::int64_t id, const JobProgress& progress) {
+  if (progress.done < 0 || progress.total < 0 || progress.failed < 0 || progress.skipped < 0) {
+    return std::unexpected(error(Kind::Invalid, "job progress counts must not be negative"));
+  }
+  SWINGLAB_LEASE(db);
+  SWINGLAB_BEGIN(transaction, db, Immediate);
+  SWINGLAB_TRY(require_running(db, id, "update the progress of"));
+  auto statement = db.prepare(
+      "UPDATE jobs SET progress_done = ?2, progress_total = ?3, progress_failed = ?4, progress_skipped = ?5, "
+      "progress_cursor = ?6, progress_through = ?7 WHERE id = ?1");
+  if (!statement) return std::unexpected(statement.error());
+  statement->bind(1, id);
+  statement->bind(2, progress.done);
+  statement->bind(3, progress.total);
+  statement->bind(4, progress.failed);
+  statement->bind(5, progress.skipped);
+  statement->bind(6, progress.cursor);
+  statement->bind(7, progress.through);
+  SWINGLAB_TRY(statement->run());
+  return transaction->commit();
+}
+
+Result<JobProgress> Store::record_batch_step(std::int64_t job_id, const BatchStep& step) {
+  if (step.kind == BatchStepKind::Skipped && step.result) {
+    return std::unexpected(error(Kind::Invalid, "a skipped log has no result to save"));
+  }
+  SWINGLAB_LEASE(db);
+  SWINGLAB_BEGIN(transaction, db, Immediate);
+  SWINGLAB_TRY(require_running(db, job_id, "record a log of"));
+  auto cursor = job_cursor(db, job_id);
+  if (!cursor) return std::unexpected(cursor.error());
+  if (*cursor && step.log_id <= **cursor) {
+    return std::unexpected(error(Kind::Conflict, "job " + std::to_string(job_id) + " is already past log " +
+                                                     std::to_string(step.log_id) + " (cursor at log " +
+                                                     std::to_string(**cursor) + ")"));
+  }
+  if (step.result) {
+    auto saved = upsert_analysis(db, step.log_id, *step.result);
+    if (!saved) return std::unexpected(saved.error());
+  }
+  auto statement = db.prepare(
+      "UPDATE jobs SET progress_cursor = ?2, progress_done = progress_done + ?3, "
+      "progress_failed = progress_failed + ?4, progress_skipped = progress_skipped + ?5 WHERE id = ?1 "
+      "RETURNING progress_done, progress_total, progress_failed, progress_skipped, progress_cursor, "
+      "progress_through");
+  if (!statement) return std::unexpected(statement.error());
+  const bool skipped = step.kind == BatchStepKind::Skipped;
+  statement->bind(1, job_id);
+  statement->bind(2, step.log_id);
+  statement->bind(3, std::int64_t{skipped ? 0 : 1});
+  statement->bind(4, std::int64_t{step.kind == BatchStepKind::Failed ? 1 : 0});
+  statement->bind(5, std::int64_t{skipped ? 1 : 0});
+  auto row = statement->step();
+  if (!row) return std::unexpected(row.error());
+  if (!*row) return std::unexpected(error(Kind::Io, "recording a batch step returned no row"));
+  const JobProgress progress{statement->int64_at(0),          statement->int64_at(1),
+                             statement->int64_at(2),          statement->int64_at(3),
+                             statement->optional_int64_at(4), statement->optional_int64_at(5)};
+  SWINGLAB_TRY(statement->run());
+  SWINGLAB_TRY(transaction->commit());
+  return progress;
 }
 
 Result<void> Store::extend_job_lease(std::int64_t id, std::chrono::seconds lease) {

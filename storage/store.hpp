@@ -102,10 +102,21 @@ std::string_view to_string(JobState state);
 std::optional<JobKind> job_kind_from_string(std::string_view text);
 std::optional<JobState> job_state_from_string(std::string_view text);
 
+// A batch job's progress. done counts every log it processed (failed
+// included); skipped counts logs of the batch that were deleted before it
+// reached them, which are neither done nor failed, so done + skipped = total
+// once it has finished.
 struct JobProgress {
   std::int64_t done = 0;
   std::int64_t total = 0;
   std::int64_t failed = 0;
+  std::int64_t skipped = 0;
+  // The last log id processed (batches run in ascending id); std::nullopt
+  // before the first. A resumed batch continues after it.
+  std::optional<std::int64_t> cursor = {};
+  // The highest log id the batch covers, fixed when it starts (std::nullopt
+  // when it matched no log): logs uploaded later are not part of it.
+  std::optional<std::int64_t> through = {};
   friend bool operator==(const JobProgress&, const JobProgress&) = default;
 };
 
@@ -191,10 +202,30 @@ struct AnalysisRecord {
   std::string parameters_key;
   std::string result;  // opaque JSON text written by the server
   std::string created_at;
+  // 1 when first saved, + 1 each time a save replaces it.
+  std::int64_t revision = 1;
   friend bool operator==(const AnalysisRecord&, const AnalysisRecord&) = default;
 };
 
 enum class JobOutcome { Succeeded, Failed };
+
+// A result to save under (log, version, parameters).
+struct NewAnalysis {
+  std::string analysis_version;
+  std::string parameters_key;
+  std::string result;
+};
+
+// One log of a batch job: analysed (its result saved), failed (a refusal saved
+// as its result, or an error that left nothing to save) or skipped (deleted
+// before the batch reached it).
+enum class BatchStepKind { Analysed, Failed, Skipped };
+
+struct BatchStep {
+  std::int64_t log_id = 0;
+  BatchStepKind kind = BatchStepKind::Analysed;
+  std::optional<NewAnalysis> result = {};  // never for Skipped
+};
 
 struct JobPage {
   std::vector<JobRecord> rows;  // newest first
@@ -268,7 +299,8 @@ class Store {
   Result<std::int64_t> count_logs();
 
   // Saves a result; saving again under the same (log, version, parameters)
-  // replaces it (idempotent re-runs). NotFound for an unknown log.
+  // replaces it (idempotent re-runs) and adds 1 to its revision. NotFound for
+  // an unknown log.
   Result<AnalysisRecord> save_analysis(std::int64_t log_id, const std::string& analysis_version,
                                        const std::string& parameters_key,
                                        const std::string& result);
@@ -298,6 +330,18 @@ class Store {
   // Progress of a running batch job. Conflict if not running; NotFound.
   Result<void> update_job_progress(std::int64_t id, std::int64_t done, std::int64_t total,
                                    std::int64_t failed);
+  // Replaces every progress field of a running batch job (its start or resume).
+  // Conflict if not running; Invalid for a negative count; NotFound.
+  Result<void> update_job_progress(std::int64_t id, const JobProgress& progress);
+  // Records one log of a running batch job in one transaction: saves
+  // step.result (as save_analysis does), moves the job's cursor to step.log_id
+  // and counts the log as done, failed or skipped. A batch killed at any moment
+  // therefore resumes right after the last log whose result it saved, and no
+  // log is counted or saved twice. Returns the job's progress. Conflict if the
+  // job is not running or its cursor is already at or past step.log_id;
+  // NotFound for an unknown job, or for a deleted log when step.result is set
+  // (record it as Skipped then); Invalid for a Skipped step with a result.
+  Result<JobProgress> record_batch_step(std::int64_t job_id, const BatchStep& step);
   // Pushes a running job's lease to now + lease (long batch jobs). Conflict/NotFound.
   Result<void> extend_job_lease(std::int64_t id, std::chrono::seconds lease);
   // At startup: running jobs whose lease ended before now go back to queued

@@ -3,6 +3,7 @@
 #include "server/jobs/analysis_runner.hpp"
 
 #include <algorithm>
+#include <span>
 #include <utility>
 
 #include <nlohmann/json.hpp>
@@ -181,8 +182,9 @@ std::expected<analysis::SwingAnalysis, analysis::AnalysisError> run_pipeline(con
   return analysis::analyze_swing(input.points, options);
 }
 
-std::expected<RunOutcome, RunError> run_analysis(storage::Store& store, std::int64_t log_id,
-                                                 const AnalysisParameters& parameters, std::size_t series_points) {
+std::expected<ComputedResult, RunError> compute_result(storage::Store& store, std::int64_t log_id,
+                                                      const AnalysisParameters& parameters,
+                                                      std::size_t series_points) {
   storage::Result<storage::LogRecord> log = store.get_log(log_id);
   if (!log) return std::unexpected(from_storage(log.error()));
   storage::Result<SampleTable> samples = store.load_samples(log_id);
@@ -192,19 +194,27 @@ std::expected<RunOutcome, RunError> run_analysis(storage::Store& store, std::int
   const ResultContext context = result_context(*samples, input, log_id, log->metadata.unit, parameters);
   std::expected<analysis::SwingAnalysis, analysis::AnalysisError> result = run_pipeline(input, parameters);
 
-  RunOutcome outcome;
-  std::string text;
+  ComputedResult computed;
+  computed.analysis.analysis_version = std::string(analysis::kAnalysisVersion);
+  computed.analysis.parameters_key = parameters_key(parameters);
   if (result) {
-    text = analysis_result_text(*result, input.points, input.time_s, context, series_points);
+    computed.analysis.result = analysis_result_text(*result, input.points, input.time_s, context, series_points);
   } else {
-    text = refused_result_text(result.error(), context);
-    outcome.refusal = result.error();
+    computed.analysis.result = refused_result_text(result.error(), context);
+    computed.refusal = result.error();
   }
+  return computed;
+}
+
+std::expected<RunOutcome, RunError> run_analysis(storage::Store& store, std::int64_t log_id,
+                                                 const AnalysisParameters& parameters, std::size_t series_points) {
+  std::expected<ComputedResult, RunError> computed = compute_result(store, log_id, parameters, series_points);
+  if (!computed) return std::unexpected(computed.error());
+  const storage::NewAnalysis& analysis = computed->analysis;
   storage::Result<storage::AnalysisRecord> saved =
-      store.save_analysis(log_id, std::string(analysis::kAnalysisVersion), parameters_key(parameters), text);
+      store.save_analysis(log_id, analysis.analysis_version, analysis.parameters_key, analysis.result);
   if (!saved) return std::unexpected(from_storage(saved.error()));
-  outcome.record = std::move(*saved);
-  return outcome;
+  return RunOutcome{std::move(*saved), computed->refusal};
 }
 
 std::expected<ReprocessRequest, ParametersError> parse_reprocess_request(std::string_view json_text) {
@@ -248,6 +258,91 @@ std::string reprocess_request_text(const ReprocessRequest& request) {
   return out.dump();
 }
 
+storage::JobProgress batch_scope(std::span<const std::int64_t> ids, const storage::JobProgress& resume_from) {
+  if (!resume_from.cursor && !resume_from.through) {
+    // A fresh batch (or one recorded before cursors existed): every matching log.
+    storage::JobProgress fresh;
+    fresh.total = static_cast<std::int64_t>(ids.size());
+    if (!ids.empty()) fresh.through = ids.back();
+    return fresh;
+  }
+  storage::JobProgress scope = resume_from;
+  const std::int64_t remaining = static_cast<std::int64_t>(pending_logs(ids, resume_from).size());
+  // Logs of the batch deleted while it was interrupted are no longer listed.
+  const std::int64_t accounted = scope.done + scope.skipped + remaining;
+  if (accounted < scope.total) scope.skipped += scope.total - accounted;
+  scope.total = scope.done + scope.skipped + remaining;
+  return scope;
+}
+
+std::span<const std::int64_t> pending_logs(std::span<const std::int64_t> ids, const storage::JobProgress& progress) {
+  if (!progress.through) return {};
+  const auto first = progress.cursor ? std::upper_bound(ids.begin(), ids.end(), *progress.cursor) : ids.begin();
+  const auto last = std::upper_bound(first, ids.end(), *progress.through);
+  return {first, last};
+}
+
+namespace {
+
+// Runs one log of a batch: the result to save, or why there is none.
+storage::BatchStep batch_step(storage::Store& store, std::int64_t log_id, const AnalysisParameters& parameters,
+                              std::string& failure) {
+  std::expected<ComputedResult, RunError> computed = compute_result(store, log_id, parameters);
+  for (int attempt = 1; !computed && computed.error().retryable() && attempt < kBatchBusyRetries; ++attempt) {
+    computed = compute_result(store, log_id, parameters);
+  }
+  storage::BatchStep step{log_id};
+  if (!computed) {
+    // A log deleted since the list was read has nothing left to analyse.
+    const bool deleted = computed.error().kind == RunError::Kind::NotFound;
+    step.kind = deleted ? storage::BatchStepKind::Skipped : storage::BatchStepKind::Failed;
+    if (!deleted) failure = failure_message(computed.error());
+    return step;
+  }
+  step.kind = computed->refusal ? storage::BatchStepKind::Failed : storage::BatchStepKind::Analysed;
+  if (computed->refusal) failure = failure_message(*computed->refusal);
+  step.result = std::move(computed->analysis);
+  return step;
+}
+
+// Saves a step with the job's cursor (job_id set) or on its own (a batch
+// outside the job queue, whose progress lives only in memory). A log deleted
+// between its analysis and the save becomes Skipped.
+std::expected<storage::JobProgress, RunError> commit_step(storage::Store& store, std::optional<std::int64_t> job_id,
+                                                          storage::BatchStep step, storage::JobProgress progress) {
+  const auto save = [&]() -> storage::Result<storage::JobProgress> {
+    if (job_id) return store.record_batch_step(*job_id, step);
+    if (step.result) {
+      const storage::NewAnalysis& analysis = *step.result;
+      storage::Result<storage::AnalysisRecord> saved =
+          store.save_analysis(step.log_id, analysis.analysis_version, analysis.parameters_key, analysis.result);
+      if (!saved) return std::unexpected(saved.error());
+    }
+    progress.cursor = step.log_id;
+    if (step.kind == storage::BatchStepKind::Skipped) {
+      ++progress.skipped;
+    } else {
+      ++progress.done;
+      if (step.kind == storage::BatchStepKind::Failed) ++progress.failed;
+    }
+    return progress;
+  };
+  storage::Result<storage::JobProgress> saved = save();
+  for (int attempt = 1; !saved && saved.error().kind == storage::StorageError::Kind::Busy &&
+                        attempt < kBatchBusyRetries;
+       ++attempt) {
+    saved = save();
+  }
+  if (!saved && saved.error().kind == storage::StorageError::Kind::NotFound && step.result) {
+    step = storage::BatchStep{step.log_id, storage::BatchStepKind::Skipped};
+    saved = save();
+  }
+  if (!saved) return std::unexpected(from_storage(saved.error()));
+  return *saved;
+}
+
+}  // namespace
+
 std::expected<BatchResult, RunError> run_batch(storage::Store& store, const ReprocessRequest& request,
                                                const storage::JobProgress& resume_from,
                                                const BatchCallbacks& callbacks) {
@@ -255,41 +350,32 @@ std::expected<BatchResult, RunError> run_batch(storage::Store& store, const Repr
   if (!ids) return std::unexpected(from_storage(ids.error()));
 
   BatchResult batch;
-  batch.progress.total = static_cast<std::int64_t>(ids->size());
-  // A resumed batch skips what it already did; if logs were deleted meanwhile the
-  // list is shorter and the remainder is simply redone (results are idempotent).
-  if (resume_from.done > 0 && resume_from.done <= batch.progress.total) {
-    batch.progress.done = resume_from.done;
-    batch.progress.failed = std::min(resume_from.failed, resume_from.done);
+  batch.progress = batch_scope(*ids, resume_from);
+  if (callbacks.job_id) {
+    storage::Result<void> scoped = store.update_job_progress(*callbacks.job_id, batch.progress);
+    if (!scoped) return std::unexpected(from_storage(scoped.error()));
   }
   const auto report = [&] {
     if (callbacks.on_progress) callbacks.on_progress(batch.progress);
-  };
-  const auto record_failure = [&](std::int64_t log_id, std::string message) {
-    ++batch.progress.failed;
-    if (batch.failures.size() < kMaxReportedFailures) batch.failures.push_back({log_id, std::move(message)});
   };
   report();
 
   const std::size_t interval = std::max<std::size_t>(1, callbacks.progress_interval);
   std::size_t since_report = 0;
-  for (std::size_t i = static_cast<std::size_t>(batch.progress.done); i < ids->size(); ++i) {
+  for (std::int64_t log_id : pending_logs(*ids, batch.progress)) {
     if (callbacks.should_stop && callbacks.should_stop()) {
       batch.stopped = true;
       break;
     }
-    const std::int64_t log_id = (*ids)[i];
-    std::expected<RunOutcome, RunError> outcome = run_analysis(store, log_id, request.parameters);
-    for (int attempt = 1; !outcome && outcome.error().retryable() && attempt < kBatchBusyRetries; ++attempt) {
-      outcome = run_analysis(store, log_id, request.parameters);
+    std::string failure;
+    storage::BatchStep step = batch_step(store, log_id, request.parameters, failure);
+    std::expected<storage::JobProgress, RunError> committed =
+        commit_step(store, callbacks.job_id, std::move(step), batch.progress);
+    if (!committed) return std::unexpected(committed.error());
+    if (committed->failed > batch.progress.failed && batch.failures.size() < kMaxReportedFailures) {
+      batch.failures.push_back({log_id, std::move(failure)});
     }
-    if (!outcome) {
-      // A log deleted since the list was read has nothing left to analyse.
-      if (outcome.error().kind != RunError::Kind::NotFound) record_failure(log_id, failure_message(outcome.error()));
-    } else if (outcome->refusal) {
-      record_failure(log_id, failure_message(*outcome->refusal));
-    }
-    ++batch.progress.done;
+    batch.progress = *committed;
     if (++since_report >= interval) {
       since_report = 0;
       report();

@@ -8,6 +8,7 @@
 #include <expected>
 #include <functional>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -75,10 +76,22 @@ struct RunOutcome {
   std::optional<analysis::AnalysisError> refusal;   // set when the data was refused
 };
 
-// Loads the log's samples, analyses them with the current kAnalysisVersion and
-// saves the result under (log, version, parameters_key): saving again replaces the
-// row, so re-running is idempotent. A refusal is saved as a "refused" result and
-// returned in RunOutcome::refusal. Fails with NotFound, Busy or Storage.
+// A log's result document, computed but not yet saved.
+struct ComputedResult {
+  storage::NewAnalysis analysis;                   // under kAnalysisVersion and the parameters' key
+  std::optional<analysis::AnalysisError> refusal;  // set when the data was refused
+};
+
+// Loads the log's samples and analyses them with the current kAnalysisVersion;
+// a refusal is a "refused" result document. Fails with NotFound, Busy or Storage.
+std::expected<ComputedResult, RunError> compute_result(storage::Store& store, std::int64_t log_id,
+                                                      const AnalysisParameters& parameters,
+                                                      std::size_t series_points = kStoredSeriesPoints);
+
+// compute_result, then saves the result under (log, version, parameters_key):
+// saving again replaces the row, so re-running is idempotent. A refusal is saved
+// as a "refused" result and returned in RunOutcome::refusal. Fails with
+// NotFound, Busy or Storage.
 std::expected<RunOutcome, RunError> run_analysis(storage::Store& store, std::int64_t log_id,
                                                  const AnalysisParameters& parameters,
                                                  std::size_t series_points = kStoredSeriesPoints);
@@ -121,13 +134,30 @@ struct BatchCallbacks {
   // Checked before each log; true ends the batch early (stopped = true).
   std::function<bool()> should_stop;
   std::size_t progress_interval = 1;
+  // The running batch job this is, if any: its scope is written when it starts
+  // and each log's result is saved together with the job's cursor
+  // (Store::record_batch_step), so the job resumes after the last saved log.
+  std::optional<std::int64_t> job_id;
 };
 
-// Re-analyses every log matching the request, in ascending id order, skipping the
-// first resume_from.done of them (a batch resumed after a shutdown). A log whose
-// analysis is refused or whose run fails permanently counts as failed; a Busy
-// database is retried (kBatchBusyRetries) before the log counts as failed. Fails
-// only when the list of logs cannot be read.
+// The progress a batch starts from, given the ascending ids that match its filter
+// now. Fresh (resume_from has no cursor and no scope): every id, through the
+// highest. Resumed: the ids after the cursor and up to the batch's highest id
+// remain; logs of the batch that are no longer listed (deleted meanwhile) are
+// added to skipped, so done + skipped + remaining = total.
+storage::JobProgress batch_scope(std::span<const std::int64_t> ids, const storage::JobProgress& resume_from);
+
+// The ids still to process: after progress.cursor, up to progress.through.
+std::span<const std::int64_t> pending_logs(std::span<const std::int64_t> ids, const storage::JobProgress& progress);
+
+// Re-analyses every log matching the request, in ascending id order, from
+// resume_from (the progress a batch job last saved; {} for a fresh batch, see
+// batch_scope). A log whose analysis is refused, or whose run fails permanently,
+// counts as failed; a log deleted before its result is saved counts as skipped;
+// a Busy database is retried (kBatchBusyRetries) before the log counts as
+// failed. Fails when the list of logs cannot be read or, for a job, when the
+// job's progress cannot be written (Busy, or Storage for a job that is no
+// longer running here).
 std::expected<BatchResult, RunError> run_batch(storage::Store& store, const ReprocessRequest& request,
                                                const storage::JobProgress& resume_from,
                                                const BatchCallbacks& callbacks);

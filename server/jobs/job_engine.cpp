@@ -177,18 +177,18 @@ void JobEngine::run_reprocess_job(const storage::JobRecord& job) {
     return;
   }
   BatchCallbacks callbacks;
-  callbacks.progress_interval = options_.batch_progress_interval;
   callbacks.should_stop = [this] { return stopping(); };
-  callbacks.on_progress = [this, &job](const storage::JobProgress& progress) {
-    // Progress is advisory; a Busy write is caught up by the next one.
-    (void)store_.update_job_progress(job.id, progress.done, progress.total, progress.failed);
-  };
+  // Each log's result is saved with the job's cursor, so the progress in the
+  // database is always exact and a retry resumes from it.
+  callbacks.job_id = job.id;
   int attempts = job.attempts;
   std::expected<BatchResult, RunError> batch = run_batch(store_, *request, job.progress, callbacks);
   while (!batch && batch.error().retryable() && attempts < job.max_attempts && !stopping()) {
     std::this_thread::sleep_for(options_.busy_backoff);
     ++attempts;
-    batch = run_batch(store_, *request, job.progress, callbacks);
+    storage::Result<storage::JobRecord> saved = store_.get_job(job.id);
+    if (!saved) continue;
+    batch = run_batch(store_, *request, saved->progress, callbacks);
   }
   if ((batch && batch->stopped) || (!batch && batch.error().retryable() && stopping())) {
     if (store_.requeue_job(job.id)) {

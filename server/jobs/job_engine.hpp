@@ -34,8 +34,6 @@ struct JobEngineOptions {
   std::chrono::milliseconds lease_renewal{20000};
   // Stale jobs of other, crashed processes are looked for this often (and at start).
   std::chrono::milliseconds stale_check_interval{30000};
-  // Batch progress is written after this many logs (and at the end).
-  std::size_t batch_progress_interval = 10;
   // When a Busy failure is retried, the next try waits this long.
   std::chrono::milliseconds busy_backoff{200};
   std::size_t series_points = kStoredSeriesPoints;

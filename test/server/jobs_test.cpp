@@ -374,7 +374,6 @@ TEST(JobEngine, StopWhileBusyLeavesNothingRunningAndTheBatchResumes) {
   ASSERT_TRUE(batch.has_value());
 
   JobEngineOptions options = fast_options();
-  options.batch_progress_interval = 1;
   {
     JobEngine engine(store, options);
     ASSERT_TRUE(engine.start().has_value());

@@ -88,6 +88,8 @@ export function jobView(raw) {
       done: pick(job, 'progress.done', 'done') ?? 0,
       total: pick(job, 'progress.total', 'total') ?? 0,
       failed: pick(job, 'progress.failed', 'failed') ?? 0,
+      // Logs of a batch deleted before it reached them: neither done nor failed.
+      skipped: pick(job, 'progress.skipped', 'skipped') ?? 0,
     },
     error: pick(job, 'error') ?? '',
     created_at: pick(job, 'created_at') ?? '',

@@ -91,10 +91,11 @@ async function follow(id, box, jobsBox, g) {
       return;
     }
     const job = jobView(r.data);
-    const { done, total, failed } = job.progress;
+    const { done, total, failed, skipped } = job.progress;
     bar.max = Math.max(1, total);
-    bar.value = done;
-    text.textContent = `${job.state}: ${done} of ${total} logs${failed ? `, ${failed} failed` : ''}`;
+    bar.value = done + skipped;
+    text.textContent = `${job.state}: ${done} of ${total} logs${failed ? `, ${failed} failed` : ''}` +
+      `${skipped ? `, ${skipped} deleted before they were reached` : ''}`;
     if (isTerminal(job.state)) {
       if (job.error) box.append(problemView({ title: 'Job failed', detail: job.error }));
       loadJobs(jobsBox, g);

@@ -1,0 +1,128 @@
+// A batch job's cursor: each log's result and the job's progress are written in
+// one transaction, a cursor never moves back, and a replaced result counts its
+// revisions.
+#include "storage/store.hpp"
+
+#include <gtest/gtest.h>
+
+#include <stdexcept>
+
+namespace swinglab::storage {
+namespace {
+
+using Kind = StorageError::Kind;
+
+// Long enough that no lease expires while a test runs.
+constexpr std::chrono::seconds kLease{600};
+
+Store open_memory() {
+  auto store = Store::open(":memory:");
+  if (!store) throw std::runtime_error(store.error().message);
+  return std::move(*store);
+}
+
+std::int64_t add_log(Store& store, int seed) {
+  NewLog log;
+  log.bytes = "log " + std::to_string(seed);
+  log.samples[Channel::mx] = {1, 2, 3, 4, 5};
+  log.samples[Channel::my] = {5, 4, 3, 2, 1};
+  return store.insert_log(log).value().log.id;
+}
+
+// A reprocess job, claimed.
+std::int64_t running_batch(Store& store) {
+  const JobRecord job = store.create_job(JobKind::Reprocess, std::nullopt, "{}").value();
+  const std::optional<JobRecord> claimed = store.claim_next_job(kLease).value();
+  if (!claimed || claimed->id != job.id) throw std::runtime_error("the batch job was not claimed");
+  return job.id;
+}
+
+NewAnalysis result(const std::string& text) { return NewAnalysis{"v1", "default", text}; }
+
+TEST(BatchCursor, StepSavesTheResultAndMovesTheCursorTogether) {
+  Store store = open_memory();
+  const std::int64_t a = add_log(store, 1);
+  const std::int64_t b = add_log(store, 2);
+  const std::int64_t job = running_batch(store);
+  ASSERT_TRUE(store.update_job_progress(job, JobProgress{.total = 2, .through = b}).has_value());
+
+  const JobProgress first = store.record_batch_step(job, {a, BatchStepKind::Analysed, result("{\"a\":1}")}).value();
+  EXPECT_EQ(first, (JobProgress{.done = 1, .total = 2, .cursor = a, .through = b}));
+  const JobProgress second = store.record_batch_step(job, {b, BatchStepKind::Failed, result("{\"b\":0}")}).value();
+  EXPECT_EQ(second, (JobProgress{.done = 2, .total = 2, .failed = 1, .cursor = b, .through = b}));
+  EXPECT_EQ(store.get_job(job).value().progress, second);
+  EXPECT_EQ(store.find_analysis(a, "v1", "default").value()->result, "{\"a\":1}");
+  EXPECT_EQ(store.find_analysis(b, "v1", "default").value()->result, "{\"b\":0}");
+}
+
+TEST(BatchCursor, CursorNeverMovesBackSoNoLogIsSavedTwice) {
+  Store store = open_memory();
+  const std::int64_t a = add_log(store, 1);
+  const std::int64_t b = add_log(store, 2);
+  const std::int64_t job = running_batch(store);
+  ASSERT_TRUE(store.record_batch_step(job, {b, BatchStepKind::Analysed, result("first")}).has_value());
+
+  for (std::int64_t log : {a, b}) {
+    const auto again = store.record_batch_step(job, {log, BatchStepKind::Analysed, result("second")});
+    ASSERT_FALSE(again.has_value());
+    EXPECT_EQ(again.error().kind, Kind::Conflict);
+  }
+  // The refused steps wrote nothing.
+  EXPECT_FALSE(store.find_analysis(a, "v1", "default").value().has_value());
+  EXPECT_EQ(store.find_analysis(b, "v1", "default").value()->result, "first");
+  EXPECT_EQ(store.find_analysis(b, "v1", "default").value()->revision, 1);
+  EXPECT_EQ(store.get_job(job).value().progress.done, 1);
+}
+
+TEST(BatchCursor, DeletedLogIsNotFoundWithAResultAndCountsAsSkippedWithout) {
+  Store store = open_memory();
+  const std::int64_t a = add_log(store, 1);
+  const std::int64_t job = running_batch(store);
+  ASSERT_TRUE(store.delete_log(a).has_value());
+
+  const auto with_result = store.record_batch_step(job, {a, BatchStepKind::Analysed, result("x")});
+  ASSERT_FALSE(with_result.has_value());
+  EXPECT_EQ(with_result.error().kind, Kind::NotFound);
+  EXPECT_EQ(store.get_job(job).value().progress, JobProgress{});  // rolled back
+
+  const JobProgress skipped = store.record_batch_step(job, {a, BatchStepKind::Skipped}).value();
+  EXPECT_EQ(skipped, (JobProgress{.skipped = 1, .cursor = a}));
+  const auto invalid = store.record_batch_step(job, {a + 1, BatchStepKind::Skipped, result("x")});
+  ASSERT_FALSE(invalid.has_value());
+  EXPECT_EQ(invalid.error().kind, Kind::Invalid);
+}
+
+TEST(BatchCursor, OnlyARunningJobRecordsSteps) {
+  Store store = open_memory();
+  const std::int64_t a = add_log(store, 1);
+  const JobRecord queued = store.create_job(JobKind::Reprocess, std::nullopt, "{}").value();
+  EXPECT_EQ(store.record_batch_step(queued.id, {a, BatchStepKind::Skipped}).error().kind, Kind::Conflict);
+  EXPECT_EQ(store.update_job_progress(queued.id, JobProgress{.total = 1}).error().kind, Kind::Conflict);
+  EXPECT_EQ(store.record_batch_step(999, {a, BatchStepKind::Skipped}).error().kind, Kind::NotFound);
+}
+
+TEST(BatchCursor, FullProgressSurvivesRequeueAndClaim) {
+  Store store = open_memory();
+  const std::int64_t job = running_batch(store);
+  const JobProgress progress{.done = 7, .total = 12, .failed = 2, .skipped = 3, .cursor = 41, .through = 50};
+  ASSERT_TRUE(store.update_job_progress(job, progress).has_value());
+  EXPECT_EQ(store.update_job_progress(job, JobProgress{.skipped = -1}).error().kind, Kind::Invalid);
+  EXPECT_EQ(store.requeue_job(job).value().progress, progress);
+  EXPECT_EQ(store.claim_next_job(kLease).value()->progress, progress);
+}
+
+TEST(AnalysisRevision, EachReplacingSaveAddsOne) {
+  Store store = open_memory();
+  const std::int64_t a = add_log(store, 1);
+  EXPECT_EQ(store.save_analysis(a, "v1", "default", "one").value().revision, 1);
+  EXPECT_EQ(store.save_analysis(a, "v1", "default", "two").value().revision, 2);
+  EXPECT_EQ(store.save_analysis(a, "v1", "other", "one").value().revision, 1);
+  const std::int64_t job = running_batch(store);
+  ASSERT_TRUE(store.record_batch_step(job, {a, BatchStepKind::Analysed, result("three")}).has_value());
+  const AnalysisRecord stored = store.find_analysis(a, "v1", "default").value().value();
+  EXPECT_EQ(stored.result, "three");
+  EXPECT_EQ(stored.revision, 3);
+}
+
+}  // namespace
+}  // namespace swinglab::storage
