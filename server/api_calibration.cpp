@@ -6,6 +6,7 @@
 
 #include "server/api_dto.hpp"
 #include "server/calibration_export.hpp"
+#include "server/content_disposition.hpp"
 #include "server/problem.hpp"
 
 namespace swinglab::server {
@@ -44,7 +45,7 @@ Response handle_log_calibration(const Request& request, Services& services) {
   Response response;
   response.content_type = document->content_type;
   if (format != "json") {
-    response.headers.emplace_back("Content-Disposition", "attachment; filename=\"" + document->file_name + "\"");
+    response.headers.emplace_back("Content-Disposition", attachment_disposition(document->file_name));
   }
   response.body = std::move(document->body);
   return response;

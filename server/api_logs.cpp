@@ -11,6 +11,7 @@
 #include "server/analysis_json.hpp"
 #include "server/api_dto.hpp"
 #include "server/api_handlers.hpp"
+#include "server/content_disposition.hpp"
 #include "server/multipart.hpp"
 
 namespace swinglab::server {
@@ -248,12 +249,11 @@ Response handle_log_raw(const Request& request, Services& services) {
   if (!log) return storage_problem(log.error(), request);
   storage::Result<std::string> bytes = services.store.load_original(*id);
   if (!bytes) return storage_problem(bytes.error(), request);
-  std::string name = log->metadata.file_name.empty() ? "log-" + std::to_string(*id) : log->metadata.file_name;
-  // Quotes and control characters would break the header's quoted-string.
-  std::replace_if(name.begin(), name.end(), [](char c) { return c == '"' || c == '\\' || static_cast<unsigned char>(c) < 0x20; }, '_');
+  const std::string name =
+      log->metadata.file_name.empty() ? "log-" + std::to_string(*id) : log->metadata.file_name;
   Response response;
   response.content_type = "application/octet-stream";
-  response.headers.emplace_back("Content-Disposition", "attachment; filename=\"" + name + "\"");
+  response.headers.emplace_back("Content-Disposition", attachment_disposition(name));
   response.body = std::move(*bytes);
   return response;
 }

@@ -129,7 +129,8 @@ TEST_F(CalibrationExportTest, RouteAnswersEachFormatAndRefusalWithItsStatus) {
   Response px4 = get("/api/v1/logs/" + std::to_string(tumbled) + "/calibration?format=px4");
   EXPECT_EQ(px4.status, 200);
   EXPECT_NE(px4.body.find("CAL_MAG0_XOFF"), std::string::npos);
-  EXPECT_EQ(px4.header("Content-Disposition").value_or(""), "attachment; filename=\"log-1-px4.txt\"");
+  EXPECT_EQ(px4.header("Content-Disposition").value_or(""),
+            "attachment; filename=\"log-1-px4.txt\"; filename*=UTF-8''log-1-px4.txt");
   EXPECT_EQ(get("/api/v1/logs/" + std::to_string(tumbled) + "/calibration").status, 200);
   EXPECT_EQ(get("/api/v1/logs/" + std::to_string(tumbled) + "/calibration?format=yaml").status, 400);
   Response refused = get("/api/v1/logs/" + std::to_string(planar) + "/calibration");
