@@ -217,6 +217,43 @@ test('XssFileNameRendersAsText', async (page) => {
   assert((await api(`/logs/${logId}`)).status === 404, 'the deleted log is still served');
 });
 
+test('XssUnitAndLabelsReachChartsAsText', async (page) => {
+  // Plotly renders a subset of HTML in chart titles and legends: a unit or a
+  // case label holding a link must be drawn as its literal text.
+  const unit = '<a href="https://evil.example">x</a>';
+  const label = '<a href="https://evil.example/label">case & co</a>';
+  const soft1 = TABLE1.find((c) => c.name === 'soft1');
+  const query = new URLSearchParams({ unit, case_label: label, file_name: 'unit-xss.csv' });
+  const upload = async (params, seed) => {
+    const created = await api(`/logs?${params}`, { method: 'POST', headers: { 'content-type': 'text/csv' }, body: caseCsv(soft1, { seed }) });
+    assert(created.status === 201, `upload answered ${created.status}`);
+    const id = created.body.log.id;
+    const deadline = Date.now() + ANALYSIS_TIMEOUT_MS;
+    while ((await api(`/logs/${id}/analysis`)).status === 202 && Date.now() < deadline) await new Promise((r) => setTimeout(r, 100));
+    return id;
+  };
+  const logId = await upload(query, 77);
+  const baselineId = await upload(new URLSearchParams({ file_name: 'unit-xss-baseline.csv' }), 78);
+
+  await page.goto(`${ctx.base}/logs/${logId}`);
+  await page.locator('[data-testid="scatter"] .main-svg').first().waitFor();
+  await shot(page, 'xss-unit-detail');
+  assert(await page.locator('main a[href^="https://evil.example"]').count() === 0, 'a link from the unit was injected');
+  assert(await page.locator('[data-testid="scatter"] a').count() === 0, 'the scatter chart holds an <a> element');
+  const xTitle = await page.locator('[data-testid="scatter"] .xtitle').textContent();
+  assert(xTitle === `mx (${unit})`, `x axis title shows "${xTitle}"`);
+  const yTitle = await page.locator('[data-testid="scatter"] .ytitle').textContent();
+  assert(yTitle === `my (${unit})`, `y axis title shows "${yTitle}"`);
+
+  await page.goto(`${ctx.base}/compare?baseline=${baselineId}&logs=${logId}`);
+  await page.locator('[data-testid="compare-scatter"] .main-svg').first().waitFor();
+  await shot(page, 'xss-unit-compare');
+  assert(await page.locator('main a[href^="https://evil.example"]').count() === 0, 'a link from the case label was injected');
+  const legend = await page.locator('[data-testid="compare-scatter"] .legend .legendtext').allTextContents();
+  assert(legend.includes(`#${logId} ${label}`), `legend shows ${JSON.stringify(legend)}`);
+  for (const id of [logId, baselineId]) assert((await api(`/logs/${id}`, { method: 'DELETE' })).status === 204, `could not delete log ${id}`);
+});
+
 test('BadFileShowsServerLineColumnError', async (page) => {
   const text = badCsv();
   await uploadThroughPage(page, [{ name: 'bad.csv', text }], {});

@@ -11,6 +11,27 @@ const OUTLINE_POINTS = 181;
 
 const PLOT_CONFIG = { responsive: true, displaylogo: false, scrollZoom: true };
 
+// Plotly renders a subset of HTML in titles, axis titles, legend entries and
+// hover labels (<a href>, <b>, <br>, entities), so user text there (a unit, a
+// file name, a case label) could become a link. plotText turns text into
+// Plotly's markup that shows exactly that text: &, <, > and quotes become
+// entities, numeric for the quotes because Plotly decodes only a few named ones.
+const PLOT_ENTITIES = { '&': '&amp;', '<': '&lt;', '>': '&gt;', '"': '&#34;', "'": '&#39;' };
+export function plotText(text) {
+  return String(text ?? '').replace(/[&<>"']/g, (c) => PLOT_ENTITIES[c]);
+}
+
+// Every chart is drawn here: the layout's texts and the trace names arrive as
+// plain text and are escaped once, so no caller can pass markup by mistake.
+function plot(node, traces, layout) {
+  const named = traces.map((t) => (t.name === undefined ? t : { ...t, name: plotText(t.name) }));
+  const titled = { ...layout, title: { text: plotText(layout.title) } };
+  for (const axis of ['xaxis', 'yaxis']) {
+    if (layout[axis]) titled[axis] = { ...layout[axis], title: { text: plotText(layout[axis].title) } };
+  }
+  return window.Plotly.newPlot(node, named, titled, PLOT_CONFIG);
+}
+
 // Returns {x[], y[]} on the ellipse {cx, cy, rx, ry, phi} (phi in rad, counter-clockwise from +x).
 export function ellipseOutline(e, n = OUTLINE_POINTS) {
   const x = [], y = [];
@@ -35,11 +56,12 @@ export function smithCurve(k, n = OUTLINE_POINTS) {
   return { x, y };
 }
 
-// Draws an mx–my scatter with equal axis scale. Returns Plotly's promise.
+// Draws an mx–my scatter with equal axis scale; title, unit and trace names are
+// plain text. Returns Plotly's promise.
 export function drawScatter(node, traces, { title, unit }) {
-  const axisTitle = (name) => ({ text: unit ? `${name} (${unit})` : name });
+  const axisTitle = (name) => (unit ? `${name} (${unit})` : name);
   const layout = {
-    title: { text: title },
+    title,
     xaxis: { title: axisTitle('mx'), zeroline: true },
     // scaleanchor keeps one unit the same length on both axes, so a circle looks round.
     yaxis: { title: axisTitle('my'), scaleanchor: 'x', scaleratio: 1, zeroline: true },
@@ -47,20 +69,21 @@ export function drawScatter(node, traces, { title, unit }) {
     margin: { l: 70, r: 20, t: 40, b: 40 },
     hovermode: 'closest',
   };
-  return window.Plotly.newPlot(node, traces, layout, PLOT_CONFIG);
+  return plot(node, traces, layout);
 }
 
-// Draws heading error against heading (deg, 0..360). Returns Plotly's promise.
+// Draws heading error against heading (deg, 0..360); title and trace names are
+// plain text. Returns Plotly's promise.
 export function drawHeadingError(node, traces, { title }) {
   const layout = {
-    title: { text: title },
-    xaxis: { title: { text: 'compass heading (deg)' }, range: [0, 360], dtick: 45 },
-    yaxis: { title: { text: 'heading error (deg)' }, zeroline: true },
+    title,
+    xaxis: { title: 'compass heading (deg)', range: [0, 360], dtick: 45 },
+    yaxis: { title: 'heading error (deg)', zeroline: true },
     legend: { orientation: 'h', y: -0.25, itemsizing: 'constant' },
     margin: { l: 60, r: 20, t: 40, b: 40 },
     hovermode: 'closest',
   };
-  return window.Plotly.newPlot(node, traces, layout, PLOT_CONFIG);
+  return plot(node, traces, layout);
 }
 
 // Draws the samples per 10° sector of the turn as bars. Returns Plotly's promise.
@@ -74,12 +97,12 @@ export function drawCoverage(node, sectors) {
     hovertemplate: '%{x}°: %{y} samples<extra></extra>',
   };
   const layout = {
-    title: { text: 'Coverage: samples per sector' },
-    xaxis: { title: { text: 'angle around the centre (deg)' }, range: [0, 360], dtick: 45 },
-    yaxis: { title: { text: 'samples' } },
+    title: 'Coverage: samples per sector',
+    xaxis: { title: 'angle around the centre (deg)', range: [0, 360], dtick: 45 },
+    yaxis: { title: 'samples' },
     margin: { l: 60, r: 20, t: 40, b: 40 },
   };
-  return window.Plotly.newPlot(node, [trace], layout, PLOT_CONFIG);
+  return plot(node, [trace], layout);
 }
 
 // A chart container with an accessible name.
