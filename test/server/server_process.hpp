@@ -47,7 +47,8 @@ struct Reply {
 inline Reply read_reply(beast::tcp_stream& stream, beast::flat_buffer& buffer) {
   Reply reply;
   http::response_parser<http::string_body> parser;
-  parser.body_limit(64U * 1024U * 1024U);
+  // Downloads of whole logs stay far below this.
+  parser.body_limit(256U * 1024U * 1024U);
   beast::error_code ec;
   stream.expires_after(kReplyDeadline);
   http::read(stream, buffer, parser, ec);
@@ -155,6 +156,8 @@ class ServerProcess {
     beast::tcp_stream stream = connect_to(port_);
     http::request<http::string_body> req(method, target, 11);
     req.set(http::field::host, "127.0.0.1:" + std::to_string(port_));
+    // A log upload is CSV unless the caller says otherwise.
+    if (!body.empty()) req.set(http::field::content_type, "text/csv");
     for (const auto& [name, value] : headers) req.set(name, value);
     req.body() = std::move(body);
     req.prepare_payload();
@@ -163,6 +166,12 @@ class ServerProcess {
     http::write(stream, req, ec);
     beast::flat_buffer buffer;
     return read_reply(stream, buffer);
+  }
+
+  // The same with a Content-Type for the body.
+  Reply request(http::verb method, const std::string& target, std::string body,
+                const std::string& content_type) const {
+    return request(method, target, std::move(body), {{"Content-Type", content_type}});
   }
 
   Reply get(const std::string& target) const { return request(http::verb::get, target); }
