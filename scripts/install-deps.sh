@@ -1,16 +1,31 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages swinglab needs to build, run and test.
-# Idempotent: only missing packages are installed. Pass --test for the test tools.
+# Idempotent: only missing packages are installed. Flags, combinable:
+#   --test  the test tools (Chromium, curl, Node.js)
+#   --fuzz  clang 16 with libc++ and its sanitizer/libFuzzer runtimes (scripts/fuzz.sh)
 set -euo pipefail
 
 packages=(cmake g++ make pkg-config
   libboost-dev libsqlite3-dev libeigen3-dev nlohmann-json3-dev
   libcli11-dev libfast-float-dev libssl-dev
   libgtest-dev libgmock-dev libbenchmark-dev sqlite3)
-if [[ "${1:-}" == "--test" ]]; then
-  packages+=(chromium curl)
-  command -v npm >/dev/null 2>&1 || packages+=(nodejs npm)
-fi
+for flag in "$@"; do
+  case "$flag" in
+    --test)
+      packages+=(chromium curl)
+      command -v npm >/dev/null 2>&1 || packages+=(nodejs npm)
+      ;;
+    --fuzz)
+      # Debian's clang-14 cannot compile std::expected against libstdc++ 12;
+      # clang-16 with libc++ 16 can.
+      packages+=(clang-16 libc++-16-dev libc++abi-16-dev libclang-rt-16-dev)
+      ;;
+    *)
+      echo "usage: $0 [--test] [--fuzz]" >&2
+      exit 2
+      ;;
+  esac
+done
 
 missing=()
 for p in "${packages[@]}"; do
