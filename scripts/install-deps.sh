@@ -17,8 +17,9 @@ for flag in "$@"; do
       ;;
     --fuzz)
       # Debian's clang-14 cannot compile std::expected against libstdc++ 12;
-      # clang-16 with libc++ 16 can.
-      packages+=(clang-16 libc++-16-dev libc++abi-16-dev libclang-rt-16-dev)
+      # clang-16 with libc++ 16 can. llvm-16 brings the llvm-symbolizer that
+      # turns sanitizer reports into function names and lines.
+      packages+=(clang-16 libc++-16-dev libc++abi-16-dev libclang-rt-16-dev llvm-16)
       ;;
     *)
       echo "usage: $0 [--test] [--fuzz]" >&2
