@@ -1,12 +1,38 @@
 #!/usr/bin/env bash
 # Installs what is missing, builds with warnings as errors, and runs every test:
-# the GoogleTest suites through ctest, then the browser tests of the web UI.
+# the GoogleTest suites through ctest, the browser tests of the web UI, the
+# same suites again under ASan+UBSan (scripts/sanitize.sh), and every fuzz
+# harness for 30 s (scripts/fuzz.sh). Locally, SWINGLAB_SKIP_SANITIZE=1 and
+# SWINGLAB_SKIP_FUZZ=1 leave out the last two; .ci/run never does.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-scripts/install-deps.sh --test
-BUILD_DIR=${BUILD_DIR:-build} scripts/build.sh -DSWINGLAB_WERROR=ON
-ctest --test-dir "${BUILD_DIR:-build}" --output-on-failure -j2 --timeout 600
+
+# Runs one stage and prints how long it took (fuzz/README.md keeps the figures).
+stage() {
+  local name=$1 start=$SECONDS
+  shift
+  "$@"
+  echo "stage $name: $((SECONDS - start)) s"
+}
+
+# Seconds each fuzz harness runs in CI: the floor that issue 9 sets.
+fuzz_seconds=30
+
+build_dir=${BUILD_DIR:-build}
+stage install-deps scripts/install-deps.sh --test
+stage build env BUILD_DIR="$build_dir" scripts/build.sh -DSWINGLAB_WERROR=ON
+stage ctest ctest --test-dir "$build_dir" --output-on-failure -j2 --timeout 600
 if [[ -f test/web/package.json ]]; then
-  [[ -x web/install.sh ]] && web/install.sh
-  test/web/run.sh "${BUILD_DIR:-build}"
+  [[ -x web/install.sh ]] && stage web-install web/install.sh
+  stage web-tests test/web/run.sh "$build_dir"
+fi
+if [[ "${SWINGLAB_SKIP_SANITIZE:-}" == 1 ]]; then
+  echo "stage sanitize: skipped (SWINGLAB_SKIP_SANITIZE=1)"
+else
+  stage sanitize scripts/sanitize.sh
+fi
+if [[ "${SWINGLAB_SKIP_FUZZ:-}" == 1 ]]; then
+  echo "stage fuzz: skipped (SWINGLAB_SKIP_FUZZ=1)"
+else
+  stage fuzz scripts/fuzz.sh "$fuzz_seconds"
 fi

@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# Builds swinglab with g++ under AddressSanitizer and UndefinedBehaviorSanitizer
+# into build-asan/ (override with ASAN_BUILD_DIR), without the benchmarks, and
+# runs every GoogleTest suite through ctest: any sanitizer report fails the run.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/install-deps.sh --test
+build_dir=${ASAN_BUILD_DIR:-build-asan}
+BUILD_DIR=$build_dir scripts/build.sh -DSWINGLAB_SANITIZE=ON -DSWINGLAB_BUILD_BENCH=OFF -DSWINGLAB_WERROR=ON
+
+# The first report stops the test with a stack trace; leaks are reported when
+# each process exits (the server too, when a test stops it).
+export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=1}
+export UBSAN_OPTIONS=${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1}
+ctest --test-dir "$build_dir" --output-on-failure -j2 --timeout 900
