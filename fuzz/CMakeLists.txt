@@ -24,6 +24,17 @@ swinglab_add_fuzzer(parse swinglab::ingest)
 swinglab_add_fuzzer(multipart swinglab::server)
 swinglab_add_fuzzer(http swinglab::server swinglab::simulation nlohmann_json::nlohmann_json Boost::headers)
 
+# Boost.Asio 1.74 still names std::result_of, which libc++ removes in C++20
+# unless asked to keep it: for the sources that include Asio (the Beast
+# session and the serve wiring, which the harnesses never call, and the HTTP
+# harness through Beast's headers). Set here so that the server's own build
+# stays untouched.
+set(swinglab_asio_define _LIBCPP_ENABLE_CXX20_REMOVED_TYPE_TRAITS)
+set_source_files_properties(${PROJECT_SOURCE_DIR}/server/http_server.cpp ${PROJECT_SOURCE_DIR}/server/serve.cpp
+  DIRECTORY ${PROJECT_SOURCE_DIR}/server
+  PROPERTIES COMPILE_DEFINITIONS ${swinglab_asio_define})
+target_compile_definitions(fuzz_http PRIVATE ${swinglab_asio_define})
+
 # `cmake --build build-fuzz --target fuzzers` builds the harnesses and only
 # the libraries they need (not the swinglab executable).
 add_custom_target(fuzzers DEPENDS ${SWINGLAB_FUZZERS})
