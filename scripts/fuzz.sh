@@ -73,7 +73,7 @@ for h in "${harnesses[@]}"; do
   if ((status != 0 || ${#found[@]} > 0)); then
     failed+=("$h")
     echo "fuzz $h: FINDING after $((SECONDS - start)) s (exit $status); log: $log"
-    grep -E '^(==[0-9]+==ERROR|SUMMARY|swinglab fuzz invariant)|runtime error' "$log" | head -5 || true
+    grep -E '^(==[0-9]+==ERROR|SUMMARY|swinglab fuzz invariant)|runtime error|terminating due to' "$log" | head -5 || true
     for f in "${found[@]}"; do echo "  crashing input: $f"; done
     ((${#found[@]} > 0)) || tail -n 20 "$log"
   else
