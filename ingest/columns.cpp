@@ -350,7 +350,7 @@ std::string format_double(double value) {
 
 ParseError make_error(ParseError::Kind kind, std::string message, std::size_t line,
                       std::size_t column, std::string column_name) {
-  return ParseError{kind, std::move(message), line, column, std::move(column_name)};
+  return ParseError{kind, std::move(message), line, column, std::move(column_name), std::nullopt};
 }
 
 ParseError number_error(NumberStatus status, std::string_view text, std::size_t line,

@@ -18,6 +18,37 @@ namespace swinglab::ingest::detail {
 // produce one per line. The last kept one says that more were left out.
 inline constexpr std::size_t kMaxWarnings = 100;
 
+// Quotations of input in messages (a bad value, a header name) are cut after
+// this many characters and marked with an ellipsis: a 10 MB field or a deeply
+// nested JSON value must not travel back whole in an error document.
+inline constexpr std::size_t kMaxQuotedChars = 64;
+
+// 1-based line and character (code point) column of a byte offset.
+struct TextPosition {
+  std::size_t line = 1;
+  std::size_t column = 1;
+};
+TextPosition locate(std::string_view bytes, std::size_t offset);
+// "line 3, column 7".
+std::string position_text(const TextPosition& position);
+
+// An error whose message starts with the line and column of bytes[offset],
+// with line, column and byte_offset filled in.
+ParseError error_at(ParseError::Kind kind, std::string_view bytes, std::size_t offset,
+                    const std::string& message, std::string column_name = {});
+
+// Removes exactly one UTF-8 byte order mark; a second one, or an incomplete one
+// (EF BB without BF), is refused as BadEncoding at line 1, column 1.
+std::expected<std::string_view, ParseError> strip_bom(std::string_view bytes);
+
+// Checks that the whole text is well-formed UTF-8 (no overlong forms, no
+// surrogates); BadEncoding at the first offending byte otherwise.
+std::expected<void, ParseError> check_utf8(std::string_view bytes);
+
+// The text itself when at most kMaxQuotedChars characters long, otherwise its
+// first kMaxQuotedChars characters and an ellipsis.
+std::string quote_input(std::string_view text);
+
 // How a source column (CSV header field or JSON key) feeds a channel.
 struct ColumnBinding {
   std::optional<Channel> channel;  // nullopt: column not used

@@ -5,11 +5,10 @@
 #include "ingest/detail.hpp"
 
 #include <cstring>
+#include <utility>
 
 namespace swinglab::ingest {
 namespace {
-
-constexpr std::string_view kUtf8Bom = "\xEF\xBB\xBF";
 
 bool starts_like_nmea(std::string_view line) {
   line = detail::trim(line);
@@ -36,6 +35,36 @@ LogFormat detect(std::string_view bytes) {
     return LogFormat::Delimited;
   }
   return LogFormat::Delimited;
+}
+
+// Encoding checks, format detection and dispatch on BOM-free text.
+std::expected<ParsedLog, ParseError> parse_text(std::string_view bytes, const ParseOptions& options) {
+  using Kind = ParseError::Kind;
+  if (bytes.starts_with("\xFF\xFE") || bytes.starts_with("\xFE\xFF")) {
+    return std::unexpected(detail::make_error(
+        Kind::UnknownFormat, "UTF-16 text is not supported; save the log as UTF-8"));
+  }
+  if (const void* nul = std::memchr(bytes.data(), '\0', bytes.size()); nul != nullptr) {
+    const auto offset = static_cast<std::size_t>(static_cast<const char*>(nul) - bytes.data());
+    return std::unexpected(detail::error_at(
+        Kind::UnknownFormat, bytes, offset,
+        "binary content (NUL byte at offset " + std::to_string(offset) +
+            "); expected CSV, JSON or NMEA text"));
+  }
+  // Before any format parser: names, cells, strings and metadata are then valid
+  // UTF-8 wherever they travel (JSON documents, the archive, the web page).
+  if (auto valid = detail::check_utf8(bytes); !valid) return std::unexpected(std::move(valid.error()));
+  if (detail::trim(bytes).find_first_not_of(" \t\r\n") == std::string_view::npos) {
+    return std::unexpected(detail::make_error(Kind::Empty, "file is empty"));
+  }
+  const LogFormat format = options.format == LogFormat::Auto ? detect(bytes) : options.format;
+  switch (format) {
+    case LogFormat::Json: return detail::parse_json(bytes, options);
+    case LogFormat::Nmea: return detail::parse_nmea(bytes, options);
+    case LogFormat::Delimited:
+    case LogFormat::Auto: break;
+  }
+  return detail::parse_delimited(bytes, options);
 }
 
 }  // namespace
@@ -77,6 +106,7 @@ std::string_view to_string(ParseError::Kind kind) {
     case Kind::TooFewSamples: return "too_few_samples";
     case Kind::BadJson: return "bad_json";
     case Kind::BadNmea: return "bad_nmea";
+    case Kind::BadEncoding: return "bad_encoding";
   }
   return "unknown";
 }
@@ -96,29 +126,12 @@ std::expected<ParsedLog, ParseError> parse_log(std::string_view bytes,
                                 "\"; channels are t, mx, my, mz, heading_ref, pitch, roll, ax, ay, az"));
     }
   }
-  if (bytes.starts_with(kUtf8Bom)) bytes.remove_prefix(kUtf8Bom.size());
-  if (bytes.starts_with("\xFF\xFE") || bytes.starts_with("\xFE\xFF")) {
-    return std::unexpected(detail::make_error(
-        Kind::UnknownFormat, "UTF-16 text is not supported; save the log as UTF-8"));
-  }
-  if (const void* nul = std::memchr(bytes.data(), '\0', bytes.size()); nul != nullptr) {
-    const auto offset = static_cast<std::size_t>(static_cast<const char*>(nul) - bytes.data());
-    return std::unexpected(detail::make_error(
-        Kind::UnknownFormat, "binary content (NUL byte at offset " + std::to_string(offset) +
-                                 "); expected CSV, JSON or NMEA text"));
-  }
-  if (detail::trim(bytes).find_first_not_of(" \t\r\n") == std::string_view::npos) {
-    return std::unexpected(detail::make_error(Kind::Empty, "file is empty"));
-  }
-
-  const LogFormat format = options.format == LogFormat::Auto ? detect(bytes) : options.format;
-  switch (format) {
-    case LogFormat::Json: return detail::parse_json(bytes, options);
-    case LogFormat::Nmea: return detail::parse_nmea(bytes, options);
-    case LogFormat::Delimited:
-    case LogFormat::Auto: break;
-  }
-  return detail::parse_delimited(bytes, options);
+  std::expected<std::string_view, ParseError> text = detail::strip_bom(bytes);
+  if (!text) return std::unexpected(std::move(text.error()));
+  std::expected<ParsedLog, ParseError> parsed = parse_text(*text, options);
+  // The parsers count from the first byte after the BOM; the file from its start.
+  if (!parsed && parsed.error().byte_offset) *parsed.error().byte_offset += bytes.size() - text->size();
+  return parsed;
 }
 
 std::string write_csv(const SampleTable& samples, std::string_view unit) {

@@ -70,12 +70,16 @@ struct ParseError {
     TooFewSamples,   // fewer than ParseOptions::min_samples
     BadJson,         // JSON syntax error or wrong structure
     BadNmea,         // no usable NMEA magnetometer sentence
+    BadEncoding,     // not UTF-8 text: invalid byte sequence, doubled or partial BOM
   };
   Kind kind;
   std::string message;      // complete, e.g. line 17, column "my": "1.2.3" is not a number
   std::size_t line = 0;     // 1-based; 0 = whole file
-  std::size_t column = 0;   // 1-based field index (delimited) or character (JSON); 0 = n/a
+  // 1-based field index (delimited rows), else character on the line (JSON, and
+  // encoding errors in every format); 0 = n/a.
+  std::size_t column = 0;
   std::string column_name;  // source column or key, when one is involved
+  std::optional<std::size_t> byte_offset;  // 0-based offset in the file, when known
 };
 
 std::string_view to_string(ParseError::Kind kind);
@@ -83,6 +87,10 @@ std::string_view to_string(ParseError::Kind kind);
 // Parses a whole log held in memory. Returns the samples and what was learnt
 // about the file, or the first reason the file is refused. Never throws for
 // bad input. Choices, common to all formats:
+// - The text must be UTF-8, with at most one byte order mark (stripped). An
+//   invalid byte sequence anywhere (names, cells, strings, metadata, NMEA), a
+//   second or an incomplete mark is BadEncoding with line, character column and
+//   byte_offset; a NUL byte is UnknownFormat (binary), with the same position.
 // - Time that goes strictly backwards is refused (TimeBackwards): a swing is one
 //   recording, and a reordered or concatenated file would silently corrupt the
 //   uniform-rotation reference. Equal consecutive timestamps are accepted

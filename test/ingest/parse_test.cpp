@@ -258,7 +258,8 @@ TEST(ParseErrors, BinaryContentIsUnknownFormat) {
   const ParseError error = parse_error(std::string_view("t,mx\0,my", 8));
   EXPECT_EQ(error.kind, Kind::UnknownFormat);
   EXPECT_EQ(error.message,
-            "binary content (NUL byte at offset 4); expected CSV, JSON or NMEA text");
+            "line 1, column 5: binary content (NUL byte at offset 4); expected CSV, JSON or NMEA "
+            "text");
   EXPECT_EQ(parse_error("\xFF\xFEt\0").kind, Kind::UnknownFormat);
 }
 
@@ -549,7 +550,9 @@ TEST(RealLogs, BinaryOriginalsAreRefusedAsUnknownFormat) {
     SCOPED_TRACE(path);
     const ParseError error = parse_error(real_log(path));
     EXPECT_EQ(error.kind, Kind::UnknownFormat);
-    EXPECT_TRUE(error.message.starts_with("binary content (NUL byte at offset ")) << error.message;
+    EXPECT_NE(error.message.find(": binary content (NUL byte at offset "), std::string::npos)
+        << error.message;
+    EXPECT_EQ(error.line, 1U);
   }
 }
 
