@@ -32,6 +32,9 @@ TextPosition locate(std::string_view bytes, std::size_t offset);
 // "line 3, column 7".
 std::string position_text(const TextPosition& position);
 
+// Sets line, column and byte_offset of the error to those of bytes[offset].
+void set_position(ParseError& error, std::string_view bytes, std::size_t offset);
+
 // An error whose message starts with the line and column of bytes[offset],
 // with line, column and byte_offset filled in.
 ParseError error_at(ParseError::Kind kind, std::string_view bytes, std::size_t offset,

@@ -67,12 +67,18 @@ std::string position_text(const TextPosition& position) {
   return "line " + std::to_string(position.line) + ", column " + std::to_string(position.column);
 }
 
+void set_position(ParseError& error, std::string_view bytes, std::size_t offset) {
+  const TextPosition position = locate(bytes, offset);
+  error.line = position.line;
+  error.column = position.column;
+  error.byte_offset = offset;
+}
+
 ParseError error_at(ParseError::Kind kind, std::string_view bytes, std::size_t offset,
                     const std::string& message, std::string column_name) {
-  const TextPosition position = locate(bytes, offset);
-  ParseError error = make_error(kind, position_text(position) + ": " + message, position.line,
-                                position.column, std::move(column_name));
-  error.byte_offset = offset;
+  ParseError error = make_error(kind, position_text(locate(bytes, offset)) + ": " + message, 0, 0,
+                                std::move(column_name));
+  set_position(error, bytes, offset);
   return error;
 }
 

@@ -105,8 +105,12 @@ std::string_view to_string(ParseError::Kind kind);
 //   comments become metadata, and a sample rate there (fs, sample_rate,
 //   sampling_rate, rate_hz) gives t = index / rate when there is no time
 //   column. A ';', tab or whitespace separated file may use decimal commas.
-// JSON: a DOM parse (memory several times the file size); quoted numbers are
-//   accepted; keys of the first sample object define the columns.
+// JSON: read as SAX events, no DOM: memory follows the samples kept. Nesting
+//   deeper than 64 levels is BadJson at the bracket that passes the limit; a
+//   number outside the double range is NonFinite at the number. Quoted numbers
+//   are accepted; keys of the first sample object define the columns; metadata
+//   values that are not strings keep their JSON text. Value errors carry the
+//   value's line, column and byte_offset.
 // NMEA (HMR3000): checksums are required and verified. Samples come from
 //   $--XDR sentences with MAGX and MAGY (unit "mG"), or, if there are none,
 //   from $PTNTCCD (unit "counts", pitch/roll = atan(tilt / 32768)). Attitude is

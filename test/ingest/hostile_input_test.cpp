@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <expected>
 #include <string>
 #include <vector>
 
@@ -146,6 +147,124 @@ TEST(ByteOrderMark, PartialIsRefusedAtLineOneColumnOne) {
   }
   // A JSON log with a doubled mark is refused the same way, before detection.
   EXPECT_EQ(refusal("\xEF\xBB\xBF\xEF\xBB\xBF[]").kind, Kind::BadEncoding);
+}
+
+// ---- JSON nesting, ranges and size ---------------------------------------
+
+// The reproduction of issue 9: a sample value nested `levels` deep.
+std::string nested_value(std::size_t levels) {
+  return R"([{"t":0,"mx":)" + std::string(levels, '[') + std::string(levels, ']') + R"(,"my":1}])";
+}
+
+TEST(JsonNesting, DeepNestingIsRefusedWhereTheLimitIsPassed) {
+  for (const std::size_t levels : {50'000U, 200'000U}) {
+    const ParseError error = refusal(nested_value(levels));
+    EXPECT_EQ(error.kind, Kind::BadJson);
+    // Root array and sample object are levels 1 and 2: the 63rd '[' of "mx" is level 65.
+    EXPECT_EQ(error.line, 1U);
+    EXPECT_EQ(error.column, 13U + 63U);
+    EXPECT_EQ(error.message, "line 1, column 76: JSON nested deeper than 64 levels");
+  }
+}
+
+TEST(JsonNesting, LimitCountsLevelsOnEveryLine) {
+  const std::string bytes = "{\"metadata\": {\"a\":\n" + std::string(70, '[') + std::string(70, ']') +
+                            "}, \"samples\": []}";
+  const ParseError error = refusal(bytes);
+  EXPECT_EQ(error.kind, Kind::BadJson);
+  EXPECT_EQ(error.line, 2U);
+  EXPECT_EQ(error.column, 63U);  // levels 1 and 2 are the two objects
+}
+
+TEST(JsonNesting, ShallowerBadValueIsQuotedOnlyInPart) {
+  const ParseError error = refusal(nested_value(60));
+  EXPECT_EQ(error.kind, Kind::NotANumber);
+  EXPECT_EQ(error.message, "samples[0], key \"mx\": " + std::string(60, '[') + "]]]]\xE2\x80\xA6 is not a number");
+  EXPECT_EQ(error.line, 1U);
+  EXPECT_EQ(error.column, 14U);
+  EXPECT_EQ(error.column_name, "mx");
+}
+
+TEST(JsonNesting, LongBadStringIsQuotedOnlyInPart) {
+  const std::string long_text(100'000, 'a');
+  const ParseError error = refusal(R"([{"mx": ")" + long_text + R"(", "my": 1}])");
+  EXPECT_EQ(error.kind, Kind::NotANumber);
+  EXPECT_EQ(error.message, "samples[0], key \"mx\": \"" + std::string(64, 'a') + "\xE2\x80\xA6\" is not a number");
+  EXPECT_EQ(error.column, 9U);
+  // Unterminated: nlohmann's "last read" token is cut the same way.
+  const ParseError syntax = refusal(R"([{"mx": ")" + long_text);
+  EXPECT_EQ(syntax.kind, Kind::BadJson);
+  EXPECT_LT(syntax.message.size(), 300U) << syntax.message.substr(0, 300);
+}
+
+TEST(JsonNesting, NestedMetadataIsKeptAsItsText) {
+  const ParsedLog log = parsed_ok(
+      R"({"metadata": {"device": {"name": "HMR3000", "axes": [1, 2]}, "rate": 5.0, "ok": true},
+          "samples": {"mx": [1, 0, -1, 0, 1], "my": [0, 1, 0, -1, 0]}})");
+  EXPECT_EQ(log.metadata.at("device"), R"({"name": "HMR3000", "axes": [1, 2]})");
+  EXPECT_EQ(log.metadata.at("rate"), "5.0");
+  EXPECT_EQ(log.metadata.at("ok"), "true");
+  EXPECT_EQ(log.samples[Channel::mx], (std::vector<double>{1, 0, -1, 0, 1}));
+}
+
+TEST(JsonRange, NumberOutsideDoubleRangeIsNonFiniteWithPosition) {
+  const ParseError in_rows = refusal(R"([{"t":0,"mx":1e400,"my":1}])");
+  EXPECT_EQ(in_rows.kind, Kind::NonFinite);
+  EXPECT_EQ(in_rows.line, 1U);
+  EXPECT_EQ(in_rows.column, 14U);
+  EXPECT_EQ(in_rows.column_name, "mx");
+  EXPECT_EQ(in_rows.message, "line 1, column 14: number 1e400 is outside the range of a double (key \"mx\")");
+
+  const ParseError in_columns = refusal("{\"mx\": [1, 0, -1, 0, 1],\n \"my\": [0, 1, -1e999, -1, 0]}");
+  EXPECT_EQ(in_columns.kind, Kind::NonFinite);
+  EXPECT_EQ(in_columns.line, 2U);
+  EXPECT_EQ(in_columns.column, 15U);
+  EXPECT_EQ(in_columns.column_name, "my");
+}
+
+TEST(JsonRange, PositionsOfValueErrors) {
+  const std::string rows = R"([{"mx": 1, "my": 2}, {"mx": true, "my": 2}])";
+  const ParseError bad = refusal(rows);
+  EXPECT_EQ(bad.kind, Kind::NotANumber);
+  EXPECT_EQ(bad.column, rows.find("true") + 1);
+  EXPECT_EQ(bad.byte_offset, rows.find("true"));
+  const ParseError backwards =
+      refusal(R"({"t": [0, 1, 0.5, 2, 3], "mx": [1, 2, 3, 4, 5], "my": [1, 2, 3, 4, 5]})");
+  EXPECT_EQ(backwards.kind, Kind::TimeBackwards);
+  EXPECT_EQ(backwards.line, 1U);
+  EXPECT_EQ(backwards.column, 14U);
+}
+
+TEST(JsonRange, NoExceptionEscapesForOddDocuments) {
+  // Each once threw or could throw from the DOM parser or its get<> calls.
+  for (const std::string bytes :
+       {"[1e400]", R"({"samples": 1e999})", R"([{"mx": 18446744073709551616, "my": -1e-400}])",
+        R"(["\uD800"])", R"([{"mx": 1, "my": 2})", R"({"metadata": []})", R"({"metadata": 3})",
+        R"([{"mx": {"a": 1e400}}])", R"({"samples": [{"mx": [1], "my": 2}]})", "[[],[],[]]",
+        R"({"mx": [1, [2]], "my": [1, 2]})", R"({"": [], "mx": "x"})", "[{}]", "[]", "{}"}) {
+    SCOPED_TRACE(bytes);
+    std::expected<ParsedLog, ParseError> parsed;
+    EXPECT_NO_THROW(parsed = parse_log(bytes));
+    EXPECT_FALSE(parsed.has_value());
+  }
+}
+
+TEST(JsonShape, SamplesMemberWinsOverDataAndTopLevelColumns) {
+  const ParsedLog log = parsed_ok(R"({"data": ["not", "rows"], "mx": [9], "unit": "nT",
+      "samples": [{"mx": 1, "my": 0}, {"mx": 0, "my": 1}, {"mx": -1, "my": 0},
+                  {"mx": 0, "my": -1}, {"mx": 1, "my": 0}]})");
+  EXPECT_EQ(log.samples[Channel::mx], (std::vector<double>{1, 0, -1, 0, 1}));
+  EXPECT_EQ(log.metadata.count("unit"), 0U);  // a top-level member beside "samples" is not metadata
+}
+
+TEST(JsonMemory, ArrayOfEmptyArraysIsRefusedAtTheFirstElement) {
+  std::string bytes = "[";
+  for (int i = 0; i < 1'000'000; ++i) bytes += "[],";
+  bytes += "[]]";
+  const ParseError error = refusal(bytes);
+  EXPECT_EQ(error.kind, Kind::BadJson);
+  EXPECT_EQ(error.message, "samples[0] is not an object of channel values");
+  EXPECT_EQ(error.column, 2U);
 }
 
 TEST(HostileInput, NulByteHasPosition) {
