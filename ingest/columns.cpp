@@ -366,6 +366,15 @@ ParseError number_error(NumberStatus status, std::string_view text, std::size_t 
                     column, std::string(column_name));
 }
 
+ParseError conversion_error(std::string_view text, double scale, std::size_t line,
+                            std::size_t column, std::string_view column_name) {
+  return make_error(ParseError::Kind::NonFinite,
+                    "line " + std::to_string(line) + ", column \"" + std::string(column_name) + "\": \"" +
+                        quote_input(trim(text)) + "\" is outside the range of a double after unit conversion (x " +
+                        format_double(scale) + ")",
+                    line, column, std::string(column_name));
+}
+
 void add_warning(std::vector<ParseWarning>& warnings, std::string code, std::string message,
                  std::size_t line) {
   if (warnings.size() + 1 < kMaxWarnings) {

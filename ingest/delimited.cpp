@@ -158,26 +158,61 @@ std::vector<std::string> header_names(std::string_view line, Delimiter delimiter
 }
 
 // "# unit: uT" / "# device = HMR3000" before the header become metadata.
-void read_comment_metadata(std::string_view line, std::map<std::string, std::string>& metadata) {
+// Returns the key read, if any.
+std::optional<std::string> read_comment_metadata(std::string_view line,
+                                                 std::map<std::string, std::string>& metadata) {
   std::string_view text = trim(line);
   text.remove_prefix(text.starts_with("//") ? 2 : 1);
   const std::size_t split = text.find_first_of(":=");
-  if (split == std::string_view::npos) return;
-  const std::string key = normalize_name(text.substr(0, split)).base;
+  if (split == std::string_view::npos) return std::nullopt;
+  std::string key = normalize_name(text.substr(0, split)).base;
   const std::string_view value = trim(text.substr(split + 1));
-  if (key.empty() || value.empty() || key.size() > kMaxMetadataKey) return;
+  if (key.empty() || value.empty() || key.size() > kMaxMetadataKey) return std::nullopt;
   metadata[key] = std::string(value);
+  return key;
 }
 
-std::optional<double> sample_rate(const std::map<std::string, std::string>& metadata) {
+struct SampleRate {
+  double hz = 0.0;
+  std::string key;
+};
+
+std::optional<SampleRate> sample_rate(const std::map<std::string, std::string>& metadata) {
   for (std::string_view key : {"fs", "sample_rate", "sampling_rate", "sample_rate_hz",
                                "sampling_frequency", "rate_hz"}) {
     const auto found = metadata.find(std::string(key));
     if (found == metadata.end()) continue;
     double rate = 0.0;
-    if (parse_number(found->second, rate) == NumberStatus::Ok && rate > 0.0) return rate;
+    if (parse_number(found->second, rate) == NumberStatus::Ok && rate > 0.0) {
+      return SampleRate{rate, std::string(key)};
+    }
   }
   return std::nullopt;
+}
+
+// t = index / rate for a log without a time column. A rate so small that the
+// last index divided by it overflows (Fs = 1e-320) is refused at its line.
+std::expected<void, ParseError> time_from_rate(ParsedLog& log, std::size_t rows,
+                                               const std::map<std::string, std::size_t>& lines) {
+  const std::optional<SampleRate> rate = sample_rate(log.metadata);
+  if (!rate) return {};
+  const double last = static_cast<double>(rows - 1) / rate->hz;
+  if (!std::isfinite(last)) {
+    const auto line = lines.find(rate->key);
+    const std::size_t number = line == lines.end() ? 0 : line->second;
+    return std::unexpected(make_error(
+        ParseError::Kind::NonFinite,
+        "line " + std::to_string(number) + ", metadata \"" + rate->key + "\": sample rate " +
+            format_double(rate->hz) + " Hz makes the time of sample " + std::to_string(rows - 1) +
+            " infinite",
+        number, 0, rate->key));
+  }
+  std::vector<double>& t = log.samples[Channel::t];
+  t.resize(rows);
+  for (std::size_t i = 0; i < rows; ++i) t[i] = static_cast<double>(i) / rate->hz;
+  add_warning(log.warnings, "time_from_sample_rate",
+              "no time column: t = sample index / " + format_double(rate->hz) + " Hz from the preamble");
+  return {};
 }
 
 }  // namespace
@@ -193,6 +228,7 @@ std::expected<ParsedLog, ParseError> parse_delimited(std::string_view bytes,
   std::size_t first_candidate_line = 0;
   std::string_view first_candidate;
   std::vector<std::pair<std::size_t, std::string_view>> preamble;
+  std::map<std::string, std::size_t> metadata_lines;  // where each metadata key was read
   std::optional<std::size_t> header_line;
   std::string_view header;
   while (cursor.next(line)) {
@@ -202,7 +238,7 @@ std::expected<ParsedLog, ParseError> parse_delimited(std::string_view bytes,
     }
     if (is_comment(line)) {
       ++log.skipped_lines;
-      read_comment_metadata(line, log.metadata);
+      if (auto key = read_comment_metadata(line, log.metadata)) metadata_lines[*key] = cursor.number();
       continue;
     }
     if (first_candidate_line == 0) {
@@ -243,7 +279,10 @@ std::expected<ParsedLog, ParseError> parse_delimited(std::string_view bytes,
     split_fields(text, detect_delimiter(text), fields);
     if (fields.size() < 2) continue;
     const std::string key = normalize_name(fields[0]).base;
-    if (!key.empty()) log.metadata[key] = std::string(trim(fields[1]));
+    if (!key.empty()) {
+      log.metadata[key] = std::string(trim(fields[1]));
+      metadata_lines[key] = number;
+    }
     add_warning(log.warnings, "preamble_line",
                 "line " + std::to_string(number) + " before the header read as metadata \"" +
                     key + "\"",
@@ -317,6 +356,10 @@ std::expected<ParsedLog, ParseError> parse_delimited(std::string_view bytes,
             number_error(status, fields[i], number, i + 1, log.source_columns[i]));
       }
       value *= bindings[i].scale;
+      if (!std::isfinite(value)) {
+        return std::unexpected(
+            conversion_error(fields[i], bindings[i].scale, number, i + 1, log.source_columns[i]));
+      }
       if (time_column && i == *time_column) {
         if (rows > 0 && value < previous_time) {
           return std::unexpected(make_error(
@@ -342,13 +385,8 @@ std::expected<ParsedLog, ParseError> parse_delimited(std::string_view bytes,
   }
 
   if (!time_column) {
-    if (const std::optional<double> rate = sample_rate(log.metadata)) {
-      std::vector<double>& t = log.samples[Channel::t];
-      t.resize(rows);
-      for (std::size_t i = 0; i < rows; ++i) t[i] = static_cast<double>(i) / *rate;
-      add_warning(log.warnings, "time_from_sample_rate",
-                  "no time column: t = sample index / " + format_double(*rate) +
-                      " Hz from the preamble");
+    if (auto timed = time_from_rate(log, rows, metadata_lines); !timed) {
+      return std::unexpected(std::move(timed.error()));
     }
   }
   if (auto counted = check_sample_count(log.samples, options); !counted) {

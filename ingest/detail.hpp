@@ -92,6 +92,12 @@ ParseError make_error(ParseError::Kind kind, std::string message, std::size_t li
 ParseError number_error(NumberStatus status, std::string_view text, std::size_t line,
                         std::size_t column, std::string_view column_name);
 
+// A value after unit conversion (ms -> s, rad -> deg) that left the double
+// range: "line 4, column \"pitch_rad\": \"1e308\" is outside the range of a
+// double after unit conversion (x 57.29577951308232)". NonFinite.
+ParseError conversion_error(std::string_view text, double scale, std::size_t line,
+                            std::size_t column, std::string_view column_name);
+
 // Appends a warning while fewer than kMaxWarnings are held.
 void add_warning(std::vector<ParseWarning>& warnings, std::string code, std::string message,
                  std::size_t line = 0);

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <iterator>
 #include <unordered_map>
 #include <utility>
@@ -104,7 +105,16 @@ std::expected<double, ParseError> sample_value(const Value& value, std::string_v
                                              0, 0, std::string(key)),
                                   bytes, value.offset));
   }
-  return number * binding.scale;
+  const double scaled = number * binding.scale;
+  if (!std::isfinite(scaled)) {
+    return std::unexpected(placed(make_error(ParseError::Kind::NonFinite,
+                                             where(index, key) + ": " + shown(value) +
+                                                 " is outside the range of a double after unit conversion (x " +
+                                                 format_double(binding.scale) + ")",
+                                             0, 0, std::string(key)),
+                                  bytes, value.offset));
+  }
+  return scaled;
 }
 
 struct TimeCheck {
@@ -361,6 +371,15 @@ std::expected<void, ParseError> ColumnsReader::store(std::string_view bytes, Col
   TimeCheck time;
   for (std::size_t i = 0; i < column.values.size(); ++i) {
     const double value = column.values[i] * binding.scale;
+    if (!std::isfinite(value)) {
+      ParseError error = make_error(ParseError::Kind::NonFinite,
+                                    where(i, column.name) + ": " + format_double(column.values[i]) +
+                                        " is outside the range of a double after unit conversion (x " +
+                                        format_double(binding.scale) + ")",
+                                    0, 0, column.name);
+      set_position(error, bytes, element_offset(bytes, column.open, i));
+      return std::unexpected(std::move(error));
+    }
     if (*binding.channel == Channel::t) {
       if (auto ok = check_time(time, value, i, column.name, bytes, 0); !ok) {
         set_position(ok.error(), bytes, element_offset(bytes, column.open, i));

@@ -100,6 +100,8 @@ std::string_view to_string(ParseError::Kind kind);
 //   yaw columns are not taken as heading_ref unless mapped explicitly.
 // - Units: time columns in ms/us (name or hint) become seconds, angle columns
 //   marked rad become degrees; the field keeps its unit, reported in `unit`.
+//   A value that leaves the double range in that conversion (1e308 rad), or a
+//   sample rate so small that index / rate overflows, is NonFinite at its line.
 // Delimited: the header is the first non-comment line naming mx and my; up to
 //   16 "key,value" lines before it (e.g. "Fs,50.00") and "# key: value"
 //   comments become metadata, and a sample rate there (fs, sample_rate,

@@ -267,6 +267,60 @@ TEST(JsonMemory, ArrayOfEmptyArraysIsRefusedAtTheFirstElement) {
   EXPECT_EQ(error.column, 2U);
 }
 
+// ---- values that leave the double range in unit conversion ---------------
+
+TEST(UnitConversion, RadianValueThatOverflowsInDegreesIsRefused) {
+  const ParseError error = refusal("t,mx,my,pitch_rad\n0,1,0,0\n1,0,1,0.1\n2,-1,0,1e308\n3,0,-1,0\n4,1,0,0\n");
+  EXPECT_EQ(error.kind, Kind::NonFinite);
+  EXPECT_EQ(error.line, 4U);
+  EXPECT_EQ(error.column, 4U);
+  EXPECT_EQ(error.column_name, "pitch_rad");
+  EXPECT_EQ(error.message,
+            "line 4, column \"pitch_rad\": \"1e308\" is outside the range of a double after unit "
+            "conversion (x 57.29577951308232)");
+}
+
+TEST(UnitConversion, TinyTimesInMillisecondsStayFinite) {
+  const ParsedLog log = parsed_ok("time_ms,mx,my\n1e-320,1,0\n1e-300,0,1\n2,-1,0\n3,0,-1\n4,1,0\n");
+  EXPECT_EQ(log.samples[Channel::t][0], 1e-320 * 1e-3);
+  EXPECT_DOUBLE_EQ(log.samples[Channel::t][4], 4e-3);
+}
+
+TEST(UnitConversion, SampleRateThatMakesTimeInfiniteIsRefused) {
+  const ParseError preamble = refusal("Fs,1e-320\nmx,my\n1,0\n0,1\n-1,0\n0,-1\n1,0\n");
+  EXPECT_EQ(preamble.kind, Kind::NonFinite);
+  EXPECT_EQ(preamble.line, 1U);
+  EXPECT_EQ(preamble.column_name, "fs");
+  EXPECT_EQ(preamble.message,
+            "line 1, metadata \"fs\": sample rate 1e-320 Hz makes the time of sample 4 infinite");
+  const ParseError comment = refusal("# note\n# sample_rate: 1e-310\nmx,my\n1,0\n0,1\n-1,0\n0,-1\n1,0\n");
+  EXPECT_EQ(comment.kind, Kind::NonFinite);
+  EXPECT_EQ(comment.line, 2U);
+  EXPECT_EQ(comment.column_name, "sample_rate");
+  // A small but usable rate still gives times.
+  const ParsedLog slow = parsed_ok("Fs,1e-300\nmx,my\n1,0\n0,1\n-1,0\n0,-1\n1,0\n");
+  EXPECT_DOUBLE_EQ(slow.samples[Channel::t][4], 4e300);
+}
+
+TEST(UnitConversion, JsonRowsAndColumnsAreRefusedWithPosition) {
+  const std::string rows = R"([{"mx": 1, "my": 0, "roll_rad": 0}, {"mx": 0, "my": 1, "roll_rad": -1e308}])";
+  const ParseError in_rows = refusal(rows);
+  EXPECT_EQ(in_rows.kind, Kind::NonFinite);
+  EXPECT_EQ(in_rows.column_name, "roll_rad");
+  EXPECT_EQ(in_rows.column, rows.find("-1e308") + 1);
+  EXPECT_EQ(in_rows.message,
+            "samples[1], key \"roll_rad\": -1e308 is outside the range of a double after unit "
+            "conversion (x 57.29577951308232)");
+
+  const std::string columns = "{\"mx\": [1, 0, -1, 0, 1], \"my\": [0, 1, 0, -1, 0],\n"
+                              " \"heading_rad\": [0, 1, 2, 3e307, 4]}";
+  const ParseError in_columns = refusal(columns);
+  EXPECT_EQ(in_columns.kind, Kind::NonFinite);
+  EXPECT_EQ(in_columns.line, 2U);
+  EXPECT_EQ(in_columns.column, 27U);
+  EXPECT_EQ(in_columns.column_name, "heading_rad");
+}
+
 TEST(HostileInput, NulByteHasPosition) {
   const ParseError error = refusal(std::string_view("t,mx,my\n0,1\0,0\n", 15));
   EXPECT_EQ(error.kind, Kind::UnknownFormat);
