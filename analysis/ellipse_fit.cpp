@@ -207,12 +207,14 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
 
   // Pass 1: mean and RMS distance from it (the normalisation of Halir Sec. 3).
   Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  Eigen::Index largest_point = 0;  // largest coordinate magnitude, named if the moments overflow
   for (Eigen::Index i = 0; i < points.cols(); ++i) {
     const double x = points(0, i), y = points(1, i);
     if (!std::isfinite(x) || !std::isfinite(y)) {
       return fail(FitErrorKind::NonFinite, "non-finite coordinate at point " + std::to_string(i) + ": (" +
                                                number(x) + ", " + number(y) + ")");
     }
+    if (points.col(i).cwiseAbs().maxCoeff() > points.col(largest_point).cwiseAbs().maxCoeff()) largest_point = i;
     sum += points.col(i);
   }
   const double count = static_cast<double>(n);
@@ -220,6 +222,16 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
   double sum_d2 = 0.0;
   for (Eigen::Index i = 0; i < points.cols(); ++i) sum_d2 += (points.col(i) - mean).squaredNorm();
   const double spread = std::sqrt(sum_d2 / count);
+  // Finite coordinates can still overflow the sum or the squares (one 1e308
+  // outlier): normalising by an infinite spread would collapse every point to
+  // the origin and the scatter would look singular, not out of range.
+  if (!std::isfinite(mean.x()) || !std::isfinite(mean.y()) || !std::isfinite(spread)) {
+    return fail(FitErrorKind::NonFinite,
+                "the points' moments overflow the double range (mean (" + number(mean.x()) + ", " +
+                    number(mean.y()) + "), RMS spread " + number(spread) + "): point " +
+                    std::to_string(largest_point) + " at (" + number(points(0, largest_point)) + ", " +
+                    number(points(1, largest_point)) + ") is out of range for the fit");
+  }
   const double magnitude = mean.cwiseAbs().maxCoeff();
   if (!(spread > kMinRelativeSpread * magnitude)) {
     return fail(FitErrorKind::DegenerateSpread,

@@ -17,7 +17,7 @@ namespace swinglab::analysis {
 
 enum class FitErrorKind {
   TooFewPoints,          // fewer than 5 usable samples
-  NonFinite,             // a NaN or infinite coordinate
+  NonFinite,             // a NaN or infinite coordinate, or moments that overflow (a 1e308 outlier)
   DegenerateSpread,      // the points barely move: a static sensor
   Collinear,             // the points lie on a line or the scatter is singular
   NotAnEllipse,          // the best conic is a hyperbola or parabola
