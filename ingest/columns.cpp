@@ -9,6 +9,7 @@
 #include <charconv>
 #include <cmath>
 #include <numbers>
+#include <unordered_map>
 #include <utility>
 
 namespace swinglab::ingest::detail {
@@ -97,20 +98,31 @@ bool is_angle(Channel channel) {
   return channel == Channel::heading_ref || channel == Channel::pitch || channel == Channel::roll;
 }
 
+// Hashed once: a header of a million names must not scan the table per name and suffix.
 std::optional<Alias> find_alias(std::string_view base) {
-  for (const Alias& alias : kAliases) {
-    if (alias.name == base) return alias;
-  }
-  return std::nullopt;
+  static const std::unordered_map<std::string_view, Alias> kByName = [] {
+    std::unordered_map<std::string_view, Alias> map;
+    for (const Alias& alias : kAliases) map.emplace(alias.name, alias);
+    return map;
+  }();
+  const auto found = kByName.find(base);
+  if (found == kByName.end()) return std::nullopt;
+  return found->second;
 }
+
+// A header of a million columns must not become a message of megabytes.
+constexpr std::size_t kMaxListedNames = 20;
 
 std::string quoted_list(std::span<const std::string> names) {
   std::string out;
-  for (const std::string& name : names) {
+  for (std::size_t i = 0; i < names.size() && i < kMaxListedNames; ++i) {
     if (!out.empty()) out += ", ";
     out += '"';
-    out += name;
+    out += quote_input(names[i]);
     out += '"';
+  }
+  if (names.size() > kMaxListedNames) {
+    out += " and " + std::to_string(names.size() - kMaxListedNames) + " more";
   }
   return out.empty() ? std::string("nothing") : out;
 }
@@ -246,7 +258,7 @@ std::expected<std::vector<ColumnBinding>, ParseError> bind_columns(
     if (bindings[index].channel) {
       return std::unexpected(make_error(
           ParseError::Kind::DuplicateColumn,
-          "column \"" + *found + "\" is mapped to both \"" +
+          "column \"" + quote_input(*found) + "\" is mapped to both \"" +
               std::string(channel_name(*bindings[index].channel)) + "\" and \"" + channel_text +
               "\"",
           0, index + 1, *found));
@@ -267,7 +279,8 @@ std::expected<std::vector<ColumnBinding>, ParseError> bind_columns(
     if (owner[slot]) {
       return std::unexpected(make_error(
           ParseError::Kind::DuplicateColumn,
-          "columns \"" + names[*owner[slot]] + "\" and \"" + names[i] + "\" both mean \"" +
+          "columns \"" + quote_input(names[*owner[slot]]) + "\" and \"" + quote_input(names[i]) +
+              "\" both mean \"" +
               std::string(channel_name(alias->first.channel)) +
               "\"; choose one with a column mapping",
           0, i + 1, names[i]));
@@ -303,7 +316,7 @@ std::expected<std::vector<ColumnBinding>, ParseError> bind_columns(
         unit = units[i];
       } else if (unit != units[i]) {
         add_warning(warnings, "unit_conflict",
-                    "column \"" + names[i] + "\" states unit \"" + units[i] + "\" but \"" +
+                    "column \"" + quote_input(names[i]) + "\" states unit \"" + quote_input(units[i]) + "\" but \"" +
                         unit + "\" was stated first; keeping \"" + unit + "\"");
       }
       continue;
@@ -311,7 +324,7 @@ std::expected<std::vector<ColumnBinding>, ParseError> bind_columns(
     const std::optional<double> scale = unit_scale(channel, units[i]);
     if (!scale) {
       add_warning(warnings, "unknown_unit",
-                  "column \"" + names[i] + "\": unit \"" + units[i] +
+                  "column \"" + quote_input(names[i]) + "\": unit \"" + quote_input(units[i]) +
                       "\" not understood; values kept as they are");
       continue;
     }
@@ -356,8 +369,8 @@ ParseError make_error(ParseError::Kind kind, std::string message, std::size_t li
 ParseError number_error(NumberStatus status, std::string_view text, std::size_t line,
                         std::size_t column, std::string_view column_name) {
   const std::string where =
-      "line " + std::to_string(line) + ", column \"" + std::string(column_name) + "\": ";
-  const std::string shown = "\"" + std::string(trim(text)) + "\"";
+      "line " + std::to_string(line) + ", column \"" + quote_input(column_name) + "\": ";
+  const std::string shown = "\"" + quote_input(trim(text)) + "\"";
   if (status == NumberStatus::NonFinite) {
     return make_error(ParseError::Kind::NonFinite, where + shown + " is not a finite number",
                       line, column, std::string(column_name));
@@ -369,7 +382,7 @@ ParseError number_error(NumberStatus status, std::string_view text, std::size_t 
 ParseError conversion_error(std::string_view text, double scale, std::size_t line,
                             std::size_t column, std::string_view column_name) {
   return make_error(ParseError::Kind::NonFinite,
-                    "line " + std::to_string(line) + ", column \"" + std::string(column_name) + "\": \"" +
+                    "line " + std::to_string(line) + ", column \"" + quote_input(column_name) + "\": \"" +
                         quote_input(trim(text)) + "\" is outside the range of a double after unit conversion (x " +
                         format_double(scale) + ")",
                     line, column, std::string(column_name));

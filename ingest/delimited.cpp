@@ -54,6 +54,21 @@ class LineCursor {
 
 bool is_blank(std::string_view line) { return trim(line).empty(); }
 
+// Lines holding anything but blanks: an upper bound on the data rows.
+std::size_t count_content_lines(std::string_view text) {
+  std::size_t count = 0;
+  bool content = false;
+  for (const char c : text) {
+    if (c == '\n') {
+      count += content ? 1U : 0U;
+      content = false;
+    } else if (c != ' ' && c != '\t' && c != '\r') {
+      content = true;
+    }
+  }
+  return count + (content ? 1U : 0U);
+}
+
 bool is_comment(std::string_view line) {
   const std::string_view text = trim(line);
   return text.starts_with('#') || text.starts_with("//");
@@ -285,7 +300,7 @@ std::expected<ParsedLog, ParseError> parse_delimited(std::string_view bytes,
     }
     add_warning(log.warnings, "preamble_line",
                 "line " + std::to_string(number) + " before the header read as metadata \"" +
-                    key + "\"",
+                    quote_input(key) + "\"",
                 number);
   }
 
@@ -309,10 +324,9 @@ std::expected<ParsedLog, ParseError> parse_delimited(std::string_view bytes,
     }
   }
 
-  // One vector per used column, reserved from the line count: no regrowth.
-  const std::string_view rest = cursor.rest();
-  const std::size_t estimated_rows =
-      static_cast<std::size_t>(std::count(rest.begin(), rest.end(), '\n')) + 1;
+  // One vector per used column, reserved from the count of non-blank lines:
+  // no regrowth, and a flood of blank lines reserves nothing.
+  const std::size_t estimated_rows = count_content_lines(cursor.rest());
   std::vector<std::vector<double>*> targets(bindings.size(), nullptr);
   std::optional<std::size_t> time_column;
   for (std::size_t i = 0; i < bindings.size(); ++i) {
@@ -364,10 +378,10 @@ std::expected<ParsedLog, ParseError> parse_delimited(std::string_view bytes,
         if (rows > 0 && value < previous_time) {
           return std::unexpected(make_error(
               ParseError::Kind::TimeBackwards,
-              "line " + std::to_string(number) + ", column \"" + log.source_columns[i] +
-                  "\": time goes backwards from \"" + std::string(previous_time_text) +
+              "line " + std::to_string(number) + ", column \"" + quote_input(log.source_columns[i]) +
+                  "\": time goes backwards from \"" + quote_input(previous_time_text) +
                   "\" (line " + std::to_string(previous_time_line) + ") to \"" +
-                  std::string(trim(fields[i])) + "\"",
+                  quote_input(trim(fields[i])) + "\"",
               number, i + 1, log.source_columns[i]));
         }
         previous_time = value;

@@ -76,7 +76,7 @@ std::string shown(const Value& value) {
 const std::string& metadata_text(const Value& value) { return value.text; }
 
 std::string where(std::size_t index, std::string_view key) {
-  return "samples[" + std::to_string(index) + "], key \"" + std::string(key) + "\"";
+  return "samples[" + std::to_string(index) + "], key \"" + quote_input(key) + "\"";
 }
 
 ParseError placed(ParseError error, std::string_view bytes, std::size_t offset) {
@@ -241,7 +241,7 @@ class RowsReader {
       const std::string& key = result_.source_columns[k];
       if (!cell.seen) {
         fail(make_error(ParseError::Kind::RaggedRow,
-                        "samples[" + std::to_string(index_) + "]: key \"" + key +
+                        "samples[" + std::to_string(index_) + "]: key \"" + quote_input(key) +
                             "\" missing (present in samples[0])",
                         0, 0, key));
         return;
@@ -352,8 +352,8 @@ std::expected<void, ParseError> ColumnsReader::check_lengths(const std::vector<C
     const Column& first = columns_[*reference];
     if (column.count != first.count) {
       return std::unexpected(make_error(ParseError::Kind::RaggedRow,
-                                        "column \"" + column.name + "\" has " + std::to_string(column.count) +
-                                            " values where \"" + first.name + "\" has " +
+                                        "column \"" + quote_input(column.name) + "\" has " + std::to_string(column.count) +
+                                            " values where \"" + quote_input(first.name) + "\" has " +
                                             std::to_string(first.count),
                                         0, 0, column.name));
     }
@@ -636,7 +636,7 @@ bool LogHandler::parse_error(std::size_t position, const std::string& last_token
     if (!stack_.empty()) key = stack_.back().frame == Frame::Column && stack_.size() > 1 ? stack_[stack_.size() - 2].key : stack_.back().key;
     return fatal(error_at(ParseError::Kind::NonFinite, bytes_, token_start(last_token),
                           "number " + quote_input(last_token) + " is outside the range of a double" +
-                              (key.empty() ? std::string() : " (key \"" + key + "\")"),
+                              (key.empty() ? std::string() : " (key \"" + quote_input(key) + "\")"),
                           key));
   }
   // nlohmann counts characters read, so the offending one is at position - 1.

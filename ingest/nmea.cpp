@@ -56,7 +56,7 @@ std::string split_sentence(std::string_view text, Sentence& sentence) {
   if (star == std::string_view::npos) return "no checksum ('*hh' missing)";
   const std::string_view stated = trim(text.substr(star + 1));
   if (stated.size() != 2 || hex_value(stated[0]) < 0 || hex_value(stated[1]) < 0) {
-    return "malformed checksum \"" + std::string(stated) + "\"";
+    return "malformed checksum \"" + quote_input(stated) + "\"";
   }
   unsigned computed = 0;
   for (char c : text.substr(1, star - 1)) computed ^= static_cast<unsigned char>(c);
@@ -143,7 +143,7 @@ std::expected<ParsedLog, ParseError> parse_nmea(std::string_view bytes,
       double value = 0.0;
       if (parse_number(t_text, value) != NumberStatus::Ok) {
         refuse_sentence(number, "nmea_malformed",
-                        "text before '$' is not a timestamp: \"" + std::string(t_text) + "\"");
+                        "text before '$' is not a timestamp: \"" + quote_input(t_text) + "\"");
         continue;
       }
       t = value;
@@ -175,7 +175,7 @@ std::expected<ParsedLog, ParseError> parse_nmea(std::string_view bytes,
     if (address.size() == 5 && address.substr(2) == "XDR") {
       // Repeated groups: type, data, units, id (HMR3000 ids PITCH, ROLL, MAGX..MAGT).
       if (f.size() % 4 != 0 || f.empty()) {
-        refuse_sentence(number, "nmea_malformed", "malformed $" + std::string(address) +
+        refuse_sentence(number, "nmea_malformed", "malformed $" + quote_input(address) +
                                                       " sentence (fields not in groups of 4)");
         continue;
       }
@@ -195,7 +195,7 @@ std::expected<ParsedLog, ParseError> parse_nmea(std::string_view bytes,
       }
       if (!ok) {
         refuse_sentence(number, "nmea_malformed",
-                        "malformed $" + std::string(address) + " sentence (bad number)");
+                        "malformed $" + quote_input(address) + " sentence (bad number)");
         continue;
       }
       ++good_sentences;
@@ -235,7 +235,7 @@ std::expected<ParsedLog, ParseError> parse_nmea(std::string_view bytes,
     ++log.skipped_lines;
     if (unused_reported.insert(std::string(address)).second) {
       add_warning(log.warnings, "nmea_unused",
-                  "$" + std::string(address) + " sentences are not used (first on line " +
+                  "$" + quote_input(address) + " sentences are not used (first on line " +
                       std::to_string(number) + ")",
                   number);
     }
@@ -305,8 +305,8 @@ std::expected<ParsedLog, ParseError> parse_nmea(std::string_view bytes,
         return std::unexpected(make_error(
             ParseError::Kind::TimeBackwards,
             "line " + std::to_string(s.line) + ", column \"t\": time goes backwards from \"" +
-                std::string(chosen[i - 1].t_text) + "\" (line " +
-                std::to_string(chosen[i - 1].line) + ") to \"" + std::string(s.t_text) + "\"",
+                quote_input(chosen[i - 1].t_text) + "\" (line " +
+                std::to_string(chosen[i - 1].line) + ") to \"" + quote_input(s.t_text) + "\"",
             s.line, 1, "t"));
       }
       table[Channel::t].push_back(*s.t);

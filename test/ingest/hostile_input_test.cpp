@@ -321,6 +321,146 @@ TEST(UnitConversion, JsonRowsAndColumnsAreRefusedWithPosition) {
   EXPECT_EQ(in_columns.column_name, "heading_rad");
 }
 
+// ---- delimited and NMEA audit --------------------------------------------
+
+constexpr std::size_t kTenMegabytes = 10U * 1024U * 1024U;
+// Messages quote at most 64 characters of input: anything near this is a leak.
+constexpr std::size_t kMaxMessageBytes = 2000;
+
+// "$body*hh" with the checksum computed (XOR of the body's bytes).
+std::string sentence(const std::string& body) {
+  unsigned sum = 0;
+  for (const char c : body) sum ^= static_cast<unsigned char>(c);
+  constexpr std::string_view kDigits = "0123456789ABCDEF";
+  return "$" + body + "*" + kDigits[(sum >> 4U) & 0xFU] + kDigits[sum & 0xFU];
+}
+
+std::string xdr(double mx, double my) {
+  return sentence("HCXDR,A,1.0,D,PITCH,A,2.0,D,ROLL,X," + std::to_string(mx) + ",G,MAGX,X," +
+                  std::to_string(my) + ",G,MAGY");
+}
+
+TEST(HostileDelimited, TenMegabyteHeaderLineGivesShortMessage) {
+  const ParseError error = refusal(std::string(kTenMegabytes, 'q') + "\n1,2\n");
+  EXPECT_EQ(error.kind, Kind::MissingColumns);
+  EXPECT_EQ(error.line, 1U);
+  EXPECT_LT(error.message.size(), kMaxMessageBytes);
+  EXPECT_NE(error.message.find("\"" + std::string(64, 'q') + "\xE2\x80\xA6\""), std::string::npos);
+}
+
+TEST(HostileDelimited, TenMegabyteFieldIsRefusedWithShortMessage) {
+  const ParseError text = refusal("t,mx,my\n0,1,0\n1," + std::string(kTenMegabytes, 'z') + ",1\n");
+  EXPECT_EQ(text.kind, Kind::NotANumber);
+  EXPECT_EQ(text.line, 3U);
+  EXPECT_EQ(text.column, 2U);
+  EXPECT_LT(text.message.size(), kMaxMessageBytes);
+  // Ten million digits are a number beyond the double range.
+  const ParseError digits = refusal("t,mx,my\n0,1,0\n1," + std::string(kTenMegabytes, '9') + ",1\n");
+  EXPECT_EQ(digits.kind, Kind::NonFinite);
+  EXPECT_EQ(digits.column_name, "mx");
+  EXPECT_LT(digits.message.size(), kMaxMessageBytes);
+}
+
+TEST(HostileDelimited, MillionColumnsParseLinearlyWithShortMessages) {
+  constexpr int kColumns = 1'000'000;
+  std::string header = "mx,my";
+  std::string row = "1,0";
+  for (int i = 0; i < kColumns; ++i) {
+    header += ",c" + std::to_string(i);
+    row += ",";
+  }
+  std::string bytes = header + "\n";
+  for (int i = 0; i < 5; ++i) bytes += row + "\n";
+  const ParsedLog log = parsed_ok(bytes);
+  EXPECT_EQ(log.samples.size(), 5U);
+  ASSERT_FALSE(log.warnings.empty());
+  EXPECT_EQ(log.warnings.back().code, "unused_columns");
+  EXPECT_LT(log.warnings.back().message.size(), kMaxMessageBytes);
+  EXPECT_NE(log.warnings.back().message.find("and 999980 more"), std::string::npos);
+
+  const ParseError missing = refusal(header.substr(6) + "\n" + row.substr(2) + "\n");
+  EXPECT_EQ(missing.kind, Kind::MissingColumns);
+  EXPECT_LT(missing.message.size(), kMaxMessageBytes);
+}
+
+TEST(HostileDelimited, BlankLineFloodReservesNothing) {
+  const ParsedLog log = parsed_ok(csv_with_header("t,mx,my") + std::string(5'000'000, '\n'));
+  EXPECT_EQ(log.samples.size(), 5U);
+  EXPECT_LT(log.samples[Channel::mx].capacity(), 100U);
+}
+
+TEST(HostileDelimited, MixedDelimitersAreRefusedWithPosition) {
+  const ParseError row = refusal("t,mx,my\n0,1,0\n1;0;1\n2,-1,0\n3,0,-1\n4,1,0\n");
+  EXPECT_EQ(row.kind, Kind::RaggedRow);
+  EXPECT_EQ(row.line, 3U);
+  EXPECT_EQ(row.message, "line 3: 1 fields where the header has 3");
+  const ParseError header = refusal("t,mx;my\n0,1;0\n");
+  EXPECT_EQ(header.kind, Kind::MissingColumns);
+  EXPECT_EQ(header.line, 1U);
+  // Semicolons with decimal commas are one consistent format, not a mix.
+  const ParsedLog decimal = parsed_ok("t;mx;my\n0;1,5;0\n1;0;1\n2;-1;0\n3;0;-1\n4;1;0,25\n");
+  EXPECT_EQ(decimal.samples[Channel::mx][0], 1.5);
+  EXPECT_EQ(decimal.samples[Channel::my][4], 0.25);
+}
+
+TEST(HostileDelimited, TimeGoingBackwardsInWhitespaceFile) {
+  const ParseError error = refusal("t mx my\n0 1 0\n1 0 1\n0.5 -1 0\n2 0 -1\n3 1 0\n");
+  EXPECT_EQ(error.kind, Kind::TimeBackwards);
+  EXPECT_EQ(error.line, 4U);
+  EXPECT_EQ(error.column, 1U);
+  EXPECT_EQ(error.message, "line 4, column \"t\": time goes backwards from \"1\" (line 3) to \"0.5\"");
+}
+
+TEST(HostileDelimited, HugeExponentsAndNanInfLiterals) {
+  for (const std::string value : {"1e400", "-1e400", "1e99999999999999999999", "nan", "NaN", "-nan",
+                                  "inf", "-inf", "Infinity", "+inf"}) {
+    SCOPED_TRACE(value);
+    const ParseError error = refusal("t,mx,my\n0,1,0\n1,0," + value + "\n2,-1,0\n3,0,-1\n4,1,0\n");
+    EXPECT_EQ(error.kind, Kind::NonFinite);
+    EXPECT_EQ(error.line, 3U);
+    EXPECT_EQ(error.column, 3U);
+    EXPECT_EQ(error.message, "line 3, column \"my\": \"" + value + "\" is not a finite number");
+  }
+  // Underflow is a number: it reads as zero or a subnormal.
+  const ParsedLog tiny = parsed_ok("t,mx,my\n0,1e-400,0\n1,0,1\n2,-1,0\n3,0,-1\n4,1,0\n");
+  EXPECT_EQ(tiny.samples[Channel::mx][0], 0.0);
+  // JSON has no NaN literal: a syntax error at its position.
+  const ParseError json_nan = refusal(R"([{"mx": NaN, "my": 1}])");
+  EXPECT_EQ(json_nan.kind, Kind::BadJson);
+  EXPECT_EQ(json_nan.column, 9U);
+}
+
+TEST(HostileNmea, TenMegabyteSentenceIsRefusedWithShortWarning) {
+  const std::string bytes = "$HCXDR*" + std::string(kTenMegabytes, 'A') + "\n";
+  const ParseError error = refusal(bytes);
+  EXPECT_EQ(error.kind, Kind::BadNmea);
+  EXPECT_EQ(error.line, 1U);
+  EXPECT_LT(error.message.size(), kMaxMessageBytes);
+  const ParseError timestamp = refusal(std::string(kTenMegabytes, '7') + "x $HCHDG*00\n");
+  EXPECT_LT(timestamp.message.size(), kMaxMessageBytes);
+}
+
+TEST(HostileNmea, NanAndHugeValuesRefuseTheirSentence) {
+  std::string bytes;
+  for (int i = 0; i < 5; ++i) bytes += xdr(100.0 + i, -50.0) + "\n";
+  bytes += sentence("HCXDR,A,1.0,D,PITCH,A,2.0,D,ROLL,X,nan,G,MAGX,X,1,G,MAGY") + "\n";
+  bytes += sentence("HCXDR,A,1.0,D,PITCH,A,2.0,D,ROLL,X,1e400,G,MAGX,X,1,G,MAGY") + "\n";
+  const ParsedLog log = parsed_ok(bytes);
+  EXPECT_EQ(log.samples.size(), 5U);
+  EXPECT_EQ(log.bad_sentences, 2U);
+  EXPECT_EQ(log.warnings.front().line, 6U);
+  EXPECT_EQ(log.warnings.front().message, "line 6: malformed $HCXDR sentence (bad number)");
+}
+
+TEST(HostileNmea, TimeGoingBackwardsHasLineAndColumn) {
+  std::string bytes;
+  for (const double t : {0.0, 0.1, 0.2, 0.15, 0.3}) bytes += std::to_string(t) + " " + xdr(1, 2) + "\n";
+  const ParseError error = refusal(bytes);
+  EXPECT_EQ(error.kind, Kind::TimeBackwards);
+  EXPECT_EQ(error.line, 4U);
+  EXPECT_EQ(error.column, 1U);
+}
+
 TEST(HostileInput, NulByteHasPosition) {
   const ParseError error = refusal(std::string_view("t,mx,my\n0,1\0,0\n", 15));
   EXPECT_EQ(error.kind, Kind::UnknownFormat);
