@@ -316,8 +316,9 @@ std::expected<std::vector<ColumnBinding>, ParseError> bind_columns(
         unit = units[i];
       } else if (unit != units[i]) {
         add_warning(warnings, "unit_conflict",
-                    "column \"" + quote_input(names[i]) + "\" states unit \"" + quote_input(units[i]) + "\" but \"" +
-                        unit + "\" was stated first; keeping \"" + unit + "\"");
+                    "column \"" + quote_input(names[i]) + "\" states unit \"" +
+                        quote_input(units[i]) + "\" but \"" + quote_input(unit) +
+                        "\" was stated first; keeping \"" + quote_input(unit) + "\"");
       }
       continue;
     }
@@ -382,8 +383,9 @@ ParseError number_error(NumberStatus status, std::string_view text, std::size_t 
 ParseError conversion_error(std::string_view text, double scale, std::size_t line,
                             std::size_t column, std::string_view column_name) {
   return make_error(ParseError::Kind::NonFinite,
-                    "line " + std::to_string(line) + ", column \"" + quote_input(column_name) + "\": \"" +
-                        quote_input(trim(text)) + "\" is outside the range of a double after unit conversion (x " +
+                    "line " + std::to_string(line) + ", column \"" + quote_input(column_name) +
+                        "\": \"" + quote_input(trim(text)) +
+                        "\" is outside the range of a double after unit conversion (x " +
                         format_double(scale) + ")",
                     line, column, std::string(column_name));
 }

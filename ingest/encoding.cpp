@@ -23,7 +23,7 @@ std::size_t sequence_length(std::string_view bytes, std::size_t pos) {
   const unsigned lead = at(0);
   if (lead < 0x80U) return 1;
   std::size_t length = 0;
-  unsigned low = 0x80U;   // allowed range of the second byte
+  unsigned low = 0x80U;  // allowed range of the second byte
   unsigned high = 0xBFU;
   if (lead >= 0xC2U && lead <= 0xDFU) {
     length = 2;
@@ -58,8 +58,10 @@ TextPosition locate(std::string_view bytes, std::size_t offset) {
   const std::size_t line_start = last_newline == std::string_view::npos ? 0 : last_newline + 1;
   const auto lines = static_cast<std::size_t>(std::count(before.begin(), before.end(), '\n'));
   const std::string_view head = before.substr(line_start);
-  const auto characters = static_cast<std::size_t>(std::count_if(
-      head.begin(), head.end(), [](char c) { return !is_continuation(static_cast<unsigned char>(c)); }));
+  const auto characters =
+      static_cast<std::size_t>(std::count_if(head.begin(), head.end(), [](char c) {
+        return !is_continuation(static_cast<unsigned char>(c));
+      }));
   return TextPosition{lines + 1, characters + 1};
 }
 
@@ -87,11 +89,13 @@ std::expected<std::string_view, ParseError> strip_bom(std::string_view bytes) {
   const std::string_view text = bytes.substr(stripped);
   std::string reason;
   if (text.starts_with(kUtf8Bom)) {
-    reason = "a second UTF-8 byte order mark (EF BB BF) follows the first; save the log with at "
-             "most one";
+    reason =
+        "a second UTF-8 byte order mark (EF BB BF) follows the first; save the log with at "
+        "most one";
   } else if (text.starts_with(kUtf8Bom.substr(0, 2))) {
-    reason = "incomplete UTF-8 byte order mark (EF BB without BF); the file is truncated or was "
-             "re-encoded";
+    reason =
+        "incomplete UTF-8 byte order mark (EF BB without BF); the file is truncated or was "
+        "re-encoded";
   } else {
     return text;
   }
@@ -111,10 +115,10 @@ std::expected<void, ParseError> check_utf8(std::string_view bytes) {
     }
     const std::size_t length = sequence_length(bytes, pos);
     if (length == 0) {
-      return std::unexpected(error_at(
-          ParseError::Kind::BadEncoding, bytes, pos,
-          "invalid UTF-8 (byte " + hex(static_cast<unsigned char>(bytes[pos])) + " at offset " +
-              std::to_string(pos) + "); save the log as UTF-8"));
+      return std::unexpected(
+          error_at(ParseError::Kind::BadEncoding, bytes, pos,
+                   "invalid UTF-8 (byte " + hex(static_cast<unsigned char>(bytes[pos])) +
+                       " at offset " + std::to_string(pos) + "); save the log as UTF-8"));
     }
     pos += length;
   }

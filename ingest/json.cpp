@@ -90,29 +90,32 @@ std::expected<double, ParseError> sample_value(const Value& value, std::string_v
                                                std::size_t index, std::string_view key,
                                                const ColumnBinding& binding) {
   double number = value.number;
-  NumberStatus status = value.type == Value::Type::Number ? NumberStatus::Ok : NumberStatus::NotANumber;
+  NumberStatus status =
+      value.type == Value::Type::Number ? NumberStatus::Ok : NumberStatus::NotANumber;
   if (value.type == Value::Type::String) status = parse_number(value.text, number);
   if (status == NumberStatus::NonFinite) {
-    return std::unexpected(placed(make_error(ParseError::Kind::NonFinite,
-                                             where(index, key) + ": " + shown(value) +
-                                                 " is not a finite number",
-                                             0, 0, std::string(key)),
-                                  bytes, value.offset));
+    return std::unexpected(
+        placed(make_error(ParseError::Kind::NonFinite,
+                          where(index, key) + ": " + shown(value) + " is not a finite number", 0, 0,
+                          std::string(key)),
+               bytes, value.offset));
   }
   if (status != NumberStatus::Ok) {
-    return std::unexpected(placed(make_error(ParseError::Kind::NotANumber,
-                                             where(index, key) + ": " + shown(value) + " is not a number",
-                                             0, 0, std::string(key)),
-                                  bytes, value.offset));
+    return std::unexpected(
+        placed(make_error(ParseError::Kind::NotANumber,
+                          where(index, key) + ": " + shown(value) + " is not a number", 0, 0,
+                          std::string(key)),
+               bytes, value.offset));
   }
   const double scaled = number * binding.scale;
   if (!std::isfinite(scaled)) {
-    return std::unexpected(placed(make_error(ParseError::Kind::NonFinite,
-                                             where(index, key) + ": " + shown(value) +
-                                                 " is outside the range of a double after unit conversion (x " +
-                                                 format_double(binding.scale) + ")",
-                                             0, 0, std::string(key)),
-                                  bytes, value.offset));
+    return std::unexpected(
+        placed(make_error(ParseError::Kind::NonFinite,
+                          where(index, key) + ": " + shown(value) +
+                              " is outside the range of a double after unit conversion (x " +
+                              format_double(binding.scale) + ")",
+                          0, 0, std::string(key)),
+               bytes, value.offset));
   }
   return scaled;
 }
@@ -127,12 +130,13 @@ std::expected<void, ParseError> check_time(TimeCheck& check, double t, std::size
                                            std::string_view key, std::string_view bytes,
                                            std::size_t offset) {
   if (check.started && t < check.previous) {
-    return std::unexpected(placed(
-        make_error(ParseError::Kind::TimeBackwards,
-                   where(index, key) + ": time goes backwards from " + format_double(check.previous) +
-                       " (samples[" + std::to_string(check.previous_index) + "]) to " + format_double(t),
-                   0, 0, std::string(key)),
-        bytes, offset));
+    return std::unexpected(
+        placed(make_error(ParseError::Kind::TimeBackwards,
+                          where(index, key) + ": time goes backwards from " +
+                              format_double(check.previous) + " (samples[" +
+                              std::to_string(check.previous_index) + "]) to " + format_double(t),
+                          0, 0, std::string(key)),
+               bytes, offset));
   }
   check = TimeCheck{true, t, index};
   return {};
@@ -151,14 +155,16 @@ struct BodyResult {
 // keys define the columns; later objects must hold every bound key.
 class RowsReader {
  public:
-  RowsReader(std::string_view bytes, const ParseOptions& options) : bytes_(bytes), options_(&options) {}
+  RowsReader(std::string_view bytes, const ParseOptions& options)
+      : bytes_(bytes), options_(&options) {}
 
   void begin_row() { in_row_ = true; }
   void not_an_object(const Value& value) {
-    fail(placed(make_error(ParseError::Kind::BadJson,
-                           index_ == 0 ? "samples[0] is not an object of channel values"
-                                       : "samples[" + std::to_string(index_) + "] is not an object"),
-                bytes_, value.offset));
+    fail(
+        placed(make_error(ParseError::Kind::BadJson,
+                          index_ == 0 ? "samples[0] is not an object of channel values"
+                                      : "samples[" + std::to_string(index_) + "] is not an object"),
+               bytes_, value.offset));
   }
   void value(const std::string& key, Value value) {
     if (error_) return;
@@ -177,7 +183,8 @@ class RowsReader {
   }
   void end(std::size_t offset) {
     if (!error_ && index_ == 0) {
-      fail(placed(make_error(ParseError::Kind::Empty, "no samples in the JSON array"), bytes_, offset));
+      fail(placed(make_error(ParseError::Kind::Empty, "no samples in the JSON array"), bytes_,
+                  offset));
     }
   }
   bool in_row() const { return in_row_; }
@@ -199,7 +206,8 @@ class RowsReader {
   // Binds the first object's keys (file order, a repeated key once), then reads its values.
   bool bind() {
     for (const auto& [key, value] : first_row_) {
-      if (column_of_.emplace(key, result_.source_columns.size()).second) result_.source_columns.push_back(key);
+      if (column_of_.emplace(key, result_.source_columns.size()).second)
+        result_.source_columns.push_back(key);
     }
     auto bound = bind_columns(result_.source_columns, *options_, result_.unit, result_.warnings);
     if (!bound) {
@@ -334,13 +342,15 @@ class ColumnsReader {
     std::optional<ParseError> bad;
   };
   std::expected<void, ParseError> check_lengths(const std::vector<ColumnBinding>& bindings);
-  std::expected<void, ParseError> store(std::string_view bytes, Column& column, const ColumnBinding& binding);
+  std::expected<void, ParseError> store(std::string_view bytes, Column& column,
+                                        const ColumnBinding& binding);
 
   std::vector<Column> columns_;
   BodyResult result_;
 };
 
-std::expected<void, ParseError> ColumnsReader::check_lengths(const std::vector<ColumnBinding>& bindings) {
+std::expected<void, ParseError> ColumnsReader::check_lengths(
+    const std::vector<ColumnBinding>& bindings) {
   std::optional<std::size_t> reference;
   for (std::size_t k = 0; k < bindings.size(); ++k) {
     if (!bindings[k].channel) continue;
@@ -352,8 +362,9 @@ std::expected<void, ParseError> ColumnsReader::check_lengths(const std::vector<C
     const Column& first = columns_[*reference];
     if (column.count != first.count) {
       return std::unexpected(make_error(ParseError::Kind::RaggedRow,
-                                        "column \"" + quote_input(column.name) + "\" has " + std::to_string(column.count) +
-                                            " values where \"" + quote_input(first.name) + "\" has " +
+                                        "column \"" + quote_input(column.name) + "\" has " +
+                                            std::to_string(column.count) + " values where \"" +
+                                            quote_input(first.name) + "\" has " +
                                             std::to_string(first.count),
                                         0, 0, column.name));
     }
@@ -372,11 +383,12 @@ std::expected<void, ParseError> ColumnsReader::store(std::string_view bytes, Col
   for (std::size_t i = 0; i < column.values.size(); ++i) {
     const double value = column.values[i] * binding.scale;
     if (!std::isfinite(value)) {
-      ParseError error = make_error(ParseError::Kind::NonFinite,
-                                    where(i, column.name) + ": " + format_double(column.values[i]) +
-                                        " is outside the range of a double after unit conversion (x " +
-                                        format_double(binding.scale) + ")",
-                                    0, 0, column.name);
+      ParseError error =
+          make_error(ParseError::Kind::NonFinite,
+                     where(i, column.name) + ": " + format_double(column.values[i]) +
+                         " is outside the range of a double after unit conversion (x " +
+                         format_double(binding.scale) + ")",
+                     0, 0, column.name);
       set_position(error, bytes, element_offset(bytes, column.open, i));
       return std::unexpected(std::move(error));
     }
@@ -393,18 +405,22 @@ std::expected<void, ParseError> ColumnsReader::store(std::string_view bytes, Col
   return {};
 }
 
-std::expected<BodyResult, ParseError> ColumnsReader::finish(std::string_view bytes, const ParseOptions& options) {
+std::expected<BodyResult, ParseError> ColumnsReader::finish(std::string_view bytes,
+                                                            const ParseOptions& options) {
   if (columns_.empty()) {
-    return std::unexpected(make_error(ParseError::Kind::BadJson,
-                                      "JSON object holds no sample columns (arrays) and no \"samples\" member"));
+    return std::unexpected(
+        make_error(ParseError::Kind::BadJson,
+                   "JSON object holds no sample columns (arrays) and no \"samples\" member"));
   }
   for (const Column& column : columns_) result_.source_columns.push_back(column.name);
   auto bound = bind_columns(result_.source_columns, options, result_.unit, result_.warnings);
   if (!bound) return std::unexpected(std::move(bound.error()));
-  if (auto lengths = check_lengths(*bound); !lengths) return std::unexpected(std::move(lengths.error()));
+  if (auto lengths = check_lengths(*bound); !lengths)
+    return std::unexpected(std::move(lengths.error()));
   for (std::size_t k = 0; k < bound->size(); ++k) {
     if (!(*bound)[k].channel) continue;
-    if (auto stored = store(bytes, columns_[k], (*bound)[k]); !stored) return std::unexpected(std::move(stored.error()));
+    if (auto stored = store(bytes, columns_[k], (*bound)[k]); !stored)
+      return std::unexpected(std::move(stored.error()));
   }
   return std::move(result_);
 }
@@ -439,10 +455,15 @@ class LogHandler {
   bool null() { return scalar(Value{Value::Type::Other, 0.0, "null", literal_start(4), "null"}); }
   bool boolean(bool value) {
     const std::size_t length = value ? 4 : 5;
-    return scalar(Value{Value::Type::Other, 0.0, value ? "true" : "false", literal_start(length), "boolean"});
+    return scalar(
+        Value{Value::Type::Other, 0.0, value ? "true" : "false", literal_start(length), "boolean"});
   }
-  bool number_integer(json::number_integer_t value) { return integer(std::to_string(value), static_cast<double>(value)); }
-  bool number_unsigned(json::number_unsigned_t value) { return integer(std::to_string(value), static_cast<double>(value)); }
+  bool number_integer(json::number_integer_t value) {
+    return integer(std::to_string(value), static_cast<double>(value));
+  }
+  bool number_unsigned(json::number_unsigned_t value) {
+    return integer(std::to_string(value), static_cast<double>(value));
+  }
   bool number_float(json::number_float_t value, const json::string_t& text) {
     return scalar(Value{Value::Type::Number, value, text, token_start(text), "number"});
   }
@@ -451,7 +472,8 @@ class LogHandler {
     return scalar(Value{Value::Type::String, 0.0, std::move(text), start, "string"});
   }
   bool binary(json::binary_t& /*unused*/) {
-    return fatal(error_at(ParseError::Kind::BadJson, bytes_, here(), "binary values are not JSON text"));
+    return fatal(
+        error_at(ParseError::Kind::BadJson, bytes_, here(), "binary values are not JSON text"));
   }
   bool key(json::string_t& text) {
     stack_.back().key = std::move(text);
@@ -461,17 +483,21 @@ class LogHandler {
   bool start_array(std::size_t /*unknown*/) { return open(false); }
   bool end_object() { return close(); }
   bool end_array() { return close(); }
-  bool parse_error(std::size_t position, const std::string& last_token, const nlohmann::detail::exception& error);
+  bool parse_error(std::size_t position, const std::string& last_token,
+                   const nlohmann::detail::exception& error);
 
   std::expected<ParsedLog, ParseError> finish();
 
  private:
   std::size_t here() const { return std::min(consumed_, bytes_.size()); }
-  std::size_t literal_start(std::size_t length) const { return here() >= length ? here() - length : 0; }
+  std::size_t literal_start(std::size_t length) const {
+    return here() >= length ? here() - length : 0;
+  }
   // A number's text ends at the last byte read or one before it (the lexer's lookahead).
   std::size_t token_start(std::string_view token) const {
     const std::size_t end = here();
-    const std::size_t found = end >= token.size() ? bytes_.rfind(token, end - token.size()) : std::string_view::npos;
+    const std::size_t found =
+        end >= token.size() ? bytes_.rfind(token, end - token.size()) : std::string_view::npos;
     return found == std::string_view::npos ? literal_start(1) : found;
   }
   // The closing quote is the last byte read; the opening one is the previous unescaped quote.
@@ -551,17 +577,22 @@ Frame LogHandler::child_frame(bool is_object) {
   switch (top.frame) {
     case Frame::Document:
       if (top.key == "metadata") {
-        if (!is_object) fatal(make_error(ParseError::Kind::BadJson, "\"metadata\" must be an object"));
+        if (!is_object)
+          fatal(make_error(ParseError::Kind::BadJson, "\"metadata\" must be an object"));
         return Frame::Metadata;
       }
-      if (top.key == "samples" || top.key == "data") return is_object ? Frame::Columns : Frame::Rows;
+      if (top.key == "samples" || top.key == "data")
+        return is_object ? Frame::Columns : Frame::Rows;
       return is_object ? Frame::Skip : Frame::Column;
-    case Frame::Columns: return is_object ? Frame::Skip : Frame::Column;
-    case Frame::Rows: return is_object && !body(top.slot).rows->error().has_value() ? Frame::Row : Frame::Skip;
+    case Frame::Columns:
+      return is_object ? Frame::Skip : Frame::Column;
+    case Frame::Rows:
+      return is_object && !body(top.slot).rows->error().has_value() ? Frame::Row : Frame::Skip;
     case Frame::Metadata:
     case Frame::Row:
     case Frame::Column:
-    case Frame::Skip: break;
+    case Frame::Skip:
+      break;
   }
   return Frame::Skip;
 }
@@ -580,20 +611,23 @@ bool LogHandler::close() {
       if (!stack_.empty() && stack_.back().frame == Frame::Skip) return true;
       const bool object = bytes_[top.offset] == '{';
       std::string text(bytes_.substr(top.offset, here() - top.offset));
-      return deliver(Value{Value::Type::Other, 0.0, std::move(text), top.offset, object ? "object" : "array"});
+      return deliver(
+          Value{Value::Type::Other, 0.0, std::move(text), top.offset, object ? "object" : "array"});
     }
     case Frame::Document:
     case Frame::Metadata:
     case Frame::Columns:
-    case Frame::Column: break;
+    case Frame::Column:
+      break;
   }
   return true;
 }
 
 bool LogHandler::scalar(Value value) {
   if (stack_.empty()) {
-    return fatal(make_error(ParseError::Kind::BadJson,
-                            "expected an array of samples or an object of columns, found " + std::string(value.kind)));
+    return fatal(make_error(
+        ParseError::Kind::BadJson,
+        "expected an array of samples or an object of columns, found " + std::string(value.kind)));
   }
   return deliver(std::move(value));
 }
@@ -603,13 +637,25 @@ bool LogHandler::deliver(Value value) {
   OpenContainer& top = stack_.back();
   Body& target = body(top.slot);
   switch (top.frame) {
-    case Frame::Document: return deliver_to_document(top, std::move(value));
-    case Frame::Metadata: metadata_[top.key] = metadata_text(value); return true;
-    case Frame::Rows: target.rows->not_an_object(value); return keep_going(top.slot);
-    case Frame::Row: target.rows->value(top.key, std::move(value)); return keep_going(top.slot);
-    case Frame::Columns: target.columns->metadata(top.key, value); return true;
-    case Frame::Column: target.columns->value(bytes_, std::move(value)); return true;
-    case Frame::Skip: return true;
+    case Frame::Document:
+      return deliver_to_document(top, std::move(value));
+    case Frame::Metadata:
+      metadata_[top.key] = metadata_text(value);
+      return true;
+    case Frame::Rows:
+      target.rows->not_an_object(value);
+      return keep_going(top.slot);
+    case Frame::Row:
+      target.rows->value(top.key, std::move(value));
+      return keep_going(top.slot);
+    case Frame::Columns:
+      target.columns->metadata(top.key, value);
+      return true;
+    case Frame::Column:
+      target.columns->value(bytes_, std::move(value));
+      return true;
+    case Frame::Skip:
+      return true;
   }
   return true;
 }
@@ -633,9 +679,13 @@ bool LogHandler::parse_error(std::size_t position, const std::string& last_token
                              const nlohmann::detail::exception& error) {
   if (error.id == kNumberOverflowId) {
     std::string key;
-    if (!stack_.empty()) key = stack_.back().frame == Frame::Column && stack_.size() > 1 ? stack_[stack_.size() - 2].key : stack_.back().key;
+    if (!stack_.empty())
+      key = stack_.back().frame == Frame::Column && stack_.size() > 1
+                ? stack_[stack_.size() - 2].key
+                : stack_.back().key;
     return fatal(error_at(ParseError::Kind::NonFinite, bytes_, token_start(last_token),
-                          "number " + quote_input(last_token) + " is outside the range of a double" +
+                          "number " + quote_input(last_token) +
+                              " is outside the range of a double" +
                               (key.empty() ? std::string() : " (key \"" + quote_input(key) + "\")"),
                           key));
   }
@@ -659,9 +709,9 @@ std::expected<BodyResult, ParseError> LogHandler::chosen_result(Slot slot) {
     return std::move(chosen.rows->result());
   }
   if (chosen.columns) return chosen.columns->finish(bytes_, options_);
-  return std::unexpected(make_error(ParseError::Kind::BadJson,
-                                    "expected an array of samples or an object of columns, found " +
-                                        std::string(chosen.found)));
+  return std::unexpected(make_error(
+      ParseError::Kind::BadJson,
+      "expected an array of samples or an object of columns, found " + std::string(chosen.found)));
 }
 
 std::expected<ParsedLog, ParseError> LogHandler::finish() {
@@ -690,8 +740,8 @@ void apply_metadata_unit(ParsedLog& log) {
       log.unit = found->second;
     } else if (log.unit != found->second) {
       add_warning(log.warnings, "unit_conflict",
-                  "metadata unit \"" + found->second + "\" differs from the column unit \"" + log.unit +
-                      "\"; keeping \"" + log.unit + "\"");
+                  "metadata unit \"" + found->second + "\" differs from the column unit \"" +
+                      log.unit + "\"; keeping \"" + log.unit + "\"");
     }
     break;
   }
@@ -699,7 +749,8 @@ void apply_metadata_unit(ParsedLog& log) {
 
 }  // namespace
 
-std::expected<ParsedLog, ParseError> parse_json(std::string_view bytes, const ParseOptions& options) {
+std::expected<ParsedLog, ParseError> parse_json(std::string_view bytes,
+                                                const ParseOptions& options) {
   std::size_t consumed = 0;
   LogHandler handler(bytes, options, consumed);
   const CountingIterator first(bytes.data(), &consumed);
@@ -708,7 +759,8 @@ std::expected<ParsedLog, ParseError> parse_json(std::string_view bytes, const Pa
   std::expected<ParsedLog, ParseError> log = handler.finish();
   if (!log) return log;
   if (!complete) {
-    return std::unexpected(make_error(ParseError::Kind::BadJson, "the JSON reader stopped without a reason"));
+    return std::unexpected(
+        make_error(ParseError::Kind::BadJson, "the JSON reader stopped without a reason"));
   }
   apply_metadata_unit(*log);
   if (auto counted = check_sample_count(log->samples, options); !counted) {

@@ -18,8 +18,8 @@ using Kind = ParseError::Kind;
 
 ParseError refusal(std::string_view bytes, const ParseOptions& options = {}) {
   auto parsed = parse_log(bytes, options);
-  EXPECT_FALSE(parsed.has_value()) << "parsed " << (parsed ? parsed->samples.size() : 0U)
-                                   << " samples";
+  EXPECT_FALSE(parsed.has_value())
+      << "parsed " << (parsed ? parsed->samples.size() : 0U) << " samples";
   return parsed ? ParseError{Kind::Empty, "parsed", 0, 0, {}, {}} : parsed.error();
 }
 
@@ -64,14 +64,17 @@ TEST(InvalidUtf8, WhitespaceHeaderIsRefused) {
 }
 
 TEST(InvalidUtf8, JsonStringAndMetadataAreRefused) {
-  const std::string rows = R"([{"mx": 1, "my": 0, "note": "f)" "\xFF" R"(o"}, {"mx": 0, "my": 1}])";
+  const std::string rows = R"([{"mx": 1, "my": 0, "note": "f)"
+                           "\xFF"
+                           R"(o"}, {"mx": 0, "my": 1}])";
   const ParseError in_rows = refusal(rows);
   EXPECT_EQ(in_rows.kind, Kind::BadEncoding);
   EXPECT_EQ(in_rows.line, 1U);
   EXPECT_EQ(in_rows.column, 31U);
 
-  const std::string meta = "{\"metadata\": {\"device\": \"HMR\xC0\xAF\"},\n"
-                           " \"samples\": {\"mx\": [1, 0, -1, 0, 1], \"my\": [0, 1, 0, -1, 0]}}";
+  const std::string meta =
+      "{\"metadata\": {\"device\": \"HMR\xC0\xAF\"},\n"
+      " \"samples\": {\"mx\": [1, 0, -1, 0, 1], \"my\": [0, 1, 0, -1, 0]}}";
   const ParseError in_metadata = refusal(meta);
   EXPECT_EQ(in_metadata.kind, Kind::BadEncoding);  // C0 AF is an overlong '/'
   EXPECT_EQ(in_metadata.line, 1U);
@@ -99,7 +102,8 @@ TEST(InvalidUtf8, EveryIllFormedSequenceIsRefused) {
 }
 
 TEST(InvalidUtf8, ValidMultibyteTextIsAcceptedAndColumnsCountCharacters) {
-  const ParsedLog log = parsed_ok("t [\xC2\xB5s],mx [\xC2\xB5T],my\n0,1,0\n1,0,1\n2,-1,0\n3,0,-1\n4,1,0\n");
+  const ParsedLog log =
+      parsed_ok("t [\xC2\xB5s],mx [\xC2\xB5T],my\n0,1,0\n1,0,1\n2,-1,0\n3,0,-1\n4,1,0\n");
   EXPECT_EQ(log.unit, "\xC2\xB5T");
   EXPECT_DOUBLE_EQ(log.samples[Channel::t][4], 4e-6);
   // "€" is one character of three bytes: the bad byte after it is column 3.
@@ -168,8 +172,8 @@ TEST(JsonNesting, DeepNestingIsRefusedWhereTheLimitIsPassed) {
 }
 
 TEST(JsonNesting, LimitCountsLevelsOnEveryLine) {
-  const std::string bytes = "{\"metadata\": {\"a\":\n" + std::string(70, '[') + std::string(70, ']') +
-                            "}, \"samples\": []}";
+  const std::string bytes = "{\"metadata\": {\"a\":\n" + std::string(70, '[') +
+                            std::string(70, ']') + "}, \"samples\": []}";
   const ParseError error = refusal(bytes);
   EXPECT_EQ(error.kind, Kind::BadJson);
   EXPECT_EQ(error.line, 2U);
@@ -179,7 +183,8 @@ TEST(JsonNesting, LimitCountsLevelsOnEveryLine) {
 TEST(JsonNesting, ShallowerBadValueIsQuotedOnlyInPart) {
   const ParseError error = refusal(nested_value(60));
   EXPECT_EQ(error.kind, Kind::NotANumber);
-  EXPECT_EQ(error.message, "samples[0], key \"mx\": " + std::string(60, '[') + "]]]]\xE2\x80\xA6 is not a number");
+  EXPECT_EQ(error.message,
+            "samples[0], key \"mx\": " + std::string(60, '[') + "]]]]\xE2\x80\xA6 is not a number");
   EXPECT_EQ(error.line, 1U);
   EXPECT_EQ(error.column, 14U);
   EXPECT_EQ(error.column_name, "mx");
@@ -189,7 +194,8 @@ TEST(JsonNesting, LongBadStringIsQuotedOnlyInPart) {
   const std::string long_text(100'000, 'a');
   const ParseError error = refusal(R"([{"mx": ")" + long_text + R"(", "my": 1}])");
   EXPECT_EQ(error.kind, Kind::NotANumber);
-  EXPECT_EQ(error.message, "samples[0], key \"mx\": \"" + std::string(64, 'a') + "\xE2\x80\xA6\" is not a number");
+  EXPECT_EQ(error.message,
+            "samples[0], key \"mx\": \"" + std::string(64, 'a') + "\xE2\x80\xA6\" is not a number");
   EXPECT_EQ(error.column, 9U);
   // Unterminated: nlohmann's "last read" token is cut the same way.
   const ParseError syntax = refusal(R"([{"mx": ")" + long_text);
@@ -213,9 +219,11 @@ TEST(JsonRange, NumberOutsideDoubleRangeIsNonFiniteWithPosition) {
   EXPECT_EQ(in_rows.line, 1U);
   EXPECT_EQ(in_rows.column, 14U);
   EXPECT_EQ(in_rows.column_name, "mx");
-  EXPECT_EQ(in_rows.message, "line 1, column 14: number 1e400 is outside the range of a double (key \"mx\")");
+  EXPECT_EQ(in_rows.message,
+            "line 1, column 14: number 1e400 is outside the range of a double (key \"mx\")");
 
-  const ParseError in_columns = refusal("{\"mx\": [1, 0, -1, 0, 1],\n \"my\": [0, 1, -1e999, -1, 0]}");
+  const ParseError in_columns =
+      refusal("{\"mx\": [1, 0, -1, 0, 1],\n \"my\": [0, 1, -1e999, -1, 0]}");
   EXPECT_EQ(in_columns.kind, Kind::NonFinite);
   EXPECT_EQ(in_columns.line, 2U);
   EXPECT_EQ(in_columns.column, 15U);
@@ -270,7 +278,8 @@ TEST(JsonMemory, ArrayOfEmptyArraysIsRefusedAtTheFirstElement) {
 // ---- values that leave the double range in unit conversion ---------------
 
 TEST(UnitConversion, RadianValueThatOverflowsInDegreesIsRefused) {
-  const ParseError error = refusal("t,mx,my,pitch_rad\n0,1,0,0\n1,0,1,0.1\n2,-1,0,1e308\n3,0,-1,0\n4,1,0,0\n");
+  const ParseError error =
+      refusal("t,mx,my,pitch_rad\n0,1,0,0\n1,0,1,0.1\n2,-1,0,1e308\n3,0,-1,0\n4,1,0,0\n");
   EXPECT_EQ(error.kind, Kind::NonFinite);
   EXPECT_EQ(error.line, 4U);
   EXPECT_EQ(error.column, 4U);
@@ -293,7 +302,8 @@ TEST(UnitConversion, SampleRateThatMakesTimeInfiniteIsRefused) {
   EXPECT_EQ(preamble.column_name, "fs");
   EXPECT_EQ(preamble.message,
             "line 1, metadata \"fs\": sample rate 1e-320 Hz makes the time of sample 4 infinite");
-  const ParseError comment = refusal("# note\n# sample_rate: 1e-310\nmx,my\n1,0\n0,1\n-1,0\n0,-1\n1,0\n");
+  const ParseError comment =
+      refusal("# note\n# sample_rate: 1e-310\nmx,my\n1,0\n0,1\n-1,0\n0,-1\n1,0\n");
   EXPECT_EQ(comment.kind, Kind::NonFinite);
   EXPECT_EQ(comment.line, 2U);
   EXPECT_EQ(comment.column_name, "sample_rate");
@@ -303,7 +313,8 @@ TEST(UnitConversion, SampleRateThatMakesTimeInfiniteIsRefused) {
 }
 
 TEST(UnitConversion, JsonRowsAndColumnsAreRefusedWithPosition) {
-  const std::string rows = R"([{"mx": 1, "my": 0, "roll_rad": 0}, {"mx": 0, "my": 1, "roll_rad": -1e308}])";
+  const std::string rows =
+      R"([{"mx": 1, "my": 0, "roll_rad": 0}, {"mx": 0, "my": 1, "roll_rad": -1e308}])";
   const ParseError in_rows = refusal(rows);
   EXPECT_EQ(in_rows.kind, Kind::NonFinite);
   EXPECT_EQ(in_rows.column_name, "roll_rad");
@@ -312,8 +323,9 @@ TEST(UnitConversion, JsonRowsAndColumnsAreRefusedWithPosition) {
             "samples[1], key \"roll_rad\": -1e308 is outside the range of a double after unit "
             "conversion (x 57.29577951308232)");
 
-  const std::string columns = "{\"mx\": [1, 0, -1, 0, 1], \"my\": [0, 1, 0, -1, 0],\n"
-                              " \"heading_rad\": [0, 1, 2, 3e307, 4]}";
+  const std::string columns =
+      "{\"mx\": [1, 0, -1, 0, 1], \"my\": [0, 1, 0, -1, 0],\n"
+      " \"heading_rad\": [0, 1, 2, 3e307, 4]}";
   const ParseError in_columns = refusal(columns);
   EXPECT_EQ(in_columns.kind, Kind::NonFinite);
   EXPECT_EQ(in_columns.line, 2U);
@@ -355,7 +367,8 @@ TEST(HostileDelimited, TenMegabyteFieldIsRefusedWithShortMessage) {
   EXPECT_EQ(text.column, 2U);
   EXPECT_LT(text.message.size(), kMaxMessageBytes);
   // Ten million digits are a number beyond the double range.
-  const ParseError digits = refusal("t,mx,my\n0,1,0\n1," + std::string(kTenMegabytes, '9') + ",1\n");
+  const ParseError digits =
+      refusal("t,mx,my\n0,1,0\n1," + std::string(kTenMegabytes, '9') + ",1\n");
   EXPECT_EQ(digits.kind, Kind::NonFinite);
   EXPECT_EQ(digits.column_name, "mx");
   EXPECT_LT(digits.message.size(), kMaxMessageBytes);
@@ -408,7 +421,8 @@ TEST(HostileDelimited, TimeGoingBackwardsInWhitespaceFile) {
   EXPECT_EQ(error.kind, Kind::TimeBackwards);
   EXPECT_EQ(error.line, 4U);
   EXPECT_EQ(error.column, 1U);
-  EXPECT_EQ(error.message, "line 4, column \"t\": time goes backwards from \"1\" (line 3) to \"0.5\"");
+  EXPECT_EQ(error.message,
+            "line 4, column \"t\": time goes backwards from \"1\" (line 3) to \"0.5\"");
 }
 
 TEST(HostileDelimited, HugeExponentsAndNanInfLiterals) {
@@ -454,7 +468,8 @@ TEST(HostileNmea, NanAndHugeValuesRefuseTheirSentence) {
 
 TEST(HostileNmea, TimeGoingBackwardsHasLineAndColumn) {
   std::string bytes;
-  for (const double t : {0.0, 0.1, 0.2, 0.15, 0.3}) bytes += std::to_string(t) + " " + xdr(1, 2) + "\n";
+  for (const double t : {0.0, 0.1, 0.2, 0.15, 0.3})
+    bytes += std::to_string(t) + " " + xdr(1, 2) + "\n";
   const ParseError error = refusal(bytes);
   EXPECT_EQ(error.kind, Kind::TimeBackwards);
   EXPECT_EQ(error.line, 4U);
