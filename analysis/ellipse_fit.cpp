@@ -31,6 +31,11 @@ constexpr double kMinRelativeSpread = 1e-9;
 // fewer than ~6 of double's 16 digits.
 constexpr double kCollinearPivotRatio = 1e-10;
 
+// On a traced curve every point holds about 1/N of the squared spread around the
+// mean; one point holding more than 90% of it is an outlier, and a singular
+// scatter is then named as its consequence rather than as a line in the data.
+constexpr double kDominantSpreadShare = 0.9;
+
 // Eigenvalues of the 3x3 reduced problem (Halir eq. 28) whose imaginary part is
 // below this fraction of the largest modulus are rounding noise on a real root.
 constexpr double kRealEigenTolerance = 1e-9;
@@ -220,7 +225,16 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
   const double count = static_cast<double>(n);
   const Eigen::Vector2d mean = sum / count;
   double sum_d2 = 0.0;
-  for (Eigen::Index i = 0; i < points.cols(); ++i) sum_d2 += (points.col(i) - mean).squaredNorm();
+  Eigen::Index farthest = 0;  // from the mean, named when a singular scatter is one outlier
+  double farthest_d2 = 0.0;
+  for (Eigen::Index i = 0; i < points.cols(); ++i) {
+    const double d2 = (points.col(i) - mean).squaredNorm();
+    sum_d2 += d2;
+    if (d2 > farthest_d2) {
+      farthest = i;
+      farthest_d2 = d2;
+    }
+  }
   const double spread = std::sqrt(sum_d2 / count);
   // Finite coordinates can still overflow the sum or the squares (one 1e308
   // outlier): normalising by an infinite spread would collapse every point to
@@ -278,9 +292,15 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> principal(s3.topLeftCorner<2, 2>() / count);
     const double minor = std::sqrt(std::max(principal.eigenvalues()(0), 0.0));
     const double major = std::sqrt(std::max(principal.eigenvalues()(1), 0.0));
+    std::string cause;
+    if (farthest_d2 > kDominantSpreadShare * sum_d2) {
+      cause = "; point " + std::to_string(farthest) + " at (" + number(points(0, farthest)) + ", " +
+              number(points(1, farthest)) + ") alone holds " + number(100.0 * farthest_d2 / sum_d2, 4) +
+              "% of the squared spread: one outlier makes any scatter look like a line";
+    }
     return fail(FitErrorKind::Collinear, "the points lie on a line: spread across it is " +
                                              number(major > 0.0 ? minor / major : 0.0, 3) +
-                                             " of the spread along it (scatter matrix singular)");
+                                             " of the spread along it (scatter matrix singular)" + cause);
   }
   const Eigen::Matrix3d t = -qr.solve(s2.transpose());
 

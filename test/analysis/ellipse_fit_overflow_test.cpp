@@ -53,6 +53,29 @@ TEST(EllipseFitOverflow, OppositeExtremesAreRefused) {
   EXPECT_EQ(fit.error().kind, FitErrorKind::NonFinite);
 }
 
+TEST(EllipseFitOverflow, RepresentableOutlierIsNamedInTheCollinearRefusal) {
+  // 1e8 against a radius of 30: the scatter is numerically a line from the
+  // circle to the outlier, and the refusal says which point makes it so.
+  Eigen::Matrix2Xd points = circle_with_room(100, 1);
+  points.col(100) = Eigen::Vector2d(1e8, 0.0);
+  const std::expected<EllipseFit, FitError> fit = fit_ellipse(points);
+  ASSERT_FALSE(fit);
+  EXPECT_EQ(fit.error().kind, FitErrorKind::Collinear);
+  EXPECT_NE(fit.error().message.find("; point 100 at (1e+08, 0) alone holds 99.01% of the squared spread: "
+                                     "one outlier makes any scatter look like a line"),
+            std::string::npos)
+      << fit.error().message;
+}
+
+TEST(EllipseFitOverflow, TrulyCollinearPointsAreNotBlamedOnOnePoint) {
+  Eigen::Matrix2Xd points(2, 20);
+  for (int i = 0; i < 20; ++i) points.col(i) = Eigen::Vector2d(i, 2.0 * i + 1.0);
+  const std::expected<EllipseFit, FitError> fit = fit_ellipse(points);
+  ASSERT_FALSE(fit);
+  EXPECT_EQ(fit.error().kind, FitErrorKind::Collinear);
+  EXPECT_EQ(fit.error().message.find("alone holds"), std::string::npos) << fit.error().message;
+}
+
 TEST(EllipseFitOverflow, LargeButRepresentableCircleStillFits) {
   // Radius 1e150 around 1e152: squares reach 1e304, still inside the double range.
   const Eigen::Matrix2Xd points = circle_with_room(100, 0, 1e152, -1e152, 1e150);
