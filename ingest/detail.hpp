@@ -18,6 +18,40 @@ namespace swinglab::ingest::detail {
 // produce one per line. The last kept one says that more were left out.
 inline constexpr std::size_t kMaxWarnings = 100;
 
+// Quotations of input in messages (a bad value, a header name) are cut after
+// this many characters and marked with an ellipsis: a 10 MB field or a deeply
+// nested JSON value must not travel back whole in an error document.
+inline constexpr std::size_t kMaxQuotedChars = 64;
+
+// 1-based line and character (code point) column of a byte offset.
+struct TextPosition {
+  std::size_t line = 1;
+  std::size_t column = 1;
+};
+TextPosition locate(std::string_view bytes, std::size_t offset);
+// "line 3, column 7".
+std::string position_text(const TextPosition& position);
+
+// Sets line, column and byte_offset of the error to those of bytes[offset].
+void set_position(ParseError& error, std::string_view bytes, std::size_t offset);
+
+// An error whose message starts with the line and column of bytes[offset],
+// with line, column and byte_offset filled in.
+ParseError error_at(ParseError::Kind kind, std::string_view bytes, std::size_t offset,
+                    const std::string& message, std::string column_name = {});
+
+// Removes exactly one UTF-8 byte order mark; a second one, or an incomplete one
+// (EF BB without BF), is refused as BadEncoding at line 1, column 1.
+std::expected<std::string_view, ParseError> strip_bom(std::string_view bytes);
+
+// Checks that the whole text is well-formed UTF-8 (no overlong forms, no
+// surrogates); BadEncoding at the first offending byte otherwise.
+std::expected<void, ParseError> check_utf8(std::string_view bytes);
+
+// The text itself when at most kMaxQuotedChars characters long, otherwise its
+// first kMaxQuotedChars characters and an ellipsis.
+std::string quote_input(std::string_view text);
+
 // How a source column (CSV header field or JSON key) feeds a channel.
 struct ColumnBinding {
   std::optional<Channel> channel;  // nullopt: column not used
@@ -57,6 +91,12 @@ ParseError make_error(ParseError::Kind kind, std::string message, std::size_t li
 // "line 17, column \"my\": \"1.2.3\" is not a number" and its non-finite twin.
 ParseError number_error(NumberStatus status, std::string_view text, std::size_t line,
                         std::size_t column, std::string_view column_name);
+
+// A value after unit conversion (ms -> s, rad -> deg) that left the double
+// range: "line 4, column \"pitch_rad\": \"1e308\" is outside the range of a
+// double after unit conversion (x 57.29577951308232)". NonFinite.
+ParseError conversion_error(std::string_view text, double scale, std::size_t line,
+                            std::size_t column, std::string_view column_name);
 
 // Appends a warning while fewer than kMaxWarnings are held.
 void add_warning(std::vector<ParseWarning>& warnings, std::string code, std::string message,

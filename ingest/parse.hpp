@@ -70,12 +70,16 @@ struct ParseError {
     TooFewSamples,   // fewer than ParseOptions::min_samples
     BadJson,         // JSON syntax error or wrong structure
     BadNmea,         // no usable NMEA magnetometer sentence
+    BadEncoding,     // not UTF-8 text: invalid byte sequence, doubled or partial BOM
   };
   Kind kind;
   std::string message;      // complete, e.g. line 17, column "my": "1.2.3" is not a number
   std::size_t line = 0;     // 1-based; 0 = whole file
-  std::size_t column = 0;   // 1-based field index (delimited) or character (JSON); 0 = n/a
+  // 1-based field index (delimited rows), else character on the line (JSON, and
+  // encoding errors in every format); 0 = n/a.
+  std::size_t column = 0;
   std::string column_name;  // source column or key, when one is involved
+  std::optional<std::size_t> byte_offset;  // 0-based offset in the file, when known
 };
 
 std::string_view to_string(ParseError::Kind kind);
@@ -83,6 +87,10 @@ std::string_view to_string(ParseError::Kind kind);
 // Parses a whole log held in memory. Returns the samples and what was learnt
 // about the file, or the first reason the file is refused. Never throws for
 // bad input. Choices, common to all formats:
+// - The text must be UTF-8, with at most one byte order mark (stripped). An
+//   invalid byte sequence anywhere (names, cells, strings, metadata, NMEA), a
+//   second or an incomplete mark is BadEncoding with line, character column and
+//   byte_offset; a NUL byte is UnknownFormat (binary), with the same position.
 // - Time that goes strictly backwards is refused (TimeBackwards): a swing is one
 //   recording, and a reordered or concatenated file would silently corrupt the
 //   uniform-rotation reference. Equal consecutive timestamps are accepted
@@ -92,13 +100,19 @@ std::string_view to_string(ParseError::Kind kind);
 //   yaw columns are not taken as heading_ref unless mapped explicitly.
 // - Units: time columns in ms/us (name or hint) become seconds, angle columns
 //   marked rad become degrees; the field keeps its unit, reported in `unit`.
+//   A value that leaves the double range in that conversion (1e308 rad), or a
+//   sample rate so small that index / rate overflows, is NonFinite at its line.
 // Delimited: the header is the first non-comment line naming mx and my; up to
 //   16 "key,value" lines before it (e.g. "Fs,50.00") and "# key: value"
 //   comments become metadata, and a sample rate there (fs, sample_rate,
 //   sampling_rate, rate_hz) gives t = index / rate when there is no time
 //   column. A ';', tab or whitespace separated file may use decimal commas.
-// JSON: a DOM parse (memory several times the file size); quoted numbers are
-//   accepted; keys of the first sample object define the columns.
+// JSON: read as SAX events, no DOM: memory follows the samples kept. Nesting
+//   deeper than 64 levels is BadJson at the bracket that passes the limit; a
+//   number outside the double range is NonFinite at the number. Quoted numbers
+//   are accepted; keys of the first sample object define the columns; metadata
+//   values that are not strings keep their JSON text. Value errors carry the
+//   value's line, column and byte_offset.
 // NMEA (HMR3000): checksums are required and verified. Samples come from
 //   $--XDR sentences with MAGX and MAGY (unit "mG"), or, if there are none,
 //   from $PTNTCCD (unit "counts", pitch/roll = atan(tilt / 32768)). Attitude is
