@@ -131,6 +131,8 @@ std::expected<ParsedLog, ParseError> parse_log(std::string_view bytes,
   std::expected<ParsedLog, ParseError> parsed = parse_text(*text, options);
   // The parsers count from the first byte after the BOM; the file from its start.
   if (!parsed && parsed.error().byte_offset) *parsed.error().byte_offset += bytes.size() - text->size();
+  // A hostile header or key can be megabytes long; an error names it, capped.
+  if (!parsed) parsed.error().column_name = detail::quote_input(parsed.error().column_name);
   return parsed;
 }
 

@@ -76,6 +76,7 @@ ApiError api_error(const ingest::ParseError& error) {
   FieldError field;
   if (error.line > 0) field.line = static_cast<long long>(error.line);
   if (error.column > 0) field.column = static_cast<long long>(error.column);
+  if (error.byte_offset) field.byte_offset = static_cast<long long>(*error.byte_offset);
   field.column_name = error.column_name;
   field.message = std::string(ingest::to_string(error.kind)) + ": " + error.message;
   const ApiErrorKind kind =

@@ -95,6 +95,7 @@ Response problem_response(const ApiError& error, const std::string& instance) {
       nlohmann::json item = {{"message", e.message}};
       item["line"] = e.line ? nlohmann::json(*e.line) : nlohmann::json(nullptr);
       item["column"] = e.column ? nlohmann::json(*e.column) : nlohmann::json(nullptr);
+      item["byte_offset"] = e.byte_offset ? nlohmann::json(*e.byte_offset) : nlohmann::json(nullptr);
       item["column_name"] = e.column_name.empty() ? nlohmann::json(nullptr) : nlohmann::json(e.column_name);
       list.push_back(std::move(item));
     }

@@ -31,6 +31,7 @@ enum class ApiErrorKind {
 struct FieldError {
   std::optional<long long> line;
   std::optional<long long> column;
+  std::optional<long long> byte_offset;  // 0-based offset in the uploaded file, when known
   std::string column_name;
   std::string message;
 };
