@@ -15,7 +15,16 @@ using nlohmann::json;
 // A comparison re-runs the analysis of each log; this bounds the work of one request.
 constexpr std::size_t kMaxComparedLogs = 50;
 
-json ellipse_json(const analysis::CaseRow& row) {
+// Why phi means nothing for this run (the analysis' phi_undetermined warning,
+// with its figures), or null when phi is determined.
+json phi_reason(const analysis::SwingAnalysis& analysis) {
+  for (const analysis::Warning& w : analysis.warnings) {
+    if (w.code == analysis::WarningCode::PhiUndetermined) return w.message;
+  }
+  return nullptr;
+}
+
+json ellipse_json(const analysis::CaseRow& row, const analysis::SwingAnalysis& analysis) {
   return json{{"name", row.name},
               {"cx", row.ellipse.center.x()},
               {"cy", row.ellipse.center.y()},
@@ -25,7 +34,8 @@ json ellipse_json(const analysis::CaseRow& row) {
               {"sigma", {{"cx", row.sigma.cx}, {"cy", row.sigma.cy}, {"rx", row.sigma.rx}, {"ry", row.sigma.ry},
                          {"phi", row.sigma.phi}}},
               {"axis_ratio", row.axis_ratio},
-              {"phi_determined", row.phi_determined}};
+              {"phi_determined", row.phi_determined},
+              {"phi_undetermined_reason", row.phi_determined ? json(nullptr) : phi_reason(analysis)}};
 }
 
 json stats_json(const analysis::DeviationStats& stats) {
@@ -39,23 +49,32 @@ struct Analysed {
   analysis::SwingAnalysis analysis;
 };
 
-// Runs the analysis of one log with default parameters; a problem response on failure.
-std::expected<Analysed, Response> analyse(std::int64_t id, Services& services, const Request& request) {
+// A log whose analysis refused its data: listed beside the compared cases.
+struct Refused {
+  std::int64_t log_id = 0;
+  std::string kind;
+  std::string message;
+};
+
+// Why analyse() failed: a problem for the whole request (unknown log, storage),
+// or a refusal of this log's data, which leaves the other logs comparable.
+struct AnalyseFailure {
+  std::optional<Response> problem;
+  std::optional<Refused> refused;
+};
+
+// Runs the analysis of one log with default parameters.
+std::expected<Analysed, AnalyseFailure> analyse(std::int64_t id, Services& services, const Request& request) {
   storage::Result<storage::LogRecord> log = services.store.get_log(id);
-  if (!log) return std::unexpected(storage_problem(log.error(), request));
+  if (!log) return std::unexpected(AnalyseFailure{storage_problem(log.error(), request), {}});
   storage::Result<SampleTable> samples = services.store.load_samples(id);
-  if (!samples) return std::unexpected(storage_problem(samples.error(), request));
+  if (!samples) return std::unexpected(AnalyseFailure{storage_problem(samples.error(), request), {}});
   const AnalysisParameters parameters;
   const jobs::PipelineInput input = jobs::make_pipeline_input(*samples, parameters);
   std::expected<analysis::SwingAnalysis, analysis::AnalysisError> result = jobs::run_pipeline(input, parameters);
   if (!result) {
-    return std::unexpected(problem_response(
-        {ApiErrorKind::AnalysisRefused,
-         "log " + std::to_string(id) + ": " + std::string(analysis::to_string(result.error().kind)) + ": " +
-             result.error().message,
-         {},
-         {}},
-        request.path));
+    return std::unexpected(AnalyseFailure{
+        {}, Refused{id, std::string(analysis::to_string(result.error().kind)), result.error().message}});
   }
   return Analysed{std::move(*log), std::move(*result)};
 }
@@ -70,12 +89,25 @@ Response compare(std::int64_t baseline_id, const std::vector<std::int64_t>& ids,
   if (ids.size() > kMaxComparedLogs) {
     return bad_request("At most " + std::to_string(kMaxComparedLogs) + " logs per comparison.", request);
   }
-  std::expected<Analysed, Response> baseline = analyse(baseline_id, services, request);
-  if (!baseline) return std::move(baseline.error());
+  std::expected<Analysed, AnalyseFailure> baseline = analyse(baseline_id, services, request);
+  if (!baseline) {
+    if (baseline.error().problem) return std::move(*baseline.error().problem);
+    // Without the baseline there is nothing to compare against.
+    const Refused& r = *baseline.error().refused;
+    return problem_response(
+        {ApiErrorKind::AnalysisRefused, "baseline log " + std::to_string(r.log_id) + ": " + r.message, {}, {}},
+        request.path);
+  }
   std::vector<Analysed> cases;
+  json refused = json::array();
   for (std::int64_t id : ids) {
-    std::expected<Analysed, Response> one = analyse(id, services, request);
-    if (!one) return std::move(one.error());
+    std::expected<Analysed, AnalyseFailure> one = analyse(id, services, request);
+    if (!one) {
+      if (one.error().problem) return std::move(*one.error().problem);
+      const Refused& r = *one.error().refused;
+      refused.push_back(json{{"log_id", r.log_id}, {"kind", r.kind}, {"message", r.message}});
+      continue;
+    }
     cases.push_back(std::move(*one));
   }
   const std::string baseline_name = case_name(baseline->log);
@@ -88,7 +120,7 @@ Response compare(std::int64_t baseline_id, const std::vector<std::int64_t>& ids,
   for (std::size_t i = 0; i < table.cases.size(); ++i) {
     const analysis::CaseComparison& c = table.cases[i];
     rows.push_back(json{{"log_id", cases[i].log.id},
-                        {"ellipse", ellipse_json(c.row)},
+                        {"ellipse", ellipse_json(c.row, cases[i].analysis)},
                         {"change",
                          {{"center_shift", c.change.center_shift},
                           {"center_shift_sigma", c.change.center_shift_sigma},
@@ -107,10 +139,11 @@ Response compare(std::int64_t baseline_id, const std::vector<std::int64_t>& ids,
   return json_response(200, dump(json{{"analysis_version", std::string(analysis::kAnalysisVersion)},
                                       {"baseline",
                                        {{"log_id", baseline->log.id},
-                                        {"ellipse", ellipse_json(table.baseline)},
+                                        {"ellipse", ellipse_json(table.baseline, baseline->analysis)},
                                         {"zero_deg", table.baseline_zero_deg},
                                         {"deviation", stats_json(table.baseline_deviation)}}},
-                                      {"cases", std::move(rows)}}));
+                                      {"cases", std::move(rows)},
+                                      {"refused", std::move(refused)}}));
 }
 
 }  // namespace

@@ -232,6 +232,40 @@ TEST_F(Integration, SessionComparisonClassifiesTable1Cases) {
   }
 }
 
+TEST_F(Integration, ComparisonListsRefusedLogBesideTheOthers) {
+  ServerProcess server(db());
+  const auto upload = [&](const std::string& label, const std::string& csv) {
+    const Reply created = server.request(http::verb::post, "/api/v1/logs?session_id=s&case_label=" + label, csv);
+    EXPECT_EQ(created.status, 201) << created.body;
+    return created.parsed().at("log").at("id").get<std::int64_t>();
+  };
+  const std::int64_t original = upload("original", preset_csv("original", 720));
+  const std::int64_t hard = upload("hard1", preset_csv("hard1", 720));
+  // Every point on one line: the parser stores it, the ellipse fit refuses it.
+  std::string line = "t,mx,my\n";
+  for (int i = 0; i < 60; ++i) line += std::to_string(i) + "," + std::to_string(10 * i) + "," + std::to_string(20 * i) + "\n";
+  const std::int64_t collinear = upload("line", line);
+
+  const Reply comparison = server.get("/api/v1/sessions/s/comparison");
+  ASSERT_EQ(comparison.status, 200) << comparison.body;
+  const json doc = comparison.parsed();
+  ASSERT_EQ(doc.at("cases").size(), 1U);
+  EXPECT_EQ(doc.at("cases").at(0).at("log_id"), hard);
+  ASSERT_EQ(doc.at("refused").size(), 1U);
+  EXPECT_EQ(doc.at("refused").at(0).at("log_id"), collinear);
+  EXPECT_FALSE(doc.at("refused").at(0).at("kind").get<std::string>().empty());
+  EXPECT_FALSE(doc.at("refused").at(0).at("message").get<std::string>().empty());
+  // Both near-circular fits say why phi is undetermined.
+  EXPECT_FALSE(doc.at("baseline").at("ellipse").at("phi_determined").get<bool>());
+  EXPECT_NE(doc.at("baseline").at("ellipse").at("phi_undetermined_reason").get<std::string>().find("axis ratio"),
+            std::string::npos);
+
+  // A refused baseline leaves nothing to compare against.
+  const Reply no_baseline = server.get("/api/v1/sessions/s/comparison?baseline=" + std::to_string(collinear));
+  EXPECT_EQ(no_baseline.status, 422) << no_baseline.body;
+  EXPECT_EQ(server.get("/api/v1/logs/" + std::to_string(original)).status, 200);
+}
+
 TEST_F(Integration, ReprocessReportsProgressAndFinishes) {
   ServerProcess server(db());
   constexpr int kLogs = 4;
