@@ -23,12 +23,14 @@ const ANALYSIS_TIMEOUT_MS = 90_000;
 const CHROMIUM = process.env.SWINGLAB_CHROMIUM || '/usr/bin/chromium';
 // A laptop screen: the layout must work at this size.
 const VIEWPORT = { width: 1366, height: 900 };
+// A phone (iPhone 12–15 width): every page must stay usable at this size.
+const PHONE = { width: 390, height: 844 };
 
 // ---- server ---------------------------------------------------------------
 
-function startServer(dbPath) {
+function startServer(dbPath, extraArgs = []) {
   const exe = path.join(buildDir, 'cli', 'swinglab');
-  const child = spawn(exe, ['serve', '--port', '0', '--db', dbPath, '--web-root', path.join(repo, 'web')], { stdio: ['ignore', 'pipe', 'pipe'] });
+  const child = spawn(exe, ['serve', '--port', '0', '--db', dbPath, '--web-root', path.join(repo, 'web'), ...extraArgs], { stdio: ['ignore', 'pipe', 'pipe'] });
   let log = '';
   const onData = (chunk) => { log += chunk.toString(); };
   child.stderr.on('data', onData);
@@ -86,6 +88,17 @@ async function api(pathname, init) {
 
 async function shot(page, name) {
   await page.screenshot({ path: path.join(shotsDir, `${name}.png`), fullPage: true });
+}
+
+// Screenshots at laptop width (name.png) and at phone width (name-390.png).
+async function shots(page, name) {
+  await shot(page, name);
+  await page.setViewportSize(PHONE);
+  // Plotly redraws on the resize event; give it a frame or two.
+  await page.waitForTimeout(400);
+  await shot(page, `${name}-390`);
+  await page.setViewportSize(VIEWPORT);
+  await page.waitForTimeout(200);
 }
 
 // Uploads files through the Upload page; returns {name: li element handle}.
@@ -282,6 +295,72 @@ test('ReprocessShowsProgressToTheEnd', async (page) => {
   assert(/^succeeded: 6 of 6 logs$/.test(text), `job ended "${text}"`);
   assert(await page.locator('progress').evaluate((p) => p.value === p.max), 'progress bar is not full');
   await shot(page, 'reprocess');
+});
+
+test('SignInWithTokenUploadReprocessSignOut', async (page) => {
+  // A second server that needs a token for every write.
+  const secret = 'swinglab-web-test-token';
+  const guarded = await startServer(path.join(work, 'guarded.db'), ['--token', secret]);
+  const base = guarded.base;
+  try {
+    await page.goto(`${base}/upload`);
+    const access = page.locator('[data-testid="access-state"]');
+    await access.filter({ hasText: /^read only$/ }).waitFor();
+    assert(await page.locator('#access').getAttribute('data-write') === 'false', 'header claims write access before sign-in');
+
+    // An upload without a token is refused with 401, and the refusal opens the sign-in dialog.
+    const original = TABLE1.find((c) => c.name === 'original');
+    await page.setInputFiles('#upload-files', [{ name: 'guarded.csv', mimeType: 'text/csv', buffer: Buffer.from(caseCsv(original, { seed: 5 })) }]);
+    await page.getByRole('button', { name: 'Upload', exact: true }).click();
+    const dialog = page.locator('dialog#signin');
+    await dialog.waitFor();
+    assert(/401/.test(await page.locator('#signin-message').textContent()), 'the dialog does not say the server answered 401');
+    const refused = page.locator('li.upload').filter({ has: page.locator('.file-name', { hasText: 'guarded.csv' }) });
+    assert(await refused.locator('.state').textContent() === 'refused', 'the unauthenticated upload is not shown as refused');
+    await shots(page, 'signin-dialog');
+
+    // A wrong token keeps the dialog open with a message and stores nothing.
+    await page.getByLabel('Access token').fill('not-the-token');
+    await dialog.getByRole('button', { name: 'Sign in' }).click();
+    await page.locator('#signin-message', { hasText: 'does not accept this token' }).waitFor();
+    assert(await dialog.evaluate((d) => d.open), 'the dialog closed for a wrong token');
+    assert(await page.evaluate(() => sessionStorage.getItem('swinglab.token')) === null, 'a wrong token was stored');
+
+    await page.getByLabel('Access token').fill(secret);
+    await dialog.getByRole('button', { name: 'Sign in' }).click();
+    await access.filter({ hasText: /^signed in: may write$/ }).waitFor();
+    assert(!(await dialog.evaluate((d) => d.open)), 'the dialog stayed open after a good token');
+    assert(await page.evaluate(() => sessionStorage.getItem('swinglab.token')) === secret, 'the token is not kept in sessionStorage');
+    assert(await page.locator('#access').getAttribute('data-write') === 'true', 'header does not show write access');
+
+    // Signed in: the upload is stored and analysed, then a reprocess job runs.
+    await page.setInputFiles('#upload-files', [{ name: 'guarded.csv', mimeType: 'text/csv', buffer: Buffer.from(caseCsv(original, { seed: 5 })) }]);
+    await page.getByRole('button', { name: 'Upload', exact: true }).click();
+    const item = page.locator('li.upload').filter({ has: page.locator('.file-name', { hasText: 'guarded.csv' }) }).last();
+    await item.locator('.state').filter({ hasText: /^(analysed|analysis failed|refused)$/ }).waitFor({ timeout: ANALYSIS_TIMEOUT_MS });
+    assert(await item.locator('.state').textContent() === 'analysed', `signed-in upload ended "${await item.locator('.state').textContent()}"`);
+    await shots(page, 'signin-upload');
+
+    await page.goto(`${base}/reprocess`);
+    await access.filter({ hasText: /^signed in: may write$/ }).waitFor();
+    await page.getByRole('button', { name: 'Start reprocessing' }).click();
+    await page.waitForURL(/\/reprocess\?job=\d+/);
+    const state = page.locator('[data-testid="job-state"]');
+    await state.filter({ hasText: /^(succeeded|failed)/ }).waitFor({ timeout: ANALYSIS_TIMEOUT_MS });
+    assert(/^succeeded: 1 of 1 logs$/.test(await state.textContent()), `job ended "${await state.textContent()}"`);
+    await shots(page, 'signin-reprocess');
+
+    // Signing out forgets the token; the next write is refused and asks again.
+    await page.getByRole('button', { name: 'Sign out' }).click();
+    await access.filter({ hasText: /^read only$/ }).waitFor();
+    assert(await page.evaluate(() => sessionStorage.getItem('swinglab.token')) === null, 'the token survived sign-out');
+    await page.getByRole('button', { name: 'Start reprocessing' }).click();
+    await dialog.waitFor();
+    await dialog.getByRole('button', { name: 'Cancel' }).click();
+    assert(!(await dialog.evaluate((d) => d.open)), 'Cancel did not close the dialog');
+  } finally {
+    await stopServer(guarded);
+  }
 });
 
 // Reads the ellipse of an analysis result (the API's DTO).

@@ -2,7 +2,17 @@
 // {ok: true, status, data} or {ok: false, status, problem}; it never throws for an
 // HTTP error, so pages can show the server's RFC 9457 problem exactly as written.
 
+import { authHeaders, isTokenRefusal, tokenRefused } from './auth.js';
+
 export const API = '/api/v1';
+
+const ACCEPT = 'application/json, application/problem+json';
+
+// A refusal for the token opens the sign-in dialog (signin.js listens).
+function refused(status, problem) {
+  if (isTokenRefusal(status, problem)) tokenRefused(status, problem);
+  return { ok: false, status, problem };
+}
 
 // Turns a failed response body into a problem object {title, status, detail, ...}.
 // A body that is not problem JSON keeps its text as the detail.
@@ -19,7 +29,7 @@ function toProblem(status, text, statusText) {
 // Sends one request; `body` objects are sent as JSON. Returns the result object
 // described above (network failures become status 0 with a problem).
 export async function request(method, path, body) {
-  const init = { method, headers: { Accept: 'application/json, application/problem+json' } };
+  const init = { method, headers: { Accept: ACCEPT, ...authHeaders() } };
   if (body !== undefined) {
     init.headers['Content-Type'] = 'application/json';
     init.body = JSON.stringify(body);
@@ -31,7 +41,7 @@ export async function request(method, path, body) {
     return { ok: false, status: 0, problem: { status: 0, title: 'Network error', detail: String(error.message || error) } };
   }
   const text = await response.text();
-  if (!response.ok) return { ok: false, status: response.status, problem: toProblem(response.status, text, response.statusText) };
+  if (!response.ok) return refused(response.status, toProblem(response.status, text, response.statusText));
   let data = null;
   if (text) {
     try { data = JSON.parse(text); } catch { data = text; }
@@ -42,6 +52,7 @@ export async function request(method, path, body) {
 export const get = (path) => request('GET', path);
 export const post = (path, body) => request('POST', path, body);
 export const del = (path) => request('DELETE', path);
+export const patch = (path, body) => request('PATCH', path, body);
 
 // Builds "?a=1&b=2" from an object, leaving out empty values.
 export function query(params) {
@@ -65,7 +76,8 @@ export function uploadFile(file, metadata, onProgress) {
     form.append('file', file, file.name);
     const xhr = new XMLHttpRequest();
     xhr.open('POST', `${API}/logs`);
-    xhr.setRequestHeader('Accept', 'application/json, application/problem+json');
+    xhr.setRequestHeader('Accept', ACCEPT);
+    for (const [name, value] of Object.entries(authHeaders())) xhr.setRequestHeader(name, value);
     xhr.upload.addEventListener('progress', (event) => {
       if (event.lengthComputable) onProgress(event.loaded / event.total);
     });
@@ -78,7 +90,7 @@ export function uploadFile(file, metadata, onProgress) {
         try { data = JSON.parse(text); } catch { data = text; }
         resolve({ ok: true, status: xhr.status, data });
       } else {
-        resolve({ ok: false, status: xhr.status, problem: toProblem(xhr.status, text, xhr.statusText) });
+        resolve(refused(xhr.status, toProblem(xhr.status, text, xhr.statusText)));
       }
     });
     xhr.addEventListener('error', () => resolve({ ok: false, status: 0, problem: { status: 0, title: 'Network error', detail: 'The upload could not reach the server.' } }));

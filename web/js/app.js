@@ -7,6 +7,7 @@ import { renderDetail } from './pages/detail.js';
 import { renderCompare } from './pages/compare.js';
 import { renderReprocess } from './pages/reprocess.js';
 import { el, replace } from './dom.js';
+import { initSignIn, onAccessChange } from './signin.js';
 
 const ROUTES = [
   [/^\/(?:logs\/?)?$/, 'logs', () => renderLogs],
@@ -59,6 +60,10 @@ document.addEventListener('click', (event) => {
   navigate(a.getAttribute('href'));
 });
 window.addEventListener('popstate', render);
+
+// After a sign-in or sign-out the page is drawn again with the new access.
+initSignIn();
+onAccessChange(render);
 
 // Plotly loads as a deferred classic script; module scripts run after it, but wait to be safe.
 if (window.Plotly) render();
