@@ -181,7 +181,68 @@ test('CompareClassifiesTable1Cases', async (page) => {
   assert(points >= 6 * 100, `overlaid scatter shows ${points} markers`);
   const legend = await page.locator('[data-testid="compare-scatter"] .legend .traces').count();
   assert(legend >= 6, `overlaid scatter legend has ${legend} entries`);
-  await shot(page, 'compare');
+  // Heading error before and after compensation, each with one trace per case.
+  for (const chart of ['compare-heading-error-before', 'compare-heading-error']) {
+    await page.locator(`[data-testid="${chart}"] .main-svg`).first().waitFor();
+    assert(await markerCount(page, chart) >= 6 * 100, `${chart} shows too few markers`);
+    const entries = await page.locator(`[data-testid="${chart}"] .legend .traces`).count();
+    assert(entries === 6, `${chart} legend has ${entries} entries, expected one per case`);
+  }
+  // The table against the API: phi is "—" exactly where the fit says it is undetermined, with the reason.
+  const cmp = await api('/comparisons', { method: 'POST', headers: { 'content-type': 'application/json' }, body: JSON.stringify({ baseline: ctx.ids.original, logs: ids }) });
+  assert(cmp.status === 200, `comparison answered ${cmp.status}`);
+  const rows = [{ log_id: ctx.ids.original, ellipse: cmp.body.baseline.ellipse }, ...cmp.body.cases];
+  let undetermined = 0;
+  for (const r of rows) {
+    const tr = page.locator(`[data-testid="comparison"] tr[data-log-id="${r.log_id}"]`);
+    const phi = (await tr.locator('td.phi').textContent()).trim();
+    if (r.ellipse.phi_determined) {
+      assert(phi === r.ellipse.phi.toFixed(2), `log ${r.log_id}: φ shows "${phi}", API ${r.ellipse.phi}`);
+    } else {
+      undetermined++;
+      assert(phi === '—', `log ${r.log_id}: undetermined φ shows "${phi}"`);
+      if (r.log_id !== ctx.ids.original) assert((await tr.locator('td.d-phi').textContent()) === '—', `log ${r.log_id}: Δφ is shown`);
+      const reason = await page.locator(`[data-testid="phi-undetermined"] li[data-log-id="${r.log_id}"]`).textContent();
+      assert(reason.includes(r.ellipse.phi_undetermined_reason), `log ${r.log_id}: reason "${reason}"`);
+    }
+    // Before and after error columns equal the log's own result.
+    const result = (await api(`/logs/${r.log_id}/analysis`)).body;
+    const beforeRms = Number(await tr.locator('td.error-before').textContent());
+    const afterRms = Number(await tr.locator('td.error-after').textContent());
+    assertNear(beforeRms, result.deviation.before.stats.absolute_rms_deg, 0.006, `log ${r.log_id} error before`);
+    assertNear(afterRms, result.deviation.stats.absolute_rms_deg, 0.006, `log ${r.log_id} error after`);
+  }
+  // The near-circular original and hard-iron fits of Table 1 leave phi undetermined.
+  assert(undetermined >= 3, `only ${undetermined} rows have φ undetermined`);
+  const hard1 = page.locator(`[data-testid="comparison"] tr[data-log-id="${ctx.ids.hard1}"]`);
+  assert(Number(await hard1.locator('td.error-before').textContent()) > 10 * Number(await hard1.locator('td.error-after').textContent()),
+    'the magnet error before compensation is not much larger than after');
+  await shots(page, 'compare');
+});
+
+test('CompareListsRefusedLogBesideTheOthers', async (page) => {
+  assert(ctx.ids.original && ctx.ids.hard1, 'needs the Table 1 uploads of the first tests');
+  // Every point on one line: stored, but the ellipse fit refuses it.
+  const rows = ['t,mx,my'];
+  for (let i = 0; i < 60; i++) rows.push(`${i},${10 * i},${20 * i}`);
+  const created = await api('/logs?file_name=line.csv&session_id=refused-demo', { method: 'POST', headers: { 'content-type': 'text/csv' }, body: `${rows.join('\n')}\n` });
+  assert(created.status === 201, `upload answered ${created.status}`);
+  const lineId = created.body.log.id;
+  const deadline = Date.now() + ANALYSIS_TIMEOUT_MS;
+  while ((await api(`/logs/${lineId}/analysis`)).status === 202 && Date.now() < deadline) await new Promise((r) => setTimeout(r, 100));
+  const cmp = await api('/comparisons', { method: 'POST', headers: { 'content-type': 'application/json' }, body: JSON.stringify({ baseline: ctx.ids.original, logs: [ctx.ids.hard1, lineId] }) });
+  assert(cmp.status === 200 && cmp.body.refused.length === 1, `comparison answered ${cmp.status} ${JSON.stringify(cmp.body.refused)}`);
+
+  await page.goto(`${ctx.base}/compare?baseline=${ctx.ids.original}&logs=${ctx.ids.hard1},${lineId}`);
+  await page.locator(`[data-testid="comparison"] tr[data-log-id="${ctx.ids.hard1}"] td.classification`).waitFor();
+  assert(await page.locator(`[data-testid="comparison"] tr[data-log-id="${lineId}"]`).count() === 0, 'the refused log has a table row');
+  const item = page.locator(`[data-testid="refused"] li[data-log-id="${lineId}"]`);
+  const text = await item.textContent();
+  assert(text.includes(`#${lineId} line.csv`) && text.includes(cmp.body.refused[0].message), `refused entry reads "${text}"`);
+  assert(/hard/i.test(await page.locator(`tr[data-log-id="${ctx.ids.hard1}"] td.classification`).textContent()), 'hard1 is not classified');
+  await page.locator('[data-testid="compare-heading-error"] .main-svg').first().waitFor();
+  await shots(page, 'compare-refused');
+  assert((await api(`/logs/${lineId}`, { method: 'DELETE' })).status === 204, 'could not delete the line log');
 });
 
 test('LogsPageFiltersAndSorts', async (page) => {

@@ -167,8 +167,8 @@ export function analysisView(raw) {
 }
 
 // A comparison from POST /comparisons: {baseline_id, baseline, rows[]}, each row
-// {log_id, name, cx, cy, rx, ry, phi, d{cx, cy, rx, ry, phi, center}, classification,
-// explanation, zero_offset, relative_error}.
+// {log_id, name, cx, cy, rx, ry, phi, phi_determined, phi_reason, d{cx, cy, rx, ry, phi,
+// center}, classification, explanation, zero_offset, relative_error}, and refused[].
 export function comparisonView(raw) {
   const c = pick(raw, 'comparison') ?? raw;
   const rows = pick(c, 'cases', 'rows', 'logs', 'items') ?? [];
@@ -185,6 +185,9 @@ export function comparisonView(raw) {
       cx: Array.isArray(center) ? center[0] : pick(e, 'cx'),
       cy: Array.isArray(center) ? center[1] : pick(e, 'cy'),
       rx: pick(e, 'rx'), ry: pick(e, 'ry'), phi: pick(e, 'phi'),
+      // false for a near-circular fit: phi (and a change of phi) means nothing.
+      phi_determined: pick(e, 'phi_determined'),
+      phi_reason: pick(e, 'phi_undetermined_reason') ?? '',
       d: {
         cx: pick(change, 'dcx', 'cx'), cy: pick(change, 'dcy', 'cy'),
         rx: pick(change, 'drx', 'rx'), ry: pick(change, 'dry', 'ry'), phi: pick(change, 'dphi', 'phi'),
@@ -207,6 +210,8 @@ export function comparisonView(raw) {
     baseline: baseRow,
     baseline_id: baseRow?.log_id ?? pick(c, 'baseline_id'),
     rows: rows.map(toRow),
+    // Logs whose analysis refused their data: {log_id, kind, message}.
+    refused: (pick(c, 'refused') ?? []).map((r) => ({ log_id: r.log_id, kind: r.kind ?? '', message: r.message ?? '' })),
     warnings: pick(c, 'warnings') ?? [],
   };
 }
