@@ -4,7 +4,7 @@
 // Prints "N passed, M failed" last and exits non-zero when a test fails.
 
 import { spawn } from 'node:child_process';
-import { mkdtempSync, mkdirSync, rmSync } from 'node:fs';
+import { mkdtempSync, mkdirSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import path from 'node:path';
 import { parseArgs } from 'node:util';
@@ -356,6 +356,76 @@ test('ReprocessShowsProgressToTheEnd', async (page) => {
   assert(/^succeeded: 6 of 6 logs$/.test(text), `job ended "${text}"`);
   assert(await page.locator('progress').evaluate((p) => p.value === p.max), 'progress bar is not full');
   await shot(page, 'reprocess');
+});
+
+// The page's signed figure (format.js signed()): "+1.2", "−0.4".
+const signedText = (v, digits = 1) => `${v >= 0 ? '+' : '−'}${Math.abs(v).toFixed(digits)}`;
+
+// Number of pages of a PDF written by Chromium (one /Type /Page object per page).
+const pdfPages = (pdf) => (pdf.toString('latin1').match(/\/Type\s*\/Page(?![s\w])/g) ?? []).length;
+
+test('ReportPrintsOnOneA4Page', async (page) => {
+  assert(ctx.ids.hard1, 'needs the Table 1 uploads of the first tests');
+  const id = ctx.ids.hard1;
+  const result = (await api(`/logs/${id}/analysis`)).body;
+  const before = result.deviation.before, after = result.deviation;
+  await page.goto(`${ctx.base}/logs/${id}`);
+  await page.getByRole('link', { name: 'Deviation card and adjustment report (print)' }).click();
+  await page.waitForURL(`**/logs/${id}/report`);
+  const card = page.locator('[data-testid="report-card"] tbody tr');
+  await card.first().waitFor();
+  assert(await card.count() === 24, `the card has ${await card.count()} rows, expected one per 15°`);
+  for (let i = 0; i < 24; i++) {
+    const cells = await card.nth(i).locator('td').allTextContents();
+    assert(cells[0] === `${String(after.card[i].heading_deg).padStart(3, '0')}°`, `row ${i} heading "${cells[0]}"`);
+    assert(cells[1] === signedText(before.card[i].deviation_deg), `row ${i} before "${cells[1]}", API ${before.card[i].deviation_deg}`);
+    assert(cells[2] === signedText(after.card[i].deviation_deg), `row ${i} after "${cells[2]}", API ${after.card[i].deviation_deg}`);
+  }
+  const report = page.locator('[data-testid="report"]');
+  const text = await report.textContent();
+  for (const want of ['table1', `#${id} hard1.csv`, 'Adjusted by', 'Signature']) assert(text.includes(want), `the report lacks "${want}"`);
+  // Pass/fail at the default ±1° and at ±0.1°, from the API's cards.
+  const maxAbs = (rows) => Math.max(...rows.map((r) => Math.abs(r.deviation_deg)));
+  const checkVerdict = async (tolerance) => {
+    const cells = await page.locator('[data-testid="verdict"] tr[data-field="verdict"] td').allTextContents();
+    const expect = (rows) => `${maxAbs(rows) <= tolerance ? 'PASS' : 'FAIL'} (largest ${maxAbs(rows).toFixed(1)}° against ±${tolerance.toFixed(1)}°)`;
+    assert(cells[0] === expect(before.card), `before verdict "${cells[0]}" at ±${tolerance}°`);
+    assert(cells[1] === expect(after.card), `after verdict "${cells[1]}" at ±${tolerance}°`);
+  };
+  await checkVerdict(1);
+  assert(maxAbs(before.card) > 1, 'the magnet case should fail before compensation');
+  // Guidance: the magnet shows in B and C; each row carries the coefficient's sign.
+  const coefficients = before.coefficients;
+  for (const key of ['A', 'B', 'C', 'D', 'E']) {
+    const row = page.locator(`[data-testid="guidance"] tr[data-coefficient="${key}"]`);
+    const value = await row.locator('td').first().textContent();
+    const v = coefficients[key.toLowerCase()];
+    assert(value === `${signedText(v)}° (${v >= 0 ? 'E' : 'W'})`, `${key} shows "${value}", API ${v}`);
+    const action = await row.locator('td.action').textContent();
+    if (Math.abs(v) > 0.25) assert(action.includes(`by ${signedText(v)}°`), `${key} action "${action}" lacks the correction ${signedText(v)}°`);
+    else assert(action.includes('no correction needed'), `${key} action "${action}"`);
+  }
+  const biggest = Math.max(Math.abs(coefficients.b), Math.abs(coefficients.c));
+  assert(biggest > 5, `a hard-iron swing should have a large B or C, got ${biggest}`);
+  await shots(page, 'report');
+
+  // The tolerance is a setting: kept across pages, re-evaluated at once.
+  await page.getByLabel('Tolerance (± deg)').fill('0.1');
+  await page.getByLabel('Tolerance (± deg)').dispatchEvent('change');
+  await checkVerdict(0.1);
+  await page.reload();
+  await page.locator('[data-testid="verdict"]').waitFor();
+  await checkVerdict(0.1);
+  await page.getByLabel('Tolerance (± deg)').fill('1');
+  await page.getByLabel('Tolerance (± deg)').dispatchEvent('change');
+  await checkVerdict(1);
+
+  await page.emulateMedia({ media: 'print' });
+  await shot(page, 'report-print');
+  const pdf = await page.pdf({ format: 'A4', printBackground: true, preferCSSPageSize: true });
+  await page.emulateMedia({ media: 'screen' });
+  writeFileSync(path.join(shotsDir, 'report.pdf'), pdf);
+  assert(pdfPages(pdf) === 1, `the printed report has ${pdfPages(pdf)} pages, expected 1 A4 page`);
 });
 
 test('SignInWithTokenUploadReprocessSignOut', async (page) => {

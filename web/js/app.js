@@ -6,6 +6,7 @@ import { renderUpload } from './pages/upload.js';
 import { renderDetail } from './pages/detail.js';
 import { renderCompare } from './pages/compare.js';
 import { renderReprocess } from './pages/reprocess.js';
+import { renderReport } from './pages/report.js';
 import { el, replace } from './dom.js';
 import { initSignIn, onAccessChange } from './signin.js';
 
@@ -13,6 +14,7 @@ const ROUTES = [
   [/^\/(?:logs\/?)?$/, 'logs', () => renderLogs],
   [/^\/upload\/?$/, 'upload', () => renderUpload],
   [/^\/logs\/(\d+)\/?$/, 'logs', (m) => (main, g) => renderDetail(main, Number(m[1]), g)],
+  [/^\/logs\/(\d+)\/report\/?$/, 'logs', (m) => (main, g) => renderReport(main, Number(m[1]), g)],
   [/^\/compare\/?$/, 'compare', () => renderCompare],
   [/^\/reprocess\/?$/, 'reprocess', () => renderReprocess],
 ];

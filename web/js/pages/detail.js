@@ -63,6 +63,7 @@ function downloads(id, log) {
     el('li', {}, el('a', { href: `${API}/logs/${id}/raw`, download: '', text: 'Original file' })),
     el('li', {}, el('a', { href: `${API}/logs/${id}/samples?format=csv`, download: `log-${id}-samples.csv`, text: 'Samples (CSV)' })),
     el('li', {}, el('a', { href: `${API}/logs/${id}/analysis`, download: `log-${id}-analysis.json`, text: 'Analysis result (JSON)' })),
+    el('li', {}, el('a', { href: `/logs/${id}/report`, 'data-link': true, text: 'Deviation card and adjustment report (print)' })),
   ];
   // A three-axis log can also be calibrated for an autopilot (ellipsoid fit).
   if ((log.channels || []).includes('mz')) {
