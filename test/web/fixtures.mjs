@@ -30,7 +30,10 @@ function lcg(seed) {
 // sensor axes (x forward, y right) is (cos psi, -sin psi), mapped by
 // S = R(phi) diag(rx, ry) R(-phi) and shifted by the centre, so the noise-free
 // points lie exactly on the row's ellipse.
-export function caseCsv(c, { seed = 1 } = {}) {
+// `scale` multiplies the field (1/30000 turns the raw scale into a gauss-sized
+// field of radius ~0.2); scaled values keep 7 significant digits.
+export function caseCsv(c, { seed = 1, scale = 1 } = {}) {
+  const field = (v) => (scale === 1 ? v.toFixed(2) : (v * scale).toPrecision(7));
   const rand = lcg(seed + c.name.length * 7919);
   const cos = Math.cos(c.phi), sin = Math.sin(c.phi);
   const noise = NOISE_FRACTION * (c.rx + c.ry) / 2;
@@ -42,7 +45,7 @@ export function caseCsv(c, { seed = 1 } = {}) {
     const u = cos * ux + sin * uy, v = -sin * ux + cos * uy;
     const x = c.cx + cos * c.rx * u - sin * c.ry * v + noise * rand();
     const y = c.cy + sin * c.rx * u + cos * c.ry * v + noise * rand();
-    lines.push(`${(i / RATE_HZ).toFixed(2)},${x.toFixed(2)},${y.toFixed(2)},${psiDeg.toFixed(3)}`);
+    lines.push(`${(i / RATE_HZ).toFixed(2)},${field(x)},${field(y)},${psiDeg.toFixed(3)}`);
   }
   return `${lines.join('\n')}\n`;
 }

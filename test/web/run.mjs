@@ -149,8 +149,11 @@ test('UploadShowsChartAndFittedFigures', async (page) => {
   const e = ellipseOf(result.body);
   for (const key of ['cx', 'cy', 'rx', 'ry']) {
     const text = await page.locator(`[data-testid="fit-figures"] tr[data-field="${key}"] td`).textContent();
-    const shown = Number(text.split('±')[0].trim());
-    assert(shown.toFixed(1) === e[key].toFixed(1), `${key}: page shows ${text}, API has ${e[key]}`);
+    const shownText = text.split('±')[0].trim();
+    const shown = Number(shownText);
+    const decimals = (shownText.split('.')[1] ?? '').length;
+    assert(decimals >= 1, `${key}: "${text}" has fewer decimals than Table 1`);
+    assertNear(shown, e[key], 0.5 * 10 ** -decimals + 1e-9, `${key}: page shows ${text}, API has ${e[key]}`);
     const truth = { cx: original.cx, cy: original.cy, rx: Math.max(original.rx, original.ry), ry: Math.min(original.rx, original.ry) }[key];
     assertNear(shown, truth, 0.01 * original.rx, `${key} against the simulated truth`);
   }
@@ -426,6 +429,65 @@ test('ReportPrintsOnOneA4Page', async (page) => {
   await page.emulateMedia({ media: 'screen' });
   writeFileSync(path.join(shotsDir, 'report.pdf'), pdf);
   assert(pdfPages(pdf) === 1, `the printed report has ${pdfPages(pdf)} pages, expected 1 A4 page`);
+});
+
+test('GaussScaleFiguresAndPlainMessages', async (page) => {
+  // The original case with a field of radius ~0.2 (gauss): figures keep their digits.
+  const original = TABLE1.find((c) => c.name === 'original');
+  const created = await api('/logs?file_name=gauss.csv&unit=gauss', { method: 'POST', headers: { 'content-type': 'text/csv' }, body: caseCsv(original, { seed: 31, scale: 1 / 30000 }) });
+  assert(created.status === 201, `upload answered ${created.status}`);
+  const id = created.body.log.id;
+  const deadline = Date.now() + ANALYSIS_TIMEOUT_MS;
+  let result;
+  while ((result = await api(`/logs/${id}/analysis`)).status === 202 && Date.now() < deadline) await new Promise((r) => setTimeout(r, 100));
+  assert(result.status === 200, `analysis answered ${result.status}`);
+  const e = ellipseOf(result.body);
+  assert(e.rx > 0.1 && e.rx < 0.3, `radius ${e.rx} is not gauss-sized`);
+  await page.goto(`${ctx.base}/logs/${id}`);
+  await page.locator('[data-testid="fit-figures"]').waitFor();
+  for (const key of ['cx', 'cy', 'rx', 'ry']) {
+    const text = await page.locator(`[data-testid="fit-figures"] tr[data-field="${key}"] td`).textContent();
+    const [value, sigma] = text.split('±').map((t) => t.trim());
+    // Five significant digits of the radius: 0.21657, so Cx −0.0095934 reads −0.00959.
+    const decimals = (value.split('.')[1] ?? '').length;
+    assert(decimals >= 5, `${key} shows "${text}"`);
+    assertNear(Number(value), e[key], 0.5 * 10 ** -decimals + 1e-12, `${key} shows "${text}", API ${e[key]}`);
+    assert(Number(sigma) > 0, `${key}: the uncertainty reads "${sigma}"`);
+  }
+  // Warnings are each their message once, in plain text, without the internal code.
+  const warnings = result.body.warnings ?? [];
+  const shown = await page.locator('section.warnings li').allTextContents();
+  assert(JSON.stringify(shown) === JSON.stringify(warnings.map((w) => w.message)), `warnings shown ${JSON.stringify(shown)}`);
+  // A direction just below 360° reads 0°.
+  const angles = await page.evaluate(async () => {
+    const f = await import('/js/format.js');
+    return [f.angle(359.999, 2), f.angle(-0.001, 2), f.angle(360, 1), f.angle(12.345, 2), f.angle(-90, 0)];
+  });
+  assert(JSON.stringify(angles) === JSON.stringify(['0.00', '0.00', '0.0', '12.35', '270']), `angle() gives ${JSON.stringify(angles)}`);
+  const zero = await page.locator('p.muted', { hasText: 'Reference heading' }).textContent();
+  assert(!/360\.00°/.test(zero), `reference line reads "${zero}"`);
+  await shots(page, 'gauss-detail');
+
+  // A refused analysis: its message once, without the kind in front.
+  const rows = ['t,mx,my'];
+  for (let i = 0; i < 60; i++) rows.push(`${i},${10 * i},${20 * i}`);
+  const line = await api('/logs?file_name=line-detail.csv', { method: 'POST', headers: { 'content-type': 'text/csv' }, body: `${rows.join('\n')}\n` });
+  assert(line.status === 201, `line upload answered ${line.status}`);
+  let refused;
+  while ((refused = await api(`/logs/${line.body.log.id}/analysis`)).status === 202 && Date.now() < deadline) await new Promise((r) => setTimeout(r, 100));
+  assert(refused.status === 422, `the line log answered ${refused.status}`);
+  const [kind, ...rest] = refused.body.detail.split(': ');
+  const message = rest.join(': ');
+  await page.goto(`${ctx.base}/logs/${line.body.log.id}`);
+  const alert = page.locator('.analysis [role="alert"]');
+  await alert.waitFor();
+  const detail = await alert.locator('.problem-detail').textContent();
+  assert(detail === message, `the refusal reads "${detail}", expected "${message}"`);
+  const body = await page.locator('main').textContent();
+  assert(!body.includes(`${kind}:`), `the internal kind "${kind}:" is shown`);
+  assert(body.split(message).length === 2, 'the refusal message is shown more than once');
+  await shots(page, 'refused-detail');
+  for (const logId of [id, line.body.log.id]) assert((await api(`/logs/${logId}`, { method: 'DELETE' })).status === 204, `could not delete log ${logId}`);
 });
 
 test('SignInWithTokenUploadReprocessSignOut', async (page) => {

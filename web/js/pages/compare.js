@@ -8,7 +8,7 @@ import { get, post, query } from '../api.js';
 import { isCurrent, navigate, setTitle } from '../app.js';
 import { CASE_COLOURS, chartBox, drawHeadingError, drawScatter, ellipseOutline, smithCurve } from '../charts.js';
 import { el, field, notice, replace } from '../dom.js';
-import { num, signed } from '../format.js';
+import { fieldDigits, num, signed } from '../format.js';
 import { analysisView, comparisonView, logPage } from '../models.js';
 import { problemView } from './problem.js';
 
@@ -112,12 +112,14 @@ function comparisonTable(cmp, baselineId, names, analyses, colours) {
   if (base && base.log_id === undefined) base.log_id = baselineId;
   const rows = base ? [base, ...cmp.rows.filter((r) => r !== base && r.log_id !== base.log_id)] : cmp.rows;
   const phiKnown = (r) => r.phi_determined !== false;
+  // Field figures with digits for the baseline's field size (Table 1: one decimal).
+  const fd = fieldDigits(base?.rx ?? rows[0]?.rx);
   // The server's change when it sends one, else case minus baseline.
   const change = (r, key) => {
     if (r === base) return '';
     if (key === 'phi' && (!phiKnown(r) || (base && !phiKnown(base)))) return UNDETERMINED;
     const d = r.d[key] ?? (base && Number.isFinite(r[key]) && Number.isFinite(base[key]) ? r[key] - base[key] : undefined);
-    return signed(d, key === 'phi' ? 2 : 1);
+    return signed(d, key === 'phi' ? 2 : fd);
   };
   // Heading error of the log's own result, raw heading and compensated heading.
   const error = (r, which) => analyses.get(r.log_id)?.[which]?.stats?.absolute_rms_deg;
@@ -130,12 +132,12 @@ function comparisonTable(cmp, baselineId, names, analyses, colours) {
       el('tbody', {}, rows.map((r) => {
         const known = names.get(r.log_id);
         const name = known?.name || r.name || '';
-        const shift = r === base ? '' : num(r.d.center ?? (base ? Math.hypot(r.cx - base.cx, r.cy - base.cy) : undefined));
+        const shift = r === base ? '' : num(r.d.center ?? (base ? Math.hypot(r.cx - base.cx, r.cy - base.cy) : undefined), fd);
         return el('tr', { dataset: { logId: r.log_id, baseline: r === base ? 'true' : 'false' } },
           el('td', {}, el('span', { class: 'swatch', style: `background:${colours.get(r.log_id) ?? 'transparent'}`, 'aria-hidden': 'true' }),
             el('a', { href: `/logs/${r.log_id}`, 'data-link': true, text: `#${r.log_id} ${name}` })),
           el('td', { text: known?.case_label || r.case_label || '' }),
-          ...['cx', 'cy', 'rx', 'ry'].map((k) => el('td', { class: 'num', text: num(r[k]) })),
+          ...['cx', 'cy', 'rx', 'ry'].map((k) => el('td', { class: 'num', text: num(r[k], fd) })),
           el('td', { class: 'num phi', title: phiKnown(r) ? undefined : r.phi_reason, text: phiKnown(r) ? num(r.phi, 2) : UNDETERMINED }),
           ...['cx', 'cy', 'rx', 'ry', 'phi'].map((k) => el('td', { class: `num d-${k}`, text: change(r, k) })),
           el('td', { class: 'num', text: shift }),

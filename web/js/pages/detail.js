@@ -8,7 +8,7 @@ import {
   CASE_COLOURS, chartBox, drawCoverage, drawHeadingError, drawScatter, ellipseOutline, smithCurve,
 } from '../charts.js';
 import { el, notice, replace } from '../dom.js';
-import { RAD_TO_DEG, bytes, dateTime, num, signed, withSigma } from '../format.js';
+import { RAD_TO_DEG, angle, bytes, dateTime, fieldDigits, num, signed, withSigma } from '../format.js';
 import { analysisView, jobView, logView } from '../models.js';
 import { problemView } from './problem.js';
 
@@ -130,22 +130,25 @@ function warningsSection(a) {
   if (!a.warnings.length) return el('p', { class: 'ok', text: 'No warnings.' });
   return el('section', { class: 'warnings', 'aria-labelledby': 'warn-h' },
     el('h3', { id: 'warn-h', text: `Warnings (${a.warnings.length})` }),
-    el('ul', {}, a.warnings.map((w) => el('li', {}, w.code ? el('code', { text: w.code }) : null, w.code ? ' ' : null, w.message))));
+    // The message alone, in plain text; the code stays as data for scripts.
+    el('ul', {}, a.warnings.map((w) => el('li', { dataset: { code: w.code }, text: w.message }))));
 }
 
 function fitTable(a, unit) {
   const e = a.ellipse, s = a.sigma, q = a.quality;
   const u = unit ? ` (${unit})` : '';
+  // Field figures with digits for the field's size: a gauss-scale log is not "0.0 ± 0.0".
+  const fd = fieldDigits(e.rx);
   const rows = [
-    [`Centre Cx${u}`, withSigma(e.cx, s.cx), 'cx'],
-    [`Centre Cy${u}`, withSigma(e.cy, s.cy), 'cy'],
-    [`Semi-major Rx${u}`, withSigma(e.rx, s.rx), 'rx'],
-    [`Semi-minor Ry${u}`, withSigma(e.ry, s.ry), 'ry'],
+    [`Centre Cx${u}`, withSigma(e.cx, s.cx, fd), 'cx'],
+    [`Centre Cy${u}`, withSigma(e.cy, s.cy, fd), 'cy'],
+    [`Semi-major Rx${u}`, withSigma(e.rx, s.rx, fd), 'rx'],
+    [`Semi-minor Ry${u}`, withSigma(e.ry, s.ry, fd), 'ry'],
     ['Rotation φ (rad)', withSigma(e.phi, s.phi, 3), 'phi'],
     ['Rotation φ (deg)', withSigma(e.phi === undefined ? undefined : e.phi * RAD_TO_DEG, s.phi === undefined ? undefined : s.phi * RAD_TO_DEG, 1), 'phi-deg'],
     ['φ determined', q.phi_determined === undefined ? '–' : (q.phi_determined ? 'yes' : 'no (near circle)'), 'phi-determined'],
     ['Axis ratio Rx/Ry', num(q.axis_ratio, 4), 'axis-ratio'],
-    [`RMS residual${u}`, q.rms_pct === undefined ? num(q.rms) : `${num(q.rms, 2)} (${num(q.rms_pct, 3)} %)`, 'rms'],
+    [`RMS residual${u}`, q.rms_pct === undefined ? num(q.rms, fd + 1) : `${num(q.rms, fd + 1)} (${num(q.rms_pct, 3)} %)`, 'rms'],
     ['Points fitted', q.points ?? '–', 'points'],
   ];
   return el('table', { class: 'figures', 'data-testid': 'fit-figures' },
@@ -173,7 +176,7 @@ function deviationSummary(a) {
       el('tbody', {}, rows.map(([label, before, after, key]) => el('tr', { dataset: { field: key } },
         el('th', { scope: 'row', text: label }), el('td', { class: 'num', text: num(before, 2) }), el('td', { class: 'num', text: num(after, 2) }))))),
     el('p', { class: 'muted', text: `Reference heading: ${String(ref.source ?? 'unknown').replaceAll('_', ' ')}` +
-      `${Number.isFinite(ref.zero_deg) ? `, zero ${num(ref.zero_deg, 2)}°` : ''}${ref.baseline_zero_applied ? ' (baseline zero)' : ''}; axes ${a.axes || 'x,y'}.` }));
+      `${Number.isFinite(ref.zero_deg) ? `, zero ${angle(ref.zero_deg, 2)}°` : ''}${ref.baseline_zero_applied ? ' (baseline zero)' : ''}; axes ${a.axes || 'x,y'}.` }));
 }
 
 function cardTable(a) {

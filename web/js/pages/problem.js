@@ -3,6 +3,15 @@
 
 import { el, notice } from '../dom.js';
 
+// A refused analysis or a failed job names the analysis' error kind first
+// ("collinear: all points lie on a line"); the reader gets the message alone.
+// Only those problems are stripped, so a parser's detail stays exactly as written.
+const KIND_PREFIX = /^[a-z]+(?:_[a-z]+)*: (?=\S)/;
+export function plainMessage(text, analysisKind = false) {
+  const s = String(text ?? '');
+  return analysisKind ? s.replace(KIND_PREFIX, '') : s;
+}
+
 // Returns an alert element for the problem {title, status, detail, errors[]}.
 export function problemView(problem) {
   const p = problem ?? {};
@@ -14,12 +23,18 @@ export function problemView(problem) {
     if (e.column_name) parts.push(`“${e.column_name}”`);
     return parts.join(', ');
   };
+  // kind_prefix: set by the pages for a failed job's error, which has the same form.
+  const analysisKind = /analysis-refused$/.test(String(p.type ?? '')) || p.kind_prefix === true;
+  const detail = plainMessage(p.detail, analysisKind);
+  const title = `${p.title || 'Error'}${p.status ? ` (${p.status})` : ''}`;
+  // A detail that only repeats the single located error is shown once, with its place.
+  const repeated = errors.length === 1 && plainMessage(errors[0].message ?? errors[0].detail, analysisKind) === detail;
   return notice('error',
-    el('strong', { class: 'problem-title', text: `${p.title || 'Error'}${p.status ? ` (${p.status})` : ''}` }),
-    p.detail ? el('div', { class: 'problem-detail', text: p.detail }) : null,
+    el('strong', { class: 'problem-title', text: title }),
+    detail && !repeated && detail !== p.title ? el('div', { class: 'problem-detail', text: detail }) : null,
     errors.length
       ? el('ul', { class: 'problem-errors' }, errors.map((e) => el('li', {},
         where(e) ? el('span', { class: 'problem-where', text: `${where(e)}: ` }) : null,
-        el('span', { text: e.message ?? e.detail ?? '' }))))
+        el('span', { text: plainMessage(e.message ?? e.detail, analysisKind) }))))
       : null);
 }

@@ -4,7 +4,7 @@
 import { get, sleep, uploadFile } from '../api.js';
 import { setTitle } from '../app.js';
 import { el, field, replace } from '../dom.js';
-import { bytes, num } from '../format.js';
+import { bytes, fieldDigits, num } from '../format.js';
 import { METADATA_FIELDS, analysisView, jobView, logView, pick } from '../models.js';
 import { problemView } from './problem.js';
 
@@ -108,7 +108,8 @@ async function watchAnalysis(id, state, detail, link) {
       state.textContent = 'analysed';
       state.closest('li').classList.add('done');
       const e = a.ellipse;
-      replace(detail, el('p', {}, link, ` — centre (${num(e.cx)}, ${num(e.cy)}), Rx ${num(e.rx)}, Ry ${num(e.ry)}, ` +
+      const fd = fieldDigits(e.rx);
+      replace(detail, el('p', {}, link, ` — centre (${num(e.cx, fd)}, ${num(e.cy, fd)}), Rx ${num(e.rx, fd)}, Ry ${num(e.ry, fd)}, ` +
         `${a.warnings.length} warning${a.warnings.length === 1 ? '' : 's'}`));
       return;
     }
@@ -116,7 +117,7 @@ async function watchAnalysis(id, state, detail, link) {
       const job = jobView(r.data);
       if (job.state === 'failed') {
         state.textContent = 'analysis failed';
-        replace(detail, el('p', {}, link), problemView({ title: 'Analysis failed', detail: job.error }));
+        replace(detail, el('p', {}, link), problemView({ title: 'Analysis failed', detail: job.error, kind_prefix: true }));
         return;
       }
       state.textContent = job.state || 'queued';
