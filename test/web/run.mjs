@@ -490,6 +490,70 @@ test('GaussScaleFiguresAndPlainMessages', async (page) => {
   for (const logId of [id, line.body.log.id]) assert((await api(`/logs/${logId}`, { method: 'DELETE' })).status === 204, `could not delete log ${logId}`);
 });
 
+test('PhoneLayoutAt390', async (page) => {
+  assert(ctx.ids.original && ctx.ids.hard1, 'needs the Table 1 uploads of the first tests');
+  await page.setViewportSize(PHONE);
+  const others = Object.entries(ctx.ids).filter(([name]) => name !== 'original').map(([, id]) => id);
+  const pages = [['logs', '/'], ['upload', '/upload'], ['detail', `/logs/${ctx.ids.hard1}`],
+    ['compare', `/compare?baseline=${ctx.ids.original}&logs=${others.join(',')}`], ['reprocess', '/reprocess'],
+    ['report', `/logs/${ctx.ids.hard1}/report`]];
+  for (const [name, url] of pages) {
+    await page.goto(`${ctx.base}${url}`);
+    await page.locator('[data-testid="access-state"]').waitFor();
+    if (name === 'detail' || name === 'compare') await page.locator('.chart .main-svg').first().waitFor();
+    if (name === 'logs') await page.locator('table.data tbody tr').first().waitFor();
+    if (name === 'report') await page.locator('[data-testid="report-card"]').waitFor();
+    await page.waitForTimeout(300);
+    // Nothing wider than the screen: the page never scrolls sideways.
+    const width = await page.evaluate(() => document.documentElement.scrollWidth);
+    assert(width <= PHONE.width, `${name}: the page is ${width} px wide at ${PHONE.width} px`);
+    // Every nav link and the access state lie inside the dark header band, on screen.
+    const header = await page.locator('header.top').boundingBox();
+    for (const item of await page.locator('header.top a[data-nav], [data-testid="access-state"]').all()) {
+      const box = await item.boundingBox();
+      assert(box.x >= 0 && box.x + box.width <= PHONE.width && box.y >= header.y && box.y + box.height <= header.y + header.height,
+        `${name}: "${await item.textContent()}" lies outside the header (${JSON.stringify(box)} in ${JSON.stringify(header)})`);
+    }
+    // Wide tables scroll inside their box instead of being clipped.
+    for (const table of await page.locator('main table.data').all()) {
+      const fits = await table.evaluate((t) => {
+        const box = t.closest('.table-box');
+        const r = t.getBoundingClientRect();
+        return r.right <= window.innerWidth + 0.5 || (box && getComputedStyle(box).overflowX === 'auto');
+      });
+      assert(fits, `${name}: a table is clipped without a scroll box`);
+    }
+    // Charts fit the screen, and no mode bar covers a chart title.
+    for (const chart of await page.locator('.chart').all()) {
+      const box = await chart.boundingBox();
+      if (!box) continue;
+      assert(box.x >= 0 && box.x + box.width <= PHONE.width + 0.5, `${name}: a chart is ${box.width} px wide`);
+      const title = await chart.locator('.gtitle').boundingBox();
+      await chart.hover();
+      const bar = await chart.locator('.modebar').boundingBox();
+      if (title && bar) {
+        const overlap = title.x < bar.x + bar.width && bar.x < title.x + title.width && title.y < bar.y + bar.height && bar.y < title.y + title.height;
+        assert(!overlap, `${name}: the mode bar ${JSON.stringify(bar)} covers the title ${JSON.stringify(title)}`);
+      }
+    }
+    await shot(page, `phone-${name}`);
+  }
+  // The comparison's classification column is reachable by scrolling its box.
+  await page.goto(`${ctx.base}/compare?baseline=${ctx.ids.original}&logs=${ctx.ids.hard1}`);
+  const cell = page.locator(`[data-testid="comparison"] tr[data-log-id="${ctx.ids.hard1}"] td.classification`);
+  await cell.waitFor();
+  await cell.scrollIntoViewIfNeeded();
+  const box = await cell.boundingBox();
+  assert(box.x >= 0 && box.x + box.width <= PHONE.width, `the classification cell stays off screen: ${JSON.stringify(box)}`);
+  // Charts follow a change of width (Plotly's responsive mode).
+  await page.locator('[data-testid="compare-scatter"] .main-svg').first().waitFor();
+  const narrow = await page.locator('[data-testid="compare-scatter"] .main-svg').first().evaluate((svg) => svg.getBoundingClientRect().width);
+  await page.setViewportSize(VIEWPORT);
+  await page.waitForTimeout(600);
+  const wide = await page.locator('[data-testid="compare-scatter"] .main-svg').first().evaluate((svg) => svg.getBoundingClientRect().width);
+  assert(wide > narrow * 2, `the chart did not grow with the window: ${narrow} → ${wide} px`);
+});
+
 test('SignInWithTokenUploadReprocessSignOut', async (page) => {
   // A second server that needs a token for every write.
   const secret = 'swinglab-web-test-token';

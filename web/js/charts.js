@@ -10,6 +10,13 @@ export const CASE_COLOURS = ['#0072B2', '#D55E00', '#009E73', '#CC79A7', '#E69F0
 const OUTLINE_POINTS = 181;
 
 const PLOT_CONFIG = { responsive: true, displaylogo: false, scrollZoom: true };
+// Below this chart width the full mode bar would cover a centred title: the
+// title moves left, the bar keeps only zoom, pan, reset and download.
+const NARROW_CHART_PX = 600;
+const NARROW_MODEBAR_REMOVE = ['select2d', 'lasso2d', 'zoomIn2d', 'zoomOut2d', 'autoScale2d', 'toggleSpikelines',
+  'hoverClosestCartesian', 'hoverCompareCartesian'];
+// Room above the plot for the title (left) and the mode bar (right).
+const TOP_MARGIN_PX = 56;
 
 // Plotly renders a subset of HTML in titles, axis titles, legend entries and
 // hover labels (<a href>, <b>, <br>, entities), so user text there (a unit, a
@@ -25,11 +32,15 @@ export function plotText(text) {
 // plain text and are escaped once, so no caller can pass markup by mistake.
 function plot(node, traces, layout) {
   const named = traces.map((t) => (t.name === undefined ? t : { ...t, name: plotText(t.name) }));
-  const titled = { ...layout, title: { text: plotText(layout.title) } };
+  const narrow = node.clientWidth > 0 && node.clientWidth < NARROW_CHART_PX;
+  // The title sits top left and the mode bar top right, on their own band above the plot.
+  const titled = { ...layout, title: { text: plotText(layout.title), x: 0.01, xanchor: 'left', y: 0.99, yanchor: 'top', font: { size: narrow ? 13 : 16 } },
+    margin: { ...(layout.margin ?? {}), t: TOP_MARGIN_PX } };
   for (const axis of ['xaxis', 'yaxis']) {
     if (layout[axis]) titled[axis] = { ...layout[axis], title: { text: plotText(layout[axis].title) } };
   }
-  return window.Plotly.newPlot(node, named, titled, PLOT_CONFIG);
+  const config = narrow ? { ...PLOT_CONFIG, modeBarButtonsToRemove: NARROW_MODEBAR_REMOVE } : PLOT_CONFIG;
+  return window.Plotly.newPlot(node, named, titled, config);
 }
 
 // Returns {x[], y[]} on the ellipse {cx, cy, rx, ry, phi} (phi in rad, counter-clockwise from +x).

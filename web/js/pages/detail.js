@@ -115,14 +115,14 @@ function modelsSection(a) {
   }
   return el('section', { 'aria-labelledby': 'models-h', 'data-testid': 'model-comparison' },
     el('h3', { id: 'models-h', text: 'Model comparison' }), source,
-    el('table', { class: 'data' },
+    el('div', { class: 'table-box' }, el('table', { class: 'data' },
       el('thead', {}, el('tr', {}, ['Model', 'RMS (deg)', 'Max (deg)', 'Zero offset (deg)', 'Note'].map((t) => el('th', { scope: 'col', text: t })))),
       el('tbody', {}, m.scores.map((s) => el('tr', { dataset: { model: s.model } },
         el('th', { scope: 'row', text: s.model + (s.model === m.recommended ? ' (recommended)' : '') }),
         el('td', { class: 'num', text: s.available ? num(s.rms_deg, 2) : '–' }),
         el('td', { class: 'num', text: s.available ? num(s.max_abs_deg, 2) : '–' }),
         el('td', { class: 'num', text: s.available ? signed(s.zero_offset_deg, 2) : '–' }),
-        el('td', { text: s.available ? '' : s.reason }))))),
+        el('td', { text: s.available ? '' : s.reason })))))),
     el('p', { text: m.recommendation }));
 }
 

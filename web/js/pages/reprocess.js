@@ -65,7 +65,7 @@ async function loadJobs(box, g) {
     replace(box, notice('info', 'No jobs yet.'));
     return;
   }
-  replace(box, el('table', { class: 'data', 'aria-label': 'Recent jobs' },
+  replace(box, el('div', { class: 'table-box' }, el('table', { class: 'data', 'aria-label': 'Recent jobs' },
     el('thead', {}, el('tr', {}, ['Id', 'Kind', 'Log', 'State', 'Progress', 'Created', 'Finished', 'Error'].map((h) => el('th', { scope: 'col', text: h })))),
     el('tbody', {}, rows.map((j) => el('tr', {},
       el('td', {}, j.kind === 'reprocess' ? el('a', { href: `/reprocess?job=${j.id}`, 'data-link': true, text: j.id }) : String(j.id)),
@@ -75,7 +75,7 @@ async function loadJobs(box, g) {
       el('td', { text: j.progress.total ? `${j.progress.done}/${j.progress.total}` : '' }),
       el('td', { text: dateTime(j.created_at) }),
       el('td', { text: dateTime(j.finished_at) }),
-      el('td', { text: j.error }))))));
+      el('td', { text: j.error })))))));
 }
 
 // Polls GET /jobs/{id} until the job ends, drawing done/total and failures.
