@@ -95,6 +95,34 @@ ingest::LogFormat format_for_content_type(std::string_view content_type) {
 
 json job_or_null(const std::optional<storage::JobRecord>& job) { return job ? json(*job) : json(nullptr); }
 
+// The outcome of a log's analysis for the list: {status, heading_rms_after_deg,
+// warnings, error} with status "ok" or "refused" (a stored result for the
+// current analysis version), else the latest job's state, or "none".
+std::expected<json, storage::StorageError> log_outcome(std::int64_t id, Services& services) {
+  json out{{"status", "none"}, {"heading_rms_after_deg", nullptr}, {"warnings", nullptr}, {"error", nullptr}};
+  storage::Result<std::optional<storage::AnalysisRecord>> result =
+      services.store.latest_analysis(id, std::string(analysis::kAnalysisVersion));
+  if (!result) return std::unexpected(result.error());
+  if (*result) {
+    const json doc = json::parse((*result)->result, nullptr, false);
+    if (!doc.is_discarded() && doc.is_object()) {
+      out["status"] = doc.value("status", "ok");
+      if (doc.contains("error") && doc.at("error").is_object()) out["error"] = doc.at("error").value("message", "");
+      const json::json_pointer rms("/deviation/stats/absolute_rms_deg");
+      if (doc.contains(rms) && doc.at(rms).is_number()) out["heading_rms_after_deg"] = doc.at(rms);
+      if (doc.contains("warnings") && doc.at("warnings").is_array()) out["warnings"] = doc.at("warnings").size();
+      return out;
+    }
+  }
+  storage::Result<std::optional<storage::JobRecord>> job = services.store.latest_job_for_log(id);
+  if (!job) return std::unexpected(job.error());
+  if (*job) {
+    out["status"] = json(**job).at("state");
+    if ((*job)->error) out["error"] = *(*job)->error;
+  }
+  return out;
+}
+
 void set_if(std::optional<std::string>& target, const Request& request, std::string_view name) {
   if (std::optional<std::string_view> value = request.query_param(name); value && !value->empty()) {
     target = std::string(*value);
@@ -179,8 +207,16 @@ Response handle_list_logs(const Request& request, Services& services) {
   const storage::Page page = *requested_page;
   storage::Result<storage::LogPage> found = services.store.find_logs(filter, sort, page);
   if (!found) return storage_problem(found.error(), request);
+  json items = json::array();
+  for (const storage::LogRecord& row : found->rows) {
+    std::expected<json, storage::StorageError> outcome = log_outcome(row.id, services);
+    if (!outcome) return storage_problem(outcome.error(), request);
+    json item = row;
+    item["analysis"] = std::move(*outcome);
+    items.push_back(std::move(item));
+  }
   return json_response(
-      200, dump(json{{"items", found->rows}, {"total", found->total}, {"limit", page.limit}, {"offset", page.offset}}));
+      200, dump(json{{"items", std::move(items)}, {"total", found->total}, {"limit", page.limit}, {"offset", page.offset}}));
 }
 
 Response handle_get_log(const Request& request, Services& services) {

@@ -1,0 +1,97 @@
+// GET /api/v1/logs on the real executable: each row carries the outcome of its
+// analysis (status, heading RMS after compensation, warnings count, refusal
+// reason), so the web UI's list shows failed analyses without opening them.
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <string>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "ingest/parse.hpp"
+#include "simulation/presets.hpp"
+#include "simulation/simulator.hpp"
+#include "test/server/server_process.hpp"
+
+namespace swinglab::server {
+namespace {
+
+namespace http = boost::beast::http;
+using nlohmann::json;
+using testing::Reply;
+using testing::ServerProcess;
+
+constexpr auto kAnalysisDeadline = std::chrono::seconds(60);
+
+class LogListOutcome : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() / ("swinglab-list-outcome-" + std::to_string(getpid()));
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+
+  std::filesystem::path dir_;
+};
+
+std::string original_csv() {
+  std::expected<simulation::SwingSpec, simulation::SimulationError> spec = simulation::preset("original");
+  if (!spec) throw std::runtime_error(spec.error().message);
+  spec->sample_count = 720;
+  std::expected<simulation::SimulatedLog, simulation::SimulationError> log = simulation::simulate(*spec, 3);
+  if (!log) throw std::runtime_error(log.error().message);
+  return ingest::write_csv(log->table, "counts");
+}
+
+// Waits until the log's analysis is no longer queued or running; returns its final answer.
+Reply settled(const ServerProcess& server, std::int64_t id) {
+  const auto deadline = std::chrono::steady_clock::now() + kAnalysisDeadline;
+  Reply reply = server.get("/api/v1/logs/" + std::to_string(id) + "/analysis");
+  while (reply.status == 202 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    reply = server.get("/api/v1/logs/" + std::to_string(id) + "/analysis");
+  }
+  return reply;
+}
+
+TEST_F(LogListOutcome, RowsCarryStatusRmsWarningsAndRefusalReason) {
+  ServerProcess server(dir_ / "swinglab.db");
+  const Reply good = server.request(http::verb::post, "/api/v1/logs?file_name=good.csv", original_csv(), "text/csv");
+  ASSERT_EQ(good.status, 201) << good.body;
+  std::string line = "t,mx,my\n";
+  for (int i = 0; i < 60; ++i) line += std::to_string(i) + "," + std::to_string(10 * i) + "," + std::to_string(20 * i) + "\n";
+  const Reply bad = server.request(http::verb::post, "/api/v1/logs?file_name=line.csv", line, "text/csv");
+  ASSERT_EQ(bad.status, 201) << bad.body;
+  const std::int64_t good_id = json::parse(good.body).at("log").at("id").get<std::int64_t>();
+  const std::int64_t bad_id = json::parse(bad.body).at("log").at("id").get<std::int64_t>();
+  const Reply result = settled(server, good_id);
+  ASSERT_EQ(result.status, 200) << result.body;
+  const Reply refusal = settled(server, bad_id);
+  ASSERT_EQ(refusal.status, 422) << refusal.body;
+
+  const Reply list = server.get("/api/v1/logs?sort=id&order=asc");
+  ASSERT_EQ(list.status, 200) << list.body;
+  const json items = json::parse(list.body).at("items");
+  ASSERT_EQ(items.size(), 2U);
+  const json doc = json::parse(result.body);
+  const json& ok = items.at(0).at("analysis");
+  EXPECT_EQ(ok.at("status"), "ok");
+  EXPECT_DOUBLE_EQ(ok.at("heading_rms_after_deg").get<double>(),
+                   doc.at("deviation").at("stats").at("absolute_rms_deg").get<double>());
+  EXPECT_EQ(ok.at("warnings"), doc.at("warnings").size());
+  EXPECT_TRUE(ok.at("error").is_null());
+  const json& refused = items.at(1).at("analysis");
+  EXPECT_EQ(refused.at("status"), "refused");
+  EXPECT_TRUE(refused.at("heading_rms_after_deg").is_null());
+  const std::string detail = json::parse(refusal.body).at("detail").get<std::string>();
+  // The problem detail is "kind: message"; the list carries the message.
+  EXPECT_TRUE(detail.ends_with(refused.at("error").get<std::string>())) << detail;
+  EXPECT_FALSE(refused.at("error").get<std::string>().empty());
+}
+
+}  // namespace
+}  // namespace swinglab::server
