@@ -554,6 +554,54 @@ test('PhoneLayoutAt390', async (page) => {
   assert(wide > narrow * 2, `the chart did not grow with the window: ${narrow} → ${wide} px`);
 });
 
+test('LogsListShowsOutcomesAndReprocessNamesFailures', async (page) => {
+  const original = TABLE1.find((c) => c.name === 'original');
+  const rows = ['t,mx,my'];
+  for (let i = 0; i < 60; i++) rows.push(`${i},${10 * i},${20 * i}`);
+  const uploads = [['outcome-good.csv', caseCsv(original, { seed: 41 })], ['outcome-line.csv', `${rows.join('\n')}\n`]];
+  const ids = [];
+  for (const [name, body] of uploads) {
+    const created = await api(`/logs?file_name=${name}&session_id=outcomes`, { method: 'POST', headers: { 'content-type': 'text/csv' }, body });
+    assert(created.status === 201, `${name}: upload answered ${created.status}`);
+    ids.push(created.body.log.id);
+  }
+  const deadline = Date.now() + ANALYSIS_TIMEOUT_MS;
+  const settled = async (id) => {
+    let r;
+    while ((r = await api(`/logs/${id}/analysis`)).status === 202 && Date.now() < deadline) await new Promise((res) => setTimeout(res, 100));
+    return r;
+  };
+  const [good, bad] = [await settled(ids[0]), await settled(ids[1])];
+  assert(good.status === 200 && bad.status === 422, `analyses answered ${good.status} and ${bad.status}`);
+  const message = bad.body.detail.split(': ').slice(1).join(': ');
+
+  await page.goto(`${ctx.base}/?session=outcomes&sort=id&order=asc`);
+  await page.locator('table.data tbody tr').first().waitFor();
+  const goodRow = page.locator(`tr[data-log-id="${ids[0]}"]`);
+  assert(await goodRow.locator('td.outcome').textContent() === 'analysed', 'the good log is not shown as analysed');
+  const rms = await goodRow.locator('td.rms-after').textContent();
+  assert(rms === good.body.deviation.stats.absolute_rms_deg.toFixed(2), `RMS after shows "${rms}", API ${good.body.deviation.stats.absolute_rms_deg}`);
+  assert(Number(await goodRow.locator('td.warnings-count').textContent()) === good.body.warnings.length, 'warnings count differs from the API');
+  const badRow = page.locator(`tr[data-log-id="${ids[1]}"]`);
+  assert(await badRow.locator('td.outcome').textContent() === 'refused', 'the line log is not shown as refused');
+  assert(await badRow.locator('td.outcome').getAttribute('title') === message, 'the refused cell does not carry the reason');
+  await shots(page, 'logs-outcomes');
+
+  await page.goto(`${ctx.base}/reprocess`);
+  await page.getByLabel('Session', { exact: true }).fill('outcomes');
+  await page.getByRole('button', { name: 'Start reprocessing' }).click();
+  await page.waitForURL(/\/reprocess\?job=\d+/);
+  const state = page.locator('[data-testid="job-state"]');
+  await state.filter({ hasText: /^(succeeded|failed)/ }).waitFor({ timeout: ANALYSIS_TIMEOUT_MS });
+  assert(await state.textContent() === 'succeeded: 2 of 2 logs, 1 failed', `job ended "${await state.textContent()}"`);
+  const failed = page.locator(`[data-testid="failed-logs"] li[data-log-id="${ids[1]}"]`);
+  await failed.waitFor();
+  assert(await failed.textContent() === `#${ids[1]} outcome-line.csv: ${message}`, `failed entry reads "${await failed.textContent()}"`);
+  assert(await page.locator('[data-testid="failed-logs"] li').count() === 1, 'more than the one refused log is listed');
+  await shots(page, 'reprocess-failures');
+  for (const id of ids) assert((await api(`/logs/${id}`, { method: 'DELETE' })).status === 204, `could not delete log ${id}`);
+});
+
 test('SignInWithTokenUploadReprocessSignOut', async (page) => {
   // A second server that needs a token for every write.
   const secret = 'swinglab-web-test-token';

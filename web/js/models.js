@@ -67,6 +67,13 @@ export function logView(raw) {
     channels: pick(log, 'channels') ?? [],
     content_hash: pick(log, 'content_hash') ?? '',
     status: pick(raw, 'latest_job.state', 'job.state') ?? pick(log, 'analysis_status') ?? '',
+    // The list's outcome of the analysis (GET /logs items): {status, rms_after, warnings, error}.
+    outcome: pick(log, 'analysis') ? {
+      status: pick(log, 'analysis.status') ?? '',
+      rms_after: pick(log, 'analysis.heading_rms_after_deg'),
+      warnings: pick(log, 'analysis.warnings'),
+      error: pick(log, 'analysis.error') ?? '',
+    } : null,
   };
 }
 

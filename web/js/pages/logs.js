@@ -4,7 +4,7 @@
 import { del, get, query } from '../api.js';
 import { confirmDialog, isCurrent, navigate, setTitle } from '../app.js';
 import { el, field, notice, replace } from '../dom.js';
-import { dateTime } from '../format.js';
+import { dateTime, num } from '../format.js';
 import { LIST_FILTERS, SORT_FIELDS, logPage } from '../models.js';
 import { problemView } from './problem.js';
 
@@ -103,9 +103,15 @@ export async function renderLogs(main, g) {
     last < page.total ? el('a', { href: pageUrl(state.offset + state.limit), 'data-link': true, class: 'button secondary', text: 'Next →' }) : null);
 }
 
+// "analysed", "refused", or the job state while there is no result yet.
+function outcomeText(o) {
+  if (!o) return '';
+  return { ok: 'analysed', refused: 'refused', none: 'not analysed' }[o.status] ?? o.status;
+}
+
 function logsTable(items, selected, onSelect, onDelete, sort) {
   const head = [['Select'], ['Id', 'id'], ['Name', 'file_name'], ['Case', 'case_label'], ['Device', 'device_id'], ['Platform'],
-    ['Session'], ['Tags'], ['Samples', 'sample_count'], ['Uploaded', 'uploaded_at'], ['']];
+    ['Session'], ['Tags'], ['Samples', 'sample_count'], ['Analysis'], ['Heading RMS after (°)'], ['Warnings'], ['Uploaded', 'uploaded_at'], ['']];
   const body = items.map((log) => {
     const box = el('input', { type: 'checkbox', 'aria-label': `Select log ${log.id}`, value: log.id });
     box.addEventListener('change', () => {
@@ -124,6 +130,9 @@ function logsTable(items, selected, onSelect, onDelete, sort) {
       el('td', { text: log.session }),
       el('td', {}, log.tags.map((t) => el('span', { class: 'tag', text: t }))),
       el('td', { class: 'num', text: log.sample_count ?? '' }),
+      el('td', { class: `outcome outcome-${log.outcome?.status ?? 'none'}`, title: log.outcome?.error || undefined, text: outcomeText(log.outcome) }),
+      el('td', { class: 'num rms-after', text: log.outcome?.status === 'ok' ? num(log.outcome.rms_after, 2) : '' }),
+      el('td', { class: 'num warnings-count', text: log.outcome?.status === 'ok' ? String(log.outcome.warnings ?? '') : '' }),
       el('td', { text: dateTime(log.uploaded_at) }),
       el('td', {}, el('button', { type: 'button', class: 'danger small', 'aria-label': `Delete log ${log.id}`, text: 'Delete', onclick: () => onDelete(log) })));
   });

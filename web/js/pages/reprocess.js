@@ -5,7 +5,7 @@ import { get, post, query, sleep } from '../api.js';
 import { isCurrent, navigate, setTitle } from '../app.js';
 import { el, field, notice, replace } from '../dom.js';
 import { dateTime } from '../format.js';
-import { LIST_FILTERS, jobView, isTerminal } from '../models.js';
+import { LIST_FILTERS, jobView, isTerminal, logPage } from '../models.js';
 import { problemView } from './problem.js';
 
 // A batch updates its progress after each log; once a second is smooth enough.
@@ -18,7 +18,8 @@ export async function renderReprocess(main, g) {
   const inputs = {};
   const form = el('form', { class: 'filters', 'aria-label': 'Logs to reprocess' });
   for (const [name, label, type] of LIST_FILTERS) {
-    const f = field(label, name, { type });
+    // The filter of the followed job stays in the URL, so its failed logs can be listed.
+    const f = field(label, name, { type, value: params.get(name) ?? '' });
     inputs[name] = f.input;
     form.append(f.wrapper);
   }
@@ -45,7 +46,8 @@ export async function renderReprocess(main, g) {
       replace(progressBox, problemView(r.problem));
       return;
     }
-    navigate(`/reprocess${query({ job: jobView(r.data).id })}`, { replace: true });
+    const shown = Object.fromEntries(Object.entries(inputs).map(([name, input]) => [name, input.value.trim()]));
+    navigate(`/reprocess${query({ job: jobView(r.data).id, ...shown })}`, { replace: true });
   });
 
   const jobId = Number(params.get('job')) || null;
@@ -78,6 +80,26 @@ async function loadJobs(box, g) {
       el('td', { text: j.error })))))));
 }
 
+// Logs matching the job's filter (from the URL) whose analysis is refused, with the reason.
+const FAILED_LIST_LIMIT = 1000;
+async function listFailed(box, g) {
+  const p = new URLSearchParams(location.search);
+  const filter = {};
+  for (const [name, , type] of LIST_FILTERS) {
+    const v = p.get(name);
+    if (v) filter[name] = type === 'date' ? `${v}T00:00:00.000Z` : v;
+  }
+  const r = await get(`/logs${query({ ...filter, limit: FAILED_LIST_LIMIT })}`);
+  if (!isCurrent(g) || !r.ok) return;
+  const refused = logPage(r.data).items.filter((log) => log.outcome?.status === 'refused');
+  if (!refused.length) return;
+  box.append(el('section', { 'data-testid': 'failed-logs' },
+    el('h3', { text: `Refused by the analysis (${refused.length})` }),
+    el('ul', { class: 'warnings' }, refused.map((log) => el('li', { dataset: { logId: log.id } },
+      el('a', { href: `/logs/${log.id}`, 'data-link': true, text: `#${log.id} ${log.name}` }),
+      `: ${log.outcome.error}`)))));
+}
+
 // Polls GET /jobs/{id} until the job ends, drawing done/total and failures.
 async function follow(id, box, jobsBox, g) {
   const bar = el('progress', { max: 1, value: 0, 'aria-label': `Progress of job ${id}` });
@@ -97,7 +119,8 @@ async function follow(id, box, jobsBox, g) {
     text.textContent = `${job.state}: ${done} of ${total} logs${failed ? `, ${failed} failed` : ''}` +
       `${skipped ? `, ${skipped} deleted before they were reached` : ''}`;
     if (isTerminal(job.state)) {
-      if (job.error) box.append(problemView({ title: 'Job failed', detail: job.error }));
+      if (job.error) box.append(problemView({ title: 'Job failed', detail: job.error, kind_prefix: true }));
+      if (failed) await listFailed(box, g);
       loadJobs(jobsBox, g);
       return;
     }
