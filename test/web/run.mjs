@@ -4,7 +4,7 @@
 // Prints "N passed, M failed" last and exits non-zero when a test fails.
 
 import { spawn } from 'node:child_process';
-import { mkdtempSync, mkdirSync, rmSync } from 'node:fs';
+import { mkdtempSync, mkdirSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import path from 'node:path';
 import { parseArgs } from 'node:util';
@@ -23,12 +23,14 @@ const ANALYSIS_TIMEOUT_MS = 90_000;
 const CHROMIUM = process.env.SWINGLAB_CHROMIUM || '/usr/bin/chromium';
 // A laptop screen: the layout must work at this size.
 const VIEWPORT = { width: 1366, height: 900 };
+// A phone (iPhone 12–15 width): every page must stay usable at this size.
+const PHONE = { width: 390, height: 844 };
 
 // ---- server ---------------------------------------------------------------
 
-function startServer(dbPath) {
+function startServer(dbPath, extraArgs = []) {
   const exe = path.join(buildDir, 'cli', 'swinglab');
-  const child = spawn(exe, ['serve', '--port', '0', '--db', dbPath, '--web-root', path.join(repo, 'web')], { stdio: ['ignore', 'pipe', 'pipe'] });
+  const child = spawn(exe, ['serve', '--port', '0', '--db', dbPath, '--web-root', path.join(repo, 'web'), ...extraArgs], { stdio: ['ignore', 'pipe', 'pipe'] });
   let log = '';
   const onData = (chunk) => { log += chunk.toString(); };
   child.stderr.on('data', onData);
@@ -88,6 +90,17 @@ async function shot(page, name) {
   await page.screenshot({ path: path.join(shotsDir, `${name}.png`), fullPage: true });
 }
 
+// Screenshots at laptop width (name.png) and at phone width (name-390.png).
+async function shots(page, name) {
+  await shot(page, name);
+  await page.setViewportSize(PHONE);
+  // Plotly redraws on the resize event; give it a frame or two.
+  await page.waitForTimeout(400);
+  await shot(page, `${name}-390`);
+  await page.setViewportSize(VIEWPORT);
+  await page.waitForTimeout(200);
+}
+
 // Uploads files through the Upload page; returns {name: li element handle}.
 async function uploadThroughPage(page, files, metadata) {
   await page.goto(`${ctx.base}/upload`);
@@ -136,8 +149,11 @@ test('UploadShowsChartAndFittedFigures', async (page) => {
   const e = ellipseOf(result.body);
   for (const key of ['cx', 'cy', 'rx', 'ry']) {
     const text = await page.locator(`[data-testid="fit-figures"] tr[data-field="${key}"] td`).textContent();
-    const shown = Number(text.split('±')[0].trim());
-    assert(shown.toFixed(1) === e[key].toFixed(1), `${key}: page shows ${text}, API has ${e[key]}`);
+    const shownText = text.split('±')[0].trim();
+    const shown = Number(shownText);
+    const decimals = (shownText.split('.')[1] ?? '').length;
+    assert(decimals >= 1, `${key}: "${text}" has fewer decimals than Table 1`);
+    assertNear(shown, e[key], 0.5 * 10 ** -decimals + 1e-9, `${key}: page shows ${text}, API has ${e[key]}`);
     const truth = { cx: original.cx, cy: original.cy, rx: Math.max(original.rx, original.ry), ry: Math.min(original.rx, original.ry) }[key];
     assertNear(shown, truth, 0.01 * original.rx, `${key} against the simulated truth`);
   }
@@ -168,7 +184,68 @@ test('CompareClassifiesTable1Cases', async (page) => {
   assert(points >= 6 * 100, `overlaid scatter shows ${points} markers`);
   const legend = await page.locator('[data-testid="compare-scatter"] .legend .traces').count();
   assert(legend >= 6, `overlaid scatter legend has ${legend} entries`);
-  await shot(page, 'compare');
+  // Heading error before and after compensation, each with one trace per case.
+  for (const chart of ['compare-heading-error-before', 'compare-heading-error']) {
+    await page.locator(`[data-testid="${chart}"] .main-svg`).first().waitFor();
+    assert(await markerCount(page, chart) >= 6 * 100, `${chart} shows too few markers`);
+    const entries = await page.locator(`[data-testid="${chart}"] .legend .traces`).count();
+    assert(entries === 6, `${chart} legend has ${entries} entries, expected one per case`);
+  }
+  // The table against the API: phi is "—" exactly where the fit says it is undetermined, with the reason.
+  const cmp = await api('/comparisons', { method: 'POST', headers: { 'content-type': 'application/json' }, body: JSON.stringify({ baseline: ctx.ids.original, logs: ids }) });
+  assert(cmp.status === 200, `comparison answered ${cmp.status}`);
+  const rows = [{ log_id: ctx.ids.original, ellipse: cmp.body.baseline.ellipse }, ...cmp.body.cases];
+  let undetermined = 0;
+  for (const r of rows) {
+    const tr = page.locator(`[data-testid="comparison"] tr[data-log-id="${r.log_id}"]`);
+    const phi = (await tr.locator('td.phi').textContent()).trim();
+    if (r.ellipse.phi_determined) {
+      assert(phi === r.ellipse.phi.toFixed(2), `log ${r.log_id}: φ shows "${phi}", API ${r.ellipse.phi}`);
+    } else {
+      undetermined++;
+      assert(phi === '—', `log ${r.log_id}: undetermined φ shows "${phi}"`);
+      if (r.log_id !== ctx.ids.original) assert((await tr.locator('td.d-phi').textContent()) === '—', `log ${r.log_id}: Δφ is shown`);
+      const reason = await page.locator(`[data-testid="phi-undetermined"] li[data-log-id="${r.log_id}"]`).textContent();
+      assert(reason.includes(r.ellipse.phi_undetermined_reason), `log ${r.log_id}: reason "${reason}"`);
+    }
+    // Before and after error columns equal the log's own result.
+    const result = (await api(`/logs/${r.log_id}/analysis`)).body;
+    const beforeRms = Number(await tr.locator('td.error-before').textContent());
+    const afterRms = Number(await tr.locator('td.error-after').textContent());
+    assertNear(beforeRms, result.deviation.before.stats.absolute_rms_deg, 0.006, `log ${r.log_id} error before`);
+    assertNear(afterRms, result.deviation.stats.absolute_rms_deg, 0.006, `log ${r.log_id} error after`);
+  }
+  // The near-circular original and hard-iron fits of Table 1 leave phi undetermined.
+  assert(undetermined >= 3, `only ${undetermined} rows have φ undetermined`);
+  const hard1 = page.locator(`[data-testid="comparison"] tr[data-log-id="${ctx.ids.hard1}"]`);
+  assert(Number(await hard1.locator('td.error-before').textContent()) > 10 * Number(await hard1.locator('td.error-after').textContent()),
+    'the magnet error before compensation is not much larger than after');
+  await shots(page, 'compare');
+});
+
+test('CompareListsRefusedLogBesideTheOthers', async (page) => {
+  assert(ctx.ids.original && ctx.ids.hard1, 'needs the Table 1 uploads of the first tests');
+  // Every point on one line: stored, but the ellipse fit refuses it.
+  const rows = ['t,mx,my'];
+  for (let i = 0; i < 60; i++) rows.push(`${i},${10 * i},${20 * i}`);
+  const created = await api('/logs?file_name=line.csv&session_id=refused-demo', { method: 'POST', headers: { 'content-type': 'text/csv' }, body: `${rows.join('\n')}\n` });
+  assert(created.status === 201, `upload answered ${created.status}`);
+  const lineId = created.body.log.id;
+  const deadline = Date.now() + ANALYSIS_TIMEOUT_MS;
+  while ((await api(`/logs/${lineId}/analysis`)).status === 202 && Date.now() < deadline) await new Promise((r) => setTimeout(r, 100));
+  const cmp = await api('/comparisons', { method: 'POST', headers: { 'content-type': 'application/json' }, body: JSON.stringify({ baseline: ctx.ids.original, logs: [ctx.ids.hard1, lineId] }) });
+  assert(cmp.status === 200 && cmp.body.refused.length === 1, `comparison answered ${cmp.status} ${JSON.stringify(cmp.body.refused)}`);
+
+  await page.goto(`${ctx.base}/compare?baseline=${ctx.ids.original}&logs=${ctx.ids.hard1},${lineId}`);
+  await page.locator(`[data-testid="comparison"] tr[data-log-id="${ctx.ids.hard1}"] td.classification`).waitFor();
+  assert(await page.locator(`[data-testid="comparison"] tr[data-log-id="${lineId}"]`).count() === 0, 'the refused log has a table row');
+  const item = page.locator(`[data-testid="refused"] li[data-log-id="${lineId}"]`);
+  const text = await item.textContent();
+  assert(text.includes(`#${lineId} line.csv`) && text.includes(cmp.body.refused[0].message), `refused entry reads "${text}"`);
+  assert(/hard/i.test(await page.locator(`tr[data-log-id="${ctx.ids.hard1}"] td.classification`).textContent()), 'hard1 is not classified');
+  await page.locator('[data-testid="compare-heading-error"] .main-svg').first().waitFor();
+  await shots(page, 'compare-refused');
+  assert((await api(`/logs/${lineId}`, { method: 'DELETE' })).status === 204, 'could not delete the line log');
 });
 
 test('LogsPageFiltersAndSorts', async (page) => {
@@ -282,6 +359,313 @@ test('ReprocessShowsProgressToTheEnd', async (page) => {
   assert(/^succeeded: 6 of 6 logs$/.test(text), `job ended "${text}"`);
   assert(await page.locator('progress').evaluate((p) => p.value === p.max), 'progress bar is not full');
   await shot(page, 'reprocess');
+});
+
+// The page's signed figure (format.js signed()): "+1.2", "−0.4".
+const signedText = (v, digits = 1) => `${v >= 0 ? '+' : '−'}${Math.abs(v).toFixed(digits)}`;
+
+// Number of pages of a PDF written by Chromium (one /Type /Page object per page).
+const pdfPages = (pdf) => (pdf.toString('latin1').match(/\/Type\s*\/Page(?![s\w])/g) ?? []).length;
+
+test('ReportPrintsOnOneA4Page', async (page) => {
+  assert(ctx.ids.hard1, 'needs the Table 1 uploads of the first tests');
+  const id = ctx.ids.hard1;
+  const result = (await api(`/logs/${id}/analysis`)).body;
+  const before = result.deviation.before, after = result.deviation;
+  await page.goto(`${ctx.base}/logs/${id}`);
+  await page.getByRole('link', { name: 'Deviation card and adjustment report (print)' }).click();
+  await page.waitForURL(`**/logs/${id}/report`);
+  const card = page.locator('[data-testid="report-card"] tbody tr');
+  await card.first().waitFor();
+  assert(await card.count() === 24, `the card has ${await card.count()} rows, expected one per 15°`);
+  for (let i = 0; i < 24; i++) {
+    const cells = await card.nth(i).locator('td').allTextContents();
+    assert(cells[0] === `${String(after.card[i].heading_deg).padStart(3, '0')}°`, `row ${i} heading "${cells[0]}"`);
+    assert(cells[1] === signedText(before.card[i].deviation_deg), `row ${i} before "${cells[1]}", API ${before.card[i].deviation_deg}`);
+    assert(cells[2] === signedText(after.card[i].deviation_deg), `row ${i} after "${cells[2]}", API ${after.card[i].deviation_deg}`);
+  }
+  const report = page.locator('[data-testid="report"]');
+  const text = await report.textContent();
+  for (const want of ['table1', `#${id} hard1.csv`, 'Adjusted by', 'Signature']) assert(text.includes(want), `the report lacks "${want}"`);
+  // Pass/fail at the default ±1° and at ±0.1°, from the API's cards.
+  const maxAbs = (rows) => Math.max(...rows.map((r) => Math.abs(r.deviation_deg)));
+  const checkVerdict = async (tolerance) => {
+    const cells = await page.locator('[data-testid="verdict"] tr[data-field="verdict"] td').allTextContents();
+    const expect = (rows) => `${maxAbs(rows) <= tolerance ? 'PASS' : 'FAIL'} (largest ${maxAbs(rows).toFixed(1)}° against ±${tolerance.toFixed(1)}°)`;
+    assert(cells[0] === expect(before.card), `before verdict "${cells[0]}" at ±${tolerance}°`);
+    assert(cells[1] === expect(after.card), `after verdict "${cells[1]}" at ±${tolerance}°`);
+  };
+  await checkVerdict(1);
+  assert(maxAbs(before.card) > 1, 'the magnet case should fail before compensation');
+  // Guidance: the magnet shows in B and C; each row carries the coefficient's sign.
+  const coefficients = before.coefficients;
+  for (const key of ['A', 'B', 'C', 'D', 'E']) {
+    const row = page.locator(`[data-testid="guidance"] tr[data-coefficient="${key}"]`);
+    const value = await row.locator('td').first().textContent();
+    const v = coefficients[key.toLowerCase()];
+    assert(value === `${signedText(v)}° (${v >= 0 ? 'E' : 'W'})`, `${key} shows "${value}", API ${v}`);
+    const action = await row.locator('td.action').textContent();
+    if (Math.abs(v) > 0.25) assert(action.includes(`by ${signedText(v)}°`), `${key} action "${action}" lacks the correction ${signedText(v)}°`);
+    else assert(action.includes('no correction needed'), `${key} action "${action}"`);
+  }
+  const biggest = Math.max(Math.abs(coefficients.b), Math.abs(coefficients.c));
+  assert(biggest > 5, `a hard-iron swing should have a large B or C, got ${biggest}`);
+  await shots(page, 'report');
+
+  // The tolerance is a setting: kept across pages, re-evaluated at once.
+  await page.getByLabel('Tolerance (± deg)').fill('0.1');
+  await page.getByLabel('Tolerance (± deg)').dispatchEvent('change');
+  await checkVerdict(0.1);
+  await page.reload();
+  await page.locator('[data-testid="verdict"]').waitFor();
+  await checkVerdict(0.1);
+  await page.getByLabel('Tolerance (± deg)').fill('1');
+  await page.getByLabel('Tolerance (± deg)').dispatchEvent('change');
+  await checkVerdict(1);
+
+  await page.emulateMedia({ media: 'print' });
+  await shot(page, 'report-print');
+  const pdf = await page.pdf({ format: 'A4', printBackground: true, preferCSSPageSize: true });
+  await page.emulateMedia({ media: 'screen' });
+  writeFileSync(path.join(shotsDir, 'report.pdf'), pdf);
+  assert(pdfPages(pdf) === 1, `the printed report has ${pdfPages(pdf)} pages, expected 1 A4 page`);
+});
+
+test('GaussScaleFiguresAndPlainMessages', async (page) => {
+  // The original case with a field of radius ~0.2 (gauss): figures keep their digits.
+  const original = TABLE1.find((c) => c.name === 'original');
+  const created = await api('/logs?file_name=gauss.csv&unit=gauss', { method: 'POST', headers: { 'content-type': 'text/csv' }, body: caseCsv(original, { seed: 31, scale: 1 / 30000 }) });
+  assert(created.status === 201, `upload answered ${created.status}`);
+  const id = created.body.log.id;
+  const deadline = Date.now() + ANALYSIS_TIMEOUT_MS;
+  let result;
+  while ((result = await api(`/logs/${id}/analysis`)).status === 202 && Date.now() < deadline) await new Promise((r) => setTimeout(r, 100));
+  assert(result.status === 200, `analysis answered ${result.status}`);
+  const e = ellipseOf(result.body);
+  assert(e.rx > 0.1 && e.rx < 0.3, `radius ${e.rx} is not gauss-sized`);
+  await page.goto(`${ctx.base}/logs/${id}`);
+  await page.locator('[data-testid="fit-figures"]').waitFor();
+  for (const key of ['cx', 'cy', 'rx', 'ry']) {
+    const text = await page.locator(`[data-testid="fit-figures"] tr[data-field="${key}"] td`).textContent();
+    const [value, sigma] = text.split('±').map((t) => t.trim());
+    // Five significant digits of the radius: 0.21657, so Cx −0.0095934 reads −0.00959.
+    const decimals = (value.split('.')[1] ?? '').length;
+    assert(decimals >= 5, `${key} shows "${text}"`);
+    assertNear(Number(value), e[key], 0.5 * 10 ** -decimals + 1e-12, `${key} shows "${text}", API ${e[key]}`);
+    assert(Number(sigma) > 0, `${key}: the uncertainty reads "${sigma}"`);
+  }
+  // Warnings are each their message once, in plain text, without the internal code.
+  const warnings = result.body.warnings ?? [];
+  const shown = await page.locator('section.warnings li').allTextContents();
+  assert(JSON.stringify(shown) === JSON.stringify(warnings.map((w) => w.message)), `warnings shown ${JSON.stringify(shown)}`);
+  // A direction just below 360° reads 0°.
+  const angles = await page.evaluate(async () => {
+    const f = await import('/js/format.js');
+    return [f.angle(359.999, 2), f.angle(-0.001, 2), f.angle(360, 1), f.angle(12.345, 2), f.angle(-90, 0)];
+  });
+  assert(JSON.stringify(angles) === JSON.stringify(['0.00', '0.00', '0.0', '12.35', '270']), `angle() gives ${JSON.stringify(angles)}`);
+  const zero = await page.locator('p.muted', { hasText: 'Reference heading' }).textContent();
+  assert(!/360\.00°/.test(zero), `reference line reads "${zero}"`);
+  await shots(page, 'gauss-detail');
+
+  // A refused analysis: its message once, without the kind in front.
+  const rows = ['t,mx,my'];
+  for (let i = 0; i < 60; i++) rows.push(`${i},${10 * i},${20 * i}`);
+  const line = await api('/logs?file_name=line-detail.csv', { method: 'POST', headers: { 'content-type': 'text/csv' }, body: `${rows.join('\n')}\n` });
+  assert(line.status === 201, `line upload answered ${line.status}`);
+  let refused;
+  while ((refused = await api(`/logs/${line.body.log.id}/analysis`)).status === 202 && Date.now() < deadline) await new Promise((r) => setTimeout(r, 100));
+  assert(refused.status === 422, `the line log answered ${refused.status}`);
+  const [kind, ...rest] = refused.body.detail.split(': ');
+  const message = rest.join(': ');
+  await page.goto(`${ctx.base}/logs/${line.body.log.id}`);
+  const alert = page.locator('.analysis [role="alert"]');
+  await alert.waitFor();
+  const detail = await alert.locator('.problem-detail').textContent();
+  assert(detail === message, `the refusal reads "${detail}", expected "${message}"`);
+  const body = await page.locator('main').textContent();
+  assert(!body.includes(`${kind}:`), `the internal kind "${kind}:" is shown`);
+  assert(body.split(message).length === 2, 'the refusal message is shown more than once');
+  await shots(page, 'refused-detail');
+  for (const logId of [id, line.body.log.id]) assert((await api(`/logs/${logId}`, { method: 'DELETE' })).status === 204, `could not delete log ${logId}`);
+});
+
+test('PhoneLayoutAt390', async (page) => {
+  assert(ctx.ids.original && ctx.ids.hard1, 'needs the Table 1 uploads of the first tests');
+  await page.setViewportSize(PHONE);
+  const others = Object.entries(ctx.ids).filter(([name]) => name !== 'original').map(([, id]) => id);
+  const pages = [['logs', '/'], ['upload', '/upload'], ['detail', `/logs/${ctx.ids.hard1}`],
+    ['compare', `/compare?baseline=${ctx.ids.original}&logs=${others.join(',')}`], ['reprocess', '/reprocess'],
+    ['report', `/logs/${ctx.ids.hard1}/report`]];
+  for (const [name, url] of pages) {
+    await page.goto(`${ctx.base}${url}`);
+    await page.locator('[data-testid="access-state"]').waitFor();
+    if (name === 'detail' || name === 'compare') await page.locator('.chart .main-svg').first().waitFor();
+    if (name === 'logs') await page.locator('table.data tbody tr').first().waitFor();
+    if (name === 'report') await page.locator('[data-testid="report-card"]').waitFor();
+    await page.waitForTimeout(300);
+    // Nothing wider than the screen: the page never scrolls sideways.
+    const width = await page.evaluate(() => document.documentElement.scrollWidth);
+    assert(width <= PHONE.width, `${name}: the page is ${width} px wide at ${PHONE.width} px`);
+    // Every nav link and the access state lie inside the dark header band, on screen.
+    const header = await page.locator('header.top').boundingBox();
+    for (const item of await page.locator('header.top a[data-nav], [data-testid="access-state"]').all()) {
+      const box = await item.boundingBox();
+      assert(box.x >= 0 && box.x + box.width <= PHONE.width && box.y >= header.y && box.y + box.height <= header.y + header.height,
+        `${name}: "${await item.textContent()}" lies outside the header (${JSON.stringify(box)} in ${JSON.stringify(header)})`);
+    }
+    // Wide tables scroll inside their box instead of being clipped.
+    for (const table of await page.locator('main table.data').all()) {
+      const fits = await table.evaluate((t) => {
+        const box = t.closest('.table-box');
+        const r = t.getBoundingClientRect();
+        return r.right <= window.innerWidth + 0.5 || (box && getComputedStyle(box).overflowX === 'auto');
+      });
+      assert(fits, `${name}: a table is clipped without a scroll box`);
+    }
+    // Charts fit the screen, and no mode bar covers a chart title.
+    for (const chart of await page.locator('.chart').all()) {
+      const box = await chart.boundingBox();
+      if (!box) continue;
+      assert(box.x >= 0 && box.x + box.width <= PHONE.width + 0.5, `${name}: a chart is ${box.width} px wide`);
+      const title = await chart.locator('.gtitle').boundingBox();
+      await chart.hover();
+      const bar = await chart.locator('.modebar').boundingBox();
+      if (title && bar) {
+        const overlap = title.x < bar.x + bar.width && bar.x < title.x + title.width && title.y < bar.y + bar.height && bar.y < title.y + title.height;
+        assert(!overlap, `${name}: the mode bar ${JSON.stringify(bar)} covers the title ${JSON.stringify(title)}`);
+      }
+    }
+    await shot(page, `phone-${name}`);
+  }
+  // The comparison's classification column is reachable by scrolling its box.
+  await page.goto(`${ctx.base}/compare?baseline=${ctx.ids.original}&logs=${ctx.ids.hard1}`);
+  const cell = page.locator(`[data-testid="comparison"] tr[data-log-id="${ctx.ids.hard1}"] td.classification`);
+  await cell.waitFor();
+  await cell.scrollIntoViewIfNeeded();
+  const box = await cell.boundingBox();
+  assert(box.x >= 0 && box.x + box.width <= PHONE.width, `the classification cell stays off screen: ${JSON.stringify(box)}`);
+  // Charts follow a change of width (Plotly's responsive mode).
+  await page.locator('[data-testid="compare-scatter"] .main-svg').first().waitFor();
+  const narrow = await page.locator('[data-testid="compare-scatter"] .main-svg').first().evaluate((svg) => svg.getBoundingClientRect().width);
+  await page.setViewportSize(VIEWPORT);
+  await page.waitForTimeout(600);
+  const wide = await page.locator('[data-testid="compare-scatter"] .main-svg').first().evaluate((svg) => svg.getBoundingClientRect().width);
+  assert(wide > narrow * 2, `the chart did not grow with the window: ${narrow} → ${wide} px`);
+});
+
+test('LogsListShowsOutcomesAndReprocessNamesFailures', async (page) => {
+  const original = TABLE1.find((c) => c.name === 'original');
+  const rows = ['t,mx,my'];
+  for (let i = 0; i < 60; i++) rows.push(`${i},${10 * i},${20 * i}`);
+  const uploads = [['outcome-good.csv', caseCsv(original, { seed: 41 })], ['outcome-line.csv', `${rows.join('\n')}\n`]];
+  const ids = [];
+  for (const [name, body] of uploads) {
+    const created = await api(`/logs?file_name=${name}&session_id=outcomes`, { method: 'POST', headers: { 'content-type': 'text/csv' }, body });
+    assert(created.status === 201, `${name}: upload answered ${created.status}`);
+    ids.push(created.body.log.id);
+  }
+  const deadline = Date.now() + ANALYSIS_TIMEOUT_MS;
+  const settled = async (id) => {
+    let r;
+    while ((r = await api(`/logs/${id}/analysis`)).status === 202 && Date.now() < deadline) await new Promise((res) => setTimeout(res, 100));
+    return r;
+  };
+  const [good, bad] = [await settled(ids[0]), await settled(ids[1])];
+  assert(good.status === 200 && bad.status === 422, `analyses answered ${good.status} and ${bad.status}`);
+  const message = bad.body.detail.split(': ').slice(1).join(': ');
+
+  await page.goto(`${ctx.base}/?session=outcomes&sort=id&order=asc`);
+  await page.locator('table.data tbody tr').first().waitFor();
+  const goodRow = page.locator(`tr[data-log-id="${ids[0]}"]`);
+  assert(await goodRow.locator('td.outcome').textContent() === 'analysed', 'the good log is not shown as analysed');
+  const rms = await goodRow.locator('td.rms-after').textContent();
+  assert(rms === good.body.deviation.stats.absolute_rms_deg.toFixed(2), `RMS after shows "${rms}", API ${good.body.deviation.stats.absolute_rms_deg}`);
+  assert(Number(await goodRow.locator('td.warnings-count').textContent()) === good.body.warnings.length, 'warnings count differs from the API');
+  const badRow = page.locator(`tr[data-log-id="${ids[1]}"]`);
+  assert(await badRow.locator('td.outcome').textContent() === 'refused', 'the line log is not shown as refused');
+  assert(await badRow.locator('td.outcome').getAttribute('title') === message, 'the refused cell does not carry the reason');
+  await shots(page, 'logs-outcomes');
+
+  await page.goto(`${ctx.base}/reprocess`);
+  await page.getByLabel('Session', { exact: true }).fill('outcomes');
+  await page.getByRole('button', { name: 'Start reprocessing' }).click();
+  await page.waitForURL(/\/reprocess\?job=\d+/);
+  const state = page.locator('[data-testid="job-state"]');
+  await state.filter({ hasText: /^(succeeded|failed)/ }).waitFor({ timeout: ANALYSIS_TIMEOUT_MS });
+  assert(await state.textContent() === 'succeeded: 2 of 2 logs, 1 failed', `job ended "${await state.textContent()}"`);
+  const failed = page.locator(`[data-testid="failed-logs"] li[data-log-id="${ids[1]}"]`);
+  await failed.waitFor();
+  assert(await failed.textContent() === `#${ids[1]} outcome-line.csv: ${message}`, `failed entry reads "${await failed.textContent()}"`);
+  assert(await page.locator('[data-testid="failed-logs"] li').count() === 1, 'more than the one refused log is listed');
+  await shots(page, 'reprocess-failures');
+  for (const id of ids) assert((await api(`/logs/${id}`, { method: 'DELETE' })).status === 204, `could not delete log ${id}`);
+});
+
+test('SignInWithTokenUploadReprocessSignOut', async (page) => {
+  // A second server that needs a token for every write.
+  const secret = 'swinglab-web-test-token';
+  const guarded = await startServer(path.join(work, 'guarded.db'), ['--token', secret]);
+  const base = guarded.base;
+  try {
+    await page.goto(`${base}/upload`);
+    const access = page.locator('[data-testid="access-state"]');
+    await access.filter({ hasText: /^read only$/ }).waitFor();
+    assert(await page.locator('#access').getAttribute('data-write') === 'false', 'header claims write access before sign-in');
+
+    // An upload without a token is refused with 401, and the refusal opens the sign-in dialog.
+    const original = TABLE1.find((c) => c.name === 'original');
+    await page.setInputFiles('#upload-files', [{ name: 'guarded.csv', mimeType: 'text/csv', buffer: Buffer.from(caseCsv(original, { seed: 5 })) }]);
+    await page.getByRole('button', { name: 'Upload', exact: true }).click();
+    const dialog = page.locator('dialog#signin');
+    await dialog.waitFor();
+    assert(/401/.test(await page.locator('#signin-message').textContent()), 'the dialog does not say the server answered 401');
+    const refused = page.locator('li.upload').filter({ has: page.locator('.file-name', { hasText: 'guarded.csv' }) });
+    assert(await refused.locator('.state').textContent() === 'refused', 'the unauthenticated upload is not shown as refused');
+    await shots(page, 'signin-dialog');
+
+    // A wrong token keeps the dialog open with a message and stores nothing.
+    await page.getByLabel('Access token').fill('not-the-token');
+    await dialog.getByRole('button', { name: 'Sign in' }).click();
+    await page.locator('#signin-message', { hasText: 'does not accept this token' }).waitFor();
+    assert(await dialog.evaluate((d) => d.open), 'the dialog closed for a wrong token');
+    assert(await page.evaluate(() => sessionStorage.getItem('swinglab.token')) === null, 'a wrong token was stored');
+
+    await page.getByLabel('Access token').fill(secret);
+    await dialog.getByRole('button', { name: 'Sign in' }).click();
+    await access.filter({ hasText: /^signed in: may write$/ }).waitFor();
+    assert(!(await dialog.evaluate((d) => d.open)), 'the dialog stayed open after a good token');
+    assert(await page.evaluate(() => sessionStorage.getItem('swinglab.token')) === secret, 'the token is not kept in sessionStorage');
+    assert(await page.locator('#access').getAttribute('data-write') === 'true', 'header does not show write access');
+
+    // Signed in: the upload is stored and analysed, then a reprocess job runs.
+    await page.setInputFiles('#upload-files', [{ name: 'guarded.csv', mimeType: 'text/csv', buffer: Buffer.from(caseCsv(original, { seed: 5 })) }]);
+    await page.getByRole('button', { name: 'Upload', exact: true }).click();
+    const item = page.locator('li.upload').filter({ has: page.locator('.file-name', { hasText: 'guarded.csv' }) }).last();
+    await item.locator('.state').filter({ hasText: /^(analysed|analysis failed|refused)$/ }).waitFor({ timeout: ANALYSIS_TIMEOUT_MS });
+    assert(await item.locator('.state').textContent() === 'analysed', `signed-in upload ended "${await item.locator('.state').textContent()}"`);
+    await shots(page, 'signin-upload');
+
+    await page.goto(`${base}/reprocess`);
+    await access.filter({ hasText: /^signed in: may write$/ }).waitFor();
+    await page.getByRole('button', { name: 'Start reprocessing' }).click();
+    await page.waitForURL(/\/reprocess\?job=\d+/);
+    const state = page.locator('[data-testid="job-state"]');
+    await state.filter({ hasText: /^(succeeded|failed)/ }).waitFor({ timeout: ANALYSIS_TIMEOUT_MS });
+    assert(/^succeeded: 1 of 1 logs$/.test(await state.textContent()), `job ended "${await state.textContent()}"`);
+    await shots(page, 'signin-reprocess');
+
+    // Signing out forgets the token; the next write is refused and asks again.
+    await page.getByRole('button', { name: 'Sign out' }).click();
+    await access.filter({ hasText: /^read only$/ }).waitFor();
+    assert(await page.evaluate(() => sessionStorage.getItem('swinglab.token')) === null, 'the token survived sign-out');
+    await page.getByRole('button', { name: 'Start reprocessing' }).click();
+    await dialog.waitFor();
+    await dialog.getByRole('button', { name: 'Cancel' }).click();
+    assert(!(await dialog.evaluate((d) => d.open)), 'Cancel did not close the dialog');
+  } finally {
+    await stopServer(guarded);
+  }
 });
 
 // Reads the ellipse of an analysis result (the API's DTO).

@@ -6,12 +6,15 @@ import { renderUpload } from './pages/upload.js';
 import { renderDetail } from './pages/detail.js';
 import { renderCompare } from './pages/compare.js';
 import { renderReprocess } from './pages/reprocess.js';
+import { renderReport } from './pages/report.js';
 import { el, replace } from './dom.js';
+import { initSignIn, onAccessChange } from './signin.js';
 
 const ROUTES = [
   [/^\/(?:logs\/?)?$/, 'logs', () => renderLogs],
   [/^\/upload\/?$/, 'upload', () => renderUpload],
   [/^\/logs\/(\d+)\/?$/, 'logs', (m) => (main, g) => renderDetail(main, Number(m[1]), g)],
+  [/^\/logs\/(\d+)\/report\/?$/, 'logs', (m) => (main, g) => renderReport(main, Number(m[1]), g)],
   [/^\/compare\/?$/, 'compare', () => renderCompare],
   [/^\/reprocess\/?$/, 'reprocess', () => renderReprocess],
 ];
@@ -59,6 +62,10 @@ document.addEventListener('click', (event) => {
   navigate(a.getAttribute('href'));
 });
 window.addEventListener('popstate', render);
+
+// After a sign-in or sign-out the page is drawn again with the new access.
+initSignIn();
+onAccessChange(render);
 
 // Plotly loads as a deferred classic script; module scripts run after it, but wait to be safe.
 if (window.Plotly) render();
