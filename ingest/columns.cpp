@@ -190,6 +190,7 @@ std::string_view trim(std::string_view text) {
 
 NormalizedName normalize_name(std::string_view raw) {
   std::string_view text = trim(raw);
+  if (text.starts_with(kUtf8Bom)) text = trim(text.substr(kUtf8Bom.size()));
   NormalizedName result;
   if (!text.empty() && (text.back() == ']' || text.back() == ')')) {
     const char open = text.back() == ']' ? '[' : '(';

@@ -23,6 +23,10 @@ inline constexpr std::size_t kMaxWarnings = 100;
 // nested JSON value must not travel back whole in an error document.
 inline constexpr std::size_t kMaxQuotedChars = 64;
 
+// U+FEFF in UTF-8: stripped once at the start of a file; spreadsheet exports
+// also leave it inside the first quoted header name.
+inline constexpr std::string_view kUtf8Bom = "\xEF\xBB\xBF";
+
 // 1-based line and character (code point) column of a byte offset.
 struct TextPosition {
   std::size_t line = 1;

@@ -7,8 +7,6 @@
 namespace swinglab::ingest::detail {
 namespace {
 
-constexpr std::string_view kUtf8Bom = "\xEF\xBB\xBF";
-
 // Shown after a quotation that was cut at kMaxQuotedChars.
 constexpr std::string_view kEllipsis = "\xE2\x80\xA6";
 

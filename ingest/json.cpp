@@ -79,8 +79,11 @@ std::string where(std::size_t index, std::string_view key) {
   return "samples[" + std::to_string(index) + "], key \"" + quote_input(key) + "\"";
 }
 
+// The error at `offset`: its fields and, like every ParseError message, the
+// message itself name the line and column.
 ParseError placed(ParseError error, std::string_view bytes, std::size_t offset) {
   set_position(error, bytes, offset);
+  error.message = position_text(TextPosition{error.line, error.column}) + ": " + error.message;
   return error;
 }
 
@@ -126,17 +129,17 @@ struct TimeCheck {
   std::size_t previous_index = 0;
 };
 
+// Refuses a time below the previous one; the caller places the error, since
+// only it knows (or can find) where the value stands.
 std::expected<void, ParseError> check_time(TimeCheck& check, double t, std::size_t index,
-                                           std::string_view key, std::string_view bytes,
-                                           std::size_t offset) {
+                                           std::string_view key) {
   if (check.started && t < check.previous) {
-    return std::unexpected(
-        placed(make_error(ParseError::Kind::TimeBackwards,
-                          where(index, key) + ": time goes backwards from " +
-                              format_double(check.previous) + " (samples[" +
-                              std::to_string(check.previous_index) + "]) to " + format_double(t),
-                          0, 0, std::string(key)),
-               bytes, offset));
+    return std::unexpected(make_error(ParseError::Kind::TimeBackwards,
+                                      where(index, key) + ": time goes backwards from " +
+                                          format_double(check.previous) + " (samples[" +
+                                          std::to_string(check.previous_index) + "]) to " +
+                                          format_double(t),
+                                      0, 0, std::string(key)));
   }
   check = TimeCheck{true, t, index};
   return {};
@@ -174,11 +177,12 @@ class RowsReader {
     }
     take(key, value);
   }
-  void end_row() {
+  // `offset` is the row's opening brace, where a missing key is reported.
+  void end_row(std::size_t offset) {
     in_row_ = false;
     if (error_) return;
     if (!bound_ && !bind()) return;
-    finish_row();
+    finish_row(offset);
     ++index_;
   }
   void end(std::size_t offset) {
@@ -242,22 +246,23 @@ class RowsReader {
     cells_[cell_of_[k]] = Cell{*number, value.offset, true};
   }
 
-  void finish_row() {
+  void finish_row(std::size_t row_offset) {
     if (error_) return;
     for (std::size_t k : bound_keys_) {
       Cell& cell = cells_[cell_of_[k]];
       const std::string& key = result_.source_columns[k];
       if (!cell.seen) {
-        fail(make_error(ParseError::Kind::RaggedRow,
-                        "samples[" + std::to_string(index_) + "]: key \"" + quote_input(key) +
-                            "\" missing (present in samples[0])",
-                        0, 0, key));
+        fail(placed(make_error(ParseError::Kind::RaggedRow,
+                               "samples[" + std::to_string(index_) + "]: key \"" + quote_input(key) +
+                                   "\" missing (present in samples[0])",
+                               0, 0, key),
+                    bytes_, row_offset));
         return;
       }
       const Channel channel = *bindings_[k].channel;
       if (channel == Channel::t) {
-        if (auto ok = check_time(time_, cell.value, index_, key, bytes_, cell.offset); !ok) {
-          fail(std::move(ok.error()));
+        if (auto ok = check_time(time_, cell.value, index_, key); !ok) {
+          fail(placed(std::move(ok.error()), bytes_, cell.offset));
           return;
         }
       }
@@ -383,19 +388,18 @@ std::expected<void, ParseError> ColumnsReader::store(std::string_view bytes, Col
   for (std::size_t i = 0; i < column.values.size(); ++i) {
     const double value = column.values[i] * binding.scale;
     if (!std::isfinite(value)) {
-      ParseError error =
-          make_error(ParseError::Kind::NonFinite,
-                     where(i, column.name) + ": " + format_double(column.values[i]) +
-                         " is outside the range of a double after unit conversion (x " +
-                         format_double(binding.scale) + ")",
-                     0, 0, column.name);
-      set_position(error, bytes, element_offset(bytes, column.open, i));
-      return std::unexpected(std::move(error));
+      return std::unexpected(
+          placed(make_error(ParseError::Kind::NonFinite,
+                            where(i, column.name) + ": " + format_double(column.values[i]) +
+                                " is outside the range of a double after unit conversion (x " +
+                                format_double(binding.scale) + ")",
+                            0, 0, column.name),
+                 bytes, element_offset(bytes, column.open, i)));
     }
     if (*binding.channel == Channel::t) {
-      if (auto ok = check_time(time, value, i, column.name, bytes, 0); !ok) {
-        set_position(ok.error(), bytes, element_offset(bytes, column.open, i));
-        return ok;
+      if (auto ok = check_time(time, value, i, column.name); !ok) {
+        return std::unexpected(
+            placed(std::move(ok.error()), bytes, element_offset(bytes, column.open, i)));
       }
     }
     target.push_back(value);
@@ -430,6 +434,7 @@ struct Body {
   std::optional<RowsReader> rows;
   std::optional<ColumnsReader> columns;
   std::string_view found;  // JSON type of a member that is neither array nor object
+  std::size_t found_offset = 0;  // where that member's value starts
   bool present = false;
 };
 
@@ -578,7 +583,8 @@ Frame LogHandler::child_frame(bool is_object) {
     case Frame::Document:
       if (top.key == "metadata") {
         if (!is_object)
-          fatal(make_error(ParseError::Kind::BadJson, "\"metadata\" must be an object"));
+          fatal(placed(make_error(ParseError::Kind::BadJson, "\"metadata\" must be an object"), bytes_,
+                       here() == 0 ? 0 : here() - 1));
         return Frame::Metadata;
       }
       if (top.key == "samples" || top.key == "data")
@@ -602,7 +608,7 @@ bool LogHandler::close() {
   stack_.pop_back();
   switch (top.frame) {
     case Frame::Row:
-      body(top.slot).rows->end_row();
+      body(top.slot).rows->end_row(top.offset);
       return keep_going(top.slot);
     case Frame::Rows:
       body(top.slot).rows->end(top.offset);
@@ -625,9 +631,10 @@ bool LogHandler::close() {
 
 bool LogHandler::scalar(Value value) {
   if (stack_.empty()) {
-    return fatal(make_error(
-        ParseError::Kind::BadJson,
-        "expected an array of samples or an object of columns, found " + std::string(value.kind)));
+    return fatal(placed(
+        make_error(ParseError::Kind::BadJson,
+                   "expected an array of samples or an object of columns, found " + std::string(value.kind)),
+        bytes_, value.offset));
   }
   return deliver(std::move(value));
 }
@@ -662,13 +669,15 @@ bool LogHandler::deliver(Value value) {
 
 bool LogHandler::deliver_to_document(OpenContainer& top, Value value) {
   if (top.key == "metadata") {
-    return fatal(make_error(ParseError::Kind::BadJson, "\"metadata\" must be an object"));
+    return fatal(
+        placed(make_error(ParseError::Kind::BadJson, "\"metadata\" must be an object"), bytes_, value.offset));
   }
   if (top.key == "samples" || top.key == "data") {
     Body& member = body(top.key == "samples" ? Slot::Samples : Slot::Data);
     member = Body{};
     member.present = true;
     member.found = value.kind;
+    member.found_offset = value.offset;
     return true;
   }
   body(Slot::Document).columns->metadata(top.key, value);
@@ -709,9 +718,10 @@ std::expected<BodyResult, ParseError> LogHandler::chosen_result(Slot slot) {
     return std::move(chosen.rows->result());
   }
   if (chosen.columns) return chosen.columns->finish(bytes_, options_);
-  return std::unexpected(make_error(
-      ParseError::Kind::BadJson,
-      "expected an array of samples or an object of columns, found " + std::string(chosen.found)));
+  return std::unexpected(placed(
+      make_error(ParseError::Kind::BadJson,
+                 "expected an array of samples or an object of columns, found " + std::string(chosen.found)),
+      bytes_, chosen.found_offset));
 }
 
 std::expected<ParsedLog, ParseError> LogHandler::finish() {

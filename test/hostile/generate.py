@@ -258,18 +258,23 @@ def delimited():
     for k, (name, bad) in enumerate(seqs.items()):
         line = 3 + k
         lines = base.split(b"\n")
-        lines[line - 1] = lines[line - 1][:-2] + b"o" + bad + b"k"
+        prefix = lines[line - 1][:-2] + b"o"
+        lines[line - 1] = prefix + bad + b"k"
+        # An encoding error's column is the character on the line (all ASCII before it).
         add(f"delimited/utf8_{name}_in_text_cell.csv", b"\n".join(lines), "refuse", fam,
-            line=line, column=4, note="invalid UTF-8 in a column that is not used")
+            line=line, column=len(prefix) + 1, note="invalid UTF-8 in a column that is not used")
     lines = base.split(b"\n")
     lines[0] = b"t,mx,my,n\xffote"
-    add("delimited/utf8_in_header_unused.csv", b"\n".join(lines), "refuse", fam, line=1, column=4)
+    add("delimited/utf8_in_header_unused.csv", b"\n".join(lines), "refuse", fam, line=1,
+        column=len(b"t,mx,my,n") + 1)
     lines = base.split(b"\n")
     lines[0] = b"t,mx\xc3,my,note"
     add("delimited/utf8_in_header_used.csv", b"\n".join(lines), "refuse", fam, line=1, column="any")
     lines = base.split(b"\n")
+    first_field = lines[5].split(b",", 1)[0]
     lines[5] = lines[5].replace(b",", b"\xff,", 1)
-    add("delimited/utf8_in_number_cell.csv", b"\n".join(lines), "refuse", fam, line=6, column=1)
+    add("delimited/utf8_in_number_cell.csv", b"\n".join(lines), "refuse", fam, line=6,
+        column=len(first_field) + 1)
     add("delimited/utf8_in_comment.csv", b"# device: HMR\xff3000\n" + BASE_CSV.encode(), "refuse", fam,
         line=1)
     add("delimited/utf8_in_unit_comment.csv", b"# unit: \xc0\xafT\n" + BASE_CSV.encode(), "refuse", fam,

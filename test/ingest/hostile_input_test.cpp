@@ -184,7 +184,7 @@ TEST(JsonNesting, ShallowerBadValueIsQuotedOnlyInPart) {
   const ParseError error = refusal(nested_value(60));
   EXPECT_EQ(error.kind, Kind::NotANumber);
   EXPECT_EQ(error.message,
-            "samples[0], key \"mx\": " + std::string(60, '[') + "]]]]\xE2\x80\xA6 is not a number");
+            "line 1, column 14: samples[0], key \"mx\": " + std::string(60, '[') + "]]]]\xE2\x80\xA6 is not a number");
   EXPECT_EQ(error.line, 1U);
   EXPECT_EQ(error.column, 14U);
   EXPECT_EQ(error.column_name, "mx");
@@ -195,7 +195,7 @@ TEST(JsonNesting, LongBadStringIsQuotedOnlyInPart) {
   const ParseError error = refusal(R"([{"mx": ")" + long_text + R"(", "my": 1}])");
   EXPECT_EQ(error.kind, Kind::NotANumber);
   EXPECT_EQ(error.message,
-            "samples[0], key \"mx\": \"" + std::string(64, 'a') + "\xE2\x80\xA6\" is not a number");
+            "line 1, column 9: samples[0], key \"mx\": \"" + std::string(64, 'a') + "\xE2\x80\xA6\" is not a number");
   EXPECT_EQ(error.column, 9U);
   // Unterminated: nlohmann's "last read" token is cut the same way.
   const ParseError syntax = refusal(R"([{"mx": ")" + long_text);
@@ -271,7 +271,7 @@ TEST(JsonMemory, ArrayOfEmptyArraysIsRefusedAtTheFirstElement) {
   bytes += "[]]";
   const ParseError error = refusal(bytes);
   EXPECT_EQ(error.kind, Kind::BadJson);
-  EXPECT_EQ(error.message, "samples[0] is not an object of channel values");
+  EXPECT_EQ(error.message, "line 1, column 2: samples[0] is not an object of channel values");
   EXPECT_EQ(error.column, 2U);
 }
 
@@ -320,7 +320,7 @@ TEST(UnitConversion, JsonRowsAndColumnsAreRefusedWithPosition) {
   EXPECT_EQ(in_rows.column_name, "roll_rad");
   EXPECT_EQ(in_rows.column, rows.find("-1e308") + 1);
   EXPECT_EQ(in_rows.message,
-            "samples[1], key \"roll_rad\": -1e308 is outside the range of a double after unit "
+            "line 1, column 68: samples[1], key \"roll_rad\": -1e308 is outside the range of a double after unit "
             "conversion (x 57.29577951308232)");
 
   const std::string columns =
@@ -485,6 +485,45 @@ TEST(HostileInput, NulByteHasPosition) {
   EXPECT_EQ(error.message,
             "line 2, column 4: binary content (NUL byte at offset 11); expected CSV, JSON or "
             "NMEA text");
+}
+
+}  // namespace
+}  // namespace swinglab::ingest
+
+// ---- positions of structural refusals and BOM leftovers -------------------
+
+namespace swinglab::ingest {
+namespace {
+
+TEST(HostilePositions, BomInsideTheFirstQuotedHeaderNameIsIgnored) {
+  const ParsedLog log = parsed_ok("\"\xEF\xBB\xBFt\",mx,my\n0,1,0\n1,0,1\n2,-1,0\n3,0,-1\n4,1,0\n");
+  EXPECT_EQ(log.samples[Channel::t].size(), 5U);
+}
+
+TEST(HostilePositions, MissingKeyInAJsonSampleNamesItsLine) {
+  const ParseError error = refusal(
+      "[\n{\"t\":0,\"mx\":1,\"my\":0},\n{\"t\":1,\"mx\":0,\"my\":1},\n{\"t\":2,\"mx\":-1},\n"
+      "{\"t\":3,\"mx\":0,\"my\":-1},\n{\"t\":4,\"mx\":1,\"my\":0}\n]\n");
+  EXPECT_EQ(error.kind, Kind::RaggedRow);
+  EXPECT_EQ(error.line, 4U);
+  EXPECT_EQ(error.column, 1U);
+  EXPECT_EQ(error.column_name, "my");
+}
+
+TEST(HostilePositions, JsonDocumentThatIsAScalarNamesWhereItStarts) {
+  ParseOptions options;
+  options.format = LogFormat::Json;
+  const ParseError error = refusal("  42\n", options);
+  EXPECT_EQ(error.kind, Kind::BadJson);
+  EXPECT_EQ(error.line, 1U);
+  EXPECT_EQ(error.column, 3U);
+}
+
+TEST(HostilePositions, SamplesMemberOfTheWrongTypeNamesWhereItStarts) {
+  const ParseError error = refusal("{\n  \"samples\": true\n}\n");
+  EXPECT_EQ(error.kind, Kind::BadJson);
+  EXPECT_EQ(error.line, 2U);
+  EXPECT_EQ(error.column, 14U);
 }
 
 }  // namespace

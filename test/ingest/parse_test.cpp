@@ -275,17 +275,17 @@ TEST(ParseErrors, JsonSyntaxErrorHasLineAndColumn) {
 TEST(ParseErrors, JsonWrongShape) {
   const ParseError error = parse_error("42", forced(LogFormat::Json));
   EXPECT_EQ(error.kind, Kind::BadJson);
-  EXPECT_EQ(error.message, "expected an array of samples or an object of columns, found number");
+  EXPECT_EQ(error.message, "line 1, column 1: expected an array of samples or an object of columns, found number");
 }
 
 TEST(ParseErrors, JsonBadValueNamesSampleAndKey) {
   const ParseError error = parse_error(fixture("bad_value.json"));
   EXPECT_EQ(error.kind, Kind::NotANumber);
-  EXPECT_EQ(error.message, "samples[2], key \"mx\": true is not a number");
+  EXPECT_EQ(error.message, "line 1, column 49: samples[2], key \"mx\": true is not a number");
   EXPECT_EQ(error.column_name, "mx");
   const ParseError nan = parse_error(R"({"mx": [1, 2, "NaN"], "my": [1, 2, 3]})");
   EXPECT_EQ(nan.kind, Kind::NonFinite);
-  EXPECT_EQ(nan.message, "samples[2], key \"mx\": \"NaN\" is not a finite number");
+  EXPECT_EQ(nan.message, "line 1, column 15: samples[2], key \"mx\": \"NaN\" is not a finite number");
 }
 
 TEST(ParseErrors, JsonRaggedColumns) {
@@ -298,7 +298,7 @@ TEST(ParseErrors, JsonTimeBackwards) {
   const ParseError error =
       parse_error(R"({"t": [0, 1, 0.5, 2, 3], "mx": [1, 2, 3, 4, 5], "my": [1, 2, 3, 4, 5]})");
   EXPECT_EQ(error.kind, Kind::TimeBackwards);
-  EXPECT_EQ(error.message, "samples[2], key \"t\": time goes backwards from 1 (samples[1]) to 0.5");
+  EXPECT_EQ(error.message, "line 1, column 14: samples[2], key \"t\": time goes backwards from 1 (samples[1]) to 0.5");
 }
 
 TEST(ParseErrors, NmeaAllSentencesBad) {
