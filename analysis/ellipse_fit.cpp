@@ -1,6 +1,7 @@
 // Ellipse-specific direct least squares (Halir & Flusser 1998) on centred and
-// scaled coordinates, with Sampson residuals, linearised parameter covariance
-// and the angular coverage seen from the fitted centre.
+// scaled coordinates, refined geometrically and robustly (ellipse_refine), with
+// the linearised parameter covariance, the heading error it predicts, and the
+// angular coverage seen from the fitted centre.
 #include "analysis/ellipse_fit.hpp"
 
 #include <algorithm>
@@ -13,6 +14,8 @@
 
 #include <Eigen/Dense>
 #include <Eigen/Eigenvalues>
+
+#include "analysis/ellipse_refine.hpp"
 
 namespace swinglab::analysis {
 namespace {
@@ -51,9 +54,23 @@ constexpr double kMaxResidualFraction = 0.25;
 // points trace that conic, not an ellipse.
 constexpr double kNotEllipseResidualRatio = 0.5;
 
-// Less than half a turn cannot fix a centre: an arc of under 180 degrees is fitted
-// equally well by ellipses of very different size and position.
-constexpr double kMaxGapDeg = 180.0;
+// A fit whose own uncertainty predicts a heading error above 1 deg somewhere on
+// the turn (1 sigma, after removing the constant part) cannot deliver the seed
+// paper's +-1 deg target, the residual an adjuster calls good (NGA Pub. 226).
+constexpr double kMaxPredictedHeadingErrorDeg = 1.0;
+
+// The noise the covariance assumes is never below 0.1% of the mean radius:
+// magnetoresistive compass sensors (HMR3000, HMC5883L) are linear to about 0.1%
+// of full scale, so the ellipse model is no better than that even when the
+// residuals are (a noise-free arc would otherwise predict a perfect heading).
+constexpr double kMinNoiseFraction = 1e-3;
+
+// Headings at which the predicted error is evaluated: every 1 deg of the turn.
+constexpr int kPredictionHeadings = 360;
+
+// Central-difference step for the heading's derivative in the normalised
+// parameters (which are of order 1): the cube root of double's epsilon.
+constexpr double kDerivativeStep = 6e-6;
 
 // phi is reported as meaningful only when its 1-sigma uncertainty is below 2 deg.
 constexpr double kMaxPhiSigma = 2.0 * std::numbers::pi / 180.0;
@@ -101,10 +118,7 @@ double sampson_squared(const Conic& q, double x, double y) {
   return f == 0.0 ? 0.0 : std::numeric_limits<double>::max();
 }
 
-// Geometric parameters in normalised coordinates.
-struct Geometry {
-  double cx, cy, rx, ry, phi;
-};
+using Geometry = EllipseGeometry;  // in normalised coordinates
 
 double wrap_half_turn(double phi) {
   // Canonical range (-pi/2, pi/2]: an axis direction is defined modulo pi.
@@ -150,10 +164,59 @@ std::array<double, 6> denormalise(const Conic& qn, const Eigen::Vector2d& m, dou
   return {q[0], q[1], q[2], q[3], q[4], q[5]};
 }
 
+// The conic of a geometry, u^2/rx^2 + v^2/ry^2 - 1 = 0 expanded: Q = R diag(rx^-2, ry^-2) R',
+// (a, b, c) = (Q00, 2 Q01, Q11), (d, e) = -2 Q c0, f = c0' Q c0 - 1.
+Conic conic_of_geometry(const Geometry& g) {
+  const Eigen::Matrix2d rotation = Eigen::Rotation2Dd(g.phi).toRotationMatrix();
+  const Eigen::Matrix2d q =
+      rotation * Eigen::Vector2d(1.0 / (g.rx * g.rx), 1.0 / (g.ry * g.ry)).asDiagonal() * rotation.transpose();
+  const Eigen::Vector2d c0(g.cx, g.cy);
+  const Eigen::Vector2d linear = -2.0 * q * c0;
+  Conic conic;
+  conic << q(0, 0), 2.0 * q(0, 1), q(1, 1), linear, c0.dot(q * c0) - 1.0;
+  return conic;
+}
+
+// Compensated direction (seed paper eq. 5-7) of the point p under geometry g, as an
+// angle: R(phi) diag(1, rx/ry) R(-phi) (p - c).
+double compensated_angle(const Geometry& g, const Eigen::Vector2d& p) {
+  const Eigen::Matrix2d rotation = Eigen::Rotation2Dd(g.phi).toRotationMatrix();
+  const Eigen::Vector2d local = rotation.transpose() * (p - Eigen::Vector2d(g.cx, g.cy));
+  const Eigen::Vector2d mapped = rotation * Eigen::Vector2d(local.x(), local.y() * g.rx / g.ry);
+  return std::atan2(mapped.y(), mapped.x());
+}
+
+// Worst 1-sigma heading error over a full turn, in degrees, that the covariance
+// (of the first `used` parameters) predicts: the heading of each point of the
+// fitted ellipse, compensated with perturbed parameters, linearised by central
+// differences. The constant part (the mean over the turn) is removed: it is a
+// zero offset, which the reference or a baseline run fixes (coefficient A).
+double predicted_heading_error_deg(const Geometry& g, const Eigen::MatrixXd& covariance) {
+  const Eigen::Index used = covariance.rows();
+  Eigen::MatrixXd derivatives(used, kPredictionHeadings);
+  const Eigen::Matrix2d rotation = Eigen::Rotation2Dd(g.phi).toRotationMatrix();
+  for (int k = 0; k < kPredictionHeadings; ++k) {
+    const double t = 2.0 * std::numbers::pi * k / kPredictionHeadings;
+    const Eigen::Vector2d p = Eigen::Vector2d(g.cx, g.cy) + rotation * Eigen::Vector2d(g.rx * std::cos(t), g.ry * std::sin(t));
+    for (Eigen::Index j = 0; j < used; ++j) {
+      Geometry plus = g, minus = g;
+      double* const plus_parameters[5] = {&plus.cx, &plus.cy, &plus.rx, &plus.ry, &plus.phi};
+      double* const minus_parameters[5] = {&minus.cx, &minus.cy, &minus.rx, &minus.ry, &minus.phi};
+      *plus_parameters[j] += kDerivativeStep;
+      *minus_parameters[j] -= kDerivativeStep;
+      const double difference = std::remainder(compensated_angle(plus, p) - compensated_angle(minus, p), 2.0 * std::numbers::pi);
+      derivatives(j, k) = difference / (2.0 * kDerivativeStep);
+    }
+  }
+  const Eigen::VectorXd mean = derivatives.rowwise().mean();
+  derivatives.colwise() -= mean;
+  const Eigen::RowVectorXd variance = (covariance * derivatives).cwiseProduct(derivatives).colwise().sum();
+  return std::sqrt(std::max(variance.maxCoeff(), 0.0)) * kRadToDeg;
+}
+
 struct Accumulated {
-  double sum_r2 = 0.0;                                   // Sampson distances squared
-  Eigen::Matrix<double, 5, 5> info = Eigen::Matrix<double, 5, 5>::Zero();  // J^T J
-  std::array<double, 2> alternative_r2{0.0, 0.0};        // other real conics
+  double sum_r2 = 0.0;                             // Sampson distances squared
+  std::array<double, 2> alternative_r2{0.0, 0.0};  // other real conics
 };
 
 }  // namespace
@@ -197,7 +260,7 @@ Coverage angular_coverage(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen
   return coverage;
 }
 
-std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points) {
+std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, FitOptions options) {
   const std::size_t n = static_cast<std::size_t>(points.cols());
   if (n < kMinPoints) {
     return fail(FitErrorKind::TooFewPoints,
@@ -332,11 +395,9 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
     if (alternatives.size() < 2) alternatives.push_back(conic_of(k));
   }
 
-  // Pass 3: Sampson residuals r = G / |grad G| of the geometric form
-  // G = u^2/rx^2 + v^2/ry^2 - 1 (u, v along the axes) and their derivatives with
-  // respect to (cx, cy, rx, ry, phi). J keeps dG/dtheta / |grad G|, the exact
-  // derivative on the curve; the omitted G d(1/|grad G|)/dtheta is of the order
-  // of the residual, negligible against it for the covariance.
+  // Pass 3: Sampson residuals r = G / |grad G| of the direct fit, G = u^2/rx^2 +
+  // v^2/ry^2 - 1 (u, v along the axes), and those of the other real conics: do
+  // the points trace an ellipse at all?
   const double cphi = std::cos(g->phi), sphi = std::sin(g->phi);
   const double irx2 = 1.0 / (g->rx * g->rx), iry2 = 1.0 / (g->ry * g->ry);
   Accumulated acc;
@@ -347,32 +408,14 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
     const double u = cphi * dx + sphi * dy;
     const double v = -sphi * dx + cphi * dy;
     const double ur = u * irx2, vr = v * iry2;
-    const double gvalue = u * ur + v * vr - 1.0;
     const double gradient = 2.0 * std::sqrt(ur * ur + vr * vr);
     if (gradient == 0.0) continue;  // a point at the exact centre: no direction to measure along
-    const double ig = 1.0 / gradient;
-    const double r = gvalue * ig;
+    const double r = (u * ur + v * vr - 1.0) / gradient;
     acc.sum_r2 += r * r;
-    Eigen::Matrix<double, 5, 1> j;
-    j << 2.0 * (-cphi * ur + sphi * vr) * ig, 2.0 * (-sphi * ur - cphi * vr) * ig, -2.0 * u * ur / g->rx * ig,
-        -2.0 * v * vr / g->ry * ig, 2.0 * u * v * (irx2 - iry2) * ig;
-    acc.info.selfadjointView<Eigen::Lower>().rankUpdate(j);
     for (std::size_t k = 0; k < alternatives.size(); ++k) acc.alternative_r2[k] += sampson_squared(alternatives[k], x, y);
   }
-  acc.info = acc.info.selfadjointView<Eigen::Lower>();
-
-  EllipseFit fit;
-  fit.point_count = n;
-  fit.ellipse.center = mean + spread * Eigen::Vector2d(g->cx, g->cy);
-  fit.ellipse.rx = spread * g->rx;
-  fit.ellipse.ry = spread * g->ry;
-  fit.ellipse.phi = g->phi;
-  fit.conic = denormalise(qn, mean, spread);
-  fit.axis_ratio = g->rx / g->ry;
-  const double mean_radius_n = 0.5 * (g->rx + g->ry);
   const double rms_n = std::sqrt(acc.sum_r2 / count);
-  fit.rms_residual = spread * rms_n;
-  fit.rms_residual_pct = 100.0 * rms_n / mean_radius_n;
+  const double direct_rms = spread * rms_n;
 
   // Relative to the RMS spread (1 in normalised units): do the points trace a curve?
   if (rms_n > kMaxResidualFraction) {
@@ -386,57 +429,79 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
       }
     }
     return fail(FitErrorKind::DegenerateSpread,
-                "the points do not trace a curve (static sensor?): RMS residual " + number(fit.rms_residual) + " is " +
+                "the points do not trace a curve (static sensor?): RMS residual " + number(direct_rms) + " is " +
                     number(100.0 * rms_n, 3) + "% of the points' RMS spread " + number(spread) + ", above the " +
                     number(100.0 * kMaxResidualFraction, 3) + "% limit");
   }
   // Relative to the minor semi-axis: is the ellipse wider than the scatter? A thin
-  // ellipse hugging a noisy short arc has its centre among the points and so
-  // passes the gap test below while determining nothing.
+  // ellipse hugging a noisy short arc determines nothing.
   if (rms_n > kMaxResidualFraction * g->ry) {
     return fail(FitErrorKind::InsufficientCoverage,
-                "the samples do not resolve an ellipse, as on a short arc: RMS residual " + number(fit.rms_residual) +
+                "the samples do not resolve an ellipse, as on a short arc: RMS residual " + number(direct_rms) +
                     " is " + number(100.0 * rms_n / g->ry, 3) + "% of the fitted minor semi-axis " +
-                    number(fit.ellipse.ry) + ", above the " + number(100.0 * kMaxResidualFraction, 3) + "% limit");
+                    number(spread * g->ry) + ", above the " + number(100.0 * kMaxResidualFraction, 3) + "% limit");
   }
 
+  // Passes 4+: robust geometric refinement from the direct fit.
+  const RefinedEllipse refined =
+      options.refine ? refine_ellipse(points, mean, spread, *g) : evaluate_ellipse(points, mean, spread, *g);
+  const Geometry& h = refined.geometry;
+  EllipseFit fit;
+  fit.point_count = n;
+  fit.ellipse.center = mean + spread * Eigen::Vector2d(h.cx, h.cy);
+  fit.ellipse.rx = spread * h.rx;
+  fit.ellipse.ry = spread * h.ry;
+  fit.ellipse.phi = h.phi;
+  fit.conic = denormalise(conic_of_geometry(h), mean, spread);
+  fit.axis_ratio = h.rx / h.ry;
+  fit.outliers = refined.outliers;
+  const double mean_radius_n = 0.5 * (h.rx + h.ry);
+  const std::size_t inliers = refined.inlier_count;
+  const double refined_rms_n = inliers > 0 ? std::sqrt(refined.inlier_r2 / static_cast<double>(inliers)) : 0.0;
+  fit.rms_residual = spread * refined_rms_n;
+  fit.rms_residual_pct = 100.0 * refined_rms_n / mean_radius_n;
   fit.coverage = angular_coverage(points, fit.ellipse.center);
-  if (fit.coverage.largest_gap_deg > kMaxGapDeg) {
+
+  // Covariance sigma^2 (J'J)^-1 over the inliers, sigma^2 the M-estimator's
+  // residual variance floored at kMinNoiseFraction of the radius. The information
+  // matrix is scaled to unit diagonal first so the pivot test is scale-free.
+  const double floor2 = (kMinNoiseFraction * mean_radius_n) * (kMinNoiseFraction * mean_radius_n);
+  const double sigma2 = std::max(refined.residual_variance, floor2);
+  const Eigen::Matrix<double, 5, 1> diagonal = refined.information.diagonal();
+  const double max_diagonal = diagonal.maxCoeff();
+  const bool phi_constrained = diagonal(4) > kInformationPivotTolerance * max_diagonal;
+  const int used = phi_constrained ? 5 : 4;
+  const Eigen::MatrixXd block = refined.information.topLeftCorner(used, used);
+  const Eigen::VectorXd scale = block.diagonal().cwiseSqrt().cwiseInverse();
+  const Eigen::MatrixXd normalised = scale.asDiagonal() * block * scale.asDiagonal();
+  const Eigen::LDLT<Eigen::MatrixXd> ldlt(normalised);
+  const Eigen::VectorXd pivots = ldlt.vectorD();
+  if (ldlt.info() != Eigen::Success || !scale.allFinite() || !(pivots.minCoeff() > kInformationPivotTolerance)) {
+    return fail(FitErrorKind::Collinear,
+                "the points do not constrain the ellipse: the parameter information matrix is singular "
+                "(smallest normalised pivot " +
+                    number(pivots.minCoeff(), 3) + ")");
+  }
+  const Eigen::MatrixXd covariance_n =
+      sigma2 * scale.asDiagonal() * ldlt.solve(Eigen::MatrixXd::Identity(used, used)) * scale.asDiagonal();
+  const Eigen::VectorXd sd = covariance_n.diagonal().cwiseMax(0.0).cwiseSqrt();
+  fit.sigma.cx = spread * sd(0);
+  fit.sigma.cy = spread * sd(1);
+  fit.sigma.rx = spread * sd(2);
+  fit.sigma.ry = spread * sd(3);
+  fit.sigma.phi = phi_constrained ? std::min(sd(4), kPhiSigmaUndetermined) : kPhiSigmaUndetermined;
+  // Exactly five points interpolate: nothing says how well phi is known.
+  fit.phi_determined =
+      n > kMinPoints && fit.sigma.phi <= kMaxPhiSigma && fit.axis_ratio - 1.0 >= kMinAxisRatioExcess;
+
+  fit.predicted_heading_error_deg = predicted_heading_error_deg(h, covariance_n);
+  if (fit.predicted_heading_error_deg > kMaxPredictedHeadingErrorDeg) {
     return fail(FitErrorKind::InsufficientCoverage,
                 "the samples cover only " + number(360.0 - fit.coverage.largest_gap_deg, 4) +
                     " deg of the turn around the fitted centre (largest gap " +
-                    number(fit.coverage.largest_gap_deg, 4) + " deg); at least " + number(360.0 - kMaxGapDeg, 4) +
-                    " deg are needed to fix a centre");
-  }
-
-  // Covariance sigma^2 (J'J)^-1, sigma^2 = sum r^2 / (N - 5). The information
-  // matrix is scaled to unit diagonal first so the pivot test is scale-free.
-  if (n > kMinPoints) {
-    const double sigma2 = acc.sum_r2 / static_cast<double>(n - kMinPoints);
-    const Eigen::Matrix<double, 5, 1> diagonal = acc.info.diagonal();
-    const double max_diagonal = diagonal.maxCoeff();
-    const bool phi_constrained = diagonal(4) > kInformationPivotTolerance * max_diagonal;
-    const int used = phi_constrained ? 5 : 4;
-    const Eigen::MatrixXd block = acc.info.topLeftCorner(used, used);
-    const Eigen::VectorXd scale = block.diagonal().cwiseSqrt().cwiseInverse();
-    const Eigen::MatrixXd normalised = scale.asDiagonal() * block * scale.asDiagonal();
-    const Eigen::LDLT<Eigen::MatrixXd> ldlt(normalised);
-    const Eigen::VectorXd pivots = ldlt.vectorD();
-    if (ldlt.info() != Eigen::Success || !(pivots.minCoeff() > kInformationPivotTolerance)) {
-      return fail(FitErrorKind::Collinear,
-                  "the points do not constrain the ellipse: the parameter information matrix is singular "
-                  "(smallest normalised pivot " +
-                      number(pivots.minCoeff(), 3) + ")");
-    }
-    const Eigen::MatrixXd covariance_n =
-        sigma2 * scale.asDiagonal() * ldlt.solve(Eigen::MatrixXd::Identity(used, used)) * scale.asDiagonal();
-    const Eigen::VectorXd sd = covariance_n.diagonal().cwiseMax(0.0).cwiseSqrt();
-    fit.sigma.cx = spread * sd(0);
-    fit.sigma.cy = spread * sd(1);
-    fit.sigma.rx = spread * sd(2);
-    fit.sigma.ry = spread * sd(3);
-    fit.sigma.phi = phi_constrained ? std::min(sd(4), kPhiSigmaUndetermined) : kPhiSigmaUndetermined;
-    fit.phi_determined = fit.sigma.phi <= kMaxPhiSigma && fit.axis_ratio - 1.0 >= kMinAxisRatioExcess;
+                    number(fit.coverage.largest_gap_deg, 4) + " deg): the fit's uncertainty predicts a heading error "
+                    "of up to " + number(fit.predicted_heading_error_deg, 3) + " deg (1 sigma) over a full turn, above the " +
+                    number(kMaxPredictedHeadingErrorDeg, 3) + " deg limit");
   }
   return fit;
 }

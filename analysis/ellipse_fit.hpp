@@ -1,6 +1,7 @@
-// Ellipse-specific direct least-squares fit of the horizontal field
+// Ellipse fit of the horizontal field: the ellipse-specific direct fit
 // (Fitzgibbon, Pilu & Fisher 1999, in the stable form of Halir & Flusser 1998),
-// with parameter uncertainties, fit quality and angular coverage.
+// refined geometrically with a robust loss, with parameter uncertainties, the
+// heading error they predict, outliers, fit quality and angular coverage.
 #pragma once
 
 #include <array>
@@ -8,6 +9,7 @@
 #include <expected>
 #include <span>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -21,7 +23,7 @@ enum class FitErrorKind {
   DegenerateSpread,      // the points barely move: a static sensor
   Collinear,             // the points lie on a line or the scatter is singular
   NotAnEllipse,          // the best conic is a hyperbola or parabola
-  InsufficientCoverage,  // the samples cover too little of the turn to fix a centre
+  InsufficientCoverage,  // the samples cover too little of the turn: the predicted heading error is too large
 };
 
 struct FitError {
@@ -52,12 +54,19 @@ struct EllipseFit {
   // Conic a x^2 + b xy + c y^2 + d x + e y + f = 0 in input coordinates,
   // scaled so that 4ac - b^2 = 1 (the Fitzgibbon constraint).
   std::array<double, 6> conic{};
-  // Linearised 1-sigma: sigma^2 (J'J)^-1 with J the Sampson residual's Jacobian
-  // in (cx, cy, rx, ry, phi) and sigma^2 = sum r^2 / (N - 5). sigma.phi is capped
-  // at pi/sqrt(12) (phi uniform over its range: a circle). With exactly 5 points
-  // there is no residual to estimate it from: all sigmas stay 0.
+  // Linearised 1-sigma of the refined fit: sigma^2 (J'WJ)^-1 with J the Sampson
+  // residual's Jacobian in (cx, cy, rx, ry, phi), W the robust weights and
+  // sigma^2 = sum w r^2 / (sum w - 5), never below (0.1% of the mean radius)^2,
+  // the model's own limit. sigma.phi is capped at pi/sqrt(12) (phi uniform over
+  // its range: a circle).
   EllipseUncertainty sigma;
-  double rms_residual = 0.0;      // RMS geometric (Sampson) distance, input units
+  // Worst 1-sigma heading error over a full turn (deg) that sigma's covariance
+  // predicts for the compensated heading, its constant part removed.
+  double predicted_heading_error_deg = 0.0;
+  // Samples the robust loss gave zero weight (residual beyond 4.685 robust
+  // sigma), ascending indices into the input; they are left out of the fit.
+  std::vector<std::size_t> outliers;
+  double rms_residual = 0.0;      // RMS geometric (Sampson) distance of the inliers, input units
   double rms_residual_pct = 0.0;  // the same as % of the mean radius (rx + ry) / 2
   double axis_ratio = 1.0;        // rx / ry >= 1
   // false when phi's uncertainty makes it meaningless: sigma.phi > 2 deg, or
@@ -70,16 +79,25 @@ struct EllipseFit {
   Coverage coverage;
 };
 
-// Fits the ellipse to the points (columns of a 2xN matrix, e.g. mx; my).
-// Returns the canonical ellipse with uncertainties, quality and coverage, or a
-// FitError naming why no ellipse is determined (never NaN, never a fallback).
-// Refusals beyond the obvious: DegenerateSpread when the RMS Sampson residual
+struct FitOptions {
+  // false: the direct fit alone, its covariance from the plain Sampson residuals
+  // (no outliers); for comparison and benchmarks.
+  bool refine = true;
+};
+
+// Fits the ellipse to the points (columns of a 2xN matrix, e.g. mx; my): the
+// direct fit, then Levenberg-Marquardt on the Sampson distances with Tukey
+// weights (ellipse_refine.hpp). Returns the canonical ellipse with
+// uncertainties, outliers, quality and coverage, or a FitError naming why no
+// ellipse is determined (never NaN, never a fallback). Refusals beyond the
+// obvious, on the direct fit: DegenerateSpread when the RMS Sampson residual
 // exceeds 25% of the points' RMS spread (a static sensor's noise blob);
 // NotAnEllipse when a hyperbola/parabola fits with under half that residual;
-// InsufficientCoverage when the largest gap seen from the fitted centre exceeds
-// 180 deg, or the residual exceeds 25% of the minor semi-axis (a thin ellipse
-// hugging a noisy short arc). Memory does not grow with N: three passes.
-std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points);
+// InsufficientCoverage when the residual exceeds 25% of the minor semi-axis (a
+// thin ellipse hugging a noisy short arc); and on the refined fit:
+// InsufficientCoverage when the predicted heading error exceeds 1 deg, quoting
+// it (a short arc). Memory: one residual per sample for the robust scale.
+std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, FitOptions options = {});
 
 // Coverage of the points around a given centre (used by fit_ellipse). Never fails;
 // no points give largest_gap_deg = 360. The gap is exact above 0.1 deg (fixed bins).

@@ -1,0 +1,264 @@
+// Robust geometric refinement: Levenberg-Marquardt (Marquardt 1963) on the
+// Sampson distance of G = u^2/rx^2 + v^2/ry^2 - 1, reweighted by Tukey's
+// biweight with a MAD scale (Huber, Robust Statistics, Sec. 7.8).
+#include "analysis/ellipse_refine.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <utility>
+
+#include <Eigen/Dense>
+
+namespace swinglab::analysis {
+namespace {
+
+// Tukey's biweight cut-off in units of the scale: 95% asymptotic efficiency at
+// Gaussian noise (Huber, Sec. 4.8), so clean data lose almost nothing, while a
+// residual beyond 4.685 sigma (3 in 10^6 Gaussian samples) gets weight zero.
+constexpr double kTukeyC = 4.685;
+
+// MAD to sigma for Gaussian residuals: 1 / Phi^-1(3/4).
+constexpr double kMadToSigma = 1.482602218505602;
+
+// The scale never falls below 1e-12 of the normalised spread (which is 1):
+// noise-free samples leave residuals of rounding size (1e-16), and a cut-off
+// of 5e-12 still keeps all of them while rejecting any real outlier.
+constexpr double kMinScale = 1e-12;
+
+// Marquardt's damping: start small (the direct fit is close), scale by 10 per
+// rejected or accepted step, and give up past 1e12, where the step is a
+// gradient step too short to change the parameters in double precision.
+constexpr double kInitialDamping = 1e-3;
+constexpr double kDampingFactor = 10.0;
+constexpr double kMinDamping = 1e-12;
+constexpr double kMaxDamping = 1e12;
+
+// A step below 1e-10 of the normalised spread (and 1e-10 rad) moves the
+// ellipse by far less than any noise: the iteration has converged.
+constexpr double kStepTolerance = 1e-10;
+
+// Gauss-Newton from the direct fit converges in a few steps; 50 bounds a
+// pathological start without costing a normal fit anything.
+constexpr int kMaxIterations = 50;
+
+// Rounds of scale re-estimation: stop when the scale changes by under 1%,
+// which moves every Tukey weight by under 4% of its own value.
+constexpr double kScaleTolerance = 0.01;
+constexpr int kMaxScaleRounds = 8;
+
+// A damping diagonal entry below this fraction of the largest is a direction
+// the data do not constrain (phi of a circle): it is damped as if it were this.
+constexpr double kDampingFloor = 1e-12;
+
+using Vector5d = Eigen::Matrix<double, 5, 1>;
+
+// Everything one pass over the samples gives at one geometry and scale.
+struct Pass {
+  Matrix5d information = Matrix5d::Zero();  // sum w J J' (lower triangle while accumulating)
+  Vector5d gradient = Vector5d::Zero();     // sum w J r
+  double cost = 0.0;                        // sum rho(r), Tukey
+  double weight_sum = 0.0;    // sum w
+  double psi2 = 0.0;          // sum (w r)^2
+  double psi_slope = 0.0;     // sum psi'(r / s) = sum (1 - q)(1 - 5q)
+  double inlier_r2 = 0.0;
+  std::size_t inliers = 0;
+};
+
+bool valid(const EllipseGeometry& g) {
+  return std::isfinite(g.cx) && std::isfinite(g.cy) && std::isfinite(g.phi) && std::isfinite(g.rx) &&
+         std::isfinite(g.ry) && g.rx > 0.0 && g.ry > 0.0;
+}
+
+// One fused pass: Sampson residual r = G / |grad G| and its derivative J (the
+// exact derivative on the curve; the term G d(1/|grad G|) is of the order of r
+// and vanishes at the curve), Tukey weight w = (1 - (r / c s)^2)^2 and loss
+// rho = r^2 / 2 (1 - q + q^2 / 3) with q = (r / c s)^2, saturating at c^2 s^2 / 6.
+Pass accumulate(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double inv_spread,
+                const EllipseGeometry& g, double scale, std::vector<double>& abs_r) {
+  const double cphi = std::cos(g.phi), sphi = std::sin(g.phi);
+  const double irx2 = 1.0 / (g.rx * g.rx), iry2 = 1.0 / (g.ry * g.ry);
+  const double cut = kTukeyC * scale;
+  const double inv_cut2 = 1.0 / (cut * cut);
+  const double saturated = cut * cut / 6.0;
+  Pass pass;
+  for (Eigen::Index i = 0; i < points.cols(); ++i) {
+    const double x = (points(0, i) - mean.x()) * inv_spread;
+    const double y = (points(1, i) - mean.y()) * inv_spread;
+    const double dx = x - g.cx, dy = y - g.cy;
+    const double u = cphi * dx + sphi * dy;
+    const double v = -sphi * dx + cphi * dy;
+    const double ur = u * irx2, vr = v * iry2;
+    const double gradient = 2.0 * std::sqrt(ur * ur + vr * vr);
+    if (gradient == 0.0) {  // a point at the exact centre: no direction to measure along
+      abs_r[static_cast<std::size_t>(i)] = 0.0;
+      continue;
+    }
+    const double ig = 1.0 / gradient;
+    const double r = (u * ur + v * vr - 1.0) * ig;
+    abs_r[static_cast<std::size_t>(i)] = std::abs(r);
+    const double q = r * r * inv_cut2;
+    if (!(q < 1.0)) {
+      pass.cost += saturated;
+      continue;
+    }
+    const double w = (1.0 - q) * (1.0 - q);
+    pass.cost += 0.5 * r * r * (1.0 - q + q * q / 3.0);
+    pass.weight_sum += w;
+    pass.psi2 += w * w * r * r;
+    pass.psi_slope += (1.0 - q) * (1.0 - 5.0 * q);
+    pass.inlier_r2 += r * r;
+    ++pass.inliers;
+    const double j[5] = {2.0 * (-cphi * ur + sphi * vr) * ig, 2.0 * (-sphi * ur - cphi * vr) * ig,
+                         -2.0 * u * ur / g.rx * ig, -2.0 * v * vr / g.ry * ig, 2.0 * u * v * (irx2 - iry2) * ig};
+    for (int a = 0; a < 5; ++a) {
+      const double wja = w * j[a];
+      pass.gradient(a) += wja * r;
+      for (int b = 0; b <= a; ++b) pass.information(a, b) += wja * j[b];
+    }
+  }
+  pass.information = pass.information.selfadjointView<Eigen::Lower>();
+  return pass;
+}
+
+// 1.4826 times the median absolute residual (the residuals of a fitted curve
+// are centred on zero), floored at kMinScale.
+double robust_scale(const std::vector<double>& abs_r, std::vector<double>& scratch) {
+  if (abs_r.empty()) return kMinScale;
+  scratch = abs_r;
+  const std::size_t middle = scratch.size() / 2;
+  std::nth_element(scratch.begin(), scratch.begin() + static_cast<std::ptrdiff_t>(middle), scratch.end());
+  return std::max(kMadToSigma * scratch[middle], kMinScale);
+}
+
+EllipseGeometry step(const EllipseGeometry& g, const Vector5d& delta) {
+  return {g.cx + delta(0), g.cy + delta(1), g.rx + delta(2), g.ry + delta(3), g.phi + delta(4)};
+}
+
+// Marquardt's step: (J'WJ + lambda diag(J'WJ)) delta = -J'Wr, by LDLT.
+bool solve_step(const Pass& pass, double lambda, Vector5d& delta) {
+  Vector5d diagonal = pass.information.diagonal();
+  const double floor = kDampingFloor * std::max(diagonal.maxCoeff(), std::numeric_limits<double>::min());
+  diagonal = diagonal.cwiseMax(floor);
+  Matrix5d damped = pass.information;
+  damped.diagonal() += lambda * diagonal;
+  const Eigen::LDLT<Matrix5d> ldlt(damped);
+  if (ldlt.info() != Eigen::Success) return false;
+  delta = -ldlt.solve(pass.gradient);
+  return delta.allFinite();
+}
+
+struct State {
+  EllipseGeometry geometry;
+  Pass pass;
+  std::vector<double> abs_r;  // |r| at geometry
+};
+
+// Levenberg-Marquardt at a fixed scale from state; returns the number of passes.
+int minimise(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double inv_spread, double scale,
+             State& state, std::vector<double>& trial_abs_r) {
+  double lambda = kInitialDamping;
+  int passes = 0;
+  for (int iteration = 0; iteration < kMaxIterations && lambda <= kMaxDamping; ++iteration) {
+    Vector5d delta;
+    if (!solve_step(state.pass, lambda, delta)) {
+      lambda *= kDampingFactor;
+      continue;
+    }
+    if (delta.cwiseAbs().maxCoeff() < kStepTolerance) break;
+    const EllipseGeometry trial = step(state.geometry, delta);
+    if (!valid(trial)) {
+      lambda *= kDampingFactor;
+      continue;
+    }
+    Pass trial_pass = accumulate(points, mean, inv_spread, trial, scale, trial_abs_r);
+    ++passes;
+    if (trial_pass.cost <= state.pass.cost) {
+      state.geometry = trial;
+      state.pass = trial_pass;
+      std::swap(state.abs_r, trial_abs_r);
+      lambda = std::max(lambda / kDampingFactor, kMinDamping);
+    } else {
+      lambda *= kDampingFactor;
+    }
+  }
+  return passes;
+}
+
+// Canonical form rx >= ry, phi in (-pi/2, pi/2]; swapping the axes turns phi
+// a quarter and swaps the rx and ry rows and columns of the information.
+void canonicalise(EllipseGeometry& g, Matrix5d& information) {
+  if (g.ry > g.rx) {
+    std::swap(g.rx, g.ry);
+    g.phi += std::numbers::pi / 2.0;
+    information.row(2).swap(information.row(3));
+    information.col(2).swap(information.col(3));
+  }
+  g.phi = std::remainder(g.phi, std::numbers::pi);  // [-pi/2, pi/2]
+  if (g.phi <= -std::numbers::pi / 2.0) g.phi += std::numbers::pi;
+}
+
+// The summary of a pass at its geometry (see RefinedEllipse).
+RefinedEllipse summarise(const EllipseGeometry& geometry, const Pass& pass) {
+  RefinedEllipse out;
+  out.geometry = geometry;
+  out.inlier_count = pass.inliers;
+  out.inlier_r2 = pass.inlier_r2;
+  const double n = static_cast<double>(pass.inliers);
+  out.information = pass.weight_sum > 0.0 ? Matrix5d(pass.information * (n / pass.weight_sum)) : pass.information;
+  canonicalise(out.geometry, out.information);
+  if (pass.inliers > 5 && pass.psi_slope > 0.0) {
+    const double mean_slope = pass.psi_slope / n;
+    out.residual_variance = pass.psi2 / (n - 5.0) / (mean_slope * mean_slope);
+  }
+  return out;
+}
+
+}  // namespace
+
+RefinedEllipse refine_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double spread,
+                              const EllipseGeometry& start) {
+  const double inv_spread = 1.0 / spread;
+  const std::size_t n = static_cast<std::size_t>(points.cols());
+  State state{start, {}, std::vector<double>(n, 0.0)};
+  std::vector<double> trial_abs_r(n, 0.0);
+  std::vector<double> scratch;
+  RefinedEllipse out;
+
+  // The first scale comes from the direct fit's residuals.
+  state.pass = accumulate(points, mean, inv_spread, start, std::numeric_limits<double>::infinity(), state.abs_r);
+  double scale = robust_scale(state.abs_r, scratch);
+  state.pass = accumulate(points, mean, inv_spread, start, scale, state.abs_r);
+  out.passes = 2;
+  for (int round = 0; round < kMaxScaleRounds; ++round) {
+    out.passes += minimise(points, mean, inv_spread, scale, state, trial_abs_r);
+    const double next = robust_scale(state.abs_r, scratch);
+    if (std::abs(next - scale) <= kScaleTolerance * scale) break;
+    scale = next;
+    state.pass = accumulate(points, mean, inv_spread, state.geometry, scale, state.abs_r);
+    ++out.passes;
+  }
+
+  const int passes = out.passes;
+  out = summarise(state.geometry, state.pass);
+  out.passes = passes;
+  out.scale = scale;
+  const double cut = kTukeyC * scale;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!(state.abs_r[i] < cut)) out.outliers.push_back(i);
+  }
+  return out;
+}
+
+RefinedEllipse evaluate_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double spread,
+                                const EllipseGeometry& geometry) {
+  std::vector<double> abs_r(static_cast<std::size_t>(points.cols()), 0.0);
+  const Pass pass =
+      accumulate(points, mean, 1.0 / spread, geometry, std::numeric_limits<double>::infinity(), abs_r);
+  RefinedEllipse out = summarise(geometry, pass);
+  out.passes = 1;
+  return out;
+}
+
+}  // namespace swinglab::analysis
