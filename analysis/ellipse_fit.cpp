@@ -197,14 +197,16 @@ double predicted_heading_error_deg(const Geometry& g, const Eigen::MatrixXd& cov
   const Eigen::Matrix2d rotation = Eigen::Rotation2Dd(g.phi).toRotationMatrix();
   for (int k = 0; k < kPredictionHeadings; ++k) {
     const double t = 2.0 * std::numbers::pi * k / kPredictionHeadings;
-    const Eigen::Vector2d p = Eigen::Vector2d(g.cx, g.cy) + rotation * Eigen::Vector2d(g.rx * std::cos(t), g.ry * std::sin(t));
+    const Eigen::Vector2d p =
+        Eigen::Vector2d(g.cx, g.cy) + rotation * Eigen::Vector2d(g.rx * std::cos(t), g.ry * std::sin(t));
     for (Eigen::Index j = 0; j < used; ++j) {
       Geometry plus = g, minus = g;
       double* const plus_parameters[5] = {&plus.cx, &plus.cy, &plus.rx, &plus.ry, &plus.phi};
       double* const minus_parameters[5] = {&minus.cx, &minus.cy, &minus.rx, &minus.ry, &minus.phi};
       *plus_parameters[j] += kDerivativeStep;
       *minus_parameters[j] -= kDerivativeStep;
-      const double difference = std::remainder(compensated_angle(plus, p) - compensated_angle(minus, p), 2.0 * std::numbers::pi);
+      const double difference =
+          std::remainder(compensated_angle(plus, p) - compensated_angle(minus, p), 2.0 * std::numbers::pi);
       derivatives(j, k) = difference / (2.0 * kDerivativeStep);
     }
   }
@@ -212,6 +214,29 @@ double predicted_heading_error_deg(const Geometry& g, const Eigen::MatrixXd& cov
   derivatives.colwise() -= mean;
   const Eigen::RowVectorXd variance = (covariance * derivatives).cwiseProduct(derivatives).colwise().sum();
   return std::sqrt(std::max(variance.maxCoeff(), 0.0)) * kRadToDeg;
+}
+
+// sigma2 (J'J)^-1 for the information J'J of (cx, cy, rx, ry, phi): 5x5, or 4x4
+// without phi when the data do not constrain it (a circle). The matrix is scaled
+// to unit diagonal first so the pivot test is scale-free. Collinear when singular.
+std::expected<Eigen::MatrixXd, FitError> parameter_covariance(const Eigen::Matrix<double, 5, 5>& information,
+                                                              double sigma2) {
+  const Eigen::Matrix<double, 5, 1> diagonal = information.diagonal();
+  const bool phi_constrained = diagonal(4) > kInformationPivotTolerance * diagonal.maxCoeff();
+  const int used = phi_constrained ? 5 : 4;
+  const Eigen::MatrixXd block = information.topLeftCorner(used, used);
+  const Eigen::VectorXd scale = block.diagonal().cwiseSqrt().cwiseInverse();
+  const Eigen::MatrixXd normalised = scale.asDiagonal() * block * scale.asDiagonal();
+  const Eigen::LDLT<Eigen::MatrixXd> ldlt(normalised);
+  const Eigen::VectorXd pivots = ldlt.vectorD();
+  if (ldlt.info() != Eigen::Success || !scale.allFinite() || !(pivots.minCoeff() > kInformationPivotTolerance)) {
+    return fail(FitErrorKind::Collinear,
+                "the points do not constrain the ellipse: the parameter information matrix is singular "
+                "(smallest normalised pivot " +
+                    number(pivots.minCoeff(), 3) + ")");
+  }
+  return Eigen::MatrixXd(sigma2 * scale.asDiagonal() * ldlt.solve(Eigen::MatrixXd::Identity(used, used)) *
+                         scale.asDiagonal());
 }
 
 struct Accumulated {
@@ -463,27 +488,13 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
   fit.coverage = angular_coverage(points, fit.ellipse.center);
 
   // Covariance sigma^2 (J'J)^-1 over the inliers, sigma^2 the M-estimator's
-  // residual variance floored at kMinNoiseFraction of the radius. The information
-  // matrix is scaled to unit diagonal first so the pivot test is scale-free.
+  // residual variance floored at kMinNoiseFraction of the radius.
   const double floor2 = (kMinNoiseFraction * mean_radius_n) * (kMinNoiseFraction * mean_radius_n);
-  const double sigma2 = std::max(refined.residual_variance, floor2);
-  const Eigen::Matrix<double, 5, 1> diagonal = refined.information.diagonal();
-  const double max_diagonal = diagonal.maxCoeff();
-  const bool phi_constrained = diagonal(4) > kInformationPivotTolerance * max_diagonal;
-  const int used = phi_constrained ? 5 : 4;
-  const Eigen::MatrixXd block = refined.information.topLeftCorner(used, used);
-  const Eigen::VectorXd scale = block.diagonal().cwiseSqrt().cwiseInverse();
-  const Eigen::MatrixXd normalised = scale.asDiagonal() * block * scale.asDiagonal();
-  const Eigen::LDLT<Eigen::MatrixXd> ldlt(normalised);
-  const Eigen::VectorXd pivots = ldlt.vectorD();
-  if (ldlt.info() != Eigen::Success || !scale.allFinite() || !(pivots.minCoeff() > kInformationPivotTolerance)) {
-    return fail(FitErrorKind::Collinear,
-                "the points do not constrain the ellipse: the parameter information matrix is singular "
-                "(smallest normalised pivot " +
-                    number(pivots.minCoeff(), 3) + ")");
-  }
-  const Eigen::MatrixXd covariance_n =
-      sigma2 * scale.asDiagonal() * ldlt.solve(Eigen::MatrixXd::Identity(used, used)) * scale.asDiagonal();
+  const std::expected<Eigen::MatrixXd, FitError> covariance =
+      parameter_covariance(refined.information, std::max(refined.residual_variance, floor2));
+  if (!covariance) return std::unexpected(covariance.error());
+  const Eigen::MatrixXd& covariance_n = *covariance;
+  const bool phi_constrained = covariance_n.rows() == 5;
   const Eigen::VectorXd sd = covariance_n.diagonal().cwiseMax(0.0).cwiseSqrt();
   fit.sigma.cx = spread * sd(0);
   fit.sigma.cy = spread * sd(1);
@@ -499,8 +510,9 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
     return fail(FitErrorKind::InsufficientCoverage,
                 "the samples cover only " + number(360.0 - fit.coverage.largest_gap_deg, 4) +
                     " deg of the turn around the fitted centre (largest gap " +
-                    number(fit.coverage.largest_gap_deg, 4) + " deg): the fit's uncertainty predicts a heading error "
-                    "of up to " + number(fit.predicted_heading_error_deg, 3) + " deg (1 sigma) over a full turn, above the " +
+                    number(fit.coverage.largest_gap_deg, 4) +
+                    " deg): the fit's uncertainty predicts a heading error of up to " +
+                    number(fit.predicted_heading_error_deg, 3) + " deg (1 sigma) over a full turn, above the " +
                     number(kMaxPredictedHeadingErrorDeg, 3) + " deg limit");
   }
   return fit;

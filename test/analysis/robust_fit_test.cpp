@@ -47,7 +47,8 @@ simulation::SwingSpec strong_soft_iron(double turns) {
   simulation::SwingSpec spec = spec_of(turns, kNoise);
   const Eigen::Matrix2d rotation = Eigen::Rotation2Dd(0.4).toRotationMatrix();
   spec.soft_iron.setIdentity();
-  spec.soft_iron.topLeftCorner<2, 2>() = 5000.0 * rotation * Eigen::Vector2d(1.25, 0.8).asDiagonal() * rotation.transpose();
+  spec.soft_iron.topLeftCorner<2, 2>() =
+      5000.0 * rotation * Eigen::Vector2d(1.25, 0.8).asDiagonal() * rotation.transpose();
   spec.soft_iron(2, 2) = 5000.0;
   spec.hard_iron = Eigen::Vector3d(1200.0, -800.0, 0.0);
   return spec;
@@ -141,7 +142,8 @@ constexpr double kHalfTurnRatio = 1.10;
 
 TEST(RobustFit, HalfTurnAnalysedCloseToTruth) {
   const Figures figures = heading_figures("half turn", spec_of(0.5, kNoise), 10);
-  EXPECT_LE(figures.fitted, kHalfTurnRatio * figures.truth) << "truth " << figures.truth << " fitted " << figures.fitted;
+  EXPECT_LE(figures.fitted, kHalfTurnRatio * figures.truth)
+      << "truth " << figures.truth << " fitted " << figures.fitted;
   EXPECT_LT(figures.fitted, figures.direct);
 }
 
@@ -150,7 +152,8 @@ TEST(RobustFit, HalfTurnWithStrongSoftIronAnalysed) {
   const Case c = simulate_case(spec, 3);
   EXPECT_NEAR(c.log.truth.horizontal_ellipse.rx / c.log.truth.horizontal_ellipse.ry, 1.5625, 1e-9);
   const Figures figures = heading_figures("half turn, Rx/Ry 1.56", spec, 10);
-  EXPECT_LE(figures.fitted, kHalfTurnRatio * figures.truth) << "truth " << figures.truth << " fitted " << figures.fitted;
+  EXPECT_LE(figures.fitted, kHalfTurnRatio * figures.truth)
+      << "truth " << figures.truth << " fitted " << figures.fitted;
   EXPECT_LT(figures.fitted, figures.direct);
 }
 
