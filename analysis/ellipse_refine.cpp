@@ -35,8 +35,12 @@ constexpr double kDampingFactor = 10.0;
 constexpr double kMinDamping = 1e-12;
 constexpr double kMaxDamping = 1e12;
 
-// A step below 1e-10 of the normalised spread (and 1e-10 rad) moves the
-// ellipse by far less than any noise: the iteration has converged.
+// Converged when the step moves the fit by under 1% of its own standard
+// error: delta' (J'WJ) delta below 1e-4 s^2 (the Mahalanobis length of the step
+// squared, s the residual scale): a stricter test would only spend passes on
+// digits the noise does not determine. Noise-free samples stop when
+// the step falls below 1e-10 of the normalised spread (1e-10 rad).
+constexpr double kStepDecrementTolerance = 1e-4;
 constexpr double kStepTolerance = 1e-10;
 
 // Gauss-Newton from the direct fit converges in a few steps; 50 bounds a
@@ -71,54 +75,89 @@ bool valid(const EllipseGeometry& g) {
          std::isfinite(g.ry) && g.rx > 0.0 && g.ry > 0.0;
 }
 
-// One fused pass: Sampson residual r = G / |grad G| and its derivative J (the
-// exact derivative on the curve; the term G d(1/|grad G|) is of the order of r
-// and vanishes at the curve), Tukey weight w = (1 - (r / c s)^2)^2 and loss
+// One fused pass: Sampson residual r = G / |grad G| and its exact derivative J
+// (with the derivative of 1 / |grad G|, so that Gauss-Newton's fixed point is the
+// minimum of the cost), Tukey weight w = (1 - (r / c s)^2)^2 and loss
 // rho = r^2 / 2 (1 - q + q^2 / 3) with q = (r / c s)^2, saturating at c^2 s^2 / 6.
 Pass accumulate(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double inv_spread,
                 const EllipseGeometry& g, double scale, std::vector<double>& abs_r) {
   const double cphi = std::cos(g.phi), sphi = std::sin(g.phi);
-  const double irx2 = 1.0 / (g.rx * g.rx), iry2 = 1.0 / (g.ry * g.ry);
+  const double irx = 1.0 / g.rx, iry = 1.0 / g.ry;
+  const double irx2 = irx * irx, iry2 = iry * iry;
   const double cut = kTukeyC * scale;
   const double inv_cut2 = 1.0 / (cut * cut);
   const double saturated = cut * cut / 6.0;
-  Pass pass;
-  for (Eigen::Index i = 0; i < points.cols(); ++i) {
-    const double x = (points(0, i) - mean.x()) * inv_spread;
-    const double y = (points(1, i) - mean.y()) * inv_spread;
+  const double mx = mean.x(), my = mean.y();
+  const double* const data = points.data();
+  const Eigen::Index stride = points.outerStride();
+  double* const out_r = abs_r.data();
+  // Local sums (never addressed through a pointer) stay in registers: stores into
+  // Pass members could alias the samples and would be reloaded every sample.
+  double h[15] = {};  // lower triangle of sum w J J', row by row
+  double gsum[5] = {};
+  double cost = 0.0, weight_sum = 0.0, psi2 = 0.0, psi_slope = 0.0, inlier_r2 = 0.0;
+  std::size_t inliers = 0;
+  const Eigen::Index n = points.cols();
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double x = (data[stride * i] - mx) * inv_spread;
+    const double y = (data[stride * i + 1] - my) * inv_spread;
     const double dx = x - g.cx, dy = y - g.cy;
     const double u = cphi * dx + sphi * dy;
     const double v = -sphi * dx + cphi * dy;
     const double ur = u * irx2, vr = v * iry2;
-    const double gradient = 2.0 * std::sqrt(ur * ur + vr * vr);
-    if (gradient == 0.0) {  // a point at the exact centre: no direction to measure along
-      abs_r[static_cast<std::size_t>(i)] = 0.0;
+    const double gradient2 = ur * ur + vr * vr;
+    if (gradient2 == 0.0) {  // a point at the exact centre: no direction to measure along
+      out_r[i] = 0.0;
       continue;
     }
-    const double ig = 1.0 / gradient;
+    const double ig = 0.5 / std::sqrt(gradient2);  // 1 / |grad G|
     const double r = (u * ur + v * vr - 1.0) * ig;
-    abs_r[static_cast<std::size_t>(i)] = std::abs(r);
+    out_r[i] = std::abs(r);
     const double q = r * r * inv_cut2;
     if (!(q < 1.0)) {
-      pass.cost += saturated;
+      cost += saturated;
       continue;
     }
     const double w = (1.0 - q) * (1.0 - q);
-    pass.cost += 0.5 * r * r * (1.0 - q + q * q / 3.0);
-    pass.weight_sum += w;
-    pass.psi2 += w * w * r * r;
-    pass.psi_slope += (1.0 - q) * (1.0 - 5.0 * q);
-    pass.inlier_r2 += r * r;
-    ++pass.inliers;
-    const double j[5] = {2.0 * (-cphi * ur + sphi * vr) * ig, 2.0 * (-sphi * ur - cphi * vr) * ig,
-                         -2.0 * u * ur / g.rx * ig, -2.0 * v * vr / g.ry * ig, 2.0 * u * v * (irx2 - iry2) * ig};
+    cost += 0.5 * r * r * (1.0 - q + q * q / 3.0);
+    weight_sum += w;
+    psi2 += w * w * r * r;
+    psi_slope += (1.0 - q) * (1.0 - 5.0 * q);
+    inlier_r2 += r * r;
+    ++inliers;
+    // dr = dG / |grad G| - 4 r ig^2 (ur dur + vr dvr): the derivative of G and of
+    // the gradient's length, with (ur, vr) = (u / rx^2, v / ry^2).
+    const double ig2 = 2.0 * ig;
+    const double k2 = 4.0 * r * ig * ig;
+    const double j[5] = {
+        (-cphi * ur + sphi * vr) * ig2 - k2 * (-cphi * ur * irx2 + sphi * vr * iry2),
+        (-sphi * ur - cphi * vr) * ig2 - k2 * (-sphi * ur * irx2 - cphi * vr * iry2),
+        -u * ur * irx * ig2 + k2 * 2.0 * ur * ur * irx,
+        -v * vr * iry * ig2 + k2 * 2.0 * vr * vr * iry,
+        u * v * (irx2 - iry2) * ig2 - k2 * (ur * v * irx2 - vr * u * iry2)};
+    int k = 0;
     for (int a = 0; a < 5; ++a) {
       const double wja = w * j[a];
-      pass.gradient(a) += wja * r;
-      for (int b = 0; b <= a; ++b) pass.information(a, b) += wja * j[b];
+      gsum[a] += wja * r;
+      for (int b = 0; b <= a; ++b) h[k++] += wja * j[b];
     }
   }
-  pass.information = pass.information.selfadjointView<Eigen::Lower>();
+  Pass pass;
+  int k = 0;
+  for (int a = 0; a < 5; ++a) {
+    pass.gradient(a) = gsum[a];
+    for (int b = 0; b <= a; ++b) {
+      pass.information(a, b) = h[k];
+      pass.information(b, a) = h[k];
+      ++k;
+    }
+  }
+  pass.cost = cost;
+  pass.weight_sum = weight_sum;
+  pass.psi2 = psi2;
+  pass.psi_slope = psi_slope;
+  pass.inlier_r2 = inlier_r2;
+  pass.inliers = inliers;
   return pass;
 }
 
@@ -167,6 +206,8 @@ int minimise(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& m
       continue;
     }
     if (delta.cwiseAbs().maxCoeff() < kStepTolerance) break;
+    if (lambda <= kInitialDamping && delta.dot(state.pass.information * delta) < kStepDecrementTolerance * scale * scale)
+      break;
     const EllipseGeometry trial = step(state.geometry, delta);
     if (!valid(trial)) {
       lambda *= kDampingFactor;
