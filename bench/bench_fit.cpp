@@ -1,5 +1,6 @@
-// Google Benchmark of fit_ellipse at 720 to 1e7 points: the fit is a few passes
-// over the samples with memory independent of N (no N x 6 design matrix).
+// Google Benchmark of fit_ellipse at 720 to 1e7 points: the direct fit alone (a
+// few passes, memory independent of N), the robust geometric refinement after it
+// (one fused pass per iteration), and the refinement on data with 5% outliers.
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -10,10 +11,12 @@
 
 namespace {
 
-// A Table 1 "soft iron (2)" ellipse with 0.5% noise, generated once per size.
-Eigen::Matrix2Xd make_points(Eigen::Index n) {
+// A Table 1 "soft iron (2)" ellipse with 0.5% noise, generated once per size;
+// outlier_fraction of the samples are moved by 0.3 of the radius in a random direction.
+Eigen::Matrix2Xd make_points(Eigen::Index n, double outlier_fraction = 0.0) {
   std::mt19937 rng(42);
   std::normal_distribution<double> noise(0.0, 0.005 * 6384.6);
+  std::uniform_real_distribution<double> uniform(0.0, 1.0);
   Eigen::Matrix2Xd points(2, n);
   const double c = std::cos(0.3), s = std::sin(0.3);
   for (Eigen::Index i = 0; i < n; ++i) {
@@ -21,21 +24,38 @@ Eigen::Matrix2Xd make_points(Eigen::Index n) {
     const double u = 6550.9 * std::cos(t), v = 6218.3 * std::sin(t);
     points(0, i) = -104.0 + c * u - s * v + noise(rng);
     points(1, i) = 558.5 + s * u + c * v + noise(rng);
+    if (outlier_fraction > 0.0 && uniform(rng) < outlier_fraction) {
+      const double angle = 2.0 * std::numbers::pi * uniform(rng);
+      points(0, i) += 0.3 * 6384.6 * std::cos(angle);
+      points(1, i) += 0.3 * 6384.6 * std::sin(angle);
+    }
   }
   return points;
 }
 
-void BM_FitEllipse(benchmark::State& state) {
-  const Eigen::Matrix2Xd points = make_points(state.range(0));
+void run_fit(benchmark::State& state, const Eigen::Matrix2Xd& points, bool refine) {
   for (auto _ : state) {
     std::expected<swinglab::analysis::EllipseFit, swinglab::analysis::FitError> fit =
-        swinglab::analysis::fit_ellipse(points);
+        swinglab::analysis::fit_ellipse(points, {.refine = refine});
     if (!fit) state.SkipWithError(fit.error().message.c_str());
     benchmark::DoNotOptimize(fit);
   }
   state.SetItemsProcessed(state.iterations() * state.range(0));
 }
+
+// The direct fit alone (Halir-Flusser, covariance from the plain residuals).
+void BM_FitEllipse(benchmark::State& state) { run_fit(state, make_points(state.range(0)), false); }
 BENCHMARK(BM_FitEllipse)->Arg(720)->Arg(100'000)->Arg(1'000'000)->Arg(10'000'000)->Unit(benchmark::kMillisecond);
+
+// The default fit: direct fit, then the robust geometric refinement.
+void BM_FitEllipseRobust(benchmark::State& state) { run_fit(state, make_points(state.range(0)), true); }
+BENCHMARK(BM_FitEllipseRobust)->Arg(720)->Arg(100'000)->Arg(1'000'000)->Arg(10'000'000)->Unit(benchmark::kMillisecond);
+
+// The same with 5% gross outliers, where the refinement has most to do.
+void BM_FitEllipseRobustOutliers(benchmark::State& state) {
+  run_fit(state, make_points(state.range(0), 0.05), true);
+}
+BENCHMARK(BM_FitEllipseRobustOutliers)->Arg(720)->Arg(1'000'000)->Unit(benchmark::kMillisecond);
 
 // The coverage pass alone (one atan2 per sample), to show its share of the fit.
 void BM_AngularCoverage(benchmark::State& state) {
