@@ -2,6 +2,7 @@
 // the field list). Field names here are the API: change them only with the docs.
 #include "server/analysis_json.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
@@ -107,9 +108,15 @@ json ellipse_json(const analysis::EllipseFit& fit) {
 }
 
 json fit_json(const analysis::EllipseFit& fit) {
-  return json{{"rms_residual", fit.rms_residual},     {"rms_residual_pct", fit.rms_residual_pct},
-              {"axis_ratio", fit.axis_ratio},         {"phi_determined", fit.phi_determined},
-              {"point_count", fit.point_count},       {"conic", fit.conic}};
+  return json{{"rms_residual", fit.rms_residual},
+              {"rms_residual_pct", fit.rms_residual_pct},
+              {"axis_ratio", fit.axis_ratio},
+              {"phi_determined", fit.phi_determined},
+              {"point_count", fit.point_count},
+              {"conic", fit.conic},
+              {"predicted_heading_error_deg", fit.predicted_heading_error_deg},
+              {"outlier_count", fit.outliers.size()},
+              {"outliers", fit.outliers}};
 }
 
 json coverage_json(const analysis::Coverage& coverage) {
@@ -154,6 +161,13 @@ json pick(std::span<const double> values, const std::vector<std::size_t>& indice
 json row_pick(Eigen::Ref<const Eigen::Matrix2Xd> points, Eigen::Index row, const std::vector<std::size_t>& indices) {
   json out = json::array();
   for (std::size_t i : indices) out.push_back(points(row, static_cast<Eigen::Index>(i)));
+  return out;
+}
+
+// Per picked sample, whether the fit gave it zero weight (fit.outliers is ascending).
+json outlier_flags(const std::vector<std::size_t>& outliers, const std::vector<std::size_t>& indices) {
+  json out = json::array();
+  for (std::size_t i : indices) out.push_back(std::binary_search(outliers.begin(), outliers.end(), i));
   return out;
 }
 
@@ -336,6 +350,7 @@ std::string analysis_result_text(const analysis::SwingAnalysis& result, Eigen::R
   series["reference_heading_deg"] = pick(result.reference_heading_deg, indices);
   series["deviation_raw_deg"] = pick(result.deviation_raw_deg, indices);
   series["deviation_compensated_deg"] = pick(result.deviation_compensated_deg, indices);
+  series["outlier"] = outlier_flags(result.fit.outliers, indices);
   out["series"] = std::move(series);
   return out.dump();
 }

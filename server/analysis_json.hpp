@@ -89,7 +89,8 @@ std::vector<std::size_t> decimation_indices(std::size_t count, std::size_t max_p
 //  {"status":"ok", "analysis_version", "parameters", "parameters_key", "log_id",
 //   "unit", "sample_count",
 //   "ellipse": {cx, cy, rx, ry, phi (rad), phi_deg, sigma {cx, cy, rx, ry, phi, phi_deg}},
-//   "fit": {rms_residual, rms_residual_pct, axis_ratio, phi_determined, point_count, conic[6]},
+//   "fit": {rms_residual, rms_residual_pct, axis_ratio, phi_determined, point_count, conic[6],
+//           predicted_heading_error_deg, outlier_count, outliers[] (every sample index, ascending)},
 //   "coverage": {sector_count, sector_width_deg, samples_per_sector[], occupied_sectors,
 //                largest_gap_deg, full_turn},
 //   "compensation": {center [x, y], matrix [[..],[..]], radius},
@@ -104,7 +105,8 @@ std::vector<std::size_t> decimation_indices(std::size_t count, std::size_t max_p
 //   "series": {max_points, sample_count, index[], t[]|null,
 //              raw {x[], y[]}, compensated {x[], y[]}, raw_heading_deg[],
 //              compensated_heading_deg[], reference_heading_deg[],
-//              deviation_raw_deg[], deviation_compensated_deg[]}}
+//              deviation_raw_deg[], deviation_compensated_deg[],
+//              outlier[] (bool: the fit gave that sample zero weight)}}
 // Headings and deviations are degrees, phi radians with phi_deg beside it, field
 // values (centre, radii, residuals, points) in the input unit. points are the
 // (mx; my) the analysis ran on, time_s its time column (may be empty). Throws
