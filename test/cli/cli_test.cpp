@@ -89,7 +89,13 @@ TEST_F(CliTest, AnalyzeSummaryNamesTheFitAndTheReference) {
   ASSERT_EQ(run_swinglab("simulate --case hard1 --seed 5 -o " + path("hard1.csv")).exit_code, 0);
   CommandResult analyzed = run_swinglab("analyze " + path("hard1.csv"));
   ASSERT_EQ(analyzed.exit_code, 0) << analyzed.output;
-  EXPECT_NE(analyzed.output.find("ellipse: centre (480."), std::string::npos) << analyzed.output;
+  // Table 1, hard iron (1): Cx 480.8; within the Table-1 tolerance of 0.2 % of the radius.
+  constexpr double kTruthCx = 480.8;
+  constexpr double kToleranceCx = 0.002 * 6491.1;
+  const std::string marker = "ellipse: centre (";
+  const std::size_t at = analyzed.output.find(marker);
+  ASSERT_NE(at, std::string::npos) << analyzed.output;
+  EXPECT_NEAR(std::stod(analyzed.output.substr(at + marker.size())), kTruthCx, kToleranceCx) << analyzed.output;
   EXPECT_NE(analyzed.output.find("undetermined"), std::string::npos) << analyzed.output;
   EXPECT_NE(analyzed.output.find("reference: column"), std::string::npos) << analyzed.output;
 }

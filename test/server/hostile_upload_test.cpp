@@ -478,17 +478,24 @@ json list_logs(const Server& server) {
 void expect_archive(const json& before, const json& after, const std::set<std::int64_t>& stored) {
   EXPECT_EQ(after.at("total").get<std::int64_t>(),
             before.at("total").get<std::int64_t>() + static_cast<std::int64_t>(stored.size()));
+  // What is stored of a log; its analysis outcome may move on meanwhile (queued, then done).
+  const auto stored_part = [](json log) {
+    log.erase("analysis");
+    return log;
+  };
   json kept = json::array();
+  json was = json::array();
   std::set<std::int64_t> found;
   for (const json& log : after.at("items")) {
     const std::int64_t id = log.at("id").get<std::int64_t>();
     if (stored.count(id) != 0) {
       found.insert(id);
     } else {
-      kept.push_back(log);
+      kept.push_back(stored_part(log));
     }
   }
-  EXPECT_EQ(kept, before.at("items")) << "a refused upload changed the archive";
+  for (const json& log : before.at("items")) was.push_back(stored_part(log));
+  EXPECT_EQ(kept, was) << "a refused upload changed the archive";
   EXPECT_EQ(found, stored) << "an acknowledged upload is missing from the archive";
 }
 

@@ -21,6 +21,7 @@
 #include "ingest/parse.hpp"
 #include "simulation/presets.hpp"
 #include "simulation/simulator.hpp"
+#include "test/server/server_process.hpp"
 
 namespace swinglab::server {
 namespace {
@@ -44,83 +45,19 @@ std::string preset_csv(std::string_view name, std::size_t samples = 720, std::ui
   return ingest::write_csv(log->table, "counts");
 }
 
-struct Reply {
-  int status = 0;
-  std::map<std::string, std::string> headers;
-  std::string body;
-  json parsed() const { return json::parse(body, nullptr, false); }
-};
+using testing::Reply;
 
-class ServerProcess {
+// The shared test server, with the integration tests' token argument and polls.
+class ServerProcess : public testing::ServerProcess {
  public:
-  ServerProcess(const std::filesystem::path& db, std::vector<std::string> extra = {}) : db_(db) {
-    std::vector<std::string> args = {SWINGLAB_EXECUTABLE, "serve", "--port", "0", "--db", db.string()};
-    args.insert(args.end(), extra.begin(), extra.end());
-    int out[2];
-    if (pipe(out) != 0) throw std::runtime_error("pipe failed");
-    pid_ = fork();
-    if (pid_ == 0) {
-      dup2(out[1], STDOUT_FILENO);
-      const int log = open((db.string() + ".log").c_str(), O_WRONLY | O_CREAT | O_APPEND, 0600);
-      if (log >= 0) dup2(log, STDERR_FILENO);
-      close(out[0]);
-      std::vector<char*> argv;
-      for (std::string& arg : args) argv.push_back(arg.data());
-      argv.push_back(nullptr);
-      execv(argv[0], argv.data());
-      _exit(127);
-    }
-    close(out[1]);
-    stdout_ = fdopen(out[0], "r");
-    char line[256];
-    const std::string prefix = "listening on http://127.0.0.1:";
-    while (std::fgets(line, sizeof line, stdout_) != nullptr) {
-      const std::string text(line);
-      if (text.starts_with(prefix)) {
-        port_ = static_cast<unsigned short>(std::stoi(text.substr(prefix.size())));
-        break;
-      }
-    }
-    if (port_ == 0) ADD_FAILURE() << "server did not report its port";
-  }
-
-  ~ServerProcess() { stop(SIGTERM); }
-
-  // Sends the signal and waits for the process; returns its exit status.
-  int stop(int signal_number) {
-    if (pid_ <= 0) return -1;
-    kill(pid_, signal_number);
-    int status = 0;
-    waitpid(pid_, &status, 0);
-    pid_ = -1;
-    if (stdout_ != nullptr) std::fclose(stdout_);
-    stdout_ = nullptr;
-    return status;
-  }
+  using testing::ServerProcess::ServerProcess;
 
   Reply request(http::verb method, const std::string& target, std::string body = {},
                 std::string content_type = "text/csv", std::string token = {}) const {
-    asio::io_context io;
-    asio::ip::tcp::socket socket(io);
-    socket.connect({asio::ip::make_address("127.0.0.1"), port_});
-    http::request<http::string_body> req(method, target, 11);
-    req.set(http::field::host, "127.0.0.1");
-    if (!body.empty()) req.set(http::field::content_type, content_type);
-    if (!token.empty()) req.set(http::field::authorization, "Bearer " + token);
-    req.body() = std::move(body);
-    req.prepare_payload();
-    http::write(socket, req);
-    beast::flat_buffer buffer;
-    http::response_parser<http::string_body> parser;
-    parser.body_limit(256U * 1024U * 1024U);
-    http::read(socket, buffer, parser);
-    Reply reply;
-    reply.status = static_cast<int>(parser.get().result_int());
-    for (const auto& field : parser.get()) {
-      reply.headers[std::string(field.name_string())] = std::string(field.value());
-    }
-    reply.body = parser.get().body();
-    return reply;
+    std::vector<std::pair<std::string, std::string>> headers;
+    if (!body.empty()) headers.emplace_back("Content-Type", std::move(content_type));
+    if (!token.empty()) headers.emplace_back("Authorization", "Bearer " + token);
+    return testing::ServerProcess::request(method, target, std::move(body), std::move(headers));
   }
 
   Reply get(const std::string& target) const { return request(http::verb::get, target); }
@@ -138,12 +75,6 @@ class ServerProcess {
   }
 
   std::int64_t log_count() const { return get("/api/v1/logs?limit=1").parsed().at("total").get<std::int64_t>(); }
-
- private:
-  std::filesystem::path db_;
-  pid_t pid_ = -1;
-  FILE* stdout_ = nullptr;
-  unsigned short port_ = 0;
 };
 
 class Integration : public ::testing::Test {
