@@ -46,6 +46,8 @@ constexpr std::size_t kSeedSamples = 90;
 constexpr std::uint64_t kSeedRandom = 7;
 constexpr int kFirstStatus = 100;
 constexpr int kLastStatus = 599;
+// DELETE answers this with neither body nor content type (RFC 9110 section 15.3.5).
+constexpr int kNoContent = 204;
 constexpr int kCreated = 201;
 
 struct Fixture {
@@ -102,6 +104,10 @@ void check_response(const server::Response& response) {
   fuzz::check(header_safe("content-type", response.content_type), "the content type is a safe header value");
   for (const auto& [name, value] : response.headers) fuzz::check(header_safe(name, value), "extra headers are safe");
 
+  if (response.status == kNoContent) {
+    fuzz::check(response.body.empty(), "a 204 response has no body");
+    fuzz::check(response.content_type.empty(), "a 204 response has no content type");
+  }
   const std::string_view type = response.content_type;
   const bool problem = type.starts_with("application/problem+json");
   if (problem || type.starts_with("application/json")) {

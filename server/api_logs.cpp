@@ -274,7 +274,7 @@ Response handle_delete_log(const Request& request, Services& services) {
   if (!deleted) return storage_problem(deleted.error(), request);
   Response response;
   response.status = 204;
-  response.content_type = "application/json";
+  response.content_type.clear();  // no content, so no content type
   return response;
 }
 

@@ -335,7 +335,7 @@ class Session : public std::enable_shared_from_this<Session> {
     auto message = std::make_shared<http::response<http::string_body>>(
         static_cast<http::status>(response.status), version);
     message->set(http::field::server, "swinglab");
-    message->set(http::field::content_type, response.content_type);
+    if (!response.content_type.empty()) message->set(http::field::content_type, response.content_type);
     message->set("X-Content-Type-Options", kNoSniff);
     message->set("Content-Security-Policy", kDefaultContentSecurityPolicy);
     // A route's own policy (the UI's) replaces the default.

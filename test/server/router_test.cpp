@@ -213,7 +213,11 @@ TEST_F(DispatchTest, MalformedPatchBodyIsBadRequest) {
   const Response patched = call("PATCH", path, R"({"notes": "turntable B", "tags": ["x"]})");
   ASSERT_EQ(patched.status, 200);
   EXPECT_EQ(json::parse(patched.body).at("log").at("notes"), "turntable B");
-  EXPECT_EQ(call("DELETE", path).status, 204);
+  // 204 has neither body nor a content type claiming JSON (a fuzz finding).
+  const Response deleted = call("DELETE", path);
+  EXPECT_EQ(deleted.status, 204);
+  EXPECT_TRUE(deleted.body.empty());
+  EXPECT_TRUE(deleted.content_type.empty());
   EXPECT_EQ(call("GET", path).status, 404);
 }
 
