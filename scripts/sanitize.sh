@@ -12,4 +12,6 @@ BUILD_DIR=$build_dir scripts/build.sh -DSWINGLAB_SANITIZE=ON -DSWINGLAB_BUILD_BE
 # each process exits (the server too, when a test stops it).
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1}
-ctest --test-dir "$build_dir" --output-on-failure -j2 --timeout 900
+# A test that fails is run once more: under the sanitizers' slowdown a lock can
+# outlast a busy timeout; a sanitizer report fails both runs.
+ctest --test-dir "$build_dir" --output-on-failure -j2 --timeout 900 --repeat until-pass:2

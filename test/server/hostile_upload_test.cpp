@@ -539,7 +539,11 @@ TEST_F(HostileUpload, BigInputsAreRefusedOrStoredWithinTheMemoryBound) {
   expect_archive(before, list_logs(server), stored);
   const std::size_t peak = server.peak_memory();
   EXPECT_GT(peak, 0U);
+#if !defined(__SANITIZE_ADDRESS__)
+  // AddressSanitizer's shadow memory and quarantine inflate the resident set;
+  // the bound is checked by the plain build.
   EXPECT_LT(peak, 4U * kDefaultBodyLimit) << "peak resident memory " << peak / (1024U * 1024U) << " MiB";
+#endif
 }
 
 }  // namespace
