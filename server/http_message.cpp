@@ -32,13 +32,13 @@ bool is_path_char(unsigned char c) {
 
 }  // namespace
 
-std::string percent_encode_path(std::string_view path) {
+std::string percent_encode_except(std::string_view text, bool (*keep)(unsigned char)) {
   constexpr std::string_view kHex = "0123456789ABCDEF";
   std::string out;
-  out.reserve(path.size());
-  for (const char c : path) {
+  out.reserve(text.size());
+  for (const char c : text) {
     const auto byte = static_cast<unsigned char>(c);
-    if (is_path_char(byte)) {
+    if (keep(byte)) {
       out.push_back(c);
       continue;
     }
@@ -48,6 +48,8 @@ std::string percent_encode_path(std::string_view path) {
   }
   return out;
 }
+
+std::string percent_encode_path(std::string_view path) { return percent_encode_except(path, is_path_char); }
 
 std::string to_lower(std::string_view text) {
   std::string out(text);

@@ -49,6 +49,9 @@ Request make_request(std::string method, std::string_view target,
 // Percent-decodes `text`; '+' becomes a space when `plus_is_space`.
 std::string percent_decode(std::string_view text, bool plus_is_space);
 
+// `text` with every byte for which `keep` is false written as %XX.
+std::string percent_encode_except(std::string_view text, bool (*keep)(unsigned char));
+
 // `path` as an RFC 3986 path: every byte outside pchar and '/' (controls,
 // spaces, '%', non-ASCII and invalid UTF-8 alike) becomes %XX, so the result
 // is printable ASCII that JSON and log lines carry unchanged.

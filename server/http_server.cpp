@@ -101,20 +101,7 @@ namespace {
 // log lines nor write raw bytes into the log; the target's own %XX escapes
 // stay as they are.
 std::string printable_target(std::string_view target) {
-  constexpr std::string_view kHex = "0123456789ABCDEF";
-  std::string out;
-  out.reserve(target.size());
-  for (const char c : target) {
-    const auto byte = static_cast<unsigned char>(c);
-    if (byte > 0x20 && byte < 0x7F) {
-      out.push_back(c);
-      continue;
-    }
-    out.push_back('%');
-    out.push_back(kHex[byte >> 4U]);
-    out.push_back(kHex[byte & 0x0FU]);
-  }
-  return out;
+  return percent_encode_except(target, [](unsigned char byte) { return byte > 0x20 && byte < 0x7F; });
 }
 
 // `note` names the limit behind a response that no request produced.
