@@ -113,11 +113,23 @@ class HostileCli : public ::testing::Test {
   fs::path dir_;
 };
 
-TEST_F(HostileCli, AnalyzeEndsWithAnExitCodeOnEveryCorpusFile) {
+// The corpus is split into shards, each its own ctest test, so that under the
+// sanitizers' slowdown (two runs per file, each a fresh instrumented process)
+// no one test approaches the per-test timeout and ctest -j spreads the work.
+constexpr std::size_t kCorpusShards = 8;
+
+class HostileCliShard : public HostileCli, public ::testing::WithParamInterface<std::size_t> {};
+
+TEST_P(HostileCliShard, AnalyzeEndsWithAnExitCodeOnEveryCorpusFile) {
   const std::vector<Entry> entries = swinglab::hostile::load_manifest();
   ASSERT_GE(entries.size(), 200U);
-  analyze_all(entries);
+  std::vector<Entry> shard;
+  for (std::size_t i = GetParam(); i < entries.size(); i += kCorpusShards) shard.push_back(entries[i]);
+  ASSERT_FALSE(shard.empty());
+  analyze_all(shard);
 }
+
+INSTANTIATE_TEST_SUITE_P(Corpus, HostileCliShard, ::testing::Range<std::size_t>(0, kCorpusShards));
 
 TEST_F(HostileCli, AnalyzeEndsWithAnExitCodeOnTheBigInputs) {
   const std::vector<Entry> entries = swinglab::hostile::write_big_inputs(dir_);
