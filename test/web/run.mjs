@@ -602,6 +602,127 @@ test('LogsListShowsOutcomesAndReprocessNamesFailures', async (page) => {
   for (const id of ids) assert((await api(`/logs/${id}`, { method: 'DELETE' })).status === 204, `could not delete log ${id}`);
 });
 
+// Uploads a CSV through the API; returns the new log's id.
+async function uploadCsv(params, body) {
+  const created = await api(`/logs?${new URLSearchParams(params)}`, { method: 'POST', headers: { 'content-type': 'text/csv' }, body });
+  assert(created.status === 201, `${params.file_name}: upload answered ${created.status}: ${JSON.stringify(created.body)}`);
+  return created.body.log.id;
+}
+
+// Polls the analysis of a log until it is no longer queued; returns the last answer.
+async function settledAnalysis(id) {
+  const deadline = Date.now() + ANALYSIS_TIMEOUT_MS;
+  let r;
+  while ((r = await api(`/logs/${id}/analysis`)).status === 202 && Date.now() < deadline) await new Promise((res) => setTimeout(res, 100));
+  return r;
+}
+
+test('MetadataIsEditedOnTheLogPage', async (page) => {
+  const original = TABLE1.find((c) => c.name === 'original');
+  const id = await uploadCsv({ file_name: 'edit-me.csv', case_label: 'original', device_id: 'dev-a' }, caseCsv(original, { seed: 51 }));
+  await page.goto(`${ctx.base}/logs/${id}`);
+  await page.getByRole('button', { name: 'Edit metadata' }).click();
+  const form = page.getByRole('form', { name: 'Edit metadata' });
+  assert(await form.getByLabel('Device', { exact: true }).inputValue() === 'dev-a', 'the editor does not start from the stored device');
+  // Cancel changes nothing.
+  await form.getByLabel('Case label', { exact: true }).fill('cancelled');
+  await form.getByRole('button', { name: 'Cancel' }).click();
+  assert((await api(`/logs/${id}`)).body.log.case_label === 'original', 'cancel changed the stored case label');
+  await page.getByRole('button', { name: 'Edit metadata' }).click();
+  await form.getByLabel('Case label', { exact: true }).fill('hard1');
+  await form.getByLabel('File name', { exact: true }).fill('renamed.csv');
+  await form.getByLabel('Tags (comma separated)', { exact: true }).fill('yard, after repair');
+  await form.getByRole('button', { name: 'Save metadata' }).click();
+  await page.locator('.log-title', { hasText: 'renamed.csv' }).waitFor();
+  const stored = (await api(`/logs/${id}`)).body.log;
+  assert(stored.case_label === 'hard1' && stored.file_name === 'renamed.csv' && stored.device_id === 'dev-a',
+    `stored metadata after the edit: ${JSON.stringify(stored)}`);
+  assert(JSON.stringify(stored.tags) === JSON.stringify(['after repair', 'yard']) || JSON.stringify(stored.tags) === JSON.stringify(['yard', 'after repair']),
+    `stored tags ${JSON.stringify(stored.tags)}`);
+  const shown = await page.locator('dl.meta').textContent();
+  assert(shown.includes('hard1') && shown.includes('yard'), `the page does not show the saved metadata: ${shown}`);
+  await shots(page, 'metadata-edited');
+  assert((await api(`/logs/${id}`, { method: 'DELETE' })).status === 204, 'could not delete the log');
+});
+
+test('OutliersAreMarkedOnTheScatter', async (page) => {
+  const original = TABLE1.find((c) => c.name === 'original');
+  // Every 60th sample is pushed out to 1.5 times its distance from the centre:
+  // twelve gross outliers that the robust fit must give zero weight.
+  const lines = caseCsv(original, { seed: 61 }).trimEnd().split('\n');
+  const spiked = [];
+  for (let i = 1; i < lines.length; i += 60) {
+    const [t, mx, my, ref] = lines[i].split(',');
+    const x = original.cx + 1.5 * (Number(mx) - original.cx), y = original.cy + 1.5 * (Number(my) - original.cy);
+    lines[i] = [t, x.toFixed(2), y.toFixed(2), ref].join(',');
+    spiked.push(i);
+  }
+  const id = await uploadCsv({ file_name: 'outliers.csv' }, `${lines.join('\n')}\n`);
+  const result = await settledAnalysis(id);
+  assert(result.status === 200, `analysis answered ${result.status}: ${JSON.stringify(result.body).slice(0, 300)}`);
+  const count = result.body.fit.outlier_count;
+  assert(count === spiked.length, `the fit gave ${count} outliers, ${spiked.length} were planted`);
+  await page.goto(`${ctx.base}/logs/${id}`);
+  await page.locator('[data-testid="scatter"] .main-svg').first().waitFor();
+  const shownCount = await page.locator('[data-testid="fit-figures"] tr[data-field="outliers"] td').textContent();
+  assert(Number(shownCount) === count, `the figures show ${shownCount} outliers`);
+  const legend = await page.locator('[data-testid="scatter"] .legendtext').allTextContents();
+  const entry = legend.find((t) => t.startsWith('outliers, not fitted'));
+  assert(entry, `no outlier trace in the legend: ${legend.join(' | ')}`);
+  const drawn = result.body.series.outlier.filter(Boolean).length;
+  assert(entry === `outliers, not fitted (${drawn} drawn)`, `legend "${entry}", series flags ${drawn}`);
+  await shots(page, 'outliers');
+  assert((await api(`/logs/${id}`, { method: 'DELETE' })).status === 204, 'could not delete the log');
+});
+
+test('ReprocessPreviewsTheMatchAndSendsParameters', async (page) => {
+  const original = TABLE1.find((c) => c.name === 'original');
+  const ids = [];
+  for (const seed of [71, 72, 73]) ids.push(await uploadCsv({ file_name: `preview-${seed}.csv`, session_id: 'preview' }, caseCsv(original, { seed })));
+  await page.goto(`${ctx.base}/reprocess`);
+  const preview = page.locator('[data-testid="reprocess-preview"]');
+  await page.getByLabel('Session', { exact: true }).fill('preview');
+  await preview.filter({ hasText: /^3 stored logs match/ }).waitFor();
+  await page.getByLabel('Session', { exact: true }).fill('no-such-session');
+  await preview.filter({ hasText: /^0 stored logs match/ }).waitFor();
+  await page.getByLabel('Session', { exact: true }).fill('preview');
+  await preview.filter({ hasText: /^3 stored logs match/ }).waitFor();
+  await page.getByLabel('Reference heading', { exact: true }).selectOption('uniform_rotation');
+  const posted = page.waitForRequest((r) => r.method() === 'POST' && r.url().endsWith('/api/v1/reprocess'));
+  await page.getByRole('button', { name: 'Start reprocessing' }).click();
+  const body = (await posted).postDataJSON();
+  assert(JSON.stringify(body) === JSON.stringify({ filter: { session: 'preview' }, parameters: { reference_mode: 'uniform_rotation' } }),
+    `the page posted ${JSON.stringify(body)}`);
+  await page.waitForURL(/\/reprocess\?job=\d+/);
+  const state = page.locator('[data-testid="job-state"]');
+  await state.filter({ hasText: /^(succeeded|failed)/ }).waitFor({ timeout: ANALYSIS_TIMEOUT_MS });
+  assert(await state.textContent() === 'succeeded: 3 of 3 logs', `job ended "${await state.textContent()}"`);
+  await shots(page, 'reprocess-preview');
+  for (const id of ids) assert((await api(`/logs/${id}`, { method: 'DELETE' })).status === 204, `could not delete log ${id}`);
+});
+
+test('UploadGivesEachFileItsOwnCaseLabel', async (page) => {
+  const original = TABLE1.find((c) => c.name === 'original');
+  await page.goto(`${ctx.base}/upload`);
+  const files = [['per-file-a.csv', 81], ['per-file-b.csv', 82], ['per-file-c.csv', 83]];
+  await page.setInputFiles('#upload-files', files.map(([name, seed]) => ({ name, mimeType: 'text/csv', buffer: Buffer.from(caseCsv(original, { seed })) })));
+  await page.getByLabel('Case label of per-file-a.csv').fill('hard1');
+  await page.getByLabel('Case label of per-file-b.csv').fill('soft2');
+  await page.getByLabel('Case label', { exact: true }).fill('original');
+  await page.getByLabel('Session', { exact: true }).fill('per-file');
+  await page.getByRole('button', { name: 'Upload', exact: true }).click();
+  const labels = {};
+  for (const [name] of files) {
+    const { logId } = await uploadState(page, name, ['analysed', 'analysis failed', 'refused', 'queued']);
+    labels[name] = (await api(`/logs/${logId}`)).body.log.case_label;
+  }
+  assert(labels['per-file-a.csv'] === 'hard1' && labels['per-file-b.csv'] === 'soft2' && labels['per-file-c.csv'] === 'original',
+    `stored case labels ${JSON.stringify(labels)}`);
+  await shot(page, 'upload-per-file');
+  const list = await api('/logs?session=per-file');
+  for (const log of list.body.items) assert((await api(`/logs/${log.id}`, { method: 'DELETE' })).status === 204, `could not delete log ${log.id}`);
+});
+
 test('SignInWithTokenUploadReprocessSignOut', async (page) => {
   // A second server that needs a token for every write.
   const secret = 'swinglab-web-test-token';

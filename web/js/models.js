@@ -147,6 +147,7 @@ export function analysisView(raw) {
       axis_ratio: pick(a, 'fit.axis_ratio'),
       phi_determined: pick(a, 'fit.phi_determined'),
       points: pick(a, 'fit.point_count'),
+      outliers: pick(a, 'fit.outlier_count'),
     },
     coverage: {
       sectors: pick(coverage, 'samples_per_sector') ?? [],
@@ -166,6 +167,8 @@ export function analysisView(raw) {
       compensated_heading: pick(series, 'compensated_heading_deg') ?? [],
       deviation_raw: pick(series, 'deviation_raw_deg') ?? [],
       deviation_compensated: pick(series, 'deviation_compensated_deg') ?? [],
+      // Per drawn sample: true when the robust fit gave it zero weight.
+      outlier: pick(series, 'outlier') ?? [],
     },
     warnings: (pick(a, 'warnings') ?? []).map((w) => (typeof w === 'string' ? { code: '', message: w } : { code: w.code ?? '', message: w.message ?? '' })),
     models: pick(a, 'model_comparison') ?? null,

@@ -2,12 +2,12 @@
 // ellipse, heading error before/after compensation with the A–E curve, the
 // deviation card, fit figures with uncertainties, coverage, warnings, downloads.
 
-import { API, get, sleep } from '../api.js';
+import { API, get, patch, sleep } from '../api.js';
 import { isCurrent, setTitle } from '../app.js';
 import {
   CASE_COLOURS, chartBox, drawCoverage, drawHeadingError, drawScatter, ellipseOutline, smithCurve,
 } from '../charts.js';
-import { el, notice, replace } from '../dom.js';
+import { el, field, notice, replace } from '../dom.js';
 import { RAD_TO_DEG, angle, bytes, dateTime, fieldDigits, num, signed, withSigma } from '../format.js';
 import { analysisView, jobView, logView } from '../models.js';
 import { problemView } from './problem.js';
@@ -26,9 +26,16 @@ export async function renderDetail(main, id, g) {
   const log = logView(logR.data);
   setTitle(`${log.name || `Log ${id}`} (#${id})`);
   const analysisBox = el('div', { class: 'analysis', 'aria-live': 'polite' });
+  const title = el('span', { class: 'log-title', text: log.name || `Log ${id}` });
+  const meta = el('div');
+  const showMetadata = (shown) => {
+    title.textContent = shown.name || `Log ${id}`;
+    replace(meta, metadataSection(shown, () => replace(meta, metadataEditor(shown, showMetadata, () => showMetadata(shown)))));
+  };
+  showMetadata(log);
   replace(main,
-    el('h1', {}, el('span', { class: 'log-title', text: log.name || `Log ${id}` }), el('span', { class: 'muted', text: ` #${id}` })),
-    metadataSection(log), downloads(id, log), analysisBox);
+    el('h1', {}, title, el('span', { class: 'muted', text: ` #${id}` })),
+    meta, downloads(id, log), analysisBox);
 
   let analysisR = await get(`/logs/${id}/analysis`);
   while (analysisR.ok && analysisR.status === 202 && isCurrent(g)) {
@@ -45,7 +52,7 @@ export async function renderDetail(main, id, g) {
   renderAnalysis(analysisBox, log, analysisView(analysisR.data));
 }
 
-function metadataSection(log) {
+function metadataSection(log, onEdit) {
   const rows = [
     ['File name', log.name], ['Case label', log.case_label], ['Device', log.device],
     ['Platform', log.platform], ['Session', log.session], ['Tags', log.tags.join(', ')],
@@ -55,7 +62,53 @@ function metadataSection(log) {
     ['Latest job', log.status],
   ];
   return el('section', { 'aria-labelledby': 'meta-h' }, el('h2', { id: 'meta-h', text: 'Metadata' }),
-    el('dl', { class: 'meta' }, rows.filter(([, v]) => v !== '' && v !== undefined).flatMap(([k, v]) => [el('dt', { text: k }), el('dd', { text: v })])));
+    el('dl', { class: 'meta' }, rows.filter(([, v]) => v !== '' && v !== undefined).flatMap(([k, v]) => [el('dt', { text: k }), el('dd', { text: v })])),
+    el('div', { class: 'actions' }, el('button', { type: 'button', class: 'secondary', text: 'Edit metadata', onclick: onEdit })));
+}
+
+// The editable metadata: PATCH /logs/{id} field name, label, and the log view's key.
+const EDITABLE_FIELDS = [
+  ['file_name', 'File name', 'name'], ['case_label', 'Case label', 'case_label'], ['device_id', 'Device', 'device'],
+  ['platform', 'Platform', 'platform'], ['session_id', 'Session', 'session'], ['tags', 'Tags (comma separated)', 'tags'],
+  ['unit', 'Unit', 'unit'], ['notes', 'Notes', 'notes'],
+];
+
+// A form over the metadata that sends only the changed fields; the server's
+// refusal is shown in the form and the stored log stays as it was.
+function metadataEditor(log, onSaved, onCancel) {
+  const inputs = {};
+  const form = el('form', { class: 'metadata-editor', 'aria-label': 'Edit metadata' });
+  for (const [name, label, key] of EDITABLE_FIELDS) {
+    const value = key === 'tags' ? log.tags.join(', ') : log[key];
+    const f = field(label, name, { type: name === 'notes' ? 'textarea' : 'text', value });
+    inputs[name] = { input: f.input, before: value };
+    form.append(f.wrapper);
+  }
+  const status = el('div', { 'aria-live': 'polite' });
+  const save = el('button', { type: 'submit', text: 'Save metadata' });
+  form.append(el('div', { class: 'actions' }, save, el('button', { type: 'button', class: 'secondary', text: 'Cancel', onclick: onCancel })), status);
+  form.addEventListener('submit', async (event) => {
+    event.preventDefault();
+    const body = {};
+    for (const [name, { input, before }] of Object.entries(inputs)) {
+      const value = input.value.trim();
+      if (value === String(before ?? '').trim()) continue;
+      body[name] = name === 'tags' ? value.split(',').map((t) => t.trim()).filter(Boolean) : value;
+    }
+    if (!Object.keys(body).length) {
+      onCancel();
+      return;
+    }
+    save.disabled = true;
+    const r = await patch(`/logs/${log.id}`, body);
+    save.disabled = false;
+    if (!r.ok) {
+      replace(status, problemView(r.problem));
+      return;
+    }
+    onSaved(logView(r.data));
+  });
+  return el('section', { 'aria-labelledby': 'meta-edit-h' }, el('h2', { id: 'meta-edit-h', text: 'Edit metadata' }), form);
 }
 
 function downloads(id, log) {
@@ -150,6 +203,7 @@ function fitTable(a, unit) {
     ['Axis ratio Rx/Ry', num(q.axis_ratio, 4), 'axis-ratio'],
     [`RMS residual${u}`, q.rms_pct === undefined ? num(q.rms, fd + 1) : `${num(q.rms, fd + 1)} (${num(q.rms_pct, 3)} %)`, 'rms'],
     ['Points fitted', q.points ?? '–', 'points'],
+    ['Outliers (zero weight)', q.outliers ?? '–', 'outliers'],
   ];
   return el('table', { class: 'figures', 'data-testid': 'fit-figures' },
     el('tbody', {}, rows.map(([k, v, key]) => el('tr', { dataset: { field: key } }, el('th', { scope: 'row', text: k }), el('td', { class: 'num', text: v })))));
@@ -202,8 +256,9 @@ function drawFieldChart(node, a, unit) {
   const axis = (len, angle) => ({ x: [e.cx - len * Math.cos(angle), e.cx + len * Math.cos(angle)], y: [e.cy - len * Math.sin(angle), e.cy + len * Math.sin(angle)] });
   const major = axis(e.rx, phi), minor = axis(e.ry, phi + Math.PI / 2);
   const { raw, compensated } = a.series;
+  const kept = splitOutliers(raw, a.series.outlier);
   const traces = [
-    { type: 'scatter', mode: 'markers', name: 'raw samples', x: raw.x, y: raw.y, marker: { size: 4, color: CASE_COLOURS[0], opacity: 0.6 } },
+    { type: 'scatter', mode: 'markers', name: 'raw samples', x: kept.inliers.x, y: kept.inliers.y, marker: { size: 4, color: CASE_COLOURS[0], opacity: 0.6 } },
     { type: 'scatter', mode: 'lines', name: 'fitted ellipse', x: outline.x, y: outline.y, line: { color: CASE_COLOURS[1], width: 2 } },
     { type: 'scatter', mode: 'lines', name: 'major axis (Rx)', x: major.x, y: major.y, line: { color: CASE_COLOURS[1], dash: 'dash', width: 1 } },
     { type: 'scatter', mode: 'lines', name: 'minor axis (Ry)', x: minor.x, y: minor.y, line: { color: CASE_COLOURS[1], dash: 'dot', width: 1 } },
@@ -211,7 +266,22 @@ function drawFieldChart(node, a, unit) {
     { type: 'scatter', mode: 'markers', name: 'compensated', x: compensated.x, y: compensated.y, marker: { size: 4, color: CASE_COLOURS[2], opacity: 0.6 } },
     { type: 'scatter', mode: 'lines', name: 'compensated circle', x: circle.x, y: circle.y, line: { color: CASE_COLOURS[3], width: 1.5 } },
   ];
+  if (kept.outliers.x.length) {
+    traces.push({ type: 'scatter', mode: 'markers', name: `outliers, not fitted (${kept.outliers.x.length} drawn)`, x: kept.outliers.x, y: kept.outliers.y,
+      marker: { size: 8, symbol: 'x', color: '#000' } });
+  }
   drawScatter(node, traces, { title: `mx–my (${raw.x.length} of ${a.sample_count ?? raw.x.length} samples)`, unit });
+}
+
+// The drawn raw samples split by the series' outlier flags (absent flags: all inliers).
+function splitOutliers(raw, flags) {
+  const inliers = { x: [], y: [] }, outliers = { x: [], y: [] };
+  raw.x.forEach((x, i) => {
+    const to = flags[i] === true ? outliers : inliers;
+    to.x.push(x);
+    to.y.push(raw.y[i]);
+  });
+  return { inliers, outliers };
 }
 
 // Heading error (reference − compass) per sample before and after the ellipse map,

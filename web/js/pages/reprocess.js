@@ -11,6 +11,11 @@ import { problemView } from './problem.js';
 // A batch updates its progress after each log; once a second is smooth enough.
 const POLL_INTERVAL_MS = 1000;
 const RECENT_JOBS = 10;
+// The match count follows typing without a request per key stroke.
+const PREVIEW_DELAY_MS = 300;
+// Analysis parameters a batch may set (POST /reprocess "parameters"); empty means the server's default.
+const REFERENCE_MODES = [['', 'Server default'], ['auto', 'Auto (column, else uniform rotation)'], ['column', 'Reference column'],
+  ['uniform_rotation', 'Uniform rotation']];
 
 export async function renderReprocess(main, g) {
   setTitle('Reprocess');
@@ -23,24 +28,31 @@ export async function renderReprocess(main, g) {
     inputs[name] = f.input;
     form.append(f.wrapper);
   }
+  const parameters = parameterFields();
+  form.append(parameters.fieldset);
+  const preview = el('p', { class: 'preview', 'data-testid': 'reprocess-preview', 'aria-live': 'polite' });
   const start = el('button', { type: 'submit', text: 'Start reprocessing' });
-  form.append(el('div', { class: 'actions' }, start));
+  form.append(preview, el('div', { class: 'actions' }, start));
   const progressBox = el('div', { class: 'job-progress', 'aria-live': 'polite' });
   const jobsBox = el('div');
   replace(main, el('h1', { text: 'Reprocess logs' }),
     el('p', { text: 'Re-analyses every matching log with the current analysis version. An empty filter means every stored log.' }),
     form, progressBox, el('h2', { text: 'Recent jobs' }), jobsBox);
 
+  let previewTimer = null;
+  const schedulePreview = () => {
+    clearTimeout(previewTimer);
+    previewTimer = setTimeout(() => showPreview(preview, filterOf(inputs), g), PREVIEW_DELAY_MS);
+  };
+  for (const input of Object.values(inputs)) input.addEventListener('input', schedulePreview);
+  showPreview(preview, filterOf(inputs), g);
+
   form.addEventListener('submit', async (event) => {
     event.preventDefault();
-    const filter = {};
-    for (const [name, input] of Object.entries(inputs)) {
-      const v = input.value.trim();
-      if (!v) continue;
-      filter[name] = input.type === 'date' ? `${v}T00:00:00.000Z` : v;
-    }
+    const filter = filterOf(inputs);
+    const chosen = parameters.values();
     start.disabled = true;
-    const r = await post('/reprocess', { filter });
+    const r = await post('/reprocess', Object.keys(chosen).length ? { filter, parameters: chosen } : { filter });
     start.disabled = false;
     if (!r.ok) {
       replace(progressBox, problemView(r.problem));
@@ -53,6 +65,48 @@ export async function renderReprocess(main, g) {
   const jobId = Number(params.get('job')) || null;
   loadJobs(jobsBox, g);
   if (jobId) await follow(jobId, progressBox, jobsBox, g);
+}
+
+// The filter of the form as POST /reprocess and GET /logs take it.
+function filterOf(inputs) {
+  const filter = {};
+  for (const [name, input] of Object.entries(inputs)) {
+    const v = input.value.trim();
+    if (v) filter[name] = input.type === 'date' ? `${v}T00:00:00.000Z` : v;
+  }
+  return filter;
+}
+
+// How many stored logs the filter matches, before anything is started.
+async function showPreview(box, filter, g) {
+  box.textContent = 'Counting matching logs…';
+  const r = await get(`/logs${query({ ...filter, limit: 1 })}`);
+  if (!isCurrent(g)) return;
+  if (!r.ok) {
+    replace(box, problemView(r.problem));
+    return;
+  }
+  const total = logPage(r.data).total;
+  box.textContent = total === 1 ? '1 stored log matches: it will be re-analysed.'
+    : `${total} stored logs match${total ? ': they will be re-analysed.' : '; nothing to re-analyse.'}`;
+}
+
+// The analysis parameters of the batch: reference mode, reference column, axes.
+function parameterFields() {
+  const mode = field('Reference heading', 'reference_mode', { type: 'select', options: REFERENCE_MODES });
+  const column = field('Reference column', 'reference_column', { placeholder: 'e.g. ref' });
+  const axes = field('Axes (forward,right)', 'axes', { placeholder: 'e.g. x,y or y,-x' });
+  const fieldset = el('fieldset', {}, el('legend', { text: 'Analysis parameters (empty: the server\'s defaults)' }),
+    mode.wrapper, column.wrapper, axes.wrapper);
+  const values = () => {
+    const out = {};
+    for (const [name, input] of [['reference_mode', mode.input], ['reference_column', column.input], ['axes', axes.input]]) {
+      const v = input.value.trim();
+      if (v) out[name] = v;
+    }
+    return out;
+  };
+  return { fieldset, values };
 }
 
 async function loadJobs(box, g) {

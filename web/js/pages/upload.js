@@ -19,7 +19,13 @@ export function renderUpload(main) {
   const files = [];
   const picker = el('input', { type: 'file', id: 'upload-files', name: 'files', multiple: true, accept: '.csv,.txt,.tsv,.json,.nmea,.log,text/*,application/json' });
   const chosen = el('ul', { class: 'chosen', 'aria-live': 'polite' });
-  const showChosen = () => replace(chosen, files.map((f) => el('li', { text: `${f.name} (${bytes(f.size)})` })));
+  // Each file may have its own case label (a swing of several cases in one upload);
+  // empty means the label of the metadata below.
+  const caseLabels = new Map();
+  const showChosen = () => replace(chosen, files.map((f) => {
+    if (!caseLabels.has(f)) caseLabels.set(f, el('input', { type: 'text', name: 'file_case_label', 'aria-label': `Case label of ${f.name}`, placeholder: 'case label (default below)' }));
+    return el('li', {}, el('span', { text: `${f.name} (${bytes(f.size)}) ` }), caseLabels.get(f));
+  }));
   const addFiles = (list) => {
     for (const f of list) if (!files.some((g) => g.name === f.name && g.size === f.size)) files.push(f);
     showChosen();
@@ -40,7 +46,7 @@ export function renderUpload(main) {
   });
 
   const meta = {};
-  const fieldset = el('fieldset', {}, el('legend', { text: 'Metadata (applies to every file of this upload)' }));
+  const fieldset = el('fieldset', {}, el('legend', { text: 'Metadata (applies to every file of this upload; a case label beside a file overrides it)' }));
   for (const [name, label] of METADATA_FIELDS) {
     const f = field(label, name, { type: name === 'notes' ? 'textarea' : 'text' });
     meta[name] = f.input;
@@ -51,14 +57,15 @@ export function renderUpload(main) {
   const form = el('form', { class: 'upload-form' }, zone, fieldset, el('div', { class: 'actions' }, submit));
   form.addEventListener('submit', async (event) => {
     event.preventDefault();
-    const batch = files.splice(0, files.length);
+    const batch = files.splice(0, files.length).map((f) => ({ file: f, case_label: caseLabels.get(f)?.value.trim() ?? '' }));
+    caseLabels.clear();
     showChosen();
     picker.value = '';
     submit.disabled = true;
     const metadata = {};
     for (const [name, input] of Object.entries(meta)) metadata[name] = input.value.trim();
     // One upload at a time keeps each progress bar meaningful; analyses run meanwhile.
-    for (const file of batch) await uploadOne(file, metadata, results);
+    for (const { file, case_label } of batch) await uploadOne(file, case_label ? { ...metadata, case_label } : metadata, results);
   });
 
   replace(main, el('h1', { text: 'Upload logs' }), form, el('h2', { text: 'Uploads' }), results);
