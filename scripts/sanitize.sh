@@ -6,7 +6,13 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh --test
 build_dir=${ASAN_BUILD_DIR:-build-asan}
-BUILD_DIR=$build_dir scripts/build.sh -DSWINGLAB_SANITIZE=ON -DSWINGLAB_BUILD_BENCH=OFF -DSWINGLAB_WERROR=ON
+# -O1 -g1 is what the sanitizers' own documentation suggests: fast enough to run,
+# line tables for the stack traces, and far less compile time than -O2 -g (the
+# build is most of this stage's time in CI). Warnings are the plain build's job
+# (-Werror there): the instrumentation changes g++'s flow analysis, so its
+# maybe-uninitialized reports here say nothing about the code.
+BUILD_DIR=$build_dir scripts/build.sh -DSWINGLAB_SANITIZE=ON -DSWINGLAB_BUILD_BENCH=OFF -DSWINGLAB_WERROR=OFF \
+  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG"
 
 # The first report stops the test with a stack trace; leaks are reported when
 # each process exits (the server too, when a test stops it).

@@ -4,12 +4,6 @@ function(swinglab_add_module_test module)
   add_executable(${module}_test ${sources})
   target_link_libraries(${module}_test PRIVATE ${ARGN} GTest::gtest_main GTest::gmock)
   target_include_directories(${module}_test PRIVATE ${PROJECT_SOURCE_DIR})
-  if(SWINGLAB_SANITIZE)
-    # The sanitizers' instrumentation makes g++ 12 report maybe-uninitialized in
-    # Boost.Beast's response parser (boost::optional) that the tests' HTTP clients
-    # use; the plain -Werror build does not. Every other warning still fails.
-    target_compile_options(${module}_test PRIVATE -Wno-error=maybe-uninitialized)
-  endif()
   # Tests read the real sensor recordings from the shared folder beside the checkout.
   target_compile_definitions(${module}_test PRIVATE
     SWINGLAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
