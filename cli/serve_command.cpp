@@ -66,6 +66,16 @@ void add_serve_command(CLI::App& app) {
       ->envname("SWINGLAB_MAX_CONNECTIONS_PER_CLIENT")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  serve->add_option("--swing-interval-days", config->swing_interval_days,
+                    "Days after its last swing when a device is due a swing again")
+      ->envname("SWINGLAB_SWING_INTERVAL_DAYS")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  serve->add_option("--heading-tolerance", config->heading_tolerance_deg,
+                    "Heading error after compensation (deg RMS) above which a device is due")
+      ->envname("SWINGLAB_HEADING_TOLERANCE")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   serve->add_option("--token", config->write_token, "Bearer token required for requests that change state")
       ->envname("SWINGLAB_TOKEN");
   serve->add_option("--read-token", config->read_token, "Bearer token required for reads as well")

@@ -2,6 +2,9 @@
 // returns the response (a problem+json one on failure); none touches a socket.
 #pragma once
 
+#include <cstdint>
+#include <expected>
+
 #include "server/http_message.hpp"
 #include "server/services.hpp"
 
@@ -27,5 +30,10 @@ Response handle_session_comparison(const Request& request, Services& services);
 Response handle_get_job(const Request& request, Services& services);
 Response handle_list_jobs(const Request& request, Services& services);
 Response handle_reprocess(const Request& request, Services& services);
+
+Response handle_list_devices(const Request& request, Services& services);
+Response handle_device_history(const Request& request, Services& services);
+// Devices due a swing now (the gauge swinglab_devices_due of /metrics).
+std::expected<std::int64_t, storage::StorageError> count_devices_due(Services& services);
 
 }  // namespace swinglab::server

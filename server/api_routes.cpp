@@ -36,6 +36,11 @@ const std::vector<Route>& routes() {
        "Queue one batch job re-analysing every matching log", {202, 400}},
       {"GET", "/api/v1/jobs", handle_list_jobs, Access::Read, "Jobs, newest first", {200, 400}, {"state", "limit", "offset"}},
       {"GET", "/api/v1/jobs/{id}", handle_get_job, Access::Read, "One job with its progress", {200, 404}},
+      {"GET", "/api/v1/devices", handle_list_devices, Access::Read,
+       "Devices with their last swing, log count and whether a swing is due", {200, 400}, {"due", "limit", "offset"}},
+      {"GET", "/api/v1/devices/{id}/history", handle_device_history, Access::Read,
+       "A device's analysed swings in time order, each with its change against the device's reference swing",
+       {200, 400, 404}, {"from", "to", "case_label", "limit", "offset"}},
   };
   return table;
 }

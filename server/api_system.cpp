@@ -27,6 +27,8 @@ Response handle_metrics(const Request& request, Services& services) {
   if (!jobs) return storage_problem(jobs.error(), request);
   storage::Result<std::int64_t> logs = services.store.count_logs();
   if (!logs) return storage_problem(logs.error(), request);
+  std::expected<std::int64_t, storage::StorageError> due = count_devices_due(services);
+  if (!due) return storage_problem(due.error(), request);
   std::string text = services.metrics.prometheus_text();
   text += "# HELP swinglab_jobs Jobs in the database, by state.\n# TYPE swinglab_jobs gauge\n";
   text += "swinglab_jobs{state=\"queued\"} " + std::to_string(jobs->queued) + '\n';
@@ -35,6 +37,9 @@ Response handle_metrics(const Request& request, Services& services) {
   text += "swinglab_jobs{state=\"failed\"} " + std::to_string(jobs->failed) + '\n';
   text += "# HELP swinglab_logs_stored Rotation logs in the archive.\n# TYPE swinglab_logs_stored gauge\n";
   text += "swinglab_logs_stored " + std::to_string(*logs) + '\n';
+  text += "# HELP swinglab_devices_due Devices due a swing: interval passed, calibration changed or out of tolerance.\n"
+          "# TYPE swinglab_devices_due gauge\n";
+  text += "swinglab_devices_due " + std::to_string(*due) + '\n';
   Response response;
   response.content_type = "text/plain; version=0.0.4; charset=utf-8";
   response.body = std::move(text);

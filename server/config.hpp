@@ -60,6 +60,12 @@ struct ServerConfig {
   // no single client can take every slot; half of max_connections leaves the
   // other half to everyone else while still fitting a 256-connection benchmark.
   std::size_t max_connections_per_client = 512;
+  // A device is due a swing when its last analysed swing is older than this:
+  // compass swings are repeated yearly and after any change to the vehicle.
+  double swing_interval_days = 365.0;
+  // A device whose last swing leaves more heading error after compensation than
+  // this is due: the seed paper's +-1 deg target.
+  double heading_tolerance_deg = 1.0;
   // When non-empty, state-changing requests need "Authorization: Bearer <token>".
   std::string write_token;
   // When non-empty, reads need the read or the write token as well.

@@ -788,6 +788,31 @@ Result<std::vector<LogRecord>> Store::logs_in_session(const std::string& session
   return collect_logs(db, *select);
 }
 
+Result<std::vector<LogRecord>> Store::logs_of_device(const std::string& device_id) {
+  SWINGLAB_LEASE(db);
+  SWINGLAB_BEGIN(transaction, db, Deferred);
+  auto select = db.prepare(std::string("SELECT ") + kLogColumns +
+                           " FROM logs WHERE device_id = ?1 ORDER BY uploaded_at, id");
+  if (!select) return std::unexpected(select.error());
+  select->bind(1, std::string_view(device_id));
+  return collect_logs(db, *select);
+}
+
+Result<std::vector<DeviceRecord>> Store::list_devices() {
+  SWINGLAB_LEASE(db);
+  auto select = db.prepare(
+      "SELECT device_id, count(*), min(uploaded_at), max(uploaded_at) FROM logs "
+      "WHERE device_id <> '' GROUP BY device_id ORDER BY device_id");
+  if (!select) return std::unexpected(select.error());
+  std::vector<DeviceRecord> devices;
+  while (true) {
+    auto row = select->step();
+    if (!row) return std::unexpected(row.error());
+    if (!*row) return devices;
+    devices.push_back({select->text_at(0), select->int64_at(1), select->text_at(2), select->text_at(3)});
+  }
+}
+
 Result<LogRecord> Store::update_log_metadata(std::int64_t id, const LogPatch& patch) {
   if (patch.tags) SWINGLAB_TRY(check_tags(*patch.tags));
   SWINGLAB_LEASE(db);

@@ -183,6 +183,14 @@ struct LogPage {
   std::int64_t total = 0;  // matching logs, ignoring the page
 };
 
+// One device of the fleet: the logs that name it as device_id.
+struct DeviceRecord {
+  std::string device_id;
+  std::int64_t log_count = 0;
+  std::string first_uploaded_at;
+  std::string last_uploaded_at;
+};
+
 // Fields to change; absent = keep. The content (bytes, samples) never changes.
 struct LogPatch {
   std::optional<std::string> file_name{};
@@ -286,6 +294,10 @@ class Store {
   Result<std::vector<std::int64_t>> find_log_ids(const LogFilter& filter);
   // The logs of one session, oldest first.
   Result<std::vector<LogRecord>> logs_in_session(const std::string& session_id);
+  // The logs of one device, oldest first (its swing history).
+  Result<std::vector<LogRecord>> logs_of_device(const std::string& device_id);
+  // Every device named by a log (device_id not empty), by name.
+  Result<std::vector<DeviceRecord>> list_devices();
   // The updated log; NotFound for an unknown id.
   Result<LogRecord> update_log_metadata(std::int64_t id, const LogPatch& patch);
   // Deletes the log with its bytes, samples, tags, analyses and jobs. NotFound.
