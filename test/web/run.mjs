@@ -723,6 +723,43 @@ test('UploadGivesEachFileItsOwnCaseLabel', async (page) => {
   for (const log of list.body.items) assert((await api(`/logs/${log.id}`, { method: 'DELETE' })).status === 204, `could not delete log ${log.id}`);
 });
 
+test('FleetAndDevicePagesShowTheHistoryWithTheChange', async (page) => {
+  const original = TABLE1.find((c) => c.name === 'original');
+  // A hard-iron shift of 2 % of the field from the fourth swing on.
+  const shift = 0.02 * (original.rx + original.ry) / 2;
+  const ids = [];
+  for (let i = 0; i < 5; i++) {
+    const vehicle = i < 3 ? original : { ...original, cx: original.cx + 0.6 * shift, cy: original.cy + 0.8 * shift };
+    ids.push(await uploadCsv({ file_name: `van-${i}.csv`, device_id: 'web-van', case_label: 'annual' }, caseCsv(vehicle, { seed: 90 + i })));
+  }
+  for (const id of ids) assert((await settledAnalysis(id)).status === 200, `log ${id} was not analysed`);
+  const history = await api('/devices/web-van/history');
+  assert(history.status === 200, `history answered ${history.status}`);
+  const flaggedIds = history.body.items.filter((s) => s.change?.changed).map((s) => s.log_id);
+  assert(JSON.stringify(flaggedIds) === JSON.stringify([ids[3]]), `the API flags ${JSON.stringify(flaggedIds)}, expected [${ids[3]}]`);
+
+  await page.goto(`${ctx.base}/devices`);
+  const row = page.locator('tr[data-device="web-van"]');
+  await row.waitFor();
+  assert(await row.locator('td.due-state').textContent() === 'no', `web-van due state "${await row.locator('td.due-state').textContent()}"`);
+  await shots(page, 'fleet');
+  await row.getByRole('link', { name: 'web-van' }).click();
+  await page.waitForURL('**/devices/web-van');
+  await page.locator('[data-testid="centre-track"] .main-svg').first().waitFor();
+  assert(await page.locator('table[aria-label="Swings of the device"] tbody tr').count() === 5, 'the swings table is not 5 rows');
+  const changedRow = page.locator(`tr[data-log-id="${ids[3]}"]`);
+  assert(await changedRow.getAttribute('class') === 'changed', 'the step swing is not marked changed');
+  assert(await changedRow.locator('td.change').textContent() === `hard iron (against #${ids[2]})`,
+    `change cell "${await changedRow.locator('td.change').textContent()}"`);
+  for (const testid of ['centre-track', 'rms-over-time', 'smith-over-time']) {
+    const legend = await page.locator(`[data-testid="${testid}"] .legendtext`).allTextContents();
+    assert(legend.includes('calibration changed'), `${testid} does not mark the change: ${legend.join(' | ')}`);
+  }
+  assert(await markerCount(page, 'centre-track') === 5, `centre track draws ${await markerCount(page, 'centre-track')} swings`);
+  await shots(page, 'device-history');
+  for (const id of ids) assert((await api(`/logs/${id}`, { method: 'DELETE' })).status === 204, `could not delete log ${id}`);
+});
+
 test('SignInWithTokenUploadReprocessSignOut', async (page) => {
   // A second server that needs a token for every write.
   const secret = 'swinglab-web-test-token';

@@ -7,6 +7,7 @@ import { renderDetail } from './pages/detail.js';
 import { renderCompare } from './pages/compare.js';
 import { renderReprocess } from './pages/reprocess.js';
 import { renderReport } from './pages/report.js';
+import { renderDevice, renderDevices } from './pages/devices.js';
 import { el, replace } from './dom.js';
 import { initSignIn, onAccessChange } from './signin.js';
 
@@ -17,6 +18,8 @@ const ROUTES = [
   [/^\/logs\/(\d+)\/report\/?$/, 'logs', (m) => (main, g) => renderReport(main, Number(m[1]), g)],
   [/^\/compare\/?$/, 'compare', () => renderCompare],
   [/^\/reprocess\/?$/, 'reprocess', () => renderReprocess],
+  [/^\/devices\/?$/, 'devices', () => renderDevices],
+  [/^\/devices\/([^/]+)\/?$/, 'devices', (m) => (main, g) => renderDevice(main, m[1], g)],
 ];
 
 // Each render bumps the generation, so late answers of a previous page are dropped.

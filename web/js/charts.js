@@ -125,3 +125,17 @@ export function chartBox(label, testid) {
   if (testid) div.dataset.testid = testid;
   return div;
 }
+
+// Draws figures against time (x: ISO timestamps, drawn as dates); title, axis
+// title and trace names are plain text. Returns Plotly's promise.
+export function drawOverTime(node, traces, { title, yTitle }) {
+  const layout = {
+    title,
+    xaxis: { title: 'swing (upload time)', type: 'date' },
+    yaxis: { title: yTitle, zeroline: true },
+    legend: { orientation: 'h', y: -0.25, itemsizing: 'constant' },
+    margin: { l: 60, r: 20, t: 40, b: 40 },
+    hovermode: 'closest',
+  };
+  return plot(node, traces, layout);
+}
