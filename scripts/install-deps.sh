@@ -12,7 +12,7 @@ packages=(cmake g++ make pkg-config
 for flag in "$@"; do
   case "$flag" in
     --test)
-      packages+=(chromium curl)
+      packages+=(chromium curl python3)
       command -v npm >/dev/null 2>&1 || packages+=(nodejs npm)
       ;;
     --fuzz)
