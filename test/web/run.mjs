@@ -760,6 +760,39 @@ test('FleetAndDevicePagesShowTheHistoryWithTheChange', async (page) => {
   for (const id of ids) assert((await api(`/logs/${id}`, { method: 'DELETE' })).status === 204, `could not delete log ${id}`);
 });
 
+test('UploadReadsAMappedFileAndShowsHowItWasRead', async (page) => {
+  const original = TABLE1.find((c) => c.name === 'original');
+  // The same swing with a logger's own column names, which no alias covers.
+  const lines = caseCsv(original, { seed: 95 }).trimEnd().split('\n');
+  lines[0] = 'time_ms,field_a,field_b,ref_deg';
+  const body = lines.map((line, i) => {
+    if (i === 0) return line;
+    const [t, ...rest] = line.split(',');
+    return [(Number(t) * 1000).toFixed(0), ...rest].join(',');
+  }).join('\n');
+  await page.goto(`${ctx.base}/upload`);
+  await page.setInputFiles('#upload-files', [{ name: 'mapped.csv', mimeType: 'text/csv', buffer: Buffer.from(`${body}\n`) }]);
+  await page.locator('li >> text=First lines').click();
+  const preview = await page.locator('[data-testid="file-preview"]').textContent();
+  assert(preview.split('\n')[0] === 'time_ms,field_a,field_b,ref_deg' && preview.split('\n').length === 5, `preview shows "${preview}"`);
+  await page.getByLabel('Column mapping', { exact: true }).fill('t:time_ms,mx:field_a,my:field_b,heading_ref:ref_deg');
+  await page.getByLabel('Time unit', { exact: true }).selectOption('ms');
+  await page.getByLabel('Field unit', { exact: true }).selectOption('counts');
+  await page.getByRole('button', { name: 'Upload', exact: true }).click();
+  const { state, item, logId } = await uploadState(page, 'mapped.csv', ['analysed', 'analysis failed', 'refused']);
+  assert(state === 'analysed', `the mapped upload ended "${state}": ${await item.textContent()}`);
+  const readAs = await item.locator('.read-as').textContent();
+  assert(readAs.includes('mx←field_a') && readAs.includes('time in ms'), `read-as line "${readAs}"`);
+  const log = (await api(`/logs/${logId}`)).body.log;
+  assert(log.unit === 'counts', `stored unit "${log.unit}"`);
+  const result = await settledAnalysis(logId);
+  // Time in ms read as such: the 72 s swing has a 5 deg/s rotation, not 0.005.
+  const e = result.body.ellipse;
+  assertNear(e.cx, original.cx, 0.01 * original.rx, 'cx of the mapped file');
+  await shot(page, 'upload-mapped');
+  assert((await api(`/logs/${logId}`, { method: 'DELETE' })).status === 204, 'could not delete the log');
+});
+
 test('SignInWithTokenUploadReprocessSignOut', async (page) => {
   // A second server that needs a token for every write.
   const secret = 'swinglab-web-test-token';

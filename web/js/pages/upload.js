@@ -24,7 +24,7 @@ export function renderUpload(main) {
   const caseLabels = new Map();
   const showChosen = () => replace(chosen, files.map((f) => {
     if (!caseLabels.has(f)) caseLabels.set(f, el('input', { type: 'text', name: 'file_case_label', 'aria-label': `Case label of ${f.name}`, placeholder: 'case label (default below)' }));
-    return el('li', {}, el('span', { text: `${f.name} (${bytes(f.size)}) ` }), caseLabels.get(f));
+    return el('li', {}, el('span', { text: `${f.name} (${bytes(f.size)}) ` }), caseLabels.get(f), filePreview(f));
   }));
   const addFiles = (list) => {
     for (const f of list) if (!files.some((g) => g.name === f.name && g.size === f.size)) files.push(f);
@@ -52,9 +52,10 @@ export function renderUpload(main) {
     meta[name] = f.input;
     fieldset.append(f.wrapper);
   }
+  const reading = readingOptions();
   const submit = el('button', { type: 'submit', disabled: true, text: 'Upload' });
   const results = el('ol', { class: 'uploads', 'aria-label': 'Uploads', 'aria-live': 'polite' });
-  const form = el('form', { class: 'upload-form' }, zone, fieldset, el('div', { class: 'actions' }, submit));
+  const form = el('form', { class: 'upload-form' }, zone, fieldset, reading.fieldset, el('div', { class: 'actions' }, submit));
   form.addEventListener('submit', async (event) => {
     event.preventDefault();
     const batch = files.splice(0, files.length).map((f) => ({ file: f, case_label: caseLabels.get(f)?.value.trim() ?? '' }));
@@ -64,6 +65,7 @@ export function renderUpload(main) {
     submit.disabled = true;
     const metadata = {};
     for (const [name, input] of Object.entries(meta)) metadata[name] = input.value.trim();
+    Object.assign(metadata, reading.values());
     // One upload at a time keeps each progress bar meaningful; analyses run meanwhile.
     for (const { file, case_label } of batch) await uploadOne(file, case_label ? { ...metadata, case_label } : metadata, results);
   });
@@ -93,6 +95,8 @@ async function uploadOne(file, metadata, results) {
   state.textContent = duplicate ? 'already stored' : 'queued';
   item.dataset.logId = log.id;
   replace(detail, duplicate ? el('p', {}, 'The same file was stored before. ', link) : el('p', {}, link));
+  const readAs = readAsText(pick(result.data, 'read_as'));
+  if (readAs) item.append(el('p', { class: 'read-as muted', text: readAs }));
   const parseWarnings = pick(result.data, 'warnings') ?? [];
   const differences = pick(result.data, 'metadata_differences') ?? [];
   const notes = [
@@ -137,4 +141,61 @@ async function watchAnalysis(id, state, detail, link) {
     await sleep(POLL_INTERVAL_MS);
   }
   state.textContent = 'still waiting (see the log page)';
+}
+
+// How the file is to be read (POST /logs fields); empty: recognised by the server.
+const TIME_UNITS = [['', 'recognise (name, spacing)'], ['s', 's'], ['ms', 'ms'], ['us', 'µs'], ['ns', 'ns']];
+const FIELD_UNITS = [['', 'from the file'], ['uT', 'µT'], ['nT', 'nT'], ['mT', 'mT'], ['T', 'T'], ['G', 'G (gauss)'], ['mG', 'mG'], ['counts', 'counts']];
+
+function readingOptions() {
+  const columns = field('Column mapping', 'columns', { placeholder: 'e.g. mx:mag_x,my:mag_y,mz:mag_z or mx:1,my:2' });
+  const timeUnit = field('Time unit', 'time_unit', { type: 'select', options: TIME_UNITS });
+  const unit = field('Field unit', 'unit', { type: 'select', options: FIELD_UNITS });
+  const instance = field('Magnetometer instance (ULog, DataFlash)', 'instance', { type: 'number', min: 0, max: 255, placeholder: 'first' });
+  const fieldset = el('fieldset', {}, el('legend', { text: 'Reading the files (empty: recognised from the file; see docs/log-formats.md)' }),
+    columns.wrapper, timeUnit.wrapper, unit.wrapper, instance.wrapper);
+  const values = () => {
+    const out = {};
+    for (const [name, input] of [['columns', columns.input], ['time_unit', timeUnit.input], ['unit', unit.input], ['instance', instance.input]]) {
+      const v = input.value.trim();
+      if (v) out[name] = v;
+    }
+    return out;
+  };
+  return { fieldset, values };
+}
+
+// The first lines of a text file, before it is sent; binary logs say so.
+const PREVIEW_LINES = 5;
+const PREVIEW_BYTES = 4096;
+const BINARY_EXTENSIONS = /\.(ulg|bin)$/i;
+
+function filePreview(file) {
+  const box = el('details', { class: 'preview' }, el('summary', { text: 'First lines' }));
+  if (BINARY_EXTENSIONS.test(file.name)) {
+    box.append(el('p', { class: 'muted', text: 'Binary flight log: read by the server (PX4 ULog or ArduPilot DataFlash).' }));
+    return box;
+  }
+  const pre = el('pre', { 'data-testid': 'file-preview' });
+  box.append(pre);
+  file.slice(0, PREVIEW_BYTES).text().then((text) => {
+    pre.textContent = text.split(/\r?\n/).slice(0, PREVIEW_LINES).join('\n');
+  }).catch(() => { pre.textContent = '(cannot be read here)'; });
+  return box;
+}
+
+// "read as mx←mag_x, my←mag_y; time in ms; extra columns: temp" from the upload's read_as.
+function readAsText(readAs) {
+  if (!readAs) return '';
+  const parts = [];
+  const columns = readAs.columns;
+  if (columns && typeof columns === 'object' && Object.keys(columns).length) {
+    parts.push(`columns ${Object.entries(columns).map(([k, v]) => `${k}←${v}`).join(', ')}`);
+  } else if (typeof columns === 'string' && columns) {
+    parts.push(`columns ${columns}`);
+  }
+  if (readAs.time_unit) parts.push(`time in ${readAs.time_unit}`);
+  if (readAs.instance !== null && readAs.instance !== undefined) parts.push(`magnetometer instance ${readAs.instance}`);
+  if (Array.isArray(readAs.extra_columns) && readAs.extra_columns.length) parts.push(`also kept: ${readAs.extra_columns.join(', ')}`);
+  return parts.length ? `Read as: ${parts.join('; ')}.` : '';
 }
