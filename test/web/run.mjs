@@ -786,7 +786,6 @@ test('UploadReadsAMappedFileAndShowsHowItWasRead', async (page) => {
   const log = (await api(`/logs/${logId}`)).body.log;
   assert(log.unit === 'counts', `stored unit "${log.unit}"`);
   const result = await settledAnalysis(logId);
-  // Time in ms read as such: the 72 s swing has a 5 deg/s rotation, not 0.005.
   const e = result.body.ellipse;
   assertNear(e.cx, original.cx, 0.01 * original.rx, 'cx of the mapped file');
   await shot(page, 'upload-mapped');
