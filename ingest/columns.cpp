@@ -24,13 +24,27 @@ struct Alias {
   std::string_view name;  // normalized form (lower case, '_' separated)
   Channel channel;
   double scale;
+  // Two columns of one channel: the higher rank takes it, the other stays a
+  // plain column (Sensor Logger's "seconds_elapsed" beside its "time" in ns).
+  // Equal ranks are a DuplicateColumn.
+  int rank = 1;
+  // A time name that says nothing of its clock ("time", "timestamp"): the clock
+  // comes from the options, else from the sample spacing.
+  bool clockless = false;
 };
 
 // Names seen in real logs and common logger software. Normalized, so
 // "Mag.X", "mag-x" and "MAG X" all match "mag_x".
 constexpr std::array kAliases = {
-    Alias{"t", Channel::t, 1.0}, Alias{"time", Channel::t, 1.0},
-    Alias{"timestamp", Channel::t, 1.0}, Alias{"time_s", Channel::t, 1.0},
+    Alias{"t", Channel::t, 1.0}, Alias{"time", Channel::t, 1.0, 1, true},
+    Alias{"timestamp", Channel::t, 1.0, 1, true}, Alias{"elapsed_time", Channel::t, 1.0, 1, true},
+    Alias{"seconds_elapsed", Channel::t, 1.0, 2}, Alias{"time_s", Channel::t, 1.0},
+    Alias{"time_ns", Channel::t, kNanosecond}, Alias{"timestamp_ns", Channel::t, kNanosecond},
+    Alias{"t_ns", Channel::t, kNanosecond}, Alias{"nanos", Channel::t, kNanosecond},
+    Alias{"nanoseconds", Channel::t, kNanosecond}, Alias{"timeus", Channel::t, kMicrosecond, 2},
+    Alias{"timems", Channel::t, kMillisecond, 2},
+    Alias{"time_since_start_in_ms", Channel::t, kMillisecond},
+    Alias{"time_since_start", Channel::t, 1.0, 1, true},
     Alias{"timestamp_s", Channel::t, 1.0}, Alias{"t_s", Channel::t, 1.0},
     Alias{"seconds", Channel::t, 1.0}, Alias{"sec", Channel::t, 1.0},
     Alias{"elapsed", Channel::t, 1.0}, Alias{"elapsed_s", Channel::t, 1.0},
@@ -47,18 +61,31 @@ constexpr std::array kAliases = {
     Alias{"m_x", Channel::mx, 1.0}, Alias{"magn_x", Channel::mx, 1.0},
     Alias{"magnetometer_x", Channel::mx, 1.0}, Alias{"magnetic_x", Channel::mx, 1.0},
     Alias{"field_x", Channel::mx, 1.0}, Alias{"compass_x", Channel::mx, 1.0},
+    Alias{"magnetometer_ga_0", Channel::mx, 1.0}, Alias{"magnetometer_0", Channel::mx, 1.0},
+    Alias{"magnetic_field_x", Channel::mx, 1.0}, Alias{"magneticfieldx", Channel::mx, 1.0},
+    Alias{"mag_field_x", Channel::mx, 1.0}, Alias{"b_x", Channel::mx, 1.0},
+    Alias{"sensor_mag_x", Channel::mx, 1.0}, Alias{"mag_magx", Channel::mx, 1.0},
+
     Alias{"my", Channel::my, 1.0}, Alias{"magy", Channel::my, 1.0},
     Alias{"mag_y", Channel::my, 1.0}, Alias{"y", Channel::my, 1.0},
     Alias{"by", Channel::my, 1.0}, Alias{"hy", Channel::my, 1.0},
     Alias{"m_y", Channel::my, 1.0}, Alias{"magn_y", Channel::my, 1.0},
     Alias{"magnetometer_y", Channel::my, 1.0}, Alias{"magnetic_y", Channel::my, 1.0},
     Alias{"field_y", Channel::my, 1.0}, Alias{"compass_y", Channel::my, 1.0},
+    Alias{"magnetometer_ga_1", Channel::my, 1.0}, Alias{"magnetometer_1", Channel::my, 1.0},
+    Alias{"magnetic_field_y", Channel::my, 1.0}, Alias{"magneticfieldy", Channel::my, 1.0},
+    Alias{"mag_field_y", Channel::my, 1.0}, Alias{"b_y", Channel::my, 1.0},
+    Alias{"sensor_mag_y", Channel::my, 1.0}, Alias{"mag_magy", Channel::my, 1.0},
     Alias{"mz", Channel::mz, 1.0}, Alias{"magz", Channel::mz, 1.0},
     Alias{"mag_z", Channel::mz, 1.0}, Alias{"z", Channel::mz, 1.0},
     Alias{"bz", Channel::mz, 1.0}, Alias{"hz", Channel::mz, 1.0},
     Alias{"m_z", Channel::mz, 1.0}, Alias{"magn_z", Channel::mz, 1.0},
     Alias{"magnetometer_z", Channel::mz, 1.0}, Alias{"magnetic_z", Channel::mz, 1.0},
     Alias{"field_z", Channel::mz, 1.0}, Alias{"compass_z", Channel::mz, 1.0},
+    Alias{"magnetometer_ga_2", Channel::mz, 1.0}, Alias{"magnetometer_2", Channel::mz, 1.0},
+    Alias{"magnetic_field_z", Channel::mz, 1.0}, Alias{"magneticfieldz", Channel::mz, 1.0},
+    Alias{"mag_field_z", Channel::mz, 1.0}, Alias{"b_z", Channel::mz, 1.0},
+    Alias{"sensor_mag_z", Channel::mz, 1.0}, Alias{"mag_magz", Channel::mz, 1.0},
 
     Alias{"heading_ref", Channel::heading_ref, 1.0}, Alias{"heading", Channel::heading_ref, 1.0},
     Alias{"ref", Channel::heading_ref, 1.0}, Alias{"reference", Channel::heading_ref, 1.0},
@@ -71,25 +98,29 @@ constexpr std::array kAliases = {
 
     Alias{"pitch", Channel::pitch, 1.0}, Alias{"ekf_pitch", Channel::pitch, 1.0},
     Alias{"roll", Channel::roll, 1.0}, Alias{"ekf_roll", Channel::roll, 1.0},
+    Alias{"att_pitch", Channel::pitch, 1.0}, Alias{"att_roll", Channel::roll, 1.0},
 
     Alias{"ax", Channel::ax, 1.0}, Alias{"acc_x", Channel::ax, 1.0},
     Alias{"accel_x", Channel::ax, 1.0}, Alias{"accx", Channel::ax, 1.0},
     Alias{"a_x", Channel::ax, 1.0}, Alias{"accelerometer_x", Channel::ax, 1.0},
     Alias{"acceleration_x", Channel::ax, 1.0},
+    Alias{"accelerometer_m_s2_0", Channel::ax, 1.0}, Alias{"imu_accx", Channel::ax, 1.0},
     Alias{"ay", Channel::ay, 1.0}, Alias{"acc_y", Channel::ay, 1.0},
     Alias{"accel_y", Channel::ay, 1.0}, Alias{"accy", Channel::ay, 1.0},
     Alias{"a_y", Channel::ay, 1.0}, Alias{"accelerometer_y", Channel::ay, 1.0},
     Alias{"acceleration_y", Channel::ay, 1.0},
+    Alias{"accelerometer_m_s2_1", Channel::ay, 1.0}, Alias{"imu_accy", Channel::ay, 1.0},
     Alias{"az", Channel::az, 1.0}, Alias{"acc_z", Channel::az, 1.0},
     Alias{"accel_z", Channel::az, 1.0}, Alias{"accz", Channel::az, 1.0},
     Alias{"a_z", Channel::az, 1.0}, Alias{"accelerometer_z", Channel::az, 1.0},
     Alias{"acceleration_z", Channel::az, 1.0},
+    Alias{"accelerometer_m_s2_2", Channel::az, 1.0}, Alias{"imu_accz", Channel::az, 1.0},
 };
 
 // Unit suffixes written into a name ("heading_deg", "time_ms"); tried only
 // when the full name is not an alias itself.
-constexpr std::array<std::string_view, 12> kUnitSuffixes = {
-    "_deg", "_degrees", "_rad", "_ms", "_us", "_s", "_ut", "_mg", "_gauss", "_nt", "_counts", "_g"};
+constexpr std::array<std::string_view, 13> kUnitSuffixes = {
+    "_deg", "_degrees", "_rad", "_ms", "_us", "_ns", "_s", "_ut", "_mg", "_gauss", "_nt", "_counts", "_g"};
 
 bool is_field(Channel channel) {
   return channel == Channel::mx || channel == Channel::my || channel == Channel::mz;
@@ -137,11 +168,9 @@ std::optional<double> unit_scale(Channel channel, std::string_view unit_hint) {
   const std::string unit = to_lower(unit_hint);
   if (unit.empty()) return 1.0;
   if (channel == Channel::t) {
-    if (unit == "s" || unit == "sec" || unit == "seconds") return 1.0;
-    if (unit == "ms") return kMillisecond;
-    if (unit == "us" || unit == "\xC2\xB5s") return kMicrosecond;
-    if (unit == "ns") return kNanosecond;
-    return std::nullopt;
+    const std::optional<TimeUnit> clock = time_unit_from_string(unit);
+    if (!clock) return std::nullopt;
+    return seconds_per(*clock);
   }
   if (is_angle(channel)) {
     if (unit == "deg" || unit == "degrees" || unit == "\xC2\xB0") return 1.0;
@@ -192,13 +221,27 @@ NormalizedName normalize_name(std::string_view raw) {
   std::string_view text = trim(raw);
   if (text.starts_with(kUtf8Bom)) text = trim(text.substr(kUtf8Bom.size()));
   NormalizedName result;
+  std::string index;  // "magnetometer_ga[0]": an array index, part of the name
   if (!text.empty() && (text.back() == ']' || text.back() == ')')) {
     const char open = text.back() == ']' ? '[' : '(';
     const std::size_t start = text.rfind(open);
     if (start != std::string_view::npos) {
-      result.unit = std::string(trim(text.substr(start + 1, text.size() - start - 2)));
+      const std::string_view inside = trim(text.substr(start + 1, text.size() - start - 2));
+      const bool is_index = open == '[' && !inside.empty() && inside.size() <= 3 &&
+                            std::all_of(inside.begin(), inside.end(),
+                                        [](char c) { return c >= '0' && c <= '9'; });
+      if (is_index) {
+        index = std::string(inside);
+      } else {
+        result.unit = std::string(inside);
+      }
       text = trim(text.substr(0, start));
     }
+  }
+  if (!index.empty()) {
+    NormalizedName inner = normalize_name(text);
+    inner.base += (inner.base.empty() ? "" : "_") + index;
+    return inner;
   }
   for (char c : text) {
     const bool separator = c == ' ' || c == '\t' || c == '-' || c == '.' || c == '/' ||
@@ -213,14 +256,76 @@ NormalizedName normalize_name(std::string_view raw) {
   return result;
 }
 
+// The index of the column a mapping names: by name first, then, for a
+// number, by 1-based position.
+std::optional<std::size_t> find_source(std::span<const std::string> names, std::string_view source) {
+  const std::string_view wanted = trim(source);
+  const auto found = std::find_if(names.begin(), names.end(), [&](const std::string& name) {
+    return iequals(trim(name), wanted);
+  });
+  if (found != names.end()) return static_cast<std::size_t>(found - names.begin());
+  if (wanted.empty() || wanted.size() > 9 ||
+      !std::all_of(wanted.begin(), wanted.end(), [](char c) { return c >= '0' && c <= '9'; })) {
+    return std::nullopt;
+  }
+  const std::size_t position = std::stoul(std::string(wanted));
+  if (position == 0 || position > names.size()) return std::nullopt;
+  return position - 1;
+}
+
+namespace {
+
+// A column that probably holds the missing channel ("mag_a" for mx is not
+// guessed; "magnetometer x", "Bx_raw", "MAG[0]" are), for the fix in a refusal.
+std::optional<std::size_t> likely_column(std::span<const std::string> names, Channel channel,
+                                         const std::vector<ColumnBinding>& bindings) {
+  const char axis = channel == Channel::mx ? 'x' : 'y';
+  const char index = channel == Channel::mx ? '0' : '1';
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    if (bindings[i].channel) continue;
+    const std::string base = normalize_name(names[i]).base;
+    if (base.size() < 2 || base.find_first_of("abcdefghijklmnopqrstuvwxyz") == std::string::npos) continue;
+    const bool magnetic = base.find("mag") != std::string::npos || base.starts_with('b') ||
+                          base.starts_with('h') || base.find("field") != std::string::npos ||
+                          base.find("compass") != std::string::npos;
+    if (!magnetic) continue;
+    const char last = base.back();
+    if (last == axis || (last == index && base.size() >= 2 && base[base.size() - 2] == '_')) return i;
+  }
+  return std::nullopt;
+}
+
+std::string missing_fix(std::span<const std::string> names, const std::vector<std::string>& missing,
+                        const std::vector<ColumnBinding>& bindings) {
+  std::string mapping;
+  std::string said;
+  for (const std::string& channel : missing) {
+    const std::optional<std::size_t> guess =
+        likely_column(names, *channel_from_name(channel), bindings);
+    if (!guess) continue;
+    const std::string name = quote_input(trim(names[*guess]));
+    said += (said.empty() ? "map \"" : " and \"") + name + "\" as " + channel;
+    mapping += (mapping.empty() ? "" : ",") + channel + ":" + format_column_mapping({{channel, name}}).substr(channel.size() + 1);
+  }
+  if (!said.empty()) return "; " + said + " with columns=" + mapping;
+  const bool numbers_only = !names.empty() && std::all_of(names.begin(), names.end(), [](const std::string& name) {
+    double ignored = 0.0;
+    return parse_number(name, ignored) == NumberStatus::Ok;
+  });
+  if (numbers_only) {
+    return "; the first line holds numbers, so the file has no header: name the columns by position "
+           "with columns=mx:1,my:2 (counting from 1)";
+  }
+  return "; name the magnetometer columns with a mapping such as columns=mx:NAME,my:NAME (or by "
+         "position, columns=mx:1,my:2)";
+}
+
+}  // namespace
+
 bool names_have_required(std::span<const std::string> names, const ParseOptions& options) {
   auto has = [&](Channel channel) {
     const auto mapped = options.column_mapping.find(std::string(channel_name(channel)));
-    if (mapped != options.column_mapping.end()) {
-      return std::any_of(names.begin(), names.end(), [&](const std::string& name) {
-        return iequals(trim(name), trim(mapped->second));
-      });
-    }
+    if (mapped != options.column_mapping.end()) return find_source(names, mapped->second).has_value();
     return std::any_of(names.begin(), names.end(), [&](const std::string& name) {
       const auto alias = resolve_alias(name);
       return alias && alias->first.channel == channel;
@@ -236,6 +341,7 @@ std::expected<std::vector<ColumnBinding>, ParseError> bind_columns(
   std::vector<std::string> units(names.size());
   std::array<bool, kChannelCount> mapped{};
   std::array<std::optional<std::size_t>, kChannelCount> owner{};
+  std::array<int, kChannelCount> owner_rank{};
 
   for (const auto& [channel_text, source] : options.column_mapping) {
     const std::optional<Channel> channel = channel_from_name(channel_text);
@@ -245,28 +351,38 @@ std::expected<std::vector<ColumnBinding>, ParseError> bind_columns(
           "column mapping names unknown channel \"" + channel_text + "\"; channels are t, mx, "
           "my, mz, heading_ref, pitch, roll, ax, ay, az"));
     }
-    const auto found = std::find_if(names.begin(), names.end(), [&](const std::string& name) {
-      return iequals(trim(name), trim(source));
-    });
-    if (found == names.end()) {
+    const std::optional<std::size_t> found = find_source(names, source);
+    if (!found) {
       return std::unexpected(make_error(
           ParseError::Kind::MissingColumns,
-          "mapped column \"" + source + "\" for channel \"" + channel_text +
-              "\" not found; found " + quoted_list(names),
+          "mapped column \"" + quote_input(source) + "\" for channel \"" + channel_text +
+              "\" not found; found " + quoted_list(names) +
+              (names.empty() ? std::string() : " (or a position from 1 to " + std::to_string(names.size()) + ")"),
           0, 0, source));
     }
-    const auto index = static_cast<std::size_t>(found - names.begin());
+    const std::size_t index = *found;
     if (bindings[index].channel) {
       return std::unexpected(make_error(
           ParseError::Kind::DuplicateColumn,
-          "column \"" + quote_input(*found) + "\" is mapped to both \"" +
+          "column \"" + quote_input(names[index]) + "\" is mapped to both \"" +
               std::string(channel_name(*bindings[index].channel)) + "\" and \"" + channel_text +
               "\"",
-          0, index + 1, *found));
+          0, index + 1, names[index]));
     }
     const std::size_t slot = static_cast<std::size_t>(*channel);
     bindings[index].channel = channel;
-    units[index] = normalize_name(*found).unit;
+    const NormalizedName normalized = normalize_name(names[index]);
+    units[index] = normalized.unit;
+    if (*channel == Channel::t && units[index].empty()) {
+      // "time_ms" mapped as t still says its clock; a bare name does not.
+      const auto alias = resolve_alias(names[index]);
+      if (alias && alias->first.channel == Channel::t && !alias->first.clockless) {
+        bindings[index].scale = alias->first.scale;
+        units[index] = alias->second;
+      } else {
+        bindings[index].guess_clock = true;
+      }
+    }
     mapped[slot] = true;
     owner[slot] = index;
   }
@@ -278,17 +394,26 @@ std::expected<std::vector<ColumnBinding>, ParseError> bind_columns(
     const std::size_t slot = static_cast<std::size_t>(alias->first.channel);
     if (mapped[slot]) continue;  // the explicit mapping wins over aliases
     if (owner[slot]) {
-      return std::unexpected(make_error(
-          ParseError::Kind::DuplicateColumn,
-          "columns \"" + quote_input(names[*owner[slot]]) + "\" and \"" + quote_input(names[i]) +
-              "\" both mean \"" +
-              std::string(channel_name(alias->first.channel)) +
-              "\"; choose one with a column mapping",
-          0, i + 1, names[i]));
+      if (alias->first.rank < owner_rank[slot]) continue;
+      if (alias->first.rank > owner_rank[slot]) {
+        bindings[*owner[slot]] = ColumnBinding{};
+        units[*owner[slot]].clear();
+      } else {
+        return std::unexpected(make_error(
+            ParseError::Kind::DuplicateColumn,
+            "columns \"" + quote_input(names[*owner[slot]]) + "\" and \"" + quote_input(names[i]) +
+                "\" both mean \"" + std::string(channel_name(alias->first.channel)) +
+                "\"; choose one with a column mapping, e.g. columns=" +
+                std::string(channel_name(alias->first.channel)) + ":" +
+                format_column_mapping({{"c", quote_input(trim(names[i]))}}).substr(2),
+            0, i + 1, names[i]));
+      }
     }
     owner[slot] = i;
+    owner_rank[slot] = alias->first.rank;
     bindings[i].channel = alias->first.channel;
     bindings[i].scale = alias->first.scale;
+    bindings[i].guess_clock = alias->first.clockless && alias->second.empty();
     units[i] = alias->second;
   }
 
@@ -301,10 +426,12 @@ std::expected<std::vector<ColumnBinding>, ParseError> bind_columns(
   if (!missing.empty()) {
     return std::unexpected(make_error(
         ParseError::Kind::MissingColumns,
-        "missing required column(s) " + quoted_list(missing) + "; found " + quoted_list(names)));
+        "missing required column(s) " + quoted_list(missing) + "; found " + quoted_list(names) +
+            missing_fix(names, missing, bindings)));
   }
 
   std::vector<std::string> unused;
+  std::string stated_by;  // the column whose unit was taken
   for (std::size_t i = 0; i < names.size(); ++i) {
     if (!bindings[i].channel) {
       unused.push_back(names[i]);
@@ -313,9 +440,19 @@ std::expected<std::vector<ColumnBinding>, ParseError> bind_columns(
     const Channel channel = *bindings[i].channel;
     if (is_field(channel)) {
       if (units[i].empty()) continue;
+      std::expected<std::string, std::string> canonical = normalize_unit(units[i]);
+      if (!canonical) {
+        if (!options.unit.empty()) continue;  // the uploader's unit replaces it
+        return std::unexpected(make_error(
+            ParseError::Kind::BadUnit,
+            "column \"" + quote_input(names[i]) + "\": " + canonical.error() +
+                "; give the unit with unit=uT (or the right one)",
+            0, i + 1, names[i]));
+      }
       if (unit.empty()) {
-        unit = units[i];
-      } else if (unit != units[i]) {
+        unit = *canonical;
+        stated_by = names[i];
+      } else if (unit != *canonical) {
         add_warning(warnings, "unit_conflict",
                     "column \"" + quote_input(names[i]) + "\" states unit \"" +
                         quote_input(units[i]) + "\" but \"" + quote_input(unit) +
@@ -323,8 +460,20 @@ std::expected<std::vector<ColumnBinding>, ParseError> bind_columns(
       }
       continue;
     }
+    if (channel == Channel::t && options.time_unit) {
+      bindings[i].scale = seconds_per(*options.time_unit);
+      bindings[i].guess_clock = false;
+      continue;
+    }
     const std::optional<double> scale = unit_scale(channel, units[i]);
     if (!scale) {
+      if (channel == Channel::t) {
+        return std::unexpected(make_error(
+            ParseError::Kind::BadUnit,
+            "column \"" + quote_input(names[i]) + "\": time unit \"" + quote_input(units[i]) +
+                "\" is not s, ms, us or ns; give the clock with time_unit=s (or ms, us, ns)",
+            0, i + 1, names[i]));
+      }
       add_warning(warnings, "unknown_unit",
                   "column \"" + quote_input(names[i]) + "\": unit \"" + quote_input(units[i]) +
                       "\" not understood; values kept as they are");
@@ -334,10 +483,38 @@ std::expected<std::vector<ColumnBinding>, ParseError> bind_columns(
   }
   if (!unused.empty()) {
     add_warning(warnings, "unused_columns",
-                "columns not used (map them with a column mapping if needed): " +
+                "columns bound to no channel, kept as extra columns when numeric (map one with "
+                "columns=ref:NAME, for example): " +
                     quoted_list(unused));
   }
   return bindings;
+}
+
+void guess_clock(ParsedLog& log, const std::vector<ColumnBinding>& bindings,
+                 std::span<const std::string> names) {
+  for (std::size_t i = 0; i < bindings.size(); ++i) {
+    if (bindings[i].channel != Channel::t) continue;
+    if (!bindings[i].guess_clock) {
+      const double scale = bindings[i].scale;
+      log.time_unit = scale == 1e-3   ? TimeUnit::Milliseconds
+                      : scale == 1e-6 ? TimeUnit::Microseconds
+                      : scale == 1e-9 ? TimeUnit::Nanoseconds
+                                      : TimeUnit::Seconds;
+      return;
+    }
+    std::vector<double>& t = log.samples[Channel::t];
+    const TimeUnit unit = guess_time_unit(t);
+    log.time_unit = unit;
+    if (unit == TimeUnit::Seconds) return;
+    const double per = seconds_per(unit);
+    for (double& value : t) value *= per;
+    const std::string name = i < names.size() ? quote_input(names[i]) : std::string("t");
+    add_warning(log.warnings, "time_unit_guessed",
+                "column \"" + name + "\" states no clock; its sample spacing says " +
+                    std::string(to_string(unit)) + ", so it was read as " +
+                    std::string(to_string(unit)) + "; give time_unit=s (or ms, us, ns) if that is wrong");
+    return;
+  }
 }
 
 NumberStatus parse_number(std::string_view text, double& value, char decimal_point) {

@@ -54,6 +54,16 @@ class LineCursor {
 
 bool is_blank(std::string_view line) { return trim(line).empty(); }
 
+// Every field a number: the first line of a file without a header.
+bool all_numbers(const std::vector<std::string>& fields, bool comma_decimals) {
+  if (fields.empty()) return false;
+  return std::all_of(fields.begin(), fields.end(), [&](const std::string& field) {
+    double ignored = 0.0;
+    if (parse_number(field, ignored) == NumberStatus::Ok) return true;
+    return comma_decimals && parse_number(field, ignored, ',') == NumberStatus::Ok;
+  });
+}
+
 // Lines holding anything but blanks: an upper bound on the data rows.
 std::size_t count_content_lines(std::string_view text) {
   std::size_t count = 0;
@@ -306,6 +316,18 @@ std::expected<ParsedLog, ParseError> parse_delimited(std::string_view bytes,
 
   const Delimiter delimiter = detect_delimiter(header);
   log.source_columns = header_names(header, delimiter);
+  // A "header" of numbers only matched because the mapping names positions:
+  // the file has no header, its columns are called 1..N and that line is data.
+  std::optional<std::string_view> first_row;
+  if (all_numbers(log.source_columns, delimiter != Delimiter::Comma)) {
+    first_row = header;
+    for (std::size_t i = 0; i < log.source_columns.size(); ++i) log.source_columns[i] = std::to_string(i + 1);
+    add_warning(log.warnings, "no_header",
+                "line " + std::to_string(*header_line) +
+                    " holds numbers: the file has no header, its columns are named by position 1.." +
+                    std::to_string(log.source_columns.size()),
+                *header_line);
+  }
   auto bound = bind_columns(log.source_columns, options, log.unit, log.warnings);
   if (!bound) {
     ParseError error = std::move(bound.error());
@@ -326,15 +348,26 @@ std::expected<ParsedLog, ParseError> parse_delimited(std::string_view bytes,
 
   // One vector per used column, reserved from the count of non-blank lines:
   // no regrowth, and a flood of blank lines reserves nothing.
-  const std::size_t estimated_rows = count_content_lines(cursor.rest());
+  const std::size_t estimated_rows = count_content_lines(cursor.rest()) + (first_row ? 1U : 0U);
   std::vector<std::vector<double>*> targets(bindings.size(), nullptr);
   std::optional<std::size_t> time_column;
+  // Columns bound to no channel are read too and kept when every cell is a
+  // number; the first cell that is not drops the column (names, labels).
+  std::vector<std::vector<double>> extras(bindings.size());
+  std::vector<bool> extra_alive(bindings.size(), false);
   for (std::size_t i = 0; i < bindings.size(); ++i) {
-    if (!bindings[i].channel) continue;
+    if (!bindings[i].channel) {
+      extra_alive[i] = true;
+      continue;
+    }
     targets[i] = &log.samples[*bindings[i].channel];
     targets[i]->reserve(estimated_rows);
     if (*bindings[i].channel == Channel::t) time_column = i;
   }
+  // A time column of calendar timestamps ("2024-05-01 12:00:00.25"): read as
+  // seconds since the epoch, then made relative to the first sample.
+  bool calendar_time = false;
+  std::string first_time_text;
 
   // A comma decimal point is only possible when the comma is not the separator.
   const bool comma_decimals_possible = delimiter != Delimiter::Comma;
@@ -344,12 +377,17 @@ std::expected<ParsedLog, ParseError> parse_delimited(std::string_view bytes,
   std::size_t previous_time_line = 0;
   double previous_time = 0.0;
   std::size_t rows = 0;
-  while (cursor.next(line)) {
+  while (first_row || cursor.next(line)) {
+    std::size_t number = cursor.number();
+    if (first_row) {
+      line = *first_row;
+      number = *header_line;
+      first_row.reset();
+    }
     if (is_blank(line) || is_comment(line)) {
       ++log.skipped_lines;
       continue;
     }
-    const std::size_t number = cursor.number();
     split_fields(line, delimiter, fields);
     if (fields.size() != bindings.size()) {
       return std::unexpected(make_error(
@@ -359,17 +397,56 @@ std::expected<ParsedLog, ParseError> parse_delimited(std::string_view bytes,
           number, std::min(fields.size(), bindings.size()) + 1));
     }
     for (std::size_t i = 0; i < bindings.size(); ++i) {
-      if (targets[i] == nullptr) continue;
+      if (targets[i] == nullptr) {
+        if (!extra_alive[i]) continue;
+        double value = 0.0;
+        NumberStatus status = parse_number(fields[i], value);
+        if (status == NumberStatus::NotANumber && comma_decimals_possible) {
+          status = parse_number(fields[i], value, ',');
+        }
+        if (status == NumberStatus::Ok) {
+          extras[i].push_back(value);
+        } else {
+          extra_alive[i] = false;
+          std::vector<double>().swap(extras[i]);
+        }
+        continue;
+      }
       double value = 0.0;
-      NumberStatus status = parse_number(fields[i], value);
-      if (status == NumberStatus::NotANumber && comma_decimals_possible) {
-        status = parse_number(fields[i], value, ',');
+      const bool is_time = time_column && i == *time_column;
+      NumberStatus status = NumberStatus::NotANumber;
+      if (is_time && rows == 0) {
+        if (std::optional<double> stamp = parse_datetime(fields[i])) {
+          calendar_time = true;
+          first_time_text = std::string(trim(fields[i]));
+        }
+      }
+      if (is_time && calendar_time) {
+        const std::optional<double> stamp = parse_datetime(fields[i]);
+        if (!stamp) {
+          return std::unexpected(make_error(
+              ParseError::Kind::NotANumber,
+              "line " + std::to_string(number) + ", column \"" + quote_input(log.source_columns[i]) +
+                  "\": \"" + quote_input(trim(fields[i])) +
+                  "\" is not a timestamp like the first one (YYYY-MM-DD HH:MM:SS[.fff][Z|+hh:mm])",
+              number, i + 1, log.source_columns[i]));
+        }
+        value = *stamp;
+        status = NumberStatus::Ok;
+      } else {
+        status = parse_number(fields[i], value);
+        if (status == NumberStatus::NotANumber && comma_decimals_possible) {
+          status = parse_number(fields[i], value, ',');
+        }
       }
       if (status != NumberStatus::Ok) {
-        return std::unexpected(
-            number_error(status, fields[i], number, i + 1, log.source_columns[i]));
+        ParseError error = number_error(status, fields[i], number, i + 1, log.source_columns[i]);
+        if (is_time && status == NumberStatus::NotANumber) {
+          error.message += " (a time column holds numbers or timestamps like 2024-05-01 12:00:00.250)";
+        }
+        return std::unexpected(std::move(error));
       }
-      value *= bindings[i].scale;
+      if (!(is_time && calendar_time)) value *= bindings[i].scale;
       if (!std::isfinite(value)) {
         return std::unexpected(
             conversion_error(fields[i], bindings[i].scale, number, i + 1, log.source_columns[i]));
@@ -401,6 +478,23 @@ std::expected<ParsedLog, ParseError> parse_delimited(std::string_view bytes,
   if (!time_column) {
     if (auto timed = time_from_rate(log, rows, metadata_lines); !timed) {
       return std::unexpected(std::move(timed.error()));
+    }
+  } else if (calendar_time) {
+    std::vector<double>& t = log.samples[Channel::t];
+    const double start = t.front();
+    for (double& value : t) value -= start;
+    log.metadata["start_time"] = first_time_text;
+    log.time_unit = TimeUnit::Seconds;
+    add_warning(log.warnings, "time_from_timestamps",
+                "column \"" + quote_input(log.source_columns[*time_column]) +
+                    "\" holds calendar timestamps: t is seconds since the first one (" +
+                    quote_input(first_time_text) + ", kept as metadata \"start_time\"; no zone means UTC)");
+  } else {
+    guess_clock(log, bindings, log.source_columns);
+  }
+  for (std::size_t i = 0; i < bindings.size(); ++i) {
+    if (extra_alive[i] && extras[i].size() == rows) {
+      log.extra_columns.push_back(NamedColumn{log.source_columns[i], std::move(extras[i])});
     }
   }
   if (auto counted = check_sample_count(log.samples, options); !counted) {

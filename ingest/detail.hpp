@@ -10,6 +10,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 namespace swinglab::ingest::detail {
@@ -60,6 +61,9 @@ std::string quote_input(std::string_view text);
 struct ColumnBinding {
   std::optional<Channel> channel;  // nullopt: column not used
   double scale = 1.0;              // applied to every value (ms -> s, rad -> deg)
+  // A time column whose clock neither its name nor the options state: read
+  // raw, then guess_clock() rescales it from the sample spacing.
+  bool guess_clock = false;
 };
 
 // A source name split into its comparable base ("mag_x") and a unit hint
@@ -78,8 +82,48 @@ std::expected<std::vector<ColumnBinding>, ParseError> bind_columns(
     std::span<const std::string> names, const ParseOptions& options, std::string& unit,
     std::vector<ParseWarning>& warnings);
 
+// The column a mapping's source names: by name (case-insensitive), else a
+// 1-based position when the source is a number.
+std::optional<std::size_t> find_source(std::span<const std::string> names, std::string_view source);
+
 // True when bind_columns would find both mx and my (used to locate the header).
 bool names_have_required(std::span<const std::string> names, const ParseOptions& options);
+
+// After the rows of a log are read: when the time column was bound with
+// guess_clock, takes its clock from the sample spacing (guess_time_unit),
+// rescales it to seconds and says so in a warning; sets log.time_unit.
+void guess_clock(ParsedLog& log, const std::vector<ColumnBinding>& bindings,
+                 std::span<const std::string> names);
+
+// The clock a raw time column most likely counts in: seconds when its median
+// step is at most 30, else ms, us or ns, whichever gives a step and duration
+// closest to those of a swing (20 Hz, five minutes).
+TimeUnit guess_time_unit(std::span<const double> raw);
+
+// The scale and unit of a canonical "counts*0.15uT"; nullopt for any other unit.
+std::optional<std::pair<double, std::string>> counts_scale(std::string_view canonical_unit);
+
+// "2024-05-01T12:00:00.25Z", "2024-05-01 12:00:00", with an optional
+// fraction and zone offset (none means UTC): seconds since 1970-01-01 UTC.
+std::optional<double> parse_datetime(std::string_view text);
+
+// A table that a binary parser built, by source name ("sensor_mag.x"): bound
+// to channels through bind_columns (aliases and the mapping) like a header.
+struct NamedTable {
+  std::vector<std::string> names;
+  std::vector<std::vector<double>> columns;  // all of one length
+  // Unit of each column for the field channels ("G", "mG"), empty if unknown.
+  std::vector<std::string> units;
+};
+// Binds the table's names, fills log.samples, log.extra_columns,
+// log.source_columns and log.unit. Time columns are in seconds already.
+std::expected<void, ParseError> assemble_table(NamedTable&& table, const ParseOptions& options,
+                                               ParsedLog& log);
+
+// Value of `sorted_x`-indexed series at x, linear between neighbours, held at
+// the ends; `angle` interpolates degrees the short way round.
+std::vector<double> resample(std::span<const double> x, std::span<const double> values,
+                             std::span<const double> at, bool angle = false);
 
 enum class NumberStatus { Ok, NotANumber, NonFinite };
 // Parses the whole of `text` (surrounding blanks allowed, a leading '+' allowed)
@@ -121,5 +165,16 @@ std::expected<ParsedLog, ParseError> parse_json(std::string_view bytes,
                                                 const ParseOptions& options);
 std::expected<ParsedLog, ParseError> parse_nmea(std::string_view bytes,
                                                 const ParseOptions& options);
+// Binary formats: bytes are the whole file (no size check, no BOM handling).
+std::expected<ParsedLog, ParseError> parse_ulog(std::string_view bytes, const ParseOptions& options);
+std::expected<ParsedLog, ParseError> parse_dataflash(std::string_view bytes,
+                                                     const ParseOptions& options);
+// The text form of DataFlash ("FMT, 128, 89, FMT, BBnNZ, ..." lines).
+std::expected<ParsedLog, ParseError> parse_dataflash_text(std::string_view bytes,
+                                                          const ParseOptions& options);
+// "ULog\x01\x12\x35": the ULog magic; 0xA3 0x95: a DataFlash message header.
+bool looks_like_ulog(std::string_view bytes);
+bool looks_like_dataflash(std::string_view bytes);
+bool looks_like_dataflash_text(std::string_view bytes);
 
 }  // namespace swinglab::ingest::detail

@@ -152,6 +152,7 @@ struct BodyResult {
   std::vector<ParseWarning> warnings;
   SampleTable samples;
   std::map<std::string, std::string> metadata;  // non-column members of a columns object
+  std::vector<ColumnBinding> bindings;          // how source_columns were bound
 };
 
 // An array of sample objects, read one object at a time: the first object's
@@ -219,6 +220,7 @@ class RowsReader {
       return false;
     }
     bindings_ = std::move(*bound);
+    result_.bindings = bindings_;
     cell_of_.assign(bindings_.size(), kUnused);
     for (std::size_t k = 0; k < bindings_.size(); ++k) {
       if (!bindings_[k].channel) continue;
@@ -426,6 +428,7 @@ std::expected<BodyResult, ParseError> ColumnsReader::finish(std::string_view byt
     if (auto stored = store(bytes, columns_[k], (*bound)[k]); !stored)
       return std::unexpected(std::move(stored.error()));
   }
+  result_.bindings = std::move(*bound);
   return std::move(result_);
 }
 
@@ -739,6 +742,7 @@ std::expected<ParsedLog, ParseError> LogHandler::finish() {
   log.warnings = std::move(result->warnings);
   log.metadata = std::move(metadata_);
   for (auto& [key, value] : result->metadata) log.metadata[key] = std::move(value);
+  guess_clock(log, result->bindings, log.source_columns);
   return log;
 }
 

@@ -4,6 +4,8 @@
 
 #include "ingest/detail.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <utility>
 
@@ -31,6 +33,7 @@ LogFormat detect(std::string_view bytes) {
     pos = stop + 1;
     if (line.empty() || line.starts_with('#') || line.starts_with("//")) continue;
     if (line.starts_with('{') || line.starts_with('[')) return LogFormat::Json;
+    if (detail::looks_like_dataflash_text(line)) return LogFormat::DataFlash;
     if (starts_like_nmea(line)) return LogFormat::Nmea;
     return LogFormat::Delimited;
   }
@@ -49,7 +52,8 @@ std::expected<ParsedLog, ParseError> parse_text(std::string_view bytes, const Pa
     return std::unexpected(detail::error_at(
         Kind::UnknownFormat, bytes, offset,
         "binary content (NUL byte at offset " + std::to_string(offset) +
-            "); expected CSV, JSON or NMEA text"));
+            "); expected CSV, JSON or NMEA text, a PX4 ULog (starts \"ULog\") or an ArduPilot "
+            "DataFlash log (starts A3 95)"));
   }
   // Before any format parser: names, cells, strings and metadata are then valid
   // UTF-8 wherever they travel (JSON documents, the archive, the web page).
@@ -61,10 +65,66 @@ std::expected<ParsedLog, ParseError> parse_text(std::string_view bytes, const Pa
   switch (format) {
     case LogFormat::Json: return detail::parse_json(bytes, options);
     case LogFormat::Nmea: return detail::parse_nmea(bytes, options);
+    case LogFormat::DataFlash: return detail::parse_dataflash_text(bytes, options);
+    case LogFormat::ULog: return detail::parse_ulog(bytes, options);
     case LogFormat::Delimited:
     case LogFormat::Auto: break;
   }
   return detail::parse_delimited(bytes, options);
+}
+
+// Earth's field is 20-70 uT at the surface; a horizontal component alone is at most that.
+constexpr double kEarthFieldMinUt = 20.0;
+constexpr double kEarthFieldMaxUt = 70.0;
+
+// The field unit in its canonical form (the uploader's, else the file's),
+// counts with a scale converted, and a warning when the field's size is not
+// Earth's in that unit.
+std::expected<void, ParseError> finish_log(ParsedLog& log, const ParseOptions& options) {
+  using Kind = ParseError::Kind;
+  const bool given = !options.unit.empty();
+  if (given || !log.unit.empty()) {
+    std::expected<std::string, std::string> unit = normalize_unit(given ? options.unit : log.unit);
+    if (!unit) {
+      return std::unexpected(detail::make_error(
+          Kind::BadUnit, "the file states " + unit.error() + "; give the unit with unit=uT (or the right one)"));
+    }
+    log.unit = *unit;
+  }
+  if (const std::optional<std::pair<double, std::string>> counts = detail::counts_scale(log.unit)) {
+    // counts*S UNIT: one count is S of UNIT.
+    for (Channel c : {Channel::mx, Channel::my, Channel::mz}) {
+      for (double& value : log.samples[c]) value *= counts->first;
+    }
+    detail::add_warning(log.warnings, "counts_scaled",
+                        "field converted from counts to " + counts->second + " (x " +
+                            detail::format_double(counts->first) + ")");
+    log.unit = counts->second;
+  }
+  if (const std::optional<double> per = microtesla_per(log.unit); per && log.samples.size() > 0) {
+    const bool three_axis = log.samples.has(Channel::mz);
+    std::vector<double> magnitude;
+    magnitude.reserve(log.samples.size());
+    for (std::size_t i = 0; i < log.samples.size(); ++i) {
+      double sum = log.samples[Channel::mx][i] * log.samples[Channel::mx][i] +
+                   log.samples[Channel::my][i] * log.samples[Channel::my][i];
+      if (three_axis) sum += log.samples[Channel::mz][i] * log.samples[Channel::mz][i];
+      magnitude.push_back(std::sqrt(sum) * *per);
+    }
+    auto middle = magnitude.begin() + static_cast<std::ptrdiff_t>(magnitude.size() / 2);
+    std::nth_element(magnitude.begin(), middle, magnitude.end());
+    const double median = *middle;
+    const bool low = three_axis && median < kEarthFieldMinUt / 2.0;
+    if (low || median > kEarthFieldMaxUt * 2.0) {
+      detail::add_warning(
+          log.warnings, "implausible_field",
+          std::string(three_axis ? "median field magnitude " : "median horizontal field ") +
+              detail::format_double(std::round(median / *per * 1000.0) / 1000.0) + " " + log.unit + " = " +
+              detail::format_double(std::round(median * 10.0) / 10.0) +
+              " uT, far from Earth's 20-70 uT: is the unit right (raw counts labelled as a field unit?)");
+    }
+  }
+  return {};
 }
 
 }  // namespace
@@ -75,6 +135,8 @@ std::string_view to_string(LogFormat format) {
     case LogFormat::Delimited: return "csv";
     case LogFormat::Json: return "json";
     case LogFormat::Nmea: return "nmea";
+    case LogFormat::ULog: return "ulog";
+    case LogFormat::DataFlash: return "dataflash";
   }
   return "auto";
 }
@@ -87,6 +149,10 @@ std::optional<LogFormat> from_string(std::string_view name) {
   }
   if (lower == "json") return LogFormat::Json;
   if (lower == "nmea") return LogFormat::Nmea;
+  if (lower == "ulog" || lower == "ulg" || lower == "px4") return LogFormat::ULog;
+  if (lower == "dataflash" || lower == "bin" || lower == "ardupilot" || lower == "apm") {
+    return LogFormat::DataFlash;
+  }
   return std::nullopt;
 }
 
@@ -107,6 +173,9 @@ std::string_view to_string(ParseError::Kind kind) {
     case Kind::BadJson: return "bad_json";
     case Kind::BadNmea: return "bad_nmea";
     case Kind::BadEncoding: return "bad_encoding";
+    case Kind::BadUnit: return "bad_unit";
+    case Kind::BadULog: return "bad_ulog";
+    case Kind::BadDataFlash: return "bad_dataflash";
   }
   return "unknown";
 }
@@ -126,11 +195,32 @@ std::expected<ParsedLog, ParseError> parse_log(std::string_view bytes,
                                 "\"; channels are t, mx, my, mz, heading_ref, pitch, roll, ax, ay, az"));
     }
   }
-  std::expected<std::string_view, ParseError> text = detail::strip_bom(bytes);
-  if (!text) return std::unexpected(std::move(text.error()));
-  std::expected<ParsedLog, ParseError> parsed = parse_text(*text, options);
-  // The parsers count from the first byte after the BOM; the file from its start.
-  if (!parsed && parsed.error().byte_offset) *parsed.error().byte_offset += bytes.size() - text->size();
+  if (!options.unit.empty()) {
+    if (std::expected<std::string, std::string> unit = normalize_unit(options.unit); !unit) {
+      return std::unexpected(detail::make_error(Kind::BadUnit, "the unit given with the upload: " + unit.error()));
+    }
+  }
+  std::expected<ParsedLog, ParseError> parsed;
+  // Binary formats are known by their first bytes, before any text check.
+  const bool ulog = options.format == LogFormat::ULog ||
+                    (options.format == LogFormat::Auto && detail::looks_like_ulog(bytes));
+  const bool dataflash_binary =
+      (options.format == LogFormat::DataFlash || options.format == LogFormat::Auto) &&
+      detail::looks_like_dataflash(bytes);
+  if (ulog) {
+    parsed = detail::parse_ulog(bytes, options);
+  } else if (dataflash_binary) {
+    parsed = detail::parse_dataflash(bytes, options);
+  } else {
+    std::expected<std::string_view, ParseError> text = detail::strip_bom(bytes);
+    if (!text) return std::unexpected(std::move(text.error()));
+    parsed = parse_text(*text, options);
+    // The parsers count from the first byte after the BOM; the file from its start.
+    if (!parsed && parsed.error().byte_offset) *parsed.error().byte_offset += bytes.size() - text->size();
+  }
+  if (parsed) {
+    if (auto finished = finish_log(*parsed, options); !finished) return std::unexpected(std::move(finished.error()));
+  }
   // A hostile header or key can be megabytes long; an error names it, capped.
   if (!parsed) parsed.error().column_name = detail::quote_input(parsed.error().column_name);
   return parsed;

@@ -1,6 +1,9 @@
-// Parsing of uploaded rotation logs into a SampleTable: delimited text with a
-// header (CSV, semicolon, TSV, whitespace), JSON (rows or columns, with optional
-// metadata) and Honeywell HMR3000 NMEA 0183 output. Also the canonical CSV writer.
+// Parsing of uploaded rotation logs into a SampleTable: delimited text with or
+// without a header (CSV, semicolon, TSV, whitespace), JSON (rows or columns,
+// with optional metadata), Honeywell HMR3000 NMEA 0183 output, PX4 ULog and
+// ArduPilot DataFlash (binary .bin and text .log). Also the canonical CSV writer,
+// the column-mapping syntax and the closed set of field units.
+// docs/log-formats.md is the user's reference for all of it.
 #pragma once
 
 #include "core/sample_table.hpp"
@@ -15,13 +18,27 @@
 
 namespace swinglab::ingest {
 
-enum class LogFormat { Auto, Delimited, Json, Nmea };
+enum class LogFormat { Auto, Delimited, Json, Nmea, ULog, DataFlash };
 
-// "auto", "csv", "json", "nmea".
+// "auto", "csv", "json", "nmea", "ulog", "dataflash".
 std::string_view to_string(LogFormat format);
 // Accepts the names above (case-insensitive; "tsv"/"txt"/"delimited" also mean
-// Delimited); std::nullopt for anything else.
+// Delimited, "ulg" ULog, "bin"/"ardupilot" DataFlash); std::nullopt for anything else.
 std::optional<LogFormat> from_string(std::string_view name);
+
+// The clock of a time column.
+enum class TimeUnit { Seconds, Milliseconds, Microseconds, Nanoseconds };
+// "s", "ms", "us", "ns".
+std::string_view to_string(TimeUnit unit);
+// "s"/"sec"/"seconds", "ms", "us"/"µs"/"μs", "ns" and the spelled-out names
+// (case-insensitive); std::nullopt for anything else.
+std::optional<TimeUnit> time_unit_from_string(std::string_view name);
+// Seconds per tick: 1, 1e-3, 1e-6, 1e-9.
+double seconds_per(TimeUnit unit);
+
+// Canonical channel name -> source column: a name (case-insensitive, as in the
+// header or JSON key) or a 1-based position ("3") for files without a header.
+using ColumnMapping = std::map<std::string, std::string>;
 
 inline constexpr std::size_t kDefaultMaxBytes = 64U * 1024U * 1024U;
 // The ellipse fit has 5 free parameters: fewer samples cannot determine it.
@@ -30,10 +47,20 @@ inline constexpr std::size_t kDefaultMinSamples = 5;
 struct ParseOptions {
   LogFormat format = LogFormat::Auto;
   // Canonical channel name ("mx", "heading_ref", ...) -> source column/key name
-  // (case-insensitive). Overrides the built-in aliases for that channel.
-  std::map<std::string, std::string> column_mapping;
+  // (case-insensitive) or 1-based position. Overrides the built-in aliases for
+  // that channel. parse_column_mapping reads the text form.
+  ColumnMapping column_mapping;
   std::size_t max_bytes = kDefaultMaxBytes;
   std::size_t min_samples = kDefaultMinSamples;
+  // Clock of the time column; overrides the name's suffix and the guess from
+  // the sample spacing.
+  std::optional<TimeUnit> time_unit;
+  // Field unit of the magnetometer columns (see normalize_unit); overrides what
+  // the file states. "counts*0.15uT" converts the values to that unit.
+  std::string unit;
+  // ULog / DataFlash: which magnetometer instance to read (0-based); default
+  // the first, and the log says which it took.
+  std::optional<std::size_t> instance;
 };
 
 // Something accepted but worth telling the uploader (bad NMEA sentence,
@@ -42,6 +69,14 @@ struct ParseWarning {
   std::string code;
   std::string message;
   std::size_t line = 0;
+};
+
+// A numeric column of the file that feeds no channel, kept under its source
+// name (binary formats: "topic.field", e.g. "vehicle_attitude.yaw") so that a
+// later analysis can map it, e.g. as the reference heading.
+struct NamedColumn {
+  std::string name;
+  std::vector<double> values;  // one per sample, already in the sample order
 };
 
 struct ParsedLog {
@@ -53,6 +88,9 @@ struct ParsedLog {
   std::vector<ParseWarning> warnings;
   std::size_t bad_sentences = 0;  // NMEA sentences refused (checksum, malformed)
   std::size_t skipped_lines = 0;  // comment/blank lines, unused NMEA sentences
+  std::vector<NamedColumn> extra_columns;  // numeric columns bound to no channel
+  std::optional<TimeUnit> time_unit;       // clock the time column was read in
+  std::optional<std::size_t> instance;     // ULog/DataFlash magnetometer instance read
 };
 
 struct ParseError {
@@ -71,6 +109,9 @@ struct ParseError {
     BadJson,         // JSON syntax error or wrong structure
     BadNmea,         // no usable NMEA magnetometer sentence
     BadEncoding,     // not UTF-8 text: invalid byte sequence, doubled or partial BOM
+    BadUnit,         // a field unit outside the closed set (normalize_unit), or a bad time unit
+    BadULog,         // PX4 ULog: truncated or corrupt (byte_offset says where)
+    BadDataFlash,    // ArduPilot DataFlash: truncated or corrupt message (byte_offset / line)
   };
   Kind kind;
   std::string message;      // complete, e.g. line 17, column "my": "1.2.3" is not a number
@@ -132,5 +173,24 @@ std::expected<ParsedLog, ParseError> parse_log(std::string_view bytes,
 // row per sample with shortest round-trip numbers, '\n' line ends. parse_log
 // reads it back to an identical SampleTable and the same unit.
 std::string write_csv(const SampleTable& samples, std::string_view unit = {});
+
+// Reads a column mapping: "mx:mag_x,my:mag_y,t:time,ref:heading" (channel ':'
+// or '=' source, separated by ',' or ';'; a source may be "quoted" when it
+// holds those characters; a 1-based number names a position), or a JSON object
+// {"mx": "mag_x", "my": 2}. Channels are the canonical names and the short
+// forms ref/reference/heading (heading_ref), time (t). BadMapping with the
+// character column of the first mistake otherwise.
+std::expected<ColumnMapping, ParseError> parse_column_mapping(std::string_view text);
+// The text form that parse_column_mapping reads back ("mx:mag_x,my:mag_y").
+std::string format_column_mapping(const ColumnMapping& mapping);
+
+// The closed set of field units. Accepts (case-sensitive where it matters: mG
+// vs MG is not guessed) T, mT, uT/µT/μT/microtesla, nT/nanotesla, G/Ga/gauss,
+// mG/mGa/mGauss/milligauss, counts/raw/LSB, and "counts*SCALE UNIT" (one count
+// is SCALE of UNIT). Returns the canonical spelling ("T", "mT", "uT", "nT",
+// "G", "mG", "counts", "counts*0.15uT"), or a message listing the set.
+std::expected<std::string, std::string> normalize_unit(std::string_view text);
+// Microtesla per unit of a canonical unit; std::nullopt for "counts" without scale.
+std::optional<double> microtesla_per(std::string_view canonical_unit);
 
 }  // namespace swinglab::ingest

@@ -104,7 +104,7 @@ TEST(InvalidUtf8, EveryIllFormedSequenceIsRefused) {
 TEST(InvalidUtf8, ValidMultibyteTextIsAcceptedAndColumnsCountCharacters) {
   const ParsedLog log =
       parsed_ok("t [\xC2\xB5s],mx [\xC2\xB5T],my\n0,1,0\n1,0,1\n2,-1,0\n3,0,-1\n4,1,0\n");
-  EXPECT_EQ(log.unit, "\xC2\xB5T");
+  EXPECT_EQ(log.unit, "uT");  // the canonical spelling of µT
   EXPECT_DOUBLE_EQ(log.samples[Channel::t][4], 4e-6);
   // "€" is one character of three bytes: the bad byte after it is column 3.
   const ParseError error = refusal(csv_with_header("t,mx,my") + "#\xE2\x82\xAC\xFF");
@@ -484,7 +484,7 @@ TEST(HostileInput, NulByteHasPosition) {
   EXPECT_EQ(error.byte_offset, 11U);
   EXPECT_EQ(error.message,
             "line 2, column 4: binary content (NUL byte at offset 11); expected CSV, JSON or "
-            "NMEA text");
+            "NMEA text, a PX4 ULog (starts \"ULog\") or an ArduPilot DataFlash log (starts A3 95)");
 }
 
 }  // namespace

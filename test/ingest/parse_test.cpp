@@ -200,7 +200,9 @@ TEST(ParseErrors, MissingColumnsListsWhatWasFound) {
   const ParseError error = parse_error(fixture("missing_columns.csv"));
   EXPECT_EQ(error.kind, Kind::MissingColumns);
   EXPECT_EQ(error.message,
-            "line 1: missing required column(s) \"my\"; found \"time\", \"mx\", \"heading\"");
+            "line 1: missing required column(s) \"my\"; found \"time\", \"mx\", \"heading\"; name the "
+            "magnetometer columns with a mapping such as columns=mx:NAME,my:NAME (or by position, "
+            "columns=mx:1,my:2)");
   EXPECT_EQ(error.line, 1U);
 }
 
@@ -211,7 +213,7 @@ TEST(ParseErrors, MissingMappedColumn) {
   EXPECT_EQ(error.kind, Kind::MissingColumns);
   EXPECT_EQ(error.message,
             "line 1: mapped column \"nope\" for channel \"my\" not found; found \"a\", \"b\", "
-            "\"c\", \"heading\", \"yaw\"");
+            "\"c\", \"heading\", \"yaw\" (or a position from 1 to 5)");
 }
 
 TEST(ParseErrors, DuplicateAliasRefused) {
@@ -219,7 +221,7 @@ TEST(ParseErrors, DuplicateAliasRefused) {
   EXPECT_EQ(error.kind, Kind::DuplicateColumn);
   EXPECT_EQ(error.message,
             "line 1: columns \"x\" and \"mag_x\" both mean \"mx\"; choose one with a column "
-            "mapping");
+            "mapping, e.g. columns=mx:mag_x");
   EXPECT_EQ(error.column, 3U);
 }
 
@@ -259,7 +261,7 @@ TEST(ParseErrors, BinaryContentIsUnknownFormat) {
   EXPECT_EQ(error.kind, Kind::UnknownFormat);
   EXPECT_EQ(error.message,
             "line 1, column 5: binary content (NUL byte at offset 4); expected CSV, JSON or NMEA "
-            "text");
+            "text, a PX4 ULog (starts \"ULog\") or an ArduPilot DataFlash log (starts A3 95)");
   EXPECT_EQ(parse_error("\xFF\xFEt\0").kind, Kind::UnknownFormat);
 }
 
@@ -544,9 +546,9 @@ TEST(RealLogs, XioOriginalMatchesConversion) {
 }
 
 TEST(RealLogs, BinaryOriginalsAreRefusedAsUnknownFormat) {
-  // ULog and MATLAB v7.3 (HDF5) are binary; their conversions are the mag.csv files.
-  for (const char* path : {"px4-pyulog-sample/sample.ulg",
-                           "sunsided-hmc5883l/set-2_full-sphere/hmc5883l_compass.mat"}) {
+  // MATLAB v7.3 (HDF5) is binary; its conversion is the mag.csv file. (The
+  // PX4 ULog beside it is read: formats_test.cpp.)
+  for (const char* path : {"sunsided-hmc5883l/set-2_full-sphere/hmc5883l_compass.mat"}) {
     SCOPED_TRACE(path);
     const ParseError error = parse_error(real_log(path));
     EXPECT_EQ(error.kind, Kind::UnknownFormat);

@@ -1,0 +1,513 @@
+// ArduPilot DataFlash logs: the binary .bin form (each message 0xA3 0x95,
+// a type byte, then the fields that the type's FMT message describes) and the
+// text .log form (one message per line, "NAME, value, value, ..." with FMT
+// lines first). Samples come from MAG (or MAG2/MAG3, or the I field of newer
+// logs), attitude from ATT, accelerometer and gyro from IMU.
+#include "ingest/detail.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <map>
+#include <utility>
+
+namespace swinglab::ingest::detail {
+namespace {
+
+constexpr unsigned char kHead1 = 0xA3;
+constexpr unsigned char kHead2 = 0x95;
+constexpr std::size_t kHeaderSize = 3;
+constexpr std::uint8_t kFmtType = 128;
+constexpr std::size_t kFmtLength = 89;  // 3 + Type, Length, Name[4], Format[16], Columns[64]
+// The messages read; everything else is checked against its FMT and skipped.
+constexpr std::array<std::string_view, 6> kWanted = {"MAG", "MAG2", "MAG3", "ATT", "IMU", "IMU2"};
+
+// One format character: its size and the factor to the logged quantity.
+struct TypeChar {
+  std::size_t size;
+  double scale;
+  bool numeric;
+};
+
+std::optional<TypeChar> type_char(char c) {
+  switch (c) {
+    case 'a': return TypeChar{64, 1.0, false};  // int16[32]
+    case 'b': return TypeChar{1, 1.0, true};
+    case 'B': return TypeChar{1, 1.0, true};
+    case 'h': return TypeChar{2, 1.0, true};
+    case 'H': return TypeChar{2, 1.0, true};
+    case 'i': return TypeChar{4, 1.0, true};
+    case 'I': return TypeChar{4, 1.0, true};
+    case 'f': return TypeChar{4, 1.0, true};
+    case 'd': return TypeChar{8, 1.0, true};
+    case 'n': return TypeChar{4, 1.0, false};
+    case 'N': return TypeChar{16, 1.0, false};
+    case 'Z': return TypeChar{64, 1.0, false};
+    case 'c': return TypeChar{2, 0.01, true};
+    case 'C': return TypeChar{2, 0.01, true};
+    case 'e': return TypeChar{4, 0.01, true};
+    case 'E': return TypeChar{4, 0.01, true};
+    case 'L': return TypeChar{4, 1e-7, true};
+    case 'M': return TypeChar{1, 1.0, true};
+    case 'q': return TypeChar{8, 1.0, true};
+    case 'Q': return TypeChar{8, 1.0, true};
+    default: return std::nullopt;
+  }
+}
+
+template <typename T>
+double read_as(const char* data) {
+  T value;
+  std::memcpy(&value, data, sizeof(T));
+  return static_cast<double>(value);
+}
+
+double read_field(char c, const char* data) {
+  switch (c) {
+    case 'b': return read_as<std::int8_t>(data);
+    case 'B':
+    case 'M': return read_as<std::uint8_t>(data);
+    case 'h':
+    case 'c': return read_as<std::int16_t>(data);
+    case 'H':
+    case 'C': return read_as<std::uint16_t>(data);
+    case 'i':
+    case 'e':
+    case 'L': return read_as<std::int32_t>(data);
+    case 'I':
+    case 'E': return read_as<std::uint32_t>(data);
+    case 'f': return read_as<float>(data);
+    case 'd': return read_as<double>(data);
+    case 'q': return read_as<std::int64_t>(data);
+    case 'Q': return read_as<std::uint64_t>(data);
+    default: return 0.0;
+  }
+}
+
+struct Format {
+  std::string name;
+  std::string types;
+  std::vector<std::string> columns;
+  std::size_t length = 0;  // whole message, header included
+  bool wanted = false;
+};
+
+// Samples of one message name: one vector per column, in the FMT's order.
+struct Series {
+  std::vector<std::string> columns;
+  std::vector<std::vector<double>> values;
+  std::vector<std::size_t> where;  // byte offset (binary) or line (text) of each message
+
+  const std::vector<double>* column(std::string_view name) const {
+    for (std::size_t i = 0; i < columns.size(); ++i) {
+      if (columns[i] == name && !values[i].empty()) return &values[i];
+    }
+    return nullptr;
+  }
+};
+
+struct Messages {
+  std::map<std::string, Series, std::less<>> series;
+  std::map<std::string, std::string> metadata;
+  bool text = false;
+};
+
+bool is_wanted(std::string_view name) {
+  return std::find(kWanted.begin(), kWanted.end(), name) != kWanted.end();
+}
+
+// "MagX,MagY" -> names; a FMT's column count must match its type string.
+std::vector<std::string> split_columns(std::string_view text) {
+  std::vector<std::string> out;
+  std::size_t pos = 0;
+  while (pos <= text.size()) {
+    const std::size_t comma = text.find(',', pos);
+    const std::string_view part = trim(text.substr(pos, comma == std::string_view::npos ? std::string_view::npos : comma - pos));
+    out.emplace_back(part);
+    if (comma == std::string_view::npos) break;
+    pos = comma + 1;
+  }
+  if (out.size() == 1 && out[0].empty()) out.clear();
+  return out;
+}
+
+std::string_view c_string(std::string_view field) {
+  const std::size_t nul = field.find('\0');
+  return nul == std::string_view::npos ? field : field.substr(0, nul);
+}
+
+ParseError binary_error(std::size_t offset, const std::string& message) {
+  ParseError error = make_error(ParseError::Kind::BadDataFlash, "byte " + std::to_string(offset) + ": " + message);
+  error.byte_offset = offset;
+  return error;
+}
+
+ParseError text_error(std::size_t line, std::size_t column, const std::string& message) {
+  return make_error(ParseError::Kind::BadDataFlash,
+                    "line " + std::to_string(line) + (column > 0 ? ", field " + std::to_string(column) : "") +
+                        ": " + message,
+                    line, column);
+}
+
+std::expected<Format, std::string> make_format(std::string_view name, std::string_view types,
+                                               std::string_view columns, std::size_t length, bool text) {
+  Format format;
+  format.name = std::string(name);
+  format.types = std::string(types);
+  format.columns = split_columns(columns);
+  format.length = length;
+  if (format.name.empty() || check_utf8(format.name).has_value() == false) return std::unexpected("FMT without a valid name");
+  std::size_t size = kHeaderSize;
+  for (char c : format.types) {
+    const std::optional<TypeChar> type = type_char(c);
+    if (!type) {
+      return std::unexpected("FMT of \"" + quote_input(format.name) + "\": unknown format character \"" +
+                             quote_input(std::string_view(&c, 1)) + "\"");
+    }
+    size += type->size;
+  }
+  if (format.columns.size() != format.types.size()) {
+    return std::unexpected("FMT of \"" + quote_input(format.name) + "\" names " +
+                           std::to_string(format.columns.size()) + " columns for " +
+                           std::to_string(format.types.size()) + " format characters");
+  }
+  if (!text && size != length) {
+    return std::unexpected("FMT of \"" + quote_input(format.name) + "\" says " + std::to_string(length) +
+                           " bytes, but its format \"" + quote_input(format.types) + "\" makes " +
+                           std::to_string(size));
+  }
+  format.wanted = is_wanted(format.name);
+  return format;
+}
+
+std::expected<Messages, ParseError> read_binary(std::string_view bytes) {
+  Messages messages;
+  std::array<std::optional<Format>, 256> formats;
+  formats[kFmtType] = Format{"FMT", "BBnNZ", {"Type", "Length", "Name", "Format", "Columns"}, kFmtLength, false};
+  std::size_t pos = 0;
+  while (pos < bytes.size()) {
+    if (bytes.size() - pos < kHeaderSize) {
+      return std::unexpected(binary_error(pos, "the file ends inside a message header (" +
+                                                   std::to_string(bytes.size() - pos) + " of 3 bytes)"));
+    }
+    const auto head1 = static_cast<unsigned char>(bytes[pos]);
+    const auto head2 = static_cast<unsigned char>(bytes[pos + 1]);
+    if (head1 != kHead1 || head2 != kHead2) {
+      char found[8];
+      std::snprintf(found, sizeof found, "%02X %02X", head1, head2);
+      return std::unexpected(binary_error(pos, std::string("expected a message header A3 95, found ") + found +
+                                                   ": the log is corrupt here"));
+    }
+    const auto type = static_cast<std::uint8_t>(bytes[pos + 2]);
+    const std::optional<Format>& format = formats[type];
+    if (!format) {
+      return std::unexpected(binary_error(pos, "message type " + std::to_string(type) +
+                                                   " has no FMT message before it"));
+    }
+    if (bytes.size() - pos < format->length) {
+      return std::unexpected(binary_error(pos, "the file ends inside a " + quote_input(format->name) + " message of " +
+                                                   std::to_string(format->length) + " bytes (" +
+                                                   std::to_string(bytes.size() - pos) + " left): the log is truncated"));
+    }
+    const std::string_view body = bytes.substr(pos + kHeaderSize, format->length - kHeaderSize);
+    if (type == kFmtType) {
+      const auto new_type = static_cast<std::uint8_t>(body[0]);
+      const auto length = static_cast<std::uint8_t>(body[1]);
+      std::expected<Format, std::string> made =
+          make_format(c_string(body.substr(2, 4)), c_string(body.substr(6, 16)), c_string(body.substr(22, 64)),
+                      length, false);
+      if (!made) return std::unexpected(binary_error(pos, made.error()));
+      if (new_type == kFmtType && made->length != kFmtLength) {
+        return std::unexpected(binary_error(pos, "the FMT message redefines itself"));
+      }
+      formats[new_type] = std::move(*made);
+    } else if (format->wanted) {
+      Series& series = messages.series[format->name];
+      if (series.columns.empty()) {
+        series.columns = format->columns;
+        series.values.resize(series.columns.size());
+      }
+      std::size_t offset = 0;
+      for (std::size_t k = 0; k < format->types.size(); ++k) {
+        const char c = format->types[k];
+        const TypeChar t = *type_char(c);
+        if (t.numeric) series.values[k].push_back(read_field(c, body.data() + offset) * t.scale);
+        offset += t.size;
+      }
+      series.where.push_back(pos);
+    }
+    pos += format->length;
+  }
+  return messages;
+}
+
+std::expected<Messages, ParseError> read_text(std::string_view bytes) {
+  Messages messages;
+  messages.text = true;
+  std::map<std::string, Format, std::less<>> formats;
+  std::size_t pos = 0;
+  std::size_t number = 0;
+  std::vector<std::string> fields;
+  while (pos < bytes.size()) {
+    const std::size_t end = bytes.find('\n', pos);
+    const std::size_t stop = end == std::string_view::npos ? bytes.size() : end;
+    const std::string_view line = trim(bytes.substr(pos, stop - pos));
+    pos = stop + 1;
+    ++number;
+    if (line.empty()) continue;
+    fields = split_columns(line);
+    const std::string& name = fields[0];
+    if (name == "FMT") {
+      if (fields.size() < 5) return std::unexpected(text_error(number, 0, "a FMT line needs Type, Length, Name, Format and Columns"));
+      std::string columns;
+      for (std::size_t i = 5; i < fields.size(); ++i) columns += (i > 5 ? "," : "") + fields[i];
+      double length = 0.0;
+      if (parse_number(fields[2], length) != NumberStatus::Ok) {
+        return std::unexpected(text_error(number, 3, "FMT length \"" + quote_input(fields[2]) + "\" is not a number"));
+      }
+      std::expected<Format, std::string> made =
+          make_format(fields[3], fields[4], columns, static_cast<std::size_t>(std::max(0.0, length)), true);
+      if (!made) return std::unexpected(text_error(number, 0, made.error()));
+      formats[made->name] = std::move(*made);
+      continue;
+    }
+    const auto format = formats.find(name);
+    if (format == formats.end()) {
+      return std::unexpected(text_error(number, 1, "message \"" + quote_input(name) + "\" has no FMT line before it"));
+    }
+    if (!format->second.wanted) continue;
+    if (fields.size() - 1 != format->second.types.size()) {
+      return std::unexpected(text_error(number, std::min(fields.size(), format->second.types.size() + 1) + 1,
+                                        quote_input(name) + " has " + std::to_string(fields.size() - 1) +
+                                            " values where its FMT has " +
+                                            std::to_string(format->second.types.size())));
+    }
+    Series& series = messages.series[name];
+    if (series.columns.empty()) {
+      series.columns = format->second.columns;
+      series.values.resize(series.columns.size());
+    }
+    for (std::size_t k = 0; k < format->second.types.size(); ++k) {
+      if (!type_char(format->second.types[k])->numeric) continue;
+      double value = 0.0;
+      const NumberStatus status = parse_number(fields[k + 1], value);
+      if (status != NumberStatus::Ok) {
+        ParseError error = number_error(status, fields[k + 1], number, k + 2, name + "." + series.columns[k]);
+        error.kind = status == NumberStatus::NonFinite ? ParseError::Kind::NonFinite : ParseError::Kind::BadDataFlash;
+        return std::unexpected(std::move(error));
+      }
+      series.values[k].push_back(value);
+    }
+    series.where.push_back(number);
+  }
+  return messages;
+}
+
+// The time column of a series in seconds: TimeUS, or TimeMS in older logs.
+std::vector<double> times_of(const Series& series) {
+  std::vector<double> t;
+  double scale = 1e-6;
+  const std::vector<double>* stamp = series.column("TimeUS");
+  if (stamp == nullptr) {
+    stamp = series.column("TimeMS");
+    scale = 1e-3;
+  }
+  if (stamp == nullptr) return t;
+  t.reserve(stamp->size());
+  for (double value : *stamp) t.push_back(value * scale);
+  return t;
+}
+
+// The rows of a series that belong to one instance (the I field of newer logs).
+Series select_instance(const Series& series, std::size_t instance) {
+  const std::vector<double>* ids = series.column("I");
+  if (ids == nullptr) return series;
+  Series out;
+  out.columns = series.columns;
+  out.values.resize(series.columns.size());
+  for (std::size_t i = 0; i < ids->size(); ++i) {
+    if ((*ids)[i] != static_cast<double>(instance)) continue;
+    for (std::size_t k = 0; k < series.columns.size(); ++k) {
+      if (!series.values[k].empty()) out.values[k].push_back(series.values[k][i]);
+    }
+    out.where.push_back(series.where[i]);
+  }
+  return out;
+}
+
+std::vector<std::size_t> instances_of(const Messages& messages) {
+  std::vector<std::size_t> found;
+  if (const auto mag = messages.series.find("MAG"); mag != messages.series.end()) {
+    if (const std::vector<double>* ids = mag->second.column("I")) {
+      for (double id : *ids) {
+        const auto value = static_cast<std::size_t>(id);
+        if (std::find(found.begin(), found.end(), value) == found.end()) found.push_back(value);
+      }
+      std::sort(found.begin(), found.end());
+      return found;
+    }
+    found.push_back(0);
+  }
+  if (messages.series.contains("MAG2")) found.push_back(1);
+  if (messages.series.contains("MAG3")) found.push_back(2);
+  return found;
+}
+
+std::expected<ParsedLog, ParseError> assemble(Messages&& messages, const ParseOptions& options) {
+  ParsedLog log;
+  log.format = LogFormat::DataFlash;
+  log.metadata = std::move(messages.metadata);
+  log.time_unit = TimeUnit::Microseconds;
+  const std::vector<std::size_t> instances = instances_of(messages);
+  if (instances.empty()) {
+    return std::unexpected(make_error(ParseError::Kind::MissingColumns,
+                                      "the DataFlash log holds no MAG messages (compass not logged: "
+                                      "set LOG_BITMASK to include the compass)"));
+  }
+  std::size_t instance = instances.front();
+  std::string list;
+  for (std::size_t id : instances) list += (list.empty() ? "" : ", ") + std::to_string(id);
+  if (options.instance) {
+    if (std::find(instances.begin(), instances.end(), *options.instance) == instances.end()) {
+      return std::unexpected(make_error(ParseError::Kind::MissingColumns,
+                                        "the log has no compass instance " + std::to_string(*options.instance) +
+                                            "; it has instance(s) " + list));
+    }
+    instance = *options.instance;
+  }
+  log.instance = instance;
+  const auto first_mag = messages.series.find("MAG");
+  const bool by_field = first_mag != messages.series.end() && first_mag->second.column("I") != nullptr;
+  const std::string mag_name = by_field || instance == 0 ? "MAG" : "MAG" + std::to_string(instance + 1);
+  const Series mag = by_field ? select_instance(first_mag->second, instance) : messages.series.at(mag_name);
+  add_warning(log.warnings, "dataflash_source",
+              "magnetometer from " + mag_name + (by_field ? " I=" + std::to_string(instance) : std::string()) +
+                  " (MagX, MagY, MagZ in mG)" +
+                  (instances.size() > 1 ? "; the log has compass instances " + list + ": choose another with instance=N"
+                                        : std::string()));
+  const std::vector<double> t = times_of(mag);
+  std::array<const std::vector<double>*, 3> axes = {mag.column("MagX"), mag.column("MagY"), mag.column("MagZ")};
+  if (t.empty() || !axes[0] || !axes[1] || !axes[2]) {
+    return std::unexpected(make_error(ParseError::Kind::MissingColumns,
+                                      mag_name + " lacks TimeUS (or TimeMS), MagX, MagY or MagZ; its columns are " +
+                                          [&] {
+                                            std::string names;
+                                            for (const std::string& c : mag.columns) names += (names.empty() ? "" : ", ") + c;
+                                            return names;
+                                          }()));
+  }
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    if (!std::isfinite((*axes[0])[i]) || !std::isfinite((*axes[1])[i]) || !std::isfinite((*axes[2])[i])) {
+      const std::size_t where = mag.where[i];
+      ParseError error = make_error(ParseError::Kind::NonFinite,
+                                    std::string(messages.text ? "line " : "byte ") + std::to_string(where) + ": " +
+                                        mag_name + " holds a NaN or infinite field value");
+      if (messages.text) {
+        error.line = where;
+      } else {
+        error.byte_offset = where;
+      }
+      return std::unexpected(std::move(error));
+    }
+    if (i > 0 && t[i] < t[i - 1]) {
+      const std::size_t where = mag.where[i];
+      ParseError error = make_error(ParseError::Kind::TimeBackwards,
+                                    std::string(messages.text ? "line " : "byte ") + std::to_string(where) + ": " +
+                                        mag_name + " time goes backwards from " + format_double(t[i - 1]) +
+                                        " s to " + format_double(t[i]) + " s");
+      if (messages.text) {
+        error.line = where;
+      } else {
+        error.byte_offset = where;
+      }
+      return std::unexpected(std::move(error));
+    }
+  }
+  NamedTable table;
+  table.names = {"t", "mx", "my", "mz"};
+  table.columns = {t, *axes[0], *axes[1], *axes[2]};
+  // The other numeric MAG fields (offsets OfsX.., motor compensation MOX..,
+  // health) as extra columns "MAG.OfsX".
+  for (std::size_t k = 0; k < mag.columns.size(); ++k) {
+    const std::string& name = mag.columns[k];
+    if (name == "TimeUS" || name == "TimeMS" || name == "MagX" || name == "MagY" || name == "MagZ" || name == "I" ||
+        mag.values[k].size() != t.size()) {
+      continue;
+    }
+    table.names.push_back("MAG." + name);
+    table.columns.push_back(mag.values[k]);
+  }
+  if (const auto att = messages.series.find("ATT"); att != messages.series.end()) {
+    const std::vector<double> at = times_of(att->second);
+    const std::vector<double>* pitch = att->second.column("Pitch");
+    const std::vector<double>* roll = att->second.column("Roll");
+    const std::vector<double>* yaw = att->second.column("Yaw");
+    if (!at.empty() && pitch && roll) {
+      table.names.insert(table.names.end(), {"pitch", "roll"});
+      table.columns.push_back(resample(at, *pitch, t));
+      table.columns.push_back(resample(at, *roll, t));
+      if (yaw) {
+        table.names.emplace_back("yaw");
+        table.columns.push_back(resample(at, *yaw, t, true));
+      }
+      add_warning(log.warnings, "dataflash_attitude",
+                  "pitch and roll from ATT; its Yaw is the column \"yaw\", not used as reference unless mapped "
+                  "(columns=ref:yaw): the EKF fuses this compass");
+    }
+  }
+  const auto imu_all = messages.series.find("IMU");
+  if (imu_all != messages.series.end()) {
+    const Series imu = select_instance(imu_all->second, 0);
+    const std::vector<double> it = times_of(imu);
+    const std::array<std::pair<std::string_view, std::string_view>, 6> wanted = {{
+        {"AccX", "ax"}, {"AccY", "ay"}, {"AccZ", "az"}, {"GyrX", "gyro_x"}, {"GyrY", "gyro_y"}, {"GyrZ", "gyro_z"}}};
+    if (!it.empty()) {
+      for (const auto& [source, name] : wanted) {
+        const std::vector<double>* values = imu.column(source);
+        if (values == nullptr) continue;
+        table.names.emplace_back(name);
+        table.columns.push_back(resample(it, *values, t));
+      }
+    }
+  }
+  if (auto assembled = assemble_table(std::move(table), options, log); !assembled) {
+    return std::unexpected(std::move(assembled.error()));
+  }
+  log.unit = "mG";
+  if (auto counted = check_sample_count(log.samples, options); !counted) {
+    return std::unexpected(std::move(counted.error()));
+  }
+  return log;
+}
+
+}  // namespace
+
+bool looks_like_dataflash(std::string_view bytes) {
+  return bytes.size() >= 3 && static_cast<unsigned char>(bytes[0]) == kHead1 &&
+         static_cast<unsigned char>(bytes[1]) == kHead2 && static_cast<std::uint8_t>(bytes[2]) == kFmtType;
+}
+
+bool looks_like_dataflash_text(std::string_view line) {
+  line = trim(line);
+  if (!line.starts_with("FMT")) return false;
+  line.remove_prefix(3);
+  line = trim(line);
+  return line.starts_with(',');
+}
+
+std::expected<ParsedLog, ParseError> parse_dataflash(std::string_view bytes, const ParseOptions& options) {
+  std::expected<Messages, ParseError> messages = read_binary(bytes);
+  if (!messages) return std::unexpected(std::move(messages.error()));
+  return assemble(std::move(*messages), options);
+}
+
+std::expected<ParsedLog, ParseError> parse_dataflash_text(std::string_view bytes, const ParseOptions& options) {
+  std::expected<Messages, ParseError> messages = read_text(bytes);
+  if (!messages) return std::unexpected(std::move(messages.error()));
+  return assemble(std::move(*messages), options);
+}
+
+}  // namespace swinglab::ingest::detail

@@ -1,0 +1,622 @@
+// PX4 ULog (.ulg), per the PX4 ULog file format: a 16-byte header ("ULog",
+// 0x01 0x12 0x35, version, start time in µs), then messages of a 3-byte header
+// (uint16 size, uint8 type) and size bytes. The definitions (B flag bits, F
+// format, I/M info, P/Q parameters) describe the topics; the data section
+// subscribes to them (A), carries their samples (D) and log text (L, C), sync
+// markers (S), dropouts (O) and unsubscriptions (R). Little-endian throughout.
+#include "ingest/detail.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <map>
+#include <numbers>
+#include <set>
+#include <unordered_map>
+#include <utility>
+
+namespace swinglab::ingest::detail {
+namespace {
+
+constexpr std::string_view kMagic = "ULog\x01\x12\x35";
+constexpr std::size_t kHeaderSize = 16;
+constexpr std::size_t kMessageHeader = 3;
+// PX4's marker for "no sample yet" in a *_timestamp_relative field.
+constexpr std::int64_t kRelativeTimestampInvalid = 0x7FFFFFFF;
+constexpr double kDegreesPerRadian = 180.0 / std::numbers::pi;
+// Nested formats deeper than this are refused: a hostile file could recurse.
+constexpr int kMaxNesting = 8;
+// Info values longer than this are not kept as metadata.
+constexpr std::size_t kMaxInfoValue = 256;
+
+// The topics read; everything else is skipped without decoding.
+const std::set<std::string, std::less<>> kWantedTopics = {
+    "sensor_mag", "vehicle_magnetometer", "sensor_combined", "vehicle_attitude", "sensor_accel",
+    "sensor_gyro"};
+
+enum class Scalar { I8, U8, I16, U16, I32, U32, I64, U64, F32, F64, Bool, Char };
+
+std::optional<std::pair<Scalar, std::size_t>> scalar_type(std::string_view name) {
+  static const std::map<std::string_view, std::pair<Scalar, std::size_t>> kTypes = {
+      {"int8_t", {Scalar::I8, 1}},     {"uint8_t", {Scalar::U8, 1}},   {"int16_t", {Scalar::I16, 2}},
+      {"uint16_t", {Scalar::U16, 2}},  {"int32_t", {Scalar::I32, 4}},  {"uint32_t", {Scalar::U32, 4}},
+      {"int64_t", {Scalar::I64, 8}},   {"uint64_t", {Scalar::U64, 8}}, {"float", {Scalar::F32, 4}},
+      {"double", {Scalar::F64, 8}},    {"bool", {Scalar::Bool, 1}},    {"char", {Scalar::Char, 1}}};
+  const auto found = kTypes.find(name);
+  if (found == kTypes.end()) return std::nullopt;
+  return found->second;
+}
+
+template <typename T>
+T read_le(const char* data) {
+  T value;
+  std::memcpy(&value, data, sizeof(T));
+  return value;
+}
+
+double read_scalar(Scalar type, const char* data) {
+  switch (type) {
+    case Scalar::I8: return read_le<std::int8_t>(data);
+    case Scalar::U8: return read_le<std::uint8_t>(data);
+    case Scalar::Bool: return read_le<std::uint8_t>(data);
+    case Scalar::Char: return read_le<std::uint8_t>(data);
+    case Scalar::I16: return read_le<std::int16_t>(data);
+    case Scalar::U16: return read_le<std::uint16_t>(data);
+    case Scalar::I32: return read_le<std::int32_t>(data);
+    case Scalar::U32: return read_le<std::uint32_t>(data);
+    case Scalar::I64: return static_cast<double>(read_le<std::int64_t>(data));
+    case Scalar::U64: return static_cast<double>(read_le<std::uint64_t>(data));
+    case Scalar::F32: return read_le<float>(data);
+    case Scalar::F64: return read_le<double>(data);
+  }
+  return 0.0;
+}
+
+// One field of a format as written: "float[3] magnetometer_ga".
+struct FieldDef {
+  std::string type;  // scalar or nested format name
+  std::size_t count = 1;
+  bool array = false;
+  std::string name;
+};
+
+struct FormatDef {
+  std::vector<FieldDef> fields;
+};
+
+// A scalar at a fixed offset of a flattened topic: "magnetometer_ga[0]".
+struct FlatField {
+  std::string name;
+  Scalar type;
+  std::size_t offset;
+};
+
+struct Layout {
+  std::vector<FlatField> fields;
+  std::size_t size = 0;            // the whole message
+  std::size_t size_unpadded = 0;   // without trailing padding (which writers may leave out)
+};
+
+struct Subscription {
+  std::string topic;
+  std::uint8_t multi_id = 0;
+  const Layout* layout = nullptr;
+  bool wanted = false;
+};
+
+// Decoded samples of one (topic, instance): one vector per flattened field.
+struct Series {
+  std::vector<std::string> names;
+  std::vector<std::vector<double>> columns;
+  std::vector<std::size_t> offsets;  // byte offset of each sample's message, for refusals
+
+  const std::vector<double>* column(std::string_view name) const {
+    for (std::size_t i = 0; i < names.size(); ++i) {
+      if (names[i] == name) return &columns[i];
+    }
+    return nullptr;
+  }
+};
+
+ParseError ulog_error(std::size_t offset, const std::string& message) {
+  ParseError error = make_error(ParseError::Kind::BadULog,
+                                "byte " + std::to_string(offset) + ": " + message);
+  error.byte_offset = offset;
+  return error;
+}
+
+std::string_view message_name(char type) {
+  switch (type) {
+    case 'B': return "flag bits (B)";
+    case 'F': return "format (F)";
+    case 'I': return "info (I)";
+    case 'M': return "multi info (M)";
+    case 'P': return "parameter (P)";
+    case 'Q': return "default parameter (Q)";
+    case 'A': return "subscription (A)";
+    case 'R': return "unsubscription (R)";
+    case 'D': return "data (D)";
+    case 'L': return "logging (L)";
+    case 'C': return "tagged logging (C)";
+    case 'S': return "sync (S)";
+    case 'O': return "dropout (O)";
+    default: return "message";
+  }
+}
+
+class ULogReader {
+ public:
+  ULogReader(std::string_view bytes, const ParseOptions& options) : bytes_(bytes), options_(options) {}
+
+  std::expected<ParsedLog, ParseError> run();
+
+ private:
+  std::expected<void, ParseError> read_format(std::size_t offset, std::string_view body);
+  std::expected<void, ParseError> read_info(std::size_t offset, std::string_view body, bool multi);
+  std::expected<void, ParseError> read_subscription(std::size_t offset, std::string_view body);
+  std::expected<void, ParseError> read_data(std::size_t offset, std::string_view body);
+  std::expected<const Layout*, ParseError> layout_of(const std::string& format, std::size_t offset,
+                                                      int depth);
+  std::expected<ParsedLog, ParseError> assemble();
+
+  std::string_view bytes_;
+  const ParseOptions& options_;
+  std::map<std::string, FormatDef, std::less<>> formats_;
+  std::map<std::string, Layout, std::less<>> layouts_;
+  std::unordered_map<std::uint16_t, Subscription> subscriptions_;
+  std::map<std::pair<std::string, std::uint8_t>, Series> series_;
+  std::map<std::string, std::string> metadata_;
+  std::vector<ParseWarning> warnings_;
+  std::size_t dropouts_ = 0;
+  double dropout_ms_ = 0.0;
+};
+
+std::expected<void, ParseError> ULogReader::read_format(std::size_t offset, std::string_view body) {
+  const std::size_t colon = body.find(':');
+  if (colon == std::string_view::npos || colon == 0) {
+    return std::unexpected(ulog_error(offset, "format message without \"name:\""));
+  }
+  const std::string name(body.substr(0, colon));
+  FormatDef format;
+  std::string_view rest = body.substr(colon + 1);
+  while (!rest.empty()) {
+    const std::size_t semicolon = rest.find(';');
+    const std::string_view field = trim(rest.substr(0, semicolon));
+    rest = semicolon == std::string_view::npos ? std::string_view() : rest.substr(semicolon + 1);
+    if (field.empty()) continue;
+    const std::size_t space = field.rfind(' ');
+    if (space == std::string_view::npos || space == 0) {
+      return std::unexpected(ulog_error(
+          offset, "format \"" + quote_input(name) + "\": field \"" + quote_input(field) + "\" has no type"));
+    }
+    FieldDef def;
+    def.name = std::string(field.substr(space + 1));
+    std::string_view type = trim(field.substr(0, space));
+    if (const std::size_t bracket = type.find('['); bracket != std::string_view::npos) {
+      const std::size_t close = type.find(']', bracket);
+      std::size_t count = 0;
+      const std::string_view digits =
+          close == std::string_view::npos ? std::string_view() : type.substr(bracket + 1, close - bracket - 1);
+      for (char c : digits) {
+        if (c < '0' || c > '9' || count > 100000) {
+          count = 0;
+          break;
+        }
+        count = count * 10 + static_cast<std::size_t>(c - '0');
+      }
+      if (count == 0 || digits.empty()) {
+        return std::unexpected(ulog_error(offset, "format \"" + quote_input(name) + "\": bad array size in \"" +
+                                                      quote_input(field) + "\""));
+      }
+      def.count = count;
+      def.array = true;
+      type = type.substr(0, bracket);
+    }
+    def.type = std::string(type);
+    format.fields.push_back(std::move(def));
+  }
+  formats_[name] = std::move(format);
+  layouts_.erase(name);
+  return {};
+}
+
+std::expected<const Layout*, ParseError> ULogReader::layout_of(const std::string& format_name,
+                                                               std::size_t offset, int depth) {
+  if (const auto found = layouts_.find(format_name); found != layouts_.end()) return &found->second;
+  if (depth > kMaxNesting) {
+    return std::unexpected(ulog_error(offset, "format \"" + quote_input(format_name) +
+                                                  "\" nests more than " + std::to_string(kMaxNesting) +
+                                                  " levels (or refers to itself)"));
+  }
+  const auto format = formats_.find(format_name);
+  if (format == formats_.end()) {
+    return std::unexpected(ulog_error(offset, "no format definition for \"" + quote_input(format_name) + "\""));
+  }
+  Layout layout;
+  std::size_t position = 0;
+  std::size_t unpadded = 0;
+  for (const FieldDef& field : format->second.fields) {
+    const bool padding = field.name.starts_with("_padding");
+    if (const auto scalar = scalar_type(field.type)) {
+      if (!padding && field.type != "char") {
+        for (std::size_t i = 0; i < field.count; ++i) {
+          std::string name = field.name;
+          if (field.array) name += "[" + std::to_string(i) + "]";
+          layout.fields.push_back(FlatField{std::move(name), scalar->first, position + i * scalar->second});
+        }
+      }
+      position += scalar->second * field.count;
+    } else {
+      std::expected<const Layout*, ParseError> nested = layout_of(field.type, offset, depth + 1);
+      if (!nested) return std::unexpected(std::move(nested.error()));
+      const Layout inner = **nested;  // copied: layouts_ may rehash below
+      for (std::size_t i = 0; i < field.count; ++i) {
+        const std::string prefix = field.name + (field.array ? "[" + std::to_string(i) + "]" : "") + ".";
+        for (const FlatField& flat : inner.fields) {
+          layout.fields.push_back(FlatField{prefix + flat.name, flat.type, position + i * inner.size + flat.offset});
+        }
+      }
+      position += inner.size * field.count;
+    }
+    if (position > (1U << 20)) {
+      return std::unexpected(ulog_error(offset, "format \"" + quote_input(format_name) + "\" is larger than 1 MiB"));
+    }
+    if (!padding) unpadded = position;
+  }
+  layout.size = position;
+  layout.size_unpadded = unpadded;
+  return &layouts_.emplace(format_name, std::move(layout)).first->second;
+}
+
+std::expected<void, ParseError> ULogReader::read_info(std::size_t offset, std::string_view body, bool multi) {
+  if (multi) {
+    if (body.empty()) return std::unexpected(ulog_error(offset, "multi info message is empty"));
+    body.remove_prefix(1);  // is_continued
+  }
+  if (body.empty()) return std::unexpected(ulog_error(offset, "info message is empty"));
+  const auto key_size = static_cast<std::uint8_t>(body[0]);
+  if (1U + key_size > body.size()) {
+    return std::unexpected(ulog_error(offset, "info key of " + std::to_string(key_size) +
+                                                  " bytes runs past its message"));
+  }
+  const std::string_view key = body.substr(1, key_size);
+  const std::string_view value = body.substr(1U + key_size);
+  const std::size_t space = key.find(' ');
+  if (space == std::string_view::npos) return {};
+  const std::string_view type = key.substr(0, space);
+  const std::string name(key.substr(space + 1));
+  if (type.starts_with("char[") && value.size() <= kMaxInfoValue && check_utf8(value) &&
+      value.find('\0') == std::string_view::npos && !name.empty() && check_utf8(name)) {
+    metadata_[name] = std::string(value);
+  }
+  return {};
+}
+
+std::expected<void, ParseError> ULogReader::read_subscription(std::size_t offset, std::string_view body) {
+  if (body.size() < 4) return std::unexpected(ulog_error(offset, "subscription message shorter than 4 bytes"));
+  Subscription subscription;
+  subscription.multi_id = static_cast<std::uint8_t>(body[0]);
+  const auto id = read_le<std::uint16_t>(body.data() + 1);
+  subscription.topic = std::string(body.substr(3));
+  if (!formats_.contains(subscription.topic)) {
+    return std::unexpected(ulog_error(offset, "subscription to \"" + quote_input(subscription.topic) +
+                                                  "\", which no format message defines"));
+  }
+  subscription.wanted = kWantedTopics.contains(subscription.topic);
+  if (subscription.wanted) {
+    std::expected<const Layout*, ParseError> layout = layout_of(subscription.topic, offset, 0);
+    if (!layout) return std::unexpected(std::move(layout.error()));
+    subscription.layout = *layout;
+    Series& series = series_[{subscription.topic, subscription.multi_id}];
+    if (series.names.empty()) {
+      for (const FlatField& field : subscription.layout->fields) series.names.push_back(field.name);
+      series.columns.resize(series.names.size());
+    }
+  }
+  subscriptions_[id] = std::move(subscription);
+  return {};
+}
+
+std::expected<void, ParseError> ULogReader::read_data(std::size_t offset, std::string_view body) {
+  if (body.size() < 2) return std::unexpected(ulog_error(offset, "data message shorter than 2 bytes"));
+  const auto id = read_le<std::uint16_t>(body.data());
+  const auto found = subscriptions_.find(id);
+  if (found == subscriptions_.end()) {
+    return std::unexpected(ulog_error(offset, "data message for msg_id " + std::to_string(id) +
+                                                  ", to which no subscription (A) refers"));
+  }
+  const Subscription& subscription = found->second;
+  if (!subscription.wanted) return {};
+  const std::string_view payload = body.substr(2);
+  const Layout& layout = *subscription.layout;
+  if (payload.size() < layout.size_unpadded) {
+    return std::unexpected(ulog_error(
+        offset, "data message of \"" + quote_input(subscription.topic) + "\" holds " +
+                    std::to_string(payload.size()) + " bytes; its format needs " +
+                    std::to_string(layout.size_unpadded)));
+  }
+  Series& series = series_[{subscription.topic, subscription.multi_id}];
+  for (std::size_t i = 0; i < layout.fields.size(); ++i) {
+    const FlatField& field = layout.fields[i];
+    double value = 0.0;
+    if (field.offset < payload.size()) value = read_scalar(field.type, payload.data() + field.offset);
+    series.columns[i].push_back(value);
+  }
+  series.offsets.push_back(offset);
+  return {};
+}
+
+std::expected<ParsedLog, ParseError> ULogReader::run() {
+  if (bytes_.size() < kHeaderSize) {
+    if (!bytes_.starts_with(kMagic.substr(0, std::min(bytes_.size(), kMagic.size())))) {
+      return std::unexpected(ulog_error(0, "not a ULog file: it does not start with \"ULog\" 01 12 35"));
+    }
+    return std::unexpected(ulog_error(bytes_.size(), "the file ends inside the 16-byte ULog header"));
+  }
+  if (!bytes_.starts_with(kMagic)) {
+    return std::unexpected(ulog_error(0, "not a ULog file: it does not start with \"ULog\" 01 12 35"));
+  }
+  const auto start_us = read_le<std::uint64_t>(bytes_.data() + 8);
+  metadata_["ulog_version"] = std::to_string(static_cast<unsigned>(static_cast<unsigned char>(bytes_[7])));
+  metadata_["ulog_start_us"] = std::to_string(start_us);
+  std::size_t pos = kHeaderSize;
+  while (pos < bytes_.size()) {
+    if (bytes_.size() - pos < kMessageHeader) {
+      return std::unexpected(ulog_error(pos, "the file ends inside a message header (" +
+                                                 std::to_string(bytes_.size() - pos) + " of 3 bytes)"));
+    }
+    const auto size = read_le<std::uint16_t>(bytes_.data() + pos);
+    const char type = bytes_[pos + 2];
+    if (bytes_.size() - pos - kMessageHeader < size) {
+      return std::unexpected(ulog_error(
+          pos, "the file ends inside a " + std::string(message_name(type)) + " message of " +
+                   std::to_string(size) + " bytes (" + std::to_string(bytes_.size() - pos - kMessageHeader) +
+                   " left): the log is truncated"));
+    }
+    const std::string_view body = bytes_.substr(pos + kMessageHeader, size);
+    std::expected<void, ParseError> read;
+    switch (type) {
+      case 'B':
+        if (body.size() < 16) {
+          read = std::unexpected(ulog_error(pos, "flag bits message shorter than 16 bytes"));
+        } else if ((static_cast<unsigned char>(body[8]) & ~1U) != 0 ||
+                   std::any_of(body.begin() + 9, body.begin() + 16, [](char c) { return c != 0; })) {
+          read = std::unexpected(ulog_error(pos, "the log sets incompatible flag bits this reader does not know"));
+        }
+        break;
+      case 'F': read = read_format(pos, body); break;
+      case 'I': read = read_info(pos, body, false); break;
+      case 'M': read = read_info(pos, body, true); break;
+      case 'P':
+      case 'Q': break;  // parameters: not needed for the samples
+      case 'A': read = read_subscription(pos, body); break;
+      case 'R':
+        if (body.size() >= 2) subscriptions_.erase(read_le<std::uint16_t>(body.data()));
+        break;
+      case 'D': read = read_data(pos, body); break;
+      case 'O':
+        ++dropouts_;
+        if (body.size() >= 2) dropout_ms_ += read_le<std::uint16_t>(body.data());
+        break;
+      case 'L':
+      case 'C':
+      case 'S':
+      default: break;  // log text, sync markers and unknown types are skipped, as the spec asks
+    }
+    if (!read) return std::unexpected(std::move(read.error()));
+    pos += kMessageHeader + size;
+  }
+  return assemble();
+}
+
+// Sample times in seconds of a series, from "timestamp" plus a relative field.
+std::vector<double> times_of(const Series& series, std::string_view relative) {
+  std::vector<double> t;
+  const std::vector<double>* stamp = series.column("timestamp");
+  if (stamp == nullptr) return t;
+  const std::vector<double>* rel = relative.empty() ? nullptr : series.column(relative);
+  t.reserve(stamp->size());
+  for (std::size_t i = 0; i < stamp->size(); ++i) {
+    double us = (*stamp)[i];
+    if (rel != nullptr && (*rel)[i] != static_cast<double>(kRelativeTimestampInvalid)) us += (*rel)[i];
+    t.push_back(us * 1e-6);
+  }
+  return t;
+}
+
+std::expected<ParsedLog, ParseError> ULogReader::assemble() {
+  ParsedLog log;
+  log.format = LogFormat::ULog;
+  log.metadata = std::move(metadata_);
+  log.warnings = std::move(warnings_);
+  log.time_unit = TimeUnit::Microseconds;
+
+  // The magnetometer: raw sensor_mag first (what a calibration wants), then
+  // the calibrated vehicle_magnetometer, then sensor_combined.
+  struct Source {
+    std::string topic;
+    std::array<std::string, 3> fields;
+    std::string relative;
+  };
+  const std::array<Source, 3> sources = {{
+      {"sensor_mag", {"x", "y", "z"}, ""},
+      {"vehicle_magnetometer", {"magnetometer_ga[0]", "magnetometer_ga[1]", "magnetometer_ga[2]"}, ""},
+      {"sensor_combined", {"magnetometer_ga[0]", "magnetometer_ga[1]", "magnetometer_ga[2]"},
+       "magnetometer_timestamp_relative"},
+  }};
+  const Source* chosen = nullptr;
+  std::vector<std::uint8_t> instances;
+  for (const Source& source : sources) {
+    instances.clear();
+    for (const auto& [key, series] : series_) {
+      if (key.first == source.topic && series.column(source.fields[0]) != nullptr &&
+          series.column("timestamp") != nullptr && !series.offsets.empty()) {
+        instances.push_back(key.second);
+      }
+    }
+    if (!instances.empty()) {
+      chosen = &source;
+      break;
+    }
+  }
+  if (chosen == nullptr) {
+    return std::unexpected(make_error(
+        ParseError::Kind::MissingColumns,
+        "the ULog holds no magnetometer samples: none of sensor_mag, vehicle_magnetometer or "
+        "sensor_combined (magnetometer_ga) was logged"));
+  }
+  std::uint8_t instance = instances.front();
+  if (options_.instance) {
+    const auto wanted = std::find(instances.begin(), instances.end(), *options_.instance);
+    if (wanted == instances.end()) {
+      std::string list;
+      for (std::uint8_t id : instances) list += (list.empty() ? "" : ", ") + std::to_string(id);
+      return std::unexpected(make_error(ParseError::Kind::MissingColumns,
+                                        chosen->topic + " has no instance " + std::to_string(*options_.instance) +
+                                            "; the log has instance(s) " + list));
+    }
+    instance = *wanted;
+  }
+  log.instance = instance;
+  const Series& mag = series_.at({chosen->topic, instance});
+  {
+    std::string list;
+    for (std::uint8_t id : instances) list += (list.empty() ? "" : ", ") + std::to_string(id);
+    std::string said = "magnetometer from " + chosen->topic + " instance " + std::to_string(instance);
+    if (const std::vector<double>* device = mag.column("device_id"); device && !device->empty()) {
+      said += " (device_id " + format_double((*device)[0]) + ")";
+    }
+    if (instances.size() > 1) {
+      said += "; the log has instances " + list + ": choose another with instance=N";
+    }
+    if (chosen->topic != "sensor_mag") said += "; PX4 has already applied its own calibration (CAL_MAG*) to these values";
+    add_warning(log.warnings, "ulog_source", said);
+  }
+
+  // Samples: strictly increasing times; a repeated time is the same sample
+  // again (sensor_combined repeats the last magnetometer value).
+  const std::vector<double> mag_t = times_of(mag, chosen->relative);
+  std::array<const std::vector<double>*, 3> axes{};
+  for (std::size_t k = 0; k < 3; ++k) axes[k] = mag.column(chosen->fields[k]);
+  NamedTable table;
+  table.names = {"t", "mx", "my", "mz"};
+  table.columns.resize(4);
+  std::size_t repeated = 0;
+  for (std::size_t i = 0; i < mag_t.size(); ++i) {
+    if (!table.columns[0].empty()) {
+      const double last = table.columns[0].back();
+      if (mag_t[i] == last) {
+        ++repeated;
+        continue;
+      }
+      if (mag_t[i] < last) {
+        ParseError error = make_error(
+            ParseError::Kind::TimeBackwards,
+            "byte " + std::to_string(mag.offsets[i]) + ": " + chosen->topic + " time goes backwards from " +
+                format_double(last) + " s to " + format_double(mag_t[i]) + " s");
+        error.byte_offset = mag.offsets[i];
+        return std::unexpected(std::move(error));
+      }
+    }
+    bool finite = std::isfinite(mag_t[i]);
+    for (std::size_t k = 0; k < 3; ++k) finite = finite && std::isfinite((*axes[k])[i]);
+    if (!finite) {
+      ParseError error = make_error(ParseError::Kind::NonFinite,
+                                    "byte " + std::to_string(mag.offsets[i]) + ": " + chosen->topic +
+                                        " sample holds a NaN or infinite value");
+      error.byte_offset = mag.offsets[i];
+      return std::unexpected(std::move(error));
+    }
+    table.columns[0].push_back(mag_t[i]);
+    for (std::size_t k = 0; k < 3; ++k) table.columns[k + 1].push_back((*axes[k])[i]);
+  }
+  if (repeated > 0) {
+    add_warning(log.warnings, "repeated_samples",
+                std::to_string(repeated) + " " + chosen->topic +
+                    " messages repeat the previous magnetometer sample (same time) and were left out");
+  }
+  const std::vector<double> t = table.columns[0];  // a copy: table.columns grows below
+
+  // Attitude from the EKF quaternion (w, x, y, z), at the magnetometer's times.
+  if (const auto att = series_.find({"vehicle_attitude", 0}); att != series_.end() && !att->second.offsets.empty()) {
+    const Series& series = att->second;
+    std::array<const std::vector<double>*, 4> q{};
+    for (std::size_t k = 0; k < 4; ++k) q[k] = series.column("q[" + std::to_string(k) + "]");
+    if (q[0] && q[1] && q[2] && q[3]) {
+      const std::vector<double> at = times_of(series, "");
+      std::vector<double> roll, pitch, yaw;
+      for (std::size_t i = 0; i < at.size(); ++i) {
+        const double w = (*q[0])[i], x = (*q[1])[i], y = (*q[2])[i], z = (*q[3])[i];
+        roll.push_back(std::atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)) * kDegreesPerRadian);
+        pitch.push_back(std::asin(std::clamp(2.0 * (w * y - z * x), -1.0, 1.0)) * kDegreesPerRadian);
+        double heading = std::atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)) * kDegreesPerRadian;
+        if (heading < 0.0) heading += 360.0;
+        yaw.push_back(heading);
+      }
+      table.names.insert(table.names.end(), {"pitch", "roll", "yaw"});
+      table.columns.push_back(resample(at, pitch, t));
+      table.columns.push_back(resample(at, roll, t));
+      table.columns.push_back(resample(at, yaw, t, true));
+      add_warning(log.warnings, "ulog_attitude",
+                  "pitch and roll from vehicle_attitude (EKF quaternion); its yaw is the column \"yaw\", "
+                  "not used as reference unless mapped (columns=ref:yaw): the EKF fuses this magnetometer");
+    }
+  }
+  // Accelerometer and gyro: sensor_combined, else sensor_accel / sensor_gyro.
+  auto add_triplet = [&](const Series& series, const std::string& prefix, std::string_view relative,
+                         const std::array<std::string_view, 3>& names) {
+    std::array<const std::vector<double>*, 3> columns{};
+    for (std::size_t k = 0; k < 3; ++k) {
+      columns[k] = series.column(prefix.empty() ? std::string(1, "xyz"[k]) : prefix + "[" + std::to_string(k) + "]");
+      if (columns[k] == nullptr) return false;
+    }
+    const std::vector<double> at = times_of(series, relative);
+    for (std::size_t k = 0; k < 3; ++k) {
+      table.names.emplace_back(names[k]);
+      table.columns.push_back(resample(at, *columns[k], t));
+    }
+    return true;
+  };
+  const auto combined = series_.find({"sensor_combined", 0});
+  const bool have_combined = combined != series_.end() && !combined->second.offsets.empty();
+  bool accel = have_combined && add_triplet(combined->second, "accelerometer_m_s2",
+                                            "accelerometer_timestamp_relative", {"ax", "ay", "az"});
+  if (!accel) {
+    if (const auto found = series_.find({"sensor_accel", instance}); found != series_.end() && !found->second.offsets.empty()) {
+      add_triplet(found->second, "", "", {"ax", "ay", "az"});
+    }
+  }
+  bool gyro = have_combined && add_triplet(combined->second, "gyro_rad", "", {"gyro_x", "gyro_y", "gyro_z"});
+  if (!gyro) {
+    if (const auto found = series_.find({"sensor_gyro", instance}); found != series_.end() && !found->second.offsets.empty()) {
+      add_triplet(found->second, "", "", {"gyro_x", "gyro_y", "gyro_z"});
+    }
+  }
+  if (dropouts_ > 0) {
+    add_warning(log.warnings, "ulog_dropouts",
+                std::to_string(dropouts_) + " dropout(s) in the log, " + format_double(dropout_ms_) +
+                    " ms of data lost in all");
+  }
+  const std::size_t rows = t.size();
+  if (auto assembled = assemble_table(std::move(table), options_, log); !assembled) {
+    return std::unexpected(std::move(assembled.error()));
+  }
+  log.unit = "G";
+  (void)rows;
+  if (auto counted = check_sample_count(log.samples, options_); !counted) {
+    return std::unexpected(std::move(counted.error()));
+  }
+  return log;
+}
+
+}  // namespace
+
+bool looks_like_ulog(std::string_view bytes) { return bytes.starts_with(kMagic); }
+
+std::expected<ParsedLog, ParseError> parse_ulog(std::string_view bytes, const ParseOptions& options) {
+  ULogReader reader(bytes, options);
+  return reader.run();
+}
+
+}  // namespace swinglab::ingest::detail
