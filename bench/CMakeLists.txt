@@ -7,4 +7,6 @@ foreach(source IN LISTS bench_sources)
   add_executable(${name} ${source})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
   target_link_libraries(${name} PRIVATE swinglab_bench_deps benchmark::benchmark)
+  # The real recordings lie beside the checkout (bench_binary_parse reads the PX4 sample).
+  target_compile_definitions(${name} PRIVATE SWINGLAB_REAL_LOGS_DIR="${PROJECT_SOURCE_DIR}/../shared/real-logs")
 endforeach()

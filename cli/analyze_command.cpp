@@ -29,6 +29,7 @@ struct AnalyzeOptions {
   std::string axes = "x,y";
   std::string format = "auto";
   bool json = false;
+  ReadFlags read;
 };
 
 struct LoadedLog {
@@ -38,10 +39,9 @@ struct LoadedLog {
 
 LoadedLog load_log(const std::string& path, const AnalyzeOptions& options,
                    const server::AnalysisParameters& parameters) {
-  ingest::ParseOptions parse_options;
-  std::optional<ingest::LogFormat> format = ingest::from_string(options.format);
-  if (!format) throw CommandFailed("unknown --format \"" + options.format + "\" (auto, csv, json, nmea)", 2);
-  parse_options.format = *format;
+  ReadFlags flags = options.read;
+  flags.format = options.format;
+  ingest::ParseOptions parse_options = parse_options_from(flags);
   if (options.reference_column) parse_options.column_mapping["heading_ref"] = *options.reference_column;
   std::expected<ingest::ParsedLog, ingest::ParseError> parsed = ingest::parse_log(read_file_bytes(path), parse_options);
   if (!parsed) throw CommandFailed(path + ": " + parsed.error().message);
@@ -153,12 +153,13 @@ void run_analyze(const AnalyzeOptions& options) {
 void add_analyze_command(CLI::App& app) {
   auto options = std::make_shared<AnalyzeOptions>();
   CLI::App* command = app.add_subcommand("analyze", "Analyse one rotation log: ellipse fit, compensation, deviation");
-  command->add_option("file", options->file, "Log file (CSV/TSV, JSON, HMR3000 NMEA)")->required()->check(CLI::ExistingFile);
+  command->add_option("file", options->file, "Log file (CSV/TSV, JSON, HMR3000 NMEA, PX4 ULog, ArduPilot DataFlash)")->required()->check(CLI::ExistingFile);
   command->add_option("--baseline", options->baseline_file, "Baseline run whose compensated zero is the true zero")->check(CLI::ExistingFile);
   command->add_option("--reference-column", options->reference_column, "Column holding the reference heading (degrees)");
   command->add_option("--reference", options->reference_mode, "auto, column or uniform_rotation")->capture_default_str();
   command->add_option("--axes", options->axes, "Sensor axes pointing FORWARD,RIGHT, e.g. x,y or y,-x")->capture_default_str();
-  command->add_option("--format", options->format, "auto, csv, json or nmea")->capture_default_str();
+  command->add_option("--format", options->format, "auto, csv, json, nmea, ulog or dataflash")->capture_default_str();
+  add_read_flags(*command, options->read, true);
   command->add_flag("--json", options->json, "Print the full result as JSON");
   command->callback([options] {
     if (options->reference_column && options->reference_mode == "auto") options->reference_mode = "column";

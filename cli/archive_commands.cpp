@@ -25,6 +25,7 @@ struct ImportOptions {
   std::string format = "auto";
   std::string case_label, device_id, platform, session_id, notes, unit;
   std::vector<std::string> tags;
+  ReadFlags read;
 };
 
 // A metadata field from the command line wins; otherwise the file's own
@@ -36,15 +37,15 @@ std::string pick(const std::string& flag, const ingest::ParsedLog& parsed, const
 }
 
 void run_import(const ImportOptions& options) {
-  std::optional<ingest::LogFormat> format = ingest::from_string(options.format);
-  if (!format) throw CommandFailed("unknown --format \"" + options.format + "\" (auto, csv, json, nmea)", 2);
+  ReadFlags flags = options.read;
+  flags.format = options.format;
+  flags.unit = options.unit;
+  const ingest::ParseOptions read_options = parse_options_from(flags);
   storage::Store store = open_store(options.db);
   int refused = 0;
   for (const std::string& path : options.files) {
     std::string bytes = read_file_bytes(path);
-    ingest::ParseOptions parse_options;
-    parse_options.format = *format;
-    std::expected<ingest::ParsedLog, ingest::ParseError> parsed = ingest::parse_log(bytes, parse_options);
+    std::expected<ingest::ParsedLog, ingest::ParseError> parsed = ingest::parse_log(bytes, read_options);
     if (!parsed) {
       std::cerr << path << ": refused: " << parsed.error().message << '\n';
       ++refused;
@@ -58,7 +59,10 @@ void run_import(const ImportOptions& options) {
     log.samples = std::move(parsed->samples);
     log.metadata.file_name = std::filesystem::path(path).filename().string();
     log.metadata.source_format = std::string(ingest::to_string(parsed->format));
-    log.metadata.unit = options.unit.empty() ? parsed->unit : options.unit;
+    log.metadata.unit = parsed->unit;  // --unit, canonical, else the file's
+    log.metadata.column_mapping = ingest::format_column_mapping(read_options.column_mapping);
+    if (read_options.time_unit) log.metadata.time_unit = std::string(ingest::to_string(*read_options.time_unit));
+    if (read_options.instance) log.metadata.instance = static_cast<std::int64_t>(*read_options.instance);
     log.metadata.case_label = pick(options.case_label, *parsed, "case");
     log.metadata.device_id = pick(options.device_id, *parsed, "device");
     log.metadata.platform = pick(options.platform, *parsed, "platform");
@@ -119,16 +123,18 @@ void run_list(const ListOptions& options) {
 void add_import_command(CLI::App& app) {
   auto options = std::make_shared<ImportOptions>();
   CLI::App* command = app.add_subcommand("import", "Store rotation log files in the archive");
-  command->add_option("files", options->files, "Log files (CSV/TSV, JSON, HMR3000 NMEA)")->required()->check(CLI::ExistingFile);
+  command->add_option("files", options->files, "Log files (CSV/TSV, JSON, HMR3000 NMEA, PX4 ULog, ArduPilot DataFlash)")->required()->check(CLI::ExistingFile);
   command->add_option("--db", options->db, "SQLite database file")->envname("SWINGLAB_DB");
-  command->add_option("--format", options->format, "auto, csv, json or nmea");
+  command->add_option("--format", options->format, "auto, csv, json, nmea, ulog or dataflash");
+  add_read_flags(*command, options->read, false);
   command->add_option("--case", options->case_label, "Case label: original, hard_iron, soft_iron, combined or free text");
   command->add_option("--device", options->device_id, "Device id");
   command->add_option("--platform", options->platform, "Platform or vehicle");
   command->add_option("--session", options->session_id, "Session (swing campaign) id");
   command->add_option("--tag", options->tags, "Tag (repeatable)");
   command->add_option("--notes", options->notes, "Free-text notes");
-  command->add_option("--unit", options->unit, "Field unit, when the file does not state it");
+  command->add_option("--unit", options->unit,
+                      "Field unit (T, mT, uT, nT, G, mG, counts or counts*SCALE UNIT); replaces the file's");
   command->callback([options] { run_import(*options); });
 }
 

@@ -54,4 +54,40 @@ void add_log_filter_options(CLI::App& command, storage::LogFilter& filter) {
   command.add_option("--text", filter.text, "Substring of the file name or notes");
 }
 
+ingest::ParseOptions parse_options_from(const ReadFlags& flags) {
+  ingest::ParseOptions options;
+  std::optional<ingest::LogFormat> format = ingest::from_string(flags.format);
+  if (!format) {
+    throw CommandFailed("unknown --format \"" + flags.format + "\" (auto, csv, json, nmea, ulog, dataflash)", 2);
+  }
+  options.format = *format;
+  if (!flags.map.empty()) {
+    std::expected<ingest::ColumnMapping, ingest::ParseError> mapping = ingest::parse_column_mapping(flags.map);
+    if (!mapping) throw CommandFailed("--map: " + mapping.error().message, 2);
+    options.column_mapping = std::move(*mapping);
+  }
+  if (!flags.time_unit.empty()) {
+    std::optional<ingest::TimeUnit> unit = ingest::time_unit_from_string(flags.time_unit);
+    if (!unit) throw CommandFailed("--time-unit \"" + flags.time_unit + "\" is not s, ms, us or ns", 2);
+    options.time_unit = *unit;
+  }
+  if (!flags.unit.empty()) {
+    std::expected<std::string, std::string> unit = ingest::normalize_unit(flags.unit);
+    if (!unit) throw CommandFailed("--unit: " + unit.error(), 2);
+    options.unit = *unit;
+  }
+  options.instance = flags.instance;
+  return options;
+}
+
+void add_read_flags(CLI::App& command, ReadFlags& flags, bool with_unit) {
+  command.add_option("--map", flags.map,
+                     "Column mapping, e.g. mx:mag_x,my:mag_y,ref:heading or by position mx:2,my:3");
+  command.add_option("--time-unit", flags.time_unit, "Clock of the time column: s, ms, us or ns");
+  command.add_option("--instance", flags.instance, "ULog/DataFlash magnetometer instance (default: the first)");
+  if (with_unit) {
+    command.add_option("--unit", flags.unit, "Field unit: T, mT, uT, nT, G, mG, counts or counts*SCALE UNIT");
+  }
+}
+
 }  // namespace swinglab::cli

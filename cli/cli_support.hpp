@@ -1,8 +1,10 @@
 // Small helpers shared by the subcommands: files in and out, opening the store.
 #pragma once
 
+#include <optional>
 #include <string>
 
+#include "ingest/parse.hpp"
 #include "storage/store.hpp"
 
 namespace CLI {
@@ -13,6 +15,20 @@ namespace swinglab::cli {
 
 // The database used when --db is not given (and SWINGLAB_DB is unset).
 inline constexpr const char* kDefaultDatabasePath = "swinglab.db";
+
+// How to read log files, from --format, --map, --time-unit, --unit and
+// --instance (docs/log-formats.md); throws CommandFailed (exit 2) naming the
+// flag and the position of a mistake.
+struct ReadFlags {
+  std::string format = "auto";
+  std::string map;        // "mx:mag_x,my:mag_y" or positions "mx:2,my:3"
+  std::string time_unit;  // s, ms, us, ns
+  std::string unit;       // a field unit of the closed set
+  std::optional<std::size_t> instance;
+};
+ingest::ParseOptions parse_options_from(const ReadFlags& flags);
+// Adds --map, --time-unit and --instance (and --unit when with_unit) to a command.
+void add_read_flags(CLI::App& command, ReadFlags& flags, bool with_unit);
 
 // The whole file as bytes; throws CommandFailed naming the file when it cannot be read.
 std::string read_file_bytes(const std::string& path);

@@ -21,6 +21,8 @@ swinglab_add_fuzzer(delimited swinglab::ingest)
 swinglab_add_fuzzer(json swinglab::ingest)
 swinglab_add_fuzzer(nmea swinglab::ingest)
 swinglab_add_fuzzer(parse swinglab::ingest)
+swinglab_add_fuzzer(ulog swinglab::ingest)
+swinglab_add_fuzzer(dataflash swinglab::ingest)
 swinglab_add_fuzzer(multipart swinglab::server)
 swinglab_add_fuzzer(http swinglab::server swinglab::simulation nlohmann_json::nlohmann_json Boost::headers)
 

@@ -208,7 +208,7 @@ std::expected<Messages, ParseError> read_binary(std::string_view bytes) {
                                                    " has no FMT message before it"));
     }
     if (bytes.size() - pos < format->length) {
-      return std::unexpected(binary_error(pos, "the file ends inside a " + quote_input(format->name) + " message of " +
+      return std::unexpected(binary_error(pos, "the file ends inside the " + quote_input(format->name) + " message of " +
                                                    std::to_string(format->length) + " bytes (" +
                                                    std::to_string(bytes.size() - pos) + " left): the log is truncated"));
     }

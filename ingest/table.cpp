@@ -9,6 +9,17 @@ namespace swinglab::ingest::detail {
 
 std::expected<void, ParseError> assemble_table(NamedTable&& table, const ParseOptions& options,
                                                ParsedLog& log) {
+  // A column with a NaN or infinity (an EKF not yet aligned, a sensor
+  // failure) is left out whole: every value a log keeps is finite. The
+  // parsers have refused such time and field values already.
+  for (std::size_t i = table.names.size(); i-- > 0;) {
+    const std::vector<double>& values = table.columns[i];
+    if (std::all_of(values.begin(), values.end(), [](double v) { return std::isfinite(v); })) continue;
+    add_warning(log.warnings, "non_finite_column",
+                "column \"" + table.names[i] + "\" holds NaN or infinite values and was left out");
+    table.names.erase(table.names.begin() + static_cast<std::ptrdiff_t>(i));
+    table.columns.erase(table.columns.begin() + static_cast<std::ptrdiff_t>(i));
+  }
   std::string unit;
   std::expected<std::vector<ColumnBinding>, ParseError> bound =
       bind_columns(table.names, options, unit, log.warnings);

@@ -20,7 +20,7 @@ timeout_s=${FUZZ_TIMEOUT:-10}
 # The seeds are below 64 KiB; inputs may grow to that size, enough for deep
 # nesting and long lines without slowing every execution.
 max_len=${FUZZ_MAX_LEN:-65536}
-read -r -a harnesses <<<"${FUZZ_HARNESSES:-delimited json nmea parse multipart http}"
+read -r -a harnesses <<<"${FUZZ_HARNESSES:-delimited json nmea parse ulog dataflash multipart http}"
 
 scripts/install-deps.sh --fuzz
 build_dir=${FUZZ_BUILD_DIR:-build-fuzz}
@@ -55,7 +55,7 @@ for h in "${harnesses[@]}"; do
     -artifact_prefix="$findings/" -print_final_stats=1)
   # The format-detecting harness takes the tokens of every format.
   dicts=("$h")
-  [[ "$h" == parse ]] && dicts=(delimited json nmea)
+  [[ "$h" == parse ]] && dicts=(delimited json nmea ulog dataflash)
   dict="$build_dir/fuzz-findings/$h.dict"
   : >"$dict"
   for d in "${dicts[@]}"; do

@@ -1,6 +1,7 @@
 // /api/v1/logs: upload, search, metadata, raw bytes, samples and analysis.
 #include <algorithm>
 #include <array>
+#include <charconv>
 #include <limits>
 #include <sstream>
 
@@ -93,6 +94,37 @@ ingest::LogFormat format_for_content_type(std::string_view content_type) {
   return ingest::LogFormat::Auto;
 }
 
+// The upload's reading options: columns (mapping text or JSON object),
+// time_unit, unit and instance, as form fields or query parameters.
+std::expected<void, ingest::ParseError> read_options(const Upload& upload, ingest::ParseOptions& options) {
+  auto refused = [](std::string message) {
+    return std::unexpected(ingest::ParseError{ingest::ParseError::Kind::BadMapping, std::move(message), 0, 0, {}, {}});
+  };
+  if (const std::string columns = upload.field("columns"); !columns.empty()) {
+    std::expected<ingest::ColumnMapping, ingest::ParseError> mapping = ingest::parse_column_mapping(columns);
+    if (!mapping) return std::unexpected(std::move(mapping.error()));
+    options.column_mapping = std::move(*mapping);
+  }
+  if (const std::string clock = upload.field("time_unit"); !clock.empty()) {
+    std::optional<ingest::TimeUnit> unit = ingest::time_unit_from_string(clock);
+    if (!unit) {
+      return std::unexpected(ingest::ParseError{ingest::ParseError::Kind::BadUnit,
+                                                "time_unit \"" + clock + "\" is not s, ms, us or ns", 0, 0, {}, {}});
+    }
+    options.time_unit = *unit;
+  }
+  options.unit = upload.field("unit");
+  if (const std::string instance = upload.field("instance"); !instance.empty()) {
+    std::size_t value = 0;
+    const auto [end, ec] = std::from_chars(instance.data(), instance.data() + instance.size(), value);
+    if (ec != std::errc{} || end != instance.data() + instance.size() || value > 255) {
+      return refused("instance \"" + instance + "\" is not a magnetometer instance (0 to 255)");
+    }
+    options.instance = value;
+  }
+  return {};
+}
+
 json job_or_null(const std::optional<storage::JobRecord>& job) { return job ? json(*job) : json(nullptr); }
 
 // The outcome of a log's analysis for the list: {status, heading_rms_after_deg,
@@ -138,8 +170,14 @@ Response handle_upload_log(const Request& request, Services& services) {
   options.format = format_for_content_type(upload->content_type);
   if (const std::string format = upload->field("format"); !format.empty()) {
     std::optional<ingest::LogFormat> chosen = ingest::from_string(format);
-    if (!chosen) return bad_request("Unknown format \"" + format + "\" (auto, csv, json, nmea).", request);
+    if (!chosen) {
+      return bad_request("Unknown format \"" + format + "\" (auto, csv, json, nmea, ulog, dataflash).", request);
+    }
     options.format = *chosen;
+  }
+  // How to read the file (docs/log-formats.md): a refusal is a 422 that says where.
+  if (std::expected<void, ingest::ParseError> read_as = read_options(*upload, options); !read_as) {
+    return problem_response(api_error(read_as.error()), request.path);
   }
   std::expected<ingest::ParsedLog, ingest::ParseError> parsed = ingest::parse_log(upload->bytes, options);
   if (!parsed) return problem_response(api_error(parsed.error()), request.path);
@@ -153,7 +191,9 @@ Response handle_upload_log(const Request& request, Services& services) {
   log.metadata.case_label = upload->field("case_label");
   log.metadata.session_id = upload->field("session_id");
   log.metadata.notes = upload->field("notes");
-  if (const std::string unit = upload->field("unit"); !unit.empty()) log.metadata.unit = unit;
+  log.metadata.column_mapping = ingest::format_column_mapping(options.column_mapping);
+  if (options.time_unit) log.metadata.time_unit = std::string(ingest::to_string(*options.time_unit));
+  if (options.instance) log.metadata.instance = static_cast<std::int64_t>(*options.instance);
   log.metadata.tags = split_tags(upload->all("tags"));
   log.samples = std::move(parsed->samples);
   log.bytes = std::move(upload->bytes);
@@ -171,9 +211,15 @@ Response handle_upload_log(const Request& request, Services& services) {
   for (const ingest::ParseWarning& warning : parsed->warnings) {
     warnings.push_back(json{{"code", warning.code}, {"message", warning.message}, {"line", warning.line}});
   }
+  json read_as{{"columns", log.metadata.column_mapping},
+               {"time_unit", parsed->time_unit ? json(ingest::to_string(*parsed->time_unit)) : json(nullptr)},
+               {"instance", parsed->instance ? json(*parsed->instance) : json(nullptr)}};
+  json extra_columns = json::array();
+  for (const ingest::NamedColumn& column : parsed->extra_columns) extra_columns.push_back(column.name);
+  read_as["extra_columns"] = std::move(extra_columns);
   Response response = json_response(
       201, dump(json{{"log", inserted->log}, {"job", job_or_null(inserted->job)}, {"duplicate", false},
-                     {"warnings", std::move(warnings)}}));
+                     {"warnings", std::move(warnings)}, {"read_as", std::move(read_as)}}));
   response.headers.emplace_back("Location", "/api/v1/logs/" + std::to_string(inserted->log.id));
   return response;
 }
@@ -250,6 +296,15 @@ Response handle_patch_log(const Request& request, Services& services) {
     if (field != text_fields.end()) {
       if (!value.is_string()) return bad_request("Field \"" + key + "\" must be a string.", request);
       *field->second = value.get<std::string>();
+      if (key == "unit" && !patch.unit->empty()) {
+        std::expected<std::string, std::string> unit = ingest::normalize_unit(*patch.unit);
+        if (!unit) {
+          return problem_response(
+              api_error(ingest::ParseError{ingest::ParseError::Kind::BadUnit, "Field \"unit\": " + unit.error(), 0, 0, "unit", {}}),
+              request.path);
+        }
+        *patch.unit = *unit;
+      }
     } else if (key == "tags") {
       if (!value.is_array()) return bad_request("Field \"tags\" must be an array of strings.", request);
       std::vector<std::string> tags;

@@ -227,7 +227,7 @@ Result<void> check_new_log(const NewLog& log) {
 
 constexpr const char* kLogColumns =
     "id, content_hash, file_name, source_format, unit, device_id, platform, case_label, session_id, "
-    "notes, uploaded_at, sample_count, channels, byte_size";
+    "notes, uploaded_at, sample_count, channels, byte_size, column_mapping, time_unit, instance";
 
 LogRecord read_log_row(const Statement& row) {
   LogRecord log;
@@ -243,6 +243,9 @@ LogRecord read_log_row(const Statement& row) {
   log.metadata.notes = row.text_at(9);
   log.uploaded_at = row.text_at(10);
   log.sample_count = row.int64_at(11);
+  log.metadata.column_mapping = row.text_at(14);
+  log.metadata.time_unit = row.text_at(15);
+  if (!row.is_null(16)) log.metadata.instance = row.int64_at(16);
   log.channels = split_channels(row.text_at(12));
   log.byte_size = row.int64_at(13);
   return log;
@@ -678,8 +681,9 @@ Result<InsertOutcome> Store::insert_log(const NewLog& log) {
 
   auto insert = db.prepare(
       "INSERT INTO logs (content_hash, file_name, source_format, unit, device_id, platform, "
-      "case_label, session_id, notes, uploaded_at, sample_count, channels, byte_size) "
-      "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13)");
+      "case_label, session_id, notes, uploaded_at, sample_count, channels, byte_size, column_mapping, "
+      "time_unit, instance) "
+      "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16)");
   if (!insert) return std::unexpected(insert.error());
   const LogMetadata& m = record.metadata;
   insert->bind(1, std::string_view(record.content_hash));
@@ -695,6 +699,13 @@ Result<InsertOutcome> Store::insert_log(const NewLog& log) {
   insert->bind(11, record.sample_count);
   insert->bind(12, std::string_view(join_channels(channels)));
   insert->bind(13, record.byte_size);
+  insert->bind(14, std::string_view(m.column_mapping));
+  insert->bind(15, std::string_view(m.time_unit));
+  if (m.instance) {
+    insert->bind(16, *m.instance);
+  } else {
+    insert->bind_null(16);
+  }
   SWINGLAB_TRY(insert->run());
   record.id = db.last_insert_rowid();
 

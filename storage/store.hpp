@@ -65,6 +65,12 @@ struct LogMetadata {
   std::string session_id;     // groups the runs of one swing campaign
   std::vector<std::string> tags;  // stored sorted and without duplicates
   std::string notes;
+  // How the file was read (migration 0003), for a re-read of the stored bytes:
+  // ingest::format_column_mapping text, "s"/"ms"/"us"/"ns" when the clock was
+  // given, the ULog/DataFlash magnetometer instance when one was chosen.
+  std::string column_mapping;
+  std::string time_unit;
+  std::optional<std::int64_t> instance;
 
   friend bool operator==(const LogMetadata&, const LogMetadata&) = default;
 };

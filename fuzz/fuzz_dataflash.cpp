@@ -1,0 +1,20 @@
+// Fuzzes parse_log with the format forced to DataFlash: ArduPilot DataFlash logs, binary .bin or text .log.
+#include <cstddef>
+#include <cstdint>
+#include <string_view>
+
+#include "fuzz/check.hpp"
+#include "ingest/parse.hpp"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  using namespace swinglab;
+  ingest::ParseOptions options;
+  options.format = ingest::LogFormat::DataFlash;
+  const std::string_view bytes(reinterpret_cast<const char*>(data), size);
+  fuzz::check_parse_result(ingest::parse_log(bytes, options), options);
+  // A chosen instance and a mapping take the other paths through the reader.
+  options.instance = size % 3;
+  options.column_mapping = {{"heading_ref", "yaw"}};
+  fuzz::check_parse_result(ingest::parse_log(bytes, options), options);
+  return 0;
+}
