@@ -139,10 +139,23 @@ std::string_view to_string(ParseError::Kind kind);
 // - Only mx and my are required. Columns that match no alias and no mapping are
 //   ignored and listed in an "unused_columns" warning; gyro-integrated or EKF
 //   yaw columns are not taken as heading_ref unless mapped explicitly.
-// - Units: time columns in ms/us (name or hint) become seconds, angle columns
-//   marked rad become degrees; the field keeps its unit, reported in `unit`.
-//   A value that leaves the double range in that conversion (1e308 rad), or a
+// - Clocks: the time column becomes seconds from options.time_unit, else its
+//   name (hint or suffix: ms, us, ns), else, for a name that says nothing
+//   ("time", "timestamp"), its sample spacing (warning "time_unit_guessed").
+//   Calendar timestamps (ISO-8601, "YYYY-MM-DD HH:MM:SS.fff") become seconds
+//   since the first, which is kept as metadata "start_time".
+// - Units: angle columns marked rad become degrees; the field keeps its unit,
+//   which must be of the closed set (normalize_unit; BadUnit otherwise) and is
+//   reported canonical in `unit`; "counts*S UNIT" converts the values. A field
+//   far from Earth's 20-70 uT in its unit is warned ("implausible_field").
+//   A value that leaves the double range in a conversion (1e308 rad), or a
 //   sample rate so small that index / rate overflows, is NonFinite at its line.
+// - Columns: a mapping names columns by name or 1-based position; a first line
+//   of numbers only is data (no header), its columns named "1".."N". Numeric
+//   columns bound to no channel are kept in extra_columns (delimited, ULog,
+//   DataFlash). A refusal for missing mx/my names the columns found and the fix.
+// ULog and DataFlash are known by their first bytes; their refusals carry the
+//   byte_offset of the message at fault (docs/log-formats.md).
 // Delimited: the header is the first non-comment line naming mx and my; up to
 //   16 "key,value" lines before it (e.g. "Fs,50.00") and "# key: value"
 //   comments become metadata, and a sample rate there (fs, sample_rate,

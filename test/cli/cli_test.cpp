@@ -204,4 +204,32 @@ TEST_F(CliTest, LogWithoutReferenceSaysWhyModelsAreNotCompared) {
   EXPECT_NE(models.at("reason").get<std::string>().find("heading_ref"), std::string::npos);
 }
 
+TEST_F(CliTest, MapTimeUnitAndUnitFlagsReadAHeaderlessLog) {
+  const std::string fixtures = std::string(SWINGLAB_SOURCE_DIR) + "/test/ingest/fixtures/";
+  const std::string db = path("archive.db");
+  CommandResult refused = run_swinglab("import --db " + db + " " + fixtures + "headerless.csv");
+  EXPECT_EQ(refused.exit_code, 1) << refused.output;
+  EXPECT_NE(refused.output.find("columns=mx:1,my:2"), std::string::npos) << refused.output;
+  CommandResult imported = run_swinglab("import --db " + db + " --map t:1,mx:2,my:3,ref:4 --time-unit s --unit mGauss " +
+                                        fixtures + "headerless.csv");
+  ASSERT_EQ(imported.exit_code, 0) << imported.output;
+  EXPECT_NE(imported.output.find("stored as log 1 (8 samples"), std::string::npos) << imported.output;
+  CommandResult bad_map = run_swinglab("analyze --map mx:a,speed:b " + fixtures + "basic.csv");
+  EXPECT_EQ(bad_map.exit_code, 2) << bad_map.output;
+  EXPECT_NE(bad_map.output.find("--map: column mapping, character 6: unknown channel \"speed\""), std::string::npos)
+      << bad_map.output;
+  CommandResult bad_unit = run_swinglab("analyze --unit furlongs " + fixtures + "basic.csv");
+  EXPECT_EQ(bad_unit.exit_code, 2) << bad_unit.output;
+  EXPECT_NE(bad_unit.output.find("not one of T, mT, uT"), std::string::npos) << bad_unit.output;
+}
+
+TEST_F(CliTest, AnalyzeReadsThePx4ULog) {
+  // The sample's yaw spans only 28 degrees: read, then refused by the analysis.
+  CommandResult analyzed =
+      run_swinglab("analyze " + std::string(SWINGLAB_REAL_LOGS_DIR) + "/px4-pyulog-sample/sample.ulg");
+  EXPECT_EQ(analyzed.output.find("unknown_format"), std::string::npos) << analyzed.output;
+  EXPECT_EQ(analyzed.output.find("binary content"), std::string::npos) << analyzed.output;
+  EXPECT_NE(analyzed.output.find("sensor_combined"), std::string::npos) << analyzed.output;
+}
+
 }  // namespace
