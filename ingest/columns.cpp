@@ -95,6 +95,8 @@ constexpr std::array kAliases = {
     Alias{"turntable", Channel::heading_ref, 1.0}, Alias{"turntable_deg", Channel::heading_ref, 1.0},
     Alias{"turntable_angle", Channel::heading_ref, 1.0}, Alias{"yaw_ref", Channel::heading_ref, 1.0},
     Alias{"gnss_heading", Channel::heading_ref, 1.0}, Alias{"gps_heading", Channel::heading_ref, 1.0},
+    Alias{"ship_head", Channel::heading_ref, 1.0}, Alias{"ships_head", Channel::heading_ref, 1.0},
+    Alias{"true_heading", Channel::heading_ref, 1.0}, Alias{"magnetic_bearing", Channel::heading_ref, 1.0},
 
     Alias{"pitch", Channel::pitch, 1.0}, Alias{"ekf_pitch", Channel::pitch, 1.0},
     Alias{"roll", Channel::roll, 1.0}, Alias{"ekf_roll", Channel::roll, 1.0},
@@ -116,6 +118,20 @@ constexpr std::array kAliases = {
     Alias{"acceleration_z", Channel::az, 1.0},
     Alias{"accelerometer_m_s2_2", Channel::az, 1.0}, Alias{"imu_accz", Channel::az, 1.0},
 };
+
+// The compass-heading column of a swing table (reference and compass
+// readings, no field): used only when the file has no mx/my.
+constexpr std::array<std::string_view, 9> kCompassNames = {
+    "compass",         "compass_heading", "compass_reading", "magnetic_heading", "heading_compass",
+    "compass_hdg",     "hdg_compass",     "compass_read",    "compass_course"};
+
+bool is_compass_name(std::string_view raw) {
+  std::string base = normalize_name(raw).base;
+  for (std::string_view suffix : {"_deg", "_degrees"}) {
+    if (base.size() > suffix.size() && base.ends_with(suffix)) base.resize(base.size() - suffix.size());
+  }
+  return std::find(kCompassNames.begin(), kCompassNames.end(), base) != kCompassNames.end();
+}
 
 // Unit suffixes written into a name ("heading_deg", "time_ms"); tried only
 // when the full name is not an alias itself.
@@ -331,7 +347,14 @@ bool names_have_required(std::span<const std::string> names, const ParseOptions&
       return alias && alias->first.channel == channel;
     });
   };
-  return has(Channel::mx) && has(Channel::my);
+  if (has(Channel::mx) && has(Channel::my)) return true;
+  // A compass swing table: a reference and a compass heading.
+  const auto compass = options.column_mapping.find(std::string(kCompassChannel));
+  const bool have_compass =
+      compass != options.column_mapping.end()
+          ? find_source(names, compass->second).has_value()
+          : std::any_of(names.begin(), names.end(), [](const std::string& name) { return is_compass_name(name); });
+  return have_compass && has(Channel::heading_ref);
 }
 
 std::expected<std::vector<ColumnBinding>, ParseError> bind_columns(
@@ -344,6 +367,7 @@ std::expected<std::vector<ColumnBinding>, ParseError> bind_columns(
   std::array<int, kChannelCount> owner_rank{};
 
   for (const auto& [channel_text, source] : options.column_mapping) {
+    if (channel_text == kCompassChannel) continue;  // bound below, for a swing table
     const std::optional<Channel> channel = channel_from_name(channel_text);
     if (!channel) {
       return std::unexpected(make_error(
@@ -417,6 +441,43 @@ std::expected<std::vector<ColumnBinding>, ParseError> bind_columns(
     units[i] = alias->second;
   }
 
+  // A swing table: no field columns, but a compass heading and a reference.
+  if (!owner[static_cast<std::size_t>(Channel::mx)] && !owner[static_cast<std::size_t>(Channel::my)]) {
+    std::optional<std::size_t> compass;
+    if (const auto mapped_compass = options.column_mapping.find(std::string(kCompassChannel));
+        mapped_compass != options.column_mapping.end()) {
+      compass = find_source(names, mapped_compass->second);
+      if (!compass) {
+        return std::unexpected(make_error(
+            ParseError::Kind::MissingColumns,
+            "mapped column \"" + quote_input(mapped_compass->second) + "\" for \"compass\" not found; found " +
+                quoted_list(names),
+            0, 0, mapped_compass->second));
+      }
+    } else {
+      for (std::size_t i = 0; i < names.size() && !compass; ++i) {
+        if (!bindings[i].channel && is_compass_name(names[i])) compass = i;
+      }
+    }
+    if (compass && bindings[*compass].channel) {
+      return std::unexpected(make_error(ParseError::Kind::DuplicateColumn,
+                                        "column \"" + quote_input(names[*compass]) + "\" is mapped twice", 0,
+                                        *compass + 1, names[*compass]));
+    }
+    if (compass && owner[static_cast<std::size_t>(Channel::heading_ref)]) {
+      bindings[*compass].channel = Channel::mx;
+      bindings[*compass].compass_heading = true;
+      units[*compass] = normalize_name(names[*compass]).unit;
+      owner[static_cast<std::size_t>(Channel::mx)] = *compass;
+      owner[static_cast<std::size_t>(Channel::my)] = *compass;
+    } else if (compass) {
+      return std::unexpected(make_error(
+          ParseError::Kind::MissingColumns,
+          "column \"" + quote_input(names[*compass]) + "\" is a compass heading, but a swing table also needs "
+          "the reference heading; found " + quoted_list(names) + "; map it with columns=ref:NAME"));
+    }
+  }
+
   std::vector<std::string> missing;
   for (Channel required : {Channel::mx, Channel::my}) {
     if (!owner[static_cast<std::size_t>(required)]) {
@@ -438,6 +499,10 @@ std::expected<std::vector<ColumnBinding>, ParseError> bind_columns(
       continue;
     }
     const Channel channel = *bindings[i].channel;
+    if (bindings[i].compass_heading) {
+      if (!units[i].empty() && to_lower(units[i]) == "rad") bindings[i].scale = 180.0 / std::numbers::pi;
+      continue;
+    }
     if (is_field(channel)) {
       if (units[i].empty()) continue;
       std::expected<std::string, std::string> canonical = normalize_unit(units[i]);
@@ -488,6 +553,27 @@ std::expected<std::vector<ColumnBinding>, ParseError> bind_columns(
                     quoted_list(unused));
   }
   return bindings;
+}
+
+void finish_swing_table(ParsedLog& log, const std::vector<ColumnBinding>& bindings,
+                        std::span<const std::string> names) {
+  for (std::size_t i = 0; i < bindings.size(); ++i) {
+    if (!bindings[i].compass_heading) continue;
+    std::vector<double>& mx = log.samples[Channel::mx];
+    std::vector<double>& my = log.samples[Channel::my];
+    my.resize(mx.size());
+    for (std::size_t k = 0; k < mx.size(); ++k) {
+      const double angle = mx[k] * std::numbers::pi / 180.0;
+      mx[k] = std::cos(angle);
+      my[k] = -std::sin(angle);
+    }
+    log.unit.clear();
+    add_warning(log.warnings, "swing_table",
+                "no field columns: a compass swing table. mx, my are the unit vector of the compass heading \"" +
+                    (i < names.size() ? quote_input(names[i]) : std::string("compass")) +
+                    "\", so the ellipse is the unit circle and the deviation is reference - compass");
+    return;
+  }
 }
 
 void guess_clock(ParsedLog& log, const std::vector<ColumnBinding>& bindings,

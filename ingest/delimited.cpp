@@ -492,6 +492,7 @@ std::expected<ParsedLog, ParseError> parse_delimited(std::string_view bytes,
   } else {
     guess_clock(log, bindings, log.source_columns);
   }
+  finish_swing_table(log, bindings, log.source_columns);
   for (std::size_t i = 0; i < bindings.size(); ++i) {
     if (extra_alive[i] && extras[i].size() == rows) {
       log.extra_columns.push_back(NamedColumn{log.source_columns[i], std::move(extras[i])});

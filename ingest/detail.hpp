@@ -57,6 +57,10 @@ std::expected<void, ParseError> check_utf8(std::string_view bytes);
 // first kMaxQuotedChars characters and an ellipsis.
 std::string quote_input(std::string_view text);
 
+// The mapping key of a compass swing table's compass-heading column: not a
+// channel of the SampleTable, it becomes mx = cos(h), my = -sin(h).
+inline constexpr std::string_view kCompassChannel = "compass";
+
 // How a source column (CSV header field or JSON key) feeds a channel.
 struct ColumnBinding {
   std::optional<Channel> channel;  // nullopt: column not used
@@ -64,7 +68,16 @@ struct ColumnBinding {
   // A time column whose clock neither its name nor the options state: read
   // raw, then guess_clock() rescales it from the sample spacing.
   bool guess_clock = false;
+  // A compass swing table's compass heading (degrees), read into mx and turned
+  // into the unit vector by finish_swing_table.
+  bool compass_heading = false;
 };
+
+// For a log whose bindings hold a compass heading (a swing table without
+// field columns): mx, my become the unit vector of that heading, so that the
+// deviation analysis sees the compass's own heading; says so in a warning.
+void finish_swing_table(ParsedLog& log, const std::vector<ColumnBinding>& bindings,
+                        std::span<const std::string> names);
 
 // A source name split into its comparable base ("mag_x") and a unit hint
 // taken from "[uT]", "(mG)" or a known suffix ("_deg", "_ms").

@@ -743,6 +743,7 @@ std::expected<ParsedLog, ParseError> LogHandler::finish() {
   log.metadata = std::move(metadata_);
   for (auto& [key, value] : result->metadata) log.metadata[key] = std::move(value);
   guess_clock(log, result->bindings, log.source_columns);
+  finish_swing_table(log, result->bindings, log.source_columns);
   return log;
 }
 

@@ -189,7 +189,7 @@ std::expected<ParsedLog, ParseError> parse_log(std::string_view bytes,
                             std::to_string(options.max_bytes)));
   }
   for (const auto& [channel, source] : options.column_mapping) {
-    if (!channel_from_name(channel)) {
+    if (!channel_from_name(channel) && channel != detail::kCompassChannel) {
       return std::unexpected(detail::make_error(
           Kind::BadMapping, "column mapping names unknown channel \"" + channel +
                                 "\"; channels are t, mx, my, mz, heading_ref, pitch, roll, ax, ay, az"));

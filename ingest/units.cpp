@@ -58,7 +58,8 @@ double plain_microtesla(std::string_view canonical) {
 // Channel names of a mapping, with the short forms people write.
 std::optional<std::string> mapping_channel(std::string_view text) {
   const std::string lower = detail::to_lower(detail::trim(text));
-  if (channel_from_name(lower)) return lower;
+  if (channel_from_name(lower) || lower == detail::kCompassChannel) return lower;
+  if (lower == "compass_heading") return std::string(detail::kCompassChannel);
   if (lower == "ref" || lower == "reference" || lower == "heading") return std::string("heading_ref");
   if (lower == "time") return std::string("t");
   return std::nullopt;
@@ -77,7 +78,7 @@ std::string channel_list() {
     if (!out.empty()) out += ", ";
     out += name;
   }
-  return out + " (ref means heading_ref)";
+  return out + ", compass (a swing table's compass heading; ref means heading_ref)";
 }
 
 std::expected<ColumnMapping, ParseError> mapping_from_json(std::string_view text) {

@@ -236,6 +236,26 @@ TEST(MappingInFiles, PositionBeyondTheColumnsIsRefusedWithTheRange) {
   EXPECT_NE(error.message.find("mapped column \"9\""), std::string::npos) << error.message;
 }
 
+// ---- compass swing tables ------------------------------------------------------
+
+TEST(SwingTable, ReferenceAndCompassHeadingsWithoutFieldColumns) {
+  const ParsedLog log = parse_ok(fixture("swing_table.csv"));
+  ASSERT_EQ(log.samples.size(), 8U);
+  EXPECT_EQ(log.samples[Channel::heading_ref][2], 90.0);
+  // mx, my are the unit vector of the compass heading: atan2(-my, mx) gives it back.
+  const double compass = std::atan2(-log.samples[Channel::my][2], log.samples[Channel::mx][2]) * 180.0 / M_PI;
+  EXPECT_NEAR(compass, 86.0756, 1e-9);
+  EXPECT_TRUE(log.unit.empty());
+  EXPECT_NE(warning(log, "swing_table"), nullptr);
+  // The compass column named by a mapping, and a table without a reference.
+  const ParsedLog mapped_log = parse_ok("bearing,reading\n0,1\n90,88\n180,181\n270,272\n45,44\n",
+                                        mapped("ref:bearing,compass:reading"));
+  EXPECT_NEAR(mapped_log.samples[Channel::mx][1], std::cos(88.0 * M_PI / 180.0), 1e-12);
+  const ParseError error = parse_error("t,compass\n0,1\n1,88\n2,181\n3,272\n4,44\n");
+  EXPECT_EQ(error.kind, Kind::MissingColumns);
+  EXPECT_NE(error.message.find("also needs the reference heading"), std::string::npos) << error.message;
+}
+
 // ---- clocks -----------------------------------------------------------------
 
 TEST(Clocks, SuffixesAndTheExplicitParameter) {
