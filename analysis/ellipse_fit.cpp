@@ -10,6 +10,7 @@
 #include <limits>
 #include <numbers>
 #include <optional>
+#include <ranges>
 #include <vector>
 
 #include <Eigen/Dense>
@@ -121,6 +122,68 @@ double sampson_squared(const Conic& q, double x, double y) {
   const double g2 = gx * gx + gy * gy;
   if (g2 > 0.0) return f * f / g2;
   return f == 0.0 ? 0.0 : std::numeric_limits<double>::max();
+}
+
+// The refusal of input that no scaling can fit, found again point by point (the
+// fast passes only see that a sum or a range left the double range): the first
+// non-finite coordinate, or the largest one when the moments overflow.
+std::unexpected<FitError> input_failure(Eigen::Ref<const Eigen::Matrix2Xd> points) {
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  Eigen::Index largest_point = 0;
+  for (Eigen::Index i = 0; i < points.cols(); ++i) {
+    const double x = points(0, i), y = points(1, i);
+    if (!std::isfinite(x) || !std::isfinite(y)) {
+      return fail(FitErrorKind::NonFinite, "non-finite coordinate at point " + std::to_string(i) + ": (" +
+                                               number(x) + ", " + number(y) + ")");
+    }
+    if (points.col(i).cwiseAbs().maxCoeff() > points.col(largest_point).cwiseAbs().maxCoeff()) largest_point = i;
+    sum += points.col(i);
+  }
+  const Eigen::Vector2d mean = sum / static_cast<double>(points.cols());
+  double sum_d2 = 0.0;
+  for (Eigen::Index i = 0; i < points.cols(); ++i) sum_d2 += (points.col(i) - mean).squaredNorm();
+  const double spread = std::sqrt(sum_d2 / static_cast<double>(points.cols()));
+  return fail(FitErrorKind::NonFinite,
+              "the points' moments overflow the double range (mean (" + number(mean.x()) + ", " + number(mean.y()) +
+                  "), RMS spread " + number(spread) + "): point " + std::to_string(largest_point) + " at (" +
+                  number(points(0, largest_point)) + ", " + number(points(1, largest_point)) +
+                  ") is out of range for the fit");
+}
+
+std::unexpected<FitError> static_points(double spread, const Eigen::Vector2d& mean) {
+  return fail(FitErrorKind::DegenerateSpread,
+              "the points do not move: RMS spread " + number(spread) + " around (" + number(mean.x()) + ", " +
+                  number(mean.y()) + "), below " + number(kMinRelativeSpread) + " of the coordinate magnitude");
+}
+
+// The point farthest from the mean, its squared distance and the sum of all of
+// them: named when a singular scatter is one outlier's doing.
+struct Farthest {
+  Eigen::Index index = 0;
+  double d2 = 0.0;
+  double sum_d2 = 0.0;
+};
+
+Farthest farthest_from(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean) {
+  Farthest out;
+  for (Eigen::Index i = 0; i < points.cols(); ++i) {
+    const double d2 = (points.col(i) - mean).squaredNorm();
+    out.sum_d2 += d2;
+    if (d2 > out.d2) {
+      out.index = i;
+      out.d2 = d2;
+    }
+  }
+  return out;
+}
+
+// Sum of the squared Sampson distances of the normalised points from a conic.
+double sampson_sum(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double inv_spread,
+                   const Conic& q) {
+  double sum = 0.0;
+  for (Eigen::Index i = 0; i < points.cols(); ++i)
+    sum += sampson_squared(q, (points(0, i) - mean.x()) * inv_spread, (points(1, i) - mean.y()) * inv_spread);
+  return sum;
 }
 
 using Geometry = EllipseGeometry;  // in normalised coordinates
@@ -244,112 +307,52 @@ std::expected<Eigen::MatrixXd, FitError> parameter_covariance(const Eigen::Matri
                          scale.asDiagonal());
 }
 
-struct Accumulated {
-  double sum_r2 = 0.0;                             // Sampson distances squared
-  std::array<double, 2> alternative_r2{0.0, 0.0};  // other real conics
+// The samples as a contiguous 2 x N array (x0, y0, x1, y1, ...), which every
+// per-sample loop below reads: the stride is fixed so that they vectorise.
+struct Samples {
+  const double* xy;
+  Eigen::Index n;
 };
 
-}  // namespace
+// Pass 1: sums and ranges of the raw coordinates, vectorised (min/max ignore a
+// NaN, the sum does not, so a non-finite coordinate shows in the sum).
+struct Scan {
+  double sum_x = 0.0, sum_y = 0.0;
+  double min_x = 0.0, max_x = 0.0, min_y = 0.0, max_y = 0.0;
+};
 
-Coverage angular_coverage(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& center) {
-  Coverage coverage;
-  // Per fine bin, the smallest and largest angle seen: the widest empty arc lies
-  // between one occupied bin's maximum and the next occupied bin's minimum.
-  std::vector<double> bin_min(kGapBins, std::numeric_limits<double>::infinity());
-  std::vector<double> bin_max(kGapBins, -std::numeric_limits<double>::infinity());
-  for (Eigen::Index i = 0; i < points.cols(); ++i) {
-    double deg = std::atan2(points(1, i) - center.y(), points(0, i) - center.x()) * kRadToDeg;
-    if (deg < 0.0) deg += 360.0;
-    if (deg >= 360.0) deg = 0.0;  // -tiny + 360 rounds to 360
-    const int sector = std::min(static_cast<int>(deg / 10.0), Coverage::kSectorCount - 1);
-    ++coverage.samples_per_sector[static_cast<std::size_t>(sector)];
-    const int bin = std::min(static_cast<int>(deg * (kGapBins / 360.0)), kGapBins - 1);
-    bin_min[static_cast<std::size_t>(bin)] = std::min(bin_min[static_cast<std::size_t>(bin)], deg);
-    bin_max[static_cast<std::size_t>(bin)] = std::max(bin_max[static_cast<std::size_t>(bin)], deg);
+Scan scan(Samples s) {
+  double sx = 0.0, sy = 0.0;
+  double lox = std::numeric_limits<double>::infinity(), loy = lox, hix = -lox, hiy = -lox;
+#pragma omp simd reduction(+ : sx, sy) reduction(min : lox, loy) reduction(max : hix, hiy)
+  for (Eigen::Index i = 0; i < s.n; ++i) {
+    const double x = s.xy[2 * i], y = s.xy[2 * i + 1];
+    sx += x;
+    sy += y;
+    lox = x < lox ? x : lox;
+    hix = x > hix ? x : hix;
+    loy = y < loy ? y : loy;
+    hiy = y > hiy ? y : hiy;
   }
-  coverage.occupied_sectors = static_cast<int>(std::count_if(
-      coverage.samples_per_sector.begin(), coverage.samples_per_sector.end(), [](std::size_t n) { return n > 0; }));
-  coverage.full_turn = coverage.occupied_sectors == Coverage::kSectorCount;
-
-  double first_min = 0.0;
-  double previous_max = 0.0;
-  bool any = false;
-  double gap = 0.0;
-  for (std::size_t bin = 0; bin < static_cast<std::size_t>(kGapBins); ++bin) {
-    if (!(bin_min[bin] <= bin_max[bin])) continue;  // empty bin
-    if (!any) {
-      first_min = bin_min[bin];
-      any = true;
-    } else {
-      gap = std::max(gap, bin_min[bin] - previous_max);
-    }
-    previous_max = bin_max[bin];
-  }
-  // The wrap from the last sample round to the first; a single sample leaves 360.
-  coverage.largest_gap_deg = any ? std::max(gap, first_min + 360.0 - previous_max) : 360.0;
-  return coverage;
+  return {sx, sy, lox, hix, loy, hiy};
 }
 
-std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, FitOptions options) {
-  const std::size_t n = static_cast<std::size_t>(points.cols());
-  if (n < kMinPoints) {
-    return fail(FitErrorKind::TooFewPoints,
-                "too few points: " + std::to_string(n) + " given, at least " + std::to_string(kMinPoints) +
-                    " are needed to determine an ellipse");
-  }
-
-  // Pass 1: mean and RMS distance from it (the normalisation of Halir Sec. 3).
-  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
-  Eigen::Index largest_point = 0;  // largest coordinate magnitude, named if the moments overflow
-  for (Eigen::Index i = 0; i < points.cols(); ++i) {
-    const double x = points(0, i), y = points(1, i);
-    if (!std::isfinite(x) || !std::isfinite(y)) {
-      return fail(FitErrorKind::NonFinite, "non-finite coordinate at point " + std::to_string(i) + ": (" +
-                                               number(x) + ", " + number(y) + ")");
-    }
-    if (points.col(i).cwiseAbs().maxCoeff() > points.col(largest_point).cwiseAbs().maxCoeff()) largest_point = i;
-    sum += points.col(i);
-  }
-  const double count = static_cast<double>(n);
-  const Eigen::Vector2d mean = sum / count;
-  double sum_d2 = 0.0;
-  Eigen::Index farthest = 0;  // from the mean, named when a singular scatter is one outlier
-  double farthest_d2 = 0.0;
-  for (Eigen::Index i = 0; i < points.cols(); ++i) {
-    const double d2 = (points.col(i) - mean).squaredNorm();
-    sum_d2 += d2;
-    if (d2 > farthest_d2) {
-      farthest = i;
-      farthest_d2 = d2;
-    }
-  }
-  const double spread = std::sqrt(sum_d2 / count);
-  // Finite coordinates can still overflow the sum or the squares (one 1e308
-  // outlier): normalising by an infinite spread would collapse every point to
-  // the origin and the scatter would look singular, not out of range.
-  if (!std::isfinite(mean.x()) || !std::isfinite(mean.y()) || !std::isfinite(spread)) {
-    return fail(FitErrorKind::NonFinite,
-                "the points' moments overflow the double range (mean (" + number(mean.x()) + ", " +
-                    number(mean.y()) + "), RMS spread " + number(spread) + "): point " +
-                    std::to_string(largest_point) + " at (" + number(points(0, largest_point)) + ", " +
-                    number(points(1, largest_point)) + ") is out of range for the fit");
-  }
-  const double magnitude = mean.cwiseAbs().maxCoeff();
-  if (!(spread > kMinRelativeSpread * magnitude)) {
-    return fail(FitErrorKind::DegenerateSpread,
-                "the points do not move: RMS spread " + number(spread) + " around (" + number(mean.x()) + ", " +
-                    number(mean.y()) + "), below " + number(kMinRelativeSpread) + " of the coordinate magnitude");
-  }
-
-  // Pass 2: the 15 distinct moments x^i y^j (i + j <= 4) of the normalised points
-  // give the scatter matrices S1 = D1'D1, S2 = D1'D2, S3 = D2'D2 (Halir eq. 16)
-  // without building the N x 6 design matrix.
-  const double inv_spread = 1.0 / spread;
+// Pass 2: the 14 moments x^i y^j (0 < i + j <= 4) of (p - mean) / scale, in one
+// vectorised pass (14 separate sums, so no reassociation of any one of them
+// beyond the SIMD lanes).
+struct Moments {
   double m40 = 0, m31 = 0, m22 = 0, m13 = 0, m04 = 0, m30 = 0, m21 = 0, m12 = 0, m03 = 0, m20 = 0, m11 = 0,
          m02 = 0, m10 = 0, m01 = 0;
-  for (Eigen::Index i = 0; i < points.cols(); ++i) {
-    const double x = (points(0, i) - mean.x()) * inv_spread;
-    const double y = (points(1, i) - mean.y()) * inv_spread;
+};
+
+Moments moments(Samples s, const Eigen::Vector2d& mean, double inv_scale) {
+  const double mx = mean.x(), my = mean.y();
+  double m40 = 0, m31 = 0, m22 = 0, m13 = 0, m04 = 0, m30 = 0, m21 = 0, m12 = 0, m03 = 0, m20 = 0, m11 = 0,
+         m02 = 0, m10 = 0, m01 = 0;
+#pragma omp simd reduction(+ : m40, m31, m22, m13, m04, m30, m21, m12, m03, m20, m11, m02, m10, m01)
+  for (Eigen::Index i = 0; i < s.n; ++i) {
+    const double x = (s.xy[2 * i] - mx) * inv_scale;
+    const double y = (s.xy[2 * i + 1] - my) * inv_scale;
     const double xx = x * x, xy = x * y, yy = y * y;
     m40 += xx * xx;
     m31 += xx * xy;
@@ -366,6 +369,195 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
     m10 += x;
     m01 += y;
   }
+  return {m40, m31, m22, m13, m04, m30, m21, m12, m03, m20, m11, m02, m10, m01};
+}
+
+// Moments of (p - mean) / scale rescaled to (p - mean) / spread: x^i y^j by
+// (scale / spread)^(i + j).
+Moments rescaled(Moments m, double ratio) {
+  const double r2 = ratio * ratio, r3 = r2 * ratio, r4 = r2 * r2;
+  return {m.m40 * r4, m.m31 * r4, m.m22 * r4, m.m13 * r4, m.m04 * r4, m.m30 * r3, m.m21 * r3,
+          m.m12 * r3, m.m03 * r3, m.m20 * r2, m.m11 * r2, m.m02 * r2, m.m10 * ratio, m.m01 * ratio};
+}
+
+// Angles without a per-sample atan2: the octant of (dx, dy) from the signs and
+// the larger of |dx|, |dy|, and within it t = min / max = tan(a), a in [0, 45]
+// deg. A 0.1-deg bin is then a comparison of t with tan(j / 10 deg): a uniform
+// grid of kTanCells cells in t (narrower than any bin, as tan' >= 1) gives the
+// candidate j, and one comparison with the next boundary settles it.
+constexpr int kBinsPerOctant = kGapBins / 8;
+constexpr int kBinsPerSector = kGapBins / Coverage::kSectorCount;
+constexpr int kTanCells = 1024;
+
+// Below this the angle 360 - a deg rounds to 360 in double, which the angle in
+// [0, 360) calls 0: such a sample goes to bin 0 (ulp(360) / 2, in radians).
+constexpr double kTurnRoundingRad = 0x1p-45 * std::numbers::pi / 180.0;
+
+struct TanTables {
+  std::array<double, kBinsPerOctant + 2> boundary{};  // tan(j * 0.1 deg); 1 at 45 deg, then +inf
+  std::array<int, kTanCells + 1> first{};             // largest j with boundary[j] <= cell / kTanCells
+};
+
+const TanTables& tan_tables() {
+  static const TanTables tables = [] {
+    TanTables t;
+    for (int j = 0; j < kBinsPerOctant; ++j) t.boundary[static_cast<std::size_t>(j)] = std::tan(j * 0.1 / kRadToDeg);
+    t.boundary[kBinsPerOctant] = 1.0;
+    t.boundary[kBinsPerOctant + 1] = std::numeric_limits<double>::infinity();
+    int j = 0;
+    for (int cell = 0; cell <= kTanCells; ++cell) {
+      const double start = static_cast<double>(cell) / kTanCells;
+      while (t.boundary[static_cast<std::size_t>(j + 1)] <= start) ++j;
+      t.first[static_cast<std::size_t>(cell)] = j;
+    }
+    return t;
+  }();
+  return tables;
+}
+
+// Degrees of bin b's key t: octants with an even index run counter-clockwise
+// from their start (45 o + a), odd ones clockwise from their end (45 (o + 1) - a).
+double bin_angle_deg(int bin, double t) {
+  const int octant = std::min(bin / kBinsPerOctant, 7);
+  const double a = std::atan(t) * kRadToDeg;
+  return octant % 2 == 0 ? 45.0 * octant + a : 45.0 * (octant + 1) - a;
+}
+
+// Bin (0.1 deg, counter-clockwise from +x) and key t of each sample of a block.
+constexpr Eigen::Index kCoverageBlock = 512;
+
+void bin_block(const double* xy, Eigen::Index count, double cx, double cy, const TanTables& tables, int* bins,
+               double* keys) {
+  const double* const boundary = tables.boundary.data();
+  const int* const first = tables.first.data();
+#pragma omp simd
+  for (Eigen::Index i = 0; i < count; ++i) {
+    const double dx = xy[2 * i] - cx, dy = xy[2 * i + 1] - cy;
+    const double ax = std::abs(dx), ay = std::abs(dy);
+    const int quadrant = dy < 0.0 ? (dx < 0.0 ? 2 : 3) : (dx < 0.0 ? 1 : 0);
+    // Quadrants 0 and 2 start on the x axis, 1 and 3 on the y axis.
+    const bool ascending = quadrant % 2 == 0 ? ax >= ay : ay >= ax;
+    const int octant = 2 * quadrant + (ascending ? 0 : 1);
+    const double lo = ax < ay ? ax : ay, hi = ax < ay ? ay : ax;
+    double t = hi > 0.0 ? lo / hi : 0.0;
+    t = t >= 0.0 && t <= 1.0 ? t : 0.0;  // NaN coordinates: counted, at the octant's start
+    const int candidate = first[static_cast<int>(t * kTanCells)];
+    const int j = candidate + (t >= boundary[candidate + 1] ? 1 : 0);  // floor(10 a)
+    const int ceil_j = j + (t > boundary[j] ? 1 : 0);                 // ceil(10 a)
+    int bin = ascending ? kBinsPerOctant * octant + j : kBinsPerOctant * (octant + 1) - ceil_j;
+    const bool wraps = bin >= kGapBins || (octant == 7 && t < kTurnRoundingRad);
+    bins[i] = wraps ? 0 : bin;
+    keys[i] = wraps ? 0.0 : t;
+  }
+}
+
+}  // namespace
+
+Coverage angular_coverage(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& center) {
+  if (points.outerStride() != 2) return angular_coverage(Eigen::Matrix2Xd(points), center);
+  const TanTables& tables = tan_tables();
+  // Per fine bin, the samples and the smallest and largest key seen: the widest
+  // empty arc lies between one occupied bin's last angle and the next one's first.
+  std::vector<std::size_t> bin_count(kGapBins, 0);
+  std::vector<double> key_min(kGapBins, std::numeric_limits<double>::infinity());
+  std::vector<double> key_max(kGapBins, -std::numeric_limits<double>::infinity());
+  // A swing visits its bins in turn: a run of samples in one bin is summed in
+  // registers and stored once, so consecutive samples do not wait on memory.
+  int run_bin = 0;
+  std::size_t run_count = 0;
+  double run_lo = std::numeric_limits<double>::infinity(), run_hi = -run_lo;
+  auto flush = [&] {
+    const auto b = static_cast<std::size_t>(run_bin);
+    bin_count[b] += run_count;
+    key_min[b] = std::min(key_min[b], run_lo);
+    key_max[b] = std::max(key_max[b], run_hi);
+  };
+  std::array<int, kCoverageBlock> bins;
+  std::array<double, kCoverageBlock> keys;
+  for (Eigen::Index start = 0; start < points.cols(); start += kCoverageBlock) {
+    const Eigen::Index count = std::min(kCoverageBlock, points.cols() - start);
+    bin_block(points.data() + 2 * start, count, center.x(), center.y(), tables, bins.data(), keys.data());
+    for (Eigen::Index i = 0; i < count; ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      if (bins[k] != run_bin) {
+        flush();
+        run_bin = bins[k];
+        run_count = 0;
+        run_lo = std::numeric_limits<double>::infinity();
+        run_hi = -run_lo;
+      }
+      ++run_count;
+      run_lo = std::min(run_lo, keys[k]);
+      run_hi = std::max(run_hi, keys[k]);
+    }
+  }
+  flush();
+
+  Coverage coverage;
+  for (std::size_t bin = 0; bin < static_cast<std::size_t>(kGapBins); ++bin)
+    coverage.samples_per_sector[bin / kBinsPerSector] += bin_count[bin];
+  coverage.occupied_sectors = static_cast<int>(std::count_if(
+      coverage.samples_per_sector.begin(), coverage.samples_per_sector.end(), [](std::size_t n) { return n > 0; }));
+  coverage.full_turn = coverage.occupied_sectors == Coverage::kSectorCount;
+
+  double first_min = 0.0;
+  double previous_max = 0.0;
+  bool any = false;
+  double gap = 0.0;
+  for (int bin = 0; bin < kGapBins; ++bin) {
+    const auto b = static_cast<std::size_t>(bin);
+    if (bin_count[b] == 0) continue;
+    const double at_min = bin_angle_deg(bin, key_min[b]), at_max = bin_angle_deg(bin, key_max[b]);
+    const double lowest = std::min(at_min, at_max), highest = std::max(at_min, at_max);
+    if (!any) {
+      first_min = lowest;
+      any = true;
+    } else {
+      gap = std::max(gap, lowest - previous_max);
+    }
+    previous_max = highest;
+  }
+  // The wrap from the last sample round to the first; a single sample leaves 360.
+  coverage.largest_gap_deg = any ? std::max(gap, first_min + 360.0 - previous_max) : 360.0;
+  return coverage;
+}
+
+std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, FitOptions options) {
+  const std::size_t n = static_cast<std::size_t>(points.cols());
+  if (n < kMinPoints) {
+    return fail(FitErrorKind::TooFewPoints,
+                "too few points: " + std::to_string(n) + " given, at least " + std::to_string(kMinPoints) +
+                    " are needed to determine an ellipse");
+  }
+
+  // The passes below read x0, y0, x1, y1, ... at a fixed stride.
+  if (points.outerStride() != 2) return fit_ellipse(Eigen::Matrix2Xd(points), options);
+  const Samples samples{points.data(), points.cols()};
+
+  // Pass 1: the mean (the centring of Halir Sec. 3) and the range, which scales
+  // pass 2 so that no power up to the fourth can overflow.
+  const Scan range = scan(samples);
+  const double count = static_cast<double>(n);
+  const Eigen::Vector2d mean(range.sum_x / count, range.sum_y / count);
+  const double scale = 0.5 * std::max(range.max_x - range.min_x, range.max_y - range.min_y);
+  if (!std::isfinite(mean.x()) || !std::isfinite(mean.y()) || !std::isfinite(scale)) return input_failure(points);
+  const double magnitude = mean.cwiseAbs().maxCoeff();
+  if (!(scale > 0.0)) return static_points(0.0, mean);
+
+  // Pass 2: the 14 moments x^i y^j (0 < i + j <= 4) of the centred points give
+  // the RMS spread (the scaling of Halir Sec. 3, from m20 + m02) and, rescaled
+  // to it, the scatter matrices S1 = D1'D1, S2 = D1'D2, S3 = D2'D2 (Halir eq. 16)
+  // without building the N x 6 design matrix.
+  const Moments ranged = moments(samples, mean, 1.0 / scale);
+  const double spread = scale * std::sqrt((ranged.m20 + ranged.m02) / count);
+  // Finite coordinates can still overflow the squares (one 1e308 outlier):
+  // normalising by an infinite spread would collapse every point to the origin
+  // and the scatter would look singular, not out of range.
+  if (!std::isfinite(spread * spread * count)) return input_failure(points);
+  if (!(spread > kMinRelativeSpread * magnitude)) return static_points(spread, mean);
+  const double inv_spread = 1.0 / spread;
+  const auto [m40, m31, m22, m13, m04, m30, m21, m12, m03, m20, m11, m02, m10, m01] =
+      rescaled(ranged, scale * inv_spread);
   Eigen::Matrix3d s1;
   s1 << m40, m31, m22, m31, m22, m13, m22, m13, m04;
   Eigen::Matrix3d s2;
@@ -380,6 +572,7 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> principal(s3.topLeftCorner<2, 2>() / count);
     const double minor = std::sqrt(std::max(principal.eigenvalues()(0), 0.0));
     const double major = std::sqrt(std::max(principal.eigenvalues()(1), 0.0));
+    const auto [farthest, farthest_d2, sum_d2] = farthest_from(points, mean);
     std::string cause;
     if (farthest_d2 > kDominantSpreadShare * sum_d2) {
       cause = "; point " + std::to_string(farthest) + " at (" + number(points(0, farthest)) + ", " +
@@ -447,37 +640,18 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
                                                 number(disc / (qn[0] * qn[0] + qn[2] * qn[2])) +
                                                 " relative to a^2 + c^2");
   }
-  std::vector<Conic> alternatives;
-  for (int k : others) {
-    if (alternatives.size() < 2) alternatives.push_back(conic_of(k));
-  }
-
   // Pass 3: Sampson residuals r = G / |grad G| of the direct fit, G = u^2/rx^2 +
-  // v^2/ry^2 - 1 (u, v along the axes), and those of the other real conics: do
-  // the points trace an ellipse at all?
-  const double cphi = std::cos(g->phi), sphi = std::sin(g->phi);
-  const double irx2 = 1.0 / (g->rx * g->rx), iry2 = 1.0 / (g->ry * g->ry);
-  Accumulated acc;
-  for (Eigen::Index i = 0; i < points.cols(); ++i) {
-    const double x = (points(0, i) - mean.x()) * inv_spread;
-    const double y = (points(1, i) - mean.y()) * inv_spread;
-    const double dx = x - g->cx, dy = y - g->cy;
-    const double u = cphi * dx + sphi * dy;
-    const double v = -sphi * dx + cphi * dy;
-    const double ur = u * irx2, vr = v * iry2;
-    const double gradient = 2.0 * std::sqrt(ur * ur + vr * vr);
-    if (gradient == 0.0) continue;  // a point at the exact centre: no direction to measure along
-    const double r = (u * ur + v * vr - 1.0) / gradient;
-    acc.sum_r2 += r * r;
-    for (std::size_t k = 0; k < alternatives.size(); ++k) acc.alternative_r2[k] += sampson_squared(alternatives[k], x, y);
-  }
-  const double rms_n = std::sqrt(acc.sum_r2 / count);
+  // v^2/ry^2 - 1 (u, v along the axes), fused with their information matrix (the
+  // direct fit's covariance when it is not refined): do the points trace an
+  // ellipse at all?
+  const RefinedEllipse direct = evaluate_ellipse(points, mean, spread, *g);
+  const double rms_n = std::sqrt(direct.inlier_r2 / count);
   const double direct_rms = spread * rms_n;
 
   // Relative to the RMS spread (1 in normalised units): do the points trace a curve?
   if (rms_n > kMaxResidualFraction) {
-    for (std::size_t k = 0; k < alternatives.size(); ++k) {
-      const double alt_rms = std::sqrt(acc.alternative_r2[k] / count);
+    for (int k : others | std::views::take(2)) {
+      const double alt_rms = std::sqrt(sampson_sum(points, mean, inv_spread, conic_of(k)) / count);
       if (alt_rms < kNotEllipseResidualRatio * rms_n && alt_rms <= kMaxResidualFraction) {
         return fail(FitErrorKind::NotAnEllipse,
                     "the points trace a hyperbola or parabola, not an ellipse: that conic's RMS Sampson residual is " +
@@ -500,8 +674,7 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
   }
 
   // Passes 4+: robust geometric refinement from the direct fit.
-  const RefinedEllipse refined =
-      options.refine ? refine_ellipse(points, mean, spread, *g) : evaluate_ellipse(points, mean, spread, *g);
+  const RefinedEllipse refined = options.refine ? refine_ellipse(points, mean, spread, *g) : direct;
   const Geometry& h = refined.geometry;
   EllipseFit fit;
   fit.point_count = n;

@@ -79,85 +79,92 @@ bool valid(const EllipseGeometry& g) {
 // (with the derivative of 1 / |grad G|, so that Gauss-Newton's fixed point is the
 // minimum of the cost), Tukey weight w = (1 - (r / c s)^2)^2 and loss
 // rho = r^2 / 2 (1 - q + q^2 / 3) with q = (r / c s)^2, saturating at c^2 s^2 / 6.
+// The body is branch-free (masks instead of `continue`) and every sum is a
+// local scalar, so that `omp simd` vectorises it; abs_r may be null.
 Pass accumulate(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double inv_spread,
-                const EllipseGeometry& g, double scale, std::vector<double>& abs_r) {
+                const EllipseGeometry& g, double scale, double* abs_r) {
   const double cphi = std::cos(g.phi), sphi = std::sin(g.phi);
   const double irx = 1.0 / g.rx, iry = 1.0 / g.ry;
   const double irx2 = irx * irx, iry2 = iry * iry;
   const double cut = kTukeyC * scale;
   const double inv_cut2 = 1.0 / (cut * cut);
-  const double saturated = cut * cut / 6.0;
+  const double saturated = std::isfinite(cut) ? cut * cut / 6.0 : 0.0;
   const double mx = mean.x(), my = mean.y();
-  const double* const data = points.data();
-  const Eigen::Index stride = points.outerStride();
-  double* const out_r = abs_r.data();
-  // Local sums (never addressed through a pointer) stay in registers: stores into
-  // Pass members could alias the samples and would be reloaded every sample.
-  double h[15] = {};  // lower triangle of sum w J J', row by row
-  double gsum[5] = {};
-  double cost = 0.0, weight_sum = 0.0, psi2 = 0.0, psi_slope = 0.0, inlier_r2 = 0.0;
-  std::size_t inliers = 0;
+  const double cx = g.cx, cy = g.cy;
+  const double* const data = points.data();  // contiguous: the callers make sure (stride 2)
+  double h00 = 0, h10 = 0, h11 = 0, h20 = 0, h21 = 0, h22 = 0, h30 = 0, h31 = 0, h32 = 0, h33 = 0, h40 = 0, h41 = 0,
+         h42 = 0, h43 = 0, h44 = 0;  // lower triangle of sum w J J'
+  double g0 = 0, g1 = 0, g2 = 0, g3 = 0, g4 = 0;
+  double cost = 0.0, weight_sum = 0.0, psi2 = 0.0, psi_slope = 0.0, inlier_r2 = 0.0, inliers = 0.0;
   const Eigen::Index n = points.cols();
+#pragma omp simd reduction(+ : h00, h10, h11, h20, h21, h22, h30, h31, h32, h33, h40, h41, h42, h43, h44, g0, g1, \
+                               g2, g3, g4, cost, weight_sum, psi2, psi_slope, inlier_r2, inliers)
   for (Eigen::Index i = 0; i < n; ++i) {
-    const double x = (data[stride * i] - mx) * inv_spread;
-    const double y = (data[stride * i + 1] - my) * inv_spread;
-    const double dx = x - g.cx, dy = y - g.cy;
+    const double x = (data[2 * i] - mx) * inv_spread;
+    const double y = (data[2 * i + 1] - my) * inv_spread;
+    const double dx = x - cx, dy = y - cy;
     const double u = cphi * dx + sphi * dy;
     const double v = -sphi * dx + cphi * dy;
     const double ur = u * irx2, vr = v * iry2;
     const double gradient2 = ur * ur + vr * vr;
-    if (gradient2 == 0.0) {  // a point at the exact centre: no direction to measure along
-      out_r[i] = 0.0;
-      continue;
-    }
-    const double ig = 0.5 / std::sqrt(gradient2);  // 1 / |grad G|
+    // A point at the exact centre has no direction to measure along: it counts nowhere.
+    const bool measurable = gradient2 > 0.0;
+    const double ig = measurable ? 0.5 / std::sqrt(measurable ? gradient2 : 1.0) : 0.0;  // 1 / |grad G|
     const double r = (u * ur + v * vr - 1.0) * ig;
-    out_r[i] = std::abs(r);
+    if (abs_r != nullptr) abs_r[i] = std::abs(r);
     const double q = r * r * inv_cut2;
-    if (!(q < 1.0)) {
-      cost += saturated;
-      continue;
-    }
-    const double w = (1.0 - q) * (1.0 - q);
-    cost += 0.5 * r * r * (1.0 - q + q * q / 3.0);
+    const bool inlier = measurable && q < 1.0;
+    const double w = inlier ? (1.0 - q) * (1.0 - q) : 0.0;
+    cost += inlier ? 0.5 * r * r * (1.0 - q + q * q / 3.0) : (measurable ? saturated : 0.0);
     weight_sum += w;
     psi2 += w * w * r * r;
-    psi_slope += (1.0 - q) * (1.0 - 5.0 * q);
-    inlier_r2 += r * r;
-    ++inliers;
+    psi_slope += inlier ? (1.0 - q) * (1.0 - 5.0 * q) : 0.0;
+    inlier_r2 += inlier ? r * r : 0.0;
+    inliers += inlier ? 1.0 : 0.0;
     // dr = dG / |grad G| - 4 r ig^2 (ur dur + vr dvr): the derivative of G and of
     // the gradient's length, with (ur, vr) = (u / rx^2, v / ry^2).
     const double ig2 = 2.0 * ig;
     const double k2 = 4.0 * r * ig * ig;
-    const double j[5] = {
-        (-cphi * ur + sphi * vr) * ig2 - k2 * (-cphi * ur * irx2 + sphi * vr * iry2),
-        (-sphi * ur - cphi * vr) * ig2 - k2 * (-sphi * ur * irx2 - cphi * vr * iry2),
-        -u * ur * irx * ig2 + k2 * 2.0 * ur * ur * irx,
-        -v * vr * iry * ig2 + k2 * 2.0 * vr * vr * iry,
-        u * v * (irx2 - iry2) * ig2 - k2 * (ur * v * irx2 - vr * u * iry2)};
-    int k = 0;
-    for (int a = 0; a < 5; ++a) {
-      const double wja = w * j[a];
-      gsum[a] += wja * r;
-      for (int b = 0; b <= a; ++b) h[k++] += wja * j[b];
-    }
+    const double j0 = (-cphi * ur + sphi * vr) * ig2 - k2 * (-cphi * ur * irx2 + sphi * vr * iry2);
+    const double j1 = (-sphi * ur - cphi * vr) * ig2 - k2 * (-sphi * ur * irx2 - cphi * vr * iry2);
+    const double j2 = -u * ur * irx * ig2 + k2 * 2.0 * ur * ur * irx;
+    const double j3 = -v * vr * iry * ig2 + k2 * 2.0 * vr * vr * iry;
+    const double j4 = u * v * (irx2 - iry2) * ig2 - k2 * (ur * v * irx2 - vr * u * iry2);
+    const double w0 = w * j0, w1 = w * j1, w2 = w * j2, w3 = w * j3, w4 = w * j4;
+    g0 += w0 * r;
+    g1 += w1 * r;
+    g2 += w2 * r;
+    g3 += w3 * r;
+    g4 += w4 * r;
+    h00 += w0 * j0;
+    h10 += w1 * j0;
+    h11 += w1 * j1;
+    h20 += w2 * j0;
+    h21 += w2 * j1;
+    h22 += w2 * j2;
+    h30 += w3 * j0;
+    h31 += w3 * j1;
+    h32 += w3 * j2;
+    h33 += w3 * j3;
+    h40 += w4 * j0;
+    h41 += w4 * j1;
+    h42 += w4 * j2;
+    h43 += w4 * j3;
+    h44 += w4 * j4;
   }
   Pass pass;
-  int k = 0;
-  for (int a = 0; a < 5; ++a) {
-    pass.gradient(a) = gsum[a];
-    for (int b = 0; b <= a; ++b) {
-      pass.information(a, b) = h[k];
-      pass.information(b, a) = h[k];
-      ++k;
-    }
-  }
+  pass.gradient << g0, g1, g2, g3, g4;
+  pass.information << h00, h10, h20, h30, h40,  //
+      h10, h11, h21, h31, h41,                  //
+      h20, h21, h22, h32, h42,                  //
+      h30, h31, h32, h33, h43,                  //
+      h40, h41, h42, h43, h44;
   pass.cost = cost;
   pass.weight_sum = weight_sum;
   pass.psi2 = psi2;
   pass.psi_slope = psi_slope;
   pass.inlier_r2 = inlier_r2;
-  pass.inliers = inliers;
+  pass.inliers = static_cast<std::size_t>(inliers);
   return pass;
 }
 
@@ -213,7 +220,7 @@ int minimise(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& m
       lambda *= kDampingFactor;
       continue;
     }
-    Pass trial_pass = accumulate(points, mean, inv_spread, trial, scale, trial_abs_r);
+    Pass trial_pass = accumulate(points, mean, inv_spread, trial, scale, trial_abs_r.data());
     ++passes;
     if (trial_pass.cost <= state.pass.cost) {
       state.geometry = trial;
@@ -260,6 +267,7 @@ RefinedEllipse summarise(const EllipseGeometry& geometry, const Pass& pass) {
 
 RefinedEllipse refine_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double spread,
                               const EllipseGeometry& start) {
+  if (points.outerStride() != 2) return refine_ellipse(Eigen::Matrix2Xd(points), mean, spread, start);
   const double inv_spread = 1.0 / spread;
   const std::size_t n = static_cast<std::size_t>(points.cols());
   State state{start, {}, std::vector<double>(n, 0.0)};
@@ -268,16 +276,16 @@ RefinedEllipse refine_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, const E
   RefinedEllipse out;
 
   // The first scale comes from the direct fit's residuals.
-  state.pass = accumulate(points, mean, inv_spread, start, std::numeric_limits<double>::infinity(), state.abs_r);
+  state.pass = accumulate(points, mean, inv_spread, start, std::numeric_limits<double>::infinity(), state.abs_r.data());
   double scale = robust_scale(state.abs_r, scratch);
-  state.pass = accumulate(points, mean, inv_spread, start, scale, state.abs_r);
+  state.pass = accumulate(points, mean, inv_spread, start, scale, state.abs_r.data());
   out.passes = 2;
   for (int round = 0; round < kMaxScaleRounds; ++round) {
     out.passes += minimise(points, mean, inv_spread, scale, state, trial_abs_r);
     const double next = robust_scale(state.abs_r, scratch);
     if (std::abs(next - scale) <= kScaleTolerance * scale) break;
     scale = next;
-    state.pass = accumulate(points, mean, inv_spread, state.geometry, scale, state.abs_r);
+    state.pass = accumulate(points, mean, inv_spread, state.geometry, scale, state.abs_r.data());
     ++out.passes;
   }
 
@@ -294,9 +302,9 @@ RefinedEllipse refine_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, const E
 
 RefinedEllipse evaluate_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double spread,
                                 const EllipseGeometry& geometry) {
-  std::vector<double> abs_r(static_cast<std::size_t>(points.cols()), 0.0);
+  if (points.outerStride() != 2) return evaluate_ellipse(Eigen::Matrix2Xd(points), mean, spread, geometry);
   const Pass pass =
-      accumulate(points, mean, 1.0 / spread, geometry, std::numeric_limits<double>::infinity(), abs_r);
+      accumulate(points, mean, 1.0 / spread, geometry, std::numeric_limits<double>::infinity(), nullptr);
   RefinedEllipse out = summarise(geometry, pass);
   out.passes = 1;
   return out;

@@ -8,6 +8,7 @@
 #include <benchmark/benchmark.h>
 
 #include "analysis/ellipse_fit.hpp"
+#include "analysis/ellipse_refine.hpp"
 
 namespace {
 
@@ -57,14 +58,28 @@ void BM_FitEllipseRobustOutliers(benchmark::State& state) {
 }
 BENCHMARK(BM_FitEllipseRobustOutliers)->Arg(720)->Arg(1'000'000)->Unit(benchmark::kMillisecond);
 
-// The coverage pass alone (one atan2 per sample), to show its share of the fit.
+// The direct fit's residual pass alone (Sampson residual and its 5x5
+// information, fused), to show its share of BM_FitEllipse; the rest is the
+// scan, the moments and the coverage pass.
+void BM_EvaluateEllipse(benchmark::State& state) {
+  const Eigen::Matrix2Xd points = make_points(state.range(0));
+  const Eigen::Vector2d mean = points.rowwise().mean();
+  const double spread = std::sqrt((points.colwise() - mean).squaredNorm() / static_cast<double>(points.cols()));
+  const swinglab::analysis::EllipseGeometry geometry{(-104.0 - mean.x()) / spread, (558.5 - mean.y()) / spread,
+                                                     6550.9 / spread, 6218.3 / spread, 0.3};
+  for (auto _ : state) benchmark::DoNotOptimize(swinglab::analysis::evaluate_ellipse(points, mean, spread, geometry));
+  state.SetItemsProcessed(state.iterations() * state.range(0));
+}
+BENCHMARK(BM_EvaluateEllipse)->Arg(1'000'000)->Arg(10'000'000)->Unit(benchmark::kMillisecond);
+
+// The coverage pass alone (sector and 0.1-deg bin by comparisons), to show its share of the fit.
 void BM_AngularCoverage(benchmark::State& state) {
   const Eigen::Matrix2Xd points = make_points(state.range(0));
   const Eigen::Vector2d center(-104.0, 558.5);
   for (auto _ : state) benchmark::DoNotOptimize(swinglab::analysis::angular_coverage(points, center));
   state.SetItemsProcessed(state.iterations() * state.range(0));
 }
-BENCHMARK(BM_AngularCoverage)->Arg(1'000'000)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_AngularCoverage)->Arg(1'000'000)->Arg(10'000'000)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
