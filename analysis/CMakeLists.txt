@@ -6,5 +6,9 @@ add_library(swinglab::analysis ALIAS swinglab_analysis)
 target_include_directories(swinglab_analysis PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(swinglab_analysis PUBLIC Eigen3::Eigen)
 # The per-sample loops of the fits are written for `#pragma omp simd`: vector
-# reductions without -ffast-math, and no OpenMP runtime.
-target_compile_options(swinglab_analysis PRIVATE -fopenmp-simd)
+# reductions without -ffast-math, and no OpenMP runtime. -fno-math-errno: sqrt
+# need not set errno (nothing here reads it), which otherwise keeps a branch in
+# every loop that takes one and stops the vectoriser; -fno-trapping-math: no
+# floating-point exception is ever enabled, so a comparison may be computed on
+# every lane and selected (values and rounding are unchanged by either flag).
+target_compile_options(swinglab_analysis PRIVATE -fopenmp-simd -fno-math-errno -fno-trapping-math)

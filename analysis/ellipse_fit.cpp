@@ -17,6 +17,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "analysis/ellipse_refine.hpp"
+#include "analysis/simd.hpp"
 
 namespace swinglab::analysis {
 namespace {
@@ -321,7 +322,7 @@ struct Scan {
   double min_x = 0.0, max_x = 0.0, min_y = 0.0, max_y = 0.0;
 };
 
-Scan scan(Samples s) {
+SWINGLAB_VECTOR_CLONES Scan scan(Samples s) {
   double sx = 0.0, sy = 0.0;
   double lox = std::numeric_limits<double>::infinity(), loy = lox, hix = -lox, hiy = -lox;
 #pragma omp simd reduction(+ : sx, sy) reduction(min : lox, loy) reduction(max : hix, hiy)
@@ -345,7 +346,7 @@ struct Moments {
          m02 = 0, m10 = 0, m01 = 0;
 };
 
-Moments moments(Samples s, const Eigen::Vector2d& mean, double inv_scale) {
+SWINGLAB_VECTOR_CLONES Moments moments(Samples s, const Eigen::Vector2d& mean, double inv_scale) {
   const double mx = mean.x(), my = mean.y();
   double m40 = 0, m31 = 0, m22 = 0, m13 = 0, m04 = 0, m30 = 0, m21 = 0, m12 = 0, m03 = 0, m20 = 0, m11 = 0,
          m02 = 0, m10 = 0, m01 = 0;
@@ -426,7 +427,7 @@ double bin_angle_deg(int bin, double t) {
 // Bin (0.1 deg, counter-clockwise from +x) and key t of each sample of a block.
 constexpr Eigen::Index kCoverageBlock = 512;
 
-void bin_block(const double* xy, Eigen::Index count, double cx, double cy, const TanTables& tables, int* bins,
+SWINGLAB_VECTOR_CLONES void bin_block(const double* xy, Eigen::Index count, double cx, double cy, const TanTables& tables, int* bins,
                double* keys) {
   const double* const boundary = tables.boundary.data();
   const int* const first = tables.first.data();
@@ -434,18 +435,22 @@ void bin_block(const double* xy, Eigen::Index count, double cx, double cy, const
   for (Eigen::Index i = 0; i < count; ++i) {
     const double dx = xy[2 * i] - cx, dy = xy[2 * i + 1] - cy;
     const double ax = std::abs(dx), ay = std::abs(dy);
-    const int quadrant = dy < 0.0 ? (dx < 0.0 ? 2 : 3) : (dx < 0.0 ? 1 : 0);
+    // Choices as 0/1 integers and selects, not branches, so the loop vectorises.
+    const int west = static_cast<int>(dx < 0.0), south = static_cast<int>(dy < 0.0);
+    const int quadrant = 2 * south + (south ^ west);
     // Quadrants 0 and 2 start on the x axis, 1 and 3 on the y axis.
-    const bool ascending = quadrant % 2 == 0 ? ax >= ay : ay >= ax;
-    const int octant = 2 * quadrant + (ascending ? 0 : 1);
+    const int x_major = static_cast<int>(ax >= ay), y_major = static_cast<int>(ay >= ax);
+    const int ascending = x_major + (quadrant & 1) * (y_major - x_major);
+    const int octant = 2 * quadrant + 1 - ascending;
     const double lo = ax < ay ? ax : ay, hi = ax < ay ? ay : ax;
-    double t = hi > 0.0 ? lo / hi : 0.0;
-    t = t >= 0.0 && t <= 1.0 ? t : 0.0;  // NaN coordinates: counted, at the octant's start
+    double t = lo / (hi > 0.0 ? hi : 1.0);
+    t = (t >= 0.0) & (t <= 1.0) ? t : 0.0;  // NaN coordinates: counted, at the octant's start
     const int candidate = first[static_cast<int>(t * kTanCells)];
-    const int j = candidate + (t >= boundary[candidate + 1] ? 1 : 0);  // floor(10 a)
-    const int ceil_j = j + (t > boundary[j] ? 1 : 0);                 // ceil(10 a)
-    int bin = ascending ? kBinsPerOctant * octant + j : kBinsPerOctant * (octant + 1) - ceil_j;
-    const bool wraps = bin >= kGapBins || (octant == 7 && t < kTurnRoundingRad);
+    const int j = candidate + static_cast<int>(t >= boundary[candidate + 1]);  // floor(10 a)
+    const int ceil_j = j + static_cast<int>(t > boundary[j]);                 // ceil(10 a)
+    const int descending_bin = kBinsPerOctant * (octant + 1) - ceil_j;
+    const int bin = descending_bin + ascending * (kBinsPerOctant * octant + j - descending_bin);
+    const bool wraps = (bin >= kGapBins) | ((octant == 7) & (t < kTurnRoundingRad));
     bins[i] = wraps ? 0 : bin;
     keys[i] = wraps ? 0.0 : t;
   }

@@ -11,6 +11,8 @@
 
 #include <Eigen/Dense>
 
+#include "analysis/simd.hpp"
+
 namespace swinglab::analysis {
 namespace {
 
@@ -80,8 +82,11 @@ bool valid(const EllipseGeometry& g) {
 // minimum of the cost), Tukey weight w = (1 - (r / c s)^2)^2 and loss
 // rho = r^2 / 2 (1 - q + q^2 / 3) with q = (r / c s)^2, saturating at c^2 s^2 / 6.
 // The body is branch-free (masks instead of `continue`) and every sum is a
-// local scalar, so that `omp simd` vectorises it; abs_r may be null.
-Pass accumulate(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double inv_spread,
+// local scalar, so that `omp simd` vectorises it. |r| goes to abs_r when
+// kStoreResiduals (a compile-time choice: a run-time test in the loop stops
+// the vectoriser).
+template <bool kStoreResiduals>
+SWINGLAB_VECTOR_CLONES Pass accumulate(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double inv_spread,
                 const EllipseGeometry& g, double scale, double* abs_r) {
   const double cphi = std::cos(g.phi), sphi = std::sin(g.phi);
   const double irx = 1.0 / g.rx, iry = 1.0 / g.ry;
@@ -107,20 +112,23 @@ Pass accumulate(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d
     const double v = -sphi * dx + cphi * dy;
     const double ur = u * irx2, vr = v * iry2;
     const double gradient2 = ur * ur + vr * vr;
-    // A point at the exact centre has no direction to measure along: it counts nowhere.
-    const bool measurable = gradient2 > 0.0;
-    const double ig = measurable ? 0.5 / std::sqrt(measurable ? gradient2 : 1.0) : 0.0;  // 1 / |grad G|
+    // A point at the exact centre has no direction to measure along: it counts
+    // nowhere. The choices are 0/1 factors, not branches, so the loop vectorises.
+    const double measurable = static_cast<double>(gradient2 > 0.0);
+    const double ig = measurable * 0.5 / std::sqrt(gradient2 + (1.0 - measurable));  // 1 / |grad G|
     const double r = (u * ur + v * vr - 1.0) * ig;
-    if (abs_r != nullptr) abs_r[i] = std::abs(r);
+    if constexpr (kStoreResiduals) abs_r[i] = std::abs(r);
     const double q = r * r * inv_cut2;
-    const bool inlier = measurable && q < 1.0;
-    const double w = inlier ? (1.0 - q) * (1.0 - q) : 0.0;
-    cost += inlier ? 0.5 * r * r * (1.0 - q + q * q / 3.0) : (measurable ? saturated : 0.0);
+    const double inlier = measurable * static_cast<double>(q < 1.0);
+    const double w = inlier * (1.0 - q) * (1.0 - q);
+    // q stays far below the double range (residuals of normalised points over a
+    // scale of at least kMinScale), so 0 * the inlier loss is 0.
+    cost += inlier * 0.5 * r * r * (1.0 - q + q * q / 3.0) + (measurable - inlier) * saturated;
     weight_sum += w;
     psi2 += w * w * r * r;
-    psi_slope += inlier ? (1.0 - q) * (1.0 - 5.0 * q) : 0.0;
-    inlier_r2 += inlier ? r * r : 0.0;
-    inliers += inlier ? 1.0 : 0.0;
+    psi_slope += inlier * (1.0 - q) * (1.0 - 5.0 * q);
+    inlier_r2 += inlier * r * r;
+    inliers += inlier;
     // dr = dG / |grad G| - 4 r ig^2 (ur dur + vr dvr): the derivative of G and of
     // the gradient's length, with (ur, vr) = (u / rx^2, v / ry^2).
     const double ig2 = 2.0 * ig;
@@ -220,7 +228,7 @@ int minimise(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& m
       lambda *= kDampingFactor;
       continue;
     }
-    Pass trial_pass = accumulate(points, mean, inv_spread, trial, scale, trial_abs_r.data());
+    Pass trial_pass = accumulate<true>(points, mean, inv_spread, trial, scale, trial_abs_r.data());
     ++passes;
     if (trial_pass.cost <= state.pass.cost) {
       state.geometry = trial;
@@ -276,16 +284,16 @@ RefinedEllipse refine_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, const E
   RefinedEllipse out;
 
   // The first scale comes from the direct fit's residuals.
-  state.pass = accumulate(points, mean, inv_spread, start, std::numeric_limits<double>::infinity(), state.abs_r.data());
+  state.pass = accumulate<true>(points, mean, inv_spread, start, std::numeric_limits<double>::infinity(), state.abs_r.data());
   double scale = robust_scale(state.abs_r, scratch);
-  state.pass = accumulate(points, mean, inv_spread, start, scale, state.abs_r.data());
+  state.pass = accumulate<true>(points, mean, inv_spread, start, scale, state.abs_r.data());
   out.passes = 2;
   for (int round = 0; round < kMaxScaleRounds; ++round) {
     out.passes += minimise(points, mean, inv_spread, scale, state, trial_abs_r);
     const double next = robust_scale(state.abs_r, scratch);
     if (std::abs(next - scale) <= kScaleTolerance * scale) break;
     scale = next;
-    state.pass = accumulate(points, mean, inv_spread, state.geometry, scale, state.abs_r.data());
+    state.pass = accumulate<true>(points, mean, inv_spread, state.geometry, scale, state.abs_r.data());
     ++out.passes;
   }
 
@@ -304,7 +312,7 @@ RefinedEllipse evaluate_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, const
                                 const EllipseGeometry& geometry) {
   if (points.outerStride() != 2) return evaluate_ellipse(Eigen::Matrix2Xd(points), mean, spread, geometry);
   const Pass pass =
-      accumulate(points, mean, 1.0 / spread, geometry, std::numeric_limits<double>::infinity(), nullptr);
+      accumulate<false>(points, mean, 1.0 / spread, geometry, std::numeric_limits<double>::infinity(), nullptr);
   RefinedEllipse out = summarise(geometry, pass);
   out.passes = 1;
   return out;

@@ -2,8 +2,11 @@
 // including the wrap at 360 degrees, and the refusal of short arcs by the fit.
 #include "analysis/ellipse_fit.hpp"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
+#include <random>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -83,6 +86,47 @@ TEST(Coverage, MeasuredAroundTheGivenCentre) {
   // The circle of radius 1 at distance 10 subtends 2 asin(0.1) = 11.48 deg.
   EXPECT_NEAR(coverage.largest_gap_deg, 360.0 - 2.0 * std::asin(0.1) / kDeg, 0.05);
   EXPECT_FALSE(coverage.full_turn);
+}
+
+TEST(Coverage, SectorsAndGapAgreeWithAtan2OnScatteredPoints) {
+  // The bins come from the octant and tan(a) = min/max, not from atan2: on
+  // points in every octant, at every radius, they must count as atan2 does.
+  std::mt19937 rng(13);
+  std::uniform_real_distribution<double> angle(0.0, 360.0);
+  std::uniform_real_distribution<double> radius(1e-3, 1e3);
+  const Eigen::Vector2d center(-3.0, 7.5);
+  Eigen::Matrix2Xd points(2, 1500);
+  std::array<std::size_t, Coverage::kSectorCount> expected{};
+  std::vector<double> degrees;
+  for (Eigen::Index i = 0; i < points.cols(); ++i) {
+    // Angles kept 1e-6 deg away from the 10-deg sector boundaries, where rounding decides.
+    double deg = angle(rng);
+    if (std::abs(std::remainder(deg, 10.0)) < 1e-6) deg += 2e-6;
+    const double r = radius(rng);
+    points.col(i) = center + r * Eigen::Vector2d(std::cos(deg * kDeg), std::sin(deg * kDeg));
+    double seen = std::atan2(points(1, i) - center.y(), points(0, i) - center.x()) / kDeg;
+    if (seen < 0.0) seen += 360.0;
+    ++expected[static_cast<std::size_t>(seen / 10.0)];
+    degrees.push_back(seen);
+  }
+  // Leave out 123.4 .. 151.2 deg so that the largest gap is known.
+  std::vector<Eigen::Index> kept;
+  for (Eigen::Index i = 0; i < points.cols(); ++i) {
+    if (degrees[static_cast<std::size_t>(i)] > 123.4 && degrees[static_cast<std::size_t>(i)] < 151.2) {
+      --expected[static_cast<std::size_t>(degrees[static_cast<std::size_t>(i)] / 10.0)];
+    } else {
+      kept.push_back(i);
+    }
+  }
+  Eigen::Matrix2Xd subset(2, static_cast<Eigen::Index>(kept.size()));
+  for (std::size_t k = 0; k < kept.size(); ++k) subset.col(static_cast<Eigen::Index>(k)) = points.col(kept[k]);
+  std::sort(degrees.begin(), degrees.end());
+  const double below = *std::prev(std::upper_bound(degrees.begin(), degrees.end(), 123.4));
+  const double above = *std::lower_bound(degrees.begin(), degrees.end(), 151.2);
+
+  const Coverage coverage = angular_coverage(subset, center);
+  for (std::size_t s = 0; s < expected.size(); ++s) EXPECT_EQ(coverage.samples_per_sector[s], expected[s]) << s;
+  EXPECT_NEAR(coverage.largest_gap_deg, above - below, 1e-9);
 }
 
 TEST(Coverage, SingleAndNoSamples) {
