@@ -3,6 +3,8 @@
 # Idempotent: only missing packages are installed. Flags, combinable:
 #   --test  the test tools (Chromium, curl, Node.js)
 #   --fuzz  clang 16 with libc++ and its sanitizer/libFuzzer runtimes (scripts/fuzz.sh)
+#   --bench the peers the benchmarks compare against, never needed by CI:
+#           numpy, scikit-image and OpenCV for bench/peers, wrk and nginx for bench/http
 set -euo pipefail
 
 packages=(cmake g++ make pkg-config
@@ -21,8 +23,11 @@ for flag in "$@"; do
       # turns sanitizer reports into function names and lines.
       packages+=(clang-16 libc++-16-dev libc++abi-16-dev libclang-rt-16-dev llvm-16)
       ;;
+    --bench)
+      packages+=(python3-numpy python3-skimage python3-opencv wrk nginx)
+      ;;
     *)
-      echo "usage: $0 [--test] [--fuzz]" >&2
+      echo "usage: $0 [--test] [--fuzz] [--bench]" >&2
       exit 2
       ;;
   esac
