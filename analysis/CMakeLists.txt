@@ -12,3 +12,8 @@ target_link_libraries(swinglab_analysis PUBLIC Eigen3::Eigen)
 # floating-point exception is ever enabled, so a comparison may be computed on
 # every lane and selected (values and rounding are unchanged by either flag).
 target_compile_options(swinglab_analysis PRIVATE -fopenmp-simd -fno-math-errno -fno-trapping-math)
+# clang reports an `omp simd` loop it leaves scalar (at -O1, the fuzz build) as
+# a warning; the loop is still correct, only slower there.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  target_compile_options(swinglab_analysis PRIVATE -Wno-pass-failed)
+endif()

@@ -444,7 +444,7 @@ SWINGLAB_VECTOR_CLONES void bin_block(const double* xy, Eigen::Index count, doub
     const int octant = 2 * quadrant + 1 - ascending;
     const double lo = ax < ay ? ax : ay, hi = ax < ay ? ay : ax;
     double t = lo / (hi > 0.0 ? hi : 1.0);
-    t = (t >= 0.0) & (t <= 1.0) ? t : 0.0;  // NaN coordinates: counted, at the octant's start
+    t = ((t >= 0.0) & (t <= 1.0)) ? t : 0.0;  // NaN coordinates: counted, at the octant's start
     const int candidate = first[static_cast<int>(t * kTanCells)];
     const int j = candidate + static_cast<int>(t >= boundary[candidate + 1]);  // floor(10 a)
     const int ceil_j = j + static_cast<int>(t > boundary[j]);                 // ceil(10 a)
