@@ -66,6 +66,7 @@ add_subdirectory(analysis)
 add_subdirectory(simulation)
 add_subdirectory(ingest)
 add_subdirectory(storage)
+add_subdirectory(pipeline)
 add_subdirectory(server)
 add_subdirectory(cli)
 

@@ -47,25 +47,6 @@ ModelScore unavailable(HeadingModel model, std::string reason) {
   return out;
 }
 
-// Pitch and roll from the columns, else from the accelerometer, else none.
-std::optional<std::pair<std::vector<double>, std::vector<double>>> attitude_of(const SampleTable& table,
-                                                                               AccelSense sense,
-                                                                               std::string& reason) {
-  if (table.has(Channel::pitch) && table.has(Channel::roll)) {
-    return std::make_pair(table[Channel::pitch], table[Channel::roll]);
-  }
-  if (table.has(Channel::ax) && table.has(Channel::ay) && table.has(Channel::az)) {
-    auto tilt = tilt_from_accelerometer(table[Channel::ax], table[Channel::ay], table[Channel::az], sense);
-    if (!tilt) {
-      reason = tilt.error().message;
-      return std::nullopt;
-    }
-    return std::make_pair(std::move(tilt->pitch_deg), std::move(tilt->roll_deg));
-  }
-  reason = "the log has no pitch/roll or accelerometer columns";
-  return std::nullopt;
-}
-
 }  // namespace
 
 std::string_view heading_model_name(HeadingModel model) {
@@ -82,7 +63,8 @@ std::string_view heading_model_name(HeadingModel model) {
   return "unknown";
 }
 
-std::expected<ModelComparison, ComparisonError> compare_models(const SampleTable& table, AccelSense accel_sense) {
+std::expected<ModelComparison, ComparisonError> compare_models(const SampleTable& table,
+                                                               const std::optional<TiltAngles>& attitude) {
   if (!table.has(Channel::mx) || !table.has(Channel::my) || !table.has(Channel::heading_ref)) {
     return std::unexpected(ComparisonError{ComparisonErrorKind::MissingColumns,
                                            "a model comparison needs mx, my and a heading_ref column"});
@@ -128,11 +110,10 @@ std::expected<ModelComparison, ComparisonError> compare_models(const SampleTable
   }
 
   // (3): the 3-D calibration, then tilt compensation.
-  std::string reason;
-  const auto attitude = table.has(Channel::mz) ? attitude_of(table, accel_sense, reason) : std::nullopt;
-  if (!table.has(Channel::mz)) reason = "the log has no mz column";
-  if (!attitude) {
-    out.scores[2] = unavailable(HeadingModel::EllipsoidTilt, reason);
+  if (!table.has(Channel::mz)) {
+    out.scores[2] = unavailable(HeadingModel::EllipsoidTilt, "the log has no mz column");
+  } else if (!attitude) {
+    out.scores[2] = unavailable(HeadingModel::EllipsoidTilt, "the log has no usable attitude (pitch/roll or accelerometer)");
   } else {
     Eigen::Matrix3Xd field(3, static_cast<Eigen::Index>(n));
     for (std::size_t i = 0; i < n; ++i) {
@@ -143,7 +124,7 @@ std::expected<ModelComparison, ComparisonError> compare_models(const SampleTable
       out.scores[2] = unavailable(HeadingModel::EllipsoidTilt, "ellipsoid fit refused: " + fit.error().message);
     } else {
       const auto level =
-          horizontal_components(apply_calibration(fit->calibration(), field), attitude->first, attitude->second);
+          horizontal_components(apply_calibration(fit->calibration(), field), attitude->pitch_deg, attitude->roll_deg);
       out.scores[2] = level ? score(HeadingModel::EllipsoidTilt, reference, headings_deg(*level))
                             : unavailable(HeadingModel::EllipsoidTilt, level.error().message);
     }

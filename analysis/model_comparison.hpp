@@ -6,8 +6,10 @@
 #include <array>
 #include <cstddef>
 #include <expected>
+#include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "analysis/tilt.hpp"
 #include "core/sample_table.hpp"
@@ -52,14 +54,20 @@ struct ComparisonError {
   std::string message;
 };
 
+// Per-sample pitch and roll in degrees, as the caller's attitude policy chose
+// them (the analysis does not choose where an attitude comes from).
+struct TiltAngles {
+  std::vector<double> pitch_deg;
+  std::vector<double> roll_deg;
+};
+
 // Scores the four models on the log (the reference is a clockwise heading in
 // degrees, column heading_ref). Models 1, 2 and 4 use (mx, my) as the 2-D
-// pipeline does; model 3 needs mz and an attitude (pitch/roll columns, else
-// ax/ay/az read with accel_sense). The A-E terms are fitted and scored on the
-// same samples (in-sample). Unavailable models carry their reason. Returns
-// MissingColumns or NonFinite when no comparison is possible.
+// pipeline does; model 3 needs mz and the attitude. The A-E terms are fitted
+// and scored on the same samples (in-sample). Unavailable models carry their
+// reason. Returns MissingColumns or NonFinite when no comparison is possible.
 std::expected<ModelComparison, ComparisonError> compare_models(const SampleTable& table,
-                                                               AccelSense accel_sense = AccelSense::SpecificForce);
+                                                               const std::optional<TiltAngles>& attitude);
 
 // Fixed names: "none", "ellipse", "ellipsoid+tilt", "ellipse+A-E".
 std::string_view heading_model_name(HeadingModel model);

@@ -1,6 +1,6 @@
 # Google Benchmark programs: one per bench_*.cpp. Run by hand, never in CI.
 add_library(swinglab_bench_deps INTERFACE)
-target_link_libraries(swinglab_bench_deps INTERFACE swinglab::cli swinglab::simulation nlohmann_json::nlohmann_json)
+target_link_libraries(swinglab_bench_deps INTERFACE swinglab::pipeline swinglab::simulation nlohmann_json::nlohmann_json)
 file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
 foreach(source IN LISTS bench_sources)
   get_filename_component(name "${source}" NAME_WE)

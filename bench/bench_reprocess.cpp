@@ -11,7 +11,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "server/jobs/analysis_runner.hpp"
+#include "pipeline/batch.hpp"
 #include "simulation/presets.hpp"
 #include "simulation/simulator.hpp"
 #include "storage/store.hpp"
@@ -72,9 +72,9 @@ void BM_ReprocessArchive(benchmark::State& state) {
   std::int64_t processed = 0;
   std::int64_t failed = 0;
   for (auto _ : state) {
-    server::jobs::BatchCallbacks callbacks;
-    std::expected<server::jobs::BatchResult, server::jobs::RunError> batch =
-        server::jobs::run_batch(store, {}, {}, callbacks);
+    pipeline::BatchCallbacks callbacks;
+    std::expected<pipeline::BatchResult, pipeline::PipelineError> batch =
+        pipeline::run_batch(store, {}, {}, callbacks);
     if (!batch) {
       state.SkipWithError(batch.error().message.c_str());
       return;

@@ -15,8 +15,8 @@
 #include "analysis/swing_analysis.hpp"
 #include "cli/cli_support.hpp"
 #include "ingest/parse.hpp"
-#include "server/analysis_json.hpp"
-#include "server/jobs/analysis_runner.hpp"
+#include "pipeline/analyze.hpp"
+#include "pipeline/parameters.hpp"
 
 namespace swinglab::cli {
 namespace {
@@ -31,32 +31,24 @@ struct AnalyzeOptions {
   bool json = false;
 };
 
-struct LoadedLog {
-  ingest::ParsedLog parsed;
-  server::jobs::PipelineInput input;
-};
-
-LoadedLog load_log(const std::string& path, const AnalyzeOptions& options,
-                   const server::AnalysisParameters& parameters) {
+pipeline::LoadedLog load_log(const std::string& path, const AnalyzeOptions& options) {
   ingest::ParseOptions parse_options;
   std::optional<ingest::LogFormat> format = ingest::from_string(options.format);
   if (!format) throw CommandFailed("unknown --format \"" + options.format + "\" (auto, csv, json, nmea)", 2);
   parse_options.format = *format;
   if (options.reference_column) parse_options.column_mapping["heading_ref"] = *options.reference_column;
-  std::expected<ingest::ParsedLog, ingest::ParseError> parsed = ingest::parse_log(read_file_bytes(path), parse_options);
-  if (!parsed) throw CommandFailed(path + ": " + parsed.error().message);
-  for (const ingest::ParseWarning& warning : parsed->warnings) {
-    std::cerr << path << ": warning: " << warning.message << '\n';
-  }
-  server::jobs::PipelineInput input = server::jobs::make_pipeline_input(parsed->samples, parameters);
-  return LoadedLog{std::move(*parsed), std::move(input)};
+  std::expected<pipeline::LoadedLog, pipeline::PipelineError> log = pipeline::load_log(read_file_bytes(path), parse_options);
+  if (!log) throw command_failed(log.error(), path + ": ");
+  for (const std::string& warning : log->parse_warnings) std::cerr << path << ": warning: " << warning << '\n';
+  return std::move(*log);
 }
 
-analysis::SwingAnalysis analyze_or_fail(const std::string& path, const server::jobs::PipelineInput& input,
-                                        const server::AnalysisParameters& parameters) {
-  std::expected<analysis::SwingAnalysis, analysis::AnalysisError> result = server::jobs::run_pipeline(input, parameters);
-  if (!result) throw CommandFailed(path + ": analysis refused (" + std::string(analysis::to_string(result.error().kind)) + "): " + result.error().message);
-  return std::move(*result);
+const analysis::SwingAnalysis& analysis_or_fail(const std::string& path, const pipeline::LogAnalysis& analysed) {
+  if (!analysed.result) {
+    throw CommandFailed(path + ": analysis refused (" + std::string(analysis::to_string(analysed.result.error().kind)) +
+                        "): " + analysed.result.error().message);
+  }
+  return *analysed.result;
 }
 
 std::string format(const char* pattern, double value) {
@@ -79,12 +71,12 @@ void print_deviation(const char* title, const analysis::DeviationReport& report)
   }
 }
 
-void print_summary(const std::string& path, const ingest::ParsedLog& parsed, const server::jobs::PipelineInput& input,
+void print_summary(const std::string& path, const pipeline::LoadedLog& log, const pipeline::PipelineInput& input,
                    const analysis::SwingAnalysis& result) {
   const analysis::EllipseFit& fit = result.fit;
   const analysis::Ellipse& e = fit.ellipse;
-  const std::string unit = parsed.unit.empty() ? "" : " " + parsed.unit;
-  std::cout << path << ": " << fit.point_count << " samples (" << ingest::to_string(parsed.format) << ")\n";
+  const std::string unit = log.unit.empty() ? "" : " " + log.unit;
+  std::cout << path << ": " << fit.point_count << " samples (" << ingest::to_string(log.format.value_or(ingest::LogFormat::Auto)) << ")\n";
   if (input.horizontal_source != "sensor_xy") {
     std::cout << "horizontal field: " << input.horizontal_source << " (attitude from " << input.attitude_source << ")\n";
   }
@@ -118,26 +110,32 @@ void print_summary(const std::string& path, const ingest::ParsedLog& parsed, con
   }
 }
 
-void run_analyze(const AnalyzeOptions& options) {
-  std::string parameters_json = "{\"reference_mode\":\"" + options.reference_mode + "\",\"axes\":\"" + options.axes + "\"}";
-  std::expected<server::AnalysisParameters, server::ParametersError> parameters =
-      server::parse_analysis_parameters(parameters_json);
-  if (!parameters) throw CommandFailed(parameters.error().message, 2);
+pipeline::AnalysisParameters analysis_parameters(const AnalyzeOptions& options) {
+  pipeline::AnalysisParameters parameters;
+  std::expected<analysis::ReferenceMode, pipeline::ParametersError> mode = pipeline::parse_reference_mode(options.reference_mode);
+  if (!mode) throw CommandFailed(mode.error().message, 2);
+  parameters.reference_mode = *mode;
+  std::expected<analysis::AxisConvention, analysis::CompensationError> axes = analysis::parse_axis_convention(options.axes);
+  if (!axes) throw CommandFailed("\"axes\": " + axes.error().message, 2);
+  parameters.convention = *axes;
+  return parameters;
+}
 
+void run_analyze(const AnalyzeOptions& options) {
+  pipeline::AnalysisParameters parameters = analysis_parameters(options);
   if (options.baseline_file) {
-    LoadedLog baseline = load_log(*options.baseline_file, options, *parameters);
-    analysis::SwingAnalysis baseline_result = analyze_or_fail(*options.baseline_file, baseline.input, *parameters);
-    parameters->baseline_zero_deg = analysis::baseline_zero_deg(baseline_result);
+    const pipeline::LogAnalysis baseline = pipeline::analyze_log(load_log(*options.baseline_file, options), parameters);
+    parameters.baseline_zero_deg = analysis::baseline_zero_deg(analysis_or_fail(*options.baseline_file, baseline));
   }
-  LoadedLog log = load_log(options.file, options, *parameters);
-  analysis::SwingAnalysis result = analyze_or_fail(options.file, log.input, *parameters);
-  const server::ResultContext context =
-      server::jobs::result_context(log.parsed.samples, log.input, std::nullopt, log.parsed.unit, *parameters);
+  const pipeline::LoadedLog log = load_log(options.file, options);
+  const pipeline::LogAnalysis analysed = pipeline::analyze_log(log, parameters);
+  const analysis::SwingAnalysis& result = analysis_or_fail(options.file, analysed);
   if (options.json) {
-    std::cout << server::analysis_result_text(result, log.input.points, log.input.time_s, context) << '\n';
+    std::cout << analysed.document << '\n';
     return;
   }
-  print_summary(options.file, log.parsed, log.input, result);
+  print_summary(options.file, log, analysed.input, result);
+  const pipeline::ResultContext& context = analysed.context;
   if (context.model_comparison) {
     std::cout << "models (heading error RMS about the zero offset):";
     for (const analysis::ModelScore& score : context.model_comparison->scores) {

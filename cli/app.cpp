@@ -8,7 +8,7 @@
 
 namespace swinglab::cli {
 
-int run(int argc, char** argv) {
+int run(int argc, char** argv, std::span<const AddCommand> extra_commands) {
   CLI::App app{"swinglab: magnetic compass calibration from rotation logs (compass swings)"};
   app.require_subcommand(1);
   app.fallthrough();
@@ -17,9 +17,9 @@ int run(int argc, char** argv) {
   add_import_command(app);
   add_logs_command(app);
   add_export_command(app);
-  add_serve_command(app);
   add_reprocess_command(app);
   add_calibration_command(app);
+  for (AddCommand add : extra_commands) add(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& error) {

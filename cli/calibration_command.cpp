@@ -8,7 +8,7 @@
 #include <string>
 
 #include "cli/cli_support.hpp"
-#include "server/calibration_export.hpp"
+#include "pipeline/calibration.hpp"
 
 namespace swinglab::cli {
 
@@ -23,13 +23,17 @@ void add_calibration_command(CLI::App& app) {
   CLI::App* command = app.add_subcommand("calibration", "Export a stored log's ellipsoid calibration");
   command->add_option("id", options->id, "Log id")->required();
   command->add_option("--db", options->db, "SQLite database file")->envname("SWINGLAB_DB");
-  command->add_option("--format", options->format, std::string("Format: ") + std::string(server::kCalibrationFormats))
+  command->add_option("--format", options->format, std::string("Format: ") + std::string(pipeline::kCalibrationFormats))
       ->capture_default_str();
   command->add_option("-o,--output", options->output, "Output file (default: standard output)");
   command->callback([options] {
+    std::expected<pipeline::CalibrationFormat, pipeline::PipelineError> format =
+        pipeline::parse_calibration_format(options->format);
+    if (!format) throw command_failed(format.error());
     storage::Store store = open_store(options->db);
-    auto document = server::export_calibration(store, options->id, options->format);
-    if (!document) throw CommandFailed(document.error().message);
+    std::expected<pipeline::CalibrationDocument, pipeline::PipelineError> document =
+        pipeline::calibrate_log(store, options->id, *format);
+    if (!document) throw command_failed(document.error());
     write_file_bytes(options->output, document->body);
   });
 }

@@ -43,6 +43,10 @@ storage::Store open_store(const std::string& path) {
   return std::move(*store);
 }
 
+CommandFailed command_failed(const pipeline::PipelineError& error, const std::string& context) {
+  return CommandFailed(context + error.message);
+}
+
 void add_log_filter_options(CLI::App& command, storage::LogFilter& filter) {
   command.add_option("--device", filter.device, "Only this device");
   command.add_option("--platform", filter.platform, "Only this platform");

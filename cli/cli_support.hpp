@@ -3,6 +3,8 @@
 
 #include <string>
 
+#include "cli/commands.hpp"
+#include "pipeline/error.hpp"
 #include "storage/store.hpp"
 
 namespace CLI {
@@ -22,6 +24,10 @@ void write_file_bytes(const std::string& path, const std::string& bytes);
 
 // Opens (and migrates) the database; throws CommandFailed with the storage message.
 storage::Store open_store(const std::string& path);
+
+// The one mapping of a pipeline failure to the CLI: the message after the
+// context (e.g. the file name), exit code 1.
+CommandFailed command_failed(const pipeline::PipelineError& error, const std::string& context = {});
 
 // Registers the log filter flags (--device, --platform, --case, --session, --tag,
 // --from, --to, --text) on a command; each given flag sets its field of filter.

@@ -3,6 +3,7 @@
 // failure by throwing CommandFailed, which main turns into a message and exit code.
 #pragma once
 
+#include <span>
 #include <stdexcept>
 #include <string>
 
@@ -29,11 +30,17 @@ void add_analyze_command(CLI::App& app);
 void add_import_command(CLI::App& app);
 void add_logs_command(CLI::App& app);
 void add_export_command(CLI::App& app);
-void add_serve_command(CLI::App& app);
 void add_reprocess_command(CLI::App& app);
 void add_calibration_command(CLI::App& app);
 
-// Parses argv and runs the chosen subcommand; returns the process exit code.
-int run(int argc, char** argv);
+// `serve` is registered by the executable (cli/serve_command.cpp), which alone
+// links the HTTP server; the library's commands run through pipeline/.
+void add_serve_command(CLI::App& app);
+
+using AddCommand = void (*)(CLI::App& app);
+
+// Parses argv and runs the chosen subcommand, with the library's commands and
+// the extra ones the executable adds; returns the process exit code.
+int run(int argc, char** argv, std::span<const AddCommand> extra_commands = {});
 
 }  // namespace swinglab::cli

@@ -1,4 +1,10 @@
-// The swinglab executable: every subcommand lives in the cli library.
+// The swinglab executable: the pipeline's subcommands from the cli library,
+// plus `serve`, the one that needs the HTTP server.
+#include <array>
+
 #include "cli/commands.hpp"
 
-int main(int argc, char** argv) { return swinglab::cli::run(argc, argv); }
+int main(int argc, char** argv) {
+  constexpr std::array<swinglab::cli::AddCommand, 1> kServerCommands{&swinglab::cli::add_serve_command};
+  return swinglab::cli::run(argc, argv, kServerCommands);
+}

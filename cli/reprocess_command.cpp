@@ -15,8 +15,7 @@
 #include <utility>
 
 #include "cli/cli_support.hpp"
-#include "server/analysis_json.hpp"
-#include "server/jobs/analysis_runner.hpp"
+#include "pipeline/batch.hpp"
 #include "storage/store.hpp"
 
 namespace swinglab::cli {
@@ -72,29 +71,28 @@ class ProgressPrinter {
 };
 
 void run_reprocess(const ReprocessOptions& options) {
-  std::expected<server::jobs::ReprocessRequest, server::ParametersError> parsed =
-      server::jobs::parse_reprocess_request(options.parameters.empty() ? std::string{}
+  std::expected<pipeline::ReprocessRequest, pipeline::ParametersError> parsed =
+      pipeline::parse_reprocess_request(options.parameters.empty() ? std::string{}
                                                                         : "{\"parameters\":" + options.parameters + "}");
   if (!parsed) throw CommandFailed("--parameters: " + parsed.error().message, 2);
-  server::jobs::ReprocessRequest request = std::move(*parsed);
+  pipeline::ReprocessRequest request = std::move(*parsed);
   request.filter = options.filter;
 
   storage::Store store = open_store(options.db);
   ProgressPrinter printer;
-  server::jobs::BatchCallbacks callbacks;
+  pipeline::BatchCallbacks callbacks;
   callbacks.on_progress = [&printer](const storage::JobProgress& progress) { printer.update(progress); };
-  std::expected<server::jobs::BatchResult, server::jobs::RunError> batch =
-      server::jobs::run_batch(store, request, {}, callbacks);
+  std::expected<pipeline::BatchResult, pipeline::PipelineError> batch =
+      pipeline::run_batch(store, request, {}, callbacks);
   printer.finish();
   if (!batch) {
-    throw CommandFailed("reprocess failed: " + std::string(server::jobs::to_string(batch.error().kind)) + ": " +
-                        batch.error().message);
+    throw command_failed(batch.error(), "reprocess failed: " + std::string(pipeline::to_string(batch.error().kind)) + ": ");
   }
   const storage::JobProgress& progress = batch->progress;
   std::cout << "reprocessed " << progress.done << " of " << progress.total << " logs with analysis version "
             << analysis::kAnalysisVersion << ": " << (progress.done - progress.failed) << " analysed, "
             << progress.failed << " failed\n";
-  for (const server::jobs::BatchFailure& failure : batch->failures) {
+  for (const pipeline::BatchFailure& failure : batch->failures) {
     std::cout << "  log " << failure.log_id << ": " << failure.message << '\n';
   }
   if (static_cast<std::int64_t>(batch->failures.size()) < progress.failed) {

@@ -2,10 +2,12 @@
 // in the format fleet tooling asks for (?format=json|ardupilot|px4|c-header).
 #include "server/api_handlers.hpp"
 
+#include <expected>
+
 #include <string>
 
+#include "pipeline/calibration.hpp"
 #include "server/api_dto.hpp"
-#include "server/calibration_export.hpp"
 #include "server/content_disposition.hpp"
 #include "server/problem.hpp"
 
@@ -17,34 +19,14 @@ Response handle_log_calibration(const Request& request, Services& services) {
   const std::string format(request.query_param("format").value_or("json"));
   // The ellipsoid fit is one pass over the samples (milliseconds for a long
   // log), so it runs here rather than as a queued job.
-  auto document = export_calibration(services.store, *id, format);
-  if (!document) {
-    const CalibrationError& error = document.error();
-    ApiErrorKind kind = ApiErrorKind::Internal;
-    switch (error.kind) {
-      case CalibrationError::Kind::UnknownFormat:
-        kind = ApiErrorKind::MalformedRequest;
-        break;
-      case CalibrationError::Kind::NotFound:
-        kind = ApiErrorKind::NotFound;
-        break;
-      case CalibrationError::Kind::NotThreeAxis:
-      case CalibrationError::Kind::Refused:
-      case CalibrationError::Kind::Unit:
-        kind = ApiErrorKind::AnalysisRefused;
-        break;
-      case CalibrationError::Kind::Busy:
-        kind = ApiErrorKind::Busy;
-        break;
-      case CalibrationError::Kind::Storage:
-        kind = ApiErrorKind::Internal;
-        break;
-    }
-    return problem_response({kind, error.message, {}, {}}, request.path);
-  }
+  std::expected<pipeline::CalibrationFormat, pipeline::PipelineError> parsed = pipeline::parse_calibration_format(format);
+  if (!parsed) return problem_response(api_error(parsed.error()), request.path);
+  std::expected<pipeline::CalibrationDocument, pipeline::PipelineError> document =
+      pipeline::calibrate_log(services.store, *id, *parsed);
+  if (!document) return problem_response(api_error(document.error()), request.path);
   Response response;
   response.content_type = document->content_type;
-  if (format != "json") {
+  if (*parsed != pipeline::CalibrationFormat::Json) {
     response.headers.emplace_back("Content-Disposition", attachment_disposition(document->file_name));
   }
   response.body = std::move(document->body);

@@ -5,7 +5,7 @@
 #include "analysis/comparison.hpp"
 #include "server/api_dto.hpp"
 #include "server/api_handlers.hpp"
-#include "server/jobs/analysis_runner.hpp"
+#include "pipeline/analyze.hpp"
 
 namespace swinglab::server {
 namespace {
@@ -69,9 +69,9 @@ std::expected<Analysed, AnalyseFailure> analyse(std::int64_t id, Services& servi
   if (!log) return std::unexpected(AnalyseFailure{storage_problem(log.error(), request), {}});
   storage::Result<SampleTable> samples = services.store.load_samples(id);
   if (!samples) return std::unexpected(AnalyseFailure{storage_problem(samples.error(), request), {}});
-  const AnalysisParameters parameters;
-  const jobs::PipelineInput input = jobs::make_pipeline_input(*samples, parameters);
-  std::expected<analysis::SwingAnalysis, analysis::AnalysisError> result = jobs::run_pipeline(input, parameters);
+  const pipeline::AnalysisParameters parameters;
+  const pipeline::PipelineInput input = pipeline::make_pipeline_input(*samples, parameters);
+  std::expected<analysis::SwingAnalysis, analysis::AnalysisError> result = pipeline::run_pipeline(input, parameters);
   if (!result) {
     return std::unexpected(AnalyseFailure{
         {}, Refused{id, std::string(analysis::to_string(result.error().kind)), result.error().message}});

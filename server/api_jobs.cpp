@@ -5,7 +5,7 @@
 
 #include "server/api_dto.hpp"
 #include "server/api_handlers.hpp"
-#include "server/jobs/analysis_runner.hpp"
+#include "pipeline/batch.hpp"
 
 namespace swinglab::server {
 
@@ -35,10 +35,10 @@ Response handle_list_jobs(const Request& request, Services& services) {
 }
 
 Response handle_reprocess(const Request& request, Services& services) {
-  std::expected<jobs::ReprocessRequest, ParametersError> parsed = jobs::parse_reprocess_request(request.body);
+  std::expected<pipeline::ReprocessRequest, pipeline::ParametersError> parsed = pipeline::parse_reprocess_request(request.body);
   if (!parsed) return bad_request(parsed.error().message, request);
   storage::Result<storage::JobRecord> job =
-      services.store.create_job(storage::JobKind::Reprocess, std::nullopt, jobs::reprocess_request_text(*parsed));
+      services.store.create_job(storage::JobKind::Reprocess, std::nullopt, pipeline::reprocess_request_text(*parsed));
   if (!job) return storage_problem(job.error(), request);
   if (services.wake_workers) services.wake_workers();
   Response response = json_response(202, dump(json{{"job", *job}}));

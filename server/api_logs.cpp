@@ -8,7 +8,7 @@
 
 #include "analysis/swing_analysis.hpp"
 #include "ingest/parse.hpp"
-#include "server/analysis_json.hpp"
+#include "pipeline/result_document.hpp"
 #include "server/api_dto.hpp"
 #include "server/api_handlers.hpp"
 #include "server/content_disposition.hpp"
@@ -158,7 +158,7 @@ Response handle_upload_log(const Request& request, Services& services) {
   log.samples = std::move(parsed->samples);
   log.bytes = std::move(upload->bytes);
   log.enqueue_analysis = true;
-  log.analysis_payload = analysis_parameters_text(AnalysisParameters{});
+  log.analysis_payload = pipeline::analysis_parameters_text(pipeline::AnalysisParameters{});
   storage::Result<storage::InsertOutcome> inserted = services.store.insert_log(log);
   if (!inserted) return storage_problem(inserted.error(), request);
   if (inserted->duplicate) {
@@ -309,7 +309,7 @@ Response handle_log_samples(const Request& request, Services& services) {
   if (!samples) return storage_problem(samples.error(), request);
   const std::size_t count = samples->size();
   const std::vector<std::size_t> keep =
-      decimation_indices(count, *max_points ? static_cast<std::size_t>(**max_points) : count);
+      pipeline::decimation_indices(count, *max_points ? static_cast<std::size_t>(**max_points) : count);
   SampleTable picked;
   for (std::size_t c = 0; c < kChannelCount; ++c) {
     const std::vector<double>& column = samples->channels[c];
@@ -341,7 +341,7 @@ Response handle_log_analysis(const Request& request, Services& services) {
   storage::Result<std::optional<storage::AnalysisRecord>> result = services.store.latest_analysis(*id, version);
   if (!result) return storage_problem(result.error(), request);
   if (*result) {
-    std::expected<ResultStatus, std::string> status = read_result_status((*result)->result);
+    std::expected<pipeline::ResultStatus, std::string> status = pipeline::read_result_status((*result)->result);
     if (!status) {
       return problem_response({ApiErrorKind::Internal, "stored result unreadable: " + status.error(), {}, {}},
                               request.path);
@@ -364,7 +364,7 @@ Response handle_log_analysis(const Request& request, Services& services) {
   }
   // No result for the current version (archived under an older one): queue it.
   storage::Result<storage::JobRecord> created = services.store.create_job(
-      storage::JobKind::Analyze, *id, analysis_parameters_text(AnalysisParameters{}));
+      storage::JobKind::Analyze, *id, pipeline::analysis_parameters_text(pipeline::AnalysisParameters{}));
   if (!created) return storage_problem(created.error(), request);
   if (services.wake_workers) services.wake_workers();
   return json_response(202, dump(json{{"job", *created}}));

@@ -27,6 +27,31 @@ int status_for(ApiErrorKind kind) {
   return 500;
 }
 
+ApiError api_error(const pipeline::PipelineError& error) {
+  ApiErrorKind kind = ApiErrorKind::Internal;
+  switch (error.kind) {
+    case pipeline::PipelineError::Kind::NotFound:
+      kind = ApiErrorKind::NotFound;
+      break;
+    case pipeline::PipelineError::Kind::InvalidPayload:
+    case pipeline::PipelineError::Kind::UnknownFormat:
+      kind = ApiErrorKind::MalformedRequest;
+      break;
+    case pipeline::PipelineError::Kind::NotThreeAxis:
+    case pipeline::PipelineError::Kind::Refused:
+    case pipeline::PipelineError::Kind::Unit:
+      kind = ApiErrorKind::AnalysisRefused;
+      break;
+    case pipeline::PipelineError::Kind::Busy:
+      kind = ApiErrorKind::Busy;
+      break;
+    case pipeline::PipelineError::Kind::Storage:
+      kind = ApiErrorKind::Internal;
+      break;
+  }
+  return ApiError{kind, error.message, {}, {}};
+}
+
 const char* title_for(ApiErrorKind kind) {
   switch (kind) {
     case ApiErrorKind::MalformedRequest: return "Malformed request";

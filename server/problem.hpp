@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "pipeline/error.hpp"
 #include "server/http_message.hpp"
 
 namespace swinglab::server {
@@ -45,6 +46,10 @@ struct ApiError {
 
 // The HTTP status of an error kind: the single place where kinds become codes.
 int status_for(ApiErrorKind kind);
+
+// The API error of a pipeline failure: the single place where the pipeline's
+// kinds become HTTP kinds (Internal keeps the message for the log only).
+ApiError api_error(const pipeline::PipelineError& error);
 
 // Short, fixed title of an error kind (RFC 9457 "title").
 const char* title_for(ApiErrorKind kind);

@@ -7,7 +7,8 @@
 #include <string>
 #include <utility>
 
-#include "server/jobs/analysis_runner.hpp"
+#include "pipeline/analyze.hpp"
+#include "pipeline/batch.hpp"
 
 namespace swinglab::server::jobs {
 namespace {
@@ -128,7 +129,7 @@ void JobEngine::run_job(const storage::JobRecord& job) {
 }
 
 void JobEngine::run_analyze_job(const storage::JobRecord& job) {
-  std::expected<AnalysisParameters, ParametersError> parameters = parse_analysis_parameters(job.payload);
+  std::expected<pipeline::AnalysisParameters, pipeline::ParametersError> parameters = pipeline::parse_analysis_parameters(job.payload);
   if (!parameters) {
     finish(job, storage::JobOutcome::Failed, "invalid analysis parameters: " + parameters.error().message);
     return;
@@ -140,14 +141,14 @@ void JobEngine::run_analyze_job(const storage::JobRecord& job) {
   // Busy is retried here, each try counting as an attempt against max_attempts
   // (the claim counted the first); bad data and missing logs fail at once.
   int attempts = job.attempts;
-  std::expected<RunOutcome, RunError> outcome = run_analysis(store_, *job.log_id, *parameters, options_.series_points);
+  std::expected<pipeline::RunOutcome, pipeline::PipelineError> outcome = pipeline::run_analysis(store_, *job.log_id, *parameters, options_.series_points);
   while (!outcome && outcome.error().retryable() && attempts < job.max_attempts && !stopping()) {
     std::this_thread::sleep_for(options_.busy_backoff);
     ++attempts;
-    outcome = run_analysis(store_, *job.log_id, *parameters, options_.series_points);
+    outcome = pipeline::run_analysis(store_, *job.log_id, *parameters, options_.series_points);
   }
   if (!outcome) {
-    const RunError& error = outcome.error();
+    const pipeline::PipelineError& error = outcome.error();
     if (error.retryable() && stopping()) {
       // Shutting down mid-retry: the job goes back to the queue for the next start.
       if (store_.requeue_job(job.id)) {
@@ -156,7 +157,7 @@ void JobEngine::run_analyze_job(const storage::JobRecord& job) {
         return;
       }
     }
-    std::string message = std::string(to_string(error.kind)) + ": " + error.message;
+    std::string message = std::string(pipeline::to_string(error.kind)) + ": " + error.message;
     if (error.retryable()) message += " (after " + std::to_string(attempts) + " attempts)";
     finish(job, storage::JobOutcome::Failed, message);
     return;
@@ -171,24 +172,24 @@ void JobEngine::run_analyze_job(const storage::JobRecord& job) {
 }
 
 void JobEngine::run_reprocess_job(const storage::JobRecord& job) {
-  std::expected<ReprocessRequest, ParametersError> request = parse_reprocess_request(job.payload);
+  std::expected<pipeline::ReprocessRequest, pipeline::ParametersError> request = pipeline::parse_reprocess_request(job.payload);
   if (!request) {
     finish(job, storage::JobOutcome::Failed, "invalid reprocess request: " + request.error().message);
     return;
   }
-  BatchCallbacks callbacks;
+  pipeline::BatchCallbacks callbacks;
   callbacks.should_stop = [this] { return stopping(); };
   // Each log's result is saved with the job's cursor, so the progress in the
   // database is always exact and a retry resumes from it.
   callbacks.job_id = job.id;
   int attempts = job.attempts;
-  std::expected<BatchResult, RunError> batch = run_batch(store_, *request, job.progress, callbacks);
+  std::expected<pipeline::BatchResult, pipeline::PipelineError> batch = pipeline::run_batch(store_, *request, job.progress, callbacks);
   while (!batch && batch.error().retryable() && attempts < job.max_attempts && !stopping()) {
     std::this_thread::sleep_for(options_.busy_backoff);
     ++attempts;
     storage::Result<storage::JobRecord> saved = store_.get_job(job.id);
     if (!saved) continue;
-    batch = run_batch(store_, *request, saved->progress, callbacks);
+    batch = pipeline::run_batch(store_, *request, saved->progress, callbacks);
   }
   if ((batch && batch->stopped) || (!batch && batch.error().retryable() && stopping())) {
     if (store_.requeue_job(job.id)) {

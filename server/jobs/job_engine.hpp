@@ -14,7 +14,7 @@
 #include <thread>
 #include <vector>
 
-#include "server/analysis_json.hpp"
+#include "pipeline/result_document.hpp"
 #include "storage/store.hpp"
 
 namespace swinglab::server::jobs {
@@ -36,7 +36,7 @@ struct JobEngineOptions {
   std::chrono::milliseconds stale_check_interval{30000};
   // When a Busy failure is retried, the next try waits this long.
   std::chrono::milliseconds busy_backoff{200};
-  std::size_t series_points = kStoredSeriesPoints;
+  std::size_t series_points = pipeline::kStoredSeriesPoints;
   // Called in the worker right after a job is claimed (tests count executions).
   std::function<void(const storage::JobRecord&)> on_claimed;
 };

@@ -19,6 +19,16 @@ SampleTable simulate_preset(std::string_view name, std::uint64_t seed) {
   return log->table;
 }
 
+// The simulator's pitch/roll columns, as the pipeline's attitude policy reads them.
+std::optional<TiltAngles> columns_attitude(const SampleTable& table) {
+  if (!table.has(Channel::pitch) || !table.has(Channel::roll)) return std::nullopt;
+  return TiltAngles{table[Channel::pitch], table[Channel::roll]};
+}
+
+std::expected<ModelComparison, ComparisonError> compare_models(const SampleTable& table) {
+  return analysis::compare_models(table, columns_attitude(table));
+}
+
 TEST(ModelComparison, HardIronLevelSwingRecommendsEllipseMap) {
   const auto comparison = compare_models(simulate_preset("hard1", 31));
   ASSERT_TRUE(comparison.has_value()) << comparison.error().message;

@@ -20,7 +20,7 @@
 
 #include "analysis/swing_analysis.hpp"
 #include "ingest/parse.hpp"
-#include "server/analysis_json.hpp"
+#include "pipeline/result_document.hpp"
 #include "simulation/presets.hpp"
 #include "simulation/simulator.hpp"
 #include "storage/store.hpp"
@@ -63,9 +63,10 @@ std::string simulated_csv(std::uint64_t seed) {
 }
 
 std::string batch_parameters_key() {
-  std::expected<AnalysisParameters, ParametersError> parameters = parse_analysis_parameters(kBatchParameters);
+  std::expected<pipeline::AnalysisParameters, pipeline::ParametersError> parameters =
+      pipeline::parse_analysis_parameters(kBatchParameters);
   if (!parameters) throw std::runtime_error(parameters.error().message);
-  return parameters_key(*parameters);
+  return pipeline::parameters_key(*parameters);
 }
 
 std::int64_t jobs_in_state(const ServerProcess& server, const std::string& state) {

@@ -1,6 +1,6 @@
 // Calibration export of stored logs: a tumbled three-axis log gives its hard iron
 // in every format; level, two-axis and unknown-format requests are refused with a reason.
-#include "server/calibration_export.hpp"
+#include "pipeline/calibration.hpp"
 
 #include <gtest/gtest.h>
 
@@ -15,6 +15,17 @@
 
 namespace swinglab::server {
 namespace {
+
+using CalibrationError = pipeline::PipelineError;
+
+// The format by name, then the calibration: what the handler and the CLI do.
+std::expected<pipeline::CalibrationDocument, pipeline::PipelineError> export_calibration(storage::Store& store,
+                                                                                      std::int64_t id,
+                                                                                      std::string_view name) {
+  std::expected<pipeline::CalibrationFormat, pipeline::PipelineError> format = pipeline::parse_calibration_format(name);
+  if (!format) return std::unexpected(format.error());
+  return pipeline::calibrate_log(store, id, *format);
+}
 
 // A hand tumbling the sensor: three heading turns while pitch and roll swing
 // widely at unrelated rates, so the field visits the whole sphere.

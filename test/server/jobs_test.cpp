@@ -15,8 +15,9 @@
 #include <string>
 #include <thread>
 
-#include "server/analysis_json.hpp"
-#include "server/jobs/analysis_runner.hpp"
+#include "pipeline/analyze.hpp"
+#include "pipeline/batch.hpp"
+#include "pipeline/result_document.hpp"
 #include "simulation/presets.hpp"
 #include "simulation/simulator.hpp"
 #include "storage/store.hpp"
@@ -26,6 +27,7 @@ namespace {
 
 using nlohmann::json;
 using namespace std::chrono_literals;
+using namespace swinglab::pipeline;
 
 // Generous: a few hundred small analyses take well under a second, but the test
 // machine is shared; a hang fails instead of blocking the suite.
@@ -164,8 +166,8 @@ TEST(AnalysisRunner, RerunReplacesTheSameRow) {
   TempDatabase db;
   storage::Store store = db.open();
   const storage::InsertOutcome inserted = insert(store, simulated("original", 2).table, "original", false);
-  std::expected<RunOutcome, RunError> first = run_analysis(store, inserted.log.id, {});
-  std::expected<RunOutcome, RunError> second = run_analysis(store, inserted.log.id, {});
+  std::expected<RunOutcome, PipelineError> first = run_analysis(store, inserted.log.id, {});
+  std::expected<RunOutcome, PipelineError> second = run_analysis(store, inserted.log.id, {});
   ASSERT_TRUE(first && second);
   EXPECT_FALSE(first->refusal.has_value());
   EXPECT_EQ(first->record.id, second->record.id);
@@ -178,7 +180,7 @@ TEST(AnalysisRunner, RerunReplacesTheSameRow) {
   // Other parameters are another result beside it, not a replacement.
   AnalysisParameters uniform;
   uniform.reference_mode = analysis::ReferenceMode::UniformRotation;
-  std::expected<RunOutcome, RunError> third = run_analysis(store, inserted.log.id, uniform);
+  std::expected<RunOutcome, PipelineError> third = run_analysis(store, inserted.log.id, uniform);
   ASSERT_TRUE(third.has_value());
   EXPECT_NE(third->record.id, first->record.id);
   EXPECT_EQ(stored_result(store, inserted.log.id, uniform).at("reference").at("source"), "uniform_rotation");
@@ -188,9 +190,9 @@ TEST(AnalysisRunner, RerunReplacesTheSameRow) {
 TEST(AnalysisRunner, MissingLogIsNotFound) {
   TempDatabase db;
   storage::Store store = db.open();
-  std::expected<RunOutcome, RunError> outcome = run_analysis(store, 999, {});
+  std::expected<RunOutcome, PipelineError> outcome = run_analysis(store, 999, {});
   ASSERT_FALSE(outcome.has_value());
-  EXPECT_EQ(outcome.error().kind, RunError::Kind::NotFound);
+  EXPECT_EQ(outcome.error().kind, PipelineError::Kind::NotFound);
   EXPECT_FALSE(outcome.error().retryable());
 }
 

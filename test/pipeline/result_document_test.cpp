@@ -1,6 +1,6 @@
 // Tests of the analysis JSON documents: parameters and their canonical key,
 // series decimation, result and refusal documents, against simulated truth.
-#include "server/analysis_json.hpp"
+#include "pipeline/result_document.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -8,11 +8,11 @@
 #include <cmath>
 #include <numbers>
 
-#include "server/jobs/analysis_runner.hpp"
+#include "pipeline/analyze.hpp"
 #include "simulation/presets.hpp"
 #include "simulation/simulator.hpp"
 
-namespace swinglab::server {
+namespace swinglab::pipeline {
 namespace {
 
 using nlohmann::json;
@@ -95,8 +95,8 @@ TEST(DecimationIndices, KeepsEndsAndSpreadsEvenly) {
 
 TEST(AnalysisResultJson, CarriesTheFittedEllipseAndDecimatedSeries) {
   const simulation::SimulatedLog log = simulated("soft2", 3600, 7);
-  const jobs::PipelineInput input = jobs::make_pipeline_input(log.table, {});
-  std::expected<analysis::SwingAnalysis, analysis::AnalysisError> result = jobs::run_pipeline(input, {});
+  const PipelineInput input = make_pipeline_input(log.table, {});
+  std::expected<analysis::SwingAnalysis, analysis::AnalysisError> result = run_pipeline(input, {});
   ASSERT_TRUE(result.has_value()) << result.error().message;
   const ResultContext context{42, "counts", {}};
   const json doc = json::parse(analysis_result_text(*result, input.points, input.time_s, context, 360));
@@ -163,8 +163,8 @@ TEST(AnalysisResultJson, RefusalCarriesKindAndMessage) {
   SampleTable table;
   table[Channel::mx] = {1.0, 0.0, -1.0};
   table[Channel::my] = {0.0, 1.0, 0.0};
-  const jobs::PipelineInput input = jobs::make_pipeline_input(table, {});
-  std::expected<analysis::SwingAnalysis, analysis::AnalysisError> result = jobs::run_pipeline(input, {});
+  const PipelineInput input = make_pipeline_input(table, {});
+  std::expected<analysis::SwingAnalysis, analysis::AnalysisError> result = run_pipeline(input, {});
   ASSERT_FALSE(result.has_value());
   EXPECT_EQ(result.error().kind, analysis::AnalysisErrorKind::TooFewPoints);
 
@@ -191,4 +191,4 @@ TEST(AnalysisResultJson, ReadStatusRejectsForeignDocuments) {
 }
 
 }  // namespace
-}  // namespace swinglab::server
+}  // namespace swinglab::pipeline

@@ -1,5 +1,5 @@
 // Ellipsoid calibration of a stored log rendered in the format fleet tooling asks for.
-#include "server/calibration_export.hpp"
+#include "pipeline/calibration.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -11,7 +11,7 @@
 #include "analysis/calibration_export.hpp"
 #include "analysis/ellipsoid_fit.hpp"
 
-namespace swinglab::server {
+namespace swinglab::pipeline {
 namespace {
 
 using nlohmann::json;
@@ -60,33 +60,41 @@ std::string document_json(std::int64_t log_id, const std::string& unit, const an
   return document.dump(2);
 }
 
-CalibrationError from_storage(const storage::StorageError& error) {
-  switch (error.kind) {
-    case storage::StorageError::Kind::NotFound:
-      return {CalibrationError::Kind::NotFound, error.message};
-    case storage::StorageError::Kind::Busy:
-      return {CalibrationError::Kind::Busy, error.message};
-    default:
-      return {CalibrationError::Kind::Storage, error.message};
-  }
-}
-
 }  // namespace
 
-std::expected<CalibrationDocument, CalibrationError> export_calibration(storage::Store& store, std::int64_t log_id,
-                                                                        std::string_view format) {
-  if (format != "json" && format != "ardupilot" && format != "px4" && format != "c-header") {
-    return std::unexpected(CalibrationError{CalibrationError::Kind::UnknownFormat,
-                                            "unknown calibration format \"" + std::string(format) + "\" (" +
-                                                std::string(kCalibrationFormats) + ")"});
+std::string_view to_string(CalibrationFormat format) {
+  switch (format) {
+    case CalibrationFormat::Json:
+      return "json";
+    case CalibrationFormat::ArduPilot:
+      return "ardupilot";
+    case CalibrationFormat::Px4:
+      return "px4";
+    case CalibrationFormat::CHeader:
+      return "c-header";
   }
+  return "json";
+}
+
+std::expected<CalibrationFormat, PipelineError> parse_calibration_format(std::string_view name) {
+  for (CalibrationFormat format :
+       {CalibrationFormat::Json, CalibrationFormat::ArduPilot, CalibrationFormat::Px4, CalibrationFormat::CHeader}) {
+    if (to_string(format) == name) return format;
+  }
+  return std::unexpected(PipelineError{PipelineError::Kind::UnknownFormat,
+                                       "unknown calibration format \"" + std::string(name) + "\" (" +
+                                           std::string(kCalibrationFormats) + ")"});
+}
+
+std::expected<CalibrationDocument, PipelineError> calibrate_log(storage::Store& store, std::int64_t log_id,
+                                                                CalibrationFormat format) {
   storage::Result<storage::LogRecord> log = store.get_log(log_id);
   if (!log) return std::unexpected(from_storage(log.error()));
   storage::Result<SampleTable> samples = store.load_samples(log_id);
   if (!samples) return std::unexpected(from_storage(samples.error()));
   if (!samples->has(Channel::mz)) {
-    return std::unexpected(CalibrationError{
-        CalibrationError::Kind::NotThreeAxis,
+    return std::unexpected(PipelineError{
+        PipelineError::Kind::NotThreeAxis,
         "log " + std::to_string(log_id) + " has no mz channel: a three-axis calibration needs mx, my and mz"});
   }
   const std::size_t count = samples->size();
@@ -98,19 +106,30 @@ std::expected<CalibrationDocument, CalibrationError> export_calibration(storage:
     points(2, column) = (*samples)[Channel::mz][i];
   }
   std::expected<analysis::EllipsoidFit, analysis::EllipsoidError> fit = analysis::fit_ellipsoid(points);
-  if (!fit) return std::unexpected(CalibrationError{CalibrationError::Kind::Refused, fit.error().message});
+  if (!fit) return std::unexpected(PipelineError{PipelineError::Kind::Refused, fit.error().message});
 
   const std::string& unit = log->metadata.unit;
   const std::string stem = "log-" + std::to_string(log_id);
-  if (format == "json") return CalibrationDocument{"application/json", stem + "-calibration.json", document_json(log_id, unit, *fit)};
-
-  std::expected<std::string, analysis::ExportError> text =
-      format == "ardupilot" ? analysis::export_ardupilot(fit->calibration(), unit)
-      : format == "px4"     ? analysis::export_px4(fit->calibration(), unit)
-                            : analysis::export_c_header(fit->calibration(), unit);
-  if (!text) return std::unexpected(CalibrationError{CalibrationError::Kind::Unit, text.error().message});
-  const std::string extension = format == "ardupilot" ? "-ardupilot.param" : format == "px4" ? "-px4.txt" : "-calibration.h";
+  std::expected<std::string, analysis::ExportError> text;
+  std::string extension;
+  switch (format) {
+    case CalibrationFormat::Json:
+      return CalibrationDocument{"application/json", stem + "-calibration.json", document_json(log_id, unit, *fit)};
+    case CalibrationFormat::ArduPilot:
+      text = analysis::export_ardupilot(fit->calibration(), unit);
+      extension = "-ardupilot.param";
+      break;
+    case CalibrationFormat::Px4:
+      text = analysis::export_px4(fit->calibration(), unit);
+      extension = "-px4.txt";
+      break;
+    case CalibrationFormat::CHeader:
+      text = analysis::export_c_header(fit->calibration(), unit);
+      extension = "-calibration.h";
+      break;
+  }
+  if (!text) return std::unexpected(PipelineError{PipelineError::Kind::Unit, text.error().message});
   return CalibrationDocument{"text/plain; charset=utf-8", stem + extension, std::move(*text)};
 }
 
-}  // namespace swinglab::server
+}  // namespace swinglab::pipeline

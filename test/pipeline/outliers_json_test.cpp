@@ -1,6 +1,6 @@
 // Tests of the outliers in the result document: fit.outliers and fit.outlier_count
 // against the simulator's outlier samples, and the per-sample series flag.
-#include "server/analysis_json.hpp"
+#include "pipeline/result_document.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -9,11 +9,11 @@
 #include <cstddef>
 #include <vector>
 
-#include "server/jobs/analysis_runner.hpp"
+#include "pipeline/analyze.hpp"
 #include "simulation/presets.hpp"
 #include "simulation/simulator.hpp"
 
-namespace swinglab::server {
+namespace swinglab::pipeline {
 namespace {
 
 using nlohmann::json;
@@ -27,8 +27,8 @@ simulation::SimulatedLog with_outliers(double fraction, std::uint64_t seed) {
 }
 
 json result_document(const simulation::SimulatedLog& log, std::size_t max_points) {
-  const jobs::PipelineInput input = jobs::make_pipeline_input(log.table, {});
-  std::expected<analysis::SwingAnalysis, analysis::AnalysisError> result = jobs::run_pipeline(input, {});
+  const PipelineInput input = make_pipeline_input(log.table, {});
+  std::expected<analysis::SwingAnalysis, analysis::AnalysisError> result = run_pipeline(input, {});
   EXPECT_TRUE(result.has_value()) << (result ? "" : result.error().message);
   if (!result) return json{};
   return json::parse(analysis_result_text(*result, input.points, input.time_s, ResultContext{1, "counts", {}},
@@ -78,4 +78,4 @@ TEST(OutliersJson, CleanLogHasNone) {
 }
 
 }  // namespace
-}  // namespace swinglab::server
+}  // namespace swinglab::pipeline

@@ -4,9 +4,9 @@
 
 #include <vector>
 
-#include "server/jobs/analysis_runner.hpp"
+#include "pipeline/batch.hpp"
 
-namespace swinglab::server::jobs {
+namespace swinglab::pipeline {
 namespace {
 
 std::vector<std::int64_t> pending(const std::vector<std::int64_t>& ids, const storage::JobProgress& progress) {
@@ -69,4 +69,4 @@ TEST(BatchScope, AFinishedBatchHasNothingPending) {
 }
 
 }  // namespace
-}  // namespace swinglab::server::jobs
+}  // namespace swinglab::pipeline

@@ -1,6 +1,6 @@
-// JSON documents of analysis results, parameters and errors (see the header for
+// JSON documents of analysis results and errors (see the header for
 // the field list). Field names here are the API: change them only with the docs.
-#include "server/analysis_json.hpp"
+#include "pipeline/result_document.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -10,59 +10,12 @@
 
 #include <nlohmann/json.hpp>
 
-namespace swinglab::server {
+namespace swinglab::pipeline {
 namespace {
 
 using nlohmann::json;
 
 constexpr double kDegPerRad = 180.0 / std::numbers::pi;
-
-// Every value of each enum, for the text → enum direction.
-constexpr analysis::ReferenceMode kReferenceModes[] = {
-    analysis::ReferenceMode::Auto, analysis::ReferenceMode::Column, analysis::ReferenceMode::UniformRotation};
-constexpr analysis::RateMode kRateModes[] = {analysis::RateMode::Auto, analysis::RateMode::Free,
-                                             analysis::RateMode::WholeTurns};
-
-template <typename Enum, std::size_t N>
-std::optional<Enum> enum_from_string(const Enum (&values)[N], std::string_view text) {
-  for (Enum value : values) {
-    if (analysis::to_string(value) == text) return value;
-  }
-  return std::nullopt;
-}
-
-template <typename Enum, std::size_t N>
-std::string allowed_values(const Enum (&values)[N]) {
-  std::string out;
-  for (Enum value : values) {
-    if (!out.empty()) out += ", ";
-    out += '"';
-    out += analysis::to_string(value);
-    out += '"';
-  }
-  return out;
-}
-
-ParametersError invalid(std::string message) {
-  return ParametersError{ParametersError::Kind::InvalidField, std::move(message)};
-}
-
-json parameters_json(const AnalysisParameters& parameters) {
-  json out = json::object();
-  out["reference_mode"] = analysis::to_string(parameters.reference_mode);
-  out["reference_column"] = channel_name(parameters.reference_column);
-  out["axes"] = analysis::to_string(parameters.convention);
-  out["rate_mode"] = analysis::to_string(parameters.rate_mode);
-  out["baseline_zero_deg"] =
-      parameters.baseline_zero_deg ? json(*parameters.baseline_zero_deg) : json(nullptr);
-  return out;
-}
-
-std::expected<std::string, ParametersError> string_field(const json& object, const char* name) {
-  const json& value = object.at(name);
-  if (!value.is_string()) return std::unexpected(invalid(std::string("\"") + name + "\" must be a string"));
-  return value.get<std::string>();
-}
 
 json vec2(const Eigen::Vector2d& v) { return json::array({v.x(), v.y()}); }
 
@@ -182,7 +135,7 @@ json header_json(std::string_view status, const ResultContext& context) {
   json out = json::object();
   out["status"] = status;
   out["analysis_version"] = analysis::kAnalysisVersion;
-  out["parameters"] = parameters_json(context.parameters);
+  out["parameters"] = json::parse(analysis_parameters_text(context.parameters));
   out["parameters_key"] = parameters_key(context.parameters);
   out["log_id"] = context.log_id ? json(*context.log_id) : json(nullptr);
   out["unit"] = context.unit;
@@ -218,76 +171,6 @@ json error_json(const analysis::AnalysisError& error) {
 }
 
 }  // namespace
-
-std::expected<AnalysisParameters, ParametersError> parse_analysis_parameters(std::string_view json_text) {
-  AnalysisParameters out;
-  if (json_text.find_first_not_of(" \t\r\n") == std::string_view::npos) return out;
-  const json doc = json::parse(json_text, nullptr, false);
-  if (doc.is_discarded()) {
-    return std::unexpected(ParametersError{ParametersError::Kind::Malformed, "analysis parameters are not valid JSON"});
-  }
-  if (!doc.is_object()) {
-    return std::unexpected(
-        ParametersError{ParametersError::Kind::Malformed, "analysis parameters must be a JSON object"});
-  }
-  for (const auto& [key, value] : doc.items()) {
-    if (key == "reference_mode") {
-      std::expected<std::string, ParametersError> text = string_field(doc, "reference_mode");
-      if (!text) return std::unexpected(text.error());
-      std::optional<analysis::ReferenceMode> mode = enum_from_string(kReferenceModes, *text);
-      if (!mode) {
-        return std::unexpected(invalid("\"reference_mode\" is \"" + *text + "\"; expected one of " +
-                                       allowed_values(kReferenceModes)));
-      }
-      out.reference_mode = *mode;
-    } else if (key == "reference_column") {
-      std::expected<std::string, ParametersError> text = string_field(doc, "reference_column");
-      if (!text) return std::unexpected(text.error());
-      std::optional<Channel> channel = channel_from_name(*text);
-      if (!channel) return std::unexpected(invalid("\"reference_column\" \"" + *text + "\" is not a channel name"));
-      out.reference_column = *channel;
-    } else if (key == "axes") {
-      std::expected<std::string, ParametersError> text = string_field(doc, "axes");
-      if (!text) return std::unexpected(text.error());
-      std::expected<analysis::AxisConvention, analysis::CompensationError> convention =
-          analysis::parse_axis_convention(*text);
-      if (!convention) return std::unexpected(invalid("\"axes\": " + convention.error().message));
-      out.convention = *convention;
-    } else if (key == "rate_mode") {
-      std::expected<std::string, ParametersError> text = string_field(doc, "rate_mode");
-      if (!text) return std::unexpected(text.error());
-      std::optional<analysis::RateMode> mode = enum_from_string(kRateModes, *text);
-      if (!mode) {
-        return std::unexpected(
-            invalid("\"rate_mode\" is \"" + *text + "\"; expected one of " + allowed_values(kRateModes)));
-      }
-      out.rate_mode = *mode;
-    } else if (key == "baseline_zero_deg") {
-      if (value.is_null()) {
-        out.baseline_zero_deg.reset();
-      } else if (value.is_number() && std::isfinite(value.get<double>())) {
-        out.baseline_zero_deg = value.get<double>();
-      } else {
-        return std::unexpected(invalid("\"baseline_zero_deg\" must be a finite number or null"));
-      }
-    } else {
-      return std::unexpected(invalid("unknown analysis parameter \"" + key +
-                                     "\"; known: reference_mode, reference_column, axes, rate_mode, "
-                                     "baseline_zero_deg"));
-    }
-  }
-  return out;
-}
-
-std::string analysis_parameters_text(const AnalysisParameters& parameters) {
-  return parameters_json(parameters).dump();
-}
-
-std::string parameters_key(const AnalysisParameters& parameters) {
-  // nlohmann's object keeps its keys sorted, and every field is always written:
-  // the compact dump is canonical. Doubles print in shortest round-trip form.
-  return parameters_json(parameters).dump();
-}
 
 std::vector<std::size_t> decimation_indices(std::size_t count, std::size_t max_points) {
   std::vector<std::size_t> out;
@@ -384,4 +267,4 @@ std::expected<ResultStatus, std::string> read_result_status(std::string_view res
   return out;
 }
 
-}  // namespace swinglab::server
+}  // namespace swinglab::pipeline

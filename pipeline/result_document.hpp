@@ -1,6 +1,6 @@
-// JSON form of analysis results, analysis parameters and analysis errors: the one
-// place that fixes their field names. Exposed as text because nlohmann_json is
-// private to the server library; the CLI and the HTTP handlers both call these.
+// JSON form of analysis results and analysis errors: the one place that fixes
+// their field names. Exposed as text because nlohmann_json is private to the
+// pipeline library; the CLI and the HTTP handlers both call these.
 #pragma once
 
 #include <cstddef>
@@ -19,43 +19,9 @@
 #include "analysis/reference.hpp"
 #include "analysis/swing_analysis.hpp"
 #include "core/sample_table.hpp"
+#include "pipeline/parameters.hpp"
 
-namespace swinglab::server {
-
-// What a stored result depends on besides the samples and the analysis version.
-// JSON: {"reference_mode": "auto"|"column"|"uniform_rotation",
-//        "reference_column": "heading_ref", "axes": "x,y",
-//        "rate_mode": "auto"|"free"|"whole_turns", "baseline_zero_deg": number|null}
-struct AnalysisParameters {
-  analysis::ReferenceMode reference_mode = analysis::ReferenceMode::Auto;
-  Channel reference_column = Channel::heading_ref;
-  analysis::AxisConvention convention;
-  analysis::RateMode rate_mode = analysis::RateMode::Auto;
-  std::optional<double> baseline_zero_deg;  // the paper's baseline-run zero
-
-  friend bool operator==(const AnalysisParameters&, const AnalysisParameters&) = default;
-};
-
-struct ParametersError {
-  enum class Kind {
-    Malformed,     // not JSON, or not a JSON object
-    InvalidField,  // unknown field, wrong type or a value outside its set
-  };
-  Kind kind;
-  std::string message;  // names the field and the offending value
-};
-
-// Parses parameters JSON (an object; absent fields keep their defaults, so "" and
-// "{}" give the defaults). Fails with Malformed or InvalidField; unknown fields are
-// refused so a typo does not silently run the default analysis.
-std::expected<AnalysisParameters, ParametersError> parse_analysis_parameters(std::string_view json_text);
-
-// The parameters as a JSON object with every field (the form parse reads).
-std::string analysis_parameters_text(const AnalysisParameters& parameters);
-
-// The canonical key under which a result is stored: compact JSON with sorted keys
-// and every field present, so equal parameters always give the same key.
-std::string parameters_key(const AnalysisParameters& parameters);
+namespace swinglab::pipeline {
 
 // Per-sample series in a stored result are decimated to this many points: every
 // half degree of one turn, enough for any chart and ~40 kB per result instead of
@@ -135,4 +101,4 @@ struct ResultStatus {
 // one of the documents above (a corrupt row).
 std::expected<ResultStatus, std::string> read_result_status(std::string_view result_text);
 
-}  // namespace swinglab::server
+}  // namespace swinglab::pipeline

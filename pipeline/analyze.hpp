@@ -1,0 +1,114 @@
+// The analysis of one log: its horizontal field (through the one attitude
+// policy, pipeline/attitude.hpp), the analysis, and the result document; for a
+// stored log also saving it. Shared by the job workers, the HTTP handlers and
+// the CLI.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <expected>
+#include <functional>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "analysis/swing_analysis.hpp"
+#include "core/sample_table.hpp"
+#include "ingest/parse.hpp"
+#include "pipeline/error.hpp"
+#include "pipeline/parameters.hpp"
+#include "pipeline/result_document.hpp"
+#include "storage/store.hpp"
+
+namespace swinglab::pipeline {
+
+// The analysis input taken from a log's samples: (mx; my), t if present, and the
+// reference column if the parameters name one the log has.
+struct PipelineInput {
+  Eigen::Matrix2Xd points;
+  std::vector<double> time_s;
+  std::vector<double> reference_deg;
+  // "sensor_xy", or "tilt_compensated" when mz and an attitude (pitch/roll
+  // columns, else a static accelerometer) projected the field onto the horizontal.
+  std::string horizontal_source = "sensor_xy";
+  std::string attitude_source;  // "pitch_roll_columns", "accelerometer" or empty
+  std::vector<std::string> warnings;  // from the tilt estimate, for the result
+};
+
+// Copies the columns the analysis reads. A three-axis log with an attitude
+// (choose_attitude) is projected onto the horizontal first (seed paper eq. 2-3),
+// so tilted swings are analysed in the level plane. Never fails: a missing
+// reference is the analysis' decision (MissingReference in Column mode, uniform
+// rotation in Auto); an unusable attitude leaves the sensor's x-y plane and
+// says so in warnings.
+PipelineInput make_pipeline_input(const SampleTable& samples, const AnalysisParameters& parameters);
+
+// A log as the pipeline reads it, from the archive or from a file.
+struct LoadedLog {
+  SampleTable samples;
+  std::string unit;
+  std::optional<std::int64_t> log_id;        // set for a stored log
+  std::optional<ingest::LogFormat> format;   // set for a parsed file
+  std::vector<std::string> parse_warnings;   // from the parser, for the user
+};
+
+// A stored log's samples and unit. Fails with NotFound, Busy or Storage.
+std::expected<LoadedLog, PipelineError> load_log(storage::Store& store, std::int64_t log_id);
+
+// A log file's samples, parsed with the options. Fails with InvalidPayload,
+// whose message names where the file is malformed and how to fix it.
+std::expected<LoadedLog, PipelineError> load_log(std::string_view bytes, const ingest::ParseOptions& options);
+
+// The result context of an input: where its horizontal field came from, and
+// the per-log comparison of heading models when the log has a reference column.
+ResultContext result_context(const SampleTable& samples, const PipelineInput& input,
+                             std::optional<std::int64_t> log_id, std::string unit,
+                             const AnalysisParameters& parameters);
+
+// Runs the analysis on a prepared input: analyze_swing with the parameters.
+std::expected<analysis::SwingAnalysis, analysis::AnalysisError> run_pipeline(
+    const PipelineInput& input, const AnalysisParameters& parameters);
+
+// One log analysed: the input it ran on, the analysis or its refusal, the
+// context, and the result document ("ok" or "refused") as text.
+struct LogAnalysis {
+  PipelineInput input;
+  std::expected<analysis::SwingAnalysis, analysis::AnalysisError> result;
+  ResultContext context;
+  std::string document;
+};
+
+// The whole analysis of a loaded log under the parameters.
+LogAnalysis analyze_log(const LoadedLog& log, const AnalysisParameters& parameters,
+                        std::size_t series_points = kStoredSeriesPoints);
+
+struct RunOutcome {
+  storage::AnalysisRecord record;                   // the saved row (status ok or refused)
+  std::optional<analysis::AnalysisError> refusal;   // set when the data was refused
+};
+
+// A log's result document, computed but not yet saved.
+struct ComputedResult {
+  storage::NewAnalysis analysis;                   // under kAnalysisVersion and the parameters' key
+  std::optional<analysis::AnalysisError> refusal;  // set when the data was refused
+};
+
+// Loads the log's samples and analyses them with the current kAnalysisVersion;
+// a refusal is a "refused" result document. Fails with NotFound, Busy or Storage.
+std::expected<ComputedResult, PipelineError> compute_result(storage::Store& store, std::int64_t log_id,
+                                                      const AnalysisParameters& parameters,
+                                                      std::size_t series_points = kStoredSeriesPoints);
+
+// compute_result, then saves the result under (log, version, parameters_key):
+// saving again replaces the row, so re-running is idempotent. A refusal is saved
+// as a "refused" result and returned in RunOutcome::refusal. Fails with
+// NotFound, Busy or Storage.
+std::expected<RunOutcome, PipelineError> run_analysis(storage::Store& store, std::int64_t log_id,
+                                                 const AnalysisParameters& parameters,
+                                                 std::size_t series_points = kStoredSeriesPoints);
+
+}  // namespace swinglab::pipeline

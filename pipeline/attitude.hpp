@@ -1,0 +1,32 @@
+// The one attitude policy: where a log's pitch and roll come from. The analysis
+// (tilt projection of the field) and the model comparison (ellipsoid + tilt)
+// both read the attitude chosen here, so they cannot disagree.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/sample_table.hpp"
+
+namespace swinglab::pipeline {
+
+// Per-sample pitch θ and roll γ in degrees (analysis/tilt.hpp frames).
+struct Attitude {
+  std::vector<double> pitch_deg;
+  std::vector<double> roll_deg;
+  std::string source;  // "pitch_roll_columns" or "accelerometer"
+};
+
+struct AttitudeChoice {
+  std::optional<Attitude> attitude;   // none: the log has no usable attitude
+  std::vector<std::string> warnings;  // what the estimate noticed or why it was not used
+};
+
+// The pitch/roll columns win over the accelerometer: they come from the
+// logger's own attitude filter, which copes with motion. The accelerometer is
+// read as specific force (a level sensor reads (0, 0, -1 g)); samples in motion
+// are reported in warnings. No attitude when neither set of columns is complete.
+AttitudeChoice choose_attitude(const SampleTable& samples);
+
+}  // namespace swinglab::pipeline

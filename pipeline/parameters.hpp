@@ -1,0 +1,55 @@
+// Typed analysis parameters and their JSON form: the one place that fixes the
+// parameter names. What a stored result depends on besides the samples and the
+// analysis version.
+#pragma once
+
+#include <expected>
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include "analysis/compensation.hpp"
+#include "analysis/reference.hpp"
+#include "analysis/swing_analysis.hpp"
+#include "core/sample_table.hpp"
+
+namespace swinglab::pipeline {
+
+// JSON: {"reference_mode": "auto"|"column"|"uniform_rotation",
+//        "reference_column": "heading_ref", "axes": "x,y",
+//        "rate_mode": "auto"|"free"|"whole_turns", "baseline_zero_deg": number|null}
+struct AnalysisParameters {
+  analysis::ReferenceMode reference_mode = analysis::ReferenceMode::Auto;
+  Channel reference_column = Channel::heading_ref;
+  analysis::AxisConvention convention;
+  analysis::RateMode rate_mode = analysis::RateMode::Auto;
+  std::optional<double> baseline_zero_deg;  // the paper's baseline-run zero
+
+  friend bool operator==(const AnalysisParameters&, const AnalysisParameters&) = default;
+};
+
+struct ParametersError {
+  enum class Kind {
+    Malformed,     // not JSON, or not a JSON object
+    InvalidField,  // unknown field, wrong type or a value outside its set
+  };
+  Kind kind;
+  std::string message;  // names the field and the offending value
+};
+
+// Parses parameters JSON (an object; absent fields keep their defaults, so "" and
+// "{}" give the defaults). Fails with Malformed or InvalidField; unknown fields are
+// refused so a typo does not silently run the default analysis.
+std::expected<AnalysisParameters, ParametersError> parse_analysis_parameters(std::string_view json_text);
+
+// A reference mode by its name ("auto", "column", "uniform_rotation"); InvalidField otherwise.
+std::expected<analysis::ReferenceMode, ParametersError> parse_reference_mode(std::string_view text);
+
+// The parameters as a JSON object with every field (the form parse reads).
+std::string analysis_parameters_text(const AnalysisParameters& parameters);
+
+// The canonical key under which a result is stored: compact JSON with sorted keys
+// and every field present, so equal parameters always give the same key.
+std::string parameters_key(const AnalysisParameters& parameters);
+
+}  // namespace swinglab::pipeline
