@@ -20,6 +20,7 @@ Response handle_log_raw(const Request& request, Services& services);
 Response handle_log_calibration(const Request& request, Services& services);
 Response handle_log_samples(const Request& request, Services& services);
 Response handle_log_analysis(const Request& request, Services& services);
+Response handle_reprocess_log(const Request& request, Services& services);
 
 Response handle_post_comparison(const Request& request, Services& services);
 Response handle_session_comparison(const Request& request, Services& services);

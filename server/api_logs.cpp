@@ -334,24 +334,42 @@ Response handle_log_samples(const Request& request, Services& services) {
                                       {"channels", std::move(channels)}}));
 }
 
+namespace {
+
+// A stored result as the API serves it: the document with "stale" (false for
+// the current analysis version) and the version the server runs now beside the
+// version that produced it; a refused result as its 422 problem.
+Response stored_result_response(const storage::AnalysisRecord& record, const Request& request) {
+  std::expected<pipeline::ResultStatus, std::string> status = pipeline::read_result_status(record.result);
+  if (!status) {
+    return problem_response({ApiErrorKind::Internal, "stored result unreadable: " + status.error(), {}, {}},
+                            request.path);
+  }
+  const bool stale = record.analysis_version != analysis::kAnalysisVersion;
+  if (status->refused) {
+    std::string detail = status->error_kind + ": " + status->error_message;
+    if (stale) detail += " (analysis version " + record.analysis_version + ", stale: reprocess to update)";
+    return problem_response({ApiErrorKind::AnalysisRefused, std::move(detail), {}, {}}, request.path);
+  }
+  json document = json::parse(record.result, nullptr, false);
+  document["analysis_version"] = record.analysis_version;
+  document["stale"] = stale;
+  document["current_analysis_version"] = analysis::kAnalysisVersion;
+  return json_response(200, dump(document));
+}
+
+}  // namespace
+
+// A read never queues work: the current version's result, else the job that
+// is computing it (202), else an older version's result marked stale, else 404.
+// Reprocessing is explicit (POST .../analysis or POST /reprocess).
 Response handle_log_analysis(const Request& request, Services& services) {
   const std::optional<std::int64_t> id = parse_id(request.path_param("id"));
   if (!id) return problem_response({ApiErrorKind::NotFound, "No log with this id.", {}, {}}, request.path);
   const std::string version(analysis::kAnalysisVersion);
   storage::Result<std::optional<storage::AnalysisRecord>> result = services.store.latest_analysis(*id, version);
   if (!result) return storage_problem(result.error(), request);
-  if (*result) {
-    std::expected<pipeline::ResultStatus, std::string> status = pipeline::read_result_status((*result)->result);
-    if (!status) {
-      return problem_response({ApiErrorKind::Internal, "stored result unreadable: " + status.error(), {}, {}},
-                              request.path);
-    }
-    if (status->refused) {
-      return problem_response(
-          {ApiErrorKind::AnalysisRefused, status->error_kind + ": " + status->error_message, {}, {}}, request.path);
-    }
-    return json_response(200, (*result)->result);
-  }
+  if (*result) return stored_result_response(**result, request);
   storage::Result<std::optional<storage::JobRecord>> job = services.store.latest_job_for_log(*id);
   if (!job) return storage_problem(job.error(), request);
   if (*job && ((*job)->state == storage::JobState::Queued || (*job)->state == storage::JobState::Running)) {
@@ -362,7 +380,27 @@ Response handle_log_analysis(const Request& request, Services& services) {
                              "The analysis job failed: " + (*job)->error.value_or("no reason recorded"), {}, {}},
                             request.path);
   }
-  // No result for the current version (archived under an older one): queue it.
+  storage::Result<std::optional<storage::AnalysisRecord>> older = services.store.latest_analysis_any_version(*id);
+  if (!older) return storage_problem(older.error(), request);
+  if (*older) return stored_result_response(**older, request);
+  return problem_response({ApiErrorKind::NotFound,
+                           "Log " + std::to_string(*id) + " has no analysis yet: POST /api/v1/logs/" +
+                               std::to_string(*id) + "/analysis queues one.",
+                           {}, {}},
+                          request.path);
+}
+
+// Explicit reprocessing of one log with the default parameters: queues an
+// analyze job (202 with the job), or answers 202 with the job already queued
+// or running for it, so repeating the request does not pile up work.
+Response handle_reprocess_log(const Request& request, Services& services) {
+  const std::optional<std::int64_t> id = parse_id(request.path_param("id"));
+  if (!id) return problem_response({ApiErrorKind::NotFound, "No log with this id.", {}, {}}, request.path);
+  storage::Result<std::optional<storage::JobRecord>> job = services.store.latest_job_for_log(*id);
+  if (!job) return storage_problem(job.error(), request);
+  if (*job && ((*job)->state == storage::JobState::Queued || (*job)->state == storage::JobState::Running)) {
+    return json_response(202, dump(json{{"job", **job}}));
+  }
   storage::Result<storage::JobRecord> created = services.store.create_job(
       storage::JobKind::Analyze, *id, pipeline::analysis_parameters_text(pipeline::AnalysisParameters{}));
   if (!created) return storage_problem(created.error(), request);

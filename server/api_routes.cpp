@@ -23,7 +23,11 @@ const std::vector<Route>& routes() {
       {"GET", "/api/v1/logs/{id}/samples", handle_log_samples, Access::Read,
        "Samples as JSON columns or CSV, optionally decimated", {200, 400, 404}, {"format", "max_points"}},
       {"GET", "/api/v1/logs/{id}/analysis", handle_log_analysis, Access::Read,
-       "Latest analysis for the current analysis version (202 while queued)", {200, 202, 404, 422}},
+       "Latest analysis for the current analysis version (202 while queued; an older version's result with "
+       "stale: true); never queues work",
+       {200, 202, 404, 422}},
+      {"POST", "/api/v1/logs/{id}/analysis", handle_reprocess_log, Access::Write,
+       "Queue the analysis of this log with the current analysis version (202 with the job)", {202, 404}},
       {"GET", "/api/v1/logs/{id}/calibration", handle_log_calibration, Access::Read,
        "Three-axis ellipsoid calibration as swinglab JSON, ArduPilot or PX4 parameters, or a C header",
        {200, 400, 404, 422}, {"format"}},

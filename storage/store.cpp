@@ -932,6 +932,17 @@ Result<std::optional<AnalysisRecord>> Store::latest_analysis(std::int64_t log_id
   return single_analysis(*statement);
 }
 
+Result<std::optional<AnalysisRecord>> Store::latest_analysis_any_version(std::int64_t log_id) {
+  SWINGLAB_LEASE(db);
+  SWINGLAB_BEGIN(transaction, db, Deferred);
+  SWINGLAB_TRY(require_log(db, log_id));
+  auto statement = db.prepare(std::string("SELECT ") + kAnalysisColumns +
+                              " FROM analyses WHERE log_id = ?1 ORDER BY created_at DESC, id DESC LIMIT 1");
+  if (!statement) return std::unexpected(statement.error());
+  statement->bind(1, log_id);
+  return single_analysis(*statement);
+}
+
 // ---- jobs -------------------------------------------------------------------
 
 Result<JobRecord> Store::create_job(JobKind kind, std::optional<std::int64_t> log_id,

@@ -312,6 +312,9 @@ class Store {
   // The most recently saved result of that version, any parameters.
   Result<std::optional<AnalysisRecord>> latest_analysis(std::int64_t log_id,
                                                         const std::string& analysis_version);
+  // The most recently saved result of any version, any parameters (a result
+  // archived under an older analysis version, served as stale).
+  Result<std::optional<AnalysisRecord>> latest_analysis_any_version(std::int64_t log_id);
 
   // A new 'queued' job. NotFound if log_id names no log; Invalid if
   // max_attempts < 1.
