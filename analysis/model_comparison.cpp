@@ -1,16 +1,9 @@
-// Heading-model comparison: runs each model on one log and scores it against the reference.
+// Heading-model comparison: scores each model of one log against the main result's reference.
 #include "analysis/model_comparison.hpp"
 
-#include <algorithm>
-#include <cmath>
 #include <cstdio>
-#include <optional>
-#include <vector>
 
-#include "analysis/compensation.hpp"
 #include "analysis/deviation.hpp"
-#include "analysis/ellipse_fit.hpp"
-#include "analysis/ellipsoid_fit.hpp"
 
 namespace swinglab::analysis {
 namespace {
@@ -21,22 +14,13 @@ std::string fixed(double value, int decimals) {
   return buffer;
 }
 
-bool finite(const std::vector<double>& values) {
-  return std::all_of(values.begin(), values.end(), [](double v) { return std::isfinite(v); });
-}
-
-ModelScore score(HeadingModel model, const std::vector<double>& reference, const std::vector<double>& heading) {
+ModelScore from_stats(HeadingModel model, const DeviationStats& stats) {
   ModelScore out;
   out.model = model;
-  const auto stats = deviation_stats(deviations_deg(reference, heading));
-  if (!stats) {
-    out.reason = stats.error().message;
-    return out;
-  }
   out.available = true;
-  out.zero_offset_deg = stats->zero_offset_deg;
-  out.rms_deg = stats->relative_rms_deg;
-  out.max_abs_deg = stats->relative_max_deg;
+  out.zero_offset_deg = stats.zero_offset_deg;
+  out.rms_deg = stats.relative_rms_deg;
+  out.max_abs_deg = stats.relative_max_deg;
   return out;
 }
 
@@ -45,6 +29,16 @@ ModelScore unavailable(HeadingModel model, std::string reason) {
   out.model = model;
   out.reason = std::move(reason);
   return out;
+}
+
+ModelScore ellipsoid_score(const SwingAnalysis& result, const EllipsoidTiltHeading& heading) {
+  if (heading.heading_deg.empty()) return unavailable(HeadingModel::EllipsoidTilt, heading.reason);
+  if (heading.heading_deg.size() != result.reference_heading_deg.size()) {
+    return unavailable(HeadingModel::EllipsoidTilt, "ellipsoid+tilt heading does not cover the result's samples");
+  }
+  const auto stats = deviation_stats(deviations_deg(result.reference_heading_deg, heading.heading_deg));
+  if (!stats) return unavailable(HeadingModel::EllipsoidTilt, stats.error().message);
+  return from_stats(HeadingModel::EllipsoidTilt, *stats);
 }
 
 }  // namespace
@@ -59,76 +53,28 @@ std::string_view heading_model_name(HeadingModel model) {
       return "ellipsoid+tilt";
     case HeadingModel::EllipseMapSmith:
       return "ellipse+A-E";
+    case HeadingModel::RawSmith:
+      return "A-E";
   }
   return "unknown";
 }
 
-std::expected<ModelComparison, ComparisonError> compare_models(const SampleTable& table,
-                                                               const std::optional<TiltAngles>& attitude) {
-  if (!table.has(Channel::mx) || !table.has(Channel::my) || !table.has(Channel::heading_ref)) {
-    return std::unexpected(ComparisonError{ComparisonErrorKind::MissingColumns,
-                                           "a model comparison needs mx, my and a heading_ref column"});
-  }
-  const std::vector<double>& reference = table[Channel::heading_ref];
-  if (!finite(table[Channel::mx]) || !finite(table[Channel::my]) || !finite(reference)) {
+std::expected<ModelComparison, ComparisonError> compare_models(const SwingAnalysis& result,
+                                                               const EllipsoidTiltHeading& ellipsoid_tilt) {
+  if (result.reference_heading_deg.empty()) {
     return std::unexpected(
-        ComparisonError{ComparisonErrorKind::NonFinite, "mx, my or heading_ref holds a NaN or infinite value"});
+        ComparisonError{ComparisonErrorKind::NoReference, "the result has no reference heading to score the models against"});
   }
-  const std::size_t n = table.size();
-  Eigen::Matrix2Xd horizontal(2, static_cast<Eigen::Index>(n));
-  for (std::size_t i = 0; i < n; ++i) {
-    horizontal.col(static_cast<Eigen::Index>(i)) << table[Channel::mx][i], table[Channel::my][i];
-  }
-
   ModelComparison out;
-  out.scores[0] = score(HeadingModel::None, reference, headings_deg(horizontal));
-
-  // (2) and (4): the 2-D ellipse map, then the A-E correction on top of it.
-  const auto ellipse = fit_ellipse(horizontal);
-  const auto map = ellipse ? make_compensation(ellipse->ellipse)
-                           : std::expected<Compensation, CompensationError>(std::unexpected(
-                                 CompensationError{CompensationErrorKind::DegenerateEllipse, ""}));
-  if (!ellipse) {
-    out.scores[1] = unavailable(HeadingModel::EllipseMap, "ellipse fit refused: " + ellipse.error().message);
-    out.scores[3] = unavailable(HeadingModel::EllipseMapSmith, out.scores[1].reason);
-  } else if (!map) {
-    out.scores[1] = unavailable(HeadingModel::EllipseMap, "ellipse map refused: " + map.error().message);
-    out.scores[3] = unavailable(HeadingModel::EllipseMapSmith, out.scores[1].reason);
-  } else {
-    const std::vector<double> mapped = headings_deg(compensate(*map, horizontal));
-    out.scores[1] = score(HeadingModel::EllipseMap, reference, mapped);
-    const auto smith = fit_smith(mapped, deviations_deg(reference, mapped));
-    if (!smith) {
-      out.scores[3] = unavailable(HeadingModel::EllipseMapSmith, "A-E fit refused: " + smith.error().message);
-    } else {
-      std::vector<double> corrected(mapped.size());
-      for (std::size_t i = 0; i < mapped.size(); ++i) {
-        corrected[i] = std::fmod(mapped[i] + smith_deviation(*smith, mapped[i]) + 360.0, 360.0);
-      }
-      out.scores[3] = score(HeadingModel::EllipseMapSmith, reference, corrected);
-    }
-  }
-
-  // (3): the 3-D calibration, then tilt compensation.
-  if (!table.has(Channel::mz)) {
-    out.scores[2] = unavailable(HeadingModel::EllipsoidTilt, "the log has no mz column");
-  } else if (!attitude) {
-    out.scores[2] = unavailable(HeadingModel::EllipsoidTilt, "the log has no usable attitude (pitch/roll or accelerometer)");
-  } else {
-    Eigen::Matrix3Xd field(3, static_cast<Eigen::Index>(n));
-    for (std::size_t i = 0; i < n; ++i) {
-      field.col(static_cast<Eigen::Index>(i)) << table[Channel::mx][i], table[Channel::my][i], table[Channel::mz][i];
-    }
-    const auto fit = fit_ellipsoid(field);
-    if (!fit) {
-      out.scores[2] = unavailable(HeadingModel::EllipsoidTilt, "ellipsoid fit refused: " + fit.error().message);
-    } else {
-      const auto level =
-          horizontal_components(apply_calibration(fit->calibration(), field), attitude->pitch_deg, attitude->roll_deg);
-      out.scores[2] = level ? score(HeadingModel::EllipsoidTilt, reference, headings_deg(*level))
-                            : unavailable(HeadingModel::EllipsoidTilt, level.error().message);
-    }
-  }
+  out.scores[0] = from_stats(HeadingModel::None, result.before.stats);
+  out.scores[1] = from_stats(HeadingModel::EllipseMap, result.after.stats);
+  out.scores[2] = ellipsoid_score(result, ellipsoid_tilt);
+  out.scores[3] = result.after.after_smith
+                      ? from_stats(HeadingModel::EllipseMapSmith, *result.after.after_smith)
+                      : unavailable(HeadingModel::EllipseMapSmith, "headings cover too little of the turn for A-E");
+  out.scores[4] = result.before.after_smith
+                      ? from_stats(HeadingModel::RawSmith, *result.before.after_smith)
+                      : unavailable(HeadingModel::RawSmith, "headings cover too little of the turn for A-E");
 
   // Walk the models from simplest to most complex; each must earn its place.
   const ModelScore* best = &out.scores[0];

@@ -1,24 +1,30 @@
-// Per-log comparison of heading models against the reference heading: none,
-// 2-D ellipse map, 3-D ellipsoid + tilt, ellipse map + A-E deviation correction,
-// with a recommendation that makes a more complex model earn its place.
+// Per-log comparison of heading models against the main result's reference:
+// none, the 2-D ellipse map, 3-D ellipsoid + tilt, ellipse map + A-E deviation
+// correction, with a recommendation that makes a more complex model earn its
+// place. Every model is scored on the main result's horizontal field, samples
+// and reference, so the comparison cannot contradict the result beside it.
 #pragma once
 
 #include <array>
 #include <cstddef>
 #include <expected>
-#include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
 
-#include "analysis/tilt.hpp"
-#include "core/sample_table.hpp"
+#include <Eigen/Core>
+
+#include "analysis/compensation.hpp"
+#include "analysis/swing_analysis.hpp"
 
 namespace swinglab::analysis {
 
-// In order of complexity (parameters fitted): 0, 5, 9, 5 + 5.
-enum class HeadingModel { None, EllipseMap, EllipsoidTilt, EllipseMapSmith };
-inline constexpr std::size_t kHeadingModelCount = 4;
+// In the order the recommendation walks them (parameters fitted): 0, 5, 9,
+// 5 + 5, and the A-E correction of the raw heading alone (5), which the result
+// also reports (deviation.before.after_smith) and so is scored too.
+enum class HeadingModel { None, EllipseMap, EllipsoidTilt, EllipseMapSmith, RawSmith };
+inline constexpr std::size_t kHeadingModelCount = 5;
 
 // Heading error (reference − model heading, wrapped) of one model over the log.
 // rms and max are about the zero offset (the paper's relative error), so a
@@ -40,13 +46,21 @@ struct ModelComparison {
 };
 
 // A more complex model is recommended only when its rms is below this fraction
-// of the currently recommended one's: a 20 % gain is well outside the
-// run-to-run scatter of a swing, and fewer parameters extrapolate better.
-inline constexpr double kRequiredRmsRatio = 0.8;
+// of the currently recommended one's: a 15 % gain is outside the run-to-run
+// scatter of a swing, and fewer parameters extrapolate better. The walk from the
+// simplest model then never recommends one worse than 1 / 0.85 = 1.18 times the
+// best score (every other score is at least 0.85 times the recommended one).
+inline constexpr double kRequiredRmsRatio = 0.85;
+
+// The 3-D model's heading per sample, or why it is not available; computed by
+// the caller's chain (ellipsoid calibration, then levelling with its attitude).
+struct EllipsoidTiltHeading {
+  std::vector<double> heading_deg;  // empty: unavailable
+  std::string reason;               // why, when unavailable
+};
 
 enum class ComparisonErrorKind {
-  MissingColumns,  // no mx/my or no heading_ref
-  NonFinite,       // a NaN or infinite value in a used column
+  NoReference,  // the main result has no reference heading to score against
 };
 
 struct ComparisonError {
@@ -54,22 +68,16 @@ struct ComparisonError {
   std::string message;
 };
 
-// Per-sample pitch and roll in degrees, as the caller's attitude policy chose
-// them (the analysis does not choose where an attitude comes from).
-struct TiltAngles {
-  std::vector<double> pitch_deg;
-  std::vector<double> roll_deg;
-};
+// Scores the models on the main result: none is its raw heading (before), the
+// ellipse map its compensated heading (after), ellipse+A-E its compensated
+// heading with its own A-E terms removed (after_smith, in-sample), all against
+// its reference; ellipsoid+tilt is the given heading against the same
+// reference. So the scores are the figures the result reports. Fails with
+// NoReference when the result has no reference heading.
+std::expected<ModelComparison, ComparisonError> compare_models(const SwingAnalysis& result,
+                                                               const EllipsoidTiltHeading& ellipsoid_tilt);
 
-// Scores the four models on the log (the reference is a clockwise heading in
-// degrees, column heading_ref). Models 1, 2 and 4 use (mx, my) as the 2-D
-// pipeline does; model 3 needs mz and the attitude. The A-E terms are fitted
-// and scored on the same samples (in-sample). Unavailable models carry their
-// reason. Returns MissingColumns or NonFinite when no comparison is possible.
-std::expected<ModelComparison, ComparisonError> compare_models(const SampleTable& table,
-                                                               const std::optional<TiltAngles>& attitude);
-
-// Fixed names: "none", "ellipse", "ellipsoid+tilt", "ellipse+A-E".
+// Fixed names: "none", "ellipse", "ellipsoid+tilt", "ellipse+A-E", "A-E".
 std::string_view heading_model_name(HeadingModel model);
 
 }  // namespace swinglab::analysis

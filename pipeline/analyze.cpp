@@ -5,11 +5,23 @@
 #include <algorithm>
 #include <utility>
 
+#include "analysis/ellipsoid_fit.hpp"
 #include "analysis/tilt.hpp"
 #include "pipeline/attitude.hpp"
 
 namespace swinglab::pipeline {
 namespace {
+
+// The (mx; my; mz) columns as a 3xN matrix; the log has mz.
+Eigen::Matrix3Xd field_3d(const SampleTable& samples) {
+  const std::size_t n = samples.size();
+  Eigen::Matrix3Xd field(3, static_cast<Eigen::Index>(n));
+  for (std::size_t i = 0; i < n; ++i) {
+    field.col(static_cast<Eigen::Index>(i)) << samples[Channel::mx][i], samples[Channel::my][i],
+        samples[Channel::mz][i];
+  }
+  return field;
+}
 
 // Replaces the sensor's (mx; my) by the horizontal components when the log has
 // mz and an attitude (the one policy, choose_attitude).
@@ -18,12 +30,7 @@ void project_tilted_field(const SampleTable& samples, PipelineInput& input) {
   AttitudeChoice choice = choose_attitude(samples);
   input.warnings = std::move(choice.warnings);
   if (!choice.attitude) return;
-  const std::size_t n = samples.size();
-  Eigen::Matrix3Xd field(3, static_cast<Eigen::Index>(n));
-  for (std::size_t i = 0; i < n; ++i) {
-    field.col(static_cast<Eigen::Index>(i)) << samples[Channel::mx][i], samples[Channel::my][i],
-        samples[Channel::mz][i];
-  }
+  const Eigen::Matrix3Xd field = field_3d(samples);
   std::expected<Eigen::Matrix2Xd, analysis::TiltError> horizontal =
       analysis::horizontal_components(field, choice.attitude->pitch_deg, choice.attitude->roll_deg);
   if (!horizontal) {
@@ -55,9 +62,23 @@ PipelineInput make_pipeline_input(const SampleTable& samples, const AnalysisPara
   return input;
 }
 
+analysis::EllipsoidTiltHeading ellipsoid_tilt_heading(const SampleTable& samples,
+                                                     const analysis::AxisConvention& convention) {
+  if (!samples.has(Channel::mz)) return {{}, "the log has no mz column"};
+  const AttitudeChoice choice = choose_attitude(samples);
+  if (!choice.attitude) return {{}, "the log has no usable attitude (pitch/roll or accelerometer)"};
+  const Eigen::Matrix3Xd field = field_3d(samples);
+  std::expected<analysis::EllipsoidFit, analysis::EllipsoidError> fit = analysis::fit_ellipsoid(field);
+  if (!fit) return {{}, "ellipsoid fit refused: " + fit.error().message};
+  std::expected<Eigen::Matrix2Xd, analysis::TiltError> level = analysis::horizontal_components(
+      analysis::apply_calibration(fit->calibration(), field), choice.attitude->pitch_deg, choice.attitude->roll_deg);
+  if (!level) return {{}, level.error().message};
+  return {analysis::headings_deg(*level, convention), {}};
+}
+
 ResultContext result_context(const SampleTable& samples, const PipelineInput& input,
                              std::optional<std::int64_t> log_id, std::string unit,
-                             const AnalysisParameters& parameters) {
+                             const AnalysisParameters& parameters, const analysis::SwingAnalysis* result) {
   ResultContext context;
   context.log_id = log_id;
   context.unit = std::move(unit);
@@ -65,19 +86,22 @@ ResultContext result_context(const SampleTable& samples, const PipelineInput& in
   context.horizontal_source = input.horizontal_source;
   context.attitude_source = input.attitude_source;
   context.input_warnings = input.warnings;
-  if (samples.has(Channel::heading_ref)) {
-    const AttitudeChoice attitude = choose_attitude(samples);
-    std::optional<analysis::TiltAngles> tilt;
-    if (attitude.attitude) tilt = analysis::TiltAngles{attitude.attitude->pitch_deg, attitude.attitude->roll_deg};
-    std::expected<analysis::ModelComparison, analysis::ComparisonError> models =
-        analysis::compare_models(samples, tilt);
-    if (models) {
-      context.model_comparison = std::move(*models);
-    } else {
-      context.model_comparison_unavailable = models.error().message;
-    }
-  } else {
+  if (!result) {
+    context.model_comparison_unavailable = "the analysis refused the log";
+    return context;
+  }
+  // A uniform-rotation reference is fitted to the compensated heading itself:
+  // scoring the models against it would favour the ellipse by construction.
+  if (result->reference.source != analysis::ReferenceSource::Column) {
     context.model_comparison_unavailable = "the log has no heading_ref column to score the models against";
+    return context;
+  }
+  std::expected<analysis::ModelComparison, analysis::ComparisonError> models =
+      analysis::compare_models(*result, ellipsoid_tilt_heading(samples, result->convention));
+  if (models) {
+    context.model_comparison = std::move(*models);
+  } else {
+    context.model_comparison_unavailable = models.error().message;
   }
   return context;
 }
@@ -119,8 +143,9 @@ std::expected<LoadedLog, PipelineError> load_log(std::string_view bytes, const i
 
 LogAnalysis analyze_log(const LoadedLog& log, const AnalysisParameters& parameters, std::size_t series_points) {
   PipelineInput input = make_pipeline_input(log.samples, parameters);
-  ResultContext context = result_context(log.samples, input, log.log_id, log.unit, parameters);
   std::expected<analysis::SwingAnalysis, analysis::AnalysisError> result = run_pipeline(input, parameters);
+  ResultContext context =
+      result_context(log.samples, input, log.log_id, log.unit, parameters, result ? &*result : nullptr);
   std::string document = result ? analysis_result_text(*result, input.points, input.time_s, context, series_points)
                                 : refused_result_text(result.error(), context);
   return LogAnalysis{std::move(input), std::move(result), std::move(context), std::move(document)};

@@ -16,6 +16,7 @@
 
 #include <Eigen/Core>
 
+#include "analysis/model_comparison.hpp"
 #include "analysis/swing_analysis.hpp"
 #include "core/sample_table.hpp"
 #include "ingest/parse.hpp"
@@ -64,10 +65,17 @@ std::expected<LoadedLog, PipelineError> load_log(storage::Store& store, std::int
 std::expected<LoadedLog, PipelineError> load_log(std::string_view bytes, const ingest::ParseOptions& options);
 
 // The result context of an input: where its horizontal field came from, and
-// the per-log comparison of heading models when the log has a reference column.
+// (with the analysis' result) the comparison of heading models scored on the
+// result's own samples and reference; absent, with the reason, for a refusal.
 ResultContext result_context(const SampleTable& samples, const PipelineInput& input,
                              std::optional<std::int64_t> log_id, std::string unit,
-                             const AnalysisParameters& parameters);
+                             const AnalysisParameters& parameters, const analysis::SwingAnalysis* result);
+
+// The ellipsoid + tilt chain's heading per sample (3-D calibration of the raw
+// field, then levelling with the attitude of choose_attitude), or why it is
+// not available: what the model comparison scores as "ellipsoid+tilt".
+analysis::EllipsoidTiltHeading ellipsoid_tilt_heading(const SampleTable& samples,
+                                                     const analysis::AxisConvention& convention);
 
 // Runs the analysis on a prepared input: analyze_swing with the parameters.
 std::expected<analysis::SwingAnalysis, analysis::AnalysisError> run_pipeline(

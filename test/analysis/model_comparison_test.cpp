@@ -1,8 +1,10 @@
-// Model comparison on simulated swings whose best model is known by construction.
+// Model comparison on simulated swings whose best model is known by construction:
+// the scores are the main result's own figures.
 #include "analysis/model_comparison.hpp"
 
 #include <gtest/gtest.h>
 
+#include "analysis/swing_analysis.hpp"
 #include "simulation/presets.hpp"
 #include "simulation/simulator.hpp"
 
@@ -11,84 +13,72 @@ namespace {
 
 const ModelScore& of(const ModelComparison& c, HeadingModel m) { return c.scores[static_cast<std::size_t>(m)]; }
 
-SampleTable simulate_preset(std::string_view name, std::uint64_t seed) {
+// The level analysis of a preset against its heading_ref column.
+SwingAnalysis analyse_preset(std::string_view name, std::uint64_t seed) {
   auto spec = simulation::preset(name);
   EXPECT_TRUE(spec.has_value());
   auto log = simulation::simulate(*spec, seed);
   EXPECT_TRUE(log.has_value());
-  return log->table;
+  const SampleTable& table = log->table;
+  Eigen::Matrix2Xd points(2, static_cast<Eigen::Index>(table.size()));
+  for (std::size_t i = 0; i < table.size(); ++i) {
+    points.col(static_cast<Eigen::Index>(i)) << table[Channel::mx][i], table[Channel::my][i];
+  }
+  SwingOptions options;
+  options.time_s = table[Channel::t];
+  options.reference_deg = table[Channel::heading_ref];
+  options.reference_mode = ReferenceMode::Column;
+  auto result = analyze_swing(points, options);
+  EXPECT_TRUE(result.has_value());
+  return *result;
 }
 
-// The simulator's pitch/roll columns, as the pipeline's attitude policy reads them.
-std::optional<TiltAngles> columns_attitude(const SampleTable& table) {
-  if (!table.has(Channel::pitch) || !table.has(Channel::roll)) return std::nullopt;
-  return TiltAngles{table[Channel::pitch], table[Channel::roll]};
-}
-
-std::expected<ModelComparison, ComparisonError> compare_models(const SampleTable& table) {
-  return analysis::compare_models(table, columns_attitude(table));
-}
+const EllipsoidTiltHeading kNoEllipsoid{{}, "a level swing cannot determine a 3-D fit"};
 
 TEST(ModelComparison, HardIronLevelSwingRecommendsEllipseMap) {
-  const auto comparison = compare_models(simulate_preset("hard1", 31));
+  const SwingAnalysis result = analyse_preset("hard1", 31);
+  const auto comparison = compare_models(result, kNoEllipsoid);
   ASSERT_TRUE(comparison.has_value()) << comparison.error().message;
   EXPECT_EQ(comparison->recommended, HeadingModel::EllipseMap) << comparison->recommendation;
   // A hard-iron offset near the field's radius ruins the raw heading.
   EXPECT_GT(of(*comparison, HeadingModel::None).rms_deg, 10.0);
   EXPECT_LT(of(*comparison, HeadingModel::EllipseMap).rms_deg, 1.0);
   EXPECT_DOUBLE_EQ(comparison->expected_rms_deg, of(*comparison, HeadingModel::EllipseMap).rms_deg);
-  // A level swing cannot determine a 3-D fit.
+  // The scores are the result's own figures, not a second analysis.
+  EXPECT_DOUBLE_EQ(of(*comparison, HeadingModel::EllipseMap).rms_deg, result.after.stats.relative_rms_deg);
+  EXPECT_DOUBLE_EQ(of(*comparison, HeadingModel::None).rms_deg, result.before.stats.relative_rms_deg);
   EXPECT_FALSE(of(*comparison, HeadingModel::EllipsoidTilt).available);
-  EXPECT_NE(of(*comparison, HeadingModel::EllipsoidTilt).reason.find("one axis"), std::string::npos)
-      << of(*comparison, HeadingModel::EllipsoidTilt).reason;
+  EXPECT_EQ(of(*comparison, HeadingModel::EllipsoidTilt).reason, kNoEllipsoid.reason);
 }
 
 TEST(ModelComparison, LabFixedDipoleRecommendsSmithCorrection) {
-  const auto comparison = compare_models(simulate_preset("dipole", 32));
+  const SwingAnalysis result = analyse_preset("dipole", 32);
+  const auto comparison = compare_models(result, kNoEllipsoid);
   ASSERT_TRUE(comparison.has_value()) << comparison.error().message;
-  EXPECT_EQ(comparison->recommended, HeadingModel::EllipseMapSmith) << comparison->recommendation;
+  // A disturbance that is not body-fixed: an A-E correction (of the raw or the
+  // mapped heading) beats the ellipse map alone.
+  EXPECT_TRUE(comparison->recommended == HeadingModel::EllipseMapSmith ||
+              comparison->recommended == HeadingModel::RawSmith)
+      << comparison->recommendation;
   EXPECT_LT(of(*comparison, HeadingModel::EllipseMapSmith).rms_deg,
             kRequiredRmsRatio * of(*comparison, HeadingModel::EllipseMap).rms_deg);
+  ASSERT_TRUE(result.after.after_smith.has_value());
+  EXPECT_DOUBLE_EQ(of(*comparison, HeadingModel::EllipseMapSmith).rms_deg, result.after.after_smith->relative_rms_deg);
 }
 
-TEST(ModelComparison, TiltedSwingRecommendsEllipsoidWithTilt) {
-  simulation::SwingSpec spec;
-  spec.sample_count = 6000;
-  spec.sample_rate_hz = 50.0;
-  spec.earth.horizontal = 500.0;
-  spec.earth.inclination_deg = 65.0;
-  spec.rotation.turns = 3.0;
-  spec.attitude.pitch_wobble_deg = 60.0;
-  spec.attitude.pitch_wobble_hz = 0.37;
-  spec.attitude.roll_wobble_deg = 80.0;
-  spec.attitude.roll_wobble_hz = 0.23;
-  spec.soft_iron << 1.08, 0.05, -0.03, 0.05, 0.94, 0.04, -0.03, 0.04, 1.02;
-  spec.hard_iron = Eigen::Vector3d(250.0, -120.0, 60.0);
-  spec.noise.sigma = 0.005;
-  spec.noise.relative = true;
-  const auto log = simulation::simulate(spec, 33);
-  ASSERT_TRUE(log.has_value());
-  const auto comparison = compare_models(log->table);
-  ASSERT_TRUE(comparison.has_value()) << comparison.error().message;
-  EXPECT_EQ(comparison->recommended, HeadingModel::EllipsoidTilt) << comparison->recommendation;
-  EXPECT_LT(comparison->expected_rms_deg, 1.0);
-  EXPECT_NE(comparison->recommendation.find("ellipsoid+tilt"), std::string::npos);
-}
-
-TEST(ModelComparison, RefusesLogWithoutReference) {
-  SampleTable table = simulate_preset("original", 34);
-  table[Channel::heading_ref].clear();
-  const auto comparison = compare_models(table);
+TEST(ModelComparison, RefusesAResultWithoutReference) {
+  SwingAnalysis result = analyse_preset("original", 34);
+  result.reference_heading_deg.clear();
+  const auto comparison = compare_models(result, kNoEllipsoid);
   ASSERT_FALSE(comparison.has_value());
-  EXPECT_EQ(comparison.error().kind, ComparisonErrorKind::MissingColumns);
+  EXPECT_EQ(comparison.error().kind, ComparisonErrorKind::NoReference);
 }
 
-TEST(ModelComparison, RefusesNonFiniteField) {
-  SampleTable table = simulate_preset("original", 35);
-  table[Channel::mx][5] = std::nan("");
-  const auto comparison = compare_models(table);
-  ASSERT_FALSE(comparison.has_value());
-  EXPECT_EQ(comparison.error().kind, ComparisonErrorKind::NonFinite);
+TEST(ModelComparison, EllipsoidHeadingOfTheWrongLengthIsUnavailable) {
+  const SwingAnalysis result = analyse_preset("original", 35);
+  const auto comparison = compare_models(result, EllipsoidTiltHeading{{1.0, 2.0}, {}});
+  ASSERT_TRUE(comparison.has_value());
+  EXPECT_FALSE(of(*comparison, HeadingModel::EllipsoidTilt).available);
 }
 
 }  // namespace

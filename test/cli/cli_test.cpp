@@ -187,9 +187,10 @@ TEST_F(CliTest, LabFixedDipoleRecommendsTheDeviationCorrection) {
   nlohmann::json models = nlohmann::json::parse(analyzed.output).at("model_comparison");
   ASSERT_TRUE(models.at("available").get<bool>()) << models.dump();
   // No ellipse map undoes a lab-fixed dipole; the A-E card fitted on the reference does.
-  EXPECT_EQ(models.at("recommended"), "ellipse+A-E");
+  const std::string recommended = models.at("recommended").get<std::string>();
+  EXPECT_TRUE(recommended == "ellipse+A-E" || recommended == "A-E") << recommended;
   const nlohmann::json& scores = models.at("scores");
-  ASSERT_EQ(scores.size(), 4U);
+  ASSERT_EQ(scores.size(), 5U);
   EXPECT_EQ(scores.at(1).at("model"), "ellipse");
   EXPECT_GT(scores.at(1).at("rms_deg").get<double>(), 3.0);
   EXPECT_LT(scores.at(3).at("rms_deg").get<double>(), 0.5 * scores.at(1).at("rms_deg").get<double>());
