@@ -189,6 +189,9 @@ std::string_view to_string(AnalysisErrorKind kind) {
     case AnalysisErrorKind::InvalidOption: return "invalid_option";
     case AnalysisErrorKind::MissingReference: return "missing_reference";
     case AnalysisErrorKind::BadReference: return "bad_reference";
+    case AnalysisErrorKind::StaticSensor: return "static_sensor";
+    case AnalysisErrorKind::ThreeDimensional: return "three_dimensional";
+    case AnalysisErrorKind::TiltCorruptedByAcceleration: return "tilt_corrupted_by_acceleration";
   }
   return "unknown";
 }

@@ -106,6 +106,10 @@ enum class AnalysisErrorKind {
   InvalidOption,     // e.g. an axis convention that is not a signed permutation
   MissingReference,  // ReferenceMode::Column without a column
   BadReference,      // the reference or time column holds non-finite values or time stands still
+  // Causes named by the pipeline when the fit refuses (analysis of the whole log).
+  StaticSensor,                 // the field barely changes: the sensor did not turn
+  ThreeDimensional,             // the field covers the sphere but no attitude levels it
+  TiltCorruptedByAcceleration,  // accelerometer tilt taken in motion scatters the levelled field
 };
 
 struct AnalysisError {

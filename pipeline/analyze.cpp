@@ -3,6 +3,8 @@
 #include "pipeline/analyze.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <string>
 #include <utility>
 
 #include "analysis/ellipsoid_fit.hpp"
@@ -23,14 +25,38 @@ Eigen::Matrix3Xd field_3d(const SampleTable& samples) {
   return field;
 }
 
+// Share of accelerometer samples in motion above which a refused fit is put
+// down to the acceleration: a hand-held swing with most samples off 1 g levels
+// the field with tilts wrong by up to atan(0.1 g / 1 g) = 5.7 deg and more.
+constexpr double kMovingShareLimit = 0.3;
+
+// A field whose RMS spread about its mean is below this share of its size did
+// not turn: one turn spreads the horizontal field by about its radius (a share
+// near 1), sensor noise by well under 1 %.
+constexpr double kStaticSpreadShare = 0.05;
+
 // Replaces the sensor's (mx; my) by the horizontal components when the log has
-// mz and an attitude (the one policy, choose_attitude).
+// mz and an attitude (the one policy, choose_attitude). When the field covers
+// the sphere well enough for the ellipsoid fit, the hard and full soft iron are
+// removed in 3-D first, so tumbling logs are levelled on a calibrated field.
 void project_tilted_field(const SampleTable& samples, PipelineInput& input) {
   if (!samples.has(Channel::mz)) return;
   AttitudeChoice choice = choose_attitude(samples);
   input.warnings = std::move(choice.warnings);
-  if (!choice.attitude) return;
-  const Eigen::Matrix3Xd field = field_3d(samples);
+  Eigen::Matrix3Xd field = field_3d(samples);
+  std::expected<analysis::EllipsoidFit, analysis::EllipsoidError> sphere = analysis::fit_ellipsoid(field);
+  if (!choice.attitude) {
+    if (sphere) {
+      input.refusal = analysis::AnalysisError{
+          analysis::AnalysisErrorKind::ThreeDimensional,
+          "three-dimensional: the field covers the sphere (" + std::to_string(sphere->coverage.occupied_cells) +
+              " directions) but the log has no attitude to level it; use the ellipsoid chain "
+              "(swinglab calibration) or log pitch/roll or an accelerometer"};
+    }
+    return;
+  }
+  input.moving_samples = choice.attitude->moving_samples;
+  if (sphere) field = analysis::apply_calibration(sphere->calibration(), field);
   std::expected<Eigen::Matrix2Xd, analysis::TiltError> horizontal =
       analysis::horizontal_components(field, choice.attitude->pitch_deg, choice.attitude->roll_deg);
   if (!horizontal) {
@@ -38,10 +64,45 @@ void project_tilted_field(const SampleTable& samples, PipelineInput& input) {
     return;
   }
   input.points = std::move(*horizontal);
-  input.horizontal_source = "tilt_compensated";
+  input.horizontal_source = sphere ? "ellipsoid_tilt_compensated" : "tilt_compensated";
+  input.chain = sphere ? "3d" : "2d";
   input.attitude_source = choice.attitude->source;
 }
 
+// RMS spread of the points about their mean, as a share of the mean's size
+// (or of the spread itself when the mean is smaller).
+double spread_share(Eigen::Ref<const Eigen::MatrixXd> points) {
+  if (points.cols() == 0) return 0.0;
+  const Eigen::VectorXd mean = points.rowwise().mean();
+  const double spread = std::sqrt((points.colwise() - mean).squaredNorm() / static_cast<double>(points.cols()));
+  const double size = std::max(mean.norm(), spread);
+  return size > 0.0 ? spread / size : 0.0;
+}
+
+// The real cause of a refused fit, when the log shows one: a static sensor, or
+// accelerometer tilt taken in motion. Otherwise the fit's own reason stands.
+analysis::AnalysisError diagnose(const SampleTable& samples, const PipelineInput& input,
+                                 analysis::AnalysisError error) {
+  if (error.kind != analysis::AnalysisErrorKind::DegenerateSpread &&
+      error.kind != analysis::AnalysisErrorKind::NotAnEllipse) {
+    return error;
+  }
+  const double share = samples.has(Channel::mz) ? spread_share(field_3d(samples)) : spread_share(input.points);
+  if (share < kStaticSpreadShare) {
+    return {analysis::AnalysisErrorKind::StaticSensor,
+            "static sensor: the field changes by " + std::to_string(100.0 * share) +
+                " % of its size over the log; turn the sensor through a full circle (" + error.message + ")"};
+  }
+  const std::size_t n = samples.size();
+  if (input.attitude_source == "accelerometer" && n > 0 &&
+      static_cast<double>(input.moving_samples) > kMovingShareLimit * static_cast<double>(n)) {
+    return {analysis::AnalysisErrorKind::TiltCorruptedByAcceleration,
+            "tilt corrupted by acceleration: " + std::to_string(input.moving_samples) + " of " + std::to_string(n) +
+                " samples were taken in motion (|a| off 1 g), so the accelerometer tilt scatters the levelled field; "
+                "log pitch/roll from an attitude filter or swing more slowly (" + error.message + ")"};
+  }
+  return error;
+}
 }  // namespace
 
 PipelineInput make_pipeline_input(const SampleTable& samples, const AnalysisParameters& parameters) {
@@ -85,6 +146,7 @@ ResultContext result_context(const SampleTable& samples, const PipelineInput& in
   context.parameters = parameters;
   context.horizontal_source = input.horizontal_source;
   context.attitude_source = input.attitude_source;
+  context.chain = input.chain;
   context.input_warnings = input.warnings;
   if (!result) {
     context.model_comparison_unavailable = "the analysis refused the log";
@@ -108,6 +170,7 @@ ResultContext result_context(const SampleTable& samples, const PipelineInput& in
 
 std::expected<analysis::SwingAnalysis, analysis::AnalysisError> run_pipeline(const PipelineInput& input,
                                                                              const AnalysisParameters& parameters) {
+  if (input.refusal) return std::unexpected(*input.refusal);
   analysis::SwingOptions options;
   options.time_s = input.time_s;
   options.reference_deg = input.reference_deg;
@@ -144,6 +207,7 @@ std::expected<LoadedLog, PipelineError> load_log(std::string_view bytes, const i
 LogAnalysis analyze_log(const LoadedLog& log, const AnalysisParameters& parameters, std::size_t series_points) {
   PipelineInput input = make_pipeline_input(log.samples, parameters);
   std::expected<analysis::SwingAnalysis, analysis::AnalysisError> result = run_pipeline(input, parameters);
+  if (!result) result = std::unexpected(diagnose(log.samples, input, std::move(result.error())));
   ResultContext context =
       result_context(log.samples, input, log.log_id, log.unit, parameters, result ? &*result : nullptr);
   std::string document = result ? analysis_result_text(*result, input.points, input.time_s, context, series_points)

@@ -35,7 +35,16 @@ struct PipelineInput {
   std::vector<double> reference_deg;
   // "sensor_xy", or "tilt_compensated" when mz and an attitude (pitch/roll
   // columns, else a static accelerometer) projected the field onto the horizontal.
+  // "ellipsoid_tilt_compensated" when the sphere coverage allowed a 3-D
+  // calibration (hard iron and full soft iron) before the levelling.
   std::string horizontal_source = "sensor_xy";
+  // The chain that made the horizontal field: "2d" (the sensor's plane or a
+  // projection of the raw field) or "3d" (ellipsoid calibration, then levelling).
+  std::string chain = "2d";
+  // Set when the log cannot give a horizontal field and why (e.g. a 3-D tumble
+  // without attitude): run_pipeline returns it instead of fitting.
+  std::optional<analysis::AnalysisError> refusal;
+  std::size_t moving_samples = 0;  // accelerometer tilt: samples taken in motion
   std::string attitude_source;  // "pitch_roll_columns", "accelerometer" or empty
   std::vector<std::string> warnings;  // from the tilt estimate, for the result
 };

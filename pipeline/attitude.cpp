@@ -22,7 +22,8 @@ AttitudeChoice choose_attitude(const SampleTable& samples) {
     return choice;
   }
   if (!tilt->warning.empty()) choice.warnings.push_back(tilt->warning);
-  choice.attitude = Attitude{std::move(tilt->pitch_deg), std::move(tilt->roll_deg), "accelerometer"};
+  choice.attitude =
+      Attitude{std::move(tilt->pitch_deg), std::move(tilt->roll_deg), "accelerometer", tilt->moving_samples};
   return choice;
 }
 

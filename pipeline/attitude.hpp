@@ -3,6 +3,7 @@
 // both read the attitude chosen here, so they cannot disagree.
 #pragma once
 
+#include <cstddef>
 #include <optional>
 #include <string>
 #include <vector>
@@ -16,6 +17,9 @@ struct Attitude {
   std::vector<double> pitch_deg;
   std::vector<double> roll_deg;
   std::string source;  // "pitch_roll_columns" or "accelerometer"
+  // Accelerometer only: samples whose |a| departs from 1 g (analysis/tilt.hpp),
+  // where gravity was not the only force and the tilt is doubtful.
+  std::size_t moving_samples = 0;
 };
 
 struct AttitudeChoice {

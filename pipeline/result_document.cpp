@@ -141,6 +141,7 @@ json header_json(std::string_view status, const ResultContext& context) {
   out["unit"] = context.unit;
   out["horizontal"] = json{{"source", context.horizontal_source},
                            {"attitude", context.attitude_source.empty() ? json(nullptr) : json(context.attitude_source)},
+                           {"chain", context.chain},
                            {"warnings", context.input_warnings}};
   return out;
 }

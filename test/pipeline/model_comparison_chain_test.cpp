@@ -69,10 +69,13 @@ void expect_recommendation_within_bound(const LogAnalysis& analysed) {
 TEST(ModelComparisonChain, TiltedSwingIsScoredOnTheLevelledField) {
   const LogAnalysis analysed = analyze_log(loaded(tilted_spec(), 33), {});
   expect_recommendation_within_bound(analysed);
-  EXPECT_EQ(analysed.input.horizontal_source, "tilt_compensated");
+  // The sphere is covered, so the 3-D chain levelled a calibrated field: the
+  // main result already is ellipsoid + tilt and every row scores under 1 deg.
+  EXPECT_EQ(analysed.input.horizontal_source, "ellipsoid_tilt_compensated");
+  EXPECT_EQ(analysed.input.chain, "3d");
   const analysis::ModelComparison& models = *analysed.context.model_comparison;
-  EXPECT_EQ(models.recommended, analysis::HeadingModel::EllipsoidTilt) << models.recommendation;
-  EXPECT_LT(models.expected_rms_deg, 1.0);
+  EXPECT_LT(models.expected_rms_deg, 1.0) << models.recommendation;
+  EXPECT_LT(models.scores[static_cast<std::size_t>(analysis::HeadingModel::EllipsoidTilt)].rms_deg, 1.0);
 }
 
 TEST(ModelComparisonChain, LevelPresetsKeepTheBound) {

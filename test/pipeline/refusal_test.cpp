@@ -1,0 +1,117 @@
+// Refusals name the real cause, each a distinct kind; a tumbling log runs the
+// 3-D chain (ellipsoid calibration, then levelling, then heading).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include "pipeline/analyze.hpp"
+#include "simulation/simulator.hpp"
+
+namespace swinglab::pipeline {
+namespace {
+
+// A hand tumbling the sensor: three heading turns while pitch and roll swing
+// through +-90 deg at unrelated rates, with hard and soft iron.
+simulation::SwingSpec tumbling_spec() {
+  simulation::SwingSpec spec;
+  spec.sample_count = 6000;
+  spec.sample_rate_hz = 50.0;
+  spec.earth.horizontal = 200.0;
+  spec.earth.inclination_deg = 60.0;
+  spec.rotation.turns = 3.0;
+  spec.attitude.pitch_wobble_deg = 90.0;
+  spec.attitude.pitch_wobble_hz = 0.37;
+  spec.attitude.roll_wobble_deg = 90.0;
+  spec.attitude.roll_wobble_hz = 0.23;
+  spec.soft_iron << 1.06, 0.04, -0.02, 0.04, 0.95, 0.03, -0.02, 0.03, 1.01;
+  spec.hard_iron = Eigen::Vector3d(120.0, -80.0, 45.0);
+  spec.noise.sigma = 0.002;
+  spec.noise.relative = true;
+  return spec;
+}
+
+LoadedLog loaded(const SampleTable& table) {
+  LoadedLog out;
+  out.samples = table;
+  return out;
+}
+
+// RMS of the wrapped difference between two heading series, in degrees.
+double rms_heading_error(const std::vector<double>& a, const std::vector<double>& b) {
+  double sum = 0.0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const double d = std::remainder(a[i] - b[i], 360.0);
+    sum += d * d;
+  }
+  return std::sqrt(sum / static_cast<double>(a.size()));
+}
+
+// Acceptance of the 3-D chain: a tumbling log with pitch/roll columns.
+constexpr double kTumbleRmsLimitDeg = 1.5;
+
+TEST(ThreeDimensionalChain, TumblingLogIsCalibratedIn3dThenLevelled) {
+  auto log = simulation::simulate(tumbling_spec(), 71);
+  ASSERT_TRUE(log.has_value());
+  const LogAnalysis analysed = analyze_log(loaded(log->table), {});
+  ASSERT_TRUE(analysed.result.has_value()) << analysed.result.error().message;
+  EXPECT_EQ(analysed.input.chain, "3d");
+  EXPECT_NE(analysed.document.find("\"chain\":\"3d\""), std::string::npos);
+  const double rms = rms_heading_error(analysed.result->compensated_heading_deg, log->truth.heading_deg);
+  RecordProperty("tumble_rms_deg", std::to_string(rms));
+  EXPECT_LE(rms, kTumbleRmsLimitDeg);
+}
+
+TEST(Refusal, TumbleWithoutAttitudeIsThreeDimensional) {
+  simulation::SwingSpec spec = tumbling_spec();
+  spec.accelerometer = false;
+  auto log = simulation::simulate(spec, 72);
+  ASSERT_TRUE(log.has_value());
+  const LogAnalysis analysed = analyze_log(loaded(log->table), {});
+  ASSERT_FALSE(analysed.result.has_value());
+  EXPECT_EQ(analysed.result.error().kind, analysis::AnalysisErrorKind::ThreeDimensional);
+  EXPECT_NE(analysed.result.error().message.find("three-dimensional: "), std::string::npos);
+}
+
+TEST(Refusal, UnmovedSensorIsStatic) {
+  simulation::SwingSpec spec;
+  spec.rotation.turns = 0.0;
+  spec.earth.horizontal = 200.0;
+  spec.noise.sigma = 0.002;
+  spec.noise.relative = true;
+  auto log = simulation::simulate(spec, 73);
+  ASSERT_TRUE(log.has_value());
+  const LogAnalysis analysed = analyze_log(loaded(log->table), {});
+  ASSERT_FALSE(analysed.result.has_value());
+  EXPECT_EQ(analysed.result.error().kind, analysis::AnalysisErrorKind::StaticSensor)
+      << analysed.result.error().message;
+}
+
+TEST(Refusal, HandHeldAccelerationCorruptsAccelerometerTilt) {
+  simulation::SwingSpec spec;
+  spec.sample_count = 3000;
+  spec.sample_rate_hz = 50.0;
+  spec.earth.horizontal = 200.0;
+  spec.earth.inclination_deg = 65.0;
+  spec.noise.sigma = 0.002;
+  spec.noise.relative = true;
+  auto log = simulation::simulate(spec, 74);
+  ASSERT_TRUE(log.has_value());
+  SampleTable table = log->table;
+  table[Channel::pitch].clear();
+  table[Channel::roll].clear();
+  // A hand shaking the sensor: 0.6 g of random linear acceleration per axis.
+  std::mt19937_64 rng(75);
+  std::normal_distribution<double> shake(0.0, 0.6);
+  for (Channel axis : {Channel::ax, Channel::ay, Channel::az}) {
+    for (double& a : table[axis]) a += shake(rng);
+  }
+  const LogAnalysis analysed = analyze_log(loaded(table), {});
+  ASSERT_FALSE(analysed.result.has_value()) << "a scattered field was analysed";
+  EXPECT_EQ(analysed.result.error().kind, analysis::AnalysisErrorKind::TiltCorruptedByAcceleration)
+      << analysed.result.error().message;
+}
+
+}  // namespace
+}  // namespace swinglab::pipeline
