@@ -209,7 +209,7 @@ TEST(JobEngine, RefusedDataFailsOnceWithItsReasonStored) {
   ASSERT_EQ(job.state, storage::JobState::Failed);
   EXPECT_EQ(job.attempts, 1);  // bad data is not retried
   ASSERT_TRUE(job.error.has_value());
-  EXPECT_NE(job.error->find("degenerate_spread"), std::string::npos) << *job.error;
+  EXPECT_NE(job.error->find("static_sensor"), std::string::npos) << *job.error;
   // Give the workers several poll intervals to (wrongly) pick it up again.
   std::this_thread::sleep_for(300ms);
   EXPECT_EQ(store.get_job(job.id)->attempts, 1);
@@ -221,7 +221,7 @@ TEST(JobEngine, RefusedDataFailsOnceWithItsReasonStored) {
   std::expected<ResultStatus, std::string> status = read_result_status((*record)->result);
   ASSERT_TRUE(status.has_value());
   EXPECT_TRUE(status->refused);
-  EXPECT_EQ(status->error_kind, "degenerate_spread");
+  EXPECT_EQ(status->error_kind, "static_sensor");
   EXPECT_FALSE(status->error_message.empty());
 }
 
@@ -427,7 +427,7 @@ TEST(ReprocessCommand, PrintsProgressAndSummaryWithReasons) {
   EXPECT_NE(output.find("reprocess: 100% (3/3 logs, 1 failed)"), std::string::npos) << output;
   EXPECT_NE(output.find("reprocessed 3 of 3 logs"), std::string::npos) << output;
   EXPECT_NE(output.find("2 analysed, 1 failed"), std::string::npos) << output;
-  EXPECT_NE(output.find("refused: degenerate_spread"), std::string::npos) << output;
+  EXPECT_NE(output.find("refused: static_sensor"), std::string::npos) << output;
 
   storage::Store store = db.open();
   storage::Result<storage::LogPage> logs = store.find_logs({});
