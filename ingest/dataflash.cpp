@@ -229,6 +229,9 @@ std::expected<Messages, ParseError> read_binary(std::string_view bytes) {
       if (series.columns.empty()) {
         series.columns = format->columns;
         series.values.resize(series.columns.size());
+      } else if (series.columns != format->columns) {
+        return std::unexpected(binary_error(pos, "two FMT messages define \"" + quote_input(format->name) +
+                                                     "\" with different columns"));
       }
       std::size_t offset = 0;
       for (std::size_t k = 0; k < format->types.size(); ++k) {
@@ -289,6 +292,9 @@ std::expected<Messages, ParseError> read_text(std::string_view bytes) {
     if (series.columns.empty()) {
       series.columns = format->second.columns;
       series.values.resize(series.columns.size());
+    } else if (series.columns != format->second.columns) {
+      return std::unexpected(text_error(number, 1, "two FMT lines define \"" + quote_input(name) +
+                                                       "\" with different columns"));
     }
     for (std::size_t k = 0; k < format->second.types.size(); ++k) {
       if (!type_char(format->second.types[k])->numeric) continue;

@@ -216,8 +216,10 @@ std::expected<void, ParseError> ULogReader::read_format(std::size_t offset, std:
     def.type = std::string(type);
     format.fields.push_back(std::move(def));
   }
-  formats_[name] = std::move(format);
-  layouts_.erase(name);
+  // Subscriptions point at the layouts: a format is defined once.
+  if (!formats_.emplace(name, std::move(format)).second) {
+    return std::unexpected(ulog_error(offset, "format \"" + quote_input(name) + "\" is defined twice"));
+  }
   return {};
 }
 
@@ -312,6 +314,11 @@ std::expected<void, ParseError> ULogReader::read_subscription(std::size_t offset
     if (series.names.empty()) {
       for (const FlatField& field : subscription.layout->fields) series.names.push_back(field.name);
       series.columns.resize(series.names.size());
+    }
+    if (series.names.size() != subscription.layout->fields.size()) {
+      return std::unexpected(ulog_error(offset, "a second subscription to \"" + quote_input(subscription.topic) +
+                                                    "\" instance " + std::to_string(subscription.multi_id) +
+                                                    " with another layout"));
     }
   }
   subscriptions_[id] = std::move(subscription);
@@ -451,6 +458,7 @@ std::expected<ParsedLog, ParseError> ULogReader::assemble() {
     instances.clear();
     for (const auto& [key, series] : series_) {
       if (key.first == source.topic && series.column(source.fields[0]) != nullptr &&
+          series.column(source.fields[1]) != nullptr && series.column(source.fields[2]) != nullptr &&
           series.column("timestamp") != nullptr && !series.offsets.empty()) {
         instances.push_back(key.second);
       }

@@ -564,11 +564,33 @@ TEST(ULog, CorruptMessagesAreRefusedWithTheirOffset) {
   error = parse_error(header);
   EXPECT_EQ(*error.byte_offset, at);
   EXPECT_NE(error.message.find("needs 16"), std::string::npos) << error.message;
+  // A format defined twice (subscriptions keep its layout).
+  std::string twice = ulog_header();
+  ulog_message(twice, 'F', "sensor_mag:uint64_t timestamp;float x;float y;");
+  const std::size_t second = twice.size();
+  ulog_message(twice, 'F', "sensor_mag:uint64_t timestamp;float x;float y;float z;float w;");
+  error = parse_error(twice);
+  EXPECT_EQ(*error.byte_offset, second);
+  EXPECT_NE(error.message.find("defined twice"), std::string::npos) << error.message;
   // A format that refers to itself.
   std::string loop = ulog_header();
   ulog_message(loop, 'F', "sensor_mag:sensor_mag inner;");
   ulog_message(loop, 'A', ulog_subscribe(0, 0, "sensor_mag"));
   EXPECT_EQ(parse_error(loop).kind, Kind::BadULog);
+  // A sensor_mag without z is no magnetometer (a fuzzing finding: the missing
+  // axis was read through a null column).
+  std::string no_z = ulog_header();
+  ulog_message(no_z, 'F', "sensor_mag:uint64_t timestamp;float x;float y;");
+  ulog_message(no_z, 'A', ulog_subscribe(0, 0, "sensor_mag"));
+  for (int i = 0; i < 6; ++i) {
+    std::string body;
+    put<std::uint16_t>(body, 0);
+    put<std::uint64_t>(body, 1000U * static_cast<std::uint64_t>(i + 1));
+    put<float>(body, 1.0F);
+    put<float>(body, 2.0F);
+    ulog_message(no_z, 'D', body);
+  }
+  EXPECT_EQ(parse_error(no_z).kind, Kind::MissingColumns);
   // A ULog with definitions only holds no magnetometer.
   std::string empty = ulog_header();
   ulog_message(empty, 'F', "vehicle_attitude:uint64_t timestamp;float[4] q;");
@@ -734,6 +756,22 @@ TEST(DataFlash, TruncatedAndCorruptMessagesAreRefusedWithTheByteOffset) {
   error = parse_error(bad_fmt);
   EXPECT_EQ(*error.byte_offset, at);
   EXPECT_NE(error.message.find("makes 35"), std::string::npos) << error.message;
+  // Two FMTs of one name with other columns (a fuzzing finding: the second's
+  // fields were written past the first's columns).
+  std::string renamed;
+  df_fmt(renamed, 128, 89, "FMT", "BBnNZ", "Type,Length,Name,Format,Columns");
+  df_fmt(renamed, 130, 19, "ATT", "QQ", "TimeUS,Other");
+  df_fmt(renamed, 131, 27, "ATT", "QccccCCCC", "TimeUS,DesRoll,Roll,DesPitch,Pitch,DesYaw,Yaw,ErrRP,ErrYaw");
+  renamed += "\xA3\x95\x82";
+  put<std::uint64_t>(renamed, 1);
+  put<std::uint64_t>(renamed, 2);
+  const std::size_t clash = renamed.size();
+  renamed += "\xA3\x95\x83";
+  renamed += std::string(24, '\0');
+  error = parse_error(renamed);
+  EXPECT_EQ(error.kind, Kind::BadDataFlash);
+  EXPECT_EQ(*error.byte_offset, clash);
+  EXPECT_NE(error.message.find("different columns"), std::string::npos) << error.message;
 }
 
 TEST(DataFlash, TextLogForm) {
