@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <utility>
 
 namespace swinglab::ingest::detail {
@@ -13,6 +14,9 @@ namespace {
 // Lines before the header that are not comments ("Fs,50.00") are accepted as
 // preamble up to this count; beyond it the first line is taken as a bad header.
 constexpr std::size_t kMaxPreambleLines = 16;
+
+// Columns bound to no channel kept as extra columns, at most.
+constexpr std::size_t kMaxExtraColumns = 256;
 
 // Longer "key: value" comments are prose, not metadata.
 constexpr std::size_t kMaxMetadataKey = 32;
@@ -353,11 +357,20 @@ std::expected<ParsedLog, ParseError> parse_delimited(std::string_view bytes,
   std::optional<std::size_t> time_column;
   // Columns bound to no channel are read too and kept when every cell is a
   // number; the first cell that is not drops the column (names, labels).
-  std::vector<std::vector<double>> extras(bindings.size());
-  std::vector<bool> extra_alive(bindings.size(), false);
+  // At most kMaxExtraColumns of them: a header of a million names must not
+  // cost a vector each.
+  std::vector<std::vector<double>> extras;
+  std::vector<bool> extra_alive;
+  std::vector<std::size_t> extra_column;
+  std::size_t extra_count = 0;
   for (std::size_t i = 0; i < bindings.size(); ++i) {
     if (!bindings[i].channel) {
-      extra_alive[i] = true;
+      if (extra_count < kMaxExtraColumns) {
+        extras.emplace_back();
+        extra_alive.push_back(true);
+        extra_column.push_back(i);
+      }
+      ++extra_count;
       continue;
     }
     targets[i] = &log.samples[*bindings[i].channel];
@@ -397,21 +410,7 @@ std::expected<ParsedLog, ParseError> parse_delimited(std::string_view bytes,
           number, std::min(fields.size(), bindings.size()) + 1));
     }
     for (std::size_t i = 0; i < bindings.size(); ++i) {
-      if (targets[i] == nullptr) {
-        if (!extra_alive[i]) continue;
-        double value = 0.0;
-        NumberStatus status = parse_number(fields[i], value);
-        if (status == NumberStatus::NotANumber && comma_decimals_possible) {
-          status = parse_number(fields[i], value, ',');
-        }
-        if (status == NumberStatus::Ok) {
-          extras[i].push_back(value);
-        } else {
-          extra_alive[i] = false;
-          std::vector<double>().swap(extras[i]);
-        }
-        continue;
-      }
+      if (targets[i] == nullptr) continue;  // extra columns are read below
       double value = 0.0;
       const bool is_time = time_column && i == *time_column;
       NumberStatus status = NumberStatus::NotANumber;
@@ -467,6 +466,19 @@ std::expected<ParsedLog, ParseError> parse_delimited(std::string_view bytes,
       }
       targets[i]->push_back(value);
     }
+    for (std::size_t k = 0; k < extras.size(); ++k) {
+      if (!extra_alive[k]) continue;
+      const std::string_view cell = fields[extra_column[k]];
+      double value = 0.0;
+      NumberStatus status = parse_number(cell, value);
+      if (status == NumberStatus::NotANumber && comma_decimals_possible) status = parse_number(cell, value, ',');
+      if (status == NumberStatus::Ok) {
+        extras[k].push_back(value);
+      } else {
+        extra_alive[k] = false;
+        std::vector<double>().swap(extras[k]);
+      }
+    }
     ++rows;
   }
   if (rows == 0) {
@@ -493,10 +505,15 @@ std::expected<ParsedLog, ParseError> parse_delimited(std::string_view bytes,
     guess_clock(log, bindings, log.source_columns);
   }
   finish_swing_table(log, bindings, log.source_columns);
-  for (std::size_t i = 0; i < bindings.size(); ++i) {
-    if (extra_alive[i] && extras[i].size() == rows) {
-      log.extra_columns.push_back(NamedColumn{log.source_columns[i], std::move(extras[i])});
+  for (std::size_t k = 0; k < extras.size(); ++k) {
+    if (extra_alive[k] && extras[k].size() == rows) {
+      log.extra_columns.push_back(NamedColumn{log.source_columns[extra_column[k]], std::move(extras[k])});
     }
+  }
+  if (extra_count > kMaxExtraColumns) {
+    add_warning(log.warnings, "extra_columns_capped",
+                std::to_string(extra_count) + " columns feed no channel; only the first " +
+                    std::to_string(kMaxExtraColumns) + " are kept as extra columns (a mapping can still name any)");
   }
   if (auto counted = check_sample_count(log.samples, options); !counted) {
     return std::unexpected(std::move(counted.error()));

@@ -223,6 +223,18 @@ TEST_F(CliTest, MapTimeUnitAndUnitFlagsReadAHeaderlessLog) {
   EXPECT_NE(bad_unit.output.find("not one of T, mT, uT"), std::string::npos) << bad_unit.output;
 }
 
+TEST_F(CliTest, AnalyzeGivesTheDeviationOfACompassSwingTable) {
+  // Reference and compass headings only, written with A=1, B=3, C=-2, D=0.5, E=0.
+  CommandResult analyzed =
+      run_swinglab("analyze " + std::string(SWINGLAB_SOURCE_DIR) + "/test/ingest/fixtures/swing_table.csv");
+  ASSERT_EQ(analyzed.exit_code, 0) << analyzed.output;
+  EXPECT_NE(analyzed.output.find("compass swing table"), std::string::npos) << analyzed.output;
+  EXPECT_NE(analyzed.output.find("A-E: A +1.00  B +3.00  C -2.00  D +0.50  E -0.00 deg"), std::string::npos)
+      << analyzed.output;
+  EXPECT_NE(analyzed.output.find("zero offset +1.00 deg"), std::string::npos) << analyzed.output;
+  EXPECT_NE(analyzed.output.find("deviation card"), std::string::npos) << analyzed.output;
+}
+
 TEST_F(CliTest, AnalyzeReadsThePx4ULog) {
   // The sample's yaw spans only 28 degrees: read, then refused by the analysis.
   CommandResult analyzed =
