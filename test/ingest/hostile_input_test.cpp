@@ -386,10 +386,15 @@ TEST(HostileDelimited, MillionColumnsParseLinearlyWithShortMessages) {
   for (int i = 0; i < 5; ++i) bytes += row + "\n";
   const ParsedLog log = parsed_ok(bytes);
   EXPECT_EQ(log.samples.size(), 5U);
-  ASSERT_FALSE(log.warnings.empty());
-  EXPECT_EQ(log.warnings.back().code, "unused_columns");
+  ASSERT_GE(log.warnings.size(), 2U);
+  const ParseWarning& unused = log.warnings[log.warnings.size() - 2];
+  EXPECT_EQ(unused.code, "unused_columns");
+  EXPECT_LT(unused.message.size(), kMaxMessageBytes);
+  EXPECT_NE(unused.message.find("and 999980 more"), std::string::npos);
+  // Of a million unused columns, only the first 256 are kept (none here: empty cells).
+  EXPECT_EQ(log.warnings.back().code, "extra_columns_capped");
   EXPECT_LT(log.warnings.back().message.size(), kMaxMessageBytes);
-  EXPECT_NE(log.warnings.back().message.find("and 999980 more"), std::string::npos);
+  EXPECT_LE(log.extra_columns.size(), 256U);
 
   const ParseError missing = refusal(header.substr(6) + "\n" + row.substr(2) + "\n");
   EXPECT_EQ(missing.kind, Kind::MissingColumns);
