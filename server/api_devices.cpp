@@ -16,6 +16,7 @@
 #include "analysis/calibration_history.hpp"
 #include "analysis/comparison.hpp"
 #include "analysis/swing_analysis.hpp"
+#include "ingest/parse.hpp"
 #include "server/api_dto.hpp"
 #include "server/api_handlers.hpp"
 
@@ -75,8 +76,48 @@ bool is_baseline(const storage::LogRecord& log) {
   return std::find(log.metadata.tags.begin(), log.metadata.tags.end(), kBaselineTag) != log.metadata.tags.end();
 }
 
+// Microtesla per unit of a stored log's unit, when it names a field unit.
+std::optional<double> microtesla_factor(const std::string& unit) {
+  std::expected<std::string, std::string> canonical = ingest::normalize_unit(unit);
+  return canonical ? ingest::microtesla_per(*canonical) : std::nullopt;
+}
+
+void scale(analysis::SwingFigures& f, double factor) {
+  f.ellipse.center *= factor;
+  f.ellipse.rx *= factor;
+  f.ellipse.ry *= factor;
+  f.sigma.cx *= factor;
+  f.sigma.cy *= factor;
+  f.sigma.rx *= factor;
+  f.sigma.ry *= factor;
+}
+
+// One unit for the field figures of a history: microtesla when every analysed
+// swing's unit converts, else the common unit when all agree, else none (the
+// figures stay as stored and the history warns). Scales the figures in place.
+std::optional<std::string> unify_units(std::vector<Swing>& swings) {
+  std::vector<std::string> units;
+  bool convertible = true;
+  for (const Swing& swing : swings) {
+    if (!swing.figures) continue;
+    if (std::find(units.begin(), units.end(), swing.log.metadata.unit) == units.end()) units.push_back(swing.log.metadata.unit);
+    convertible = convertible && microtesla_factor(swing.log.metadata.unit).has_value();
+  }
+  if (units.size() <= 1 && !convertible) return units.empty() ? std::string() : units.front();
+  if (!convertible) return std::nullopt;
+  for (Swing& swing : swings) {
+    if (swing.figures) scale(*swing.figures, *microtesla_factor(swing.log.metadata.unit));
+  }
+  return std::string("uT");
+}
+
+struct History {
+  std::vector<Swing> swings;
+  std::optional<std::string> unit;  // of the field figures; nullopt: mixed, not comparable
+};
+
 // The device's swings, oldest first, with the change of each analysed one.
-std::expected<std::vector<Swing>, storage::StorageError> device_swings(const std::string& device, Services& services) {
+std::expected<History, storage::StorageError> device_swings(const std::string& device, Services& services) {
   storage::Result<std::vector<storage::LogRecord>> logs = services.store.logs_of_device(device);
   if (!logs) return std::unexpected(logs.error());
   std::vector<Swing> swings;
@@ -90,13 +131,17 @@ std::expected<std::vector<Swing>, storage::StorageError> device_swings(const std
     Swing swing{std::move(log), json(nullptr), std::nullopt, std::nullopt, std::nullopt};
     if (*stored) swing.result = json::parse((*stored)->result, nullptr, false);
     swing.figures = figures_of(swing.result);
-    if (swing.figures) {
-      if (is_baseline(swing.log)) baseline = analysed.size();
-      analysed.push_back(*swing.figures);
-      analysed_index.push_back(swings.size());
-    }
     swings.push_back(std::move(swing));
   }
+  const std::optional<std::string> unit = unify_units(swings);
+  for (std::size_t i = 0; i < swings.size(); ++i) {
+    if (!swings[i].figures) continue;
+    if (is_baseline(swings[i].log)) baseline = analysed.size();
+    analysed.push_back(*swings[i].figures);
+    analysed_index.push_back(i);
+  }
+  // Field figures in different units cannot be compared: no change is judged.
+  if (!unit) return History{std::move(swings), unit};
   const std::vector<std::optional<analysis::CalibrationChange>> changes = analysis::detect_changes(analysed, baseline);
   for (std::size_t k = 0; k < changes.size(); ++k) {
     if (!changes[k]) continue;
@@ -104,7 +149,7 @@ std::expected<std::vector<Swing>, storage::StorageError> device_swings(const std
     swing.change = changes[k];
     swing.reference_log_id = swings[analysed_index[changes[k]->reference_index]].log.id;
   }
-  return swings;
+  return History{std::move(swings), unit};
 }
 
 json change_json(const Swing& swing) {
@@ -133,12 +178,13 @@ std::string status_of(const Swing& swing) {
   return swing.result.is_object() ? swing.result.value("status", "ok") : "unreadable";
 }
 
-json swing_json(const Swing& swing) {
+json swing_json(const Swing& swing, const std::optional<std::string>& unit) {
   json out{{"log_id", swing.log.id},
            {"file_name", swing.log.metadata.file_name},
            {"case_label", swing.log.metadata.case_label},
            {"uploaded_at", swing.log.uploaded_at},
-           {"unit", swing.log.metadata.unit},
+           {"unit", unit ? *unit : swing.log.metadata.unit},
+           {"stored_unit", swing.log.metadata.unit},
            {"baseline", is_baseline(swing.log)},
            {"status", status_of(swing)},
            {"analysis_version", std::string(analysis::kAnalysisVersion)},
@@ -239,9 +285,9 @@ Response handle_list_devices(const Request& request, Services& services) {
   json matching = json::array();
   const double now = now_seconds();
   for (const storage::DeviceRecord& device : *devices) {
-    std::expected<std::vector<Swing>, storage::StorageError> swings = device_swings(device.device_id, services);
-    if (!swings) return storage_problem(swings.error(), request);
-    json line = device_json(device, *swings, services.config, now);
+    std::expected<History, storage::StorageError> history = device_swings(device.device_id, services);
+    if (!history) return storage_problem(history.error(), request);
+    json line = device_json(device, history->swings, services.config, now);
     if (!due_filter || line.at("due").get<bool>() == *due_filter) matching.push_back(std::move(line));
   }
   const std::int64_t total = static_cast<std::int64_t>(matching.size());
@@ -258,8 +304,9 @@ Response handle_device_history(const Request& request, Services& services) {
   const std::string device(request.path_param("id"));
   std::expected<storage::Page, std::string> page = page_param(request);
   if (!page) return bad_request(page.error(), request);
-  std::expected<std::vector<Swing>, storage::StorageError> swings = device_swings(device, services);
-  if (!swings) return storage_problem(swings.error(), request);
+  std::expected<History, storage::StorageError> history = device_swings(device, services);
+  if (!history) return storage_problem(history.error(), request);
+  const std::vector<Swing>* swings = &history->swings;
   if (swings->empty()) {
     return problem_response({ApiErrorKind::NotFound, "No log names device \"" + device + "\".", {}, {}}, request.path);
   }
@@ -267,23 +314,22 @@ Response handle_device_history(const Request& request, Services& services) {
   const std::string to(request.query_param("to").value_or(""));
   const std::string case_label(request.query_param("case_label").value_or(""));
   json matching = json::array();
-  std::vector<std::string> units;
   for (const Swing& swing : *swings) {
     const std::string at = swing.log.uploaded_at;
     if ((!from.empty() && at < from) || (!to.empty() && at >= to)) continue;
     if (!case_label.empty() && swing.log.metadata.case_label != case_label) continue;
-    if (std::find(units.begin(), units.end(), swing.log.metadata.unit) == units.end()) units.push_back(swing.log.metadata.unit);
-    matching.push_back(swing_json(swing));
+    matching.push_back(swing_json(swing, history->unit));
   }
   const std::int64_t total = static_cast<std::int64_t>(matching.size());
   json items = json::array();
   for (std::int64_t i = page->offset; i < std::min(total, page->offset + page->limit); ++i) items.push_back(matching[static_cast<std::size_t>(i)]);
   json warnings = json::array();
-  if (units.size() > 1) {
+  if (!history->unit) {
     warnings.push_back(json{{"code", "mixed_units"},
-                            {"message", "the device's logs are in different units; field figures are not comparable"}});
+                            {"message", "the device's logs are in different units and not all convert to uT "
+                                        "(counts): field figures are not comparable and no change is judged"}});
   }
-  return json_response(200, dump(json{{"device_id", device}, {"unit", units.size() == 1 ? json(units[0]) : json(nullptr)},
+  return json_response(200, dump(json{{"device_id", device}, {"unit", history->unit ? json(*history->unit) : json(nullptr)},
                                       {"items", std::move(items)}, {"total", total}, {"limit", page->limit},
                                       {"offset", page->offset}, {"warnings", std::move(warnings)}}));
 }
@@ -295,9 +341,9 @@ std::expected<std::int64_t, storage::StorageError> count_devices_due(Services& s
   std::int64_t due = 0;
   const double now = now_seconds();
   for (const storage::DeviceRecord& device : *devices) {
-    std::expected<std::vector<Swing>, storage::StorageError> swings = device_swings(device.device_id, services);
-    if (!swings) return std::unexpected(swings.error());
-    if (device_json(device, *swings, services.config, now).at("due").get<bool>()) ++due;
+    std::expected<History, storage::StorageError> history = device_swings(device.device_id, services);
+    if (!history) return std::unexpected(history.error());
+    if (device_json(device, history->swings, services.config, now).at("due").get<bool>()) ++due;
   }
   return due;
 }

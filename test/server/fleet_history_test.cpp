@@ -36,6 +36,17 @@ std::string swing_csv(std::uint64_t seed, double shift = 0.0) {
   return ingest::write_csv(simulation::simulate(spec, seed).value().table, "counts");
 }
 
+// The same vehicle's swing with the field in gauss (scale 1) or milligauss (1000).
+std::string swing_in_unit(std::uint64_t seed, double per_gauss, const char* unit) {
+  simulation::SwingSpec spec = simulation::preset("original").value();
+  spec.sample_count = 720;
+  // Table 1's raw scale to a gauss-sized field (0.215 G), then to the unit.
+  const double to_unit = per_gauss / 30000.0;
+  spec.soft_iron *= to_unit;
+  spec.hard_iron *= to_unit;
+  return ingest::write_csv(simulation::simulate(spec, seed).value().table, unit);
+}
+
 double field_radius() {
   const simulation::Table1Row& row = simulation::kTable1[0];
   return 0.5 * (row.rx + row.ry);
@@ -152,6 +163,29 @@ TEST_F(FleetHistory, TheStepIsFlaggedOnTheRightSwingAndTheDueListFollows) {
   const json reasons = device(fleet, "van-8").at("due_reasons");
   EXPECT_EQ(reasons, json::array({"last swing older than the swing interval"}));
   EXPECT_EQ(due_gauge(server), 3.0);
+}
+
+TEST_F(FleetHistory, SwingsInGaussAndMilligaussAreComparedInMicrotesla) {
+  ServerProcess server(db());
+  upload(server, "van-g", "annual", swing_in_unit(50, 1.0, "G"));
+  upload(server, "van-g", "annual", swing_in_unit(51, 1000.0, "mG"));
+  const json history = get_json(server, "/api/v1/devices/van-g/history");
+  EXPECT_EQ(history.at("unit"), "uT");
+  EXPECT_TRUE(history.at("warnings").empty());
+  const json& items = history.at("items");
+  ASSERT_EQ(items.size(), 2U);
+  // 0.2154 G is 21.54 uT whichever unit the file used; the same vehicle, so no change.
+  const double expected = field_radius() / 30000.0 * 100.0;
+  for (const json& item : items) EXPECT_NEAR(item.at("field_magnitude").get<double>(), expected, 0.005 * expected);
+  EXPECT_EQ(items[1].at("stored_unit"), "mG");
+  EXPECT_FALSE(items[1].at("change").at("changed").get<bool>()) << items[1].dump();
+  // A counts log beside them cannot be converted: the history says so and judges nothing.
+  upload(server, "van-g", "annual", swing_csv(52));
+  const json mixed = get_json(server, "/api/v1/devices/van-g/history");
+  EXPECT_TRUE(mixed.at("unit").is_null());
+  ASSERT_EQ(mixed.at("warnings").size(), 1U);
+  EXPECT_EQ(mixed.at("warnings")[0].at("code"), "mixed_units");
+  EXPECT_TRUE(mixed.at("items")[2].at("change").is_null());
 }
 
 }  // namespace
