@@ -141,7 +141,9 @@ test('UploadShowsChartAndFittedFigures', async (page) => {
   assert((await page.title()).includes('original.csv'), `page title "${await page.title()}"`);
   // The log has a reference column, so the page scores the heading models and names one.
   const models = page.locator('[data-testid="model-comparison"]');
-  assert(await models.locator('tbody tr').count() === 4, 'model comparison is not 4 rows');
+  const modelNames = await models.locator('tbody tr').evaluateAll((rows) => rows.map((r) => r.dataset.model));
+  const expectedModels = ['none', 'ellipse', 'ellipsoid+tilt', 'ellipse+A-E', 'A-E'];
+  assert(JSON.stringify(modelNames) === JSON.stringify(expectedModels), `model comparison rows ${modelNames}`);
   assert((await models.locator('tbody th').allTextContents()).some((t) => t.includes('(recommended)')), 'no model recommended');
 
   const result = await api(`/logs/${logId}/analysis`);
@@ -295,12 +297,17 @@ test('XssFileNameRendersAsText', async (page) => {
 });
 
 test('XssUnitAndLabelsReachChartsAsText', async (page) => {
-  // Plotly renders a subset of HTML in chart titles and legends: a unit or a
-  // case label holding a link must be drawn as its literal text.
+  // Plotly renders a subset of HTML in chart titles and legends. A unit holding a
+  // link is refused at upload (units are a closed set); a case label holding one
+  // is stored and must be drawn as its literal text.
   const unit = '<a href="https://evil.example">x</a>';
   const label = '<a href="https://evil.example/label">case & co</a>';
   const soft1 = TABLE1.find((c) => c.name === 'soft1');
-  const query = new URLSearchParams({ unit, case_label: label, file_name: 'unit-xss.csv' });
+  const refused = await api(`/logs?${new URLSearchParams({ unit, file_name: 'unit-xss.csv' })}`,
+    { method: 'POST', headers: { 'content-type': 'text/csv' }, body: caseCsv(soft1, { seed: 76 }) });
+  assert(refused.status === 422, `a hostile unit was answered ${refused.status}`);
+  assert(refused.body.detail.includes('is not one of'), `refusal says "${refused.body.detail}"`);
+  const query = new URLSearchParams({ unit: 'uT', case_label: label, file_name: 'unit-xss.csv' });
   const upload = async (params, seed) => {
     const created = await api(`/logs?${params}`, { method: 'POST', headers: { 'content-type': 'text/csv' }, body: caseCsv(soft1, { seed }) });
     assert(created.status === 201, `upload answered ${created.status}`);
@@ -315,12 +322,12 @@ test('XssUnitAndLabelsReachChartsAsText', async (page) => {
   await page.goto(`${ctx.base}/logs/${logId}`);
   await page.locator('[data-testid="scatter"] .main-svg').first().waitFor();
   await shot(page, 'xss-unit-detail');
-  assert(await page.locator('main a[href^="https://evil.example"]').count() === 0, 'a link from the unit was injected');
+  assert(await page.locator('main a[href^="https://evil.example"]').count() === 0, 'a link from the label was injected');
   assert(await page.locator('[data-testid="scatter"] a').count() === 0, 'the scatter chart holds an <a> element');
   const xTitle = await page.locator('[data-testid="scatter"] .xtitle').textContent();
-  assert(xTitle === `mx (${unit})`, `x axis title shows "${xTitle}"`);
+  assert(xTitle === 'mx (uT)', `x axis title shows "${xTitle}"`);
   const yTitle = await page.locator('[data-testid="scatter"] .ytitle').textContent();
-  assert(yTitle === `my (${unit})`, `y axis title shows "${yTitle}"`);
+  assert(yTitle === 'my (uT)', `y axis title shows "${yTitle}"`);
 
   await page.goto(`${ctx.base}/compare?baseline=${baselineId}&logs=${logId}`);
   await page.locator('[data-testid="compare-scatter"] .main-svg').first().waitFor();

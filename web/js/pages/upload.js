@@ -184,6 +184,23 @@ function filePreview(file) {
   return box;
 }
 
+// The server's "channel:source,..." mapping (a source with , ; or " is quoted) as pairs.
+function mappingPairs(text) {
+  const pairs = [];
+  let item = '', quoted = false;
+  const flush = () => {
+    const colon = item.indexOf(':');
+    if (colon > 0) pairs.push([item.slice(0, colon), item.slice(colon + 1).replace(/^"(.*)"$/s, '$1')]);
+    item = '';
+  };
+  for (const ch of text) {
+    if (ch === '"') quoted = !quoted;
+    if (ch === ',' && !quoted) flush(); else item += ch;
+  }
+  flush();
+  return pairs;
+}
+
 // "read as mx←mag_x, my←mag_y; time in ms; extra columns: temp" from the upload's read_as.
 function readAsText(readAs) {
   if (!readAs) return '';
@@ -192,7 +209,7 @@ function readAsText(readAs) {
   if (columns && typeof columns === 'object' && Object.keys(columns).length) {
     parts.push(`columns ${Object.entries(columns).map(([k, v]) => `${k}←${v}`).join(', ')}`);
   } else if (typeof columns === 'string' && columns) {
-    parts.push(`columns ${columns}`);
+    parts.push(`columns ${mappingPairs(columns).map(([k, v]) => `${k}←${v}`).join(', ')}`);
   }
   if (readAs.time_unit) parts.push(`time in ${readAs.time_unit}`);
   if (readAs.instance !== null && readAs.instance !== undefined) parts.push(`magnetometer instance ${readAs.instance}`);
