@@ -8,24 +8,12 @@
 #include <nlohmann/json.hpp>
 
 #include "pipeline/analyze.hpp"
+#include "pipeline/log_filter.hpp"
 
 namespace swinglab::pipeline {
 namespace {
 
 using nlohmann::json;
-
-// The filter fields of a reprocess request, in the names of GET /logs' query.
-struct FilterField {
-  const char* name;
-  std::optional<std::string> storage::LogFilter::*member;
-};
-
-constexpr FilterField kFilterFields[] = {
-    {"device", &storage::LogFilter::device},         {"platform", &storage::LogFilter::platform},
-    {"case_label", &storage::LogFilter::case_label}, {"session", &storage::LogFilter::session},
-    {"tag", &storage::LogFilter::tag},               {"q", &storage::LogFilter::text},
-    {"from", &storage::LogFilter::uploaded_from},    {"to", &storage::LogFilter::uploaded_to},
-};
 
 ParametersError invalid(std::string message) {
   return ParametersError{ParametersError::Kind::InvalidField, std::move(message)};
@@ -36,17 +24,16 @@ std::expected<storage::LogFilter, ParametersError> parse_filter(const json& obje
   if (object.is_null()) return filter;
   if (!object.is_object()) return std::unexpected(invalid("\"filter\" must be an object"));
   for (const auto& [key, value] : object.items()) {
-    const auto* field = std::find_if(std::begin(kFilterFields), std::end(kFilterFields),
-                                     [&key](const FilterField& f) { return key == f.name; });
-    if (field == std::end(kFilterFields)) {
-      return std::unexpected(invalid("unknown filter field \"" + key +
-                                     "\"; known: device, platform, case_label, session, tag, q, from, to"));
+    const LogFilterField* field = find_log_filter_field(key);
+    if (field == nullptr) {
+      return std::unexpected(invalid("unknown filter field \"" + key + "\"; known: " + log_filter_names()));
     }
     if (value.is_null()) continue;
     if (!value.is_string()) return std::unexpected(invalid("filter field \"" + key + "\" must be a string"));
-    std::string text = value.get<std::string>();
     // An empty form field means "any", as in GET /logs.
-    if (!text.empty()) filter.*(field->member) = std::move(text);
+    if (std::expected<void, std::string> set = set_log_filter_field(filter, *field, value.get<std::string>()); !set) {
+      return std::unexpected(invalid("filter field " + set.error()));
+    }
   }
   return filter;
 }
@@ -92,7 +79,8 @@ std::expected<ReprocessRequest, ParametersError> parse_reprocess_request(std::st
 
 std::string reprocess_request_text(const ReprocessRequest& request) {
   json filter = json::object();
-  for (const FilterField& field : kFilterFields) {
+  for (const LogFilterField& field : log_filter_fields()) {
+    if (!field.alias_of.empty()) continue;
     const std::optional<std::string>& value = request.filter.*(field.member);
     if (value) filter[field.name] = *value;
   }
