@@ -76,6 +76,14 @@ void add_serve_command(CLI::App& app) {
       ->envname("SWINGLAB_HEADING_TOLERANCE")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  serve->add_option("--cors-origin", config->cors_origins,
+                    "An origin (scheme://host[:port]) whose pages may call the API; repeatable. Default: none")
+      ->envname("SWINGLAB_CORS_ORIGINS")
+      ->delimiter(',');
+  serve->add_option("--public-url", config->public_url,
+                    "The address clients reach the server at, for absolute problem type URIs "
+                    "(default: http:// and the request's Host)")
+      ->envname("SWINGLAB_PUBLIC_URL");
   serve->add_option("--token", config->write_token, "Bearer token required for requests that change state")
       ->envname("SWINGLAB_TOKEN");
   serve->add_option("--read-token", config->read_token, "Bearer token required for reads as well")

@@ -17,6 +17,7 @@
 #include "analysis/comparison.hpp"
 #include "analysis/swing_analysis.hpp"
 #include "ingest/parse.hpp"
+#include "pipeline/log_filter.hpp"
 #include "server/api_dto.hpp"
 #include "server/api_handlers.hpp"
 
@@ -310,8 +311,14 @@ Response handle_device_history(const Request& request, Services& services) {
   if (swings->empty()) {
     return problem_response({ApiErrorKind::NotFound, "No log names device \"" + device + "\".", {}, {}}, request.path);
   }
-  const std::string from(request.query_param("from").value_or(""));
-  const std::string to(request.query_param("to").value_or(""));
+  std::string from, to;
+  for (auto [name, target] : {std::pair{"from", &from}, std::pair{"to", &to}}) {
+    const std::string_view text = request.query_param(name).value_or("");
+    if (text.empty()) continue;
+    std::expected<std::string, std::string> stamp = pipeline::canonical_timestamp(text);
+    if (!stamp) return bad_request(std::string(name) + ": " + stamp.error(), request);
+    *target = std::move(*stamp);
+  }
   const std::string case_label(request.query_param("case_label").value_or(""));
   json matching = json::array();
   for (const Swing& swing : *swings) {

@@ -48,6 +48,10 @@ std::optional<std::int64_t> parse_id(std::string_view text);
 std::expected<std::optional<std::int64_t>, std::string> int_param(const Request& request, std::string_view name,
                                                                   std::int64_t min, std::int64_t max);
 
+// At most this many points per series in a chart request (max_points): the
+// web UI asks for 2000; this bound keeps one response within a few MB.
+inline constexpr std::int64_t kMaxChartPoints = 100000;
+
 // The page asked for by the limit (1..kMaxPageLimit) and offset query
 // parameters, defaults for absent ones; an error message for a bad value.
 std::expected<storage::Page, std::string> page_param(const Request& request);

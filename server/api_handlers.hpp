@@ -13,6 +13,7 @@ namespace swinglab::server {
 Response handle_healthz(const Request& request, Services& services);
 Response handle_metrics(const Request& request, Services& services);
 Response handle_openapi(const Request& request, Services& services);
+Response handle_problem_docs(const Request& request, Services& services);
 
 Response handle_upload_log(const Request& request, Services& services);
 Response handle_list_logs(const Request& request, Services& services);

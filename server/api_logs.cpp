@@ -10,6 +10,7 @@
 #include "analysis/swing_analysis.hpp"
 #include "ingest/parse.hpp"
 #include "pipeline/result_document.hpp"
+#include "pipeline/log_filter.hpp"
 #include "server/api_dto.hpp"
 #include "server/api_handlers.hpp"
 #include "server/content_disposition.hpp"
@@ -155,12 +156,6 @@ std::expected<json, storage::StorageError> log_outcome(std::int64_t id, Services
   return out;
 }
 
-void set_if(std::optional<std::string>& target, const Request& request, std::string_view name) {
-  if (std::optional<std::string_view> value = request.query_param(name); value && !value->empty()) {
-    target = std::string(*value);
-  }
-}
-
 }  // namespace
 
 Response handle_upload_log(const Request& request, Services& services) {
@@ -226,14 +221,13 @@ Response handle_upload_log(const Request& request, Services& services) {
 
 Response handle_list_logs(const Request& request, Services& services) {
   storage::LogFilter filter;
-  set_if(filter.device, request, "device");
-  set_if(filter.platform, request, "platform");
-  set_if(filter.case_label, request, "case_label");
-  set_if(filter.session, request, "session");
-  set_if(filter.tag, request, "tag");
-  set_if(filter.uploaded_from, request, "from");
-  set_if(filter.uploaded_to, request, "to");
-  set_if(filter.text, request, "q");
+  for (const pipeline::LogFilterField& field : pipeline::log_filter_fields()) {
+    const std::optional<std::string_view> value = request.query_param(field.name);
+    if (!value) continue;
+    if (std::expected<void, std::string> set = pipeline::set_log_filter_field(filter, field, *value); !set) {
+      return bad_request(set.error(), request);
+    }
+  }
   storage::Sort sort;
   if (std::optional<std::string_view> field = request.query_param("sort")) {
     std::optional<storage::SortField> parsed = storage::sort_field_from_string(*field);
@@ -355,7 +349,6 @@ Response handle_log_samples(const Request& request, Services& services) {
   const std::string format(request.query_param("format").value_or("json"));
   if (format != "json" && format != "csv") return bad_request("format must be json or csv.", request);
   // One chart point per screen pixel is the most a chart can use.
-  constexpr std::int64_t kMaxChartPoints = 100000;
   auto max_points = int_param(request, "max_points", 2, kMaxChartPoints);
   if (!max_points) return bad_request(max_points.error(), request);
   storage::Result<storage::LogRecord> log = services.store.get_log(*id);

@@ -62,59 +62,185 @@ std::string reason_for(int status) {
     case 413: return "Body too large (problem+json)";
     case 422: return "Unparseable log or refused analysis (problem+json, errors[] with line/column)";
     case 503: return "Database busy (problem+json)";
+    case 405: return "Method not allowed on this path (problem+json, Allow header)";
     default: return "See problem+json";
   }
+}
+
+json param_schema(const QueryParam& param) {
+  switch (param.type) {
+    case ParamType::String: return {{"type", "string"}};
+    case ParamType::Integer:
+      return {{"type", "integer"}, {"format", "int64"}, {"minimum", param.min}, {"maximum", param.max}};
+    case ParamType::Boolean: return {{"type", "boolean"}};
+    case ParamType::Timestamp:
+      // A date alone is midnight UTC; the pattern admits both forms.
+      return {{"type", "string"},
+              {"pattern", R"(^\d{4}-\d{2}-\d{2}([Tt ]\d{2}:\d{2}(:\d{2}([.,]\d+)?)?([Zz]|[+-]\d{2}:\d{2}))?$)"},
+              {"examples", json::array({"2026-12-01", "2026-12-01T08:30:00Z"})}};
+    case ParamType::Enum: return {{"type", "string"}, {"enum", param.values}};
+  }
+  return {{"type", "string"}};
+}
+
+json parameters_of(const Route& route) {
+  json parameters = json::array();
+  std::size_t start = 0;
+  while ((start = route.pattern.find('{', start)) != std::string::npos) {
+    const std::size_t end = route.pattern.find('}', start);
+    const bool text_id = route.pattern.starts_with("/api/v1/sessions/") || route.pattern.starts_with("/api/v1/devices/");
+    parameters.push_back({{"name", route.pattern.substr(start + 1, end - start - 1)},
+                          {"in", "path"},
+                          {"required", true},
+                          {"description", text_id ? "The id as given at upload" : "The numeric id"},
+                          {"schema", text_id ? json{{"type", "string"}}
+                                             : json{{"type", "integer"}, {"format", "int64"}, {"minimum", 1}}}});
+    start = end;
+  }
+  for (const QueryParam& param : route.query) {
+    json item = {{"name", param.name}, {"in", "query"}, {"required", false}, {"schema", param_schema(param)}};
+    item["description"] = param.alias_of.empty() ? param.description
+                                                 : param.description + " (kept for one version; use " +
+                                                       param.alias_of + ")";
+    if (!param.alias_of.empty()) item["deprecated"] = true;
+    parameters.push_back(std::move(item));
+  }
+  return parameters;
+}
+
+// "get_api_v1_logs_id": URL-safe, unique per method and path.
+std::string operation_id(const Route& route) {
+  std::string id = to_lower(route.method);
+  for (char c : route.pattern) {
+    const bool alnum = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9');
+    if (alnum) {
+      id += c;
+    } else if (!id.ends_with('_')) {
+      id += '_';
+    }
+  }
+  while (id.ends_with('_')) id.pop_back();
+  return id;
+}
+
+json success_content(const Route& route, int status) {
+  if (status == 204) return nullptr;
+  if (route.pattern == "/metrics") return {{"text/plain", {{"schema", {{"type", "string"}}}}}};
+  if (route.pattern == "/docs/problems") return {{"text/html", {{"schema", {{"type", "string"}}}}}};
+  if (route.pattern.ends_with("/raw")) return {{"application/octet-stream", {{"schema", {{"type", "string"}}}}}};
+  return {{"application/json", {{"schema", {{"type", "object"}}}}}};
+}
+
+json responses_of(const Route& route) {
+  std::set<int> statuses(route.statuses.begin(), route.statuses.end());
+  // Dispatch refuses unknown or mistyped query parameters on every route.
+  statuses.insert(400);
+  if (route.access != Access::Open) statuses.insert({401, 403});
+  json responses = json::object();
+  for (int status : statuses) {
+    json response = {{"description", reason_for(status)}};
+    if (status >= 400) {
+      response["content"] = {{"application/problem+json", {{"schema", {{"$ref", "#/components/schemas/Problem"}}}}}};
+    } else if (json content = success_content(route, status); !content.is_null()) {
+      response["content"] = std::move(content);
+    }
+    responses[std::to_string(status)] = std::move(response);
+  }
+  return responses;
+}
+
+json request_body_of(const Route& route) {
+  json content = {{"application/json", {{"schema", {{"type", "object"}}}}}};
+  if (route.pattern == "/api/v1/logs") {
+    content = {{"multipart/form-data", {{"schema", {{"type", "object"}}}}},
+               {"text/csv", {{"schema", {{"type", "string"}}}}},
+               {"application/json", {{"schema", {{"type", "object"}}}}},
+               {"text/plain", {{"schema", {{"type", "string"}}}}},
+               {"application/octet-stream", {{"schema", {{"type", "string"}, {"format", "binary"}}}}}};
+  }
+  // Only a reprocess of "every log with the defaults" may come without a body.
+  return {{"required", route.pattern != "/api/v1/reprocess"}, {"content", std::move(content)}};
+}
+
+json problem_schema() {
+  return {{"type", "object"},
+          {"description", "RFC 9457 problem details; type is an absolute URI to /docs/problems#<kind>"},
+          {"required", json::array({"type", "title", "status"})},
+          {"properties",
+           {{"type", {{"type", "string"}, {"format", "uri"}}},
+            {"title", {{"type", "string"}}},
+            {"status", {{"type", "integer"}}},
+            {"detail", {{"type", "string"}}},
+            {"instance", {{"type", "string"}}},
+            {"errors",
+             {{"type", "array"},
+              {"items",
+               {{"type", "object"},
+                {"properties",
+                 {{"message", {{"type", "string"}}},
+                  {"line", {{"type", {"integer", "null"}}}},
+                  {"column", {{"type", {"integer", "null"}}}},
+                  {"byte_offset", {{"type", {"integer", "null"}}}},
+                  {"column_name", {{"type", {"string", "null"}}}}}}}}}}}}};
 }
 
 json openapi_document() {
   json paths = json::object();
   for (const Route& route : routes()) {
-    json operation = {{"summary", route.summary},
-                      {"operationId", to_lower(route.method) + route.pattern}};
-    json parameters = json::array();
-    std::size_t start = 0;
-    while ((start = route.pattern.find('{', start)) != std::string::npos) {
-      const std::size_t end = route.pattern.find('}', start);
-      parameters.push_back({{"name", route.pattern.substr(start + 1, end - start - 1)},
-                            {"in", "path"},
-                            {"required", true},
-                            {"schema", route.pattern.starts_with("/api/v1/sessions/") ? json{{"type", "string"}} : json{{"type", "integer"}, {"minimum", 1}}}});
-      start = end;
-    }
-    for (const std::string& name : route.query) {
-      parameters.push_back({{"name", name}, {"in", "query"}, {"required", false}, {"schema", {{"type", "string"}}}});
-    }
-    if (!parameters.empty()) operation["parameters"] = std::move(parameters);
-    json responses = json::object();
-    std::set<int> statuses(route.statuses.begin(), route.statuses.end());
-    if (route.access != Access::Open) statuses.insert({401, 403});
-    for (int status : statuses) responses[std::to_string(status)] = {{"description", reason_for(status)}};
-    operation["responses"] = std::move(responses);
-    if (route.access != Access::Open) operation["security"] = json::array({json{{"bearer", json::array()}}});
-    if (route.method == "POST" || route.method == "PATCH") {
-      json content = {{"application/json", {{"schema", {{"type", "object"}}}}}};
-      if (route.pattern == "/api/v1/logs") {
-        content = {{"multipart/form-data", {{"schema", {{"type", "object"}}}}},
-                   {"text/csv", {{"schema", {{"type", "string"}}}}},
-                   {"application/json", {{"schema", {{"type", "object"}}}}},
-                   {"text/plain", {{"schema", {{"type", "string"}}}}}};
-      }
-      operation["requestBody"] = {{"required", route.method == "PATCH" || route.pattern == "/api/v1/logs"},
-                                  {"content", std::move(content)}};
-    }
+    json operation = {{"summary", route.summary}, {"operationId", operation_id(route)}};
+    if (json parameters = parameters_of(route); !parameters.empty()) operation["parameters"] = std::move(parameters);
+    operation["responses"] = responses_of(route);
+    operation["security"] = route.access == Access::Open ? json::array()
+                                                         : json::array({json{{"bearer", json::array()}}});
+    if (route.method == "POST" || route.method == "PATCH") operation["requestBody"] = request_body_of(route);
     paths[route.pattern][to_lower(route.method)] = std::move(operation);
   }
   return json{{"openapi", "3.1.0"},
               {"info",
                {{"title", "swinglab"},
-                {"version", "1"},
+                {"version", SWINGLAB_SOFTWARE_VERSION},
+                {"license", {{"name", "Proprietary; all rights reserved"}}},
                 {"description", "Magnetic compass calibration from rotation logs; errors are RFC 9457 problems."}}},
-              {"components", {{"securitySchemes", {{"bearer", {{"type", "http"}, {"scheme", "bearer"}}}}}}},
+              {"servers", json::array({json{{"url", "/"}, {"description", "The server that serves this document"}}})},
+              {"security", json::array({json{{"bearer", json::array()}}})},
+              {"components",
+               {{"securitySchemes", {{"bearer", {{"type", "http"}, {"scheme", "bearer"}}}}},
+                {"schemas", {{"Problem", problem_schema()}}}}},
               {"paths", std::move(paths)}};
+}
+
+// HTML text with &, < and > escaped (the page holds only fixed strings, but
+// one escape keeps it safe should that change).
+std::string html_escape(std::string_view text) {
+  std::string out;
+  for (char c : text) {
+    if (c == '&') out += "&amp;";
+    else if (c == '<') out += "&lt;";
+    else if (c == '>') out += "&gt;";
+    else out += c;
+  }
+  return out;
 }
 
 }  // namespace
 
 Response handle_openapi(const Request&, Services&) { return json_response(200, openapi_document().dump(2)); }
+
+Response handle_problem_docs(const Request&, Services&) {
+  std::string html =
+      "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>swinglab problem types</title>"
+      "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\"></head><body>\n"
+      "<h1>Problem types</h1>\n<p>Every error of the swinglab API is an RFC 9457 problem document "
+      "(application/problem+json) whose <code>type</code> points at one of the sections below.</p>\n";
+  for (ApiErrorKind kind : all_error_kinds()) {
+    html += "<section id=\"" + std::string(type_slug(kind)) + "\"><h2>" + html_escape(title_for(kind)) + " (" +
+            std::to_string(status_for(kind)) + ")</h2><p>" + html_escape(advice_for(kind)) + "</p></section>\n";
+  }
+  html += "</body></html>\n";
+  Response response;
+  response.content_type = "text/html; charset=utf-8";
+  response.body = std::move(html);
+  return response;
+}
 
 }  // namespace swinglab::server

@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #ifndef SWINGLAB_DEFAULT_WEB_ROOT
 #define SWINGLAB_DEFAULT_WEB_ROOT "web"
@@ -70,6 +71,12 @@ struct ServerConfig {
   std::string write_token;
   // When non-empty, reads need the read or the write token as well.
   std::string read_token;
+  // Origins ("https://fleet.example.com") whose pages may call the API from a
+  // browser (CORS). Empty, the default: only the server's own web UI can.
+  std::vector<std::string> cors_origins;
+  // The server's address as clients reach it ("https://swinglab.example.com"),
+  // for the absolute problem type URIs; empty: http:// and the request's Host.
+  std::string public_url;
 };
 
 }  // namespace swinglab::server

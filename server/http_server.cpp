@@ -315,6 +315,8 @@ class Session : public std::enable_shared_from_this<Session> {
     if (path_.empty()) path_ = path;
     Response response = problem_response(error, path_);
     response.status = status;
+    const std::string host(parser_ ? to_std(parser_->get()[http::field::host]) : std::string_view());
+    make_problem_type_absolute(response, problem_base_url(host, state_->config));
     write(std::move(response), 11, false, true);
   }
 
@@ -407,7 +409,7 @@ class Rejection : public std::enable_shared_from_this<Rejection> {
   // Writes the 503 and returns its size in bytes.
   std::size_t run() {
     static const std::string kBody =
-        "{\"type\":\"/problems/busy\",\"title\":\"Too many connections\",\"status\":503,"
+        "{\"type\":\"/docs/problems#busy\",\"title\":\"Too many connections\",\"status\":503,"
         "\"detail\":\"The server is at its connection limit; retry in a moment.\"}";
     static const std::string kBusy =
         "HTTP/1.1 503 Service Unavailable\r\nServer: swinglab\r\nContent-Type: application/problem+json\r\n"

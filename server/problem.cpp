@@ -72,8 +72,6 @@ const char* title_for(ApiErrorKind kind) {
   return "Internal server error";
 }
 
-namespace {
-
 // Stable URI per kind so clients can branch on "type" rather than on wording.
 const char* type_slug(ApiErrorKind kind) {
   switch (kind) {
@@ -95,12 +93,71 @@ const char* type_slug(ApiErrorKind kind) {
   return "internal";
 }
 
-}  // namespace
+const std::vector<ApiErrorKind>& all_error_kinds() {
+  static const std::vector<ApiErrorKind> kinds = {
+      ApiErrorKind::MalformedRequest, ApiErrorKind::Unauthorized,     ApiErrorKind::Forbidden,
+      ApiErrorKind::CrossSite,        ApiErrorKind::NotFound,         ApiErrorKind::MethodNotAllowed,
+      ApiErrorKind::Conflict,         ApiErrorKind::PayloadTooLarge,  ApiErrorKind::UnsupportedMediaType,
+      ApiErrorKind::UnprocessableLog, ApiErrorKind::AnalysisRefused,  ApiErrorKind::Busy,
+      ApiErrorKind::Internal,         ApiErrorKind::NotImplemented};
+  return kinds;
+}
+
+const char* advice_for(ApiErrorKind kind) {
+  switch (kind) {
+    case ApiErrorKind::MalformedRequest:
+      return "The request itself is wrong: a query parameter the route does not take or of the wrong form, "
+             "a body that is not the JSON the route expects, a broken multipart envelope. The detail names the "
+             "parameter or field; correct it and send again. The API description (/api/v1/openapi.json) lists "
+             "every parameter with its type.";
+    case ApiErrorKind::Unauthorized:
+      return "The server is run with a token and the request carried none. Send Authorization: Bearer <token>.";
+    case ApiErrorKind::Forbidden:
+      return "The token sent does not grant this request: a wrong token, or the read token on a request that "
+             "changes state. Use the write token for uploads, edits, deletes and reprocessing.";
+    case ApiErrorKind::CrossSite:
+      return "A browser sent a state-changing request from a page of another site. Use swinglab's own web UI, "
+             "or have the operator allow your origin with --cors-origin.";
+    case ApiErrorKind::NotFound:
+      return "No route matches the path, or no log, job or device has that id. Check the id against GET "
+             "/api/v1/logs; a deleted log is gone with its results.";
+    case ApiErrorKind::MethodNotAllowed:
+      return "The path exists but not with this method. The Allow header lists the methods it takes.";
+    case ApiErrorKind::Conflict:
+      return "The request conflicts with the current state, e.g. deleting a log while its analysis runs. Wait "
+             "for the job (GET /api/v1/jobs/{id}) and retry.";
+    case ApiErrorKind::PayloadTooLarge:
+      return "The body is above the server's limit (64 MiB files by default). Split the log or ask the operator "
+             "to raise --body-limit.";
+    case ApiErrorKind::UnsupportedMediaType:
+      return "The request's Content-Type is not one the route reads; the route's requestBody in "
+             "/api/v1/openapi.json lists those it does.";
+    case ApiErrorKind::UnprocessableLog:
+      return "The file could not be read as a rotation log. The errors member gives the line, column and byte "
+             "offset of the first problem and what was expected there; fix the file or say how to read it "
+             "(columns, time_unit, unit, format), then upload again. Nothing was stored.";
+    case ApiErrorKind::AnalysisRefused:
+      return "The log was read but the analysis refused it: too few samples, too little of the circle covered, "
+             "a static sensor, a three-dimensional tumble where a level turn was expected. The detail names "
+             "the reason and what to record instead.";
+    case ApiErrorKind::Busy:
+      return "The database stayed locked past its busy timeout, or the server is at its connection limit. "
+             "Retry after a short wait (Retry-After, when sent).";
+    case ApiErrorKind::Internal:
+      return "The server failed; the detail is in its log, never in the answer. Report it with the request and "
+             "the time.";
+    case ApiErrorKind::NotImplemented:
+      return "The request uses a transfer coding the server does not decode (only chunked and identity are). "
+             "Send the body plainly.";
+  }
+  return "";
+}
 
 Response problem_response(const ApiError& error, const std::string& instance) {
   const int status = status_for(error.kind);
   nlohmann::json body = {
-      {"type", std::string("/problems/") + type_slug(error.kind)},
+      // Relative here; dispatch makes it absolute with the request's base URL.
+      {"type", std::string(kProblemDocsPath) + "#" + type_slug(error.kind)},
       {"title", title_for(error.kind)},
       {"status", status},
       // The decoded path may hold any byte; re-encoded it is a valid URI
@@ -149,7 +206,7 @@ Response internal_error_response() {
   response.status = 500;
   response.content_type = "application/problem+json";
   response.body =
-      R"({"type":"/problems/internal","title":"Internal server error","status":500,)"
+      R"({"type":"/docs/problems#internal","title":"Internal server error","status":500,)"
       R"("detail":"The server failed to handle the request; see the server log."})";
   return response;
 }

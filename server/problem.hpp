@@ -54,6 +54,18 @@ ApiError api_error(const pipeline::PipelineError& error);
 // Short, fixed title of an error kind (RFC 9457 "title").
 const char* title_for(ApiErrorKind kind);
 
+// Every kind, in the order the problem documentation lists them.
+const std::vector<ApiErrorKind>& all_error_kinds();
+
+// The fragment of the kind's type URI ("/docs/problems#busy" -> "busy").
+const char* type_slug(ApiErrorKind kind);
+
+// Where problem types are documented: each type is kProblemDocsPath#slug.
+inline constexpr const char* kProblemDocsPath = "/docs/problems";
+
+// What the kind means and what a client should do about it, for the docs page.
+const char* advice_for(ApiErrorKind kind);
+
 // The problem+json response for `error` about `instance` (the request path).
 // Internal errors are written to stderr and answered with a generic detail.
 Response problem_response(const ApiError& error, const std::string& instance);

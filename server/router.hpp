@@ -3,11 +3,13 @@
 // exception containment. Callable without a socket.
 #pragma once
 
+#include <cstdint>
 #include <functional>
 #include <map>
 #include <string>
 #include <vector>
 
+#include "server/config.hpp"
 #include "server/http_message.hpp"
 
 namespace swinglab::server {
@@ -20,6 +22,20 @@ enum class Access { Open, Read, Write };
 
 using Handler = std::function<Response(const Request&, Services&)>;
 
+// The type of a query parameter, checked by dispatch before the handler runs
+// and written to the OpenAPI document: one table for both.
+enum class ParamType { String, Integer, Boolean, Timestamp, Enum };
+
+struct QueryParam {
+  std::string name;
+  ParamType type = ParamType::String;
+  std::string description;
+  std::int64_t min = 0;                 // Integer: inclusive bounds
+  std::int64_t max = 0;
+  std::vector<std::string> values = {};  // Enum: the accepted values
+  std::string alias_of = {};             // a deprecated name of that parameter
+};
+
 struct Route {
   std::string method;   // "GET", "POST", "PATCH", "DELETE"
   std::string pattern;  // "/api/v1/logs/{id}"
@@ -27,7 +43,7 @@ struct Route {
   Access access = Access::Read;
   std::string summary;  // one line for the OpenAPI document
   std::vector<int> statuses;  // documented response codes
-  std::vector<std::string> query = {};  // documented query parameters
+  std::vector<QueryParam> query = {};  // every query parameter the route takes; others are 400
 };
 
 // Every API route of the server, in the order the OpenAPI document lists them.
@@ -40,7 +56,9 @@ bool match_pattern(const std::string& pattern, const std::string& path,
 
 // Answers one request: API routes from routes(), anything else outside /api/
 // from the web root. Unknown API path → 404 problem, known path with another
-// method → 405 with Allow; tokens are checked per route. A state-changing
+// method → 405 with Allow; tokens are checked per route; a query parameter the
+// route does not take, or one outside its type, → 400 naming it. OPTIONS is
+// answered with Allow, and as a CORS preflight for the configured origins. A state-changing
 // request that a browser marks as cross-site (Sec-Fetch-Site other than
 // same-origin/none, or an Origin that is not the Host) → 403 problem. Never
 // throws: a JSON error in a handler becomes 400, any other exception 500.
@@ -51,5 +69,19 @@ Response dispatch(Request request, Services& services, const std::vector<Route>&
 
 // True when a and b are equal, in time independent of where they differ.
 bool constant_time_equal(std::string_view a, std::string_view b);
+
+// The scheme and authority problem type URIs start with: the configured
+// public URL, else http:// and the request's Host when it looks like a host
+// name (a hostile Host falls back to localhost).
+std::string problem_base_url(std::string_view host, const ServerConfig& config);
+
+// Problem "type" members are built relative ("/docs/problems#busy"); with the
+// base they become absolute URIs (RFC 9457 section 3.1.1). Other responses
+// are left alone.
+void make_problem_type_absolute(Response& response, const std::string& base);
+
+// Why `value` is not a valid `param` ("limit must be an integer in [1, 500]"),
+// or nullopt when it is. An empty value always passes: it means "not given".
+std::optional<std::string> query_param_error(const QueryParam& param, std::string_view value);
 
 }  // namespace swinglab::server

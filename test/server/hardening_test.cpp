@@ -89,7 +89,7 @@ TEST_F(HardeningTest, LastResortProblemIsValidJson) {
   EXPECT_EQ(response.status, 500);
   const json body = json::parse(response.body, nullptr, false);
   ASSERT_FALSE(body.is_discarded());
-  EXPECT_EQ(body.at("type"), "/problems/internal");
+  EXPECT_EQ(body.at("type"), "/docs/problems#internal");
 }
 
 // A web root with siblings whose names start with its own, and links that
@@ -170,7 +170,8 @@ TEST_F(HardeningTest, CrossSiteWritesAreRefusedAndChangeNothing) {
   for (const Headers& headers : cross_site) {
     const Response reprocess = call("POST", "/api/v1/reprocess", "{}", headers);
     EXPECT_EQ(reprocess.status, 403) << headers.back().second;
-    EXPECT_EQ(json::parse(reprocess.body).at("type"), "/problems/cross-site");
+    EXPECT_TRUE(json::parse(reprocess.body).at("type").get<std::string>().ends_with("/docs/problems#cross-site"))
+        << reprocess.body;
     const Response upload = call("POST", "/api/v1/logs", "t,mx,my\n0,1,2\n", headers);
     EXPECT_EQ(upload.status, 403);
   }
@@ -259,7 +260,7 @@ TEST_F(ServedHardening, CrossSitePostFromABrowserIsRefused) {
   const Reply refused = server.request(boost::beast::http::verb::post, "/api/v1/reprocess", "{}",
                                        {{"Content-Type", "text/plain"}, {"Origin", "http://evil.example"}});
   EXPECT_EQ(refused.status, 403);
-  EXPECT_EQ(refused.parsed().at("type"), "/problems/cross-site");
+  EXPECT_EQ(refused.parsed().at("type"), "http://127.0.0.1:" + std::to_string(server.port()) + "/docs/problems#cross-site");
   const Reply same = server.request(boost::beast::http::verb::post, "/api/v1/reprocess", "{}",
                                     {{"Origin", "http://127.0.0.1:" + std::to_string(server.port())}});
   EXPECT_EQ(same.status, 202) << same.body;

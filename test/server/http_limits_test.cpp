@@ -35,7 +35,7 @@ TEST_F(HttpLimits, UnknownTransferCodingIsNotImplemented) {
     const Reply reply = server.raw("POST /api/v1/reprocess HTTP/1.1\r\nHost: h\r\nTransfer-Encoding: " + coding +
                                    "\r\n\r\n2\r\n{}\r\n0\r\n\r\n");
     EXPECT_EQ(reply.status, 501) << coding;
-    EXPECT_EQ(reply.parsed().at("type"), "/problems/not-implemented") << coding;
+    EXPECT_EQ(reply.parsed().at("type"), "http://h/docs/problems#not-implemented") << coding;
   }
   EXPECT_EQ(server.raw("POST /api/v1/reprocess HTTP/1.1\r\nHost: h\r\nTransfer-Encoding: chunked, chunked\r\n\r\n"
                        "2\r\n{}\r\n0\r\n\r\n")
