@@ -251,7 +251,7 @@ test('CompareListsRefusedLogBesideTheOthers', async (page) => {
 });
 
 test('LogsPageFiltersAndSorts', async (page) => {
-  await page.goto(`${ctx.base}/?session=table1&sort=file_name&order=asc`);
+  await page.goto(`${ctx.base}/?session_id=table1&sort=file_name&order=asc`);
   await page.locator('table.data tbody tr').first().waitFor();
   const names = await page.locator('table.data tbody .log-name').allTextContents();
   const expected = TABLE1.map((c) => `${c.name}.csv`).sort();
@@ -582,7 +582,7 @@ test('LogsListShowsOutcomesAndReprocessNamesFailures', async (page) => {
   assert(good.status === 200 && bad.status === 422, `analyses answered ${good.status} and ${bad.status}`);
   const message = bad.body.detail.split(': ').slice(1).join(': ');
 
-  await page.goto(`${ctx.base}/?session=outcomes&sort=id&order=asc`);
+  await page.goto(`${ctx.base}/?session_id=outcomes&sort=id&order=asc`);
   await page.locator('table.data tbody tr').first().waitFor();
   const goodRow = page.locator(`tr[data-log-id="${ids[0]}"]`);
   assert(await goodRow.locator('td.outcome').textContent() === 'analysed', 'the good log is not shown as analysed');
@@ -698,7 +698,7 @@ test('ReprocessPreviewsTheMatchAndSendsParameters', async (page) => {
   const posted = page.waitForRequest((r) => r.method() === 'POST' && r.url().endsWith('/api/v1/reprocess'));
   await page.getByRole('button', { name: 'Start reprocessing' }).click();
   const body = (await posted).postDataJSON();
-  assert(JSON.stringify(body) === JSON.stringify({ filter: { session: 'preview' }, parameters: { reference_mode: 'uniform_rotation' } }),
+  assert(JSON.stringify(body) === JSON.stringify({ filter: { session_id: 'preview' }, parameters: { reference_mode: 'uniform_rotation' } }),
     `the page posted ${JSON.stringify(body)}`);
   await page.waitForURL(/\/reprocess\?job=\d+/);
   const state = page.locator('[data-testid="job-state"]');
@@ -726,7 +726,7 @@ test('UploadGivesEachFileItsOwnCaseLabel', async (page) => {
   assert(labels['per-file-a.csv'] === 'hard1' && labels['per-file-b.csv'] === 'soft2' && labels['per-file-c.csv'] === 'original',
     `stored case labels ${JSON.stringify(labels)}`);
   await shot(page, 'upload-per-file');
-  const list = await api('/logs?session=per-file');
+  const list = await api('/logs?session_id=per-file');
   for (const log of list.body.items) assert((await api(`/logs/${log.id}`, { method: 'DELETE' })).status === 204, `could not delete log ${log.id}`);
 });
 

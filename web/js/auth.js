@@ -30,7 +30,7 @@ export function authHeaders() {
 }
 
 // A refusal for want of a token (401) or for a token that does not grant the
-// request (403); a cross-site 403 (/problems/cross-site) is not about the token.
+// request (403); a cross-site 403 (type ending #cross-site) is not about the token.
 export function isTokenRefusal(status, problem) {
   if (status === 401) return true;
   return status === 403 && !String(problem?.type ?? '').includes('cross-site');

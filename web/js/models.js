@@ -27,10 +27,10 @@ export const METADATA_FIELDS = [
 
 export const LIST_FILTERS = [
   ['q', 'Search name or notes', 'search'],
-  ['device', 'Device', 'text'],
+  ['device_id', 'Device', 'text'],
   ['platform', 'Platform', 'text'],
   ['case_label', 'Case label', 'text'],
-  ['session', 'Session', 'text'],
+  ['session_id', 'Session', 'text'],
   ['tag', 'Tag', 'text'],
   ['from', 'Uploaded from', 'date'],
   ['to', 'Uploaded before', 'date'],
