@@ -199,7 +199,8 @@ json openapi_document() {
               {"info",
                {{"title", "swinglab"},
                 {"version", SWINGLAB_SOFTWARE_VERSION},
-                {"license", {{"name", "Proprietary; all rights reserved"}}},
+                // An SPDX LicenseRef: swinglab is not published under an open licence.
+                {"license", {{"name", "Proprietary; all rights reserved"}, {"identifier", "LicenseRef-swinglab-proprietary"}}},
                 {"description", "Magnetic compass calibration from rotation logs; errors are RFC 9457 problems."}}},
               {"servers", json::array({json{{"url", "/"}, {"description", "The server that serves this document"}}})},
               {"security", json::array({json{{"bearer", json::array()}}})},

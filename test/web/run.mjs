@@ -3,11 +3,11 @@
 // headless Debian Chromium with playwright-core, saves a screenshot per page.
 // Prints "N passed, M failed" last and exits non-zero when a test fails.
 
-import { spawn } from 'node:child_process';
+import { execFile, spawn } from 'node:child_process';
 import { mkdtempSync, mkdirSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import path from 'node:path';
-import { parseArgs } from 'node:util';
+import { parseArgs, promisify } from 'node:util';
 import { chromium } from 'playwright-core';
 import { TABLE1, badCsv, caseCsv } from './fixtures.mjs';
 
@@ -797,6 +797,29 @@ test('UploadReadsAMappedFileAndShowsHowItWasRead', async (page) => {
   assertNear(e.cx, original.cx, 0.01 * original.rx, 'cx of the mapped file');
   await shot(page, 'upload-mapped');
   assert((await api(`/logs/${logId}`, { method: 'DELETE' })).status === 204, 'could not delete the log');
+});
+
+test('OpenApiLintsCleanUnderRedoclyRecommendedRules', async () => {
+  // The document the running server serves, linted as fleet tooling would
+  // (pinned @redocly/cli, its recommended rules): no errors and no warnings.
+  const served = await api('/openapi.json');
+  assert(served.status === 200, `openapi.json answered ${served.status}`);
+  const dir = mkdtempSync(path.join(tmpdir(), 'swinglab-openapi-'));
+  const file = path.join(dir, 'openapi.json');
+  writeFileSync(file, JSON.stringify(served.body, null, 2));
+  const redocly = path.join(path.dirname(new URL(import.meta.url).pathname), 'node_modules', '.bin', 'redocly');
+  const env = { ...process.env, REDOCLY_TELEMETRY: 'off', REDOCLY_SUPPRESS_UPDATE_NOTICE: 'true' };
+  let stdout = '';
+  try {
+    ({ stdout } = await promisify(execFile)(redocly, ['lint', file, '--format=json'], { env, maxBuffer: 16 << 20 }));
+  } catch (error) {
+    stdout = error.stdout ?? '';  // a non-zero exit still prints the report
+  } finally {
+    rmSync(dir, { recursive: true, force: true });
+  }
+  const report = JSON.parse(stdout);
+  const found = report.problems.map((p) => `${p.severity} ${p.ruleId}: ${p.message}`);
+  assert(report.totals.errors === 0 && report.totals.warnings === 0, `redocly lint: ${found.join(' | ')}`);
 });
 
 test('SignInWithTokenUploadReprocessSignOut', async (page) => {
