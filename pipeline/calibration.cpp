@@ -52,6 +52,10 @@ std::string document_json(std::int64_t log_id, const std::string& unit, const an
                 {"models", models},
                 {"coverage",
                  {{"cell_count", analysis::SphereCoverage::kCellCount},
+                  // cell = band * sectors + sector: equal-height z bands from z = -1,
+                  // longitude sectors of atan2(y, x) + pi (analysis::sphere_coverage).
+                  {"bands", analysis::SphereCoverage::kBands},
+                  {"sectors", analysis::SphereCoverage::kSectors},
                   {"occupied_cells", fit.coverage.occupied_cells},
                   {"occupied_fraction", fit.coverage.occupied_fraction},
                   {"samples_per_cell", fit.coverage.samples_per_cell},

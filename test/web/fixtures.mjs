@@ -56,3 +56,22 @@ export function badCsv() {
     '0.3,0.0,1.2.3,270.0', '0.4,100.0,0.0,360.0', '0.5,70.0,-70.0,45.0'];
   return `${rows.join('\n')}\n`;
 }
+
+// A hand-held tumble of a three-axis magnetometer: directions from a Fibonacci
+// sphere with z above `zFloor` (so the bottom of the sphere is never visited),
+// on an ellipsoid with hard iron `h` and per-axis scale `scale` (soft iron),
+// field `radius`. Columns t, mx, my, mz.
+export const TUMBLE = { h: [12, -6, 4], scale: [1.1, 0.95, 1.0], radius: 48, zFloor: -0.55, samples: 900 };
+export function tumbleCsv({ h, scale, radius, zFloor, samples } = TUMBLE, seed = 5) {
+  const rand = lcg(seed);
+  const golden = Math.PI * (3 - Math.sqrt(5));
+  const lines = ['t,mx,my,mz'];
+  for (let i = 0; i < samples; i++) {
+    const z = 1 - ((1 - zFloor) * (i + 0.5)) / samples;
+    const ring = Math.sqrt(1 - z * z);
+    const u = [ring * Math.cos(golden * i), ring * Math.sin(golden * i), z];
+    const p = u.map((v, k) => h[k] + scale[k] * radius * v + 0.05 * rand());
+    lines.push(`${(i / 20).toFixed(2)},${p.map((v) => v.toFixed(3)).join(',')}`);
+  }
+  return `${lines.join('\n')}\n`;
+}

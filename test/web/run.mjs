@@ -9,7 +9,7 @@ import { tmpdir } from 'node:os';
 import path from 'node:path';
 import { parseArgs, promisify } from 'node:util';
 import { chromium } from 'playwright-core';
-import { TABLE1, badCsv, caseCsv } from './fixtures.mjs';
+import { TABLE1, TUMBLE, badCsv, caseCsv, tumbleCsv } from './fixtures.mjs';
 
 const { values: opts } = parseArgs({ options: { 'build-dir': { type: 'string' }, repo: { type: 'string' }, filter: { type: 'string' } } });
 const buildDir = path.resolve(opts['build-dir']);
@@ -820,6 +820,41 @@ test('OpenApiLintsCleanUnderRedoclyRecommendedRules', async () => {
   const report = JSON.parse(stdout);
   const found = report.problems.map((p) => `${p.severity} ${p.ruleId}: ${p.message}`);
   assert(report.totals.errors === 0 && report.totals.warnings === 0, `redocly lint: ${found.join(' | ')}`);
+});
+
+test('ThreeAxisLogShowsSamplesEllipsoidAndCoverageGaps', async (page) => {
+  const created = await api('/logs?file_name=tumble.csv&unit=uT', { method: 'POST', headers: { 'content-type': 'text/csv' }, body: tumbleCsv() });
+  assert(created.status === 201, `upload answered ${created.status}`);
+  const id = created.body.log.id;
+  await page.goto(`${ctx.base}/logs/${id}`);
+  const chart = page.locator('[data-testid="samples-3d"]');
+  await chart.locator('.main-svg').first().waitFor();
+  await page.locator('[data-testid="coverage-3d"]').filter({ hasText: /cells hold samples/ }).waitFor();
+  await chart.scrollIntoViewIfNeeded();
+  await shots(page, 'three-axis');
+  const traces = await chart.evaluate((node) => node.data.map((t) => ({ type: t.type, name: t.name, x: t.x, y: t.y, z: t.z })));
+  assert(JSON.stringify(traces.map((t) => t.type)) === JSON.stringify(['scatter3d', 'surface', 'scatter3d']),
+    `traces ${traces.map((t) => `${t.type} ${t.name}`).join(' | ')}`);
+  assert(traces[0].x.length === TUMBLE.samples, `${traces[0].x.length} samples drawn`);
+  const cal = (await api(`/logs/${id}/calibration`)).body.calibration;
+  // The fit against the simulated truth, then the drawn surface against the fit:
+  // every grid point maps back onto the sphere of the field's radius.
+  for (let k = 0; k < 3; k++) assertNear(cal.hard_iron[k], TUMBLE.h[k], 0.02 * TUMBLE.radius, `hard iron ${k}`);
+  const S = cal.soft_iron, h = cal.hard_iron;
+  for (let i = 0; i < traces[1].x.length; i += 5) {
+    for (let j = 0; j < traces[1].x[i].length; j += 7) {
+      const d = [traces[1].x[i][j] - h[0], traces[1].y[i][j] - h[1], traces[1].z[i][j] - h[2]];
+      const c = S.map((row) => row[0] * d[0] + row[1] * d[1] + row[2] * d[2]);
+      assertNear(Math.hypot(...c), cal.field_magnitude, 1e-6 * cal.field_magnitude, `surface point ${i},${j}`);
+    }
+  }
+  // The bottom of the sphere was never visited: its cells are the gaps, all below the centre.
+  const gaps = traces[2];
+  assert(gaps.name === 'not visited' && gaps.z.length >= 8, `${gaps.z.length} gaps named "${gaps.name}"`);
+  assert(gaps.z.every((z) => z < h[2]), `a gap above the centre: ${gaps.z.map((z) => z.toFixed(1)).join(', ')}`);
+  const caption = await page.locator('[data-testid="coverage-3d"]').textContent();
+  assert(/still to visit: -z\./.test(caption), `caption "${caption}"`);
+  assert((await api(`/logs/${id}`, { method: 'DELETE' })).status === 204, 'could not delete the tumble');
 });
 
 test('SignInWithTokenUploadReprocessSignOut', async (page) => {

@@ -1,4 +1,4 @@
-// Charts drawn with Plotly (plotly.js-basic-dist-min, loaded as window.Plotly) and
+// Charts drawn with Plotly (plotly.js-strict-dist-min, loaded as window.Plotly) and
 // the outlines they draw: the fitted ellipse, the compensated circle, the A–E curve.
 
 import { RAD_TO_DEG } from './format.js';
@@ -114,6 +114,19 @@ export function drawCoverage(node, sectors) {
     margin: { l: 60, r: 20, t: 40, b: 40 },
   };
   return plot(node, [trace], layout);
+}
+
+// Draws three-axis traces (scatter3d, surface) in one scene with equal scale
+// on the three axes, so a sphere looks round. Returns Plotly's promise.
+export function draw3d(node, traces, { title, unit }) {
+  const axis = (name) => ({ title: { text: plotText(unit ? `${name} (${unit})` : name) } });
+  const layout = {
+    title,
+    scene: { xaxis: axis('mx'), yaxis: axis('my'), zaxis: axis('mz'), aspectmode: 'data' },
+    legend: { orientation: 'h', y: -0.05, itemsizing: 'constant' },
+    margin: { l: 0, r: 0, t: 40, b: 0 },
+  };
+  return plot(node, traces, layout);
 }
 
 // A chart container with an accessible name.

@@ -5,12 +5,13 @@
 import { API, get, patch, sleep } from '../api.js';
 import { isCurrent, setTitle } from '../app.js';
 import {
-  CASE_COLOURS, chartBox, drawCoverage, drawHeadingError, drawScatter, ellipseOutline, smithCurve,
+  CASE_COLOURS, chartBox, draw3d, drawCoverage, drawHeadingError, drawScatter, ellipseOutline, smithCurve,
 } from '../charts.js';
 import { el, field, notice, replace } from '../dom.js';
 import { RAD_TO_DEG, angle, bytes, dateTime, fieldDigits, num, signed, withSigma } from '../format.js';
 import { analysisView, jobView, logView } from '../models.js';
 import { problemView } from './problem.js';
+import { coverageGaps, ellipsoidSurface } from '../view3d.js';
 
 const POLL_INTERVAL_MS = 500;
 
@@ -33,9 +34,12 @@ export async function renderDetail(main, id, g) {
     replace(meta, metadataSection(shown, () => replace(meta, metadataEditor(shown, showMetadata, () => showMetadata(shown)))));
   };
   showMetadata(log);
+  const threeAxisBox = el('div', { class: 'three-axis', 'aria-live': 'polite' });
   replace(main,
     el('h1', {}, title, el('span', { class: 'muted', text: ` #${id}` })),
-    meta, downloads(id, log), analysisBox);
+    meta, downloads(id, log), analysisBox, threeAxisBox);
+  // A three-axis log also gets the 3-D view, drawn while the analysis loads.
+  if ((log.channels || []).includes('mz')) renderThreeAxis(threeAxisBox, id, log, g);
 
   let analysisR = await get(`/logs/${id}/analysis`);
   while (analysisR.ok && analysisR.status === 202 && isCurrent(g)) {
@@ -50,6 +54,45 @@ export async function renderDetail(main, id, g) {
     return;
   }
   renderAnalysis(analysisBox, log, analysisView(analysisR.data));
+}
+
+// Samples drawn in the 3-D view: enough to show the shape and the gaps while
+// the WebGL scene stays responsive on a phone.
+const THREE_AXIS_POINTS = 2000;
+
+// Raw samples, the fitted ellipsoid and the coverage gaps of a three-axis log;
+// a refused calibration shows its reason under the samples.
+async function renderThreeAxis(box, id, log, g) {
+  const [samplesR, calR] = await Promise.all([
+    get(`/logs/${id}/samples?max_points=${THREE_AXIS_POINTS}`), get(`/logs/${id}/calibration`)]);
+  if (!isCurrent(g) || !samplesR.ok) return;
+  const c = samplesR.data.channels || {};
+  const unit = samplesR.data.unit || log.unit;
+  const chart = chartBox('Three-axis samples with the fitted ellipsoid and the directions not yet visited', 'samples-3d');
+  const caption = el('p', { 'data-testid': 'coverage-3d' });
+  replace(box, el('h2', { text: 'Three-axis view' }), chart, caption);
+  const traces = [{ type: 'scatter3d', mode: 'markers', name: 'raw samples', x: c.mx, y: c.my, z: c.mz,
+    marker: { size: 2, color: CASE_COLOURS[0], opacity: 0.7 } }];
+  if (calR.ok) {
+    const cal = calR.data.calibration, coverage = calR.data.coverage;
+    const surface = ellipsoidSurface(cal);
+    if (surface) {
+      traces.push({ type: 'surface', name: `fitted ellipsoid (${calR.data.chosen})`, ...surface, opacity: 0.25,
+        showscale: false, showlegend: true, colorscale: [[0, CASE_COLOURS[2]], [1, CASE_COLOURS[2]]], hoverinfo: 'skip' });
+    }
+    const gaps = coverageGaps(cal, coverage);
+    if (gaps.x.length) {
+      traces.push({ type: 'scatter3d', mode: 'markers', name: 'not visited', ...gaps,
+        marker: { size: 5, symbol: 'diamond', color: CASE_COLOURS[1] } });
+    }
+    const missing = coverage.missing_directions || [];
+    caption.textContent = `${coverage.occupied_cells} of ${coverage.cell_count} equal-area direction cells hold samples` +
+      (gaps.x.length ? ` (${gaps.x.length} not visited, marked on the ellipsoid)` : '') +
+      (missing.length ? `; still to visit: ${missing.join(', ')}.` : '; every axis direction was visited.');
+  } else {
+    caption.textContent = `No ellipsoid fitted: ${calR.problem?.detail ?? 'the calibration was refused'}`;
+  }
+  await draw3d(chart, traces, { title: `mx–my–mz (${(c.mx || []).length} samples)`, unit });
 }
 
 function metadataSection(log, onEdit) {
