@@ -1,6 +1,9 @@
 // The log filter's names and the canonical form of its timestamps.
 #include "pipeline/log_filter.hpp"
 
+#include "analysis/swing_analysis.hpp"
+
+#include <algorithm>
 #include <array>
 #include <charconv>
 #include <chrono>
@@ -11,7 +14,7 @@ namespace {
 
 using storage::LogFilter;
 
-constexpr std::array<LogFilterField, 10> kFields = {{
+constexpr std::array<LogFilterField, 11> kFields = {{
     {"device_id", &LogFilter::device, false, "", "Exact device id"},
     {"platform", &LogFilter::platform, false, "", "Exact platform"},
     {"case_label", &LogFilter::case_label, false, "", "Exact case label"},
@@ -20,6 +23,8 @@ constexpr std::array<LogFilterField, 10> kFields = {{
     {"q", &LogFilter::text, false, "", "Substring of the file name or notes, case-insensitive"},
     {"from", &LogFilter::uploaded_from, true, "", "Uploaded at or after (ISO-8601 date or date-time)"},
     {"to", &LogFilter::uploaded_to, true, "", "Uploaded before (ISO-8601 date or date-time)"},
+    {"status", &LogFilter::outcome, false, "",
+     "Analysis outcome for the current analysis version: ok, refused, queued, running, succeeded, failed or none"},
     {"device", &LogFilter::device, false, "device_id", "Deprecated name of device_id"},
     {"session", &LogFilter::session, false, "session_id", "Deprecated name of session_id"},
 }};
@@ -142,6 +147,18 @@ std::expected<std::string, std::string> canonical_timestamp(std::string_view tex
 std::expected<void, std::string> set_log_filter_field(storage::LogFilter& filter, const LogFilterField& field,
                                                       std::string_view value) {
   if (value.empty()) return {};
+  if (field.member == &LogFilter::outcome) {
+    const auto* known = std::find(std::begin(storage::kOutcomeStatuses), std::end(storage::kOutcomeStatuses), value);
+    if (known == std::end(storage::kOutcomeStatuses)) {
+      std::string choices;
+      for (std::string_view status : storage::kOutcomeStatuses) choices += (choices.empty() ? "" : ", ") + std::string(status);
+      return std::unexpected("status \"" + std::string(value.substr(0, 64)) + "\" is not one of " + choices);
+    }
+    filter.outcome = std::string(value);
+    // The outcome is judged against results of the version that runs now.
+    filter.analysis_version = std::string(analysis::kAnalysisVersion);
+    return {};
+  }
   if (!field.timestamp) {
     filter.*(field.member) = std::string(value);
     return {};

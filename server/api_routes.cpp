@@ -50,6 +50,10 @@ std::vector<QueryParam> log_filters() {
   for (const pipeline::LogFilterField& field : pipeline::log_filter_fields()) {
     QueryParam param{std::string(field.name), field.timestamp ? ParamType::Timestamp : ParamType::String,
                      std::string(field.description)};
+    if (field.member == &storage::LogFilter::outcome) {
+      param.type = ParamType::Enum;
+      param.values.assign(std::begin(storage::kOutcomeStatuses), std::end(storage::kOutcomeStatuses));
+    }
     param.alias_of = std::string(field.alias_of);
     params.push_back(std::move(param));
   }

@@ -512,6 +512,17 @@ FilterSql filter_sql(const LogFilter& filter) {
   add(filter.tag, "EXISTS (SELECT 1 FROM log_tags WHERE log_tags.log_id = logs.id AND log_tags.tag = ?)");
   add(filter.uploaded_from, "uploaded_at >= ?");
   add(filter.uploaded_to, "uploaded_at < ?");
+  if (filter.outcome && filter.analysis_version) {
+    // The outcome rule of LogFilter::outcome, in the order it is stated there;
+    // a result without a status member is an "ok" one (older documents).
+    clauses.emplace_back(
+        "coalesce((SELECT coalesce(json_extract(a.result, '$.status'), 'ok') FROM analyses a "
+        "WHERE a.log_id = logs.id AND a.analysis_version = ? ORDER BY a.created_at DESC, a.id DESC LIMIT 1), "
+        "(SELECT j.state FROM jobs j WHERE j.log_id = logs.id ORDER BY j.created_at DESC, j.id DESC LIMIT 1), "
+        "'none') = ?");
+    out.values.push_back(*filter.analysis_version);
+    out.values.push_back(*filter.outcome);
+  }
   if (filter.text) {
     clauses.emplace_back("(file_name LIKE ? ESCAPE '\\' OR notes LIKE ? ESCAPE '\\')");
     out.values.push_back(like_pattern(*filter.text));

@@ -165,7 +165,16 @@ struct LogFilter {
   // Substring of file name or notes, case-insensitive for ASCII; % and _ are
   // literal characters here, not wildcards.
   std::optional<std::string> text{};
+  // The log's analysis outcome as the list shows it (kOutcomeStatuses): the
+  // latest stored result of `analysis_version` ("ok" or "refused"), else the
+  // latest job's state, else "none". Used only with analysis_version set.
+  std::optional<std::string> outcome{};
+  std::optional<std::string> analysis_version{};
 };
+
+// Every value LogFilter::outcome can take: a result's status, a job's state, or none.
+inline constexpr std::string_view kOutcomeStatuses[] = {"ok", "refused", "queued", "running",
+                                                       "succeeded", "failed", "none"};
 
 enum class SortField { UploadedAt, Id, FileName, DeviceId, CaseLabel, SampleCount };
 // "uploaded_at", "id", "file_name", "device_id", "case_label", "sample_count".

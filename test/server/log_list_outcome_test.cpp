@@ -93,5 +93,48 @@ TEST_F(LogListOutcome, RowsCarryStatusRmsWarningsAndRefusalReason) {
   EXPECT_FALSE(refused.at("error").get<std::string>().empty());
 }
 
+TEST_F(LogListOutcome, StatusFilterSelectsTheRowsThatShowThatStatus) {
+  ServerProcess server(dir_ / "swinglab.db");
+  const Reply good = server.request(http::verb::post, "/api/v1/logs?file_name=good.csv", original_csv(), "text/csv");
+  ASSERT_EQ(good.status, 201) << good.body;
+  std::string line = "t,mx,my\n";
+  for (int i = 0; i < 60; ++i) line += std::to_string(i) + "," + std::to_string(10 * i) + "," + std::to_string(20 * i) + "\n";
+  const Reply bad = server.request(http::verb::post, "/api/v1/logs?file_name=line.csv", line, "text/csv");
+  ASSERT_EQ(bad.status, 201) << bad.body;
+  const std::int64_t good_id = json::parse(good.body).at("log").at("id").get<std::int64_t>();
+  const std::int64_t bad_id = json::parse(bad.body).at("log").at("id").get<std::int64_t>();
+  ASSERT_EQ(settled(server, good_id).status, 200);
+  ASSERT_EQ(settled(server, bad_id).status, 422);
+  auto ids_with = [&](const std::string& status) {
+    const Reply list = server.get("/api/v1/logs?sort=id&order=asc&status=" + status);
+    EXPECT_EQ(list.status, 200) << list.body;
+    std::vector<std::int64_t> ids;
+    const json page = json::parse(list.body);
+    for (const json& item : page.at("items")) {
+      EXPECT_EQ(item.at("analysis").at("status"), status);  // the filter and the row agree
+      ids.push_back(item.at("id").get<std::int64_t>());
+    }
+    return ids;
+  };
+  EXPECT_EQ(ids_with("ok"), std::vector<std::int64_t>{good_id});
+  EXPECT_EQ(ids_with("refused"), std::vector<std::int64_t>{bad_id});
+  EXPECT_TRUE(ids_with("queued").empty());
+  EXPECT_TRUE(ids_with("none").empty());
+  EXPECT_EQ(server.get("/api/v1/logs?status=broken").status, 400);
+  // The reprocess filter takes it too: re-run only the refused logs.
+  const Reply job = server.request(http::verb::post, "/api/v1/reprocess", R"({"filter":{"status":"refused"}})",
+                                   "application/json");
+  ASSERT_EQ(job.status, 202) << job.body;
+  const std::int64_t job_id = json::parse(job.body).at("job").at("id").get<std::int64_t>();
+  json state;
+  for (int i = 0; i < 600; ++i) {
+    state = json::parse(server.get("/api/v1/jobs/" + std::to_string(job_id)).body);
+    if (state.contains("job")) state = state.at("job");
+    if (state.at("state") == "succeeded" || state.at("state") == "failed") break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  EXPECT_EQ(state.at("progress").at("total"), 1) << state.dump();
+}
+
 }  // namespace
 }  // namespace swinglab::server
