@@ -593,6 +593,13 @@ test('LogsListShowsOutcomesAndReprocessNamesFailures', async (page) => {
   assert(await badRow.locator('td.outcome').textContent() === 'refused', 'the line log is not shown as refused');
   assert(await badRow.locator('td.outcome').getAttribute('title') === message, 'the refused cell does not carry the reason');
   await shots(page, 'logs-outcomes');
+  // The status filter keeps only the refused row.
+  await page.getByLabel('Analysis status', { exact: true }).selectOption('refused');
+  await page.getByRole('button', { name: 'Apply', exact: true }).click();
+  await page.waitForURL(/status=refused/);
+  await page.locator(`tr[data-log-id="${ids[0]}"]`).waitFor({ state: 'detached' });
+  const shownIds = await page.locator('table.data tbody tr').evaluateAll((trs) => trs.map((tr) => Number(tr.dataset.logId)));
+  assert(JSON.stringify(shownIds) === JSON.stringify([ids[1]]), `status=refused shows logs ${shownIds}`);
 
   await page.goto(`${ctx.base}/reprocess`);
   await page.getByLabel('Session', { exact: true }).fill('outcomes');

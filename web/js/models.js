@@ -34,6 +34,9 @@ export const LIST_FILTERS = [
   ['tag', 'Tag', 'text'],
   ['from', 'Uploaded from', 'date'],
   ['to', 'Uploaded before', 'date'],
+  // The outcome the list shows per row (the server's status filter).
+  ['status', 'Analysis status', 'select', [['', 'Any'], ['ok', 'analysed'], ['refused', 'refused'], ['failed', 'failed (error)'],
+    ['queued', 'queued'], ['running', 'running'], ['succeeded', 'done, older analysis version'], ['none', 'not analysed']]],
 ];
 
 export const SORT_FIELDS = [

@@ -34,8 +34,8 @@ export async function renderLogs(main, g) {
   const state = stateFromUrl();
   const form = el('form', { class: 'filters', role: 'search', 'aria-label': 'Filter logs' });
   const inputs = {};
-  for (const [name, label, type] of LIST_FILTERS) {
-    const f = field(label, name, { type, value: state[name] });
+  for (const [name, label, type, options] of LIST_FILTERS) {
+    const f = field(label, name, { type, value: state[name], options });
     inputs[name] = f.input;
     form.append(f.wrapper);
   }

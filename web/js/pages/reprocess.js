@@ -22,9 +22,9 @@ export async function renderReprocess(main, g) {
   const params = new URLSearchParams(location.search);
   const inputs = {};
   const form = el('form', { class: 'filters', 'aria-label': 'Logs to reprocess' });
-  for (const [name, label, type] of LIST_FILTERS) {
+  for (const [name, label, type, options] of LIST_FILTERS) {
     // The filter of the followed job stays in the URL, so its failed logs can be listed.
-    const f = field(label, name, { type, value: params.get(name) ?? '' });
+    const f = field(label, name, { type, value: params.get(name) ?? '', options });
     inputs[name] = f.input;
     form.append(f.wrapper);
   }
@@ -143,9 +143,9 @@ async function listFailed(box, g) {
     const v = p.get(name);
     if (v) filter[name] = type === 'date' ? `${v}T00:00:00.000Z` : v;
   }
-  const r = await get(`/logs${query({ ...filter, limit: FAILED_LIST_LIMIT })}`);
+  const r = await get(`/logs${query({ ...filter, status: 'refused', limit: FAILED_LIST_LIMIT })}`);
   if (!isCurrent(g) || !r.ok) return;
-  const refused = logPage(r.data).items.filter((log) => log.outcome?.status === 'refused');
+  const refused = logPage(r.data).items;
   if (!refused.length) return;
   box.append(el('section', { 'data-testid': 'failed-logs' },
     el('h3', { text: `Refused by the analysis (${refused.length})` }),
