@@ -58,16 +58,21 @@ Reply settled(const ServerProcess& server, std::int64_t id) {
   return reply;
 }
 
-TEST_F(LogListOutcome, RowsCarryStatusRmsWarningsAndRefusalReason) {
-  ServerProcess server(dir_ / "swinglab.db");
+// Uploads a good swing and a straight line (refused: no ellipse); their ids.
+std::pair<std::int64_t, std::int64_t> upload_good_and_line(const ServerProcess& server) {
   const Reply good = server.request(http::verb::post, "/api/v1/logs?file_name=good.csv", original_csv(), "text/csv");
-  ASSERT_EQ(good.status, 201) << good.body;
+  EXPECT_EQ(good.status, 201) << good.body;
   std::string line = "t,mx,my\n";
   for (int i = 0; i < 60; ++i) line += std::to_string(i) + "," + std::to_string(10 * i) + "," + std::to_string(20 * i) + "\n";
   const Reply bad = server.request(http::verb::post, "/api/v1/logs?file_name=line.csv", line, "text/csv");
-  ASSERT_EQ(bad.status, 201) << bad.body;
-  const std::int64_t good_id = json::parse(good.body).at("log").at("id").get<std::int64_t>();
-  const std::int64_t bad_id = json::parse(bad.body).at("log").at("id").get<std::int64_t>();
+  EXPECT_EQ(bad.status, 201) << bad.body;
+  return {json::parse(good.body).at("log").at("id").get<std::int64_t>(),
+          json::parse(bad.body).at("log").at("id").get<std::int64_t>()};
+}
+
+TEST_F(LogListOutcome, RowsCarryStatusRmsWarningsAndRefusalReason) {
+  ServerProcess server(dir_ / "swinglab.db");
+  const auto [good_id, bad_id] = upload_good_and_line(server);
   const Reply result = settled(server, good_id);
   ASSERT_EQ(result.status, 200) << result.body;
   const Reply refusal = settled(server, bad_id);
@@ -95,14 +100,7 @@ TEST_F(LogListOutcome, RowsCarryStatusRmsWarningsAndRefusalReason) {
 
 TEST_F(LogListOutcome, StatusFilterSelectsTheRowsThatShowThatStatus) {
   ServerProcess server(dir_ / "swinglab.db");
-  const Reply good = server.request(http::verb::post, "/api/v1/logs?file_name=good.csv", original_csv(), "text/csv");
-  ASSERT_EQ(good.status, 201) << good.body;
-  std::string line = "t,mx,my\n";
-  for (int i = 0; i < 60; ++i) line += std::to_string(i) + "," + std::to_string(10 * i) + "," + std::to_string(20 * i) + "\n";
-  const Reply bad = server.request(http::verb::post, "/api/v1/logs?file_name=line.csv", line, "text/csv");
-  ASSERT_EQ(bad.status, 201) << bad.body;
-  const std::int64_t good_id = json::parse(good.body).at("log").at("id").get<std::int64_t>();
-  const std::int64_t bad_id = json::parse(bad.body).at("log").at("id").get<std::int64_t>();
+  const auto [good_id, bad_id] = upload_good_and_line(server);
   ASSERT_EQ(settled(server, good_id).status, 200);
   ASSERT_EQ(settled(server, bad_id).status, 422);
   auto ids_with = [&](const std::string& status) {
