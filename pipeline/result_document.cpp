@@ -1,6 +1,7 @@
 // JSON documents of analysis results and errors (see the header for
 // the field list). Field names here are the API: change them only with the docs.
 #include "pipeline/result_document.hpp"
+#include "pipeline/version.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -135,6 +136,7 @@ json header_json(std::string_view status, const ResultContext& context) {
   json out = json::object();
   out["status"] = status;
   out["analysis_version"] = analysis::kAnalysisVersion;
+  out["software_version"] = software_version();
   out["parameters"] = json::parse(analysis_parameters_text(context.parameters));
   out["parameters_key"] = parameters_key(context.parameters);
   out["log_id"] = context.log_id ? json(*context.log_id) : json(nullptr);

@@ -53,7 +53,7 @@ struct ResultContext {
 std::vector<std::size_t> decimation_indices(std::size_t count, std::size_t max_points);
 
 // The result document, status "ok":
-//  {"status":"ok", "analysis_version", "parameters", "parameters_key", "log_id",
+//  {"status":"ok", "analysis_version", "software_version", "parameters", "parameters_key", "log_id",
 //   "unit", "sample_count",
 //   "ellipse": {cx, cy, rx, ry, phi (rad), phi_deg, sigma {cx, cy, rx, ry, phi, phi_deg}},
 //   "fit": {rms_residual, rms_residual_pct, axis_ratio, phi_determined, point_count, conic[6],

@@ -8,5 +8,4 @@ target_link_libraries(swinglab_server
   PUBLIC swinglab::pipeline Boost::headers Threads::Threads
   PRIVATE nlohmann_json::nlohmann_json)
 # The web UI is served from this folder unless --web-root says otherwise.
-target_compile_definitions(swinglab_server PRIVATE SWINGLAB_DEFAULT_WEB_ROOT="${PROJECT_SOURCE_DIR}/web"
-  SWINGLAB_SOFTWARE_VERSION="${PROJECT_VERSION}")
+target_compile_definitions(swinglab_server PRIVATE SWINGLAB_DEFAULT_WEB_ROOT="${PROJECT_SOURCE_DIR}/web")

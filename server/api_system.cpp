@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "pipeline/version.hpp"
 #include "server/api_dto.hpp"
 #include "server/api_handlers.hpp"
 #include "server/problem.hpp"
@@ -198,7 +199,7 @@ json openapi_document() {
   return json{{"openapi", "3.1.0"},
               {"info",
                {{"title", "swinglab"},
-                {"version", SWINGLAB_SOFTWARE_VERSION},
+                {"version", pipeline::software_version()},
                 // An SPDX LicenseRef: swinglab is not published under an open licence.
                 {"license", {{"name", "Proprietary; all rights reserved"}, {"identifier", "LicenseRef-swinglab-proprietary"}}},
                 {"description", "Magnetic compass calibration from rotation logs; errors are RFC 9457 problems."}}},
