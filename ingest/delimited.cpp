@@ -17,6 +17,11 @@ constexpr std::size_t kMaxPreambleLines = 16;
 
 // Columns bound to no channel kept as extra columns, at most.
 constexpr std::size_t kMaxExtraColumns = 256;
+// A line with more fields than this is refused before any name or row is
+// built: the widest real exports (every topic of a flight log flattened) have
+// a few thousand columns, and a million-column header would otherwise cost
+// over a hundred bytes per column in names, bindings and units.
+constexpr std::size_t kMaxColumns = 16384;
 
 // Longer "key: value" comments are prose, not metadata.
 constexpr std::size_t kMaxMetadataKey = 32;
@@ -186,6 +191,21 @@ std::vector<std::string> header_names(std::string_view line, Delimiter delimiter
   return names;
 }
 
+// TooWide when the line has more than kMaxColumns fields, at the first field
+// past the limit; nullopt otherwise.
+std::optional<ParseError> refuse_wide_line(std::string_view line, std::size_t number) {
+  std::vector<std::string_view> fields;
+  split_fields(line, detect_delimiter(line), fields);
+  if (fields.size() <= kMaxColumns) return std::nullopt;
+  ParseError error = make_error(ParseError::Kind::TooWide,
+                                "line " + std::to_string(number) + " has " + std::to_string(fields.size()) +
+                                    " fields, more than the " + std::to_string(kMaxColumns) +
+                                    " swinglab reads; export only the magnetometer columns (t, mx, my, ...)");
+  error.line = number;
+  error.column = kMaxColumns + 1;
+  return error;
+}
+
 // "# unit: uT" / "# device = HMR3000" before the header become metadata.
 // Returns the key read, if any.
 std::optional<std::string> read_comment_metadata(std::string_view line,
@@ -274,6 +294,7 @@ std::expected<ParsedLog, ParseError> parse_delimited(std::string_view bytes,
       first_candidate_line = cursor.number();
       first_candidate = line;
     }
+    if (std::optional<ParseError> wide = refuse_wide_line(line, cursor.number())) return std::unexpected(*wide);
     const std::vector<std::string> names = header_names(line, detect_delimiter(line));
     if (names_have_required(names, options)) {
       header_line = cursor.number();

@@ -160,6 +160,7 @@ std::string_view to_string(ParseError::Kind kind) {
   using Kind = ParseError::Kind;
   switch (kind) {
     case Kind::TooLarge: return "too_large";
+    case Kind::TooWide: return "too_wide";
     case Kind::Empty: return "empty";
     case Kind::UnknownFormat: return "unknown_format";
     case Kind::MissingColumns: return "missing_columns";

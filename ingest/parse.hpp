@@ -104,6 +104,7 @@ struct ParseError {
     NotANumber,      // a field is not entirely a number
     NonFinite,       // nan / inf
     RaggedRow,       // row with a different field count than the header
+    TooWide,         // a delimited line with more than kMaxColumns fields
     TimeBackwards,   // t strictly decreases between consecutive samples
     TooFewSamples,   // fewer than ParseOptions::min_samples
     BadJson,         // JSON syntax error or wrong structure

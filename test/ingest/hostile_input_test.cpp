@@ -374,29 +374,42 @@ TEST(HostileDelimited, TenMegabyteFieldIsRefusedWithShortMessage) {
   EXPECT_LT(digits.message.size(), kMaxMessageBytes);
 }
 
-TEST(HostileDelimited, MillionColumnsParseLinearlyWithShortMessages) {
-  constexpr int kColumns = 1'000'000;
-  std::string header = "mx,my";
+// A row of `columns` fields: mx, my and unnamed extras (empty cells).
+std::string wide_csv(int columns, std::string_view first = "mx,my") {
+  std::string header(first);
   std::string row = "1,0";
-  for (int i = 0; i < kColumns; ++i) {
+  for (int i = 2; i < columns; ++i) {
     header += ",c" + std::to_string(i);
     row += ",";
   }
   std::string bytes = header + "\n";
   for (int i = 0; i < 5; ++i) bytes += row + "\n";
-  const ParsedLog log = parsed_ok(bytes);
+  return bytes;
+}
+
+TEST(HostileDelimited, MillionColumnsAreRefusedBeforeAnyNameIsBuilt) {
+  const ParseError wide = refusal(wide_csv(1'000'000));
+  EXPECT_EQ(wide.kind, Kind::TooWide);
+  EXPECT_EQ(wide.line, 1U);
+  EXPECT_EQ(wide.column, 16385U);
+  EXPECT_NE(wide.message.find("1000000 fields"), std::string::npos) << wide.message;
+  EXPECT_LT(wide.message.size(), kMaxMessageBytes);
+}
+
+TEST(HostileDelimited, WideExportsParseWithShortMessages) {
+  // 16384 fields is the widest line read; its extras are capped at 256.
+  const ParsedLog log = parsed_ok(wide_csv(16384));
   EXPECT_EQ(log.samples.size(), 5U);
   ASSERT_GE(log.warnings.size(), 2U);
   const ParseWarning& unused = log.warnings[log.warnings.size() - 2];
   EXPECT_EQ(unused.code, "unused_columns");
   EXPECT_LT(unused.message.size(), kMaxMessageBytes);
-  EXPECT_NE(unused.message.find("and 999980 more"), std::string::npos);
-  // Of a million unused columns, only the first 256 are kept (none here: empty cells).
+  EXPECT_NE(unused.message.find("more"), std::string::npos) << unused.message;
   EXPECT_EQ(log.warnings.back().code, "extra_columns_capped");
   EXPECT_LT(log.warnings.back().message.size(), kMaxMessageBytes);
   EXPECT_LE(log.extra_columns.size(), 256U);
 
-  const ParseError missing = refusal(header.substr(6) + "\n" + row.substr(2) + "\n");
+  const ParseError missing = refusal(wide_csv(16384, "t,my"));
   EXPECT_EQ(missing.kind, Kind::MissingColumns);
   EXPECT_LT(missing.message.size(), kMaxMessageBytes);
 }
