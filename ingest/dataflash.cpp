@@ -22,6 +22,8 @@ constexpr unsigned char kHead2 = 0x95;
 constexpr std::size_t kHeaderSize = 3;
 constexpr std::uint8_t kFmtType = 128;
 constexpr std::size_t kFmtLength = 89;  // 3 + Type, Length, Name[4], Format[16], Columns[64]
+// Length fields and instance ids are one byte: none is above this.
+constexpr double kMaxByteValue = 255.0;
 // The messages read; everything else is checked against its FMT and skipped.
 constexpr std::array<std::string_view, 6> kWanted = {"MAG", "MAG2", "MAG3", "ATT", "IMU", "IMU2"};
 
@@ -268,11 +270,12 @@ std::expected<Messages, ParseError> read_text(std::string_view bytes) {
       std::string columns;
       for (std::size_t i = 5; i < fields.size(); ++i) columns += (i > 5 ? "," : "") + fields[i];
       double length = 0.0;
-      if (parse_number(fields[2], length) != NumberStatus::Ok) {
-        return std::unexpected(text_error(number, 3, "FMT length \"" + quote_input(fields[2]) + "\" is not a number"));
+      if (parse_number(fields[2], length) != NumberStatus::Ok || !(length >= 0.0 && length <= kMaxByteValue)) {
+        return std::unexpected(text_error(number, 3, "FMT length \"" + quote_input(fields[2]) +
+                                                         "\" is not a message length (0 to 255 bytes)"));
       }
       std::expected<Format, std::string> made =
-          make_format(fields[3], fields[4], columns, static_cast<std::size_t>(std::max(0.0, length)), true);
+          make_format(fields[3], fields[4], columns, static_cast<std::size_t>(length), true);
       if (!made) return std::unexpected(text_error(number, 0, made.error()));
       formats[made->name] = std::move(*made);
       continue;
@@ -349,6 +352,8 @@ std::vector<std::size_t> instances_of(const Messages& messages) {
   if (const auto mag = messages.series.find("MAG"); mag != messages.series.end()) {
     if (const std::vector<double>* ids = mag->second.column("I")) {
       for (double id : *ids) {
+        // Instance ids are one byte; a text log's other values name no instance.
+        if (!(id >= 0.0 && id <= kMaxByteValue) || id != std::floor(id)) continue;
         const auto value = static_cast<std::size_t>(id);
         if (std::find(found.begin(), found.end(), value) == found.end()) found.push_back(value);
       }

@@ -795,5 +795,17 @@ TEST(DataFlash, TextLogForm) {
   EXPECT_EQ(parse_error(short_row).line, 12U);
 }
 
+TEST(DataFlash, TextFmtLengthOutsideAByteIsRefused) {
+  // A fuzzing finding: a 1e80 length was converted to an integer (undefined).
+  const std::string fmt = "FMT, 128, 89, FMT, BBnNZ, Type,Length,Name,Format,Columns\n";
+  for (const char* length : {"2.3e80", "-1", "256", "nan"}) {
+    const ParseError error = parse_error(fmt + "FMT, 130, " + length + ", MAG, Qhhh, TimeUS,MagX,MagY,MagZ\n");
+    EXPECT_EQ(error.kind, Kind::BadDataFlash) << length;
+    EXPECT_EQ(error.line, 2U) << length;
+    EXPECT_EQ(error.column, 3U) << length;
+    EXPECT_NE(error.message.find("0 to 255"), std::string::npos) << error.message;
+  }
+}
+
 }  // namespace
 }  // namespace swinglab::ingest
