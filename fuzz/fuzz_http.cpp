@@ -69,7 +69,7 @@ struct Fixture {
     const auto log = simulation::simulate(*spec, kSeedRandom);
     fuzz::check(log.has_value(), "the seed log simulates");
     const server::Response response = server::dispatch(
-        server::make_request("POST", "/api/v1/logs?session=fuzz",
+        server::make_request("POST", "/api/v1/logs?session_id=fuzz",
                              {{"authorization", "Bearer " + std::string(kWriteToken)}, {"content-type", "text/csv"}},
                              ingest::write_csv(log->table, "counts")),
         services);
