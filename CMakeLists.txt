@@ -60,6 +60,7 @@ find_package(nlohmann_json 3.11 REQUIRED)
 find_package(FastFloat REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(OpenSSL REQUIRED)
+find_package(ZLIB REQUIRED)
 
 add_subdirectory(core)
 add_subdirectory(analysis)

@@ -6,6 +6,6 @@ add_library(swinglab::server ALIAS swinglab_server)
 target_include_directories(swinglab_server PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(swinglab_server
   PUBLIC swinglab::pipeline Boost::headers Threads::Threads
-  PRIVATE nlohmann_json::nlohmann_json)
+  PRIVATE nlohmann_json::nlohmann_json ZLIB::ZLIB)
 # The web UI is served from this folder unless --web-root says otherwise.
 target_compile_definitions(swinglab_server PRIVATE SWINGLAB_DEFAULT_WEB_ROOT="${PROJECT_SOURCE_DIR}/web")

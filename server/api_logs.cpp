@@ -14,6 +14,7 @@
 #include "server/api_dto.hpp"
 #include "server/api_handlers.hpp"
 #include "server/content_disposition.hpp"
+#include "server/http_cache.hpp"
 #include "server/multipart.hpp"
 
 namespace swinglab::server {
@@ -384,10 +385,22 @@ Response handle_log_samples(const Request& request, Services& services) {
 
 namespace {
 
-// A stored result as the API serves it: the document with "stale" (false for
-// the current analysis version) and the version the server runs now beside the
-// version that produced it; a refused result as its 422 problem.
-Response stored_result_response(const storage::AnalysisRecord& record, const Request& request) {
+// The document as served, serialised once per stored result, version and
+// choice of series: with "stale" (false for the current analysis version), the
+// version the server runs now beside the version that produced it, and the
+// per-sample series only when asked for.
+std::string served_document(const storage::AnalysisRecord& record, bool stale, bool series) {
+  json document = json::parse(record.result, nullptr, false);
+  if (!series) document.erase("series");
+  document["analysis_version"] = record.analysis_version;
+  document["stale"] = stale;
+  document["current_analysis_version"] = analysis::kAnalysisVersion;
+  return dump(document);
+}
+
+// A stored result as the API serves it, tagged by its content so that a
+// repeated GET is a 304 or a cached body; a refused result as its 422 problem.
+Response stored_result_response(const storage::AnalysisRecord& record, const Request& request, Services& services) {
   std::expected<pipeline::ResultStatus, std::string> status = pipeline::read_result_status(record.result);
   if (!status) {
     return problem_response({ApiErrorKind::Internal, "stored result unreadable: " + status.error(), {}, {}},
@@ -399,11 +412,22 @@ Response stored_result_response(const storage::AnalysisRecord& record, const Req
     if (stale) detail += " (analysis version " + record.analysis_version + ", stale: reprocess to update)";
     return problem_response({ApiErrorKind::AnalysisRefused, std::move(detail), {}, {}}, request.path);
   }
-  json document = json::parse(record.result, nullptr, false);
-  document["analysis_version"] = record.analysis_version;
-  document["stale"] = stale;
-  document["current_analysis_version"] = analysis::kAnalysisVersion;
-  return json_response(200, dump(document));
+  const bool series = request.query_param("include") == "series";
+  const std::string tag = content_digest(content_digest(record.result) + '|' + record.analysis_version + '|' +
+                                         std::string(analysis::kAnalysisVersion) + (series ? "|series" : "|"));
+  Response response;
+  if (services.response_cache == nullptr) {
+    response.body = served_document(record, stale, series);
+  } else {
+    const std::string key = "analysis " + tag;
+    std::shared_ptr<const std::string> cached = services.response_cache->find(key);
+    if (!cached) cached = services.response_cache->insert(key, served_document(record, stale, series));
+    response.body = *cached;
+  }
+  response.headers.emplace_back("ETag", entity_tag(tag));
+  // Stored results change only by reprocessing: revalidate with the tag (304).
+  response.headers.emplace_back("Cache-Control", "no-cache");
+  return response;
 }
 
 }  // namespace
@@ -417,7 +441,7 @@ Response handle_log_analysis(const Request& request, Services& services) {
   const std::string version(analysis::kAnalysisVersion);
   storage::Result<std::optional<storage::AnalysisRecord>> result = services.store.latest_analysis(*id, version);
   if (!result) return storage_problem(result.error(), request);
-  if (*result) return stored_result_response(**result, request);
+  if (*result) return stored_result_response(**result, request, services);
   storage::Result<std::optional<storage::JobRecord>> job = services.store.latest_job_for_log(*id);
   if (!job) return storage_problem(job.error(), request);
   if (*job && ((*job)->state == storage::JobState::Queued || (*job)->state == storage::JobState::Running)) {
@@ -430,7 +454,7 @@ Response handle_log_analysis(const Request& request, Services& services) {
   }
   storage::Result<std::optional<storage::AnalysisRecord>> older = services.store.latest_analysis_any_version(*id);
   if (!older) return storage_problem(older.error(), request);
-  if (*older) return stored_result_response(**older, request);
+  if (*older) return stored_result_response(**older, request, services);
   return problem_response({ApiErrorKind::NotFound,
                            "Log " + std::to_string(*id) + " has no analysis yet: POST /api/v1/logs/" +
                                std::to_string(*id) + "/analysis queues one.",

@@ -103,8 +103,11 @@ const std::vector<Route>& routes() {
         integer("max_points", 2, kMaxChartPoints, "Decimate evenly to at most this many samples")}},
       {"GET", "/api/v1/logs/{id}/analysis", handle_log_analysis, Access::Read,
        "Latest analysis for the current analysis version (202 while queued; an older version's result with "
-       "stale: true); never queues work",
-       {200, 202, 404, 422}},
+       "stale: true); never queues work. Tagged (ETag; If-None-Match -> 304) and gzip-encoded on request",
+       {200, 202, 304, 404, 422},
+       {choice("include", {"series"},
+               "series: add the per-sample series (raw and compensated field, headings, deviation, outlier flags; "
+               "about 130 kB for 720 points) that the charts draw; without it the document holds the figures only")}},
       {"POST", "/api/v1/logs/{id}/analysis", handle_reprocess_log, Access::Write,
        "Queue the analysis of this log with the current analysis version (202 with the job)", {202, 404}},
       {"GET", "/api/v1/logs/{id}/calibration", handle_log_calibration, Access::Read,

@@ -55,6 +55,7 @@ std::string reason_for(int status) {
     case 201: return "Created";
     case 202: return "Accepted: a job is queued or running";
     case 204: return "Deleted";
+    case 304: return "Not modified: the If-None-Match tag is still current (no body)";
     case 400: return "Malformed request (problem+json)";
     case 401: return "Token required (problem+json)";
     case 403: return "Wrong token (problem+json)";
@@ -125,7 +126,7 @@ std::string operation_id(const Route& route) {
 }
 
 json success_content(const Route& route, int status) {
-  if (status == 204) return nullptr;
+  if (status == 204 || status == 304) return nullptr;
   if (route.pattern == "/metrics") return {{"text/plain", {{"schema", {{"type", "string"}}}}}};
   if (route.pattern == "/docs/problems") return {{"text/html", {{"schema", {{"type", "string"}}}}}};
   if (route.pattern.ends_with("/raw")) return {{"application/octet-stream", {{"schema", {{"type", "string"}}}}}};

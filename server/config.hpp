@@ -37,6 +37,10 @@ struct ServerConfig {
   // Real clients send well under 8 KiB of headers; 16 KiB leaves room for
   // cookies while bounding what a hostile client can make us buffer.
   std::size_t header_limit = 16U * 1024U;
+  // Serialised analysis results and gzip forms of tagged bodies kept in
+  // memory: 64 MiB holds about 500 full results (130 kB each) or the whole
+  // web UI several times over, small beside the analysis workers' memory.
+  std::size_t response_cache_bytes = 64U * 1024U * 1024U;
   // The request line and headers of a new connection must arrive within this
   // time, counted once from the accept (not renewed per byte). Real clients
   // send them in one packet within milliseconds; 10 s covers a poor mobile

@@ -13,6 +13,7 @@
 #include "pipeline/log_filter.hpp"
 #include "server/problem.hpp"
 #include "server/services.hpp"
+#include "server/http_cache.hpp"
 #include "server/static_files.hpp"
 
 namespace swinglab::server {
@@ -131,7 +132,8 @@ Response options_response(const Request& request, std::vector<std::string> allow
   if (allowed_origin(request, config) && request.header("access-control-request-method")) {
     response.headers.emplace_back("Access-Control-Allow-Methods", join_methods(allow));
     const bool tokens = !config.write_token.empty() || !config.read_token.empty();
-    response.headers.emplace_back("Access-Control-Allow-Headers", tokens ? "Content-Type, Authorization" : "Content-Type");
+    response.headers.emplace_back("Access-Control-Allow-Headers", tokens ? "Content-Type, If-None-Match, Authorization"
+                                                                   : "Content-Type, If-None-Match");
     response.headers.emplace_back("Access-Control-Max-Age", std::string(kPreflightMaxAge));
   }
   return response;
@@ -197,8 +199,9 @@ namespace {
 // CORS response headers for an allowed origin on an API or docs path.
 void add_cors_headers(Response& response, const std::string& origin) {
   response.headers.emplace_back("Access-Control-Allow-Origin", origin);
-  response.headers.emplace_back("Vary", "Origin");
-  response.headers.emplace_back("Access-Control-Expose-Headers", "Location, Retry-After, Allow, Content-Disposition");
+  add_vary(response, "Origin");
+  response.headers.emplace_back("Access-Control-Expose-Headers",
+                                "Location, Retry-After, Allow, Content-Disposition, ETag");
 }
 
 // A page on another site can make a browser send a "simple" POST (text/plain,
@@ -362,8 +365,10 @@ Response dispatch(Request request, Services& services, const std::vector<Route>&
     const std::string base = problem_base_url(request.header("host").value_or(""), services.config);
     const std::optional<std::string> origin =
         request.path.starts_with(kApiPrefix) ? allowed_origin(request, services.config) : std::nullopt;
+    const ConditionalRequest conditions = conditional_request(request);
     Response response = dispatch_unguarded(std::move(request), services, table);
     make_problem_type_absolute(response, base);
+    finish_get(conditions, response, services.response_cache);
     if (origin) add_cors_headers(response, *origin);
     return response;
   } catch (const std::exception& error) {

@@ -5,6 +5,7 @@
 #include <functional>
 
 #include "server/config.hpp"
+#include "server/http_cache.hpp"
 #include "server/metrics.hpp"
 #include "storage/store.hpp"
 
@@ -17,6 +18,8 @@ struct Services {
   // Called after a job is queued so an idle worker picks it up at once;
   // empty when no job engine runs (dispatch-level tests).
   std::function<void()> wake_workers;
+  // Serialised and compressed GET bodies; none in tests that do not set it.
+  ResponseCache* response_cache = nullptr;
 };
 
 }  // namespace swinglab::server

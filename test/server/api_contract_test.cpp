@@ -182,7 +182,7 @@ TEST_F(ApiContract, CorsIsOffByDefaultAndAnsweredForConfiguredOrigins) {
   EXPECT_EQ(open.status, 204);
   EXPECT_EQ(open.header("access-control-allow-origin"), "https://fleet.example.com");
   EXPECT_EQ(open.header("access-control-allow-methods"), "POST, GET, OPTIONS");
-  EXPECT_EQ(open.header("access-control-allow-headers"), "Content-Type");  // no token: no Authorization
+  EXPECT_EQ(open.header("access-control-allow-headers"), "Content-Type, If-None-Match");  // no token: no Authorization
   EXPECT_FALSE(open.header("access-control-allow-credentials"));
   const Response created = call("POST", "/api/v1/logs?file_name=a.csv", original_csv(), write);
   EXPECT_EQ(created.status, 201) << created.body;
@@ -195,7 +195,7 @@ TEST_F(ApiContract, CorsIsOffByDefaultAndAnsweredForConfiguredOrigins) {
 
   config_.write_token = "secret";
   EXPECT_EQ(call("OPTIONS", "/api/v1/logs", {}, preflight).header("access-control-allow-headers"),
-            "Content-Type, Authorization");
+            "Content-Type, If-None-Match, Authorization");
   // The preflight itself needs no token; the request after it does.
   Headers tokenless = write;
   EXPECT_EQ(call("POST", "/api/v1/logs?file_name=b.csv", original_csv(), tokenless).status, 401);

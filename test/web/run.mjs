@@ -683,7 +683,8 @@ test('OutliersAreMarkedOnTheScatter', async (page) => {
   const legend = await page.locator('[data-testid="scatter"] .legendtext').allTextContents();
   const entry = legend.find((t) => t.startsWith('outliers, not fitted'));
   assert(entry, `no outlier trace in the legend: ${legend.join(' | ')}`);
-  const drawn = result.body.series.outlier.filter(Boolean).length;
+  const withSeries = await api(`/logs/${id}/analysis?include=series`);
+  const drawn = withSeries.body.series.outlier.filter(Boolean).length;
   assert(entry === `outliers, not fitted (${drawn} drawn)`, `legend "${entry}", series flags ${drawn}`);
   await shots(page, 'outliers');
   assert((await api(`/logs/${id}`, { method: 'DELETE' })).status === 204, 'could not delete the log');

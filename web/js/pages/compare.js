@@ -74,7 +74,7 @@ export async function renderCompare(main, g) {
 // The stored result of each log (for the series and the before/after figures); null when none.
 async function loadAnalyses(ids) {
   const loaded = await Promise.all(ids.map(async (id) => {
-    const a = await get(`/logs/${id}/analysis`);
+    const a = await get(`/logs/${id}/analysis?include=series`);
     return [id, a.ok && a.status === 200 ? analysisView(a.data) : null];
   }));
   return new Map(loaded);

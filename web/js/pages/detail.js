@@ -41,12 +41,12 @@ export async function renderDetail(main, id, g) {
   // A three-axis log also gets the 3-D view, drawn while the analysis loads.
   if ((log.channels || []).includes('mz')) renderThreeAxis(threeAxisBox, id, log, g);
 
-  let analysisR = await get(`/logs/${id}/analysis`);
+  let analysisR = await get(`/logs/${id}/analysis?include=series`);
   while (analysisR.ok && analysisR.status === 202 && isCurrent(g)) {
     const job = jobView(analysisR.data);
     replace(analysisBox, notice('info', `Analysis ${job.state || 'queued'}…`));
     await sleep(POLL_INTERVAL_MS);
-    analysisR = await get(`/logs/${id}/analysis`);
+    analysisR = await get(`/logs/${id}/analysis?include=series`);
   }
   if (!isCurrent(g)) return;
   if (!analysisR.ok) {
@@ -158,7 +158,7 @@ function downloads(id, log) {
   const links = [
     el('li', {}, el('a', { href: `${API}/logs/${id}/raw`, download: '', text: 'Original file' })),
     el('li', {}, el('a', { href: `${API}/logs/${id}/samples?format=csv`, download: `log-${id}-samples.csv`, text: 'Samples (CSV)' })),
-    el('li', {}, el('a', { href: `${API}/logs/${id}/analysis`, download: `log-${id}-analysis.json`, text: 'Analysis result (JSON)' })),
+    el('li', {}, el('a', { href: `${API}/logs/${id}/analysis?include=series`, download: `log-${id}-analysis.json`, text: 'Analysis result (JSON)' })),
     el('li', {}, el('a', { href: `/logs/${id}/report`, 'data-link': true, text: 'Deviation card and adjustment report (print)' })),
   ];
   // A three-axis log can also be calibrated for an autopilot (ellipsoid fit).
