@@ -8,4 +8,6 @@ target_link_libraries(swinglab_server
   PUBLIC swinglab::pipeline Boost::headers Threads::Threads
   PRIVATE nlohmann_json::nlohmann_json ZLIB::ZLIB)
 # The web UI is served from this folder unless --web-root says otherwise.
-target_compile_definitions(swinglab_server PRIVATE SWINGLAB_DEFAULT_WEB_ROOT="${PROJECT_SOURCE_DIR}/web")
+# PUBLIC: ServerConfig's default is compiled into every target that builds a
+# config (the CLI's serve command too), so they must all see the same path.
+target_compile_definitions(swinglab_server PUBLIC SWINGLAB_DEFAULT_WEB_ROOT="${PROJECT_SOURCE_DIR}/web")

@@ -385,11 +385,24 @@ Response handle_log_samples(const Request& request, Services& services) {
 
 namespace {
 
-// The document as served, serialised once per stored result, version and
-// choice of series: with "stale" (false for the current analysis version), the
-// version the server runs now beside the version that produced it, and the
-// per-sample series only when asked for.
-std::string served_document(const storage::AnalysisRecord& record, bool stale, bool series) {
+// The body of a stored result as the API serves it, or the problem it stands
+// for (a refusal, an unreadable document): the document with "stale" (false
+// for the current analysis version), the version the server runs now beside
+// the version that produced it, and the per-sample series only when asked for.
+std::expected<std::string, Response> served_document(const storage::AnalysisRecord& record, const Request& request,
+                                                     bool series) {
+  std::expected<pipeline::ResultStatus, std::string> status = pipeline::read_result_status(record.result);
+  if (!status) {
+    return std::unexpected(problem_response(
+        {ApiErrorKind::Internal, "stored result unreadable: " + status.error(), {}, {}}, request.path));
+  }
+  const bool stale = record.analysis_version != analysis::kAnalysisVersion;
+  if (status->refused) {
+    std::string detail = status->error_kind + ": " + status->error_message;
+    if (stale) detail += " (analysis version " + record.analysis_version + ", stale: reprocess to update)";
+    return std::unexpected(
+        problem_response({ApiErrorKind::AnalysisRefused, std::move(detail), {}, {}}, request.path));
+  }
   json document = json::parse(record.result, nullptr, false);
   if (!series) document.erase("series");
   document["analysis_version"] = record.analysis_version;
@@ -398,36 +411,58 @@ std::string served_document(const storage::AnalysisRecord& record, bool stale, b
   return dump(document);
 }
 
-// A stored result as the API serves it, tagged by its content so that a
-// repeated GET is a 304 or a cached body; a refused result as its 422 problem.
-Response stored_result_response(const storage::AnalysisRecord& record, const Request& request, Services& services) {
-  std::expected<pipeline::ResultStatus, std::string> status = pipeline::read_result_status(record.result);
-  if (!status) {
-    return problem_response({ApiErrorKind::Internal, "stored result unreadable: " + status.error(), {}, {}},
-                            request.path);
-  }
-  const bool stale = record.analysis_version != analysis::kAnalysisVersion;
-  if (status->refused) {
-    std::string detail = status->error_kind + ": " + status->error_message;
-    if (stale) detail += " (analysis version " + record.analysis_version + ", stale: reprocess to update)";
-    return problem_response({ApiErrorKind::AnalysisRefused, std::move(detail), {}, {}}, request.path);
-  }
-  const bool series = request.query_param("include") == "series";
-  const std::string tag = content_digest(content_digest(record.result) + '|' + record.analysis_version + '|' +
-                                         std::string(analysis::kAnalysisVersion) + (series ? "|series" : "|"));
+bool wants_series(const Request& request) { return request.query_param("include") == "series"; }
+
+// The tag of a stored result as served: its row (a save that replaces it
+// counts a revision and stamps a new time), the version the server runs and
+// the choice of series. Read from the row alone, without its result text.
+std::string result_tag(const storage::AnalysisRecord& row, bool series) {
+  return content_digest(std::to_string(row.log_id) + '|' + std::to_string(row.id) + '|' +
+                        std::to_string(row.revision) + '|' + row.created_at + '|' + row.parameters_key + '|' +
+                        row.analysis_version + '|' + std::string(analysis::kAnalysisVersion) +
+                        (series ? "|series" : "|"));
+}
+
+std::string result_cache_key(const std::string& tag) { return "analysis " + tag; }
+
+Response tagged_result(std::shared_ptr<const std::string> body, const std::string& tag) {
   Response response;
-  if (services.response_cache == nullptr) {
-    response.body = served_document(record, stale, series);
-  } else {
-    const std::string key = "analysis " + tag;
-    std::shared_ptr<const std::string> cached = services.response_cache->find(key);
-    if (!cached) cached = services.response_cache->insert(key, served_document(record, stale, series));
-    response.body = *cached;
-  }
+  response.shared_body = std::move(body);
   response.headers.emplace_back("ETag", entity_tag(tag));
   // Stored results change only by reprocessing: revalidate with the tag (304).
   response.headers.emplace_back("Cache-Control", "no-cache");
   return response;
+}
+
+// The cached body of the result `stamp` names (a row read without its
+// result), or nullopt when it has not been served since it was saved.
+std::optional<Response> cached_result_response(const storage::AnalysisRecord& stamp, const Request& request,
+                                               Services& services) {
+  if (services.response_cache == nullptr) return std::nullopt;
+  const std::string tag = result_tag(stamp, wants_series(request));
+  std::shared_ptr<const std::string> body = services.response_cache->find(result_cache_key(tag));
+  if (!body) return std::nullopt;
+  return tagged_result(std::move(body), tag);
+}
+
+// A stored result, tagged, so that a repeated GET is a 304 or a cached body
+// with no JSON work; only served (200) bodies are cached.
+Response stored_result_response(const storage::AnalysisRecord& record, const Request& request, Services& services) {
+  const bool series = wants_series(request);
+  const std::string tag = result_tag(record, series);
+  ResponseCache* cache = services.response_cache;
+  std::shared_ptr<const std::string> body = cache != nullptr ? cache->find(result_cache_key(tag)) : nullptr;
+  if (!body) {
+    std::expected<std::string, Response> served = served_document(record, request, series);
+    if (!served) return std::move(served.error());
+    if (cache == nullptr) {
+      Response response = tagged_result(nullptr, tag);
+      response.body = std::move(*served);
+      return response;
+    }
+    body = cache->insert(result_cache_key(tag), std::move(*served));
+  }
+  return tagged_result(std::move(body), tag);
 }
 
 }  // namespace
@@ -439,6 +474,13 @@ Response handle_log_analysis(const Request& request, Services& services) {
   const std::optional<std::int64_t> id = parse_id(request.path_param("id"));
   if (!id) return problem_response({ApiErrorKind::NotFound, "No log with this id.", {}, {}}, request.path);
   const std::string version(analysis::kAnalysisVersion);
+  if (services.response_cache != nullptr) {
+    storage::Result<std::optional<storage::AnalysisRecord>> stamp = services.store.latest_analysis_stamp(*id, version);
+    if (!stamp) return storage_problem(stamp.error(), request);
+    if (*stamp) {
+      if (std::optional<Response> cached = cached_result_response(**stamp, request, services)) return *cached;
+    }
+  }
   storage::Result<std::optional<storage::AnalysisRecord>> result = services.store.latest_analysis(*id, version);
   if (!result) return storage_problem(result.error(), request);
   if (*result) return stored_result_response(**result, request, services);

@@ -83,13 +83,15 @@ std::string* find_header(Response& response, std::string_view wanted) {
 }
 
 // The gzip form of a tagged body, from the cache when it has been made before.
-std::optional<std::string> gzip_for(const std::string& body, const std::string* etag, ResponseCache* cache) {
-  if (cache == nullptr || etag == nullptr) return gzip_compress(body);
-  const std::string key = "gzip " + *etag;
-  if (std::shared_ptr<const std::string> hit = cache->find(key)) return *hit;
+std::shared_ptr<const std::string> gzip_for(std::string_view body, const std::string* etag, ResponseCache* cache) {
+  const std::string key = etag != nullptr ? "gzip " + *etag : std::string();
+  if (cache != nullptr && etag != nullptr) {
+    if (std::shared_ptr<const std::string> hit = cache->find(key)) return hit;
+  }
   std::optional<std::string> compressed = gzip_compress(body);
-  if (compressed) cache->insert(key, *compressed);
-  return compressed;
+  if (!compressed) return nullptr;
+  if (cache != nullptr && etag != nullptr) return cache->insert(key, std::move(*compressed));
+  return std::make_shared<const std::string>(std::move(*compressed));
 }
 
 }  // namespace
@@ -199,7 +201,7 @@ ConditionalRequest conditional_request(const Request& request) {
 void finish_get(const ConditionalRequest& request, Response& response, ResponseCache* cache) {
   if (!request.get_or_head || response.status != 200) return;
   const bool compress = find_header(response, "content-encoding") == nullptr &&
-                        response.body.size() >= kMinCompressedBytes && is_compressible(response.content_type);
+                        response.content().size() >= kMinCompressedBytes && is_compressible(response.content_type);
   if (compress) add_vary(response, "Accept-Encoding");
   // Found after add_vary, which may grow the header list; no header is added
   // below while it is in use.
@@ -210,15 +212,17 @@ void finish_get(const ConditionalRequest& request, Response& response, ResponseC
   if (etag != nullptr && request.if_none_match && if_none_match_hits(*request.if_none_match, *etag)) {
     response.status = 304;
     response.body.clear();
+    response.shared_body.reset();
     return;
   }
   if (!gzip) return;
-  std::optional<std::string> compressed = gzip_for(response.body, etag, cache);
+  std::shared_ptr<const std::string> compressed = gzip_for(response.content(), etag, cache);
   if (!compressed) {  // sent as it is, under its own tag: compression is an optimisation
     if (etag != nullptr) etag->erase(etag->size() - 1 - kGzipTagSuffix.size(), kGzipTagSuffix.size());
     return;
   }
-  response.body = std::move(*compressed);
+  response.body.clear();
+  response.shared_body = std::move(compressed);
   response.headers.emplace_back("Content-Encoding", "gzip");
 }
 

@@ -132,6 +132,8 @@ std::string_view Request::path_param(std::string_view name) const {
   return it == path_params.end() ? std::string_view{} : std::string_view(it->second);
 }
 
+std::string_view Response::content() const { return shared_body ? std::string_view(*shared_body) : body; }
+
 std::optional<std::string_view> Response::header(std::string_view name) const {
   for (const auto& [key, value] : headers) {
     if (iequals(key, name)) return std::string_view(value);

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -34,9 +35,14 @@ struct Response {
   std::string content_type = "application/json";
   std::vector<std::pair<std::string, std::string>> headers;  // extra headers
   std::string body;
+  // When set, the body instead, shared with a cache and written without a
+  // copy (body stays empty).
+  std::shared_ptr<const std::string> shared_body;
 
   // Value of an extra header (case-insensitive), or nullopt.
   std::optional<std::string_view> header(std::string_view name) const;
+  // The body, wherever it is kept.
+  std::string_view content() const;
 };
 
 // Builds a Request from a raw request target ("/api/v1/logs?tag=a%20b");

@@ -320,25 +320,49 @@ class Session : public std::enable_shared_from_this<Session> {
     write(std::move(response), 11, false, true);
   }
 
+  template <typename Body>
+  void set_head(http::response<Body>& message, const Response& response) {
+    message.set(http::field::server, "swinglab");
+    if (!response.content_type.empty()) message.set(http::field::content_type, response.content_type);
+    message.set("X-Content-Type-Options", kNoSniff);
+    message.set("Content-Security-Policy", kDefaultContentSecurityPolicy);
+    // A route's own policy (the UI's) replaces the default.
+    for (const auto& [name, value] : response.headers) message.set(name, value);
+  }
+
   void write(Response response, unsigned version, bool head, bool close_after) {
+    const bool keep = !close_after && !linger_ && state_->config.keep_alive && !state_->stopping.load();
+    status_ = response.status;
+    stream_.expires_after(state_->config.read_timeout);
+    if (response.shared_body) return write_shared(std::move(response), version, head, keep);
     auto message = std::make_shared<http::response<http::string_body>>(
         static_cast<http::status>(response.status), version);
-    message->set(http::field::server, "swinglab");
-    if (!response.content_type.empty()) message->set(http::field::content_type, response.content_type);
-    message->set("X-Content-Type-Options", kNoSniff);
-    message->set("Content-Security-Policy", kDefaultContentSecurityPolicy);
-    // A route's own policy (the UI's) replaces the default.
-    for (const auto& [name, value] : response.headers) message->set(name, value);
+    set_head(*message, response);
     message->body() = std::move(response.body);
     message->prepare_payload();
     const std::size_t bytes = message->body().size();
     if (head) message->body().clear();
-    const bool keep = !close_after && !linger_ && state_->config.keep_alive && !state_->stopping.load();
     message->keep_alive(keep);
-    status_ = response.status;
-    stream_.expires_after(state_->config.read_timeout);
     http::async_write(stream_, *message,
                       [self = shared_from_this(), message, keep, bytes](beast::error_code ec, std::size_t) {
+                        self->on_write(ec, keep, bytes);
+                      });
+  }
+
+  // A body shared with the response cache goes out from the cache's bytes,
+  // kept alive until the write completes.
+  void write_shared(Response response, unsigned version, bool head, bool keep) {
+    using SpanBody = http::span_body<const char>;
+    auto message = std::make_shared<http::response<SpanBody>>(static_cast<http::status>(response.status), version);
+    set_head(*message, response);
+    std::shared_ptr<const std::string> shared = std::move(response.shared_body);
+    message->body() = SpanBody::value_type(shared->data(), shared->size());
+    message->prepare_payload();
+    const std::size_t bytes = shared->size();
+    if (head) message->body() = SpanBody::value_type();
+    message->keep_alive(keep);
+    http::async_write(stream_, *message,
+                      [self = shared_from_this(), message, shared, keep, bytes](beast::error_code ec, std::size_t) {
                         self->on_write(ec, keep, bytes);
                       });
   }

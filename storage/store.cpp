@@ -449,6 +449,9 @@ AnalysisRecord read_analysis_row(const Statement& row) {
 
 constexpr const char* kAnalysisColumns =
     "id, log_id, analysis_version, parameters_key, result, created_at, revision";
+// The same row with an empty result: the result is never read from the file.
+constexpr const char* kAnalysisStampColumns =
+    "id, log_id, analysis_version, parameters_key, '', created_at, revision";
 
 Result<std::optional<AnalysisRecord>> single_analysis(Statement& statement) {
   auto row = statement.step();
@@ -965,18 +968,33 @@ Result<std::optional<AnalysisRecord>> Store::find_analysis(std::int64_t log_id,
   return single_analysis(*statement);
 }
 
-Result<std::optional<AnalysisRecord>> Store::latest_analysis(std::int64_t log_id,
-                                                             const std::string& analysis_version) {
-  SWINGLAB_LEASE(db);
+namespace {
+
+Result<std::optional<AnalysisRecord>> latest_of_version(Connection& db, std::int64_t log_id,
+                                                        const std::string& analysis_version, const char* columns) {
   SWINGLAB_BEGIN(transaction, db, Deferred);
   SWINGLAB_TRY(require_log(db, log_id));
-  auto statement = db.prepare(std::string("SELECT ") + kAnalysisColumns +
+  auto statement = db.prepare(std::string("SELECT ") + columns +
                               " FROM analyses WHERE log_id = ?1 AND analysis_version = ?2 "
                               "ORDER BY created_at DESC, id DESC LIMIT 1");
   if (!statement) return std::unexpected(statement.error());
   statement->bind(1, log_id);
   statement->bind(2, std::string_view(analysis_version));
   return single_analysis(*statement);
+}
+
+}  // namespace
+
+Result<std::optional<AnalysisRecord>> Store::latest_analysis(std::int64_t log_id,
+                                                             const std::string& analysis_version) {
+  SWINGLAB_LEASE(db);
+  return latest_of_version(db, log_id, analysis_version, kAnalysisColumns);
+}
+
+Result<std::optional<AnalysisRecord>> Store::latest_analysis_stamp(std::int64_t log_id,
+                                                                   const std::string& analysis_version) {
+  SWINGLAB_LEASE(db);
+  return latest_of_version(db, log_id, analysis_version, kAnalysisStampColumns);
 }
 
 Result<std::optional<AnalysisRecord>> Store::latest_analysis_any_version(std::int64_t log_id) {

@@ -339,6 +339,10 @@ class Store {
   // The most recently saved result of that version, any parameters.
   Result<std::optional<AnalysisRecord>> latest_analysis(std::int64_t log_id,
                                                         const std::string& analysis_version);
+  // The row latest_analysis would return, without its result text (empty):
+  // what a reader needs to tell whether a copy it holds is still current.
+  Result<std::optional<AnalysisRecord>> latest_analysis_stamp(std::int64_t log_id,
+                                                              const std::string& analysis_version);
   // The most recently saved result of any version, any parameters (a result
   // archived under an older analysis version, served as stale).
   Result<std::optional<AnalysisRecord>> latest_analysis_any_version(std::int64_t log_id);

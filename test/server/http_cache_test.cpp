@@ -132,15 +132,15 @@ class AnalysisCaching : public ::testing::Test {
 
 TEST_F(AnalysisCaching, TheSeriesIsSentOnlyWhenAskedFor) {
   const Response figures = get("");
-  ASSERT_EQ(figures.status, 200) << figures.body;
-  const nlohmann::json document = nlohmann::json::parse(figures.body);
+  ASSERT_EQ(figures.status, 200) << figures.content();
+  const nlohmann::json document = nlohmann::json::parse(figures.content());
   EXPECT_FALSE(document.contains("series"));
   EXPECT_TRUE(document.contains("ellipse"));
   EXPECT_EQ(document.at("stale"), false);
   const Response full = get("?include=series");
   ASSERT_EQ(full.status, 200);
-  EXPECT_EQ(nlohmann::json::parse(full.body).at("series").at("raw").at("x").size(), pipeline::kStoredSeriesPoints);
-  EXPECT_GT(full.body.size(), 10 * figures.body.size());
+  EXPECT_EQ(nlohmann::json::parse(full.content()).at("series").at("raw").at("x").size(), pipeline::kStoredSeriesPoints);
+  EXPECT_GT(full.content().size(), 10 * figures.content().size());
   EXPECT_NE(full.header("etag"), figures.header("etag"));
   EXPECT_EQ(get("?include=everything").status, 400);
 }
@@ -153,9 +153,9 @@ TEST_F(AnalysisCaching, ARepeatedGetWithItsTagIsANotModifiedWithoutBody) {
   const std::string etag(*first.header("etag"));
   const Response again = get("?include=series", {{"if-none-match", etag}});
   EXPECT_EQ(again.status, 304);
-  EXPECT_TRUE(again.body.empty());
+  EXPECT_TRUE(again.content().empty());
   EXPECT_EQ(again.header("etag"), etag);
-  EXPECT_EQ(get("?include=series").body, first.body);  // the cached bytes are the same document
+  EXPECT_EQ(get("?include=series").content(), first.content());  // the cached bytes are the same document
 
   // A new result (a reprocess) has another tag: the old one no longer matches.
   ASSERT_TRUE(store_->save_analysis(id_, std::string(analysis::kAnalysisVersion), "other parameters",
@@ -171,15 +171,15 @@ TEST_F(AnalysisCaching, GzipIsAnotherRepresentationWithItsOwnTag) {
   ASSERT_EQ(packed.status, 200);
   EXPECT_EQ(packed.header("content-encoding"), "gzip");
   EXPECT_EQ(packed.header("vary"), "Accept-Encoding");
-  EXPECT_EQ(gunzip(packed.body), plain.body);
-  EXPECT_LT(packed.body.size(), plain.body.size() / 2);
+  EXPECT_EQ(gunzip(std::string(packed.content())), plain.content());
+  EXPECT_LT(packed.content().size(), plain.content().size() / 2);
   const std::string plain_tag(*plain.header("etag"));
   const std::string packed_tag(*packed.header("etag"));
   EXPECT_EQ(packed_tag, plain_tag.substr(0, plain_tag.size() - 1) + "-gzip\"");
   EXPECT_EQ(get("?include=series", {{"accept-encoding", "gzip"}, {"if-none-match", packed_tag}}).status, 304);
   // The identity tag names other bytes: a gzip client holding it gets the body.
   EXPECT_EQ(get("?include=series", {{"accept-encoding", "gzip"}, {"if-none-match", plain_tag}}).status, 200);
-  EXPECT_EQ(get("?include=series", {{"accept-encoding", "gzip"}}).body, packed.body);  // compressed once, kept
+  EXPECT_EQ(get("?include=series", {{"accept-encoding", "gzip"}}).content(), packed.content());  // compressed once, kept
 }
 
 class VersionedAssets : public ::testing::Test {
