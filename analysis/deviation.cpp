@@ -12,13 +12,20 @@ namespace {
 
 constexpr double kDegToRad = std::numbers::pi / 180.0;
 constexpr double kRadToDeg = 180.0 / std::numbers::pi;
-constexpr std::size_t kSmithTerms = 5;
+constexpr int kSmithTerms = 5;
 
 // Smallest accepted ratio of the smallest to the largest singular value of the
 // column-normalised A-E design. A full, even turn gives about 1 (orthogonal
 // columns); at 0.02 the least squares amplify heading noise about 50-fold, which is
 // where a short arc (under ~150 deg) stops telling the five terms apart.
+// Judged on the 5x5 normal equations as sqrt(lambda_min / lambda_max) of the
+// scaled Gram matrix, the same ratio of singular values; forming D^T D squares the
+// condition number, so at the limit (2500) the solve loses at most 3.4 of 16
+// digits, far below any figure reported.
 constexpr double kMinSmithReciprocalCondition = 0.02;
+
+using SmithRow = Eigen::Matrix<double, kSmithTerms, 1>;
+using SmithMatrix = Eigen::Matrix<double, kSmithTerms, kSmithTerms>;
 
 bool all_finite(std::span<const double> values) {
   return std::all_of(values.begin(), values.end(), [](double v) { return std::isfinite(v); });
@@ -70,61 +77,119 @@ std::expected<DeviationStats, DeviationError> deviation_stats(std::span<const do
   return stats;
 }
 
-std::expected<SmithCoefficients, DeviationError> fit_smith(std::span<const double> compass_heading_deg,
-                                                           std::span<const double> deviation_deg) {
-  if (compass_heading_deg.empty()) return std::unexpected(error(DeviationErrorKind::Empty, "no deviation samples"));
-  if (compass_heading_deg.size() != deviation_deg.size())
-    return std::unexpected(error(DeviationErrorKind::LengthMismatch,
-                                 "headings (" + std::to_string(compass_heading_deg.size()) + ") and deviations (" +
-                                     std::to_string(deviation_deg.size()) + ") differ in length"));
-  if (!all_finite(compass_heading_deg) || !all_finite(deviation_deg))
-    return std::unexpected(error(DeviationErrorKind::NonFinite, "heading or deviation holds a NaN or infinite value"));
-  const std::size_t n = compass_heading_deg.size();
-  if (n < kSmithTerms)
-    return std::unexpected(error(DeviationErrorKind::Undetermined,
-                                 "A-E needs at least 5 samples, got " + std::to_string(n)));
+namespace {
 
-  const Eigen::Index rows = static_cast<Eigen::Index>(n);
-  Eigen::MatrixXd design(rows, static_cast<Eigen::Index>(kSmithTerms));
-  Eigen::VectorXd rhs(rows);
-  for (Eigen::Index i = 0; i < rows; ++i) {
-    const double psi = compass_heading_deg[static_cast<std::size_t>(i)] * kDegToRad;
-    design.row(i) << 1.0, std::sin(psi), std::cos(psi), std::sin(2.0 * psi), std::cos(2.0 * psi);
-    rhs(i) = deviation_deg[static_cast<std::size_t>(i)];
+// Archibald Smith's regressors of one sample, (1, sin psi, cos psi, sin 2psi, cos 2psi),
+// the double angles from one sincos: sin 2psi = 2 sin psi cos psi and
+// cos 2psi = (cos psi - sin psi)(cos psi + sin psi), accurate where it crosses zero.
+SmithRow smith_row(double compass_heading_deg) {
+  const double psi = compass_heading_deg * kDegToRad;
+  const double s = std::sin(psi);
+  const double c = std::cos(psi);
+  return SmithRow(1.0, s, c, 2.0 * s * c, (c - s) * (c + s));
+}
+
+// The A-E normal equations D^T D x = D^T delta in one pass over the samples.
+struct NormalEquations {
+  SmithMatrix gram = SmithMatrix::Zero();
+  SmithRow rhs = SmithRow::Zero();
+};
+
+NormalEquations normal_equations(std::span<const double> heading_deg, std::span<const double> deviation_deg) {
+  NormalEquations eq;
+  for (std::size_t i = 0; i < heading_deg.size(); ++i) {
+    const SmithRow row = smith_row(heading_deg[i]);
+    eq.gram.noalias() += row * row.transpose();
+    eq.rhs.noalias() += row * deviation_deg[i];
   }
-  // Judge conditioning on unit-norm columns so the test does not depend on N.
-  const Eigen::VectorXd norms = design.colwise().norm().transpose();
+  return eq;
+}
+
+// Solves the normal equations on unit-norm columns (so the conditioning test does
+// not depend on N), or says why A-E is undetermined.
+std::expected<SmithRow, DeviationError> solve_smith(const NormalEquations& eq) {
+  const SmithRow norms = eq.gram.diagonal().cwiseSqrt();
   if ((norms.array() == 0.0).any())
     return std::unexpected(error(DeviationErrorKind::Undetermined, "a heading term vanishes on every sample"));
-  const Eigen::MatrixXd normalised = design * norms.cwiseInverse().asDiagonal();
-  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(normalised);
-  const Eigen::MatrixXd r = qr.matrixQR().topRows(static_cast<Eigen::Index>(kSmithTerms)).triangularView<Eigen::Upper>();
-  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(r);
-  const Eigen::VectorXd singular = svd.singularValues();
-  const double rcond = singular(singular.size() - 1) / singular(0);
+  const SmithRow inverse_norms = norms.cwiseInverse();
+  const SmithMatrix scaled = inverse_norms.asDiagonal() * eq.gram * inverse_norms.asDiagonal();
+  // The eigenvalues of the scaled Gram matrix are the squared singular values of
+  // the column-normalised design.
+  const Eigen::SelfAdjointEigenSolver<SmithMatrix> eigen(scaled, Eigen::EigenvaluesOnly);
+  const SmithRow lambda = eigen.eigenvalues();  // ascending
+  const double rcond = std::sqrt(std::max(lambda(0), 0.0) / lambda(kSmithTerms - 1));
   if (!(rcond >= kMinSmithReciprocalCondition))
     return std::unexpected(error(DeviationErrorKind::Undetermined,
                                  "headings cover too little of the turn to determine A-E (reciprocal condition " +
                                      std::to_string(rcond) + " < " + std::to_string(kMinSmithReciprocalCondition) +
                                      ")"));
-  const Eigen::VectorXd scaled = qr.solve(rhs);
-  const Eigen::VectorXd x = scaled.cwiseQuotient(norms);
-  const Eigen::VectorXd residual = design * x - rhs;
+  const SmithRow solution = scaled.ldlt().solve(inverse_norms.cwiseProduct(eq.rhs));
+  return solution.cwiseProduct(inverse_norms);
+}
 
+SmithCoefficients coefficients(const SmithRow& x, std::size_t count) {
   SmithCoefficients out;
   out.a = x(0);
   out.b = x(1);
   out.c = x(2);
   out.d = x(3);
   out.e = x(4);
-  out.count = n;
-  out.residual_rms_deg = std::sqrt(residual.squaredNorm() / static_cast<double>(n));
+  out.count = count;
+  return out;
+}
+
+// Second pass: RMS of delta - model over the samples and, when `left` is not
+// empty, wrap_180(delta - model) per sample.
+double residual_rms(const SmithRow& x, std::span<const double> heading_deg, std::span<const double> deviation_deg,
+                    std::span<double> left) {
+  double sq = 0.0;
+  for (std::size_t i = 0; i < heading_deg.size(); ++i) {
+    const double r = deviation_deg[i] - smith_row(heading_deg[i]).dot(x);
+    sq += r * r;
+    if (!left.empty()) left[i] = wrap_180(r);
+  }
+  return std::sqrt(sq / static_cast<double>(heading_deg.size()));
+}
+
+std::expected<SmithRow, DeviationError> checked_fit(std::span<const double> heading_deg,
+                                                    std::span<const double> deviation_deg) {
+  if (heading_deg.empty()) return std::unexpected(error(DeviationErrorKind::Empty, "no deviation samples"));
+  if (heading_deg.size() != deviation_deg.size())
+    return std::unexpected(error(DeviationErrorKind::LengthMismatch,
+                                 "headings (" + std::to_string(heading_deg.size()) + ") and deviations (" +
+                                     std::to_string(deviation_deg.size()) + ") differ in length"));
+  if (!all_finite(heading_deg) || !all_finite(deviation_deg))
+    return std::unexpected(error(DeviationErrorKind::NonFinite, "heading or deviation holds a NaN or infinite value"));
+  if (heading_deg.size() < static_cast<std::size_t>(kSmithTerms))
+    return std::unexpected(error(DeviationErrorKind::Undetermined,
+                                 "A-E needs at least 5 samples, got " + std::to_string(heading_deg.size())));
+  return solve_smith(normal_equations(heading_deg, deviation_deg));
+}
+
+}  // namespace
+
+std::expected<SmithCoefficients, DeviationError> fit_smith(std::span<const double> compass_heading_deg,
+                                                           std::span<const double> deviation_deg) {
+  const auto x = checked_fit(compass_heading_deg, deviation_deg);
+  if (!x) return std::unexpected(x.error());
+  SmithCoefficients out = coefficients(*x, compass_heading_deg.size());
+  out.residual_rms_deg = residual_rms(*x, compass_heading_deg, deviation_deg, {});
+  return out;
+}
+
+std::expected<SmithCorrection, DeviationError> fit_smith_corrected(std::span<const double> compass_heading_deg,
+                                                                   std::span<const double> deviation_deg) {
+  const auto x = checked_fit(compass_heading_deg, deviation_deg);
+  if (!x) return std::unexpected(x.error());
+  SmithCorrection out;
+  out.coefficients = coefficients(*x, compass_heading_deg.size());
+  out.left_deg.resize(compass_heading_deg.size());
+  out.coefficients.residual_rms_deg = residual_rms(*x, compass_heading_deg, deviation_deg, out.left_deg);
   return out;
 }
 
 double smith_deviation(const SmithCoefficients& k, double compass_heading_deg) {
-  const double psi = compass_heading_deg * kDegToRad;
-  return k.a + k.b * std::sin(psi) + k.c * std::cos(psi) + k.d * std::sin(2.0 * psi) + k.e * std::cos(2.0 * psi);
+  return smith_row(compass_heading_deg).dot(SmithRow(k.a, k.b, k.c, k.d, k.e));
 }
 
 DeviationCard deviation_card(const SmithCoefficients& coefficients) {

@@ -63,12 +63,23 @@ struct DeviationError {
 // Returns the statistics of a deviation series, or Empty / NonFinite.
 std::expected<DeviationStats, DeviationError> deviation_stats(std::span<const double> deviation_deg);
 
-// Least-squares A-E fit (QR) of deviation against compass heading. Returns the
+// Least-squares A-E fit of deviation against compass heading (the 5x5 normal
+// equations, accumulated in one pass and solved on unit-norm columns). Returns the
 // coefficients and residual, or Empty, LengthMismatch, NonFinite, or Undetermined
 // when fewer than 5 samples or the headings' spread leaves the design
 // ill-conditioned (e.g. a short arc, where sin and cos terms cannot be told apart).
 std::expected<SmithCoefficients, DeviationError> fit_smith(std::span<const double> compass_heading_deg,
                                                            std::span<const double> deviation_deg);
+
+// fit_smith, and the deviation left after the model at every sample,
+// wrap_180(delta - model): the A-E corrected deviation, from the same pass that
+// gives the residual.
+struct SmithCorrection {
+  SmithCoefficients coefficients;
+  std::vector<double> left_deg;
+};
+std::expected<SmithCorrection, DeviationError> fit_smith_corrected(std::span<const double> compass_heading_deg,
+                                                                   std::span<const double> deviation_deg);
 
 // The model's deviation at a compass heading (degrees).
 double smith_deviation(const SmithCoefficients& coefficients, double compass_heading_deg);

@@ -50,14 +50,11 @@ DeviationReport deviation_report(std::span<const double> heading_deg, std::span<
   DeviationReport report;
   // The deviation vector is non-empty and finite here (checked inputs, wrapped differences).
   report.stats = deviation_stats(deviation_deg).value();
-  auto smith = fit_smith(heading_deg, deviation_deg);
+  auto smith = fit_smith_corrected(heading_deg, deviation_deg);
   if (!smith) return report;
-  std::vector<double> left(deviation_deg.size());
-  for (std::size_t i = 0; i < left.size(); ++i)
-    left[i] = wrap_180(deviation_deg[i] - smith_deviation(*smith, heading_deg[i]));
-  report.after_smith = deviation_stats(left).value();
-  report.card = deviation_card(*smith);
-  report.smith = *smith;
+  report.after_smith = deviation_stats(smith->left_deg).value();
+  report.card = deviation_card(smith->coefficients);
+  report.smith = smith->coefficients;
   return report;
 }
 
