@@ -35,7 +35,7 @@ DeviationError error(DeviationErrorKind kind, std::string message) { return {kin
 
 }  // namespace
 
-double wrap_180(double deg) {
+double detail::wrap_180_far(double deg) {
   double wrapped = std::remainder(deg, 360.0);  // in [-180, 180]
   if (wrapped <= -180.0) wrapped += 360.0;
   return wrapped + 0.0;  // + 0.0 turns -0 into 0

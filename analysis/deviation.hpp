@@ -11,8 +11,19 @@
 
 namespace swinglab::analysis {
 
-// delta wrapped to (-180, 180] degrees.
-double wrap_180(double deg);
+namespace detail {
+double wrap_180_far(double deg);  // std::remainder for any value, NaN and infinities
+}  // namespace detail
+
+// delta wrapped to (-180, 180] degrees. Inside (-540, 540] by one subtraction of
+// 360, exact there (Sterbenz: the operands are within a factor 2) and so equal to
+// the std::remainder wrap used beyond; inline, as it runs on every sample.
+inline double wrap_180(double deg) {
+  if (!(deg > -540.0 && deg <= 540.0)) return detail::wrap_180_far(deg);
+  if (deg > 180.0) deg -= 360.0;
+  if (deg <= -180.0) deg += 360.0;
+  return deg + 0.0;  // + 0.0 turns -0 into 0
+}
 
 // Per-sample deviation delta = reference - compass, wrapped to (-180, 180].
 // Both spans must have the same length; extra samples of the longer one are ignored.

@@ -7,11 +7,24 @@
 namespace swinglab::analysis {
 namespace {
 
+// deg wrapped to [0, 360). Within [360, 720) one subtraction, exact (Sterbenz)
+// and so equal to the std::fmod used outside (-360, 720).
 double wrap_360(double deg) {
-  double wrapped = std::fmod(deg, 360.0);
+  double wrapped = deg;
+  if (!(deg > -360.0 && deg < 720.0)) wrapped = std::fmod(deg, 360.0);
+  else if (deg >= 360.0) wrapped = deg - 360.0;
   if (wrapped < 0.0) wrapped += 360.0;
   if (wrapped >= 360.0) wrapped -= 360.0;
   return wrapped + 0.0;
+}
+
+// The step between consecutive headings as std::remainder(step, 360), in
+// [-180, 180]: within (-540, 540) one exact subtraction (Sterbenz) does it.
+double half_turn_step(double step) {
+  if (!(step > -540.0 && step < 540.0)) return std::remainder(step, 360.0);
+  if (step > 180.0) return step - 360.0;
+  if (step < -180.0) return -(-step - 360.0);  // -0 at -360, as std::remainder
+  return step;
 }
 
 ReferenceError error(ReferenceErrorKind kind, std::string message) { return {kind, std::move(message)}; }
@@ -38,8 +51,7 @@ std::expected<UniformRotationEstimate, ReferenceError> estimate_uniform_rotation
   std::vector<double> unwrapped(n);
   unwrapped[0] = heading_deg[0];
   for (std::size_t i = 1; i < n; ++i) {
-    double step = std::remainder(heading_deg[i] - heading_deg[i - 1], 360.0);
-    unwrapped[i] = unwrapped[i - 1] + step;
+    unwrapped[i] = unwrapped[i - 1] + half_turn_step(heading_deg[i] - heading_deg[i - 1]);
   }
   double mean_t = 0.0;
   double mean_h = 0.0;

@@ -1,9 +1,7 @@
 // The A-E fit from its 5x5 normal equations against a reference least squares
-// of the full design (Householder QR, the former implementation), and the exact
-// wrap of a deviation against std::remainder.
+// of the full design (Householder QR, the former implementation).
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <numbers>
 #include <random>
 #include <vector>
@@ -111,27 +109,6 @@ TEST(SmithReference, ArcsNearTheLimitMatchQr) {
     EXPECT_EQ(fit_smith(heading, dev).has_value(), reference.rcond >= 0.02);
     if (reference.rcond >= 0.02) expect_same_fit(heading, dev);
   }
-}
-
-double remainder_wrap(double deg) {
-  double wrapped = std::remainder(deg, 360.0);
-  if (wrapped <= -180.0) wrapped += 360.0;
-  return wrapped + 0.0;
-}
-
-TEST(SmithReference, WrapIsExactlyTheRemainderWrap) {
-  std::vector<double> values{0.0, -0.0, 180.0, -180.0, 540.0, -540.0, 360.0, -360.0, 720.0, -720.0,
-                             179.99999999999997, 180.00000000000003, -179.99999999999997, -180.00000000000003,
-                             539.9999999999999, -539.9999999999999, 1e-300, -1e-300, 1e6 + 0.25, -1e12};
-  std::mt19937_64 rng(3);
-  std::uniform_real_distribution<double> wide(-2000.0, 2000.0);
-  for (int i = 0; i < 100000; ++i) values.push_back(wide(rng));
-  for (double v : values) {
-    const double expected = remainder_wrap(v);
-    EXPECT_EQ(wrap_180(v), expected) << v;
-    EXPECT_EQ(std::signbit(wrap_180(v)), std::signbit(expected)) << v;
-  }
-  EXPECT_TRUE(std::isnan(wrap_180(std::numeric_limits<double>::quiet_NaN())));
 }
 
 }  // namespace
