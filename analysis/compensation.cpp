@@ -91,4 +91,13 @@ std::vector<double> headings_deg(Eigen::Ref<const Eigen::Matrix2Xd> points, cons
   return out;
 }
 
+std::vector<double> compensated_headings_deg(const Compensation& compensation,
+                                             Eigen::Ref<const Eigen::Matrix2Xd> points, const AxisConvention& c) {
+  std::vector<double> out;
+  out.reserve(static_cast<std::size_t>(points.cols()));
+  for (Eigen::Index i = 0; i < points.cols(); ++i)
+    out.push_back(heading_deg(compensation.matrix * (points.col(i) - compensation.center), c));
+  return out;
+}
+
 }  // namespace swinglab::analysis

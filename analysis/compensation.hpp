@@ -71,4 +71,10 @@ double heading_deg(const Eigen::Vector2d& field, const AxisConvention& conventio
 // Headings of every column (raw heading when given raw points).
 std::vector<double> headings_deg(Eigen::Ref<const Eigen::Matrix2Xd> points, const AxisConvention& convention = {});
 
+// Headings of every column after the map: headings_deg(compensate(compensation,
+// points)) in one pass, without the 2xN copy.
+std::vector<double> compensated_headings_deg(const Compensation& compensation,
+                                             Eigen::Ref<const Eigen::Matrix2Xd> points,
+                                             const AxisConvention& convention = {});
+
 }  // namespace swinglab::analysis

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <utility>
 
 namespace swinglab::analysis {
 namespace {
@@ -84,12 +85,11 @@ std::expected<SwingAnalysis, AnalysisError> analyze_swing(Eigen::Ref<const Eigen
   if (!compensation) return std::unexpected(error(AnalysisErrorKind::NotAnEllipse, compensation.error().message));
 
   SwingAnalysis out;
-  out.fit = *fit;
+  out.fit = std::move(*fit);
   out.compensation = *compensation;
   out.convention = *convention;
   out.raw_heading_deg = headings_deg(points, out.convention);
-  const Eigen::Matrix2Xd compensated = compensate(out.compensation, points);
-  out.compensated_heading_deg = headings_deg(compensated, out.convention);
+  out.compensated_heading_deg = compensated_headings_deg(out.compensation, points, out.convention);
 
   const bool use_column = options.reference_mode == ReferenceMode::Column ||
                           (options.reference_mode == ReferenceMode::Auto && !options.reference_deg.empty());
