@@ -2,6 +2,7 @@
 #include "analysis/deviation.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 
@@ -82,25 +83,43 @@ namespace {
 // Archibald Smith's regressors of one sample, (1, sin psi, cos psi, sin 2psi, cos 2psi),
 // the double angles from one sincos: sin 2psi = 2 sin psi cos psi and
 // cos 2psi = (cos psi - sin psi)(cos psi + sin psi), accurate where it crosses zero.
-SmithRow smith_row(double compass_heading_deg) {
+using SmithRegressors = std::array<double, kSmithTerms>;
+
+SmithRegressors smith_row(double compass_heading_deg) {
   const double psi = compass_heading_deg * kDegToRad;
   const double s = std::sin(psi);
   const double c = std::cos(psi);
-  return SmithRow(1.0, s, c, 2.0 * s * c, (c - s) * (c + s));
+  return {1.0, s, c, 2.0 * s * c, (c - s) * (c + s)};
 }
 
-// The A-E normal equations D^T D x = D^T delta in one pass over the samples.
+double model_at(const SmithRegressors& row, const SmithRow& x) {
+  double sum = 0.0;
+  for (int k = 0; k < kSmithTerms; ++k) sum += row[k] * x(k);
+  return sum;
+}
+
+// The A-E normal equations D^T D x = D^T delta, summed in one pass over the
+// samples as plain scalars (the 15 distinct entries of the symmetric D^T D).
 struct NormalEquations {
-  SmithMatrix gram = SmithMatrix::Zero();
-  SmithRow rhs = SmithRow::Zero();
+  std::array<double, kSmithTerms * (kSmithTerms + 1) / 2> gram{};  // upper triangle, row by row
+  std::array<double, kSmithTerms> rhs{};
+
+  SmithMatrix gram_matrix() const {
+    SmithMatrix out;
+    for (int i = 0, k = 0; i < kSmithTerms; ++i)
+      for (int j = i; j < kSmithTerms; ++j, ++k) out(i, j) = out(j, i) = gram[k];
+    return out;
+  }
 };
 
 NormalEquations normal_equations(std::span<const double> heading_deg, std::span<const double> deviation_deg) {
   NormalEquations eq;
-  for (std::size_t i = 0; i < heading_deg.size(); ++i) {
-    const SmithRow row = smith_row(heading_deg[i]);
-    eq.gram.noalias() += row * row.transpose();
-    eq.rhs.noalias() += row * deviation_deg[i];
+  for (std::size_t n = 0; n < heading_deg.size(); ++n) {
+    const SmithRegressors row = smith_row(heading_deg[n]);
+    for (int i = 0, k = 0; i < kSmithTerms; ++i) {
+      eq.rhs[i] += row[i] * deviation_deg[n];
+      for (int j = i; j < kSmithTerms; ++j, ++k) eq.gram[k] += row[i] * row[j];
+    }
   }
   return eq;
 }
@@ -108,11 +127,13 @@ NormalEquations normal_equations(std::span<const double> heading_deg, std::span<
 // Solves the normal equations on unit-norm columns (so the conditioning test does
 // not depend on N), or says why A-E is undetermined.
 std::expected<SmithRow, DeviationError> solve_smith(const NormalEquations& eq) {
-  const SmithRow norms = eq.gram.diagonal().cwiseSqrt();
+  const SmithMatrix gram = eq.gram_matrix();
+  const SmithRow rhs = Eigen::Map<const SmithRow>(eq.rhs.data());
+  const SmithRow norms = gram.diagonal().cwiseSqrt();
   if ((norms.array() == 0.0).any())
     return std::unexpected(error(DeviationErrorKind::Undetermined, "a heading term vanishes on every sample"));
   const SmithRow inverse_norms = norms.cwiseInverse();
-  const SmithMatrix scaled = inverse_norms.asDiagonal() * eq.gram * inverse_norms.asDiagonal();
+  const SmithMatrix scaled = inverse_norms.asDiagonal() * gram * inverse_norms.asDiagonal();
   // The eigenvalues of the scaled Gram matrix are the squared singular values of
   // the column-normalised design.
   const Eigen::SelfAdjointEigenSolver<SmithMatrix> eigen(scaled, Eigen::EigenvaluesOnly);
@@ -123,7 +144,7 @@ std::expected<SmithRow, DeviationError> solve_smith(const NormalEquations& eq) {
                                  "headings cover too little of the turn to determine A-E (reciprocal condition " +
                                      std::to_string(rcond) + " < " + std::to_string(kMinSmithReciprocalCondition) +
                                      ")"));
-  const SmithRow solution = scaled.ldlt().solve(inverse_norms.cwiseProduct(eq.rhs));
+  const SmithRow solution = scaled.ldlt().solve(inverse_norms.cwiseProduct(rhs));
   return solution.cwiseProduct(inverse_norms);
 }
 
@@ -144,7 +165,7 @@ double residual_rms(const SmithRow& x, std::span<const double> heading_deg, std:
                     std::span<double> left) {
   double sq = 0.0;
   for (std::size_t i = 0; i < heading_deg.size(); ++i) {
-    const double r = deviation_deg[i] - smith_row(heading_deg[i]).dot(x);
+    const double r = deviation_deg[i] - model_at(smith_row(heading_deg[i]), x);
     sq += r * r;
     if (!left.empty()) left[i] = wrap_180(r);
   }
@@ -177,19 +198,22 @@ std::expected<SmithCoefficients, DeviationError> fit_smith(std::span<const doubl
   return out;
 }
 
-std::expected<SmithCorrection, DeviationError> fit_smith_corrected(std::span<const double> compass_heading_deg,
-                                                                   std::span<const double> deviation_deg) {
+std::expected<SmithCoefficients, DeviationError> fit_smith_corrected(std::span<const double> compass_heading_deg,
+                                                                     std::span<const double> deviation_deg,
+                                                                     std::span<double> left_deg) {
+  if (left_deg.size() != deviation_deg.size())
+    return std::unexpected(error(DeviationErrorKind::LengthMismatch,
+                                 "corrected deviations (" + std::to_string(left_deg.size()) + ") and deviations (" +
+                                     std::to_string(deviation_deg.size()) + ") differ in length"));
   const auto x = checked_fit(compass_heading_deg, deviation_deg);
   if (!x) return std::unexpected(x.error());
-  SmithCorrection out;
-  out.coefficients = coefficients(*x, compass_heading_deg.size());
-  out.left_deg.resize(compass_heading_deg.size());
-  out.coefficients.residual_rms_deg = residual_rms(*x, compass_heading_deg, deviation_deg, out.left_deg);
+  SmithCoefficients out = coefficients(*x, compass_heading_deg.size());
+  out.residual_rms_deg = residual_rms(*x, compass_heading_deg, deviation_deg, left_deg);
   return out;
 }
 
 double smith_deviation(const SmithCoefficients& k, double compass_heading_deg) {
-  return smith_row(compass_heading_deg).dot(SmithRow(k.a, k.b, k.c, k.d, k.e));
+  return model_at(smith_row(compass_heading_deg), SmithRow(k.a, k.b, k.c, k.d, k.e));
 }
 
 DeviationCard deviation_card(const SmithCoefficients& coefficients) {

@@ -82,15 +82,13 @@ std::expected<DeviationStats, DeviationError> deviation_stats(std::span<const do
 std::expected<SmithCoefficients, DeviationError> fit_smith(std::span<const double> compass_heading_deg,
                                                            std::span<const double> deviation_deg);
 
-// fit_smith, and the deviation left after the model at every sample,
-// wrap_180(delta - model): the A-E corrected deviation, from the same pass that
-// gives the residual.
-struct SmithCorrection {
-  SmithCoefficients coefficients;
-  std::vector<double> left_deg;
-};
-std::expected<SmithCorrection, DeviationError> fit_smith_corrected(std::span<const double> compass_heading_deg,
-                                                                   std::span<const double> deviation_deg);
+// fit_smith, also writing the deviation left after the model at every sample,
+// wrap_180(delta - model) (the A-E corrected deviation), into left_deg from the
+// pass that gives the residual. left_deg must be as long as the deviations
+// (LengthMismatch otherwise); it is the caller's so that one buffer serves several fits.
+std::expected<SmithCoefficients, DeviationError> fit_smith_corrected(std::span<const double> compass_heading_deg,
+                                                                     std::span<const double> deviation_deg,
+                                                                     std::span<double> left_deg);
 
 // The model's deviation at a compass heading (degrees).
 double smith_deviation(const SmithCoefficients& coefficients, double compass_heading_deg);

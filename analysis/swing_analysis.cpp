@@ -47,15 +47,19 @@ AnalysisErrorKind from_fit(FitErrorKind kind) {
   return AnalysisErrorKind::NotAnEllipse;
 }
 
-DeviationReport deviation_report(std::span<const double> heading_deg, std::span<const double> deviation_deg) {
+// `scratch` holds the A-E corrected deviation while its statistics are taken; one
+// buffer of N serves the raw and the compensated report.
+DeviationReport deviation_report(std::span<const double> heading_deg, std::span<const double> deviation_deg,
+                                 std::vector<double>& scratch) {
   DeviationReport report;
   // The deviation vector is non-empty and finite here (checked inputs, wrapped differences).
   report.stats = deviation_stats(deviation_deg).value();
-  auto smith = fit_smith_corrected(heading_deg, deviation_deg);
+  scratch.resize(deviation_deg.size());
+  auto smith = fit_smith_corrected(heading_deg, deviation_deg, scratch);
   if (!smith) return report;
-  report.after_smith = deviation_stats(smith->left_deg).value();
-  report.card = deviation_card(smith->coefficients);
-  report.smith = smith->coefficients;
+  report.after_smith = deviation_stats(scratch).value();
+  report.card = deviation_card(*smith);
+  report.smith = *smith;
   return report;
 }
 
@@ -128,8 +132,9 @@ std::expected<SwingAnalysis, AnalysisError> analyze_swing(Eigen::Ref<const Eigen
 
   out.deviation_raw_deg = deviations_deg(out.reference_heading_deg, out.raw_heading_deg);
   out.deviation_compensated_deg = deviations_deg(out.reference_heading_deg, out.compensated_heading_deg);
-  out.before = deviation_report(out.raw_heading_deg, out.deviation_raw_deg);
-  out.after = deviation_report(out.compensated_heading_deg, out.deviation_compensated_deg);
+  std::vector<double> scratch;
+  out.before = deviation_report(out.raw_heading_deg, out.deviation_raw_deg, scratch);
+  out.after = deviation_report(out.compensated_heading_deg, out.deviation_compensated_deg, scratch);
 
   const Coverage& coverage = out.fit.coverage;
   if (!coverage.full_turn)

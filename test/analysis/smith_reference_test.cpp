@@ -58,13 +58,15 @@ void expect_same_fit(const std::vector<double>& heading, const std::vector<doubl
   EXPECT_NEAR(fit->d, reference.x(3), kAgreementDeg);
   EXPECT_NEAR(fit->e, reference.x(4), kAgreementDeg);
   EXPECT_NEAR(fit->residual_rms_deg, reference.residual_rms, kAgreementDeg);
-  const auto corrected = fit_smith_corrected(heading, dev);
+  std::vector<double> left(heading.size());
+  const auto corrected = fit_smith_corrected(heading, dev, left);
   ASSERT_TRUE(corrected.has_value());
-  EXPECT_EQ(corrected->coefficients.a, fit->a);
-  EXPECT_EQ(corrected->coefficients.residual_rms_deg, fit->residual_rms_deg);
-  ASSERT_EQ(corrected->left_deg.size(), heading.size());
+  EXPECT_EQ(corrected->a, fit->a);
+  EXPECT_EQ(corrected->residual_rms_deg, fit->residual_rms_deg);
   for (std::size_t i = 0; i < heading.size(); i += 97)
-    EXPECT_NEAR(corrected->left_deg[i], wrap_180(dev[i] - smith_deviation(*fit, heading[i])), kAgreementDeg);
+    EXPECT_NEAR(left[i], wrap_180(dev[i] - smith_deviation(*fit, heading[i])), kAgreementDeg);
+  std::vector<double> short_buffer(heading.size() - 1);
+  EXPECT_EQ(fit_smith_corrected(heading, dev, short_buffer).error().kind, DeviationErrorKind::LengthMismatch);
 }
 
 TEST(SmithReference, NoisyTurnMatchesQr) {
