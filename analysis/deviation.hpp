@@ -11,8 +11,19 @@
 
 namespace swinglab::analysis {
 
-// delta wrapped to (-180, 180] degrees.
-double wrap_180(double deg);
+namespace detail {
+double wrap_180_far(double deg);  // std::remainder for any value, NaN and infinities
+}  // namespace detail
+
+// delta wrapped to (-180, 180] degrees. Inside (-540, 540] by one subtraction of
+// 360, exact there (Sterbenz: the operands are within a factor 2) and so equal to
+// the std::remainder wrap used beyond; inline, as it runs on every sample.
+inline double wrap_180(double deg) {
+  if (!(deg > -540.0 && deg <= 540.0)) return detail::wrap_180_far(deg);
+  if (deg > 180.0) deg -= 360.0;
+  if (deg <= -180.0) deg += 360.0;
+  return deg + 0.0;  // + 0.0 turns -0 into 0
+}
 
 // Per-sample deviation delta = reference - compass, wrapped to (-180, 180].
 // Both spans must have the same length; extra samples of the longer one are ignored.
@@ -63,12 +74,21 @@ struct DeviationError {
 // Returns the statistics of a deviation series, or Empty / NonFinite.
 std::expected<DeviationStats, DeviationError> deviation_stats(std::span<const double> deviation_deg);
 
-// Least-squares A-E fit (QR) of deviation against compass heading. Returns the
+// Least-squares A-E fit of deviation against compass heading (the 5x5 normal
+// equations, accumulated in one pass and solved on unit-norm columns). Returns the
 // coefficients and residual, or Empty, LengthMismatch, NonFinite, or Undetermined
 // when fewer than 5 samples or the headings' spread leaves the design
 // ill-conditioned (e.g. a short arc, where sin and cos terms cannot be told apart).
 std::expected<SmithCoefficients, DeviationError> fit_smith(std::span<const double> compass_heading_deg,
                                                            std::span<const double> deviation_deg);
+
+// fit_smith, also writing the deviation left after the model at every sample,
+// wrap_180(delta - model) (the A-E corrected deviation), into left_deg from the
+// pass that gives the residual. left_deg must be as long as the deviations
+// (LengthMismatch otherwise); it is the caller's so that one buffer serves several fits.
+std::expected<SmithCoefficients, DeviationError> fit_smith_corrected(std::span<const double> compass_heading_deg,
+                                                                     std::span<const double> deviation_deg,
+                                                                     std::span<double> left_deg);
 
 // The model's deviation at a compass heading (degrees).
 double smith_deviation(const SmithCoefficients& coefficients, double compass_heading_deg);

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <utility>
 
 namespace swinglab::analysis {
 namespace {
@@ -46,16 +47,17 @@ AnalysisErrorKind from_fit(FitErrorKind kind) {
   return AnalysisErrorKind::NotAnEllipse;
 }
 
-DeviationReport deviation_report(std::span<const double> heading_deg, std::span<const double> deviation_deg) {
+// `scratch` holds the A-E corrected deviation while its statistics are taken; one
+// buffer of N serves the raw and the compensated report.
+DeviationReport deviation_report(std::span<const double> heading_deg, std::span<const double> deviation_deg,
+                                 std::vector<double>& scratch) {
   DeviationReport report;
   // The deviation vector is non-empty and finite here (checked inputs, wrapped differences).
   report.stats = deviation_stats(deviation_deg).value();
-  auto smith = fit_smith(heading_deg, deviation_deg);
+  scratch.resize(deviation_deg.size());
+  auto smith = fit_smith_corrected(heading_deg, deviation_deg, scratch);
   if (!smith) return report;
-  std::vector<double> left(deviation_deg.size());
-  for (std::size_t i = 0; i < left.size(); ++i)
-    left[i] = wrap_180(deviation_deg[i] - smith_deviation(*smith, heading_deg[i]));
-  report.after_smith = deviation_stats(left).value();
+  report.after_smith = deviation_stats(scratch).value();
   report.card = deviation_card(*smith);
   report.smith = *smith;
   return report;
@@ -87,12 +89,11 @@ std::expected<SwingAnalysis, AnalysisError> analyze_swing(Eigen::Ref<const Eigen
   if (!compensation) return std::unexpected(error(AnalysisErrorKind::NotAnEllipse, compensation.error().message));
 
   SwingAnalysis out;
-  out.fit = *fit;
+  out.fit = std::move(*fit);
   out.compensation = *compensation;
   out.convention = *convention;
   out.raw_heading_deg = headings_deg(points, out.convention);
-  const Eigen::Matrix2Xd compensated = compensate(out.compensation, points);
-  out.compensated_heading_deg = headings_deg(compensated, out.convention);
+  out.compensated_heading_deg = compensated_headings_deg(out.compensation, points, out.convention);
 
   const bool use_column = options.reference_mode == ReferenceMode::Column ||
                           (options.reference_mode == ReferenceMode::Auto && !options.reference_deg.empty());
@@ -131,8 +132,9 @@ std::expected<SwingAnalysis, AnalysisError> analyze_swing(Eigen::Ref<const Eigen
 
   out.deviation_raw_deg = deviations_deg(out.reference_heading_deg, out.raw_heading_deg);
   out.deviation_compensated_deg = deviations_deg(out.reference_heading_deg, out.compensated_heading_deg);
-  out.before = deviation_report(out.raw_heading_deg, out.deviation_raw_deg);
-  out.after = deviation_report(out.compensated_heading_deg, out.deviation_compensated_deg);
+  std::vector<double> scratch;
+  out.before = deviation_report(out.raw_heading_deg, out.deviation_raw_deg, scratch);
+  out.after = deviation_report(out.compensated_heading_deg, out.deviation_compensated_deg, scratch);
 
   const Coverage& coverage = out.fit.coverage;
   if (!coverage.full_turn)
