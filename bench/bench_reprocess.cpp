@@ -71,8 +71,11 @@ void BM_ReprocessArchive(benchmark::State& state) {
   storage::Store store = open_archive(logs, samples);
   std::int64_t processed = 0;
   std::int64_t failed = 0;
+  // 0: one analysis thread per core, as `swinglab reprocess` and batch jobs run.
+  const std::size_t threads = env_size("SWINGLAB_BENCH_THREADS", 0);
   for (auto _ : state) {
     pipeline::BatchCallbacks callbacks;
+    callbacks.analysis_threads = threads;
     std::expected<pipeline::BatchResult, pipeline::PipelineError> batch =
         pipeline::run_batch(store, {}, {}, callbacks);
     if (!batch) {

@@ -82,6 +82,7 @@ void run_reprocess(const ReprocessOptions& options) {
   ProgressPrinter printer;
   pipeline::BatchCallbacks callbacks;
   callbacks.on_progress = [&printer](const storage::JobProgress& progress) { printer.update(progress); };
+  callbacks.analysis_threads = 0;  // every core
   std::expected<pipeline::BatchResult, pipeline::PipelineError> batch =
       pipeline::run_batch(store, request, {}, callbacks);
   printer.finish();

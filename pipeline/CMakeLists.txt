@@ -8,7 +8,7 @@ add_library(swinglab::pipeline ALIAS swinglab_pipeline)
 target_include_directories(swinglab_pipeline PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(swinglab_pipeline
   PUBLIC swinglab::analysis swinglab::storage swinglab::ingest
-  PRIVATE nlohmann_json::nlohmann_json)
+  PRIVATE nlohmann_json::nlohmann_json Threads::Threads)
 # The project version, for result documents and the API description.
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/version.cpp PROPERTIES
   COMPILE_DEFINITIONS SWINGLAB_SOFTWARE_VERSION="${PROJECT_VERSION}")

@@ -2,7 +2,11 @@
 #include "pipeline/batch.hpp"
 
 #include <algorithm>
+#include <condition_variable>
+#include <exception>
+#include <mutex>
 #include <span>
+#include <thread>
 #include <utility>
 
 #include <nlohmann/json.hpp>
@@ -173,6 +177,90 @@ std::expected<storage::JobProgress, PipelineError> commit_step(storage::Store& s
   return *saved;
 }
 
+// Logs analysed ahead of the commit on worker threads, at most kWindowPerThread
+// per thread ahead of the log being committed, handed over in id order.
+// Workers stop when it is destroyed; a worker's exception (an infrastructure
+// failure such as bad_alloc) is carried to the thread that takes the step.
+class AnalysedAhead {
+ public:
+  AnalysedAhead(storage::Store& store, std::span<const std::int64_t> ids, const AnalysisParameters& parameters,
+                std::size_t threads)
+      : store_(store), ids_(ids), parameters_(parameters), slots_(kWindowPerThread * threads) {
+    for (std::size_t i = 0; i < threads; ++i) workers_.emplace_back([this] { work(); });
+  }
+  AnalysedAhead(const AnalysedAhead&) = delete;
+  AnalysedAhead& operator=(const AnalysedAhead&) = delete;
+  ~AnalysedAhead() {
+    {
+      std::lock_guard lock(mutex_);
+      stopping_ = true;
+    }
+    changed_.notify_all();
+    for (std::thread& worker : workers_) worker.join();
+  }
+
+  // The step of ids[index], waiting for it; indices are taken in order.
+  std::pair<storage::BatchStep, std::string> take(std::size_t index) {
+    std::unique_lock lock(mutex_);
+    Slot& slot = slots_[index % slots_.size()];
+    changed_.wait(lock, [&] { return slot.ready; });
+    Slot taken = std::move(slot);
+    slot = Slot{};
+    next_take_ = index + 1;
+    lock.unlock();
+    changed_.notify_all();
+    if (taken.error) std::rethrow_exception(taken.error);
+    return {std::move(*taken.step), std::move(taken.failure)};
+  }
+
+ private:
+  // Enough to keep every thread busy while the committer waits for the disk.
+  static constexpr std::size_t kWindowPerThread = 4;
+
+  struct Slot {
+    bool ready = false;
+    std::optional<storage::BatchStep> step;
+    std::string failure;
+    std::exception_ptr error;
+  };
+
+  void work() {
+    for (;;) {
+      std::unique_lock lock(mutex_);
+      changed_.wait(lock, [&] { return stopping_ || next_claim_ >= ids_.size() || next_claim_ < next_take_ + slots_.size(); });
+      if (stopping_ || next_claim_ >= ids_.size()) return;
+      const std::size_t index = next_claim_++;
+      lock.unlock();
+      Slot done{true, std::nullopt, {}, nullptr};
+      try {
+        done.step = batch_step(store_, ids_[index], parameters_, done.failure);
+      } catch (...) {
+        done.error = std::current_exception();
+      }
+      lock.lock();
+      slots_[index % slots_.size()] = std::move(done);
+      lock.unlock();
+      changed_.notify_all();
+    }
+  }
+
+  storage::Store& store_;
+  std::span<const std::int64_t> ids_;
+  const AnalysisParameters& parameters_;
+  std::vector<Slot> slots_;
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  std::size_t next_claim_ = 0;
+  std::size_t next_take_ = 0;
+  bool stopping_ = false;
+  std::vector<std::thread> workers_;
+};
+
+std::size_t thread_count(std::size_t requested) {
+  if (requested > 0) return requested;
+  return std::max<std::size_t>(1, std::thread::hardware_concurrency());
+}
+
 }  // namespace
 
 std::expected<BatchResult, PipelineError> run_batch(storage::Store& store, const ReprocessRequest& request,
@@ -194,13 +282,16 @@ std::expected<BatchResult, PipelineError> run_batch(storage::Store& store, const
 
   const std::size_t interval = std::max<std::size_t>(1, callbacks.progress_interval);
   std::size_t since_report = 0;
-  for (std::int64_t log_id : pending_logs(*ids, batch.progress)) {
+  const std::span<const std::int64_t> pending = pending_logs(*ids, batch.progress);
+  AnalysedAhead analysed(store, pending, request.parameters,
+                         std::min(thread_count(callbacks.analysis_threads), std::max<std::size_t>(1, pending.size())));
+  for (std::size_t index = 0; index < pending.size(); ++index) {
+    const std::int64_t log_id = pending[index];
     if (callbacks.should_stop && callbacks.should_stop()) {
       batch.stopped = true;
       break;
     }
-    std::string failure;
-    storage::BatchStep step = batch_step(store, log_id, request.parameters, failure);
+    auto [step, failure] = analysed.take(index);
     std::expected<storage::JobProgress, PipelineError> committed =
         commit_step(store, callbacks.job_id, std::move(step), batch.progress);
     if (!committed) return std::unexpected(committed.error());

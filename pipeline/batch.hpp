@@ -56,6 +56,10 @@ struct BatchCallbacks {
   // Checked before each log; true ends the batch early (stopped = true).
   std::function<bool()> should_stop;
   std::size_t progress_interval = 1;
+  // Threads that analyse logs ahead of the commits (each log's result is still
+  // saved in id order, by the calling thread, one transaction per log).
+  // 0: one per core.
+  std::size_t analysis_threads = 1;
   // The running batch job this is, if any: its scope is written when it starts
   // and each log's result is saved together with the job's cursor
   // (Store::record_batch_step), so the job resumes after the last saved log.
@@ -72,7 +76,8 @@ storage::JobProgress batch_scope(std::span<const std::int64_t> ids, const storag
 // The ids still to process: after progress.cursor, up to progress.through.
 std::span<const std::int64_t> pending_logs(std::span<const std::int64_t> ids, const storage::JobProgress& progress);
 
-// Re-analyses every log matching the request, in ascending id order, from
+// Re-analyses every log matching the request, in ascending id order (analysed
+// by callbacks.analysis_threads at once, saved in order), from
 // resume_from (the progress a batch job last saved; {} for a fresh batch, see
 // batch_scope). A log whose analysis is refused, or whose run fails permanently,
 // counts as failed; a log deleted before its result is saved counts as skipped;

@@ -182,6 +182,7 @@ void JobEngine::run_reprocess_job(const storage::JobRecord& job) {
   // Each log's result is saved with the job's cursor, so the progress in the
   // database is always exact and a retry resumes from it.
   callbacks.job_id = job.id;
+  callbacks.analysis_threads = 0;  // a batch is the long job: every core analyses
   int attempts = job.attempts;
   std::expected<pipeline::BatchResult, pipeline::PipelineError> batch = pipeline::run_batch(store_, *request, job.progress, callbacks);
   while (!batch && batch.error().retryable() && attempts < job.max_attempts && !stopping()) {
