@@ -127,6 +127,24 @@ std::expected<void, ingest::ParseError> read_options(const Upload& upload, inges
   return {};
 }
 
+// The analysis parameters of an upload: its "parameters" field, a JSON object
+// in the form of the reprocess body's "parameters" (pipeline/parameters.hpp),
+// or the defaults. Bounded before it is parsed: every valid object is short.
+constexpr std::size_t kMaxParametersBytes = 4096;
+
+std::expected<pipeline::AnalysisParameters, std::string> upload_parameters(const Upload& upload) {
+  const std::string text = upload.field("parameters");
+  if (text.empty()) return pipeline::AnalysisParameters{};
+  if (text.size() > kMaxParametersBytes) {
+    return std::unexpected("parameters: " + std::to_string(text.size()) + " bytes, more than the " +
+                           std::to_string(kMaxParametersBytes) + " any set of analysis parameters needs");
+  }
+  std::expected<pipeline::AnalysisParameters, pipeline::ParametersError> parsed =
+      pipeline::parse_analysis_parameters(text);
+  if (!parsed) return std::unexpected("parameters: " + parsed.error().message);
+  return *parsed;
+}
+
 json job_or_null(const std::optional<storage::JobRecord>& job) { return job ? json(*job) : json(nullptr); }
 
 // The outcome of a log's analysis for the list: {status, heading_rms_after_deg,
@@ -175,6 +193,8 @@ Response handle_upload_log(const Request& request, Services& services) {
   if (std::expected<void, ingest::ParseError> read_as = read_options(*upload, options); !read_as) {
     return problem_response(api_error(read_as.error()), request.path);
   }
+  std::expected<pipeline::AnalysisParameters, std::string> parameters = upload_parameters(*upload);
+  if (!parameters) return bad_request(parameters.error(), request);
   std::expected<ingest::ParsedLog, ingest::ParseError> parsed = ingest::parse_log(upload->bytes, options);
   if (!parsed) return problem_response(api_error(parsed.error()), request.path);
 
@@ -194,7 +214,7 @@ Response handle_upload_log(const Request& request, Services& services) {
   log.samples = std::move(parsed->samples);
   log.bytes = std::move(upload->bytes);
   log.enqueue_analysis = true;
-  log.analysis_payload = pipeline::analysis_parameters_text(pipeline::AnalysisParameters{});
+  log.analysis_payload = pipeline::analysis_parameters_text(*parameters);
   storage::Result<storage::InsertOutcome> inserted = services.store.insert_log(log);
   if (!inserted) return storage_problem(inserted.error(), request);
   if (inserted->duplicate) {
@@ -504,9 +524,36 @@ Response handle_log_analysis(const Request& request, Services& services) {
                           request.path);
 }
 
-// Explicit reprocessing of one log with the default parameters: queues an
-// analyze job (202 with the job), or answers 202 with the job already queued
-// or running for it, so repeating the request does not pile up work.
+// The parameters a reprocess of one log runs with: the body's "parameters"
+// when it has a body, else those of the log's latest result (chosen at upload
+// or at an earlier reprocess, kept as its parameters key), else the defaults.
+std::expected<pipeline::AnalysisParameters, Response> reprocess_parameters(const Request& request, std::int64_t id,
+                                                                          Services& services) {
+  if (!request.body.empty()) {
+    const json body = json::parse(request.body, nullptr, false);
+    if (!body.is_object()) return std::unexpected(bad_request("The body is not a JSON object.", request));
+    for (const auto& [key, value] : body.items()) {
+      if (key != "parameters") {
+        return std::unexpected(bad_request("Unknown field \"" + key + "\" (the body takes \"parameters\").", request));
+      }
+    }
+    std::expected<pipeline::AnalysisParameters, pipeline::ParametersError> parsed =
+        pipeline::parse_analysis_parameters(body.contains("parameters") ? body.at("parameters").dump() : "");
+    if (!parsed) return std::unexpected(bad_request("parameters: " + parsed.error().message, request));
+    return *parsed;
+  }
+  storage::Result<std::optional<storage::AnalysisRecord>> latest = services.store.latest_analysis_any_version(id);
+  if (!latest) return std::unexpected(storage_problem(latest.error(), request));
+  if (!*latest) return pipeline::AnalysisParameters{};
+  std::expected<pipeline::AnalysisParameters, pipeline::ParametersError> kept =
+      pipeline::parse_analysis_parameters((*latest)->parameters_key);
+  // A key written by an older version that this one no longer reads: defaults.
+  return kept ? *kept : pipeline::AnalysisParameters{};
+}
+
+// Explicit reprocessing of one log: queues an analyze job (202 with the job)
+// with the parameters above, or answers 202 with the job already queued or
+// running for it, so repeating the request does not pile up work.
 Response handle_reprocess_log(const Request& request, Services& services) {
   const std::optional<std::int64_t> id = parse_id(request.path_param("id"));
   if (!id) return problem_response({ApiErrorKind::NotFound, "No log with this id.", {}, {}}, request.path);
@@ -515,8 +562,10 @@ Response handle_reprocess_log(const Request& request, Services& services) {
   if (*job && ((*job)->state == storage::JobState::Queued || (*job)->state == storage::JobState::Running)) {
     return json_response(202, dump(json{{"job", **job}}));
   }
+  std::expected<pipeline::AnalysisParameters, Response> parameters = reprocess_parameters(request, *id, services);
+  if (!parameters) return std::move(parameters.error());
   storage::Result<storage::JobRecord> created = services.store.create_job(
-      storage::JobKind::Analyze, *id, pipeline::analysis_parameters_text(pipeline::AnalysisParameters{}));
+      storage::JobKind::Analyze, *id, pipeline::analysis_parameters_text(*parameters));
   if (!created) return storage_problem(created.error(), request);
   if (services.wake_workers) services.wake_workers();
   return json_response(202, dump(json{{"job", *created}}));

@@ -72,7 +72,10 @@ std::vector<QueryParam> upload_fields() {
           text("case_label", "Disturbance case (original, hard1, soft1, ...)"),
           text("session_id", "Session the log belongs to"),
           text("tags", "Comma-separated tags; repeatable"),
-          text("notes", "Free text")};
+          text("notes", "Free text"),
+          text("parameters",
+               "Analysis parameters, a JSON object as the reprocess body's \"parameters\" "
+               "(reference_mode, reference_column, axes, rate_mode, baseline_zero_deg); kept for reprocessing")};
 }
 
 }  // namespace
@@ -109,7 +112,9 @@ const std::vector<Route>& routes() {
                "series: add the per-sample series (raw and compensated field, headings, deviation, outlier flags; "
                "about 130 kB for 720 points) that the charts draw; without it the document holds the figures only")}},
       {"POST", "/api/v1/logs/{id}/analysis", handle_reprocess_log, Access::Write,
-       "Queue the analysis of this log with the current analysis version (202 with the job)", {202, 404}},
+       "Queue the analysis of this log with the current analysis version (202 with the job); optional body "
+       "{parameters}, else the parameters of its latest result",
+       {202, 400, 404}},
       {"GET", "/api/v1/logs/{id}/calibration", handle_log_calibration, Access::Read,
        "Three-axis ellipsoid calibration as swinglab JSON, ArduPilot or PX4 parameters, or a C header",
        {200, 400, 404, 422}, {text("format", "Default json; one of " + std::string(pipeline::kCalibrationFormats))}},

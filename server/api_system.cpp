@@ -160,8 +160,10 @@ json request_body_of(const Route& route) {
                {"text/plain", {{"schema", {{"type", "string"}}}}},
                {"application/octet-stream", {{"schema", {{"type", "string"}, {"format", "binary"}}}}}};
   }
-  // Only a reprocess of "every log with the defaults" may come without a body.
-  return {{"required", route.pattern != "/api/v1/reprocess"}, {"content", std::move(content)}};
+  // A reprocess (every log with the defaults, or one log with its kept
+  // parameters) may come without a body.
+  const bool optional = route.pattern == "/api/v1/reprocess" || route.pattern == "/api/v1/logs/{id}/analysis";
+  return {{"required", !optional}, {"content", std::move(content)}};
 }
 
 json problem_schema() {

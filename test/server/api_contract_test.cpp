@@ -3,9 +3,12 @@
 // the server serves, CORS for configured origins only, and an OpenAPI
 // document that describes all of it. Dispatch-level, without sockets.
 #include <gtest/gtest.h>
+#include <cctype>
+#include <chrono>
 #include <nlohmann/json.hpp>
 
 #include "ingest/parse.hpp"
+#include "pipeline/analyze.hpp"
 #include "pipeline/batch.hpp"
 #include "pipeline/log_filter.hpp"
 #include "server/metrics.hpp"
@@ -233,6 +236,61 @@ TEST_F(ApiContract, OpenApiDescribesTypesAliasesSecurityAndProblems) {
   EXPECT_FALSE(by_name.at("session_id").contains("deprecated"));
   EXPECT_EQ(document.at("paths").at("/api/v1/reprocess").at("post").at("requestBody").at("required"), false);
   EXPECT_EQ(document.at("paths").at("/api/v1/comparisons").at("post").at("requestBody").at("required"), true);
+}
+
+}  // namespace
+}  // namespace swinglab::server
+
+namespace swinglab::server {
+namespace {
+
+// The analysis options given at upload are the job's parameters, and a
+// reprocess of that log keeps them unless its body names others.
+TEST_F(ApiContract, UploadParametersAreAnalysedAndKeptByAReprocess) {
+  const std::string chosen = R"({"reference_mode":"uniform_rotation","rate_mode":"whole_turns"})";
+  const std::int64_t id = upload("parameters=" + percent_encode_except(chosen, [](unsigned char c) {
+                                   return std::isalnum(c) != 0 || c == '_';
+                                 }));
+  // The parameters of the log's latest job, after a worker has run it.
+  const auto run_latest_job = [&]() -> std::optional<pipeline::AnalysisParameters> {
+    storage::Result<std::optional<storage::JobRecord>> claimed = store_.claim_next_job(std::chrono::seconds(60));
+    if (!claimed || !*claimed) return std::nullopt;
+    std::expected<pipeline::AnalysisParameters, pipeline::ParametersError> parameters =
+        pipeline::parse_analysis_parameters((*claimed)->payload);
+    if (!parameters || !pipeline::run_analysis(store_, id, *parameters)) return std::nullopt;
+    if (!store_.finish_job((*claimed)->id, storage::JobOutcome::Succeeded)) return std::nullopt;
+    return *parameters;
+  };
+  const std::optional<pipeline::AnalysisParameters> queued = run_latest_job();
+  ASSERT_TRUE(queued.has_value());
+  EXPECT_EQ(queued->reference_mode, analysis::ReferenceMode::UniformRotation);
+  EXPECT_EQ(queued->rate_mode, analysis::RateMode::WholeTurns);
+
+  const std::string reprocess = "/api/v1/logs/" + std::to_string(id) + "/analysis";
+  ASSERT_EQ(call("POST", reprocess).status, 202);
+  EXPECT_EQ(run_latest_job(), queued);  // kept from the stored result
+
+  const Response other =
+      call("POST", reprocess, R"({"parameters":{"reference_mode":"column"}})", {{"content-type", "application/json"}});
+  ASSERT_EQ(other.status, 202) << other.body;
+  const std::optional<pipeline::AnalysisParameters> named = run_latest_job();
+  ASSERT_TRUE(named.has_value());
+  EXPECT_EQ(named->reference_mode, analysis::ReferenceMode::Column);
+  EXPECT_EQ(named->rate_mode, analysis::RateMode::Auto);
+  problem(call("POST", reprocess, R"({"parameter":{}})"), 400);
+}
+
+TEST_F(ApiContract, BadUploadParametersAreRefusedBeforeAnythingIsStored) {
+  const auto refused = [&](const std::string& parameters) {
+    const Response response = call("POST", "/api/v1/logs?parameters=" + parameters, original_csv(7),
+                                   {{"content-type", "text/csv"}});
+    return problem(response, 400).at("detail").get<std::string>();
+  };
+  EXPECT_NE(refused("%7B%22reference_mod%22%3A%22column%22%7D").find("reference_mod"), std::string::npos);
+  EXPECT_NE(refused("%7B%22reference_mode%22%3A%22sideways%22%7D").find("sideways"), std::string::npos);
+  EXPECT_NE(refused("not-json").find("parameters"), std::string::npos);
+  EXPECT_NE(refused(std::string(5000, '[')).find("4096"), std::string::npos);
+  EXPECT_EQ(total(""), 0);
 }
 
 }  // namespace

@@ -793,6 +793,7 @@ test('UploadReadsAMappedFileAndShowsHowItWasRead', async (page) => {
   await page.getByLabel('Column mapping', { exact: true }).fill('t:time_ms,mx:field_a,my:field_b,heading_ref:ref_deg');
   await page.getByLabel('Time unit', { exact: true }).selectOption('ms');
   await page.getByLabel('Field unit', { exact: true }).selectOption('counts');
+  await page.getByLabel('Reference heading', { exact: true }).selectOption('column');
   await page.getByRole('button', { name: 'Upload', exact: true }).click();
   const { state, item, logId } = await uploadState(page, 'mapped.csv', ['analysed', 'analysis failed', 'refused']);
   assert(state === 'analysed', `the mapped upload ended "${state}": ${await item.textContent()}`);
@@ -803,6 +804,8 @@ test('UploadReadsAMappedFileAndShowsHowItWasRead', async (page) => {
   const result = await settledAnalysis(logId);
   const e = result.body.ellipse;
   assertNear(e.cx, original.cx, 0.01 * original.rx, 'cx of the mapped file');
+  const mode = result.body.parameters?.reference_mode ?? result.body.reference?.mode;
+  assert(mode === 'column', `the upload's reference choice reached the analysis as "${mode}"`);
   await shot(page, 'upload-mapped');
   assert((await api(`/logs/${logId}`, { method: 'DELETE' })).status === 204, 'could not delete the log');
 });

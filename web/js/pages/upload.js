@@ -53,9 +53,10 @@ export function renderUpload(main) {
     fieldset.append(f.wrapper);
   }
   const reading = readingOptions();
+  const analysing = analysisOptions();
   const submit = el('button', { type: 'submit', disabled: true, text: 'Upload' });
   const results = el('ol', { class: 'uploads', 'aria-label': 'Uploads', 'aria-live': 'polite' });
-  const form = el('form', { class: 'upload-form' }, zone, fieldset, reading.fieldset, el('div', { class: 'actions' }, submit));
+  const form = el('form', { class: 'upload-form' }, zone, fieldset, reading.fieldset, analysing.fieldset, el('div', { class: 'actions' }, submit));
   form.addEventListener('submit', async (event) => {
     event.preventDefault();
     const batch = files.splice(0, files.length).map((f) => ({ file: f, case_label: caseLabels.get(f)?.value.trim() ?? '' }));
@@ -65,7 +66,7 @@ export function renderUpload(main) {
     submit.disabled = true;
     const metadata = {};
     for (const [name, input] of Object.entries(meta)) metadata[name] = input.value.trim();
-    Object.assign(metadata, reading.values());
+    Object.assign(metadata, reading.values(), analysing.values());
     // One upload at a time keeps each progress bar meaningful; analyses run meanwhile.
     for (const { file, case_label } of batch) await uploadOne(file, case_label ? { ...metadata, case_label } : metadata, results);
   });
@@ -161,6 +162,28 @@ function readingOptions() {
       if (v) out[name] = v;
     }
     return out;
+  };
+  return { fieldset, values };
+}
+
+// How the files are to be analysed: the upload's "parameters" field, kept by
+// the server for every later reprocess of the log. Empty: the defaults.
+// auto: the log's reference column when it has one, else a uniform turn.
+const REFERENCES = [['', 'auto'], ['column', 'reference column'], ['uniform_rotation', 'uniform rotation']];
+
+function analysisOptions() {
+  const reference = field('Reference heading', 'reference_mode', { type: 'select', options: REFERENCES });
+  const column = field('Reference column', 'reference_column', { placeholder: 'heading_ref' });
+  const axes = field('Horizontal axes', 'axes', { placeholder: 'x,y or -y,x' });
+  const fieldset = el('fieldset', {}, el('legend', { text: 'Analysing the files (empty: defaults; kept for reprocessing)' }),
+    reference.wrapper, column.wrapper, axes.wrapper);
+  const values = () => {
+    const parameters = {};
+    for (const [name, input] of [['reference_mode', reference.input], ['reference_column', column.input], ['axes', axes.input]]) {
+      const v = input.value.trim();
+      if (v) parameters[name] = v;
+    }
+    return Object.keys(parameters).length ? { parameters: JSON.stringify(parameters) } : {};
   };
   return { fieldset, values };
 }
