@@ -27,6 +27,7 @@ struct AnalyzeOptions {
   std::optional<std::string> reference_column;
   std::string reference_mode = "auto";
   std::string axes = "x,y";
+  std::string attitude = "auto";
   std::string format = "auto";
   bool json = false;
   ReadFlags read;
@@ -118,6 +119,10 @@ pipeline::AnalysisParameters analysis_parameters(const AnalyzeOptions& options) 
   std::expected<analysis::AxisConvention, analysis::CompensationError> axes = analysis::parse_axis_convention(options.axes);
   if (!axes) throw CommandFailed("\"axes\": " + axes.error().message, 2);
   parameters.convention = *axes;
+  std::expected<pipeline::AttitudeSource, pipeline::ParametersError> attitude =
+      pipeline::parse_attitude_source(options.attitude);
+  if (!attitude) throw CommandFailed(attitude.error().message, 2);
+  parameters.attitude = *attitude;
   return parameters;
 }
 
@@ -156,6 +161,9 @@ void add_analyze_command(CLI::App& app) {
   command->add_option("--reference-column", options->reference_column, "Column holding the reference heading (degrees)");
   command->add_option("--reference", options->reference_mode, "auto, column or uniform_rotation")->capture_default_str();
   command->add_option("--axes", options->axes, "Sensor axes pointing FORWARD,RIGHT, e.g. x,y or y,-x")->capture_default_str();
+  command->add_option("--attitude", options->attitude,
+                      "Where pitch and roll come from: auto, pitch_roll_columns, accelerometer or none (level)")
+      ->capture_default_str();
   command->add_option("--format", options->format, "auto, csv, json, nmea, ulog or dataflash")->capture_default_str();
   add_read_flags(*command, options->read, true);
   command->add_flag("--json", options->json, "Print the full result as JSON");

@@ -39,9 +39,9 @@ constexpr double kStaticSpreadShare = 0.05;
 // mz and an attitude (the one policy, choose_attitude). When the field covers
 // the sphere well enough for the ellipsoid fit, the hard and full soft iron are
 // removed in 3-D first, so tumbling logs are levelled on a calibrated field.
-void project_tilted_field(const SampleTable& samples, PipelineInput& input) {
+void project_tilted_field(const SampleTable& samples, AttitudeSource source, PipelineInput& input) {
   if (!samples.has(Channel::mz)) return;
-  AttitudeChoice choice = choose_attitude(samples);
+  AttitudeChoice choice = choose_attitude(samples, source);
   input.warnings = std::move(choice.warnings);
   Eigen::Matrix3Xd field = field_3d(samples);
   std::expected<analysis::EllipsoidFit, analysis::EllipsoidError> sphere = analysis::fit_ellipsoid(field);
@@ -119,14 +119,15 @@ PipelineInput make_pipeline_input(const SampleTable& samples, const AnalysisPara
   if (parameters.reference_mode != analysis::ReferenceMode::UniformRotation) {
     input.reference_deg = samples[parameters.reference_column];
   }
-  project_tilted_field(samples, input);
+  project_tilted_field(samples, parameters.attitude, input);
   return input;
 }
 
 analysis::EllipsoidTiltHeading ellipsoid_tilt_heading(const SampleTable& samples,
-                                                     const analysis::AxisConvention& convention) {
+                                                     const analysis::AxisConvention& convention,
+                                                     AttitudeSource source) {
   if (!samples.has(Channel::mz)) return {{}, "the log has no mz column"};
-  const AttitudeChoice choice = choose_attitude(samples);
+  const AttitudeChoice choice = choose_attitude(samples, source);
   if (!choice.attitude) return {{}, "the log has no usable attitude (pitch/roll or accelerometer)"};
   const Eigen::Matrix3Xd field = field_3d(samples);
   std::expected<analysis::EllipsoidFit, analysis::EllipsoidError> fit = analysis::fit_ellipsoid(field);
@@ -159,7 +160,7 @@ ResultContext result_context(const SampleTable& samples, const PipelineInput& in
     return context;
   }
   std::expected<analysis::ModelComparison, analysis::ComparisonError> models =
-      analysis::compare_models(*result, ellipsoid_tilt_heading(samples, result->convention));
+      analysis::compare_models(*result, ellipsoid_tilt_heading(samples, result->convention, parameters.attitude));
   if (models) {
     context.model_comparison = std::move(*models);
   } else {

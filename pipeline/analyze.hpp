@@ -84,7 +84,8 @@ ResultContext result_context(const SampleTable& samples, const PipelineInput& in
 // field, then levelling with the attitude of choose_attitude), or why it is
 // not available: what the model comparison scores as "ellipsoid+tilt".
 analysis::EllipsoidTiltHeading ellipsoid_tilt_heading(const SampleTable& samples,
-                                                     const analysis::AxisConvention& convention);
+                                                     const analysis::AxisConvention& convention,
+                                                     AttitudeSource source = AttitudeSource::Auto);
 
 // Runs the analysis on a prepared input: analyze_swing with the parameters.
 std::expected<analysis::SwingAnalysis, analysis::AnalysisError> run_pipeline(

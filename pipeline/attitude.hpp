@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "core/sample_table.hpp"
@@ -22,6 +23,17 @@ struct Attitude {
   std::size_t moving_samples = 0;
 };
 
+// Where the attitude may come from (the "attitude" analysis parameter): auto
+// as below, only one of the two sets of columns, or none (the log is read as
+// level, its tilt columns ignored).
+enum class AttitudeSource { Auto, PitchRollColumns, Accelerometer, None };
+
+inline constexpr AttitudeSource kAttitudeSources[] = {AttitudeSource::Auto, AttitudeSource::PitchRollColumns,
+                                                      AttitudeSource::Accelerometer, AttitudeSource::None};
+
+// "auto", "pitch_roll_columns", "accelerometer", "none".
+std::string_view to_string(AttitudeSource source);
+
 struct AttitudeChoice {
   std::optional<Attitude> attitude;   // none: the log has no usable attitude
   std::vector<std::string> warnings;  // what the estimate noticed or why it was not used
@@ -31,6 +43,8 @@ struct AttitudeChoice {
 // logger's own attitude filter, which copes with motion. The accelerometer is
 // read as specific force (a level sensor reads (0, 0, -1 g)); samples in motion
 // are reported in warnings. No attitude when neither set of columns is complete.
-AttitudeChoice choose_attitude(const SampleTable& samples);
+// A source other than auto restricts the choice to it (a warning says when the
+// log lacks it); none gives no attitude.
+AttitudeChoice choose_attitude(const SampleTable& samples, AttitudeSource source = AttitudeSource::Auto);
 
 }  // namespace swinglab::pipeline

@@ -17,10 +17,14 @@ constexpr analysis::ReferenceMode kReferenceModes[] = {
 constexpr analysis::RateMode kRateModes[] = {analysis::RateMode::Auto, analysis::RateMode::Free,
                                              analysis::RateMode::WholeTurns};
 
+std::string_view name_of(analysis::ReferenceMode mode) { return analysis::to_string(mode); }
+std::string_view name_of(analysis::RateMode mode) { return analysis::to_string(mode); }
+std::string_view name_of(AttitudeSource source) { return to_string(source); }
+
 template <typename Enum, std::size_t N>
 std::optional<Enum> enum_from_string(const Enum (&values)[N], std::string_view text) {
   for (Enum value : values) {
-    if (analysis::to_string(value) == text) return value;
+    if (name_of(value) == text) return value;
   }
   return std::nullopt;
 }
@@ -31,7 +35,7 @@ std::string allowed_values(const Enum (&values)[N]) {
   for (Enum value : values) {
     if (!out.empty()) out += ", ";
     out += '"';
-    out += analysis::to_string(value);
+    out += name_of(value);
     out += '"';
   }
   return out;
@@ -49,6 +53,7 @@ json parameters_json(const AnalysisParameters& parameters) {
   out["rate_mode"] = analysis::to_string(parameters.rate_mode);
   out["baseline_zero_deg"] =
       parameters.baseline_zero_deg ? json(*parameters.baseline_zero_deg) : json(nullptr);
+  out["attitude"] = to_string(parameters.attitude);
   return out;
 }
 
@@ -67,6 +72,15 @@ std::expected<analysis::ReferenceMode, ParametersError> parse_reference_mode(std
                                    allowed_values(kReferenceModes)));
   }
   return *mode;
+}
+
+std::expected<AttitudeSource, ParametersError> parse_attitude_source(std::string_view text) {
+  std::optional<AttitudeSource> source = enum_from_string(kAttitudeSources, text);
+  if (!source) {
+    return std::unexpected(invalid("\"attitude\" is \"" + std::string(text) + "\"; expected one of " +
+                                   allowed_values(kAttitudeSources)));
+  }
+  return *source;
 }
 
 std::expected<AnalysisParameters, ParametersError> parse_analysis_parameters(std::string_view json_text) {
@@ -109,6 +123,12 @@ std::expected<AnalysisParameters, ParametersError> parse_analysis_parameters(std
             invalid("\"rate_mode\" is \"" + *text + "\"; expected one of " + allowed_values(kRateModes)));
       }
       out.rate_mode = *mode;
+    } else if (key == "attitude") {
+      std::expected<std::string, ParametersError> text = string_field(doc, "attitude");
+      if (!text) return std::unexpected(text.error());
+      std::expected<AttitudeSource, ParametersError> source = parse_attitude_source(*text);
+      if (!source) return std::unexpected(source.error());
+      out.attitude = *source;
     } else if (key == "baseline_zero_deg") {
       if (value.is_null()) {
         out.baseline_zero_deg.reset();
@@ -120,7 +140,7 @@ std::expected<AnalysisParameters, ParametersError> parse_analysis_parameters(std
     } else {
       return std::unexpected(invalid("unknown analysis parameter \"" + key +
                                      "\"; known: reference_mode, reference_column, axes, rate_mode, "
-                                     "baseline_zero_deg"));
+                                     "baseline_zero_deg, attitude"));
     }
   }
   return out;

@@ -12,18 +12,21 @@
 #include "analysis/reference.hpp"
 #include "analysis/swing_analysis.hpp"
 #include "core/sample_table.hpp"
+#include "pipeline/attitude.hpp"
 
 namespace swinglab::pipeline {
 
 // JSON: {"reference_mode": "auto"|"column"|"uniform_rotation",
 //        "reference_column": "heading_ref", "axes": "x,y",
-//        "rate_mode": "auto"|"free"|"whole_turns", "baseline_zero_deg": number|null}
+//        "rate_mode": "auto"|"free"|"whole_turns", "baseline_zero_deg": number|null,
+//        "attitude": "auto"|"pitch_roll_columns"|"accelerometer"|"none"}
 struct AnalysisParameters {
   analysis::ReferenceMode reference_mode = analysis::ReferenceMode::Auto;
   Channel reference_column = Channel::heading_ref;
   analysis::AxisConvention convention;
   analysis::RateMode rate_mode = analysis::RateMode::Auto;
   std::optional<double> baseline_zero_deg;  // the paper's baseline-run zero
+  AttitudeSource attitude = AttitudeSource::Auto;  // pipeline/attitude.hpp
 
   friend bool operator==(const AnalysisParameters&, const AnalysisParameters&) = default;
 };
@@ -44,6 +47,9 @@ std::expected<AnalysisParameters, ParametersError> parse_analysis_parameters(std
 
 // A reference mode by its name ("auto", "column", "uniform_rotation"); InvalidField otherwise.
 std::expected<analysis::ReferenceMode, ParametersError> parse_reference_mode(std::string_view text);
+
+// An attitude source by its name (pipeline/attitude.hpp); InvalidField otherwise.
+std::expected<AttitudeSource, ParametersError> parse_attitude_source(std::string_view text);
 
 // The parameters as a JSON object with every field (the form parse reads).
 std::string analysis_parameters_text(const AnalysisParameters& parameters);

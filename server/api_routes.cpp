@@ -75,7 +75,7 @@ std::vector<QueryParam> upload_fields() {
           text("notes", "Free text"),
           text("parameters",
                "Analysis parameters, a JSON object as the reprocess body's \"parameters\" "
-               "(reference_mode, reference_column, axes, rate_mode, baseline_zero_deg); kept for reprocessing")};
+               "(reference_mode, reference_column, axes, rate_mode, baseline_zero_deg, attitude); kept for reprocessing")};
 }
 
 }  // namespace

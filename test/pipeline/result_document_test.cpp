@@ -58,7 +58,7 @@ TEST(AnalysisParameters, KeyIgnoresFieldOrderAndDefaults) {
   EXPECT_EQ(parameters_key(*a), parameters_key(*b));
   EXPECT_NE(parameters_key(*a), parameters_key(AnalysisParameters{}));
   EXPECT_EQ(parameters_key(AnalysisParameters{}),
-            R"({"axes":"x,y","baseline_zero_deg":null,"rate_mode":"auto","reference_column":"heading_ref",)"
+            R"({"attitude":"auto","axes":"x,y","baseline_zero_deg":null,"rate_mode":"auto","reference_column":"heading_ref",)"
             R"("reference_mode":"auto"})");
 }
 

@@ -170,16 +170,19 @@ function readingOptions() {
 // the server for every later reprocess of the log. Empty: the defaults.
 // auto: the log's reference column when it has one, else a uniform turn.
 const REFERENCES = [['', 'auto'], ['column', 'reference column'], ['uniform_rotation', 'uniform rotation']];
+// auto: the pitch/roll columns when the log has them, else the accelerometer.
+const ATTITUDES = [['', 'auto'], ['pitch_roll_columns', 'pitch/roll columns'], ['accelerometer', 'accelerometer'], ['none', 'none (level)']];
 
 function analysisOptions() {
   const reference = field('Reference heading', 'reference_mode', { type: 'select', options: REFERENCES });
   const column = field('Reference column', 'reference_column', { placeholder: 'heading_ref' });
   const axes = field('Horizontal axes', 'axes', { placeholder: 'x,y or -y,x' });
+  const attitude = field('Attitude (tilt)', 'attitude', { type: 'select', options: ATTITUDES });
   const fieldset = el('fieldset', {}, el('legend', { text: 'Analysing the files (empty: defaults; kept for reprocessing)' }),
-    reference.wrapper, column.wrapper, axes.wrapper);
+    reference.wrapper, column.wrapper, axes.wrapper, attitude.wrapper);
   const values = () => {
     const parameters = {};
-    for (const [name, input] of [['reference_mode', reference.input], ['reference_column', column.input], ['axes', axes.input]]) {
+    for (const [name, input] of [['reference_mode', reference.input], ['reference_column', column.input], ['axes', axes.input], ['attitude', attitude.input]]) {
       const v = input.value.trim();
       if (v) parameters[name] = v;
     }
