@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <optional>
@@ -114,7 +115,8 @@ std::string installed_version(const std::filesystem::path& root, const std::stri
 std::string file_tag(const std::filesystem::path& file, std::uintmax_t size) {
   std::error_code ec;
   const auto modified = std::filesystem::last_write_time(file, ec).time_since_epoch().count();
-  return entity_tag("f" + std::to_string(size) + "-" + std::to_string(ec ? 0 : modified));
+  // The file clock's epoch is not 1970: its count may be negative.
+  return entity_tag("f" + std::to_string(size) + "-" + std::to_string(static_cast<std::uint64_t>(ec ? 0 : modified)));
 }
 
 std::optional<std::string> read_file(const std::filesystem::path& file) {
