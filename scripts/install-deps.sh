@@ -9,7 +9,7 @@ set -euo pipefail
 
 packages=(cmake g++ make pkg-config
   libboost-dev libsqlite3-dev libeigen3-dev nlohmann-json3-dev
-  libcli11-dev libfast-float-dev libssl-dev
+  libcli11-dev libfast-float-dev libssl-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev sqlite3)
 for flag in "$@"; do
   case "$flag" in
