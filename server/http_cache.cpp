@@ -4,7 +4,6 @@
 #include <zlib.h>
 
 #include <array>
-#include <charconv>
 #include <cstdio>
 #include <functional>
 #include <limits>
@@ -41,24 +40,38 @@ void for_each_element(std::string_view field, Each each) {
   }
 }
 
-// The weight of one Accept-Encoding element ("gzip;q=0.5" -> 0.5); 1 when it
-// names none, 0 when the weight is malformed (so a garbled q never enables a
-// coding).
-double quality(std::string_view parameters) {
+// A qvalue (RFC 9110 section 12.4.2: "0" [ "." 0*3DIGIT ] or "1" [ "." 0*3"0" ])
+// in thousandths; nullopt when it is not one.
+std::optional<int> qvalue_thousandths(std::string_view text) {
+  if (text.empty() || (text[0] != '0' && text[0] != '1')) return std::nullopt;
+  const int whole = text[0] - '0';
+  if (text.size() == 1) return whole * 1000;
+  if (text[1] != '.' || text.size() > 5) return std::nullopt;
+  int fraction = 0;
+  int scale = 100;
+  for (char c : text.substr(2)) {
+    if (c < '0' || c > '9') return std::nullopt;
+    fraction += (c - '0') * scale;
+    scale /= 10;
+  }
+  if (whole == 1 && fraction != 0) return std::nullopt;
+  return whole * 1000 + fraction;
+}
+
+// The weight of one Accept-Encoding element ("gzip;q=0.5" -> 500) in
+// thousandths; 1000 when it names none, 0 when the weight is malformed (so a
+// garbled q never enables a coding).
+int quality(std::string_view parameters) {
   std::size_t at = parameters.find(';');
   while (at != std::string_view::npos) {
     parameters.remove_prefix(at + 1);
     const std::string_view parameter = trim(parameters.substr(0, parameters.find(';')));
     if (parameter.size() > 2 && (parameter[0] == 'q' || parameter[0] == 'Q') && parameter[1] == '=') {
-      double value = 0;
-      const std::string_view number = parameter.substr(2);
-      const auto [end, error] = std::from_chars(number.data(), number.data() + number.size(), value);
-      if (error != std::errc{} || end != number.data() + number.size() || value < 0 || value > 1) return 0;
-      return value;
+      return qvalue_thousandths(parameter.substr(2)).value_or(0);
     }
     at = parameters.find(';');
   }
-  return 1;
+  return 1000;
 }
 
 bool iequals(std::string_view a, std::string_view b) {
@@ -160,8 +173,8 @@ bool if_none_match_hits(std::string_view field, std::string_view etag) {
 
 bool accepts_gzip(std::optional<std::string_view> field) {
   if (!field) return false;
-  std::optional<double> gzip;
-  std::optional<double> any;
+  std::optional<int> gzip;
+  std::optional<int> any;
   for_each_element(*field, [&](std::string_view element) {
     const std::string_view coding = trim(element.substr(0, element.find(';')));
     if (iequals(coding, "gzip") || iequals(coding, "x-gzip")) gzip = quality(element);

@@ -63,6 +63,11 @@ TEST(ContentCoding, GzipIsChosenOnlyWhenAcceptedWithAPositiveWeight) {
   EXPECT_TRUE(accepts_gzip("*;q=0.5"));
   EXPECT_FALSE(accepts_gzip("identity"));
   EXPECT_FALSE(accepts_gzip("gzip;q=high"));  // a garbled weight never enables a coding
+  EXPECT_TRUE(accepts_gzip("gzip;q=0.001"));
+  EXPECT_TRUE(accepts_gzip("gzip; q=1.000"));
+  EXPECT_FALSE(accepts_gzip("gzip;q=1.5"));    // above 1: not a qvalue
+  EXPECT_FALSE(accepts_gzip("gzip;q=0.0001"));  // four decimals: not a qvalue
+  EXPECT_FALSE(accepts_gzip("gzip;q=.5"));
 }
 
 TEST(ContentCoding, GzipInflatesToTheSameBytes) {
