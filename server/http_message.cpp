@@ -13,6 +13,15 @@ int hex_value(char c) {
   return -1;
 }
 
+// RFC 3986 section 3.3: pchar = unreserved / pct-encoded / sub-delims / ":" / "@".
+bool is_path_char(unsigned char c) {
+  if (std::isalnum(c) != 0 && c < 0x80) return true;
+  constexpr std::string_view kOthers = "-._~!$&'()*+,;=:@/";
+  return kOthers.find(static_cast<char>(c)) != std::string_view::npos;
+}
+
+}  // namespace
+
 bool iequals(std::string_view a, std::string_view b) {
   if (a.size() != b.size()) return false;
   for (std::size_t i = 0; i < a.size(); ++i) {
@@ -22,15 +31,6 @@ bool iequals(std::string_view a, std::string_view b) {
   }
   return true;
 }
-
-// RFC 3986 section 3.3: pchar = unreserved / pct-encoded / sub-delims / ":" / "@".
-bool is_path_char(unsigned char c) {
-  if (std::isalnum(c) != 0 && c < 0x80) return true;
-  constexpr std::string_view kOthers = "-._~!$&'()*+,;=:@/";
-  return kOthers.find(static_cast<char>(c)) != std::string_view::npos;
-}
-
-}  // namespace
 
 std::string percent_encode_except(std::string_view text, bool (*keep)(unsigned char)) {
   constexpr std::string_view kHex = "0123456789ABCDEF";

@@ -66,6 +66,9 @@ std::string percent_encode_path(std::string_view path);
 // Splits an application/x-www-form-urlencoded string into decoded pairs.
 std::vector<std::pair<std::string, std::string>> parse_query(std::string_view query);
 
+// True when `a` and `b` are equal ignoring ASCII case (header names, tokens).
+bool iequals(std::string_view a, std::string_view b);
+
 // Lower-cases ASCII letters.
 std::string to_lower(std::string_view text);
 

@@ -155,15 +155,18 @@ function readingOptions() {
   const instance = field('Magnetometer instance (ULog, DataFlash)', 'instance', { type: 'number', min: 0, max: 255, placeholder: 'first' });
   const fieldset = el('fieldset', {}, el('legend', { text: 'Reading the files (empty: recognised from the file; see docs/log-formats.md)' }),
     columns.wrapper, timeUnit.wrapper, unit.wrapper, instance.wrapper);
-  const values = () => {
-    const out = {};
-    for (const [name, input] of [['columns', columns.input], ['time_unit', timeUnit.input], ['unit', unit.input], ['instance', instance.input]]) {
-      const v = input.value.trim();
-      if (v) out[name] = v;
-    }
-    return out;
-  };
+  const values = () => filled({ columns, time_unit: timeUnit, unit, instance });
   return { fieldset, values };
+}
+
+// The trimmed, non-empty values of form fields by name.
+function filled(fields) {
+  const out = {};
+  for (const [name, f] of Object.entries(fields)) {
+    const v = f.input.value.trim();
+    if (v) out[name] = v;
+  }
+  return out;
 }
 
 // How the files are to be analysed: the upload's "parameters" field, kept by
@@ -181,11 +184,7 @@ function analysisOptions() {
   const fieldset = el('fieldset', {}, el('legend', { text: 'Analysing the files (empty: defaults; kept for reprocessing)' }),
     reference.wrapper, column.wrapper, axes.wrapper, attitude.wrapper);
   const values = () => {
-    const parameters = {};
-    for (const [name, input] of [['reference_mode', reference.input], ['reference_column', column.input], ['axes', axes.input], ['attitude', attitude.input]]) {
-      const v = input.value.trim();
-      if (v) parameters[name] = v;
-    }
+    const parameters = filled({ reference_mode: reference, reference_column: column, axes, attitude });
     return Object.keys(parameters).length ? { parameters: JSON.stringify(parameters) } : {};
   };
   return { fieldset, values };
