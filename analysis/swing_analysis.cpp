@@ -194,6 +194,7 @@ std::string_view to_string(AnalysisErrorKind kind) {
     case AnalysisErrorKind::StaticSensor: return "static_sensor";
     case AnalysisErrorKind::ThreeDimensional: return "three_dimensional";
     case AnalysisErrorKind::TiltCorruptedByAcceleration: return "tilt_corrupted_by_acceleration";
+    case AnalysisErrorKind::TurnAxisNotZ: return "turn_axis_not_z";
   }
   return "unknown";
 }

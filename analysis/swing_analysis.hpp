@@ -110,6 +110,7 @@ enum class AnalysisErrorKind {
   StaticSensor,                 // the field barely changes: the sensor did not turn
   ThreeDimensional,             // the field covers the sphere but no attitude levels it
   TiltCorruptedByAcceleration,  // accelerometer tilt taken in motion scatters the levelled field
+  TurnAxisNotZ,                 // the field turns about the sensor's x or y axis: a sensor on its side
 };
 
 struct AnalysisError {

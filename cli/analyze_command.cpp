@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -79,14 +80,18 @@ void print_summary(const std::string& path, const pipeline::LoadedLog& log, cons
   const std::string unit = log.unit.empty() ? "" : " " + log.unit;
   std::cout << path << ": " << fit.point_count << " samples (" << ingest::to_string(log.format.value_or(ingest::LogFormat::Auto)) << ")\n";
   if (input.horizontal_source != "sensor_xy") {
-    std::cout << "horizontal field: " << input.horizontal_source << " (attitude from " << input.attitude_source << ")\n";
+    std::cout << "horizontal field: " << input.horizontal_source;
+    if (!input.attitude_source.empty()) std::cout << " (attitude from " << input.attitude_source << ")";
+    std::cout << '\n';
   }
-  for (const std::string& warning : input.warnings) std::cout << "warning (tilt): " << warning << '\n';
-  std::cout << "ellipse: centre (" << format("%.1f", e.center.x()) << " +- " << format("%.1f", fit.sigma.cx) << ", "
-            << format("%.1f", e.center.y()) << " +- " << format("%.1f", fit.sigma.cy) << ")" << unit << ", rx "
-            << format("%.1f", e.rx) << " +- " << format("%.1f", fit.sigma.rx) << ", ry " << format("%.1f", e.ry)
-            << " +- " << format("%.1f", fit.sigma.ry) << ", phi " << format("%.3f", e.phi) << " rad ("
-            << format("%.1f", e.phi * 180.0 / std::numbers::pi) << " deg +- "
+  for (const std::string& warning : input.warnings) std::cout << "warning (input): " << warning << '\n';
+  // Field figures to four significant digits of the radius, whatever the unit.
+  const int decimals = std::clamp(3 - static_cast<int>(std::floor(std::log10(std::max(e.rx, 1e-300)))), 0, 12);
+  const auto field = [decimals](double value) { return format(("%." + std::to_string(decimals) + "f").c_str(), value); };
+  std::cout << "ellipse: centre (" << field(e.center.x()) << " +- " << field(fit.sigma.cx) << ", "
+            << field(e.center.y()) << " +- " << field(fit.sigma.cy) << ")" << unit << ", rx " << field(e.rx)
+            << " +- " << field(fit.sigma.rx) << ", ry " << field(e.ry) << " +- " << field(fit.sigma.ry) << ", phi "
+            << format("%.3f", e.phi) << " rad (" << format("%.1f", e.phi * 180.0 / std::numbers::pi) << " deg +- "
             << format("%.1f", fit.sigma.phi * 180.0 / std::numbers::pi) << ")"
             << (fit.phi_determined ? "" : " undetermined") << '\n';
   std::cout << "fit: RMS residual " << format("%.3g", fit.rms_residual) << unit << " ("
@@ -116,9 +121,8 @@ pipeline::AnalysisParameters analysis_parameters(const AnalyzeOptions& options) 
   std::expected<analysis::ReferenceMode, pipeline::ParametersError> mode = pipeline::parse_reference_mode(options.reference_mode);
   if (!mode) throw CommandFailed(mode.error().message, 2);
   parameters.reference_mode = *mode;
-  std::expected<analysis::AxisConvention, analysis::CompensationError> axes = analysis::parse_axis_convention(options.axes);
-  if (!axes) throw CommandFailed("\"axes\": " + axes.error().message, 2);
-  parameters.convention = *axes;
+  std::expected<void, pipeline::ParametersError> axes = pipeline::set_axes(parameters, options.axes);
+  if (!axes) throw CommandFailed(axes.error().message, 2);
   std::expected<pipeline::AttitudeSource, pipeline::ParametersError> attitude =
       pipeline::parse_attitude_source(options.attitude);
   if (!attitude) throw CommandFailed(attitude.error().message, 2);
@@ -160,7 +164,8 @@ void add_analyze_command(CLI::App& app) {
   command->add_option("--baseline", options->baseline_file, "Baseline run whose compensated zero is the true zero")->check(CLI::ExistingFile);
   command->add_option("--reference-column", options->reference_column, "Column holding the reference heading (degrees)");
   command->add_option("--reference", options->reference_mode, "auto, column or uniform_rotation")->capture_default_str();
-  command->add_option("--axes", options->axes, "Sensor axes pointing FORWARD,RIGHT, e.g. x,y or y,-x")->capture_default_str();
+  command->add_option("--axes", options->axes, "Sensor axes pointing FORWARD,RIGHT (e.g. x,y or y,-x), or FORWARD,RIGHT,DOWN over "
+                      "the three axes for a sensor mounted on its side (e.g. x,-z,y)")->capture_default_str();
   command->add_option("--attitude", options->attitude,
                       "Where pitch and roll come from: auto, pitch_roll_columns, accelerometer or none (level)")
       ->capture_default_str();

@@ -3,16 +3,54 @@
 #include "pipeline/analyze.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <string>
 #include <utility>
 
+#include <Eigen/Eigenvalues>
+
 #include "analysis/ellipsoid_fit.hpp"
+#include "analysis/sensor_axes.hpp"
 #include "analysis/tilt.hpp"
 #include "pipeline/attitude.hpp"
 
 namespace swinglab::pipeline {
 namespace {
+
+// The samples the analysis reads: turned into the vehicle's axes, or as logged.
+const SampleTable& frame_of(const SampleTable& logged, const PipelineInput& input) {
+  return input.vehicle_samples ? *input.vehicle_samples : logged;
+}
+
+// Turns one three-axis vector column set (mx, my, mz or ax, ay, az) in place.
+void turn_columns(SampleTable& samples, const std::array<Channel, 3>& columns, const analysis::SensorAxes& axes) {
+  const std::array<std::vector<double>, 3> logged = {samples[columns[0]], samples[columns[1]], samples[columns[2]]};
+  for (std::size_t k = 0; k < 3; ++k) {
+    const std::vector<double>& from = logged[static_cast<std::size_t>(axes.axis[k])];
+    std::vector<double>& to = samples[columns[k]];
+    for (std::size_t i = 0; i < from.size(); ++i) to[i] = axes.sign[k] * from[i];
+  }
+}
+
+// A copy of the samples with the field, and the accelerometer when logged (it
+// is taken to share the magnetometer's axes), in the vehicle's forward, right
+// and down axes (analysis/tilt.hpp). InvalidOption when the log has no mz.
+std::expected<SampleTable, analysis::AnalysisError> in_vehicle_axes(const SampleTable& samples,
+                                                                    const analysis::SensorAxes& axes) {
+  if (!samples.has(Channel::mz)) {
+    return std::unexpected(analysis::AnalysisError{
+        analysis::AnalysisErrorKind::InvalidOption,
+        "axes " + analysis::to_string(axes) + " name the sensor's three axes but the log has no mz column; give "
+            "the two horizontal ones as FORWARD,RIGHT (e.g. axes=x,y)"});
+  }
+  SampleTable turned = samples;
+  turn_columns(turned, {Channel::mx, Channel::my, Channel::mz}, axes);
+  if (samples.has(Channel::ax) && samples.has(Channel::ay) && samples.has(Channel::az)) {
+    turn_columns(turned, {Channel::ax, Channel::ay, Channel::az}, axes);
+  }
+  return turned;
+}
 
 // The (mx; my; mz) columns as a 3xN matrix; the log has mz.
 Eigen::Matrix3Xd field_3d(const SampleTable& samples) {
@@ -42,7 +80,7 @@ constexpr double kStaticSpreadShare = 0.05;
 void project_tilted_field(const SampleTable& samples, AttitudeSource source, PipelineInput& input) {
   if (!samples.has(Channel::mz)) return;
   AttitudeChoice choice = choose_attitude(samples, source);
-  input.warnings = std::move(choice.warnings);
+  input.warnings.insert(input.warnings.end(), choice.warnings.begin(), choice.warnings.end());
   Eigen::Matrix3Xd field = field_3d(samples);
   std::expected<analysis::EllipsoidFit, analysis::EllipsoidError> sphere = analysis::fit_ellipsoid(field);
   if (!choice.attitude) {
@@ -79,10 +117,68 @@ double spread_share(Eigen::Ref<const Eigen::MatrixXd> points) {
   return size > 0.0 ? spread / size : 0.0;
 }
 
-// The real cause of a refused fit, when the log shows one: a static sensor, or
-// accelerometer tilt taken in motion. Otherwise the fit's own reason stands.
+// A turn in one plane spreads the field out of that plane by noise and wobble
+// only: well under this share of its spread within the plane (a circle's RMS
+// spread along any in-plane direction is its radius / sqrt(2)).
+constexpr double kPlanarTurnShare = 0.3;
+
+// A full turn spreads the field equally along both in-plane directions; an
+// arc of under about 180 deg spreads it along its chord more than twice as much
+// as across it, and is a short arc, not a mounting problem.
+constexpr double kTurnRoundness = 0.5;
+
+// A turn axis further than 45 deg from the sensor's z leaves an ellipse in
+// mx-my thinner than cos(45 deg) = 0.71 of the circle, and at 90 deg a line.
+constexpr double kTurnAxisZComponent = 0.7071;
+
+// The FORWARD,RIGHT,DOWN axes of a sensor whose axis `down` (0 x, 1 y) points
+// down with the given sign: forward the first other axis, right = down x forward.
+analysis::SensorAxes side_mounting(int down, double sign) {
+  const int forward = down == 0 ? 1 : 0;
+  const int right = 3 - down - forward;
+  Eigen::Vector3d d = Eigen::Vector3d::Zero();
+  Eigen::Vector3d f = Eigen::Vector3d::Zero();
+  d(down) = sign;
+  f(forward) = 1.0;
+  const Eigen::Vector3d r = d.cross(f);
+  return analysis::SensorAxes{{forward, right, down}, {1.0, r(right), sign}};
+}
+
+// The turn lies in a plane that is not the sensor's x-y plane: the sensor was
+// mounted on its side. Names the turn axis and the axes parameter for either
+// way up; nothing when the field does not turn in one such plane.
+std::optional<analysis::AnalysisError> side_mounted(const Eigen::Matrix3Xd& field, const analysis::AnalysisError& error) {
+  if (field.cols() < 3) return std::nullopt;
+  const Eigen::Vector3d mean = field.rowwise().mean();
+  const Eigen::Matrix3Xd centred = field.colwise() - mean;
+  const Eigen::Matrix3d scatter = centred * centred.transpose() / static_cast<double>(field.cols());
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(scatter);
+  if (solver.info() != Eigen::Success) return std::nullopt;
+  const Eigen::Vector3d spread = solver.eigenvalues().cwiseMax(0.0).cwiseSqrt();  // ascending
+  if (!(spread(1) > 0.0) || spread(0) > kPlanarTurnShare * spread(1)) return std::nullopt;
+  if (spread(1) < kTurnRoundness * spread(2)) return std::nullopt;
+  const Eigen::Vector3d axis = solver.eigenvectors().col(0);
+  if (std::abs(axis(2)) >= kTurnAxisZComponent) return std::nullopt;
+  const int down = std::abs(axis(0)) > std::abs(axis(1)) ? 0 : 1;
+  const std::string names[3] = {"x", "y", "z"};
+  const std::string plane = "m" + names[down == 0 ? 1 : 0] + "-mz";
+  return analysis::AnalysisError{
+      analysis::AnalysisErrorKind::TurnAxisNotZ,
+      "turn axis not z: the field turns about the sensor's " + names[down] + " axis (the circle lies in the " +
+          plane + " plane, " + std::to_string(static_cast<int>(std::lround(100.0 * spread(0) / spread(1)))) +
+          " % out of it), so the sensor was mounted on its side; give its axes as FORWARD,RIGHT,DOWN: axes=" +
+          analysis::to_string(side_mounting(down, 1.0)) + " if its " + names[down] + " axis points down, axes=" +
+          analysis::to_string(side_mounting(down, -1.0)) + " if it points up (" + error.message + ")"};
+}
+
+// The real cause of a refused fit, when the log shows one: a static sensor, a
+// sensor mounted on its side, or accelerometer tilt taken in motion. Otherwise the fit's own reason stands.
 analysis::AnalysisError diagnose(const SampleTable& samples, const PipelineInput& input,
                                  analysis::AnalysisError error) {
+  const bool on_its_side = samples.has(Channel::mz) && !input.vehicle_samples;
+  if (error.kind == analysis::AnalysisErrorKind::InsufficientCoverage && on_its_side) {
+    return side_mounted(field_3d(samples), error).value_or(error);
+  }
   if (error.kind != analysis::AnalysisErrorKind::DegenerateSpread &&
       error.kind != analysis::AnalysisErrorKind::NotAnEllipse) {
     return error;
@@ -92,6 +188,9 @@ analysis::AnalysisError diagnose(const SampleTable& samples, const PipelineInput
     return {analysis::AnalysisErrorKind::StaticSensor,
             "static sensor: the field changes by " + std::to_string(100.0 * share) +
                 " % of its size over the log; turn the sensor through a full circle (" + error.message + ")"};
+  }
+  if (on_its_side) {
+    if (std::optional<analysis::AnalysisError> side = side_mounted(field_3d(samples), error)) return *side;
   }
   const std::size_t n = samples.size();
   if (input.attitude_source == "accelerometer" && n > 0 &&
@@ -105,8 +204,23 @@ analysis::AnalysisError diagnose(const SampleTable& samples, const PipelineInput
 }
 }  // namespace
 
-PipelineInput make_pipeline_input(const SampleTable& samples, const AnalysisParameters& parameters) {
+PipelineInput make_pipeline_input(const SampleTable& logged, const AnalysisParameters& parameters) {
   PipelineInput input;
+  if (parameters.sensor_axes) {
+    std::expected<SampleTable, analysis::AnalysisError> turned = in_vehicle_axes(logged, *parameters.sensor_axes);
+    if (!turned) {
+      input.refusal = std::move(turned.error());
+      return input;
+    }
+    input.vehicle_samples = std::make_shared<const SampleTable>(std::move(*turned));
+    input.horizontal_source = "vehicle_axes";
+    if (!analysis::right_handed(*parameters.sensor_axes)) {
+      input.warnings.push_back("axes " + analysis::to_string(*parameters.sensor_axes) +
+                               " form a left-handed frame (a mirror image): headings turn the wrong way round; "
+                               "physical sensor axes are right-handed, so check the signs");
+    }
+  }
+  const SampleTable& samples = frame_of(logged, input);
   const std::vector<double>& mx = samples[Channel::mx];
   const std::vector<double>& my = samples[Channel::my];
   const std::size_t n = std::min(mx.size(), my.size());
@@ -142,6 +256,7 @@ ResultContext result_context(const SampleTable& samples, const PipelineInput& in
                              std::optional<std::int64_t> log_id, std::string unit,
                              const AnalysisParameters& parameters, const analysis::SwingAnalysis* result) {
   ResultContext context;
+  const SampleTable& frame = frame_of(samples, input);
   context.log_id = log_id;
   context.unit = std::move(unit);
   context.parameters = parameters;
@@ -160,7 +275,7 @@ ResultContext result_context(const SampleTable& samples, const PipelineInput& in
     return context;
   }
   std::expected<analysis::ModelComparison, analysis::ComparisonError> models =
-      analysis::compare_models(*result, ellipsoid_tilt_heading(samples, result->convention, parameters.attitude));
+      analysis::compare_models(*result, ellipsoid_tilt_heading(frame, result->convention, parameters.attitude));
   if (models) {
     context.model_comparison = std::move(*models);
   } else {
@@ -208,7 +323,7 @@ std::expected<LoadedLog, PipelineError> load_log(std::string_view bytes, const i
 LogAnalysis analyze_log(const LoadedLog& log, const AnalysisParameters& parameters, std::size_t series_points) {
   PipelineInput input = make_pipeline_input(log.samples, parameters);
   std::expected<analysis::SwingAnalysis, analysis::AnalysisError> result = run_pipeline(input, parameters);
-  if (!result) result = std::unexpected(diagnose(log.samples, input, std::move(result.error())));
+  if (!result) result = std::unexpected(diagnose(frame_of(log.samples, input), input, std::move(result.error())));
   ResultContext context =
       result_context(log.samples, input, log.log_id, log.unit, parameters, result ? &*result : nullptr);
   std::string document = result ? analysis_result_text(*result, input.points, input.time_s, context, series_points)

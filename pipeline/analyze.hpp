@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <expected>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <span>
 #include <string>
@@ -46,15 +47,19 @@ struct PipelineInput {
   std::optional<analysis::AnalysisError> refusal;
   std::size_t moving_samples = 0;  // accelerometer tilt: samples taken in motion
   std::string attitude_source;  // "pitch_roll_columns", "accelerometer" or empty
-  std::vector<std::string> warnings;  // from the tilt estimate, for the result
+  std::vector<std::string> warnings;  // from the axes and the tilt estimate, for the result
+  // The samples turned into the vehicle's axes when the parameters name the
+  // sensor's three axes (sensor_axes); null when the log is read as logged.
+  std::shared_ptr<const SampleTable> vehicle_samples;
 };
 
-// Copies the columns the analysis reads. A three-axis log with an attitude
-// (choose_attitude) is projected onto the horizontal first (seed paper eq. 2-3),
-// so tilted swings are analysed in the level plane. Never fails: a missing
-// reference is the analysis' decision (MissingReference in Column mode, uniform
-// rotation in Auto); an unusable attitude leaves the sensor's x-y plane and
-// says so in warnings.
+// Copies the columns the analysis reads, in the vehicle's axes when the
+// parameters give the sensor's three (a log without mz is then refused through
+// refusal). A three-axis log with an attitude (choose_attitude) is projected
+// onto the horizontal first (seed paper eq. 2-3), so tilted swings are analysed
+// in the level plane. Never fails: a missing reference is the analysis'
+// decision (MissingReference in Column mode, uniform rotation in Auto); an
+// unusable attitude leaves the sensor's x-y plane and says so in warnings.
 PipelineInput make_pipeline_input(const SampleTable& samples, const AnalysisParameters& parameters);
 
 // A log as the pipeline reads it, from the archive or from a file.

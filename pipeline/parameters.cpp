@@ -1,6 +1,7 @@
 // JSON form of the analysis parameters (see the header for the fields).
 #include "pipeline/parameters.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <utility>
 
@@ -49,7 +50,7 @@ json parameters_json(const AnalysisParameters& parameters) {
   json out = json::object();
   out["reference_mode"] = analysis::to_string(parameters.reference_mode);
   out["reference_column"] = channel_name(parameters.reference_column);
-  out["axes"] = analysis::to_string(parameters.convention);
+  out["axes"] = axes_text(parameters);
   out["rate_mode"] = analysis::to_string(parameters.rate_mode);
   out["baseline_zero_deg"] =
       parameters.baseline_zero_deg ? json(*parameters.baseline_zero_deg) : json(nullptr);
@@ -110,10 +111,8 @@ std::expected<AnalysisParameters, ParametersError> parse_analysis_parameters(std
     } else if (key == "axes") {
       std::expected<std::string, ParametersError> text = string_field(doc, "axes");
       if (!text) return std::unexpected(text.error());
-      std::expected<analysis::AxisConvention, analysis::CompensationError> convention =
-          analysis::parse_axis_convention(*text);
-      if (!convention) return std::unexpected(invalid("\"axes\": " + convention.error().message));
-      out.convention = *convention;
+      std::expected<void, ParametersError> axes = set_axes(out, *text);
+      if (!axes) return std::unexpected(axes.error());
     } else if (key == "rate_mode") {
       std::expected<std::string, ParametersError> text = string_field(doc, "rate_mode");
       if (!text) return std::unexpected(text.error());
@@ -144,6 +143,30 @@ std::expected<AnalysisParameters, ParametersError> parse_analysis_parameters(std
     }
   }
   return out;
+}
+
+std::expected<void, ParametersError> set_axes(AnalysisParameters& parameters, std::string_view text) {
+  if (std::count(text.begin(), text.end(), ',') == 2) {
+    std::expected<analysis::SensorAxes, analysis::CompensationError> axes = analysis::parse_sensor_axes(text);
+    if (!axes) return std::unexpected(invalid("\"axes\": " + axes.error().message));
+    parameters.sensor_axes = *axes;
+    parameters.convention = {};
+    return {};
+  }
+  std::expected<analysis::AxisConvention, analysis::CompensationError> convention =
+      analysis::parse_axis_convention(text);
+  if (!convention) {
+    return std::unexpected(invalid("\"axes\": " + convention.error().message +
+                                   " (or FORWARD,RIGHT,DOWN over the three axes, such as 'x,-z,y')"));
+  }
+  parameters.convention = *convention;
+  parameters.sensor_axes.reset();
+  return {};
+}
+
+std::string axes_text(const AnalysisParameters& parameters) {
+  return parameters.sensor_axes ? analysis::to_string(*parameters.sensor_axes)
+                                : analysis::to_string(parameters.convention);
 }
 
 std::string analysis_parameters_text(const AnalysisParameters& parameters) {

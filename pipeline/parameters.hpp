@@ -10,6 +10,7 @@
 
 #include "analysis/compensation.hpp"
 #include "analysis/reference.hpp"
+#include "analysis/sensor_axes.hpp"
 #include "analysis/swing_analysis.hpp"
 #include "core/sample_table.hpp"
 #include "pipeline/attitude.hpp"
@@ -17,13 +18,16 @@
 namespace swinglab::pipeline {
 
 // JSON: {"reference_mode": "auto"|"column"|"uniform_rotation",
-//        "reference_column": "heading_ref", "axes": "x,y",
+//        "reference_column": "heading_ref", "axes": "x,y" | "x,-z,y",
 //        "rate_mode": "auto"|"free"|"whole_turns", "baseline_zero_deg": number|null,
 //        "attitude": "auto"|"pitch_roll_columns"|"accelerometer"|"none"}
 struct AnalysisParameters {
   analysis::ReferenceMode reference_mode = analysis::ReferenceMode::Auto;
   Channel reference_column = Channel::heading_ref;
-  analysis::AxisConvention convention;
+  analysis::AxisConvention convention;  // "FORWARD,RIGHT": how the heading reads (mx; my)
+  // "FORWARD,RIGHT,DOWN": the sensor's mounting; the field (and accelerometer) is
+  // turned into the vehicle's axes before anything else, and convention is x,y.
+  std::optional<analysis::SensorAxes> sensor_axes;
   analysis::RateMode rate_mode = analysis::RateMode::Auto;
   std::optional<double> baseline_zero_deg;  // the paper's baseline-run zero
   AttitudeSource attitude = AttitudeSource::Auto;  // pipeline/attitude.hpp
@@ -50,6 +54,14 @@ std::expected<analysis::ReferenceMode, ParametersError> parse_reference_mode(std
 
 // An attitude source by its name (pipeline/attitude.hpp); InvalidField otherwise.
 std::expected<AttitudeSource, ParametersError> parse_attitude_source(std::string_view text);
+
+// Sets the axes from their text: two signed axes (FORWARD,RIGHT of x and y) set
+// convention, three (FORWARD,RIGHT,DOWN of x, y and z) set sensor_axes. InvalidField
+// with the reason otherwise. The one reader of "axes" (JSON, CLI --axes).
+std::expected<void, ParametersError> set_axes(AnalysisParameters& parameters, std::string_view text);
+
+// The text form set_axes reads, e.g. "x,y" or "x,-z,y".
+std::string axes_text(const AnalysisParameters& parameters);
 
 // The parameters as a JSON object with every field (the form parse reads).
 std::string analysis_parameters_text(const AnalysisParameters& parameters);

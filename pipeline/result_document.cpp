@@ -210,7 +210,7 @@ std::string analysis_result_text(const analysis::SwingAnalysis& result, Eigen::R
   out["fit"] = fit_json(result.fit);
   out["coverage"] = coverage_json(result.fit.coverage);
   out["compensation"] = compensation_json(result.compensation);
-  out["axes"] = analysis::to_string(result.convention);
+  out["axes"] = axes_text(context.parameters);
   out["reference"] = reference_json(result.reference);
   json deviation = report_json(result.after);
   deviation["before"] = report_json(result.before);

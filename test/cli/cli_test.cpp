@@ -110,6 +110,24 @@ TEST_F(CliTest, AnalyzeWithBaselineUsesTheBaselineZero) {
   EXPECT_TRUE(result.at("reference").at("baseline_zero_applied").get<bool>());
 }
 
+TEST_F(CliTest, AnalyzeReadsASideMountedSensorWithThreeAxes) {
+  // The turn of this recording shows in mx-mz: refused with the axes to give,
+  // analysed in the vehicle's axes with them.
+  const std::string file =
+      std::string(SWINGLAB_REAL_LOGS_DIR) + "/sunsided-hmc5883l/set-1_rotate-360ccw-around-z-pointing-up/mag.csv";
+  CommandResult refused = run_swinglab("analyze --attitude none " + file);
+  EXPECT_NE(refused.exit_code, 0);
+  EXPECT_NE(refused.output.find("turn_axis_not_z"), std::string::npos) << refused.output;
+  EXPECT_NE(refused.output.find("axes=x,-z,y"), std::string::npos) << refused.output;
+  CommandResult analyzed = run_swinglab("analyze --json --attitude none --axes x,-z,y " + file);
+  ASSERT_EQ(analyzed.exit_code, 0) << analyzed.output;
+  const nlohmann::json result = nlohmann::json::parse(analyzed.output.substr(analyzed.output.find('{')));
+  EXPECT_EQ(result.at("axes"), "x,-z,y");
+  EXPECT_EQ(result.at("horizontal").at("source"), "vehicle_axes");
+  EXPECT_EQ(result.at("parameters").at("axes"), "x,-z,y");
+  EXPECT_EQ(run_swinglab("analyze --axes x,-z,-z " + file).exit_code, 2);
+}
+
 TEST_F(CliTest, AnalyzeRefusesABadFileWithLineAndColumn) {
   std::ofstream(path("bad.csv")) << "t,mx,my\n0,1,2\n0.1,1.5,2.5\n0.2,1.2.3,2\n";
   CommandResult analyzed = run_swinglab("analyze " + path("bad.csv"));

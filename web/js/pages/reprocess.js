@@ -95,7 +95,7 @@ async function showPreview(box, filter, g) {
 function parameterFields() {
   const mode = field('Reference heading', 'reference_mode', { type: 'select', options: REFERENCE_MODES });
   const column = field('Reference column', 'reference_column', { placeholder: 'e.g. ref' });
-  const axes = field('Axes (forward,right)', 'axes', { placeholder: 'e.g. x,y or y,-x' });
+  const axes = field('Axes (forward,right[,down])', 'axes', { placeholder: 'e.g. x,y or y,-x, or x,-z,y' });
   const fieldset = el('fieldset', {}, el('legend', { text: 'Analysis parameters (empty: the server\'s defaults)' }),
     mode.wrapper, column.wrapper, axes.wrapper);
   const values = () => {

@@ -179,7 +179,7 @@ const ATTITUDES = [['', 'auto'], ['pitch_roll_columns', 'pitch/roll columns'], [
 function analysisOptions() {
   const reference = field('Reference heading', 'reference_mode', { type: 'select', options: REFERENCES });
   const column = field('Reference column', 'reference_column', { placeholder: 'heading_ref' });
-  const axes = field('Horizontal axes', 'axes', { placeholder: 'x,y or -y,x' });
+  const axes = field('Axes', 'axes', { placeholder: 'x,y or -y,x; three for a sensor on its side: x,-z,y' });
   const attitude = field('Attitude (tilt)', 'attitude', { type: 'select', options: ATTITUDES });
   const fieldset = el('fieldset', {}, el('legend', { text: 'Analysing the files (empty: defaults; kept for reprocessing)' }),
     reference.wrapper, column.wrapper, axes.wrapper, attitude.wrapper);

@@ -1,0 +1,73 @@
+// Three-axis sensor mounting (see the header).
+#include "analysis/sensor_axes.hpp"
+
+#include <utility>
+
+#include <Eigen/LU>
+
+namespace swinglab::analysis {
+namespace {
+
+CompensationError bad_axes(std::string message) {
+  return {CompensationErrorKind::InvalidAxisConvention, std::move(message)};
+}
+
+constexpr std::string_view kAxisNames = "xyz";
+
+// One signed axis such as "x", "+y", "-z"; {axis, sign} or the reason.
+std::expected<std::pair<int, double>, CompensationError> parse_signed_axis(std::string_view text) {
+  double sign = 1.0;
+  if (!text.empty() && (text.front() == '+' || text.front() == '-')) {
+    sign = text.front() == '-' ? -1.0 : 1.0;
+    text.remove_prefix(1);
+  }
+  if (text.size() == 1) {
+    const char letter = static_cast<char>(text.front() | 0x20);  // ASCII lower case
+    const std::size_t index = kAxisNames.find(letter);
+    if (index != std::string_view::npos) return std::pair{static_cast<int>(index), sign};
+  }
+  return std::unexpected(bad_axes("axis must be x, y or z with an optional sign, got '" + std::string(text) + "'"));
+}
+
+}  // namespace
+
+std::expected<SensorAxes, CompensationError> parse_sensor_axes(std::string_view text) {
+  const std::string usage = "sensor axes must be FORWARD,RIGHT,DOWN, a signed permutation of x, y and z such as "
+                            "'x,y,z' or 'x,-z,y', got '" + std::string(text) + "'";
+  SensorAxes axes;
+  std::array<bool, 3> used{};
+  std::size_t start = 0;
+  for (int k = 0; k < 3; ++k) {
+    const std::size_t comma = k < 2 ? text.find(',', start) : text.size();
+    if (comma == std::string_view::npos) return std::unexpected(bad_axes(usage));
+    std::expected<std::pair<int, double>, CompensationError> axis =
+        parse_signed_axis(text.substr(start, comma - start));
+    if (!axis) return std::unexpected(bad_axes(usage + ": " + axis.error().message));
+    if (used[static_cast<std::size_t>(axis->first)]) return std::unexpected(bad_axes(usage + ": an axis appears twice"));
+    used[static_cast<std::size_t>(axis->first)] = true;
+    axes.axis[static_cast<std::size_t>(k)] = axis->first;
+    axes.sign[static_cast<std::size_t>(k)] = axis->second;
+    start = comma + 1;
+  }
+  return axes;
+}
+
+std::string to_string(const SensorAxes& axes) {
+  std::string out;
+  for (std::size_t k = 0; k < 3; ++k) {
+    if (k > 0) out += ',';
+    if (axes.sign[k] < 0.0) out += '-';
+    out += kAxisNames[static_cast<std::size_t>(axes.axis[k])];
+  }
+  return out;
+}
+
+Eigen::Matrix3d vehicle_from_sensor(const SensorAxes& axes) {
+  Eigen::Matrix3d matrix = Eigen::Matrix3d::Zero();
+  for (std::size_t k = 0; k < 3; ++k) matrix(static_cast<Eigen::Index>(k), axes.axis[k]) = axes.sign[k];
+  return matrix;
+}
+
+bool right_handed(const SensorAxes& axes) { return vehicle_from_sensor(axes).determinant() > 0.0; }
+
+}  // namespace swinglab::analysis
