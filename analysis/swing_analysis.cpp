@@ -125,9 +125,12 @@ std::expected<SwingAnalysis, AnalysisError> analyze_swing(Eigen::Ref<const Eigen
     if (estimate->residual_rms_deg > kNonUniformResidualDeg)
       out.warnings.push_back(
           {WarningCode::NonUniformRotation,
-           text("uniform-rotation line misses the heading by %.2f deg RMS (> %.1f)",
-                       estimate->residual_rms_deg, kNonUniformResidualDeg)});
+           text("uniform-rotation line misses the heading by %.2f deg RMS (> %.1f): the turn was not uniform, so "
+                "no A-E or deviation card is drawn from this assumed reference; the calibration stands. Log a "
+                "reference heading (turntable angle, GNSS or a gyro) for the deviation",
+                estimate->residual_rms_deg, kNonUniformResidualDeg)});
   }
+  const bool reference_assumed_wrong = ref.uniform && ref.uniform->residual_rms_deg > kNonUniformResidualDeg;
   ref.baseline_zero_applied = options.baseline_zero_deg.has_value();
 
   out.deviation_raw_deg = deviations_deg(out.reference_heading_deg, out.raw_heading_deg);
@@ -135,6 +138,15 @@ std::expected<SwingAnalysis, AnalysisError> analyze_swing(Eigen::Ref<const Eigen
   std::vector<double> scratch;
   out.before = deviation_report(out.raw_heading_deg, out.deviation_raw_deg, scratch);
   out.after = deviation_report(out.compensated_heading_deg, out.deviation_compensated_deg, scratch);
+  if (reference_assumed_wrong) {
+    // A-E fitted to a reference that is not the heading only describes how
+    // the hand turned, not the compass: withheld rather than shown as deviation.
+    for (DeviationReport* report : {&out.before, &out.after}) {
+      report->smith.reset();
+      report->card.reset();
+      report->after_smith.reset();
+    }
+  }
 
   const Coverage& coverage = out.fit.coverage;
   if (!coverage.full_turn)
@@ -149,13 +161,13 @@ std::expected<SwingAnalysis, AnalysisError> analyze_swing(Eigen::Ref<const Eigen
     out.warnings.push_back({WarningCode::LargeFitResidual,
                             text("points scatter %.2f%% of the radius from the ellipse (> %.1f%%)",
                                         out.fit.rms_residual_pct, kLargeFitResidualPct)});
-  if (out.after.stats.relative_max_deg > kLargeCompensatedResidualDeg)
+  if (out.after.stats.relative_max_deg > kLargeCompensatedResidualDeg && !reference_assumed_wrong)
     out.warnings.push_back(
         {WarningCode::LargeResidualAfterCompensation,
          text("compensated heading still varies by up to %.2f deg around its mean (> %.1f): a disturbance "
                      "that is not body-fixed or strong soft iron; see the A-E correction",
                      out.after.stats.relative_max_deg, kLargeCompensatedResidualDeg)});
-  if (!out.after.smith)
+  if (!out.after.smith && !reference_assumed_wrong)
     out.warnings.push_back({WarningCode::SmithUndetermined,
                             "headings cover too little of the turn to fit the A-E deviation model"});
   return out;

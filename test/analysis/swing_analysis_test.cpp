@@ -50,6 +50,37 @@ TEST(SwingAnalysis, UniformRotationRecoversTurntableHeading) {
   EXPECT_FALSE(has_warning(a, WarningCode::TimeMissing));
 }
 
+TEST(SwingAnalysis, NonUniformHandTurnGivesCalibrationButNoAssumedDeviation) {
+  // A hand turn whose rate swings by +-60 % twice over the log: a uniform line
+  // misses its heading by tens of degrees, so A-E from it would be the hand's.
+  simulation::SwingSpec spec = simulation::preset("hard1").value();
+  spec.rotation.rate_modulation = 0.6;
+  spec.rotation.rate_modulation_cycles = 2.0;
+  const simulation::SimulatedLog log = simulation::simulate(spec, 6u).value();
+  SwingOptions options;
+  options.time_s = log.table[Channel::t];
+  options.reference_mode = ReferenceMode::UniformRotation;
+  const SwingAnalysis a = analyze_swing(points_of(log.table), options).value();
+  ASSERT_TRUE(a.reference.uniform.has_value());
+  EXPECT_GT(a.reference.uniform->residual_rms_deg, 5.0);
+  EXPECT_TRUE(has_warning(a, WarningCode::NonUniformRotation));
+  EXPECT_FALSE(has_warning(a, WarningCode::SmithUndetermined));
+  EXPECT_FALSE(a.after.smith.has_value());
+  EXPECT_FALSE(a.after.card.has_value());
+  EXPECT_FALSE(a.before.smith.has_value());
+  // The calibration does not depend on the reference: Table 1 hard iron (1).
+  EXPECT_NEAR(a.fit.ellipse.center.x(), 480.8, 0.002 * 6491.1);
+  EXPECT_NEAR(a.fit.ellipse.center.y(), 5732.3, 0.002 * 6491.1);
+
+  // The same turn at a uniform rate keeps its A-E.
+  spec.rotation.rate_modulation = 0.0;
+  const simulation::SimulatedLog steady = simulation::simulate(spec, 6u).value();
+  options.time_s = steady.table[Channel::t];
+  const SwingAnalysis b = analyze_swing(points_of(steady.table), options).value();
+  EXPECT_FALSE(has_warning(b, WarningCode::NonUniformRotation));
+  EXPECT_TRUE(b.after.smith.has_value());
+}
+
 TEST(SwingAnalysis, BaselineZeroCorrectsMisalignedTurntableColumn) {
   // Both runs read a turntable whose index is 7 deg off; the baseline's zero
   // takes it out of the second run.
