@@ -1,6 +1,9 @@
 // Three-axis sensor mounting (see the header).
 #include "analysis/sensor_axes.hpp"
 
+#include <algorithm>
+#include <cmath>
+#include <numbers>
 #include <utility>
 
 #include <Eigen/LU>
@@ -69,5 +72,50 @@ Eigen::Matrix3d vehicle_from_sensor(const SensorAxes& axes) {
 }
 
 bool right_handed(const SensorAxes& axes) { return vehicle_from_sensor(axes).determinant() > 0.0; }
+
+namespace {
+
+// Standard deviation in degrees of the angle between matrix * a and m over the
+// samples where both are non-zero; nothing when fewer than 3.
+std::optional<double> angle_spread_deg(Eigen::Ref<const Eigen::Matrix3Xd> field,
+                                       Eigen::Ref<const Eigen::Matrix3Xd> accel, const Eigen::Matrix3d& matrix) {
+  double sum = 0.0;
+  double sum2 = 0.0;
+  std::size_t n = 0;
+  for (Eigen::Index i = 0; i < field.cols(); ++i) {
+    const Eigen::Vector3d a = matrix * accel.col(i);
+    const double norms = a.norm() * field.col(i).norm();
+    if (!(norms > 0.0)) continue;
+    const double angle = std::acos(std::clamp(a.dot(field.col(i)) / norms, -1.0, 1.0)) * 180.0 / std::numbers::pi;
+    sum += angle;
+    sum2 += angle * angle;
+    ++n;
+  }
+  if (n < 3) return std::nullopt;
+  const double mean = sum / static_cast<double>(n);
+  return std::sqrt(std::max(0.0, sum2 / static_cast<double>(n) - mean * mean));
+}
+
+}  // namespace
+
+std::optional<DipConsistency> dip_consistency(Eigen::Ref<const Eigen::Matrix3Xd> field,
+                                              Eigen::Ref<const Eigen::Matrix3Xd> accel) {
+  const std::optional<double> logged = angle_spread_deg(field, accel, Eigen::Matrix3d::Identity());
+  if (!logged) return std::nullopt;
+  DipConsistency out{*logged, SensorAxes{}, *logged};
+  std::array<int, 3> order{0, 1, 2};
+  do {
+    for (int signs = 0; signs < 8; ++signs) {
+      const SensorAxes axes{order, {signs & 1 ? -1.0 : 1.0, signs & 2 ? -1.0 : 1.0, signs & 4 ? -1.0 : 1.0}};
+      if (!right_handed(axes)) continue;
+      const std::optional<double> spread = angle_spread_deg(field, accel, vehicle_from_sensor(axes));
+      if (spread && *spread < out.best_spread_deg) {
+        out.best = axes;
+        out.best_spread_deg = *spread;
+      }
+    }
+  } while (std::next_permutation(order.begin(), order.end()));
+  return out;
+}
 
 }  // namespace swinglab::analysis

@@ -5,6 +5,7 @@
 
 #include <array>
 #include <expected>
+#include <optional>
 #include <string>
 #include <string_view>
 
@@ -37,5 +38,22 @@ bool right_handed(const SensorAxes& axes);
 
 // The vehicle-axes vector of a sensor-axes vector: v(k) = sign[k] * s(axis[k]).
 Eigen::Matrix3d vehicle_from_sensor(const SensorAxes& axes);
+
+// Whether an accelerometer shares the magnetometer's axes, from the dip: the
+// angle between gravity and the Earth's field is 90 deg minus the inclination
+// in every attitude, so on a calibrated field it stays constant up to noise and
+// the sensor's accelerations. Its spread (standard deviation over the samples)
+// as logged, and for the right-handed signed permutation of the accelerometer's
+// axes that keeps it most nearly constant (the sign of gravity does not matter).
+struct DipConsistency {
+  double logged_spread_deg = 0.0;
+  SensorAxes best;  // accelerometer axes, read in the magnetometer's: a = M(best) * logged
+  double best_spread_deg = 0.0;
+};
+
+// field: the calibrated field (3xN, centred on the sphere); accel: 3xN. Samples
+// where either vector is zero are skipped; nothing when fewer than 3 remain.
+std::optional<DipConsistency> dip_consistency(Eigen::Ref<const Eigen::Matrix3Xd> field,
+                                              Eigen::Ref<const Eigen::Matrix3Xd> accel);
 
 }  // namespace swinglab::analysis

@@ -207,6 +207,7 @@ std::string_view to_string(AnalysisErrorKind kind) {
     case AnalysisErrorKind::ThreeDimensional: return "three_dimensional";
     case AnalysisErrorKind::TiltCorruptedByAcceleration: return "tilt_corrupted_by_acceleration";
     case AnalysisErrorKind::TurnAxisNotZ: return "turn_axis_not_z";
+    case AnalysisErrorKind::AccelerometerAxesMismatch: return "accelerometer_axes_mismatch";
   }
   return "unknown";
 }

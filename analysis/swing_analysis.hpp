@@ -111,6 +111,7 @@ enum class AnalysisErrorKind {
   ThreeDimensional,             // the field covers the sphere but no attitude levels it
   TiltCorruptedByAcceleration,  // accelerometer tilt taken in motion scatters the levelled field
   TurnAxisNotZ,                 // the field turns about the sensor's x or y axis: a sensor on its side
+  AccelerometerAxesMismatch,    // the dip varies with attitude: the accelerometer is in other axes
 };
 
 struct AnalysisError {

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <string>
 #include <utility>
 
@@ -73,6 +74,45 @@ constexpr double kMovingShareLimit = 0.3;
 // near 1), sensor noise by well under 1 %.
 constexpr double kStaticSpreadShare = 0.05;
 
+// The angle between gravity and the field of a hand-held tumble varies by the
+// accelerations (0.1 g tilts gravity by 5.7 deg) and the calibration's residual:
+// 3-6 deg RMS on the real tumbles in the test data. Well past that, the
+// accelerometer does not measure in the magnetometer's axes...
+constexpr double kDipSpreadLimitDeg = 10.0;
+// ...when one permutation of its axes makes the dip at least twice as steady
+// (motion alone spoils every permutation alike).
+constexpr double kDipSteadierShare = 0.5;
+
+// The (ax; ay; az) columns as a 3xN matrix; the log has them.
+Eigen::Matrix3Xd accel_3d(const SampleTable& samples) {
+  const std::size_t n = samples.size();
+  Eigen::Matrix3Xd accel(3, static_cast<Eigen::Index>(n));
+  for (std::size_t i = 0; i < n; ++i) {
+    accel.col(static_cast<Eigen::Index>(i)) << samples[Channel::ax][i], samples[Channel::ay][i],
+        samples[Channel::az][i];
+  }
+  return accel;
+}
+
+// Refuses an accelerometer attitude whose dip against the calibrated field is
+// not constant while a permutation of its axes would make it so (DipConsistency).
+std::optional<analysis::AnalysisError> accelerometer_axes_mismatch(const SampleTable& samples,
+                                                                   const Eigen::Matrix3Xd& calibrated) {
+  const std::optional<analysis::DipConsistency> dip = analysis::dip_consistency(calibrated, accel_3d(samples));
+  if (!dip || dip->logged_spread_deg <= kDipSpreadLimitDeg) return std::nullopt;
+  if (dip->best_spread_deg > kDipSteadierShare * dip->logged_spread_deg) return std::nullopt;
+  char figures[160];
+  std::snprintf(figures, sizeof figures, "%.1f deg RMS over the log; read as %s it varies by %.1f deg",
+                dip->logged_spread_deg, analysis::to_string(dip->best).c_str(), dip->best_spread_deg);
+  return analysis::AnalysisError{
+      analysis::AnalysisErrorKind::AccelerometerAxesMismatch,
+      std::string("accelerometer axes mismatch: the accelerometer does not measure in the magnetometer's axes. The "
+                  "angle between its gravity and the calibrated field, fixed by the dip in every attitude, varies by ") +
+          figures + " (the magnetometer's x, y, z being the accelerometer's " + analysis::to_string(dip->best) +
+          "). Log both sensors in one frame or map the accelerometer's columns so; the 3-D calibration (swinglab "
+          "calibration, GET /api/v1/logs/{id}/calibration) needs no accelerometer"};
+}
+
 // Replaces the sensor's (mx; my) by the horizontal components when the log has
 // mz and an attitude (the one policy, choose_attitude). When the field covers
 // the sphere well enough for the ellipsoid fit, the hard and full soft iron are
@@ -95,6 +135,12 @@ void project_tilted_field(const SampleTable& samples, AttitudeSource source, Pip
   }
   input.moving_samples = choice.attitude->moving_samples;
   if (sphere) field = analysis::apply_calibration(sphere->calibration(), field);
+  if (sphere && choice.attitude->source == "accelerometer") {
+    if (std::optional<analysis::AnalysisError> mismatch = accelerometer_axes_mismatch(samples, field)) {
+      input.refusal = std::move(*mismatch);
+      return;
+    }
+  }
   std::expected<Eigen::Matrix2Xd, analysis::TiltError> horizontal =
       analysis::horizontal_components(field, choice.attitude->pitch_deg, choice.attitude->roll_deg);
   if (!horizontal) {

@@ -40,11 +40,11 @@ SampleTable level_turn(double pitch_wobble_deg = 0.0) {
 
 // The log a sensor mounted with these axes would have written: its columns are
 // the vehicle's vector seen in the sensor's axes, s = M^T v (M a signed permutation).
-SampleTable as_mounted(SampleTable samples, const analysis::SensorAxes& axes) {
+SampleTable as_mounted(SampleTable samples, const analysis::SensorAxes& axes, bool field = true) {
   const Eigen::Matrix3d sensor_from_vehicle = analysis::vehicle_from_sensor(axes).transpose();
   for (const auto& columns : {std::array{Channel::mx, Channel::my, Channel::mz},
                               std::array{Channel::ax, Channel::ay, Channel::az}}) {
-    if (!samples.has(columns[0])) continue;
+    if (!samples.has(columns[0]) || (!field && columns[0] == Channel::mx)) continue;
     for (std::size_t i = 0; i < samples.size(); ++i) {
       const Eigen::Vector3d v(samples[columns[0]][i], samples[columns[1]][i], samples[columns[2]][i]);
       const Eigen::Vector3d s = sensor_from_vehicle * v;
@@ -164,6 +164,61 @@ TEST(SensorAxes, LeftHandedAxesWarnedAndMissingMzRefused) {
   ASSERT_FALSE(flat.result.has_value());
   EXPECT_EQ(flat.result.error().kind, analysis::AnalysisErrorKind::InvalidOption);
   EXPECT_NE(flat.result.error().message.find("no mz column"), std::string::npos) << flat.result.error().message;
+}
+
+std::string read_file(const std::string& path);
+
+// A hand-held tumble through +-60 deg of pitch and +-80 deg of roll over three
+// turns: the sphere is covered, so the 3-D chain runs with the accelerometer.
+SampleTable tumble() {
+  simulation::SwingSpec spec;
+  spec.sample_count = 6000;
+  spec.sample_rate_hz = 50.0;
+  spec.earth.horizontal = 500.0;
+  spec.earth.inclination_deg = 65.0;
+  spec.rotation.turns = 3.0;
+  spec.attitude.pitch_wobble_deg = 60.0;
+  spec.attitude.pitch_wobble_hz = 0.37;
+  spec.attitude.roll_wobble_deg = 80.0;
+  spec.attitude.roll_wobble_hz = 0.23;
+  spec.hard_iron = Eigen::Vector3d(250.0, -120.0, 60.0);
+  spec.noise.sigma = 0.005;
+  spec.noise.relative = true;
+  std::expected<simulation::SimulatedLog, simulation::SimulationError> log = simulation::simulate(spec, 43);
+  EXPECT_TRUE(log.has_value());
+  return without(log->table, {Channel::pitch, Channel::roll});
+}
+
+TEST(SensorAxes, AccelerometerInOtherAxesRefusedNamingThem) {
+  const SampleTable logged = tumble();
+  const LogAnalysis same_frame = analyze_log(loaded(logged), {});
+  ASSERT_TRUE(same_frame.result.has_value()) << same_frame.result.error().message;
+  EXPECT_EQ(same_frame.input.horizontal_source, "ellipsoid_tilt_compensated");
+
+  // The accelerometer chip turned against the magnetometer: its columns are
+  // the magnetometer-frame vector read in the axes y,-x,z.
+  const analysis::SensorAxes turned = *with_axes("y,-x,z").sensor_axes;
+  const LogAnalysis mixed = analyze_log(loaded(as_mounted(logged, turned, false)), {});
+  ASSERT_FALSE(mixed.result.has_value());
+  EXPECT_EQ(mixed.result.error().kind, analysis::AnalysisErrorKind::AccelerometerAxesMismatch)
+      << mixed.result.error().message;
+  EXPECT_NE(mixed.result.error().message.find("read as y,-x,z"), std::string::npos) << mixed.result.error().message;
+}
+
+TEST(SensorAxes, RealTumbleWithTheAccelerometerInOtherAxesRefused) {
+  // HMC5883L set 1 tumble: the MPU6050 is mounted in other axes than the
+  // magnetometer (the level turn of the same set shows it), so gravity keeps
+  // no fixed angle to the field until read as x,-z,y.
+  const std::string bytes =
+      read_file(std::string(SWINGLAB_REAL_LOGS_DIR) + "/sunsided-hmc5883l/set-1_tilt-sphere/mag.csv");
+  std::expected<ingest::ParsedLog, ingest::ParseError> parsed = ingest::parse_log(bytes, {});
+  ASSERT_TRUE(parsed.has_value()) << parsed.error().message;
+  const LogAnalysis analysed = analyze_log(loaded(parsed->samples), {});
+  ASSERT_FALSE(analysed.result.has_value());
+  EXPECT_EQ(analysed.result.error().kind, analysis::AnalysisErrorKind::AccelerometerAxesMismatch)
+      << analysed.result.error().message;
+  EXPECT_NE(analysed.result.error().message.find("read as x,-z,y"), std::string::npos)
+      << analysed.result.error().message;
 }
 
 std::string read_file(const std::string& path) {
