@@ -125,8 +125,9 @@ std::expected<SwingAnalysis, AnalysisError> analyze_swing(Eigen::Ref<const Eigen
     if (estimate->residual_rms_deg > kNonUniformResidualDeg)
       out.warnings.push_back(
           {WarningCode::NonUniformRotation,
-           text("uniform-rotation line misses the heading by %.2f deg RMS (> %.1f): the turn was not uniform, so "
-                "no A-E or deviation card is drawn from this assumed reference; the calibration stands. Log a "
+           text("calibration only: no reference. The uniform-rotation line misses the heading by %.2f deg RMS "
+                "(> %.1f): the turn was not uniform, so no A-E or deviation card is drawn from this assumed "
+                "reference; the calibration and its fit residual stand. Log a "
                 "reference heading (turntable angle, GNSS or a gyro) for the deviation",
                 estimate->residual_rms_deg, kNonUniformResidualDeg)});
   }

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <numbers>
 #include <optional>
@@ -39,7 +40,10 @@ pipeline::LoadedLog load_log(const std::string& path, const AnalyzeOptions& opti
   flags.format = options.format;
   ingest::ParseOptions parse_options = parse_options_from(flags);
   if (options.reference_column) parse_options.column_mapping["heading_ref"] = *options.reference_column;
-  std::expected<pipeline::LoadedLog, pipeline::PipelineError> log = pipeline::load_log(read_file_bytes(path), parse_options);
+  // Offline there is no size limit: the mapped file costs no copy (FileBytes).
+  parse_options.max_bytes = std::numeric_limits<std::size_t>::max();
+  const FileBytes bytes(path);
+  std::expected<pipeline::LoadedLog, pipeline::PipelineError> log = pipeline::load_log(bytes.view(), parse_options);
   if (!log) throw command_failed(log.error(), path + ": ");
   for (const std::string& warning : log->parse_warnings) std::cerr << path << ": warning: " << warning << '\n';
   return std::move(*log);

@@ -44,8 +44,8 @@ void run_import(const ImportOptions& options) {
   storage::Store store = open_store(options.db);
   int refused = 0;
   for (const std::string& path : options.files) {
-    std::string bytes = read_file_bytes(path);
-    std::expected<ingest::ParsedLog, ingest::ParseError> parsed = ingest::parse_log(bytes, read_options);
+    const FileBytes bytes(path);
+    std::expected<ingest::ParsedLog, ingest::ParseError> parsed = ingest::parse_log(bytes.view(), read_options);
     if (!parsed) {
       std::cerr << path << ": refused: " << parsed.error().message << '\n';
       ++refused;
@@ -55,7 +55,7 @@ void run_import(const ImportOptions& options) {
       std::cerr << path << ": warning: " << warning.message << '\n';
     }
     storage::NewLog log;
-    log.bytes = std::move(bytes);
+    log.bytes = std::string(bytes.view());  // kept byte for byte
     log.samples = std::move(parsed->samples);
     log.metadata.file_name = std::filesystem::path(path).filename().string();
     log.metadata.source_format = std::string(ingest::to_string(parsed->format));

@@ -3,6 +3,7 @@
 
 #include <optional>
 #include <string>
+#include <string_view>
 
 #include "cli/commands.hpp"
 #include "ingest/parse.hpp"
@@ -34,6 +35,26 @@ void add_read_flags(CLI::App& command, ReadFlags& flags, bool with_unit);
 
 // The whole file as bytes; throws CommandFailed naming the file when it cannot be read.
 std::string read_file_bytes(const std::string& path);
+
+// A log file's bytes for the parsers without a copy: a regular file is
+// memory-mapped read-only (its pages are read as the parser reaches them and
+// can be dropped by the kernel again, so a file adds at most its own size to
+// the peak memory), anything else (a pipe, a device) is read into memory.
+// Throws CommandFailed naming the file when it cannot be opened or read.
+class FileBytes {
+ public:
+  explicit FileBytes(const std::string& path);
+  ~FileBytes();
+  FileBytes(const FileBytes&) = delete;
+  FileBytes& operator=(const FileBytes&) = delete;
+
+  std::string_view view() const { return map_ ? std::string_view(static_cast<const char*>(map_), size_) : buffer_; }
+
+ private:
+  void* map_ = nullptr;
+  std::size_t size_ = 0;
+  std::string buffer_;
+};
 
 // Writes bytes to path ("-" = standard output); throws CommandFailed on failure.
 void write_file_bytes(const std::string& path, const std::string& bytes);

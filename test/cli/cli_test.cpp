@@ -100,6 +100,22 @@ TEST_F(CliTest, AnalyzeSummaryNamesTheFitAndTheReference) {
   EXPECT_NE(analyzed.output.find("reference: column"), std::string::npos) << analyzed.output;
 }
 
+TEST_F(CliTest, AnalyzeReadsAPipeAsAFile) {
+  // A regular file is memory-mapped, a pipe read into memory: the same result.
+  ASSERT_EQ(run_swinglab("simulate --case hard1 --seed 5 -o " + path("piped.csv")).exit_code, 0);
+  CommandResult mapped = run_swinglab("analyze --json " + path("piped.csv"));
+  CommandResult piped = run_swinglab("analyze --json /dev/stdin < '" + path("piped.csv") + "'");
+  ASSERT_EQ(mapped.exit_code, 0) << mapped.output;
+  ASSERT_EQ(piped.exit_code, 0) << piped.output;
+  const nlohmann::json a = nlohmann::json::parse(mapped.output);
+  const nlohmann::json b = nlohmann::json::parse(piped.output);
+  EXPECT_EQ(a.at("ellipse"), b.at("ellipse"));
+  EXPECT_EQ(a.at("sample_count"), 3600);
+  CommandResult missing = run_swinglab("analyze " + path("no-such-file.csv"));
+  EXPECT_NE(missing.exit_code, 0);
+  EXPECT_NE(missing.output.find("no-such-file.csv"), std::string::npos) << missing.output;
+}
+
 TEST_F(CliTest, AnalyzeWithBaselineUsesTheBaselineZero) {
   ASSERT_EQ(run_swinglab("simulate --case original --seed 1 --channels t,mx,my -o " + path("original.csv")).exit_code, 0);
   ASSERT_EQ(run_swinglab("simulate --case soft1 --seed 2 --channels t,mx,my -o " + path("soft1.csv")).exit_code, 0);
