@@ -37,4 +37,9 @@ std::expected<CalibrationFormat, PipelineError> parse_calibration_format(std::st
 std::expected<CalibrationDocument, PipelineError> calibrate_log(storage::Store& store, std::int64_t log_id,
                                                                 CalibrationFormat format);
 
+// The JSON Schemas of the json format's document (CalibrationDocument and the
+// schemas it refers to) as the text of one object keyed by name, written from
+// the field tables that write the document.
+std::string calibration_schemas_text();
+
 }  // namespace swinglab::pipeline

@@ -2,9 +2,12 @@
 #include "pipeline/parameters.hpp"
 
 #include <cmath>
+#include <memory>
 #include <utility>
 
 #include <nlohmann/json.hpp>
+
+#include "pipeline/parameters_table.hpp"
 
 namespace swinglab::pipeline {
 namespace {
@@ -45,17 +48,7 @@ ParametersError invalid(std::string message) {
   return ParametersError{ParametersError::Kind::InvalidField, std::move(message)};
 }
 
-json parameters_json(const AnalysisParameters& parameters) {
-  json out = json::object();
-  out["reference_mode"] = analysis::to_string(parameters.reference_mode);
-  out["reference_column"] = channel_name(parameters.reference_column);
-  out["axes"] = analysis::to_string(parameters.convention);
-  out["rate_mode"] = analysis::to_string(parameters.rate_mode);
-  out["baseline_zero_deg"] =
-      parameters.baseline_zero_deg ? json(*parameters.baseline_zero_deg) : json(nullptr);
-  out["attitude"] = to_string(parameters.attitude);
-  return out;
-}
+json parameters_json(const AnalysisParameters& parameters) { return analysis_parameters_table().write(parameters); }
 
 std::expected<std::string, ParametersError> string_field(const json& object, const char* name) {
   const json& value = object.at(name);
@@ -64,6 +57,37 @@ std::expected<std::string, ParametersError> string_field(const json& object, con
 }
 
 }  // namespace
+
+const json_fields::Object<AnalysisParameters>& analysis_parameters_table() {
+  using json_fields::Meta;
+  static const auto table = [] {
+    auto t = std::make_unique<json_fields::Object<AnalysisParameters>>(
+        "AnalysisParameters",
+        "Analysis parameters: what a stored result depends on besides the samples and the analysis version. "
+        "In a request every field is optional (absent: the default); a result lists them all.");
+    std::vector<std::string> channels(kChannelNames.begin(), kChannelNames.end());
+    t->field("reference_mode", "Where the reference heading comes from: auto (the log's heading_ref column if any, "
+                               "else a uniform rotation fitted in time), column, or uniform_rotation",
+             [](const AnalysisParameters& p) { return analysis::to_string(p.reference_mode); },
+             Meta{.values = names_of(kReferenceModes, [](auto m) { return name_of(m); })})
+        .field("reference_column", "The channel holding the reference heading (degrees)",
+               [](const AnalysisParameters& p) { return channel_name(p.reference_column); },
+               Meta{.values = channels})
+        .field("axes", "Axis convention: which sensor axes (sign and order) are x and y of the heading, e.g. x,y or -y,x",
+               [](const AnalysisParameters& p) { return analysis::to_string(p.convention); },
+               Meta{.example = json("x,y")})
+        .field("rate_mode", "How the rate of a uniform rotation is found: auto, free (least squares) or whole_turns",
+               [](const AnalysisParameters& p) { return analysis::to_string(p.rate_mode); },
+               Meta{.values = names_of(kRateModes, [](auto m) { return name_of(m); })})
+        .field("baseline_zero_deg", "The baseline run's zero (degrees) added to the relative reference; null: none",
+               [](const AnalysisParameters& p) { return p.baseline_zero_deg; })
+        .field("attitude", "Where pitch and roll come from for tilt compensation",
+               [](const AnalysisParameters& p) { return to_string(p.attitude); },
+               Meta{.values = names_of(kAttitudeSources, [](auto s) { return name_of(s); })});
+    return t;
+  }();
+  return *table;
+}
 
 std::expected<analysis::ReferenceMode, ParametersError> parse_reference_mode(std::string_view text) {
   std::optional<analysis::ReferenceMode> mode = enum_from_string(kReferenceModes, text);

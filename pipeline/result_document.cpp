@@ -4,125 +4,472 @@
 #include "pipeline/version.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <memory>
 #include <numbers>
 #include <stdexcept>
 #include <utility>
 
 #include <nlohmann/json.hpp>
 
+#include "pipeline/json_fields.hpp"
+#include "pipeline/parameters_table.hpp"
+#include "pipeline/result_tables.hpp"
+
 namespace swinglab::pipeline {
 namespace {
 
+using json_fields::Meta;
+using json_fields::Object;
 using nlohmann::json;
 
 constexpr double kDegPerRad = 180.0 / std::numbers::pi;
 
-json vec2(const Eigen::Vector2d& v) { return json::array({v.x(), v.y()}); }
-
-json stats_json(const analysis::DeviationStats& stats) {
-  return json{{"zero_offset_deg", stats.zero_offset_deg},   {"relative_max_deg", stats.relative_max_deg},
-              {"relative_rms_deg", stats.relative_rms_deg}, {"absolute_max_deg", stats.absolute_max_deg},
-              {"absolute_rms_deg", stats.absolute_rms_deg}, {"count", stats.count}};
+template <class T, class Build>
+std::unique_ptr<const Object<T>> table(std::string name, std::string description, Build build) {
+  auto t = std::make_unique<Object<T>>(std::move(name), std::move(description));
+  build(*t);
+  return t;
 }
 
-json smith_json(const analysis::SmithCoefficients& smith) {
-  return json{{"a", smith.a}, {"b", smith.b}, {"c", smith.c}, {"d", smith.d}, {"e", smith.e},
-              {"residual_rms_deg", smith.residual_rms_deg}, {"count", smith.count}};
-}
-
-json card_json(const analysis::DeviationCard& card) {
-  json rows = json::array();
-  for (const analysis::DeviationCardRow& row : card) {
-    rows.push_back(json{{"heading_deg", row.compass_heading_deg}, {"deviation_deg", row.deviation_deg}});
-  }
-  return rows;
-}
-
-json report_json(const analysis::DeviationReport& report) {
-  json out = json::object();
-  out["stats"] = stats_json(report.stats);
-  out["coefficients"] = report.smith ? smith_json(*report.smith) : json(nullptr);
-  out["card"] = report.card ? card_json(*report.card) : json(nullptr);
-  out["after_smith"] = report.after_smith ? stats_json(*report.after_smith) : json(nullptr);
+// Every name of an enum whose values run from 0 to count - 1.
+template <class Enum, class Name>
+std::vector<std::string> enum_names(std::size_t count, Name name) {
+  std::vector<std::string> out;
+  for (std::size_t i = 0; i < count; ++i) out.emplace_back(name(static_cast<Enum>(i)));
   return out;
 }
 
-json ellipse_json(const analysis::EllipseFit& fit) {
-  const analysis::Ellipse& e = fit.ellipse;
-  const analysis::EllipseUncertainty& s = fit.sigma;
-  return json{{"cx", e.center.x()},
-              {"cy", e.center.y()},
-              {"rx", e.rx},
-              {"ry", e.ry},
-              {"phi", e.phi},
-              {"phi_deg", e.phi * kDegPerRad},
-              {"sigma",
-               {{"cx", s.cx}, {"cy", s.cy}, {"rx", s.rx}, {"ry", s.ry}, {"phi", s.phi}, {"phi_deg", s.phi * kDegPerRad}}}};
+// A document's warning: an analysis warning, or one about the document itself
+// (unit_unknown).
+struct DocumentWarning {
+  std::string code;
+  std::string message;
+};
+
+const Object<DocumentWarning>& warning_table() {
+  static const auto t = table<DocumentWarning>("AnalysisWarning", "Something the figures do not show by themselves",
+                                               [](Object<DocumentWarning>& o) {
+    o.field("code", "Stable machine-readable code, e.g. partial_coverage, phi_undetermined, unit_unknown",
+            &DocumentWarning::code)
+        .field("message", "One sentence with the figures that raised it", &DocumentWarning::message);
+  });
+  return *t;
 }
 
-json fit_json(const analysis::EllipseFit& fit) {
-  return json{{"rms_residual", fit.rms_residual},
-              {"rms_residual_pct", fit.rms_residual_pct},
-              {"axis_ratio", fit.axis_ratio},
-              {"phi_determined", fit.phi_determined},
-              {"point_count", fit.point_count},
-              {"conic", fit.conic},
-              {"predicted_heading_error_deg", fit.predicted_heading_error_deg},
-              {"outlier_count", fit.outliers.size()},
-              {"outliers", fit.outliers}};
+const Object<analysis::DeviationStats>& stats_table() { return deviation_stats_table(); }
+
+const Object<analysis::SmithCoefficients>& smith_table() {
+  static const auto t = table<analysis::SmithCoefficients>(
+      "SmithCoefficients",
+      "A-E of delta(psi) = A + B sin psi + C cos psi + D sin 2psi + E cos 2psi, degrees, psi the compass heading",
+      [](auto& o) {
+        using K = analysis::SmithCoefficients;
+        o.field("a", "A: constant (index) error, deg", &K::a)
+            .field("b", "B: sin psi term (hard iron fore-aft), deg", &K::b)
+            .field("c", "C: cos psi term (hard iron athwartships), deg", &K::c)
+            .field("d", "D: sin 2psi term (soft iron), deg", &K::d)
+            .field("e", "E: cos 2psi term (soft iron), deg", &K::e)
+            .field("residual_rms_deg", "RMS of the error left after the A-E curve over the fitted samples",
+                   &K::residual_rms_deg)
+            .field("count", "Samples fitted", &K::count);
+      });
+  return *t;
 }
 
-json coverage_json(const analysis::Coverage& coverage) {
-  return json{{"sector_count", analysis::Coverage::kSectorCount},
-              {"sector_width_deg", 360.0 / analysis::Coverage::kSectorCount},
-              {"samples_per_sector", coverage.samples_per_sector},
-              {"occupied_sectors", coverage.occupied_sectors},
-              {"largest_gap_deg", coverage.largest_gap_deg},
-              {"full_turn", coverage.full_turn}};
+const Object<analysis::DeviationCardRow>& card_row_table() {
+  static const auto t = table<analysis::DeviationCardRow>(
+      "DeviationCardRow", "One row of the deviation card (every 15 degrees)", [](auto& o) {
+        o.field("heading_deg", "Compass heading", &analysis::DeviationCardRow::compass_heading_deg)
+            .field("deviation_deg", "Add to the compass reading to get the reference heading",
+                   &analysis::DeviationCardRow::deviation_deg);
+      });
+  return *t;
 }
 
-json compensation_json(const analysis::Compensation& compensation) {
-  const Eigen::Matrix2d& m = compensation.matrix;
-  return json{{"center", vec2(compensation.center)},
-              {"matrix", json::array({json::array({m(0, 0), m(0, 1)}), json::array({m(1, 0), m(1, 1)})})},
-              {"radius", compensation.radius}};
+const Object<analysis::DeviationReport>& report_table() {
+  static const auto t = table<analysis::DeviationReport>(
+      "DeviationReport", "The heading error of one heading series against the reference", [](auto& o) {
+        using R = analysis::DeviationReport;
+        o.object("stats", "Error statistics", stats_table(), &R::stats)
+            .object("coefficients", "A-E fitted to the error; null when the headings cover too little",
+                    smith_table(), &R::smith)
+            .object("card", "Deviation card from A-E (24 rows); null without A-E", card_row_table(), &R::card)
+            .object("after_smith", "Statistics of the error left after subtracting the A-E curve; null without A-E",
+                    stats_table(), &R::after_smith);
+      });
+  return *t;
 }
 
-json reference_json(const analysis::ReferenceInfo& reference) {
-  json out{{"source", analysis::to_string(reference.source)},
-           {"baseline_zero_applied", reference.baseline_zero_applied},
-           {"zero_deg", reference.zero_deg}};
-  if (reference.uniform) {
-    const analysis::UniformRotationEstimate& u = *reference.uniform;
-    out["uniform"] = json{{"start_deg", u.start_deg},     {"rate_deg_per_s", u.rate_deg_per_s},
-                          {"turns", u.turns},             {"clockwise", u.clockwise},
-                          {"whole_turns", u.whole_turns}, {"residual_rms_deg", u.residual_rms_deg}};
-  } else {
-    out["uniform"] = nullptr;
-  }
-  return out;
+const Object<analysis::SwingAnalysis>& deviation_table() {
+  static const auto t = table<analysis::SwingAnalysis>(
+      "Deviation", "Heading error after compensation, with the raw heading's in before", [](auto& o) {
+        o.merge(report_table(), [](const analysis::SwingAnalysis& a) -> const auto& { return a.after; })
+            .object("before", "Of the raw heading (before compensation)", report_table(),
+                    &analysis::SwingAnalysis::before);
+      });
+  return *t;
 }
+
+const Object<analysis::EllipseUncertainty>& sigma_table() {
+  static const auto t = table<analysis::EllipseUncertainty>(
+      "EllipseSigma", "1-sigma uncertainties of the ellipse parameters (field values in the document's unit)",
+      [](auto& o) {
+        using U = analysis::EllipseUncertainty;
+        o.field("cx", "Of cx", &U::cx)
+            .field("cy", "Of cy", &U::cy)
+            .field("rx", "Of rx", &U::rx)
+            .field("ry", "Of ry", &U::ry)
+            .field("phi", "Of phi, radians", &U::phi)
+            .field("phi_deg", "Of phi, degrees", [](const U& s) { return s.phi * kDegPerRad; });
+      });
+  return *t;
+}
+
+const Object<analysis::EllipseFit>& ellipse_table() {
+  static const auto t = table<analysis::EllipseFit>(
+      "Ellipse", "The ellipse fitted to (mx, my), field values in the document's unit", [](auto& o) {
+        using F = analysis::EllipseFit;
+        o.field("cx", "Centre x (hard iron)", [](const F& f) { return f.ellipse.center.x(); })
+            .field("cy", "Centre y (hard iron)", [](const F& f) { return f.ellipse.center.y(); })
+            .field("rx", "Semi-major axis", [](const F& f) { return f.ellipse.rx; })
+            .field("ry", "Semi-minor axis", [](const F& f) { return f.ellipse.ry; })
+            .field("phi", "Rotation of the major axis from x, radians (meaningless when fit.phi_determined is false)",
+                   [](const F& f) { return f.ellipse.phi; })
+            .field("phi_deg", "The same rotation in degrees", [](const F& f) { return f.ellipse.phi * kDegPerRad; })
+            .object("sigma", "1-sigma uncertainties", sigma_table(), &F::sigma);
+      });
+  return *t;
+}
+
+const Object<analysis::EllipseFit>& fit_table() {
+  static const auto t = table<analysis::EllipseFit>("FitQuality", "How well the ellipse fits", [](auto& o) {
+    using F = analysis::EllipseFit;
+    o.field("rms_residual", "RMS geometric distance of the inliers from the ellipse, in the document's unit",
+            &F::rms_residual)
+        .field("rms_residual_pct", "The same as % of the mean radius", &F::rms_residual_pct)
+        .field("axis_ratio", "rx / ry (>= 1)", &F::axis_ratio)
+        .field("phi_determined", "false when phi's uncertainty makes it meaningless (near-circular fit)",
+               &F::phi_determined)
+        .field("point_count", "Samples fitted", &F::point_count)
+        .field("conic", "Conic coefficients a..f of a x^2 + b xy + c y^2 + d x + e y + f = 0 (4ac - b^2 = 1)",
+               &F::conic)
+        .field("predicted_heading_error_deg", "Heading error the fit's uncertainty predicts",
+               &F::predicted_heading_error_deg)
+        .field("outlier_count", "Samples the robust fit gave zero weight", [](const F& f) { return f.outliers.size(); })
+        .field("outliers", "Their sample indices, ascending", &F::outliers);
+  });
+  return *t;
+}
+
+const Object<analysis::Coverage>& coverage_table() {
+  static const auto t = table<analysis::Coverage>(
+      "Coverage", "Which headings the samples cover, in sectors of the raw heading", [](auto& o) {
+        using C = analysis::Coverage;
+        o.field("sector_count", "Sectors of the turn", [](const C&) { return C::kSectorCount; })
+            .field("sector_width_deg", "Width of a sector, degrees",
+                   [](const C&) { return 360.0 / C::kSectorCount; })
+            .field("samples_per_sector", "Samples in sector k, which spans [k w, (k + 1) w) degrees",
+                   &C::samples_per_sector)
+            .field("occupied_sectors", "Sectors with at least one sample", &C::occupied_sectors)
+            .field("largest_gap_deg", "Widest empty arc between consecutive samples", &C::largest_gap_deg)
+            .field("full_turn", "Every sector occupied", &C::full_turn);
+      });
+  return *t;
+}
+
+const Object<analysis::Compensation>& compensation_table() {
+  static const auto t = table<analysis::Compensation>(
+      "Compensation", "The map from raw to compensated field: compensated = matrix (raw - center)", [](auto& o) {
+        using C = analysis::Compensation;
+        o.field("center", "Hard-iron centre [x, y], in the document's unit",
+                [](const C& c) { return std::array<double, 2>{c.center.x(), c.center.y()}; })
+            .field("matrix", "Soft-iron matrix, rows [[m00, m01], [m10, m11]]",
+                   [](const C& c) {
+                     const Eigen::Matrix2d& m = c.matrix;
+                     return std::array<std::array<double, 2>, 2>{
+                         {std::array<double, 2>{m(0, 0), m(0, 1)}, std::array<double, 2>{m(1, 0), m(1, 1)}}};
+                   })
+            .field("radius", "Radius of the compensated circle, in the document's unit", &C::radius);
+      });
+  return *t;
+}
+
+const Object<analysis::UniformRotationEstimate>& uniform_table() {
+  static const auto t = table<analysis::UniformRotationEstimate>(
+      "UniformRotation", "The uniform rotation fitted as the reference heading", [](auto& o) {
+        using U = analysis::UniformRotationEstimate;
+        o.field("start_deg", "Reference heading at the first sample, [0, 360)", &U::start_deg)
+            .field("rate_deg_per_s", "Signed rate: positive is clockwise", &U::rate_deg_per_s)
+            .field("turns", "Turns over the log", &U::turns)
+            .field("clockwise", "Direction", &U::clockwise)
+            .field("whole_turns", "The rate was constrained to whole turns", &U::whole_turns)
+            .field("residual_rms_deg", "RMS of the unwrapped heading about the fitted line", &U::residual_rms_deg);
+      });
+  return *t;
+}
+
+const Object<analysis::ReferenceInfo>& reference_table() {
+  static const auto t = table<analysis::ReferenceInfo>(
+      "Reference", "Where the reference heading came from", [](auto& o) {
+        using R = analysis::ReferenceInfo;
+        o.field("source", "column (a heading column in the log) or uniform_rotation (fitted in time)",
+                [](const R& r) { return analysis::to_string(r.source); },
+                Meta{.values = {std::string(analysis::to_string(analysis::ReferenceSource::Column)),
+                                std::string(analysis::to_string(analysis::ReferenceSource::UniformRotation))}})
+            .field("baseline_zero_applied", "The parameters' baseline_zero_deg was added", &R::baseline_zero_applied)
+            .field("zero_deg", "Offset added to the relative reference, degrees", &R::zero_deg)
+            .object("uniform", "The fitted rotation; null for a column reference", uniform_table(), &R::uniform);
+      });
+  return *t;
+}
+
+const Object<analysis::ModelScore>& model_score_table() {
+  static const auto t = table<analysis::ModelScore>(
+      "ModelScore", "Heading error of one heading model against the reference column", [](auto& o) {
+        using S = analysis::ModelScore;
+        o.field("model", "The heading model", [](const S& s) { return analysis::heading_model_name(s.model); },
+                Meta{.values = enum_names<analysis::HeadingModel>(analysis::kHeadingModelCount,
+                                                                  analysis::heading_model_name)})
+            .field("available", "The model could be evaluated on this log", &S::available)
+            .field("reason", "Why not, when unavailable (else empty)", &S::reason)
+            .field("zero_offset_deg", "Circular mean of the error", &S::zero_offset_deg)
+            .field("rms_deg", "RMS of the error after the zero offset", &S::rms_deg)
+            .field("max_abs_deg", "Largest |error| after the zero offset", &S::max_abs_deg);
+      });
+  return *t;
+}
+
+const Object<ResultContext>& model_comparison_table() {
+  static const auto t = table<ResultContext>(
+      "ModelComparison",
+      "Heading error of each model against the log's reference column, with the recommended one; "
+      "available false (with reason) when the log has no reference column or the analysis refused it",
+      [](auto& o) {
+        using C = ResultContext;
+        const auto scored = [](const C& c) { return c.model_comparison.has_value(); };
+        o.field("available", "Models were scored", scored)
+            .field("reason", "Why not (only when available is false)",
+                   [](const C& c) {
+                     return c.model_comparison ? std::nullopt : std::optional<std::string>(c.model_comparison_unavailable);
+                   },
+                   Meta{.optional = true})
+            .field("recommended", "The recommended model (only when available)",
+                   [](const C& c) {
+                     return c.model_comparison ? std::optional<std::string>(std::string(
+                                                     analysis::heading_model_name(c.model_comparison->recommended)))
+                                               : std::nullopt;
+                   },
+                   Meta{.values = enum_names<analysis::HeadingModel>(analysis::kHeadingModelCount,
+                                                                     analysis::heading_model_name),
+                        .optional = true})
+            .field("recommendation", "One sentence for the user (only when available)",
+                   [](const C& c) {
+                     return c.model_comparison ? std::optional<std::string>(c.model_comparison->recommendation)
+                                               : std::nullopt;
+                   },
+                   Meta{.optional = true})
+            .field("expected_rms_deg", "The recommended model's RMS: the residual to expect (only when available)",
+                   [](const C& c) {
+                     return c.model_comparison ? std::optional<double>(c.model_comparison->expected_rms_deg)
+                                               : std::nullopt;
+                   },
+                   Meta{.optional = true})
+            .object("scores", "One per model (only when available)", model_score_table(),
+                    [](const C& c) {
+                      return c.model_comparison ? std::optional<std::vector<analysis::ModelScore>>(std::in_place,
+                                                      c.model_comparison->scores.begin(), c.model_comparison->scores.end())
+                                                : std::nullopt;
+                    },
+                    Meta{.optional = true});
+      });
+  return *t;
+}
+
+const Object<ResultContext>& horizontal_table() {
+  static const auto t = table<ResultContext>(
+      "Horizontal", "Where the horizontal (mx, my) the analysis ran on came from", [](auto& o) {
+        using C = ResultContext;
+        o.field("source",
+                "sensor_xy (a level log), tilt_compensated (projected with pitch and roll) or "
+                "ellipsoid_tilt_compensated (ellipsoid calibration, then levelling)",
+                &C::horizontal_source)
+            .field("attitude", "Where pitch and roll came from (pitch_roll_columns, accelerometer); null when unused",
+                   [](const C& c) {
+                     return c.attitude_source.empty() ? std::nullopt : std::optional<std::string>(c.attitude_source);
+                   })
+            .field("chain", "2d, or 3d (ellipsoid calibration, then levelling)", &C::chain,
+                   Meta{.values = {"2d", "3d"}})
+            .field("warnings", "What the projection noticed", &C::input_warnings);
+      });
+  return *t;
+}
+
+// The fields every stored result starts with, refused or not.
+const Object<ResultContext>& header_table() {
+  static const auto t = table<ResultContext>("ResultHeader", "What produced a result", [](auto& o) {
+    using C = ResultContext;
+    o.field("analysis_version", "Version of the analysis that produced the result (changes when its figures or "
+                                "field names change; see CHANGELOG.md)",
+            [](const C&) { return analysis::kAnalysisVersion; }, Meta{.example = json(std::string(analysis::kAnalysisVersion))})
+        .field("software_version", "swinglab version that produced the result", [](const C&) { return software_version(); })
+        .object("parameters", "The analysis parameters the result was computed with", analysis_parameters_table(),
+                &C::parameters)
+        .field("parameters_key", "Canonical compact JSON of the parameters (the key the result is stored under)",
+               [](const C& c) { return parameters_key(c.parameters); })
+        .field("log_id", "The analysed log; null for a file analysed outside the archive", &C::log_id)
+        .field("unit", "Field unit of every field value (centre, radii, residuals, series)", &C::unit,
+               Meta{.example = json("uT")})
+        .object("horizontal", "Where (mx, my) came from", horizontal_table(), [](const C& c) -> const C& { return c; });
+  });
+  return *t;
+}
+
+const Object<analysis::AnalysisError>& error_table() {
+  static const auto t = table<analysis::AnalysisError>("AnalysisError", "Why the analysis refused the log",
+                                                       [](auto& o) {
+    o.field("kind", "Stable code, e.g. too_few_points, collinear, static_sensor",
+            [](const analysis::AnalysisError& e) { return analysis::to_string(e.kind); })
+        .field("message", "What is wrong, with the figures", &analysis::AnalysisError::message);
+  });
+  return *t;
+}
+
+// What one "ok" document is written from.
+struct Document {
+  const analysis::SwingAnalysis& result;
+  Eigen::Ref<const Eigen::Matrix2Xd> points;
+  std::span<const double> time_s;
+  const ResultContext& context;
+  std::size_t max_points;
+  std::vector<std::size_t> indices;  // the decimated samples of the series
+  Eigen::Matrix2Xd compensated;
+};
 
 // The series picked at indices; an empty series (absent channel) stays empty.
-json pick(std::span<const double> values, const std::vector<std::size_t>& indices) {
-  json out = json::array();
+std::vector<double> pick(std::span<const double> values, const std::vector<std::size_t>& indices) {
+  std::vector<double> out;
   if (values.empty()) return out;
+  out.reserve(indices.size());
   for (std::size_t i : indices) out.push_back(values[i]);
   return out;
 }
 
-json row_pick(Eigen::Ref<const Eigen::Matrix2Xd> points, Eigen::Index row, const std::vector<std::size_t>& indices) {
-  json out = json::array();
+std::vector<double> row_pick(const Eigen::Ref<const Eigen::Matrix2Xd>& points, Eigen::Index row,
+                             const std::vector<std::size_t>& indices) {
+  std::vector<double> out;
+  out.reserve(indices.size());
   for (std::size_t i : indices) out.push_back(points(row, static_cast<Eigen::Index>(i)));
   return out;
 }
 
-// Per picked sample, whether the fit gave it zero weight (fit.outliers is ascending).
-json outlier_flags(const std::vector<std::size_t>& outliers, const std::vector<std::size_t>& indices) {
-  json out = json::array();
-  for (std::size_t i : indices) out.push_back(std::binary_search(outliers.begin(), outliers.end(), i));
+struct Plane {
+  std::vector<double> x, y;
+};
+
+const Object<Plane>& plane_table() {
+  static const auto t = table<Plane>("SeriesPoints", "Field points, in the document's unit", [](auto& o) {
+    o.field("x", "x of each picked sample", &Plane::x).field("y", "y of each picked sample", &Plane::y);
+  });
+  return *t;
+}
+
+const Object<Document>& series_table() {
+  static const auto t = table<Document>(
+      "AnalysisSeries",
+      "Per-sample series, decimated evenly to at most max_points samples (first and last kept); every array "
+      "has one value per picked sample (headings and deviations in degrees; an absent channel gives an empty array)",
+      [](auto& o) {
+        using D = Document;
+        o.field("max_points", "Most samples picked", &D::max_points)
+            .field("sample_count", "Samples in the log", [](const D& d) { return static_cast<std::size_t>(d.points.cols()); })
+            .field("index", "Sample index of each picked sample", &D::indices)
+            .field("t", "Time of each picked sample, seconds; null when the log has no time column",
+                   [](const D& d) {
+                     return d.time_s.empty() ? std::nullopt : std::optional<std::vector<double>>(pick(d.time_s, d.indices));
+                   })
+            .object("raw", "The (mx, my) the analysis ran on", plane_table(),
+                    [](const D& d) { return Plane{row_pick(d.points, 0, d.indices), row_pick(d.points, 1, d.indices)}; })
+            .object("compensated", "After the compensation map", plane_table(),
+                    [](const D& d) {
+                      return Plane{row_pick(d.compensated, 0, d.indices), row_pick(d.compensated, 1, d.indices)};
+                    })
+            .field("raw_heading_deg", "Heading of the raw field, [0, 360)",
+                   [](const D& d) { return pick(d.result.raw_heading_deg, d.indices); })
+            .field("compensated_heading_deg", "Heading of the compensated field, [0, 360)",
+                   [](const D& d) { return pick(d.result.compensated_heading_deg, d.indices); })
+            .field("reference_heading_deg", "Reference heading, [0, 360)",
+                   [](const D& d) { return pick(d.result.reference_heading_deg, d.indices); })
+            .field("deviation_raw_deg", "Reference - raw heading, (-180, 180]",
+                   [](const D& d) { return pick(d.result.deviation_raw_deg, d.indices); })
+            .field("deviation_compensated_deg", "Reference - compensated heading, (-180, 180]",
+                   [](const D& d) { return pick(d.result.deviation_compensated_deg, d.indices); })
+            .field("outlier", "Per picked sample: the fit gave it zero weight", [](const D& d) {
+              std::vector<bool> out;
+              for (std::size_t i : d.indices) {
+                out.push_back(std::binary_search(d.result.fit.outliers.begin(), d.result.fit.outliers.end(), i));
+              }
+              return out;
+            });
+      });
+  return *t;
+}
+
+std::vector<DocumentWarning> document_warnings(const Document& d) {
+  std::vector<DocumentWarning> out;
+  for (const analysis::Warning& warning : d.result.warnings) {
+    out.push_back({std::string(analysis::to_string(warning.code)), warning.message});
+  }
   return out;
+}
+
+const Object<Document>& result_table() {
+  static const auto t = table<Document>(
+      "AnalysisResult",
+      "The result document of an analysis (status ok). Angles carry their unit in the name (_deg, _rad); field "
+      "values are in `unit`",
+      [](auto& o) {
+        using D = Document;
+        o.field("status", "ok", [](const D&) { return std::string_view("ok"); }, Meta{.values = {"ok"}})
+            .merge(header_table(), [](const D& d) -> const ResultContext& { return d.context; })
+            .field("sample_count", "Samples analysed", [](const D& d) { return static_cast<std::size_t>(d.points.cols()); })
+            .object("ellipse", "The fitted ellipse", ellipse_table(), [](const D& d) -> const auto& { return d.result.fit; })
+            .object("fit", "Fit quality", fit_table(), [](const D& d) -> const auto& { return d.result.fit; })
+            .object("coverage", "Heading coverage", coverage_table(),
+                    [](const D& d) -> const auto& { return d.result.fit.coverage; })
+            .object("compensation", "The compensation map", compensation_table(),
+                    [](const D& d) -> const auto& { return d.result.compensation; })
+            .field("axes", "Axis convention the heading used, e.g. x,y",
+                   [](const D& d) { return analysis::to_string(d.result.convention); })
+            .object("reference", "The reference heading", reference_table(),
+                    [](const D& d) -> const auto& { return d.result.reference; })
+            .object("deviation", "Heading error before and after compensation", deviation_table(),
+                    [](const D& d) -> const auto& { return d.result; })
+            .object("warnings", "What the figures do not show by themselves", warning_table(), document_warnings)
+            .object("model_comparison", "Heading models scored against the reference column",
+                    model_comparison_table(), [](const D& d) -> const ResultContext& { return d.context; })
+            .object("series", "Per-sample series (served only with include=series)", series_table(),
+                    [](const D& d) -> const D& { return d; }, Meta{.optional = true});
+      });
+  return *t;
+}
+
+struct Refusal {
+  const analysis::AnalysisError& error;
+  const ResultContext& context;
+};
+
+const Object<Refusal>& refused_table() {
+  static const auto t = table<Refusal>(
+      "RefusedResult", "The stored form of a refused analysis (bad data, not retried); served as a 422 problem",
+      [](auto& o) {
+        o.field("status", "refused", [](const Refusal&) { return std::string_view("refused"); },
+                Meta{.values = {"refused"}})
+            .merge(header_table(), [](const Refusal& r) -> const ResultContext& { return r.context; })
+            .object("error", "Why", error_table(), [](const Refusal& r) -> const auto& { return r.error; });
+      });
+  return *t;
 }
 
 void require_length(std::size_t actual, std::size_t expected, const char* what) {
@@ -132,48 +479,22 @@ void require_length(std::size_t actual, std::size_t expected, const char* what) 
   }
 }
 
-json header_json(std::string_view status, const ResultContext& context) {
-  json out = json::object();
-  out["status"] = status;
-  out["analysis_version"] = analysis::kAnalysisVersion;
-  out["software_version"] = software_version();
-  out["parameters"] = json::parse(analysis_parameters_text(context.parameters));
-  out["parameters_key"] = parameters_key(context.parameters);
-  out["log_id"] = context.log_id ? json(*context.log_id) : json(nullptr);
-  out["unit"] = context.unit;
-  out["horizontal"] = json{{"source", context.horizontal_source},
-                           {"attitude", context.attitude_source.empty() ? json(nullptr) : json(context.attitude_source)},
-                           {"chain", context.chain},
-                           {"warnings", context.input_warnings}};
-  return out;
-}
-
-json model_comparison_json(const ResultContext& context) {
-  if (!context.model_comparison) {
-    return json{{"available", false}, {"reason", context.model_comparison_unavailable}};
-  }
-  const analysis::ModelComparison& comparison = *context.model_comparison;
-  json scores = json::array();
-  for (const analysis::ModelScore& score : comparison.scores) {
-    scores.push_back(json{{"model", analysis::heading_model_name(score.model)},
-                          {"available", score.available},
-                          {"reason", score.reason},
-                          {"zero_offset_deg", score.zero_offset_deg},
-                          {"rms_deg", score.rms_deg},
-                          {"max_abs_deg", score.max_abs_deg}});
-  }
-  return json{{"available", true},
-              {"recommended", analysis::heading_model_name(comparison.recommended)},
-              {"recommendation", comparison.recommendation},
-              {"expected_rms_deg", comparison.expected_rms_deg},
-              {"scores", std::move(scores)}};
-}
-
-json error_json(const analysis::AnalysisError& error) {
-  return json{{"kind", analysis::to_string(error.kind)}, {"message", error.message}};
-}
-
 }  // namespace
+
+const json_fields::Object<analysis::DeviationStats>& deviation_stats_table() {
+  static const auto t = table<analysis::DeviationStats>(
+      "DeviationStats", "Heading error (reference - heading) statistics, in degrees", [](auto& o) {
+        using S = analysis::DeviationStats;
+        o.field("zero_offset_deg", "Circular mean of the error", &S::zero_offset_deg)
+            .field("relative_max_deg", "Largest |error - zero offset|: the variation around the mean",
+                   &S::relative_max_deg)
+            .field("relative_rms_deg", "RMS of error - zero offset", &S::relative_rms_deg)
+            .field("absolute_max_deg", "Largest |error|", &S::absolute_max_deg)
+            .field("absolute_rms_deg", "RMS of the error", &S::absolute_rms_deg)
+            .field("count", "Samples counted", &S::count);
+      });
+  return *t;
+}
 
 std::vector<std::size_t> decimation_indices(std::size_t count, std::size_t max_points) {
   std::vector<std::size_t> out;
@@ -204,49 +525,27 @@ std::string analysis_result_text(const analysis::SwingAnalysis& result, Eigen::R
   require_length(result.deviation_compensated_deg.size(), n, "deviation_compensated_deg");
   require_length(time_s.size(), n, "time_s");
 
-  json out = header_json("ok", context);
-  out["sample_count"] = n;
-  out["ellipse"] = ellipse_json(result.fit);
-  out["fit"] = fit_json(result.fit);
-  out["coverage"] = coverage_json(result.fit.coverage);
-  out["compensation"] = compensation_json(result.compensation);
-  out["axes"] = analysis::to_string(result.convention);
-  out["reference"] = reference_json(result.reference);
-  json deviation = report_json(result.after);
-  deviation["before"] = report_json(result.before);
-  out["deviation"] = std::move(deviation);
-  json warnings = json::array();
-  for (const analysis::Warning& warning : result.warnings) {
-    warnings.push_back(json{{"code", analysis::to_string(warning.code)}, {"message", warning.message}});
-  }
-  out["warnings"] = std::move(warnings);
-  out["model_comparison"] = model_comparison_json(context);
-
-  const std::vector<std::size_t> indices = decimation_indices(n, max_series_points);
-  const Eigen::Matrix2Xd compensated = analysis::compensate(result.compensation, points);
-  json series = json::object();
-  series["max_points"] = max_series_points;
-  series["sample_count"] = n;
-  series["index"] = indices;
-  series["t"] = time_s.empty() ? json(nullptr) : pick(time_s, indices);
-  series["raw"] = json{{"x", row_pick(points, 0, indices)}, {"y", row_pick(points, 1, indices)}};
-  series["compensated"] = json{{"x", row_pick(compensated, 0, indices)}, {"y", row_pick(compensated, 1, indices)}};
-  series["raw_heading_deg"] = pick(result.raw_heading_deg, indices);
-  series["compensated_heading_deg"] = pick(result.compensated_heading_deg, indices);
-  series["reference_heading_deg"] = pick(result.reference_heading_deg, indices);
-  series["deviation_raw_deg"] = pick(result.deviation_raw_deg, indices);
-  series["deviation_compensated_deg"] = pick(result.deviation_compensated_deg, indices);
-  series["outlier"] = outlier_flags(result.fit.outliers, indices);
-  out["series"] = std::move(series);
-  return out.dump();
+  const Document document{result, points, time_s, context, max_series_points,
+                          decimation_indices(n, max_series_points),
+                          analysis::compensate(result.compensation, points)};
+  return result_table().write(document).dump();
 }
 
-std::string analysis_error_text(const analysis::AnalysisError& error) { return error_json(error).dump(); }
+std::string analysis_error_text(const analysis::AnalysisError& error) { return error_table().write(error).dump(); }
 
 std::string refused_result_text(const analysis::AnalysisError& error, const ResultContext& context) {
-  json out = header_json("refused", context);
-  out["error"] = error_json(error);
-  return out.dump();
+  return refused_table().write(Refusal{error, context}).dump();
+}
+
+std::string result_schemas_text() {
+  json components = json::object();
+  result_table().collect(components);
+  // A request names only the parameters it changes: the same fields, none required.
+  json request = components.at("AnalysisParameters");
+  request.erase("required");
+  request["description"] = "Analysis parameters of a request: every field optional (absent: the default)";
+  components["AnalysisParametersRequest"] = std::move(request);
+  return components.dump();
 }
 
 std::expected<ResultStatus, std::string> read_result_status(std::string_view result_text) {

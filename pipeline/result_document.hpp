@@ -83,6 +83,13 @@ std::string analysis_result_text(const analysis::SwingAnalysis& result,
                                  std::span<const double> time_s, const ResultContext& context,
                                  std::size_t max_series_points = kStoredSeriesPoints);
 
+// The JSON Schemas of the documents above, as the text of one object keyed by
+// schema name (AnalysisResult and every schema it refers to, AnalysisParameters
+// among them, and AnalysisParametersRequest), for the
+// components/schemas of the OpenAPI document. Written from the same field
+// tables as the documents.
+std::string result_schemas_text();
+
 // {"kind": "too_few_points", "message": "..."}.
 std::string analysis_error_text(const analysis::AnalysisError& error);
 

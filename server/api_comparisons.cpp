@@ -6,6 +6,9 @@
 #include "server/api_dto.hpp"
 #include "server/api_handlers.hpp"
 #include "pipeline/analyze.hpp"
+#include "pipeline/result_tables.hpp"
+
+#include <memory>
 
 namespace swinglab::server {
 namespace {
@@ -15,33 +18,133 @@ using nlohmann::json;
 // A comparison re-runs the analysis of each log; this bounds the work of one request.
 constexpr std::size_t kMaxComparedLogs = 50;
 
+using json_fields::Meta;
+using json_fields::Object;
+
 // Why phi means nothing for this run (the analysis' phi_undetermined warning,
-// with its figures), or null when phi is determined.
-json phi_reason(const analysis::SwingAnalysis& analysis) {
+// with its figures), or nullopt when phi is determined.
+std::optional<std::string> phi_reason(const analysis::CaseRow& row, const analysis::SwingAnalysis& analysis) {
+  if (row.phi_determined) return std::nullopt;
   for (const analysis::Warning& w : analysis.warnings) {
     if (w.code == analysis::WarningCode::PhiUndetermined) return w.message;
   }
-  return nullptr;
+  return std::nullopt;
 }
 
-json ellipse_json(const analysis::CaseRow& row, const analysis::SwingAnalysis& analysis) {
-  return json{{"name", row.name},
-              {"cx", row.ellipse.center.x()},
-              {"cy", row.ellipse.center.y()},
-              {"rx", row.ellipse.rx},
-              {"ry", row.ellipse.ry},
-              {"phi", row.ellipse.phi},
-              {"sigma", {{"cx", row.sigma.cx}, {"cy", row.sigma.cy}, {"rx", row.sigma.rx}, {"ry", row.sigma.ry},
-                         {"phi", row.sigma.phi}}},
-              {"axis_ratio", row.axis_ratio},
-              {"phi_determined", row.phi_determined},
-              {"phi_undetermined_reason", row.phi_determined ? json(nullptr) : phi_reason(analysis)}};
+template <class T, class Build>
+std::unique_ptr<const Object<T>> table(std::string name, std::string description, Build build) {
+  auto t = std::make_unique<Object<T>>(std::move(name), std::move(description));
+  build(*t);
+  return t;
 }
 
-json stats_json(const analysis::DeviationStats& stats) {
-  return json{{"zero_offset_deg", stats.zero_offset_deg},   {"relative_max_deg", stats.relative_max_deg},
-              {"relative_rms_deg", stats.relative_rms_deg}, {"absolute_max_deg", stats.absolute_max_deg},
-              {"absolute_rms_deg", stats.absolute_rms_deg}, {"count", stats.count}};
+// One row's fitted ellipse with the analysis it came from.
+struct EllipseRow {
+  const analysis::CaseRow& row;
+  const analysis::SwingAnalysis& analysis;
+};
+
+const Object<analysis::EllipseUncertainty>& row_sigma_table() {
+  static const auto t = table<analysis::EllipseUncertainty>(
+      "ComparisonEllipseSigma", "1-sigma uncertainties (field values in the log's unit)", [](auto& o) {
+        using U = analysis::EllipseUncertainty;
+        o.field("cx", "Of cx", &U::cx)
+            .field("cy", "Of cy", &U::cy)
+            .field("rx", "Of rx", &U::rx)
+            .field("ry", "Of ry", &U::ry)
+            .field("phi", "Of phi, radians", &U::phi);
+      });
+  return *t;
+}
+
+const Object<EllipseRow>& row_ellipse_table() {
+  static const auto t = table<EllipseRow>(
+      "ComparisonEllipse", "One run's fitted ellipse (Table 1 row), field values in the log's unit", [](auto& o) {
+        o.field("name", "Case label and log id, e.g. hard1 #3", [](const EllipseRow& r) -> const auto& { return r.row.name; })
+            .field("cx", "Centre x", [](const EllipseRow& r) { return r.row.ellipse.center.x(); })
+            .field("cy", "Centre y", [](const EllipseRow& r) { return r.row.ellipse.center.y(); })
+            .field("rx", "Semi-major axis", [](const EllipseRow& r) { return r.row.ellipse.rx; })
+            .field("ry", "Semi-minor axis", [](const EllipseRow& r) { return r.row.ellipse.ry; })
+            .field("phi", "Rotation of the major axis, radians", [](const EllipseRow& r) { return r.row.ellipse.phi; })
+            .object("sigma", "1-sigma uncertainties", row_sigma_table(),
+                    [](const EllipseRow& r) -> const auto& { return r.row.sigma; })
+            .field("axis_ratio", "rx / ry", [](const EllipseRow& r) { return r.row.axis_ratio; })
+            .field("phi_determined", "false for a near-circular fit: phi means nothing",
+                   [](const EllipseRow& r) { return r.row.phi_determined; })
+            .field("phi_undetermined_reason", "Why phi is undetermined (with the axis ratio); null when determined",
+                   [](const EllipseRow& r) { return phi_reason(r.row, r.analysis); });
+      });
+  return *t;
+}
+
+const Object<analysis::CaseChange>& change_table() {
+  static const auto t = table<analysis::CaseChange>(
+      "CaseChange", "The figures that decided the classification, case minus baseline (field values in the log's unit)",
+      [](auto& o) {
+        using C = analysis::CaseChange;
+        o.field("center_shift", "|c - c0|", &C::center_shift)
+            .field("center_shift_sigma", "Its 1-sigma from both fits", &C::center_shift_sigma)
+            .field("center_shift_pct", "center_shift as % of the baseline's mean radius", &C::center_shift_pct)
+            .field("center_threshold", "What center_shift had to exceed", &C::center_threshold)
+            .field("drx", "rx - rx0", &C::drx)
+            .field("dry", "ry - ry0", &C::dry)
+            .field("daxis_ratio", "axis ratio - baseline's", &C::daxis_ratio)
+            .field("dphi", "phi - phi0, radians, wrapped to (-pi/2, pi/2]; meaningful only when both are determined",
+                   &C::dphi)
+            .field("center_moved", "The centre moved", &C::center_moved)
+            .field("radii_changed", "A semi-axis or the axis ratio changed", &C::radii_changed);
+      });
+  return *t;
+}
+
+std::vector<std::string> disturbance_names() {
+  std::vector<std::string> out;
+  for (analysis::Disturbance d : {analysis::Disturbance::Unchanged, analysis::Disturbance::HardIron,
+                                  analysis::Disturbance::SoftIron, analysis::Disturbance::Combined}) {
+    out.emplace_back(analysis::to_string(d));
+  }
+  return out;
+}
+
+struct CaseBody {
+  std::int64_t log_id;
+  const analysis::CaseComparison& comparison;
+  const analysis::SwingAnalysis& analysis;
+};
+
+const Object<CaseBody>& case_table() {
+  static const auto t = table<CaseBody>("ComparisonCase", "One case against the baseline", [](auto& o) {
+    o.field("log_id", "The case's log", &CaseBody::log_id)
+        .object("ellipse", "Its fitted ellipse", row_ellipse_table(),
+                [](const CaseBody& c) { return EllipseRow{c.comparison.row, c.analysis}; })
+        .object("change", "Against the baseline", change_table(),
+                [](const CaseBody& c) -> const auto& { return c.comparison.change; })
+        .object("against_baseline", "Its compensated heading error with the baseline's reference zero",
+                pipeline::deviation_stats_table(),
+                [](const CaseBody& c) -> const auto& { return c.comparison.against_baseline; })
+        .field("classification", "The disturbance", [](const CaseBody& c) { return analysis::to_string(c.comparison.disturbance); },
+               Meta{.values = disturbance_names()})
+        .field("reason", "The figures that decided it", [](const CaseBody& c) -> const auto& { return c.comparison.reason; });
+  });
+  return *t;
+}
+
+struct BaselineBody {
+  std::int64_t log_id;
+  const analysis::ComparisonTable& table;
+  const analysis::SwingAnalysis& analysis;
+};
+
+const Object<BaselineBody>& baseline_table() {
+  static const auto t = table<BaselineBody>("ComparisonBaseline", "The baseline run", [](auto& o) {
+    o.field("log_id", "The baseline's log", &BaselineBody::log_id)
+        .object("ellipse", "Its fitted ellipse", row_ellipse_table(),
+                [](const BaselineBody& b) { return EllipseRow{b.table.baseline, b.analysis}; })
+        .field("zero_deg", "Its reference zero, degrees", [](const BaselineBody& b) { return b.table.baseline_zero_deg; })
+        .object("deviation", "Its compensated heading error against its own zero", pipeline::deviation_stats_table(),
+                [](const BaselineBody& b) -> const auto& { return b.table.baseline_deviation; });
+  });
+  return *t;
 }
 
 struct Analysed {
@@ -55,6 +158,34 @@ struct Refused {
   std::string kind;
   std::string message;
 };
+
+const Object<Refused>& refused_table() {
+  static const auto t = table<Refused>("ComparisonRefused", "A log whose analysis refused its data", [](auto& o) {
+    o.field("log_id", "The log", &Refused::log_id)
+        .field("kind", "Stable code of the refusal", &Refused::kind)
+        .field("message", "What is wrong", &Refused::message);
+  });
+  return *t;
+}
+
+struct ComparisonBody {
+  BaselineBody baseline;
+  std::vector<CaseBody> cases;
+  std::vector<Refused> refused;
+};
+
+const Object<ComparisonBody>& comparison_table() {
+  static const auto t = table<ComparisonBody>(
+      "Comparison", "Table-1 comparison of runs against a baseline run, with classification", [](auto& o) {
+        o.field("analysis_version", "Version of the analysis that ran", [](const ComparisonBody&) { return analysis::kAnalysisVersion; })
+            .object("baseline", "The baseline", baseline_table(), &ComparisonBody::baseline)
+            .object("cases", "Each compared log that the analysis accepted, in the order given", case_table(),
+                    &ComparisonBody::cases)
+            .object("refused", "Logs whose analysis refused their data (the others are still compared)",
+                    refused_table(), &ComparisonBody::refused);
+      });
+  return *t;
+}
 
 // Why analyse() failed: a problem for the whole request (unknown log, storage),
 // or a refusal of this log's data, which leaves the other logs comparable.
@@ -99,13 +230,13 @@ Response compare(std::int64_t baseline_id, const std::vector<std::int64_t>& ids,
         request.path);
   }
   std::vector<Analysed> cases;
-  json refused = json::array();
+  std::vector<Refused> refused;
   for (std::int64_t id : ids) {
     std::expected<Analysed, AnalyseFailure> one = analyse(id, services, request);
     if (!one) {
       if (one.error().problem) return std::move(*one.error().problem);
       const Refused& r = *one.error().refused;
-      refused.push_back(json{{"log_id", r.log_id}, {"kind", r.kind}, {"message", r.message}});
+      refused.push_back(r);
       continue;
     }
     cases.push_back(std::move(*one));
@@ -116,41 +247,40 @@ Response compare(std::int64_t baseline_id, const std::vector<std::int64_t>& ids,
   std::vector<analysis::NamedAnalysis> named;
   for (std::size_t i = 0; i < cases.size(); ++i) named.push_back({names[i], &cases[i].analysis});
   const analysis::ComparisonTable table = analysis::compare_cases({baseline_name, &baseline->analysis}, named);
-  json rows = json::array();
+  ComparisonBody body{{baseline->log.id, table, baseline->analysis}, {}, std::move(refused)};
   for (std::size_t i = 0; i < table.cases.size(); ++i) {
-    const analysis::CaseComparison& c = table.cases[i];
-    rows.push_back(json{{"log_id", cases[i].log.id},
-                        {"ellipse", ellipse_json(c.row, cases[i].analysis)},
-                        {"change",
-                         {{"center_shift", c.change.center_shift},
-                          {"center_shift_sigma", c.change.center_shift_sigma},
-                          {"center_shift_pct", c.change.center_shift_pct},
-                          {"center_threshold", c.change.center_threshold},
-                          {"drx", c.change.drx},
-                          {"dry", c.change.dry},
-                          {"daxis_ratio", c.change.daxis_ratio},
-                          {"dphi", c.change.dphi},
-                          {"center_moved", c.change.center_moved},
-                          {"radii_changed", c.change.radii_changed}}},
-                        {"against_baseline", stats_json(c.against_baseline)},
-                        {"classification", std::string(analysis::to_string(c.disturbance))},
-                        {"reason", c.reason}});
+    body.cases.push_back({cases[i].log.id, table.cases[i], cases[i].analysis});
   }
-  return json_response(200, dump(json{{"analysis_version", std::string(analysis::kAnalysisVersion)},
-                                      {"baseline",
-                                       {{"log_id", baseline->log.id},
-                                        {"ellipse", ellipse_json(table.baseline, baseline->analysis)},
-                                        {"zero_deg", table.baseline_zero_deg},
-                                        {"deviation", stats_json(table.baseline_deviation)}}},
-                                      {"cases", std::move(rows)},
-                                      {"refused", std::move(refused)}}));
+  return json_response(200, dump(comparison_table().write(body)));
 }
 
 }  // namespace
 
+void add_comparison_schemas(json& components) {
+  comparison_table().collect(components);
+  components["ComparisonRequest"] = {
+      {"type", "object"},
+      {"description", "The logs to compare against a baseline log; each is analysed with the default parameters"},
+      {"required", json::array({"baseline", "logs"})},
+      {"properties",
+       {{"baseline", {{"type", "integer"}, {"format", "int64"}, {"description", "Log id of the baseline"}}},
+        {"logs",
+         {{"type", "array"},
+          {"items", {{"type", "integer"}, {"format", "int64"}}},
+          {"maxItems", kMaxComparedLogs},
+          {"description", "Log ids to compare"}}}}},
+      {"additionalProperties", false},
+      {"examples", json::array({json{{"baseline", 1}, {"logs", json::array({2, 3})}}})}};
+}
+
 Response handle_post_comparison(const Request& request, Services& services) {
   const json body = json::parse(request.body, nullptr, false);
   if (body.is_discarded() || !body.is_object()) return bad_request("The body must be a JSON object.", request);
+  for (const auto& [key, value] : body.items()) {
+    if (key != "baseline" && key != "logs") {
+      return bad_request("Unknown field \"" + key + "\" (the body takes \"baseline\" and \"logs\").", request);
+    }
+  }
   if (!body.contains("baseline") || !body.at("baseline").is_number_integer()) {
     return bad_request("\"baseline\" must be a log id.", request);
   }

@@ -1,62 +1,457 @@
 // DTO serialisation and error conversion for the REST API.
 #include "server/api_dto.hpp"
 
-#include <limits>
-
+#include <algorithm>
 #include <charconv>
+#include <initializer_list>
+#include <limits>
+#include <memory>
 
-namespace swinglab::storage {
-
-void to_json(nlohmann::json& out, const LogMetadata& metadata) {
-  out = nlohmann::json{{"file_name", metadata.file_name},   {"source_format", metadata.source_format},
-                       {"unit", metadata.unit},             {"device_id", metadata.device_id},
-                       {"platform", metadata.platform},     {"case_label", metadata.case_label},
-                       {"session_id", metadata.session_id}, {"tags", metadata.tags},
-                       {"notes", metadata.notes}};
-}
-
-void to_json(nlohmann::json& out, const LogRecord& log) {
-  out = nlohmann::json(log.metadata);
-  out["id"] = log.id;
-  out["content_hash"] = log.content_hash;
-  out["uploaded_at"] = log.uploaded_at;
-  out["sample_count"] = log.sample_count;
-  out["byte_size"] = log.byte_size;
-  nlohmann::json channels = nlohmann::json::array();
-  for (Channel channel : log.channels) channels.push_back(std::string(channel_name(channel)));
-  out["channels"] = std::move(channels);
-}
-
-void to_json(nlohmann::json& out, const JobProgress& progress) {
-  // done + skipped = total once a batch has finished; skipped logs were deleted
-  // before the batch reached them. The cursor is the last log id processed.
-  out = nlohmann::json{{"done", progress.done},
-                       {"total", progress.total},
-                       {"failed", progress.failed},
-                       {"skipped", progress.skipped},
-                       {"cursor", progress.cursor ? nlohmann::json(*progress.cursor) : nlohmann::json(nullptr)}};
-}
-
-void to_json(nlohmann::json& out, const JobRecord& job) {
-  const auto optional_text = [](const std::optional<std::string>& text) {
-    return text ? nlohmann::json(*text) : nlohmann::json(nullptr);
-  };
-  out = nlohmann::json{{"id", job.id},
-                       {"kind", std::string(to_string(job.kind))},
-                       {"state", std::string(to_string(job.state))},
-                       {"log_id", job.log_id ? nlohmann::json(*job.log_id) : nlohmann::json(nullptr)},
-                       {"attempts", job.attempts},
-                       {"max_attempts", job.max_attempts},
-                       {"error", optional_text(job.error)},
-                       {"progress", job.progress},
-                       {"created_at", job.created_at},
-                       {"started_at", optional_text(job.started_at)},
-                       {"finished_at", optional_text(job.finished_at)}};
-}
-
-}  // namespace swinglab::storage
+#include "analysis/swing_analysis.hpp"
+#include "pipeline/calibration.hpp"
+#include "pipeline/result_document.hpp"
 
 namespace swinglab::server {
+namespace {
+
+using json_fields::Meta;
+using json_fields::Object;
+using nlohmann::json;
+
+template <class T, class Build>
+std::unique_ptr<const Object<T>> table(std::string name, std::string description, Build build) {
+  auto t = std::make_unique<Object<T>>(std::move(name), std::move(description));
+  build(*t);
+  return t;
+}
+
+const Meta kTimestamp{.format = "date-time", .example = json("2026-12-01T08:30:00.000Z")};
+
+std::vector<std::string> channel_names() { return {kChannelNames.begin(), kChannelNames.end()}; }
+
+const Object<storage::LogRecord>& metadata_table() {
+  static const auto t = table<storage::LogRecord>("LogMetadata", "A log's metadata as given at upload or by PATCH",
+                                                  [](auto& o) {
+    using L = storage::LogRecord;
+    o.field("file_name", "Name the log is stored under", [](const L& l) -> const auto& { return l.metadata.file_name; })
+        .field("source_format", "Format the file was read as (csv, json, nmea, ulog, dataflash)",
+               [](const L& l) -> const auto& { return l.metadata.source_format; })
+        .field("unit", "Field unit (T, mT, uT, nT, G, mG, counts ...); empty when the log names none",
+               [](const L& l) -> const auto& { return l.metadata.unit; })
+        .field("device_id", "Device the log was recorded on", [](const L& l) -> const auto& { return l.metadata.device_id; })
+        .field("platform", "Vehicle or platform", [](const L& l) -> const auto& { return l.metadata.platform; })
+        .field("case_label", "Disturbance case (original, hard1, soft1, ...)",
+               [](const L& l) -> const auto& { return l.metadata.case_label; })
+        .field("session_id", "Session the log belongs to", [](const L& l) -> const auto& { return l.metadata.session_id; })
+        .field("tags", "Tags, sorted, without duplicates", [](const L& l) -> const auto& { return l.metadata.tags; })
+        .field("notes", "Free text", [](const L& l) -> const auto& { return l.metadata.notes; });
+  });
+  return *t;
+}
+
+}  // namespace
+
+const Object<storage::LogRecord>& log_table() {
+  static const auto t = table<storage::LogRecord>("Log", "A stored rotation log", [](auto& o) {
+    using L = storage::LogRecord;
+    o.field("id", "Log id", &L::id)
+        .merge(metadata_table(), [](const L& l) -> const L& { return l; })
+        .field("content_hash", "SHA-256 of the uploaded bytes (hex)", &L::content_hash)
+        .field("uploaded_at", "Upload time (UTC)", &L::uploaded_at, kTimestamp)
+        .field("sample_count", "Samples", &L::sample_count)
+        .field("byte_size", "Bytes of the uploaded file", &L::byte_size)
+        .field("channels", "Channels the log holds",
+               [](const L& l) {
+                 std::vector<std::string> out;
+                 for (Channel channel : l.channels) out.emplace_back(channel_name(channel));
+                 return out;
+               });
+    // The items of "channels" are channel names.
+  });
+  return *t;
+}
+
+namespace {
+
+const Object<storage::JobProgress>& progress_table() {
+  static const auto t = table<storage::JobProgress>(
+      "JobProgress", "Progress of a job; done + skipped = total once a batch has finished", [](auto& o) {
+        using P = storage::JobProgress;
+        o.field("done", "Logs processed", &P::done)
+            .field("total", "Logs the job covers", &P::total)
+            .field("failed", "Logs whose analysis was refused or failed (counted in done)", &P::failed)
+            .field("skipped", "Logs deleted before the batch reached them", &P::skipped)
+            .field("cursor", "Last log id processed; null before the first", &P::cursor);
+      });
+  return *t;
+}
+
+std::vector<std::string> job_kinds() {
+  return {std::string(storage::to_string(storage::JobKind::Analyze)),
+          std::string(storage::to_string(storage::JobKind::Reprocess))};
+}
+
+std::vector<std::string> job_states() {
+  std::vector<std::string> out;
+  for (storage::JobState state : {storage::JobState::Queued, storage::JobState::Running, storage::JobState::Succeeded,
+                                  storage::JobState::Failed}) {
+    out.emplace_back(storage::to_string(state));
+  }
+  return out;
+}
+
+}  // namespace
+
+const Object<storage::JobRecord>& job_table() {
+  static const auto t = table<storage::JobRecord>("Job", "An analysis job (one log) or a reprocess batch", [](auto& o) {
+    using J = storage::JobRecord;
+    o.field("id", "Job id", &J::id)
+        .field("kind", "analyze (one log) or reprocess (a batch)", [](const J& j) { return storage::to_string(j.kind); },
+               Meta{.values = job_kinds()})
+        .field("state", "Where the job is", [](const J& j) { return storage::to_string(j.state); },
+               Meta{.values = job_states()})
+        .field("log_id", "The log of an analyze job; null for a batch", &J::log_id)
+        .field("attempts", "Runs started", &J::attempts)
+        .field("max_attempts", "Runs allowed before the job fails", &J::max_attempts)
+        .field("error", "Why it failed; null otherwise", &J::error)
+        .object("progress", "Progress", progress_table(), &J::progress)
+        .field("created_at", "When it was queued (UTC)", &J::created_at, kTimestamp)
+        .field("started_at", "When its latest run started; null before", &J::started_at, kTimestamp)
+        .field("finished_at", "When it finished; null before", &J::finished_at, kTimestamp);
+  });
+  return *t;
+}
+
+namespace {
+
+const Object<LogOutcome>& outcome_table() {
+  static const auto t = table<LogOutcome>(
+      "LogOutcome",
+      "The outcome of a log's analysis: ok or refused (a stored result of the current analysis version), else the "
+      "latest job's state, else none",
+      [](auto& o) {
+        o.field("status", "Outcome", &LogOutcome::status,
+                Meta{.values = {std::begin(storage::kOutcomeStatuses), std::end(storage::kOutcomeStatuses)}})
+            .field("heading_rms_after_deg", "Heading RMS error after compensation (deviation.after.stats.absolute_rms_deg)",
+                   &LogOutcome::heading_rms_after_deg)
+            .field("warnings", "Warnings of the result", &LogOutcome::warnings, Meta{.minimum = 0})
+            .field("error", "A refusal's message, or the failed job's error", &LogOutcome::error);
+      });
+  return *t;
+}
+
+const Object<ListedLog>& listed_log_table() {
+  static const auto t = table<ListedLog>("ListedLog", "A log with its analysis outcome", [](auto& o) {
+    o.merge(log_table(), [](const ListedLog& l) -> const auto& { return l.log; })
+        .object("analysis", "Its analysis outcome", outcome_table(), &ListedLog::analysis);
+  });
+  return *t;
+}
+
+template <class Body, class Item>
+void page_fields(Object<Body>& o, const Object<Item>& items) {
+  o.object("items", "This page", items, &Body::items)
+      .field("total", "Matches in all", &Body::total, Meta{.minimum = 0})
+      .field("limit", "Page size", [](const Body& b) { return b.page.limit; }, Meta{.minimum = 1})
+      .field("offset", "Items skipped", [](const Body& b) { return b.page.offset; }, Meta{.minimum = 0});
+}
+
+const Object<LogListBody>& log_list_table() {
+  static const auto t = table<LogListBody>("LogPage", "A page of logs", [](auto& o) { page_fields(o, listed_log_table()); });
+  return *t;
+}
+
+const Object<JobListBody>& job_list_table() {
+  static const auto t = table<JobListBody>("JobPage", "A page of jobs, newest first", [](auto& o) { page_fields(o, job_table()); });
+  return *t;
+}
+
+const Object<storage::LogRecord>& log_envelope_table() {
+  static const auto t = table<storage::LogRecord>("LogResponse", "One log", [](auto& o) {
+    o.object("log", "The log", log_table(), [](const storage::LogRecord& l) -> const auto& { return l; });
+  });
+  return *t;
+}
+
+const Object<storage::JobRecord>& job_envelope_table() {
+  static const auto t = table<storage::JobRecord>("JobResponse", "The job queued or running for the request",
+                                                  [](auto& o) {
+    o.object("job", "The job", job_table(), [](const storage::JobRecord& j) -> const auto& { return j; });
+  });
+  return *t;
+}
+
+const Object<LogDetail>& log_detail_table() {
+  static const auto t = table<LogDetail>("LogDetail", "One log's metadata and latest job", [](auto& o) {
+    o.object("log", "The log", log_table(), &LogDetail::log)
+        .object("latest_job", "Its latest job; null when none", job_table(), &LogDetail::latest_job);
+  });
+  return *t;
+}
+
+const Object<ingest::ParseWarning>& parse_warning_table() {
+  static const auto t = table<ingest::ParseWarning>("ParseWarning", "Something the parser noticed but accepted",
+                                                    [](auto& o) {
+    o.field("code", "Stable code", &ingest::ParseWarning::code)
+        .field("message", "What it noticed", &ingest::ParseWarning::message)
+        .field("line", "1-based line; 0 when not about one line", &ingest::ParseWarning::line);
+  });
+  return *t;
+}
+
+const Object<ReadAs>& read_as_table() {
+  static const auto t = table<ReadAs>("ReadAs", "How the file was read", [](auto& o) {
+    o.field("columns", "Column mapping used (channel:column, ...); empty when the names were recognised",
+            &ReadAs::columns)
+        .field("time_unit", "Clock of the time column (s, ms, us, ns); null when there is none", &ReadAs::time_unit)
+        .field("instance", "Magnetometer instance read from a ULog or DataFlash log; null otherwise", &ReadAs::instance)
+        .field("extra_columns", "Numeric columns that feed no channel", &ReadAs::extra_columns);
+  });
+  return *t;
+}
+
+const Object<UploadCreated>& upload_created_table() {
+  static const auto t = table<UploadCreated>("UploadCreated", "A new log, stored, with its analysis queued",
+                                             [](auto& o) {
+    o.object("log", "The stored log", log_table(), &UploadCreated::log)
+        .object("job", "Its analysis job", job_table(), &UploadCreated::job)
+        .field("duplicate", "false: new bytes", [](const UploadCreated&) { return false; })
+        .object("warnings", "What the parser noticed", parse_warning_table(), &UploadCreated::warnings)
+        .object("read_as", "How the file was read", read_as_table(), &UploadCreated::read_as);
+  });
+  return *t;
+}
+
+const Object<UploadDuplicate>& upload_duplicate_table() {
+  static const auto t = table<UploadDuplicate>(
+      "UploadDuplicate", "The same bytes were stored before: nothing was written", [](auto& o) {
+        o.object("log", "The stored log", log_table(), &UploadDuplicate::log)
+            .field("duplicate", "true: bytes already stored", [](const UploadDuplicate&) { return true; })
+            .field("metadata_differences", "Each metadata field of the upload that differs from the stored log",
+                   &UploadDuplicate::metadata_differences);
+      });
+  return *t;
+}
+
+const Object<SampleTable>& channels_table() {
+  static const auto t = table<SampleTable>(
+      "SampleChannels", "One array per channel the log holds (absent channels are left out), values in the log's unit "
+                        "(t seconds, headings and angles degrees)",
+      [](auto& o) {
+        for (std::size_t c = 0; c < kChannelCount; ++c) {
+          o.field(std::string(kChannelNames[c]), "", [c](const SampleTable& table) {
+            const std::vector<double>& column = table.channels[c];
+            return column.empty() ? std::nullopt : std::optional<std::vector<double>>(column);
+          }, Meta{.optional = true});
+        }
+      });
+  return *t;
+}
+
+const Object<SamplesBody>& samples_table() {
+  static const auto t = table<SamplesBody>("Samples", "A log's samples as JSON columns", [](auto& o) {
+    o.field("log_id", "The log", &SamplesBody::log_id)
+        .field("unit", "Field unit of the log (empty when it names none)", &SamplesBody::unit)
+        .field("sample_count", "Samples in the log", &SamplesBody::sample_count)
+        .field("returned", "Samples returned (after max_points)", [](const SamplesBody& b) { return b.index.size(); })
+        .field("index", "Sample index of each returned sample", &SamplesBody::index)
+        .object("channels", "The columns", channels_table(), &SamplesBody::channels);
+  });
+  return *t;
+}
+
+const Object<Health>& health_table() {
+  static const auto t = table<Health>("Health", "The server and its database answer", [](auto& o) {
+    o.field("status", "ok", [](const Health&) { return std::string_view("ok"); }, Meta{.values = {"ok"}})
+        .field("schema_version", "Database schema version", &Health::schema_version);
+  });
+  return *t;
+}
+
+const Object<ServedStamp>& stamp_table() {
+  static const auto t = table<ServedStamp>("ServedStamp", "What GET .../analysis adds to a stored result", [](auto& o) {
+    o.field("analysis_version", "Version of the analysis that produced the result", &ServedStamp::analysis_version)
+        .field("analysed_at", "When the result was computed and saved (UTC)", &ServedStamp::analysed_at, kTimestamp)
+        .field("stale", "true when an older analysis version produced the result (reprocess to update)",
+               &ServedStamp::stale)
+        .field("current_analysis_version", "The analysis version the server runs now",
+               [](const ServedStamp&) { return analysis::kAnalysisVersion; });
+  });
+  return *t;
+}
+
+// Devices and device history are still written by api_devices.cpp's own
+// functions (swing_json, device_json, change_json): these schemas are kept by
+// hand beside them until those writers move onto field tables, and the
+// contract test (test/web) holds them to the server's answers.
+json device_schemas() {
+  const json number = {{"type", "number"}};
+  const json nullable_number = {{"type", json::array({"number", "null"})}};
+  const json integer = {{"type", "integer"}, {"format", "int64"}};
+  const json text = {{"type", "string"}};
+  const json stamp = {{"type", "string"}, {"format", "date-time"}};
+  const json change = {
+      {"type", "object"},
+      {"description", "A swing's change against its reference swing (analysis/calibration_history.hpp)"},
+      {"additionalProperties", false},
+      {"required", json::array({"reference_log_id", "changed", "classification", "center_shift", "center_shift_sigma",
+                                "center_heading_deg", "anisotropy_heading_deg", "smith_heading_deg",
+                                "field_change_pct", "field_magnitude_changed", "reason"})},
+      {"properties",
+       {{"reference_log_id", integer},
+        {"changed", {{"type", "boolean"}}},
+        {"classification", {{"type", "string"}, {"enum", json::array({"unchanged", "hard_iron", "soft_iron", "combined"})}}},
+        {"center_shift", number},
+        {"center_shift_sigma", number},
+        {"center_heading_deg", number},
+        {"anisotropy_heading_deg", number},
+        {"smith_heading_deg", nullable_number},
+        {"field_change_pct", number},
+        {"field_magnitude_changed", {{"type", "boolean"}}},
+        {"reason", text}}}};
+  const json warning = {{"type", "object"},
+                        {"additionalProperties", false},
+                        {"required", json::array({"code", "message"})},
+                        {"properties", {{"code", text}, {"message", text}}}};
+  const json change_or_null = {{"anyOf", json::array({json{{"$ref", "#/components/schemas/CalibrationChange"}},
+                                                      json{{"type", "null"}}})}};
+  json swing = {
+      {"type", "object"},
+      {"description", "One swing of a device; the figures (center ... heading_rms_after_deg) only when analysed"},
+      {"additionalProperties", false},
+      {"required", json::array({"log_id", "file_name", "case_label", "uploaded_at", "unit", "stored_unit", "baseline",
+                                "status", "analysis_version", "change", "warnings"})},
+      {"properties",
+       {{"log_id", integer},
+        {"file_name", text},
+        {"case_label", text},
+        {"uploaded_at", stamp},
+        {"unit", text},
+        {"stored_unit", text},
+        {"baseline", {{"type", "boolean"}}},
+        {"status", {{"type", "string"}, {"enum", json::array({"ok", "refused", "not_analysed", "unreadable"})}}},
+        {"analysis_version", text},
+        {"change", change_or_null},
+        {"warnings", {{"type", "array"}, {"items", warning}}},
+        {"center", {{"type", "array"}, {"items", number}, {"minItems", 2}, {"maxItems", 2}}},
+        {"center_sigma", {{"type", "array"}, {"items", number}, {"minItems", 2}, {"maxItems", 2}}},
+        {"rx", number},
+        {"ry", number},
+        {"phi_deg", number},
+        {"phi_determined", {{"type", "boolean"}}},
+        {"field_magnitude", number},
+        {"smith_before",
+         {{"type", json::array({"object", "null"})},
+          {"additionalProperties", false},
+          {"required", json::array({"A", "B", "C", "D", "E"})},
+          {"properties", {{"A", number}, {"B", number}, {"C", number}, {"D", number}, {"E", number}}}}},
+        {"heading_rms_before_deg", nullable_number},
+        {"heading_rms_after_deg", nullable_number}}}};
+  json device = {
+      {"type", "object"},
+      {"description", "A device with its last swing and whether a swing is due"},
+      {"additionalProperties", false},
+      {"required", json::array({"device_id", "log_count", "last_uploaded_at", "last_swing", "due_at", "due", "due_reasons"})},
+      {"properties",
+       {{"device_id", text},
+        {"log_count", integer},
+        {"last_uploaded_at", stamp},
+        {"last_swing",
+         {{"type", json::array({"object", "null"})},
+          {"additionalProperties", false},
+          {"required", json::array({"log_id", "uploaded_at", "heading_rms_after_deg", "change"})},
+          {"properties",
+           {{"log_id", integer}, {"uploaded_at", stamp}, {"heading_rms_after_deg", nullable_number}, {"change", change_or_null}}}}},
+        {"due_at", {{"type", json::array({"string", "null"})}, {"format", "date-time"}}},
+        {"due", {{"type", "boolean"}}},
+        {"due_reasons", {{"type", "array"}, {"items", text}}}}}};
+  const json page_fields = {{"total", integer}, {"limit", integer}, {"offset", integer}};
+  json device_page = {{"type", "object"},
+                      {"description", "A page of devices, by name"},
+                      {"additionalProperties", false},
+                      {"required", json::array({"items", "total", "limit", "offset", "swing_interval_days",
+                                                "heading_tolerance_deg"})},
+                      {"properties",
+                       {{"items", {{"type", "array"}, {"items", {{"$ref", "#/components/schemas/Device"}}}}},
+                        {"swing_interval_days", number},
+                        {"heading_tolerance_deg", number}}}};
+  device_page["properties"].update(page_fields);
+  json history = {{"type", "object"},
+                  {"description", "A device's swings, oldest first"},
+                  {"additionalProperties", false},
+                  {"required", json::array({"device_id", "unit", "items", "total", "limit", "offset", "warnings"})},
+                  {"properties",
+                   {{"device_id", text},
+                    {"unit", {{"type", json::array({"string", "null"})}}},
+                    {"items", {{"type", "array"}, {"items", {{"$ref", "#/components/schemas/Swing"}}}}},
+                    {"warnings", {{"type", "array"}, {"items", warning}}}}}};
+  history["properties"].update(page_fields);
+  return {{"CalibrationChange", change}, {"Swing", swing}, {"Device", device}, {"DevicePage", device_page},
+          {"DeviceHistory", history}};
+}
+
+}  // namespace
+
+std::string write_body(const LogListBody& body) { return dump(log_list_table().write(body)); }
+std::string write_body(const JobListBody& body) { return dump(job_list_table().write(body)); }
+std::string write_body(const UploadCreated& body) { return dump(upload_created_table().write(body)); }
+std::string write_body(const UploadDuplicate& body) { return dump(upload_duplicate_table().write(body)); }
+std::string write_body(const LogDetail& body) { return dump(log_detail_table().write(body)); }
+std::string write_body(const SamplesBody& body) { return dump(samples_table().write(body)); }
+std::string write_body(const Health& body) { return dump(health_table().write(body)); }
+std::string log_body(const storage::LogRecord& log) { return dump(log_envelope_table().write(log)); }
+std::string job_body(const storage::JobRecord& job) { return dump(job_envelope_table().write(job)); }
+
+void stamp_result(json& document, const ServedStamp& stamp) { document.update(stamp_table().write(stamp)); }
+
+json api_schemas() {
+  json components = json::parse(pipeline::result_schemas_text());
+  components.update(json::parse(pipeline::calibration_schemas_text()));
+  for (const json_fields::Node* node :
+       std::initializer_list<const json_fields::Node*>{&log_list_table(), &job_list_table(), &log_envelope_table(),
+                                                       &job_envelope_table(), &log_detail_table(),
+                                                       &upload_created_table(), &upload_duplicate_table(),
+                                                       &samples_table(), &health_table()}) {
+    node->collect(components);
+  }
+  add_comparison_schemas(components);
+  components.update(device_schemas());
+  components.update(log_request_schemas());
+  components.update(route_request_schemas());
+  // Channel names are a closed set.
+  components["Log"]["properties"]["channels"]["items"]["enum"] = channel_names();
+  // The served result: the stored document with the stamp's fields, its
+  // per-sample series only with include=series.
+  json served = components.at("AnalysisResult");
+  const json stamp = stamp_table().schema();
+  served["properties"].update(stamp.at("properties"));
+  for (const json& name : stamp.at("required")) {
+    if (std::find(served["required"].begin(), served["required"].end(), name) == served["required"].end()) {
+      served["required"].push_back(name);
+    }
+  }
+  served["properties"]["stale"] = {{"const", false}, {"description", "false: the current analysis version"}};
+  served["description"] = "The latest analysis of a log for the current analysis version";
+  components["ServedAnalysis"] = std::move(served);
+  components.erase("AnalysisResult");  // only served as ServedAnalysis
+  // A result of an older analysis version keeps that version's fields: only
+  // what every version has is described.
+  components["StaleAnalysis"] = {
+      {"type", "object"},
+      {"description", "A result of an older analysis version (stale: reprocess to update), in that version's form"},
+      {"required", json::array({"status", "analysis_version", "stale", "current_analysis_version"})},
+      {"properties",
+       {{"status", {{"type", "string"}, {"enum", json::array({"ok"})}}},
+        {"analysis_version", {{"type", "string"}}},
+        {"stale", {{"const", true}}},
+        {"current_analysis_version", {{"type", "string"}}}}},
+      {"additionalProperties", true}};
+  components["AnalysisResponse"] = {
+      {"description", "The current version's result, or an older version's marked stale"},
+      {"anyOf", json::array({json{{"$ref", "#/components/schemas/ServedAnalysis"}},
+                             json{{"$ref", "#/components/schemas/StaleAnalysis"}}})}};
+  return components;
+}
 
 ApiError api_error(const storage::StorageError& error) {
   using Kind = storage::StorageError::Kind;
@@ -129,3 +524,10 @@ std::expected<storage::Page, std::string> page_param(const Request& request) {
 }
 
 }  // namespace swinglab::server
+
+namespace swinglab::storage {
+
+void to_json(nlohmann::json& out, const LogRecord& log) { out = server::log_table().write(log); }
+void to_json(nlohmann::json& out, const JobRecord& job) { out = server::job_table().write(job); }
+
+}  // namespace swinglab::storage

@@ -30,8 +30,7 @@ Response handle_list_jobs(const Request& request, Services& services) {
   const storage::Page page = *requested_page;
   storage::Result<storage::JobPage> jobs = services.store.list_jobs(state, page);
   if (!jobs) return storage_problem(jobs.error(), request);
-  return json_response(
-      200, dump(json{{"items", jobs->rows}, {"total", jobs->total}, {"limit", page.limit}, {"offset", page.offset}}));
+  return json_response(200, write_body(JobListBody{std::move(jobs->rows), jobs->total, page}));
 }
 
 Response handle_reprocess(const Request& request, Services& services) {
@@ -41,7 +40,7 @@ Response handle_reprocess(const Request& request, Services& services) {
       services.store.create_job(storage::JobKind::Reprocess, std::nullopt, pipeline::reprocess_request_text(*parsed));
   if (!job) return storage_problem(job.error(), request);
   if (services.wake_workers) services.wake_workers();
-  Response response = json_response(202, dump(json{{"job", *job}}));
+  Response response = json_response(202, job_body(*job));
   response.headers.emplace_back("Location", "/api/v1/jobs/" + std::to_string(job->id));
   return response;
 }

@@ -145,32 +145,30 @@ std::expected<pipeline::AnalysisParameters, std::string> upload_parameters(const
   return *parsed;
 }
 
-json job_or_null(const std::optional<storage::JobRecord>& job) { return job ? json(*job) : json(nullptr); }
-
-// The outcome of a log's analysis for the list: {status, heading_rms_after_deg,
-// warnings, error} with status "ok" or "refused" (a stored result for the
-// current analysis version), else the latest job's state, or "none".
-std::expected<json, storage::StorageError> log_outcome(std::int64_t id, Services& services) {
-  json out{{"status", "none"}, {"heading_rms_after_deg", nullptr}, {"warnings", nullptr}, {"error", nullptr}};
+// The outcome of a log's analysis for the list (LogOutcome).
+std::expected<LogOutcome, storage::StorageError> log_outcome(std::int64_t id, Services& services) {
+  LogOutcome out;
   storage::Result<std::optional<storage::AnalysisRecord>> result =
       services.store.latest_analysis(id, std::string(analysis::kAnalysisVersion));
   if (!result) return std::unexpected(result.error());
   if (*result) {
     const json doc = json::parse((*result)->result, nullptr, false);
     if (!doc.is_discarded() && doc.is_object()) {
-      out["status"] = doc.value("status", "ok");
-      if (doc.contains("error") && doc.at("error").is_object()) out["error"] = doc.at("error").value("message", "");
+      out.status = doc.value("status", "ok");
+      if (doc.contains("error") && doc.at("error").is_object()) out.error = doc.at("error").value("message", "");
       const json::json_pointer rms("/deviation/stats/absolute_rms_deg");
-      if (doc.contains(rms) && doc.at(rms).is_number()) out["heading_rms_after_deg"] = doc.at(rms);
-      if (doc.contains("warnings") && doc.at("warnings").is_array()) out["warnings"] = doc.at("warnings").size();
+      if (doc.contains(rms) && doc.at(rms).is_number()) out.heading_rms_after_deg = doc.at(rms).get<double>();
+      if (doc.contains("warnings") && doc.at("warnings").is_array()) {
+        out.warnings = static_cast<std::int64_t>(doc.at("warnings").size());
+      }
       return out;
     }
   }
   storage::Result<std::optional<storage::JobRecord>> job = services.store.latest_job_for_log(id);
   if (!job) return std::unexpected(job.error());
   if (*job) {
-    out["status"] = json(**job).at("state");
-    if ((*job)->error) out["error"] = *(*job)->error;
+    out.status = std::string(storage::to_string((*job)->state));
+    if ((*job)->error) out.error = *(*job)->error;
   }
   return out;
 }
@@ -218,24 +216,15 @@ Response handle_upload_log(const Request& request, Services& services) {
   storage::Result<storage::InsertOutcome> inserted = services.store.insert_log(log);
   if (!inserted) return storage_problem(inserted.error(), request);
   if (inserted->duplicate) {
-    return json_response(200, dump(json{{"log", inserted->log},
-                                        {"duplicate", true},
-                                        {"metadata_differences", inserted->metadata_differences}}));
+    return json_response(200, write_body(UploadDuplicate{inserted->log, inserted->metadata_differences}));
   }
   if (services.wake_workers) services.wake_workers();
-  json warnings = json::array();
-  for (const ingest::ParseWarning& warning : parsed->warnings) {
-    warnings.push_back(json{{"code", warning.code}, {"message", warning.message}, {"line", warning.line}});
-  }
-  json read_as{{"columns", log.metadata.column_mapping},
-               {"time_unit", parsed->time_unit ? json(ingest::to_string(*parsed->time_unit)) : json(nullptr)},
-               {"instance", parsed->instance ? json(*parsed->instance) : json(nullptr)}};
-  json extra_columns = json::array();
-  for (const ingest::NamedColumn& column : parsed->extra_columns) extra_columns.push_back(column.name);
-  read_as["extra_columns"] = std::move(extra_columns);
-  Response response = json_response(
-      201, dump(json{{"log", inserted->log}, {"job", job_or_null(inserted->job)}, {"duplicate", false},
-                     {"warnings", std::move(warnings)}, {"read_as", std::move(read_as)}}));
+  UploadCreated created{inserted->log, inserted->job, parsed->warnings, {}};
+  created.read_as.columns = log.metadata.column_mapping;
+  if (parsed->time_unit) created.read_as.time_unit = std::string(ingest::to_string(*parsed->time_unit));
+  if (parsed->instance) created.read_as.instance = static_cast<std::int64_t>(*parsed->instance);
+  for (const ingest::NamedColumn& column : parsed->extra_columns) created.read_as.extra_columns.push_back(column.name);
+  Response response = json_response(201, write_body(created));
   response.headers.emplace_back("Location", "/api/v1/logs/" + std::to_string(inserted->log.id));
   return response;
 }
@@ -268,16 +257,13 @@ Response handle_list_logs(const Request& request, Services& services) {
   const storage::Page page = *requested_page;
   storage::Result<storage::LogPage> found = services.store.find_logs(filter, sort, page);
   if (!found) return storage_problem(found.error(), request);
-  json items = json::array();
-  for (const storage::LogRecord& row : found->rows) {
-    std::expected<json, storage::StorageError> outcome = log_outcome(row.id, services);
+  LogListBody body{{}, found->total, page};
+  for (storage::LogRecord& row : found->rows) {
+    std::expected<LogOutcome, storage::StorageError> outcome = log_outcome(row.id, services);
     if (!outcome) return storage_problem(outcome.error(), request);
-    json item = row;
-    item["analysis"] = std::move(*outcome);
-    items.push_back(std::move(item));
+    body.items.push_back({std::move(row), std::move(*outcome)});
   }
-  return json_response(
-      200, dump(json{{"items", std::move(items)}, {"total", found->total}, {"limit", page.limit}, {"offset", page.offset}}));
+  return json_response(200, write_body(body));
 }
 
 Response handle_get_log(const Request& request, Services& services) {
@@ -287,7 +273,47 @@ Response handle_get_log(const Request& request, Services& services) {
   if (!log) return storage_problem(log.error(), request);
   storage::Result<std::optional<storage::JobRecord>> job = services.store.latest_job_for_log(*id);
   if (!job) return storage_problem(job.error(), request);
-  return json_response(200, dump(json{{"log", *log}, {"latest_job", job_or_null(*job)}}));
+  return json_response(200, write_body(LogDetail{std::move(*log), std::move(*job)}));
+}
+
+namespace {
+
+// The text fields PATCH /logs/{id} takes (besides tags); the handler and its
+// request schema both read this list.
+struct PatchField {
+  std::string_view name;
+  std::optional<std::string> storage::LogPatch::*member;
+  std::string_view description;
+};
+
+constexpr std::array<PatchField, 7> kPatchTextFields = {{
+    {"file_name", &storage::LogPatch::file_name, "Name to store the log under"},
+    {"unit", &storage::LogPatch::unit, "Field unit: T, mT, uT, nT, G, mG, counts or counts*SCALE UNIT (422 otherwise)"},
+    {"device_id", &storage::LogPatch::device_id, "Device the log was recorded on"},
+    {"platform", &storage::LogPatch::platform, "Vehicle or platform"},
+    {"case_label", &storage::LogPatch::case_label, "Disturbance case (original, hard1, soft1, ...)"},
+    {"session_id", &storage::LogPatch::session_id, "Session the log belongs to"},
+    {"notes", &storage::LogPatch::notes, "Free text"},
+}};
+
+}  // namespace
+
+json log_request_schemas() {
+  json patch = {{"type", "object"},
+                {"description", "The metadata fields to change; others are kept. An unknown field is 400"},
+                {"properties",
+                 {{"tags", {{"type", "array"}, {"items", {{"type", "string"}}}, {"description", "Replaces the tags"}}}}},
+                {"additionalProperties", false},
+                {"examples", json::array({json{{"case_label", "hard1"}, {"tags", json::array({"yard"})}}})}};
+  for (const PatchField& field : kPatchTextFields) {
+    patch["properties"][std::string(field.name)] = {{"type", "string"}, {"description", field.description}};
+  }
+  // POST /logs/{id}/analysis (reprocess_parameters below).
+  json analysis = {{"type", "object"},
+                   {"description", "Parameters of the new analysis; without a body, those of the log's latest result"},
+                   {"properties", {{"parameters", {{"$ref", "#/components/schemas/AnalysisParametersRequest"}}}}},
+                   {"additionalProperties", false}};
+  return {{"LogPatch", std::move(patch)}, {"AnalysisRequest", std::move(analysis)}};
 }
 
 Response handle_patch_log(const Request& request, Services& services) {
@@ -296,21 +322,12 @@ Response handle_patch_log(const Request& request, Services& services) {
   const json body = json::parse(request.body, nullptr, false);
   if (body.is_discarded() || !body.is_object()) return bad_request("The body must be a JSON object.", request);
   storage::LogPatch patch;
-  const std::array<std::pair<std::string_view, std::optional<std::string>*>, 7> text_fields = {{
-      {"file_name", &patch.file_name},
-      {"unit", &patch.unit},
-      {"device_id", &patch.device_id},
-      {"platform", &patch.platform},
-      {"case_label", &patch.case_label},
-      {"session_id", &patch.session_id},
-      {"notes", &patch.notes},
-  }};
   for (const auto& [key, value] : body.items()) {
-    const auto field = std::find_if(text_fields.begin(), text_fields.end(),
-                                    [&](const auto& entry) { return entry.first == key; });
-    if (field != text_fields.end()) {
+    const auto field = std::find_if(kPatchTextFields.begin(), kPatchTextFields.end(),
+                                    [&](const PatchField& entry) { return entry.name == key; });
+    if (field != kPatchTextFields.end()) {
       if (!value.is_string()) return bad_request("Field \"" + key + "\" must be a string.", request);
-      *field->second = value.get<std::string>();
+      patch.*(field->member) = value.get<std::string>();
       if (key == "unit" && !patch.unit->empty()) {
         std::expected<std::string, std::string> unit = ingest::normalize_unit(*patch.unit);
         if (!unit) {
@@ -334,7 +351,7 @@ Response handle_patch_log(const Request& request, Services& services) {
   }
   storage::Result<storage::LogRecord> updated = services.store.update_log_metadata(*id, patch);
   if (!updated) return storage_problem(updated.error(), request);
-  return json_response(200, dump(json{{"log", *updated}}));
+  return json_response(200, log_body(*updated));
 }
 
 Response handle_delete_log(const Request& request, Services& services) {
@@ -391,16 +408,7 @@ Response handle_log_samples(const Request& request, Services& services) {
     response.body = ingest::write_csv(picked, log->metadata.unit);
     return response;
   }
-  json channels = json::object();
-  for (std::size_t c = 0; c < kChannelCount; ++c) {
-    if (!picked.channels[c].empty()) channels[std::string(kChannelNames[c])] = picked.channels[c];
-  }
-  return json_response(200, dump(json{{"log_id", *id},
-                                      {"unit", log->metadata.unit},
-                                      {"sample_count", count},
-                                      {"returned", keep.size()},
-                                      {"index", keep},
-                                      {"channels", std::move(channels)}}));
+  return json_response(200, write_body(SamplesBody{*id, log->metadata.unit, count, keep, std::move(picked)}));
 }
 
 namespace {
@@ -425,9 +433,7 @@ std::expected<std::string, Response> served_document(const storage::AnalysisReco
   }
   json document = json::parse(record.result, nullptr, false);
   if (!series) document.erase("series");
-  document["analysis_version"] = record.analysis_version;
-  document["stale"] = stale;
-  document["current_analysis_version"] = analysis::kAnalysisVersion;
+  stamp_result(document, ServedStamp{record.analysis_version, record.created_at, stale});
   return dump(document);
 }
 
@@ -507,7 +513,7 @@ Response handle_log_analysis(const Request& request, Services& services) {
   storage::Result<std::optional<storage::JobRecord>> job = services.store.latest_job_for_log(*id);
   if (!job) return storage_problem(job.error(), request);
   if (*job && ((*job)->state == storage::JobState::Queued || (*job)->state == storage::JobState::Running)) {
-    return json_response(202, dump(json{{"job", **job}}));
+    return json_response(202, job_body(**job));
   }
   if (*job && (*job)->state == storage::JobState::Failed && (*job)->kind == storage::JobKind::Analyze) {
     return problem_response({ApiErrorKind::AnalysisRefused,
@@ -560,7 +566,7 @@ Response handle_reprocess_log(const Request& request, Services& services) {
   storage::Result<std::optional<storage::JobRecord>> job = services.store.latest_job_for_log(*id);
   if (!job) return storage_problem(job.error(), request);
   if (*job && ((*job)->state == storage::JobState::Queued || (*job)->state == storage::JobState::Running)) {
-    return json_response(202, dump(json{{"job", **job}}));
+    return json_response(202, job_body(**job));
   }
   std::expected<pipeline::AnalysisParameters, Response> parameters = reprocess_parameters(request, *id, services);
   if (!parameters) return std::move(parameters.error());
@@ -568,7 +574,7 @@ Response handle_reprocess_log(const Request& request, Services& services) {
       storage::JobKind::Analyze, *id, pipeline::analysis_parameters_text(*parameters));
   if (!created) return storage_problem(created.error(), request);
   if (services.wake_workers) services.wake_workers();
-  return json_response(202, dump(json{{"job", *created}}));
+  return json_response(202, job_body(*created));
 }
 
 }  // namespace swinglab::server

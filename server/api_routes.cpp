@@ -78,69 +78,136 @@ std::vector<QueryParam> upload_fields() {
                "(reference_mode, reference_column, axes, rate_mode, baseline_zero_deg, attitude); kept for reprocessing")};
 }
 
+std::vector<std::string> calibration_formats() {
+  std::vector<std::string> out;
+  for (pipeline::CalibrationFormat format : {pipeline::CalibrationFormat::Json, pipeline::CalibrationFormat::ArduPilot,
+                                             pipeline::CalibrationFormat::Px4, pipeline::CalibrationFormat::CHeader}) {
+    out.emplace_back(pipeline::to_string(format));
+  }
+  return out;
+}
+
+std::vector<std::string> job_state_names() {
+  std::vector<std::string> out;
+  for (storage::JobState state : {storage::JobState::Queued, storage::JobState::Running, storage::JobState::Succeeded,
+                                  storage::JobState::Failed}) {
+    out.emplace_back(storage::to_string(state));
+  }
+  return out;
+}
+
 }  // namespace
 
 const std::vector<Route>& routes() {
   static const std::vector<Route> table = {
-      {"GET", "/healthz", handle_healthz, Access::Open, "Liveness and database check", {200, 503}},
+      {"GET", "/healthz", handle_healthz, Access::Open, "Liveness and database check", {200, 503}, {},
+       {{200, "Health"}}},
       {"GET", "/metrics", handle_metrics, Access::Read, "Prometheus metrics", {200}},
       {"GET", "/api/v1/openapi.json", handle_openapi, Access::Open, "This API description", {200}},
       {"GET", "/docs/problems", handle_problem_docs, Access::Open,
        "What each problem type means and what to do about it (the targets of problem \"type\" URIs)", {200}},
       {"POST", "/api/v1/logs", handle_upload_log, Access::Write,
        "Upload a rotation log (multipart/form-data or raw body)", {200, 201, 400, 413, 422},
-       upload_fields()},
+       upload_fields(), {{200, "UploadDuplicate"}, {201, "UploadCreated"}}, "UploadForm"},
       {"GET", "/api/v1/logs", handle_list_logs, Access::Read, "Search logs with filters, sort and paging", {200, 400},
        with(log_filters(),
             with({text("sort", "uploaded_at (default), id, file_name, device_id, case_label or sample_count"),
                   choice("order", {"asc", "desc"}, "Sort direction (default desc)")},
-                 paging()))},
-      {"GET", "/api/v1/logs/{id}", handle_get_log, Access::Read, "One log's metadata and latest job", {200, 404}},
-      {"PATCH", "/api/v1/logs/{id}", handle_patch_log, Access::Write, "Change a log's metadata", {200, 400, 404}},
+                 paging())),
+       {{200, "LogPage"}}},
+      {"GET", "/api/v1/logs/{id}", handle_get_log, Access::Read, "One log's metadata and latest job", {200, 404}, {},
+       {{200, "LogDetail"}}},
+      {"PATCH", "/api/v1/logs/{id}", handle_patch_log, Access::Write, "Change a log's metadata", {200, 400, 404, 422},
+       {}, {{200, "LogResponse"}}, "LogPatch"},
       {"DELETE", "/api/v1/logs/{id}", handle_delete_log, Access::Write,
        "Delete a log with its samples, results and jobs", {204, 404, 409}},
       {"GET", "/api/v1/logs/{id}/raw", handle_log_raw, Access::Read, "The original file, byte for byte", {200, 404}},
       {"GET", "/api/v1/logs/{id}/samples", handle_log_samples, Access::Read,
        "Samples as JSON columns or CSV, optionally decimated", {200, 400, 404},
        {choice("format", {"json", "csv"}, "Body format (default json)"),
-        integer("max_points", 2, kMaxChartPoints, "Decimate evenly to at most this many samples")}},
+        integer("max_points", 2, kMaxChartPoints, "Decimate evenly to at most this many samples")},
+       {{200, "Samples"}}},
       {"GET", "/api/v1/logs/{id}/analysis", handle_log_analysis, Access::Read,
        "Latest analysis for the current analysis version (202 while queued; an older version's result with "
        "stale: true); never queues work. Tagged (ETag; If-None-Match -> 304) and gzip-encoded on request",
        {200, 202, 304, 404, 422},
        {choice("include", {"series"},
                "series: add the per-sample series (raw and compensated field, headings, deviation, outlier flags; "
-               "about 130 kB for 720 points) that the charts draw; without it the document holds the figures only")}},
+               "about 130 kB for 720 points) that the charts draw; without it the document holds the figures only")},
+       {{200, "AnalysisResponse"}, {202, "JobResponse"}}},
       {"POST", "/api/v1/logs/{id}/analysis", handle_reprocess_log, Access::Write,
        "Queue the analysis of this log with the current analysis version (202 with the job); optional body "
        "{parameters}, else the parameters of its latest result",
-       {202, 400, 404}},
+       {202, 400, 404}, {}, {{202, "JobResponse"}}, "AnalysisRequest"},
       {"GET", "/api/v1/logs/{id}/calibration", handle_log_calibration, Access::Read,
        "Three-axis ellipsoid calibration as swinglab JSON, ArduPilot or PX4 parameters, or a C header",
-       {200, 400, 404, 422}, {text("format", "Default json; one of " + std::string(pipeline::kCalibrationFormats))}},
+       {200, 400, 404, 422}, {choice("format", calibration_formats(), "Body format (default json)")},
+       {{200, "CalibrationDocument"}}},
       {"POST", "/api/v1/comparisons", handle_post_comparison, Access::Read,
-       "Table-1 comparison of logs against a baseline log, with classification", {200, 400, 404, 422}},
+       "Table-1 comparison of logs against a baseline log, with classification", {200, 400, 404, 422}, {},
+       {{200, "Comparison"}}, "ComparisonRequest"},
       {"GET", "/api/v1/sessions/{id}/comparison", handle_session_comparison, Access::Read,
        "Comparison of a session's logs against its \"original\" log (or ?baseline=ID)", {200, 404, 409, 422},
        {integer("baseline", 1, std::numeric_limits<std::int64_t>::max(), "Log id of the baseline (default: the "
-                                                                           "session's \"original\" log)")}},
+                                                                           "session's \"original\" log)")},
+       {{200, "Comparison"}}},
       {"POST", "/api/v1/reprocess", handle_reprocess, Access::Write,
-       "Queue one batch job re-analysing every matching log", {202, 400}},
+       "Queue one batch job re-analysing every matching log", {202, 400}, {}, {{202, "JobResponse"}},
+       "ReprocessRequest"},
       {"GET", "/api/v1/jobs", handle_list_jobs, Access::Read, "Jobs, newest first", {200, 400},
-       with({text("state", "queued, running, succeeded or failed")}, paging())},
-      {"GET", "/api/v1/jobs/{id}", handle_get_job, Access::Read, "One job with its progress", {200, 404}},
+       with({choice("state", job_state_names(), "Only jobs in this state")}, paging()), {{200, "JobPage"}}},
+      {"GET", "/api/v1/jobs/{id}", handle_get_job, Access::Read, "One job with its progress", {200, 404}, {},
+       {{200, "Job"}}},
       {"GET", "/api/v1/devices", handle_list_devices, Access::Read,
        "Devices with their last swing, log count and whether a swing is due", {200, 400},
-       with({flag("due", "Only devices that are (true) or are not (false) due a swing")}, paging())},
+       with({flag("due", "Only devices that are (true) or are not (false) due a swing")}, paging()),
+       {{200, "DevicePage"}}},
       {"GET", "/api/v1/devices/{id}/history", handle_device_history, Access::Read,
        "A device's analysed swings in time order, each with its change against the device's reference swing",
        {200, 400, 404},
        with({stamp("from", "Swings uploaded at or after (ISO-8601 date or date-time)"),
              stamp("to", "Swings uploaded before (ISO-8601 date or date-time)"),
              text("case_label", "Only swings with this case label")},
-            paging())},
+            paging()),
+       {{200, "DeviceHistory"}}},
   };
   return table;
 }
 
+nlohmann::json route_request_schemas() {
+  using nlohmann::json;
+  // The upload form: the file and the fields the handler reads (the same list
+  // as the raw upload's query parameters).
+  json form = {{"type", "object"},
+               {"description", "multipart/form-data: a part named file and the metadata fields"},
+               {"required", json::array({"file"})},
+               {"properties", {{"file", {{"type", "string"}, {"format", "binary"}, {"description", "The log file"}}}}},
+               {"additionalProperties", false}};
+  for (const QueryParam& field : upload_fields()) {
+    json schema = param_schema(field);
+    schema["description"] = field.description;
+    form["properties"][field.name] = std::move(schema);
+  }
+  // POST /reprocess: the filter takes the names and forms of GET /logs.
+  json filter = {{"type", "object"},
+                 {"description", "Which logs: every field optional, all must match (the names of GET /logs)"},
+                 {"properties", json::object()},
+                 {"additionalProperties", false}};
+  for (const QueryParam& field : log_filters()) {
+    json schema = json_fields::with_null(param_schema(field));
+    schema["description"] = field.alias_of.empty() ? field.description
+                                                   : field.description + " (deprecated alias of " + field.alias_of + ")";
+    if (!field.alias_of.empty()) schema["deprecated"] = true;
+    filter["properties"][field.name] = std::move(schema);
+  }
+  json reprocess = {
+      {"type", "object"},
+      {"description", "Which logs to re-analyse and with which parameters; {} (or no body) is every log with the defaults"},
+      {"properties",
+       {{"filter", {{"$ref", "#/components/schemas/ReprocessFilter"}}},
+        {"parameters", {{"$ref", "#/components/schemas/AnalysisParametersRequest"}}}}},
+      {"additionalProperties", false},
+      {"examples", json::array({json{{"filter", {{"session_id", "table1"}}}, {"parameters", {{"reference_mode", "column"}}}}})}};
+  return {{"UploadForm", std::move(form)}, {"ReprocessFilter", std::move(filter)}, {"ReprocessRequest", std::move(reprocess)}};
+}
 }  // namespace swinglab::server

@@ -1,6 +1,7 @@
 // Health, metrics and the OpenAPI document (generated from the route table, so
 // the description cannot drift from the router).
 #include <set>
+#include <stdexcept>
 
 #include <nlohmann/json.hpp>
 
@@ -20,7 +21,7 @@ Response handle_healthz(const Request& request, Services& services) {
     return problem_response({ApiErrorKind::Busy, "The database does not answer: " + version.error().message, {}, {}},
                             request.path);
   }
-  return json_response(200, json{{"status", "ok"}, {"schema_version", *version}}.dump());
+  return json_response(200, write_body(Health{*version}));
 }
 
 Response handle_metrics(const Request& request, Services& services) {
@@ -47,6 +48,22 @@ Response handle_metrics(const Request& request, Services& services) {
   return response;
 }
 
+json param_schema(const QueryParam& param) {
+  switch (param.type) {
+    case ParamType::String: return {{"type", "string"}};
+    case ParamType::Integer:
+      return {{"type", "integer"}, {"format", "int64"}, {"minimum", param.min}, {"maximum", param.max}};
+    case ParamType::Boolean: return {{"type", "boolean"}};
+    case ParamType::Timestamp:
+      // A date alone is midnight UTC; the pattern admits both forms.
+      return {{"type", "string"},
+              {"pattern", R"(^\d{4}-\d{2}-\d{2}([Tt ]\d{2}:\d{2}(:\d{2}([.,]\d+)?)?([Zz]|[+-]\d{2}:\d{2}))?$)"},
+              {"examples", json::array({"2026-12-01", "2026-12-01T08:30:00Z"})}};
+    case ParamType::Enum: return {{"type", "string"}, {"enum", param.values}};
+  }
+  return {{"type", "string"}};
+}
+
 namespace {
 
 std::string reason_for(int status) {
@@ -63,26 +80,11 @@ std::string reason_for(int status) {
     case 409: return "Illegal state (problem+json)";
     case 413: return "Body too large (problem+json)";
     case 422: return "Unparseable log or refused analysis (problem+json, errors[] with line/column)";
+    case 500: return "Internal error (problem+json)";
     case 503: return "Database busy (problem+json)";
     case 405: return "Method not allowed on this path (problem+json, Allow header)";
     default: return "See problem+json";
   }
-}
-
-json param_schema(const QueryParam& param) {
-  switch (param.type) {
-    case ParamType::String: return {{"type", "string"}};
-    case ParamType::Integer:
-      return {{"type", "integer"}, {"format", "int64"}, {"minimum", param.min}, {"maximum", param.max}};
-    case ParamType::Boolean: return {{"type", "boolean"}};
-    case ParamType::Timestamp:
-      // A date alone is midnight UTC; the pattern admits both forms.
-      return {{"type", "string"},
-              {"pattern", R"(^\d{4}-\d{2}-\d{2}([Tt ]\d{2}:\d{2}(:\d{2}([.,]\d+)?)?([Zz]|[+-]\d{2}:\d{2}))?$)"},
-              {"examples", json::array({"2026-12-01", "2026-12-01T08:30:00Z"})}};
-    case ParamType::Enum: return {{"type", "string"}, {"enum", param.values}};
-  }
-  return {{"type", "string"}};
 }
 
 json parameters_of(const Route& route) {
@@ -125,38 +127,55 @@ std::string operation_id(const Route& route) {
   return id;
 }
 
+json schema_ref(const std::string& name) { return {{"$ref", "#/components/schemas/" + name}}; }
+
 json success_content(const Route& route, int status) {
   if (status == 204 || status == 304) return nullptr;
   if (route.pattern == "/metrics") return {{"text/plain", {{"schema", {{"type", "string"}}}}}};
   if (route.pattern == "/docs/problems") return {{"text/html", {{"schema", {{"type", "string"}}}}}};
-  if (route.pattern.ends_with("/raw")) return {{"application/octet-stream", {{"schema", {{"type", "string"}}}}}};
-  return {{"application/json", {{"schema", {{"type", "object"}}}}}};
+  if (route.pattern.ends_with("/raw")) {
+    return {{"application/octet-stream", {{"schema", {{"type", "string"}, {"format", "binary"}}}}}};
+  }
+  json schema = {{"type", "object"}};
+  for (const auto& [code, name] : route.bodies) {
+    if (code == status) schema = schema_ref(name);
+  }
+  json content = {{"application/json", {{"schema", std::move(schema)}}}};
+  if (route.pattern.ends_with("/samples")) content["text/csv"] = {{"schema", {{"type", "string"}}}};
+  if (route.pattern.ends_with("/calibration")) {
+    content["text/plain"] = {{"schema", {{"type", "string"}, {"description", "ardupilot, px4 or c-header"}}}};
+  }
+  return content;
 }
 
 json responses_of(const Route& route) {
   std::set<int> statuses(route.statuses.begin(), route.statuses.end());
-  // Dispatch refuses unknown or mistyped query parameters on every route.
-  statuses.insert(400);
+  // Dispatch refuses unknown or mistyped query parameters on every route, a
+  // method the path does not take with 405, and answers 500 for a failure of
+  // its own; a busy database is 503.
+  statuses.insert({400, 405, 500, 503});
   if (route.access != Access::Open) statuses.insert({401, 403});
   json responses = json::object();
   for (int status : statuses) {
     json response = {{"description", reason_for(status)}};
     if (status >= 400) {
-      response["content"] = {{"application/problem+json", {{"schema", {{"$ref", "#/components/schemas/Problem"}}}}}};
+      response["content"] = {{"application/problem+json", {{"schema", schema_ref("Problem")}}}};
     } else if (json content = success_content(route, status); !content.is_null()) {
       response["content"] = std::move(content);
     }
+    if (status == 405) response["headers"] = {{"Allow", {{"description", "The methods the path takes"}, {"schema", {{"type", "string"}}}}}};
     responses[std::to_string(status)] = std::move(response);
   }
   return responses;
 }
 
 json request_body_of(const Route& route) {
-  json content = {{"application/json", {{"schema", {{"type", "object"}}}}}};
+  json content = {{"application/json", {{"schema", schema_ref(route.request_body)}}}};
   if (route.pattern == "/api/v1/logs") {
-    content = {{"multipart/form-data", {{"schema", {{"type", "object"}}}}},
+    // A raw body takes the form's fields as query parameters.
+    content = {{"multipart/form-data", {{"schema", schema_ref(route.request_body)}}},
                {"text/csv", {{"schema", {{"type", "string"}}}}},
-               {"application/json", {{"schema", {{"type", "object"}}}}},
+               {"application/json", {{"schema", {{"type", "string"}, {"description", "A JSON log file"}}}}},
                {"text/plain", {{"schema", {{"type", "string"}}}}},
                {"application/octet-stream", {{"schema", {{"type", "string"}, {"format", "binary"}}}}}};
   }
@@ -164,6 +183,20 @@ json request_body_of(const Route& route) {
   // parameters) may come without a body.
   const bool optional = route.pattern == "/api/v1/reprocess" || route.pattern == "/api/v1/logs/{id}/analysis";
   return {{"required", !optional}, {"content", std::move(content)}};
+}
+
+// Every $ref of `value` names a schema of `components` (a table and a route
+// that disagree are a bug, found by the contract tests).
+void check_refs(const json& value, const json& components) {
+  if (value.is_object()) {
+    if (auto ref = value.find("$ref"); ref != value.end()) {
+      const std::string name = ref->get<std::string>().substr(std::string("#/components/schemas/").size());
+      if (!components.contains(name)) throw std::logic_error("OpenAPI: no schema named " + name);
+    }
+    for (const auto& item : value) check_refs(item, components);
+  } else if (value.is_array()) {
+    for (const auto& item : value) check_refs(item, components);
+  }
 }
 
 json problem_schema() {
@@ -189,6 +222,8 @@ json problem_schema() {
 }
 
 json openapi_document() {
+  json schemas = api_schemas();
+  schemas["Problem"] = problem_schema();
   json paths = json::object();
   for (const Route& route : routes()) {
     json operation = {{"summary", route.summary}, {"operationId", operation_id(route)}};
@@ -199,7 +234,7 @@ json openapi_document() {
     if (route.method == "POST" || route.method == "PATCH") operation["requestBody"] = request_body_of(route);
     paths[route.pattern][to_lower(route.method)] = std::move(operation);
   }
-  return json{{"openapi", "3.1.0"},
+  json document{{"openapi", "3.1.0"},
               {"info",
                {{"title", "swinglab"},
                 {"version", pipeline::software_version()},
@@ -210,8 +245,10 @@ json openapi_document() {
               {"security", json::array({json{{"bearer", json::array()}}})},
               {"components",
                {{"securitySchemes", {{"bearer", {{"type", "http"}, {"scheme", "bearer"}}}}},
-                {"schemas", {{"Problem", problem_schema()}}}}},
+                {"schemas", std::move(schemas)}}},
               {"paths", std::move(paths)}};
+  check_refs(document, document["components"]["schemas"]);
+  return document;
 }
 
 // HTML text with &, < and > escaped (the page holds only fixed strings, but
@@ -229,7 +266,11 @@ std::string html_escape(std::string_view text) {
 
 }  // namespace
 
-Response handle_openapi(const Request&, Services&) { return json_response(200, openapi_document().dump(2)); }
+Response handle_openapi(const Request&, Services&) {
+  // The route table and the field tables are fixed at start: one document.
+  static const std::string text = openapi_document().dump(2);
+  return json_response(200, text);
+}
 
 Response handle_problem_docs(const Request&, Services&) {
   std::string html =

@@ -7,6 +7,7 @@
 #include <functional>
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "server/config.hpp"
@@ -44,6 +45,10 @@ struct Route {
   std::string summary;  // one line for the OpenAPI document
   std::vector<int> statuses;  // documented response codes
   std::vector<QueryParam> query = {};  // every query parameter the route takes; others are 400
+  // The components/schemas name of the JSON body of each status that has one
+  // (api_dto.cpp's api_schemas()); error statuses are problems.
+  std::vector<std::pair<int, std::string>> bodies = {};
+  std::string request_body = {};  // the components/schemas name of a JSON request body
 };
 
 // Every API route of the server, in the order the OpenAPI document lists them.

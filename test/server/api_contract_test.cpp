@@ -238,6 +238,50 @@ TEST_F(ApiContract, OpenApiDescribesTypesAliasesSecurityAndProblems) {
   EXPECT_EQ(document.at("paths").at("/api/v1/comparisons").at("post").at("requestBody").at("required"), true);
 }
 
+// Every JSON body, answered or sent, is a named schema of components/schemas
+// (written from the field tables), and every operation documents 405.
+TEST_F(ApiContract, EveryJsonBodyIsDescribedByANamedSchema) {
+  const json document = json::parse(call("GET", "/api/v1/openapi.json").body);
+  const json& schemas = document.at("components").at("schemas");
+  const auto named = [&](const json& schema, const std::string& where) {
+    ASSERT_TRUE(schema.contains("$ref")) << where << ": " << schema.dump();
+    const std::string ref = schema.at("$ref");
+    EXPECT_TRUE(schemas.contains(ref.substr(ref.rfind('/') + 1))) << where << ": " << ref;
+  };
+  for (const auto& [path, operations] : document.at("paths").items()) {
+    for (const auto& [method, operation] : operations.items()) {
+      const std::string where = method + ' ' + path;
+      EXPECT_TRUE(operation.at("responses").contains("405")) << where;
+      for (const auto& [status, response] : operation.at("responses").items()) {
+        if (!response.contains("content") || !response.at("content").contains("application/json")) continue;
+        if (path == "/api/v1/openapi.json") continue;  // the document itself
+        named(response.at("content").at("application/json").at("schema"), where + ' ' + status);
+      }
+      if (operation.contains("requestBody")) {
+        const json& content = operation.at("requestBody").at("content");
+        named(content.contains("multipart/form-data") ? content.at("multipart/form-data").at("schema")
+                                                      : content.at("application/json").at("schema"),
+              where + " request");
+      }
+    }
+  }
+  // Closed objects: a field the table does not name is refused by a validator.
+  for (const char* name : {"Log", "Job", "ServedAnalysis", "Ellipse", "DeviationReport", "Comparison",
+                           "CalibrationDocument", "LogPage", "AnalysisParameters"}) {
+    ASSERT_TRUE(schemas.contains(name)) << name;
+    EXPECT_EQ(schemas.at(name).at("additionalProperties"), false) << name;
+  }
+  // The same table writes the body: a served log has exactly the schema's fields.
+  const std::int64_t id = upload("file_name=fields.csv&unit=uT");
+  const json log = json::parse(call("GET", "/api/v1/logs/" + std::to_string(id)).body).at("log");
+  std::set<std::string> written, described;
+  for (const auto& [key, value] : log.items()) written.insert(key);
+  for (const auto& [key, value] : schemas.at("Log").at("properties").items()) described.insert(key);
+  EXPECT_EQ(written, described);
+  EXPECT_EQ(schemas.at("Log").at("properties").at("uploaded_at").at("format"), "date-time");
+  EXPECT_EQ(schemas.at("Job").at("properties").at("log_id").at("type"), json({"integer", "null"}));
+}
+
 }  // namespace
 }  // namespace swinglab::server
 

@@ -9,6 +9,8 @@ import { tmpdir } from 'node:os';
 import path from 'node:path';
 import { parseArgs, promisify } from 'node:util';
 import { chromium } from 'playwright-core';
+import Ajv2020 from 'ajv/dist/2020.js';
+import addFormats from 'ajv-formats';
 import { TABLE1, TUMBLE, badCsv, caseCsv, tumbleCsv } from './fixtures.mjs';
 
 const { values: opts } = parseArgs({ options: { 'build-dir': { type: 'string' }, repo: { type: 'string' }, filter: { type: 'string' } } });
@@ -831,6 +833,198 @@ test('OpenApiLintsCleanUnderRedoclyRecommendedRules', async () => {
   const report = JSON.parse(stdout);
   const found = report.problems.map((p) => `${p.severity} ${p.ruleId}: ${p.message}`);
   assert(report.totals.errors === 0 && report.totals.warnings === 0, `redocly lint: ${found.join(' | ')}`);
+});
+
+// ---- the contract: every answer against the served OpenAPI document --------
+
+// A validator of the served document's schemas: components/schemas become
+// $defs of one schema (so their "#/components/schemas/X" references resolve),
+// strict mode on, so a keyword ajv does not know is an error too.
+function contractValidator(doc) {
+  const rewrite = (value) => JSON.parse(JSON.stringify(value).replaceAll('"#/components/schemas/', '"swinglab-api#/$defs/'));
+  const ajv = new Ajv2020({ strict: true, allErrors: true, allowUnionTypes: true });
+  addFormats(ajv);
+  ajv.addFormat('int64', { type: 'number', validate: (n) => Number.isSafeInteger(n) });
+  ajv.addFormat('binary', true);
+  ajv.addSchema({ $id: 'swinglab-api', $defs: rewrite(doc.components.schemas) });
+  const compiled = new Map();
+  return (schema) => {
+    const key = JSON.stringify(schema);
+    if (!compiled.has(key)) compiled.set(key, ajv.compile(rewrite(schema)));
+    return compiled.get(key);
+  };
+}
+
+// Sends one request and checks the answer against the document: the status is
+// one the operation lists, the content type one it lists for that status, and a
+// JSON body valid against that status' schema. Returns {status, body, headers}.
+async function contract(seen, doc, validator, method, pattern, pathname, init = {}) {
+  const operation = doc.paths[pattern]?.[method.toLowerCase()];
+  assert(operation, `the document has no ${method} ${pattern}`);
+  seen.add(`${method} ${pattern}`);
+  const url = pathname.startsWith('/api/') || pathname.startsWith('/healthz') || pathname.startsWith('/metrics') || pathname.startsWith('/docs/')
+    ? `${ctx.base}${pathname}` : `${ctx.base}/api/v1${pathname}`;
+  const r = await fetch(url, { method, ...init });  // init.method (a 405 probe) wins
+  const text = await r.text();
+  const what = `${method} ${pathname} -> ${r.status}`;
+  const response = operation.responses[String(r.status)];
+  assert(response, `${what}: status not documented (documented: ${Object.keys(operation.responses).join(', ')}): ${text.slice(0, 300)}`);
+  const type = (r.headers.get('content-type') ?? '').split(';')[0].trim();
+  if (!response.content) {
+    assert(text === '', `${what}: documented without a body, answered ${text.length} bytes`);
+    return { status: r.status, body: null, headers: r.headers };
+  }
+  assert(response.content[type], `${what}: content type "${type}" not documented (${Object.keys(response.content).join(', ')})`);
+  let body = text;
+  if (type.endsWith('json')) {
+    body = JSON.parse(text);
+    const validate = validator(response.content[type].schema);
+    if (!validate(body)) {
+      throw new AssertionError(`${what}: body does not match its schema: ${validate.errors.slice(0, 5).map((e) => `${e.instancePath || '/'} ${e.message} ${JSON.stringify(e.params)}`).join('; ')}`);
+    }
+  }
+  return { status: r.status, body, headers: r.headers };
+}
+
+test('ContractEveryRouteAnswersItsSchema', async () => {
+  const served = await api('/openapi.json');
+  assert(served.status === 200, `openapi.json answered ${served.status}`);
+  const doc = served.body;
+  const validator = contractValidator(doc);
+  const seen = new Set();
+  const call = (method, pattern, pathname, init) => contract(seen, doc, validator, method, pattern, pathname, init);
+  const expect = async (want, method, pattern, pathname, init) => {
+    const r = await call(method, pattern, pathname, init);
+    assert(r.status === want, `${method} ${pathname} answered ${r.status}, expected ${want}: ${JSON.stringify(r.body).slice(0, 300)}`);
+    return r;
+  };
+  const json = (method, body) => ({ method, headers: { 'content-type': 'application/json' }, body: JSON.stringify(body) });
+  const settle = async (id) => {
+    const deadline = Date.now() + ANALYSIS_TIMEOUT_MS;
+    let r;
+    while ((r = await call('GET', '/api/v1/logs/{id}/analysis', `/logs/${id}/analysis`)).status === 202 && Date.now() < deadline) {
+      await new Promise((res) => setTimeout(res, 100));
+    }
+    return r;
+  };
+
+  // The schemas are strict: a missing required field, a wrong type or an
+  // unknown field of a closed object fails.
+  const logSchema = validator({ $ref: '#/components/schemas/Log' });
+  const [log] = (await api('/logs?limit=1')).body.items ?? [];
+  if (log) {
+    const { analysis, ...bare } = log;
+    assert(logSchema(bare), `a listed log is not a Log: ${JSON.stringify(logSchema.errors)}`);
+    const { id, ...noId } = bare;
+    assert(!logSchema(noId) && !logSchema({ ...bare, id: String(id) }) && !logSchema({ ...bare, extra: 1 }),
+      'the Log schema accepts a missing id, a string id or an unknown field');
+  }
+
+  await expect(200, 'GET', '/healthz', '/healthz');
+  await expect(200, 'GET', '/metrics', '/metrics');
+  await expect(200, 'GET', '/api/v1/openapi.json', '/openapi.json');
+  await expect(200, 'GET', '/docs/problems', '/docs/problems');
+
+  // Upload: multipart and raw, a duplicate, refusals.
+  const original = TABLE1.find((c) => c.name === 'original');
+  const hard1 = TABLE1.find((c) => c.name === 'hard1');
+  const form = new FormData();
+  form.append('file', new Blob([caseCsv(original, { seed: 301 })], { type: 'text/csv' }), 'contract-original.csv');
+  for (const [k, v] of [['case_label', 'original'], ['session_id', 'contract'], ['device_id', 'contract-dev'], ['unit', 'uT'], ['tags', 'contract']]) form.append(k, v);
+  const created = await expect(201, 'POST', '/api/v1/logs', '/logs', { method: 'POST', body: form });
+  const baseId = created.body.log.id;
+  const raw = (body) => ({ method: 'POST', headers: { 'content-type': 'text/csv' }, body });
+  const hardBody = caseCsv(hard1, { seed: 302 });
+  const hardId = (await expect(201, 'POST', '/api/v1/logs', `/logs?${new URLSearchParams({ file_name: 'contract-hard1.csv', case_label: 'hard1', session_id: 'contract', device_id: 'contract-dev', unit: 'uT' })}`, raw(hardBody))).body.log.id;
+  const duplicate = await expect(200, 'POST', '/api/v1/logs', '/logs?file_name=again.csv', raw(hardBody));
+  assert(duplicate.body.duplicate === true && duplicate.body.log.id === hardId, 'the duplicate upload names another log');
+  await expect(422, 'POST', '/api/v1/logs', '/logs?file_name=bad.csv', raw(badCsv()));
+  await expect(400, 'POST', '/api/v1/logs', '/logs?session=x&no_such=1', raw(hardBody));
+  // No unit: stored, analysed, and the result says the unit is unknown.
+  const rows = ['t,mx,my'];
+  for (let i = 0; i < 60; i++) rows.push(`${i},${10 * i},${20 * i}`);
+  const lineId = (await expect(201, 'POST', '/api/v1/logs', '/logs?file_name=contract-line.csv&session_id=contract-refused', raw(`${rows.join('\n')}\n`))).body.log.id;
+  const tumbleId = (await expect(201, 'POST', '/api/v1/logs', '/logs?file_name=contract-tumble.csv&unit=uT', raw(tumbleCsv()))).body.log.id;
+
+  // Analysis: 200 with and without the series, 304 on the tag, 422 refused.
+  const result = await settle(baseId);
+  assert(result.status === 200 && result.body.series === undefined, `analysis answered ${result.status} with series ${typeof result.body?.series}`);
+  const withSeries = await expect(200, 'GET', '/api/v1/logs/{id}/analysis', `/logs/${baseId}/analysis?include=series`);
+  assert(withSeries.body.series.index.length > 0, 'include=series gave no series');
+  await expect(304, 'GET', '/api/v1/logs/{id}/analysis', `/logs/${baseId}/analysis`, { headers: { 'if-none-match': result.headers.get('etag') } });
+  assert((await settle(hardId)).status === 200, 'the hard-iron log was not analysed');
+  assert((await settle(lineId)).status === 422, 'the line log was not refused');
+  await expect(404, 'GET', '/api/v1/logs/{id}/analysis', '/logs/999999/analysis');
+  await expect(400, 'GET', '/api/v1/logs/{id}/analysis', `/logs/${baseId}/analysis?include=everything`);
+  await expect(202, 'POST', '/api/v1/logs/{id}/analysis', `/logs/${baseId}/analysis`, json('POST', { parameters: { reference_mode: 'column' } }));
+  await expect(400, 'POST', '/api/v1/logs/{id}/analysis', `/logs/${baseId}/analysis`, json('POST', { parameters: { reference_mode: 'sideways' } }));
+  assert((await settle(baseId)).status === 200, 'the reprocessed log was not analysed again');
+
+  // Logs: list, one, metadata, samples, raw, calibration.
+  const list = await expect(200, 'GET', '/api/v1/logs', '/logs?session_id=contract&sort=id&order=asc&limit=10');
+  assert(list.body.items.length === 2 && list.body.items[0].analysis.status === 'ok', `the contract session lists ${JSON.stringify(list.body.items.map((i) => i.analysis))}`);
+  await expect(400, 'GET', '/api/v1/logs', '/logs?from=2026-13-01');
+  await expect(400, 'GET', '/api/v1/logs', '/logs?limit=0');
+  await expect(200, 'GET', '/api/v1/logs/{id}', `/logs/${baseId}`);
+  await expect(404, 'GET', '/api/v1/logs/{id}', '/logs/999999');
+  await expect(200, 'PATCH', '/api/v1/logs/{id}', `/logs/${hardId}`, json('PATCH', { notes: 'contract', tags: ['contract', 'magnet'] }));
+  await expect(400, 'PATCH', '/api/v1/logs/{id}', `/logs/${hardId}`, json('PATCH', { colour: 'red' }));
+  await expect(422, 'PATCH', '/api/v1/logs/{id}', `/logs/${hardId}`, json('PATCH', { unit: 'furlongs' }));
+  await expect(404, 'PATCH', '/api/v1/logs/{id}', '/logs/999999', json('PATCH', { notes: 'x' }));
+  await expect(200, 'GET', '/api/v1/logs/{id}/samples', `/logs/${baseId}/samples?max_points=50`);
+  await expect(200, 'GET', '/api/v1/logs/{id}/samples', `/logs/${baseId}/samples?format=csv&max_points=5`);
+  await expect(400, 'GET', '/api/v1/logs/{id}/samples', `/logs/${baseId}/samples?max_points=1`);
+  await expect(404, 'GET', '/api/v1/logs/{id}/samples', '/logs/999999/samples');
+  await expect(200, 'GET', '/api/v1/logs/{id}/raw', `/logs/${baseId}/raw`);
+  await expect(404, 'GET', '/api/v1/logs/{id}/raw', '/logs/999999/raw');
+  await expect(200, 'GET', '/api/v1/logs/{id}/calibration', `/logs/${tumbleId}/calibration`);
+  await expect(200, 'GET', '/api/v1/logs/{id}/calibration', `/logs/${tumbleId}/calibration?format=px4`);
+  await expect(422, 'GET', '/api/v1/logs/{id}/calibration', `/logs/${baseId}/calibration`);
+  await expect(400, 'GET', '/api/v1/logs/{id}/calibration', `/logs/${tumbleId}/calibration?format=xml`);
+
+  // Comparisons.
+  await expect(200, 'POST', '/api/v1/comparisons', '/comparisons', json('POST', { baseline: baseId, logs: [hardId, lineId] }));
+  await expect(400, 'POST', '/api/v1/comparisons', '/comparisons', json('POST', { baseline: baseId }));
+  await expect(404, 'POST', '/api/v1/comparisons', '/comparisons', json('POST', { baseline: 999999, logs: [hardId] }));
+  await expect(422, 'POST', '/api/v1/comparisons', '/comparisons', json('POST', { baseline: lineId, logs: [hardId] }));
+  await expect(200, 'GET', '/api/v1/sessions/{id}/comparison', '/sessions/contract/comparison');
+  await expect(409, 'GET', '/api/v1/sessions/{id}/comparison', '/sessions/contract-refused/comparison');
+  await expect(404, 'GET', '/api/v1/sessions/{id}/comparison', '/sessions/no-such-session/comparison');
+
+  // Jobs and reprocessing.
+  const batch = await expect(202, 'POST', '/api/v1/reprocess', '/reprocess', json('POST', { filter: { session_id: 'contract' } }));
+  await expect(400, 'POST', '/api/v1/reprocess', '/reprocess', json('POST', { filter: { from: 'yesterday' } }));
+  const deadline = Date.now() + ANALYSIS_TIMEOUT_MS;
+  let job;
+  while (!['succeeded', 'failed'].includes((job = await expect(200, 'GET', '/api/v1/jobs/{id}', `/jobs/${batch.body.job.id}`)).body.state) && Date.now() < deadline) {
+    await new Promise((res) => setTimeout(res, 100));
+  }
+  assert(job.body.state === 'succeeded', `the batch ended ${job.body.state}`);
+  await expect(404, 'GET', '/api/v1/jobs/{id}', '/jobs/999999');
+  await expect(200, 'GET', '/api/v1/jobs', '/jobs?limit=5');
+  await expect(200, 'GET', '/api/v1/jobs', '/jobs?state=failed');
+  await expect(400, 'GET', '/api/v1/jobs', '/jobs?state=sleeping');
+
+  // Devices.
+  await expect(200, 'GET', '/api/v1/devices', '/devices');
+  await expect(200, 'GET', '/api/v1/devices', '/devices?due=true&limit=5');
+  await expect(400, 'GET', '/api/v1/devices', '/devices?due=maybe');
+  const history = await expect(200, 'GET', '/api/v1/devices/{id}/history', '/devices/contract-dev/history');
+  assert(history.body.items.length === 2 && history.body.items[1].change !== null, 'the contract device history has no change');
+  await expect(200, 'GET', '/api/v1/devices/{id}/history', '/devices/contract-dev/history?from=2000-01-01&case_label=hard1');
+  await expect(400, 'GET', '/api/v1/devices/{id}/history', '/devices/contract-dev/history?to=yesterday');
+  await expect(404, 'GET', '/api/v1/devices/{id}/history', '/devices/no-such-device/history');
+
+  // A method the path does not take: the 405 of its operations.
+  const put = await expect(405, 'GET', '/api/v1/logs/{id}', `/logs/${baseId}`, { method: 'PUT' });
+  assert(put.headers.get('allow'), '405 without Allow');
+
+  for (const id of [baseId, hardId, lineId, tumbleId]) await expect(204, 'DELETE', '/api/v1/logs/{id}', `/logs/${id}`);
+  await expect(404, 'DELETE', '/api/v1/logs/{id}', `/logs/${baseId}`);
+
+  // Every operation of the document was called.
+  const missing = Object.entries(doc.paths).flatMap(([p, ops]) => Object.keys(ops).map((m) => `${m.toUpperCase()} ${p}`)).filter((op) => !seen.has(op));
+  assert(missing.length === 0, `operations never called: ${missing.join(', ')}`);
 });
 
 test('ThreeAxisLogShowsSamplesEllipsoidAndCoverageGaps', async (page) => {
