@@ -21,7 +21,7 @@ namespace swinglab::analysis {
 
 // Bump whenever the same input would give a different SwingAnalysis: stored
 // results are keyed by it.
-inline constexpr std::string_view kAnalysisVersion = "1";
+inline constexpr std::string_view kAnalysisVersion = "2";
 
 enum class ReferenceMode {
   Auto,             // the column when one is given, else uniform rotation

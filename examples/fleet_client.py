@@ -95,7 +95,7 @@ def result_row(name, log_id, status, body):
     if status == 200:
         e = body.get("ellipse", {})
         before = body.get("deviation", {}).get("before", {}).get("stats", {})
-        after = body.get("deviation", {}).get("stats", {})
+        after = body.get("deviation", {}).get("after", {}).get("stats", {})
         return [name, str(log_id), "analysed", f"{figure(e.get('cx'), 4)}, {figure(e.get('cy'), 4)}",
                 figure(e.get("rx"), 4), figure(e.get("ry"), 4), figure(before.get("absolute_rms_deg"), 2),
                 figure(after.get("absolute_rms_deg"), 2), str(len(body.get("warnings", []))), ""]

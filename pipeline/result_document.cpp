@@ -104,10 +104,10 @@ const Object<analysis::DeviationReport>& report_table() {
 
 const Object<analysis::SwingAnalysis>& deviation_table() {
   static const auto t = table<analysis::SwingAnalysis>(
-      "Deviation", "Heading error after compensation, with the raw heading's in before", [](auto& o) {
-        o.merge(report_table(), [](const analysis::SwingAnalysis& a) -> const auto& { return a.after; })
-            .object("before", "Of the raw heading (before compensation)", report_table(),
-                    &analysis::SwingAnalysis::before);
+      "Deviation", "Heading error before and after compensation", [](auto& o) {
+        o.object("before", "Of the raw heading (before compensation)", report_table(), &analysis::SwingAnalysis::before)
+            .object("after", "Of the compensated heading (after the ellipse map)", report_table(),
+                    &analysis::SwingAnalysis::after);
       });
   return *t;
 }
@@ -121,7 +121,7 @@ const Object<analysis::EllipseUncertainty>& sigma_table() {
             .field("cy", "Of cy", &U::cy)
             .field("rx", "Of rx", &U::rx)
             .field("ry", "Of ry", &U::ry)
-            .field("phi", "Of phi, radians", &U::phi)
+            .field("phi_rad", "Of phi, radians", &U::phi)
             .field("phi_deg", "Of phi, degrees", [](const U& s) { return s.phi * kDegPerRad; });
       });
   return *t;
@@ -135,7 +135,7 @@ const Object<analysis::EllipseFit>& ellipse_table() {
             .field("cy", "Centre y (hard iron)", [](const F& f) { return f.ellipse.center.y(); })
             .field("rx", "Semi-major axis", [](const F& f) { return f.ellipse.rx; })
             .field("ry", "Semi-minor axis", [](const F& f) { return f.ellipse.ry; })
-            .field("phi", "Rotation of the major axis from x, radians (meaningless when fit.phi_determined is false)",
+            .field("phi_rad", "Rotation of the major axis from x, radians (meaningless when fit.phi_determined is false)",
                    [](const F& f) { return f.ellipse.phi; })
             .field("phi_deg", "The same rotation in degrees", [](const F& f) { return f.ellipse.phi * kDegPerRad; })
             .object("sigma", "1-sigma uncertainties", sigma_table(), &F::sigma);
@@ -319,8 +319,11 @@ const Object<ResultContext>& header_table() {
         .field("parameters_key", "Canonical compact JSON of the parameters (the key the result is stored under)",
                [](const C& c) { return parameters_key(c.parameters); })
         .field("log_id", "The analysed log; null for a file analysed outside the archive", &C::log_id)
-        .field("unit", "Field unit of every field value (centre, radii, residuals, series)", &C::unit,
-               Meta{.example = json("uT")})
+        .field("unit",
+               "Field unit of every field value (centre, radii, residuals, series): T, mT, uT, nT, G, mG, counts; "
+               "absent, with a unit_unknown warning, when the log names none",
+               [](const C& c) { return c.unit.empty() ? std::nullopt : std::optional<std::string>(c.unit); },
+               Meta{.optional = true, .example = json("uT")})
         .object("horizontal", "Where (mx, my) came from", horizontal_table(), [](const C& c) -> const C& { return c; });
   });
   return *t;
@@ -420,6 +423,11 @@ std::vector<DocumentWarning> document_warnings(const Document& d) {
   std::vector<DocumentWarning> out;
   for (const analysis::Warning& warning : d.result.warnings) {
     out.push_back({std::string(analysis::to_string(warning.code)), warning.message});
+  }
+  if (d.context.unit.empty()) {
+    out.push_back({"unit_unknown",
+                   "the log names no field unit: field values (centre, radii, residuals, series) are in the log's own, "
+                   "unknown units; set the log's unit and reprocess it"});
   }
   return out;
 }

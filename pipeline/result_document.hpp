@@ -54,8 +54,9 @@ std::vector<std::size_t> decimation_indices(std::size_t count, std::size_t max_p
 
 // The result document, status "ok":
 //  {"status":"ok", "analysis_version", "software_version", "parameters", "parameters_key", "log_id",
-//   "unit", "sample_count",
-//   "ellipse": {cx, cy, rx, ry, phi (rad), phi_deg, sigma {cx, cy, rx, ry, phi, phi_deg}},
+//   "unit" (absent, with a unit_unknown warning, when the log names none), "sample_count",
+//   "horizontal": {source, attitude|null, chain, warnings[]},
+//   "ellipse": {cx, cy, rx, ry, phi_rad, phi_deg, sigma {cx, cy, rx, ry, phi_rad, phi_deg}},
 //   "fit": {rms_residual, rms_residual_pct, axis_ratio, phi_determined, point_count, conic[6],
 //           predicted_heading_error_deg, outlier_count, outliers[] (every sample index, ascending)},
 //   "coverage": {sector_count, sector_width_deg, samples_per_sector[], occupied_sectors,
@@ -63,8 +64,8 @@ std::vector<std::size_t> decimation_indices(std::size_t count, std::size_t max_p
 //   "compensation": {center [x, y], matrix [[..],[..]], radius},
 //   "axes": "x,y",
 //   "reference": {source, baseline_zero_applied, zero_deg, uniform {...}|null},
-//   "deviation": {stats, coefficients|null, card[]|null, after_smith|null,   (compensated heading)
-//                 before {stats, coefficients, card, after_smith}},           (raw heading)
+//   "deviation": {before {stats, coefficients|null, card[]|null, after_smith|null},   (raw heading)
+//                 after {stats, coefficients|null, card[]|null, after_smith|null}},   (compensated heading)
 //   "warnings": [{code, message}],
 //   "model_comparison": {available, reason|recommended, recommendation,
 //                        expected_rms_deg, scores [{model, available, reason,
@@ -74,7 +75,7 @@ std::vector<std::size_t> decimation_indices(std::size_t count, std::size_t max_p
 //              compensated_heading_deg[], reference_heading_deg[],
 //              deviation_raw_deg[], deviation_compensated_deg[],
 //              outlier[] (bool: the fit gave that sample zero weight)}}
-// Headings and deviations are degrees, phi radians with phi_deg beside it, field
+// Every angle names its unit (_deg, _rad); field
 // values (centre, radii, residuals, points) in the input unit. points are the
 // (mx; my) the analysis ran on, time_s its time column (may be empty). Throws
 // std::invalid_argument (a bug) when points or time_s do not match the analysis.
@@ -94,8 +95,9 @@ std::string result_schemas_text();
 std::string analysis_error_text(const analysis::AnalysisError& error);
 
 // The stored form of a refused analysis (bad data, not retried):
-// {"status":"refused", "analysis_version", "parameters", "parameters_key",
-//  "log_id", "unit", "error": {kind, message}}.
+// {"status":"refused", "analysis_version", "software_version", "parameters", "parameters_key",
+//  "log_id", "unit" (absent when unknown), "horizontal", "error": {kind, message}}.
+// The field tables of both (result_document.cpp) also give result_schemas_text().
 std::string refused_result_text(const analysis::AnalysisError& error, const ResultContext& context);
 
 // What a handler needs to choose the status code of a stored result.

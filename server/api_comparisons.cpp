@@ -9,6 +9,7 @@
 #include "pipeline/result_tables.hpp"
 
 #include <memory>
+#include <numbers>
 
 namespace swinglab::server {
 namespace {
@@ -20,6 +21,8 @@ constexpr std::size_t kMaxComparedLogs = 50;
 
 using json_fields::Meta;
 using json_fields::Object;
+
+constexpr double kDegPerRad = 180.0 / std::numbers::pi;
 
 // Why phi means nothing for this run (the analysis' phi_undetermined warning,
 // with its figures), or nullopt when phi is determined.
@@ -52,7 +55,8 @@ const Object<analysis::EllipseUncertainty>& row_sigma_table() {
             .field("cy", "Of cy", &U::cy)
             .field("rx", "Of rx", &U::rx)
             .field("ry", "Of ry", &U::ry)
-            .field("phi", "Of phi, radians", &U::phi);
+            .field("phi_rad", "Of phi, radians", &U::phi)
+            .field("phi_deg", "Of phi, degrees", [](const U& s) { return s.phi * kDegPerRad; });
       });
   return *t;
 }
@@ -65,7 +69,8 @@ const Object<EllipseRow>& row_ellipse_table() {
             .field("cy", "Centre y", [](const EllipseRow& r) { return r.row.ellipse.center.y(); })
             .field("rx", "Semi-major axis", [](const EllipseRow& r) { return r.row.ellipse.rx; })
             .field("ry", "Semi-minor axis", [](const EllipseRow& r) { return r.row.ellipse.ry; })
-            .field("phi", "Rotation of the major axis, radians", [](const EllipseRow& r) { return r.row.ellipse.phi; })
+            .field("phi_rad", "Rotation of the major axis, radians", [](const EllipseRow& r) { return r.row.ellipse.phi; })
+            .field("phi_deg", "The same in degrees", [](const EllipseRow& r) { return r.row.ellipse.phi * kDegPerRad; })
             .object("sigma", "1-sigma uncertainties", row_sigma_table(),
                     [](const EllipseRow& r) -> const auto& { return r.row.sigma; })
             .field("axis_ratio", "rx / ry", [](const EllipseRow& r) { return r.row.axis_ratio; })
@@ -89,8 +94,9 @@ const Object<analysis::CaseChange>& change_table() {
             .field("drx", "rx - rx0", &C::drx)
             .field("dry", "ry - ry0", &C::dry)
             .field("daxis_ratio", "axis ratio - baseline's", &C::daxis_ratio)
-            .field("dphi", "phi - phi0, radians, wrapped to (-pi/2, pi/2]; meaningful only when both are determined",
+            .field("dphi_rad", "phi - phi0, radians, wrapped to (-pi/2, pi/2]; meaningful only when both are determined",
                    &C::dphi)
+            .field("dphi_deg", "The same in degrees", [](const C& c) { return c.dphi * kDegPerRad; })
             .field("center_moved", "The centre moved", &C::center_moved)
             .field("radii_changed", "A semi-axis or the axis ratio changed", &C::radii_changed);
       });

@@ -53,10 +53,10 @@ std::optional<analysis::SwingFigures> figures_of(const json& doc) {
   f.ellipse.center = Eigen::Vector2d(number_at(doc, "/ellipse/cx"), number_at(doc, "/ellipse/cy"));
   f.ellipse.rx = number_at(doc, "/ellipse/rx");
   f.ellipse.ry = number_at(doc, "/ellipse/ry");
-  f.ellipse.phi = number_at(doc, "/ellipse/phi");
+  f.ellipse.phi = number_at(doc, "/ellipse/phi_rad");
   f.sigma = {number_at(doc, "/ellipse/sigma/cx"), number_at(doc, "/ellipse/sigma/cy"),
              number_at(doc, "/ellipse/sigma/rx"), number_at(doc, "/ellipse/sigma/ry"),
-             number_at(doc, "/ellipse/sigma/phi")};
+             number_at(doc, "/ellipse/sigma/phi_rad")};
   const json::json_pointer determined("/fit/phi_determined");
   f.phi_determined = doc.contains(determined) && doc.at(determined).is_boolean() && doc.at(determined).get<bool>();
   const bool finite = std::isfinite(f.ellipse.center.x()) && std::isfinite(f.ellipse.center.y()) &&
@@ -204,7 +204,7 @@ json swing_json(const Swing& swing, const std::optional<std::string>& unit) {
                                        {"E", f.smith->e}}
                                 : json(nullptr);
   out["heading_rms_before_deg"] = rms_at(swing.result, "/deviation/before/stats/absolute_rms_deg");
-  out["heading_rms_after_deg"] = rms_at(swing.result, "/deviation/stats/absolute_rms_deg");
+  out["heading_rms_after_deg"] = rms_at(swing.result, "/deviation/after/stats/absolute_rms_deg");
   if (swing.change && swing.change->changed()) {
     out["warnings"].push_back(json{{"code", "calibration_changed"},
                                    {"message", "calibration changed since log " +
@@ -248,7 +248,7 @@ json device_json(const storage::DeviceRecord& device, const std::vector<Swing>& 
     out["due_at"] = nullptr;
     reasons.push_back("no analysed swing");
   } else {
-    const double rms = number_at(last->result, "/deviation/stats/absolute_rms_deg");
+    const double rms = number_at(last->result, "/deviation/after/stats/absolute_rms_deg");
     const std::optional<double> when = epoch_seconds(last->log.uploaded_at);
     const double due_at = when.value_or(now) + config.swing_interval_days * kSecondsPerDay;
     out["last_swing"] = json{{"log_id", last->log.id}, {"uploaded_at", last->log.uploaded_at},

@@ -156,7 +156,7 @@ std::expected<LogOutcome, storage::StorageError> log_outcome(std::int64_t id, Se
     if (!doc.is_discarded() && doc.is_object()) {
       out.status = doc.value("status", "ok");
       if (doc.contains("error") && doc.at("error").is_object()) out.error = doc.at("error").value("message", "");
-      const json::json_pointer rms("/deviation/stats/absolute_rms_deg");
+      const json::json_pointer rms("/deviation/after/stats/absolute_rms_deg");
       if (doc.contains(rms) && doc.at(rms).is_number()) out.heading_rms_after_deg = doc.at(rms).get<double>();
       if (doc.contains("warnings") && doc.at("warnings").is_array()) {
         out.warnings = static_cast<std::int64_t>(doc.at("warnings").size());

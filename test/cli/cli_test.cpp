@@ -81,7 +81,7 @@ TEST_F(CliTest, AnalyzeJsonRecoversSimulatedSoftIronEllipse) {
   EXPECT_TRUE(result.at("fit").at("phi_determined").get<bool>());
   EXPECT_EQ(result.at("reference").at("source"), "column");
   // Body-fixed soft iron is fully undone by the ellipse map (issue 2: < 0.5 deg RMS).
-  EXPECT_LT(result.at("deviation").at("stats").at("absolute_rms_deg").get<double>(), 0.5);
+  EXPECT_LT(result.at("deviation").at("after").at("stats").at("absolute_rms_deg").get<double>(), 0.5);
   EXPECT_GT(result.at("deviation").at("before").at("stats").at("relative_max_deg").get<double>(), 1.0);
 }
 
@@ -162,7 +162,7 @@ TEST_F(CliTest, TiltedThreeAxisLogIsProjectedOntoTheHorizontal) {
   EXPECT_EQ(result.at("horizontal").at("source"), "tilt_compensated");
   EXPECT_EQ(result.at("horizontal").at("attitude"), "pitch_roll_columns");
   // Eq. 2-3 undo the tilt, the ellipse map the iron: the 0.5% noise alone remains.
-  EXPECT_LT(result.at("deviation").at("stats").at("absolute_rms_deg").get<double>(), 0.5);
+  EXPECT_LT(result.at("deviation").at("after").at("stats").at("absolute_rms_deg").get<double>(), 0.5);
 
   // The same log without its attitude columns is analysed in the tilted sensor
   // plane: the ellipse map absorbs part of a constant tilt, but the vertical
@@ -173,7 +173,7 @@ TEST_F(CliTest, TiltedThreeAxisLogIsProjectedOntoTheHorizontal) {
   ASSERT_EQ(flat.exit_code, 0) << flat.output;
   nlohmann::json flat_result = nlohmann::json::parse(flat.output);
   EXPECT_EQ(flat_result.at("horizontal").at("source"), "sensor_xy");
-  EXPECT_GT(flat_result.at("deviation").at("stats").at("absolute_rms_deg").get<double>(), 2.0);
+  EXPECT_GT(flat_result.at("deviation").at("after").at("stats").at("absolute_rms_deg").get<double>(), 2.0);
 }
 
 }  // namespace

@@ -93,6 +93,21 @@ TEST(DecimationIndices, KeepsEndsAndSpreadsEvenly) {
   EXPECT_EQ(decimation_indices(10, 2), (std::vector<std::size_t>{0, 9}));
 }
 
+// A log that names no unit: the document leaves unit out and says so.
+TEST(AnalysisResultJson, UnknownUnitIsAbsentWithAWarning) {
+  const simulation::SimulatedLog log = simulated("soft2", 720, 9);
+  const PipelineInput input = make_pipeline_input(log.table, {});
+  std::expected<analysis::SwingAnalysis, analysis::AnalysisError> result = run_pipeline(input, {});
+  ASSERT_TRUE(result.has_value()) << result.error().message;
+  const json doc = json::parse(analysis_result_text(*result, input.points, input.time_s, ResultContext{7, "", {}}, 90));
+  EXPECT_FALSE(doc.contains("unit"));
+  bool warned = false;
+  for (const json& warning : doc.at("warnings")) warned = warned || warning.at("code") == "unit_unknown";
+  EXPECT_TRUE(warned) << doc.at("warnings").dump();
+  EXPECT_EQ(doc.at("analysis_version"), "2");
+  EXPECT_FALSE(doc.at("software_version").get<std::string>().empty());
+}
+
 TEST(AnalysisResultJson, CarriesTheFittedEllipseAndDecimatedSeries) {
   const simulation::SimulatedLog log = simulated("soft2", 3600, 7);
   const PipelineInput input = make_pipeline_input(log.table, {});
@@ -114,7 +129,9 @@ TEST(AnalysisResultJson, CarriesTheFittedEllipseAndDecimatedSeries) {
   EXPECT_NEAR(ellipse.at("cy").get<double>(), truth.center.y(), kCentreTolerance * log.truth.radius);
   EXPECT_NEAR(ellipse.at("rx").get<double>(), truth.rx, kCentreTolerance * log.truth.radius);
   EXPECT_NEAR(ellipse.at("ry").get<double>(), truth.ry, kCentreTolerance * log.truth.radius);
-  EXPECT_DOUBLE_EQ(ellipse.at("phi").get<double>(), result->fit.ellipse.phi);
+  EXPECT_DOUBLE_EQ(ellipse.at("phi_rad").get<double>(), result->fit.ellipse.phi);
+  EXPECT_FALSE(ellipse.contains("phi"));
+  EXPECT_DOUBLE_EQ(ellipse.at("sigma").at("phi_rad").get<double>(), result->fit.sigma.phi);
   EXPECT_DOUBLE_EQ(ellipse.at("phi_deg").get<double>(), result->fit.ellipse.phi * 180.0 / std::numbers::pi);
   EXPECT_DOUBLE_EQ(ellipse.at("sigma").at("cx").get<double>(), result->fit.sigma.cx);
   EXPECT_EQ(doc.at("fit").at("point_count"), 3600);
@@ -125,13 +142,14 @@ TEST(AnalysisResultJson, CarriesTheFittedEllipseAndDecimatedSeries) {
   EXPECT_EQ(doc.at("axes"), "x,y");
 
   const json& deviation = doc.at("deviation");
-  EXPECT_DOUBLE_EQ(deviation.at("stats").at("relative_rms_deg").get<double>(), result->after.stats.relative_rms_deg);
+  EXPECT_DOUBLE_EQ(deviation.at("after").at("stats").at("relative_rms_deg").get<double>(), result->after.stats.relative_rms_deg);
+  EXPECT_FALSE(deviation.contains("stats"));
   EXPECT_DOUBLE_EQ(deviation.at("before").at("stats").at("relative_rms_deg").get<double>(),
                    result->before.stats.relative_rms_deg);
   ASSERT_TRUE(result->after.smith.has_value());
-  EXPECT_DOUBLE_EQ(deviation.at("coefficients").at("b").get<double>(), result->after.smith->b);
-  ASSERT_EQ(deviation.at("card").size(), analysis::kDeviationCardRows);
-  EXPECT_DOUBLE_EQ(deviation.at("card")[1].at("heading_deg").get<double>(), 15.0);
+  EXPECT_DOUBLE_EQ(deviation.at("after").at("coefficients").at("b").get<double>(), result->after.smith->b);
+  ASSERT_EQ(deviation.at("after").at("card").size(), analysis::kDeviationCardRows);
+  EXPECT_DOUBLE_EQ(deviation.at("after").at("card")[1].at("heading_deg").get<double>(), 15.0);
 
   const json& series = doc.at("series");
   ASSERT_EQ(series.at("index").size(), 360U);

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -65,6 +66,12 @@ TEST_F(FleetClient, AFolderOfGoodLogsEndsWithZeroAndOneRowEach) {
   }
   // The hard-iron case's centre as Table 1 prints it (480.8, 5734.0), to the row's precision.
   EXPECT_NE(row_of(run.out, "hard1.csv").find("480."), std::string::npos) << run.out;
+  // Every figure is filled, the heading RMS before and after compensation included
+  // (file, log, outcome, centre x and y, rx, ry, rms before, rms after, warnings).
+  std::istringstream words(row_of(run.out, "hard1.csv"));
+  std::size_t count = 0;
+  for (std::string word; words >> word;) ++count;
+  EXPECT_EQ(count, 10U) << run.out;
   // The logs are stored with the device the client was given.
   EXPECT_NE(server.get("/api/v1/logs?device=van-3").body.find("\"total\":2"), std::string::npos);
 }

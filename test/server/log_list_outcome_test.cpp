@@ -86,7 +86,7 @@ TEST_F(LogListOutcome, RowsCarryStatusRmsWarningsAndRefusalReason) {
   const json& ok = items.at(0).at("analysis");
   EXPECT_EQ(ok.at("status"), "ok");
   EXPECT_DOUBLE_EQ(ok.at("heading_rms_after_deg").get<double>(),
-                   doc.at("deviation").at("stats").at("absolute_rms_deg").get<double>());
+                   doc.at("deviation").at("after").at("stats").at("absolute_rms_deg").get<double>());
   EXPECT_EQ(ok.at("warnings"), doc.at("warnings").size());
   EXPECT_TRUE(ok.at("error").is_null());
   const json& refused = items.at(1).at("analysis");

@@ -204,7 +204,7 @@ test('CompareClassifiesTable1Cases', async (page) => {
     const tr = page.locator(`[data-testid="comparison"] tr[data-log-id="${r.log_id}"]`);
     const phi = (await tr.locator('td.phi').textContent()).trim();
     if (r.ellipse.phi_determined) {
-      assert(phi === r.ellipse.phi.toFixed(2), `log ${r.log_id}: φ shows "${phi}", API ${r.ellipse.phi}`);
+      assert(phi === r.ellipse.phi_rad.toFixed(2), `log ${r.log_id}: φ shows "${phi}", API ${r.ellipse.phi_rad}`);
     } else {
       undetermined++;
       assert(phi === '—', `log ${r.log_id}: undetermined φ shows "${phi}"`);
@@ -217,7 +217,7 @@ test('CompareClassifiesTable1Cases', async (page) => {
     const beforeRms = Number(await tr.locator('td.error-before').textContent());
     const afterRms = Number(await tr.locator('td.error-after').textContent());
     assertNear(beforeRms, result.deviation.before.stats.absolute_rms_deg, 0.006, `log ${r.log_id} error before`);
-    assertNear(afterRms, result.deviation.stats.absolute_rms_deg, 0.006, `log ${r.log_id} error after`);
+    assertNear(afterRms, result.deviation.after.stats.absolute_rms_deg, 0.006, `log ${r.log_id} error after`);
   }
   // The near-circular original and hard-iron fits of Table 1 leave phi undetermined.
   assert(undetermined >= 3, `only ${undetermined} rows have φ undetermined`);
@@ -380,7 +380,7 @@ test('ReportPrintsOnOneA4Page', async (page) => {
   assert(ctx.ids.hard1, 'needs the Table 1 uploads of the first tests');
   const id = ctx.ids.hard1;
   const result = (await api(`/logs/${id}/analysis`)).body;
-  const before = result.deviation.before, after = result.deviation;
+  const before = result.deviation.before, after = result.deviation.after;
   await page.goto(`${ctx.base}/logs/${id}`);
   await page.getByRole('link', { name: 'Deviation card and adjustment report (print)' }).click();
   await page.waitForURL(`**/logs/${id}/report`);
@@ -589,7 +589,7 @@ test('LogsListShowsOutcomesAndReprocessNamesFailures', async (page) => {
   const goodRow = page.locator(`tr[data-log-id="${ids[0]}"]`);
   assert(await goodRow.locator('td.outcome').textContent() === 'analysed', 'the good log is not shown as analysed');
   const rms = await goodRow.locator('td.rms-after').textContent();
-  assert(rms === good.body.deviation.stats.absolute_rms_deg.toFixed(2), `RMS after shows "${rms}", API ${good.body.deviation.stats.absolute_rms_deg}`);
+  assert(rms === good.body.deviation.after.stats.absolute_rms_deg.toFixed(2), `RMS after shows "${rms}", API ${good.body.deviation.after.stats.absolute_rms_deg}`);
   assert(Number(await goodRow.locator('td.warnings-count').textContent()) === good.body.warnings.length, 'warnings count differs from the API');
   const badRow = page.locator(`tr[data-log-id="${ids[1]}"]`);
   assert(await badRow.locator('td.outcome').textContent() === 'refused', 'the line log is not shown as refused');
@@ -954,6 +954,11 @@ test('ContractEveryRouteAnswersItsSchema', async () => {
   await expect(304, 'GET', '/api/v1/logs/{id}/analysis', `/logs/${baseId}/analysis`, { headers: { 'if-none-match': result.headers.get('etag') } });
   assert((await settle(hardId)).status === 200, 'the hard-iron log was not analysed');
   assert((await settle(lineId)).status === 422, 'the line log was not refused');
+  // A log that names no unit: the result leaves unit out and says so in a warning.
+  const noUnitId = (await expect(201, 'POST', '/api/v1/logs', '/logs?file_name=contract-no-unit.csv', raw(caseCsv(original, { seed: 304 })))).body.log.id;
+  const noUnit = await settle(noUnitId);
+  assert(noUnit.status === 200 && !('unit' in noUnit.body) && noUnit.body.warnings.some((w) => w.code === 'unit_unknown'),
+    `a log without a unit: unit ${JSON.stringify(noUnit.body.unit)}, warnings ${JSON.stringify(noUnit.body.warnings?.map((w) => w.code))}`);
   await expect(404, 'GET', '/api/v1/logs/{id}/analysis', '/logs/999999/analysis');
   await expect(400, 'GET', '/api/v1/logs/{id}/analysis', `/logs/${baseId}/analysis?include=everything`);
   await expect(202, 'POST', '/api/v1/logs/{id}/analysis', `/logs/${baseId}/analysis`, json('POST', { parameters: { reference_mode: 'column' } }));
@@ -1019,7 +1024,7 @@ test('ContractEveryRouteAnswersItsSchema', async () => {
   const put = await expect(405, 'GET', '/api/v1/logs/{id}', `/logs/${baseId}`, { method: 'PUT' });
   assert(put.headers.get('allow'), '405 without Allow');
 
-  for (const id of [baseId, hardId, lineId, tumbleId]) await expect(204, 'DELETE', '/api/v1/logs/{id}', `/logs/${id}`);
+  for (const id of [baseId, hardId, lineId, tumbleId, noUnitId]) await expect(204, 'DELETE', '/api/v1/logs/{id}', `/logs/${id}`);
   await expect(404, 'DELETE', '/api/v1/logs/{id}', `/logs/${baseId}`);
 
   // Every operation of the document was called.
@@ -1132,7 +1137,7 @@ test('SignInWithTokenUploadReprocessSignOut', async (page) => {
 function ellipseOf(body) {
   const e = body.ellipse ?? body.fit?.ellipse ?? body.analysis?.ellipse;
   const c = e.center ?? [e.cx, e.cy];
-  return { cx: Array.isArray(c) ? c[0] : c.x, cy: Array.isArray(c) ? c[1] : c.y, rx: e.rx, ry: e.ry, phi: e.phi };
+  return { cx: Array.isArray(c) ? c[0] : c.x, cy: Array.isArray(c) ? c[1] : c.y, rx: e.rx, ry: e.ry, phi: e.phi_rad };
 }
 
 // ---- main -----------------------------------------------------------------

@@ -135,15 +135,16 @@ export function analysisView(raw) {
   const sigma = pick(ellipse, 'sigma') ?? {};
   const coverage = pick(a, 'coverage') ?? {};
   const series = pick(a, 'series') ?? {};
-  const after = report(pick(a, 'deviation'));
+  // A stale result of analysis version 1 kept the compensated report at the top of deviation.
+  const after = report(pick(a, 'deviation.after') ?? pick(a, 'deviation'));
   const before = report(pick(a, 'deviation.before'));
   return {
     version: pick(a, 'analysis_version') ?? '',
     unit: pick(a, 'unit') ?? '',
     axes: pick(a, 'axes') ?? '',
     sample_count: pick(a, 'sample_count'),
-    ellipse: { cx: ellipse.cx, cy: ellipse.cy, rx: ellipse.rx, ry: ellipse.ry, phi: ellipse.phi },
-    sigma: { cx: sigma.cx, cy: sigma.cy, rx: sigma.rx, ry: sigma.ry, phi: sigma.phi },
+    ellipse: { cx: ellipse.cx, cy: ellipse.cy, rx: ellipse.rx, ry: ellipse.ry, phi: pick(ellipse, 'phi_rad', 'phi') },
+    sigma: { cx: sigma.cx, cy: sigma.cy, rx: sigma.rx, ry: sigma.ry, phi: pick(sigma, 'phi_rad', 'phi') },
     quality: {
       rms: pick(a, 'fit.rms_residual'),
       rms_pct: pick(a, 'fit.rms_residual_pct'),
@@ -197,13 +198,13 @@ export function comparisonView(raw) {
       case_label: pick(r, 'case_label', 'log.case_label') ?? '',
       cx: Array.isArray(center) ? center[0] : pick(e, 'cx'),
       cy: Array.isArray(center) ? center[1] : pick(e, 'cy'),
-      rx: pick(e, 'rx'), ry: pick(e, 'ry'), phi: pick(e, 'phi'),
+      rx: pick(e, 'rx'), ry: pick(e, 'ry'), phi: pick(e, 'phi_rad'),
       // false for a near-circular fit: phi (and a change of phi) means nothing.
       phi_determined: pick(e, 'phi_determined'),
       phi_reason: pick(e, 'phi_undetermined_reason') ?? '',
       d: {
         cx: pick(change, 'dcx', 'cx'), cy: pick(change, 'dcy', 'cy'),
-        rx: pick(change, 'drx', 'rx'), ry: pick(change, 'dry', 'ry'), phi: pick(change, 'dphi', 'phi'),
+        rx: pick(change, 'drx', 'rx'), ry: pick(change, 'dry', 'ry'), phi: pick(change, 'dphi_rad'),
         center: pick(change, 'center_shift'),
       },
       classification: pick(r, 'disturbance', 'classification.kind', 'classification') ?? '',
