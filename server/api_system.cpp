@@ -155,6 +155,8 @@ json responses_of(const Route& route) {
   // its own; a busy database is 503.
   statuses.insert({400, 405, 500, 503});
   if (route.access != Access::Open) statuses.insert({401, 403});
+  // Any body over the server's limit is refused before the handler runs.
+  if (route.method == "POST" || route.method == "PATCH") statuses.insert(413);
   json responses = json::object();
   for (int status : statuses) {
     json response = {{"description", reason_for(status)}};
