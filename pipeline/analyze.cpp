@@ -10,6 +10,7 @@
 #include "analysis/ellipsoid_fit.hpp"
 #include "analysis/tilt.hpp"
 #include "pipeline/attitude.hpp"
+#include "pipeline/device_history.hpp"
 
 namespace swinglab::pipeline {
 namespace {
@@ -234,11 +235,35 @@ std::expected<RunOutcome, PipelineError> run_analysis(storage::Store& store, std
                                                  const AnalysisParameters& parameters, std::size_t series_points) {
   std::expected<ComputedResult, PipelineError> computed = compute_result(store, log_id, parameters, series_points);
   if (!computed) return std::unexpected(computed.error());
+  storage::Result<storage::LogRecord> log = store.get_log(log_id);
+  if (!log) return std::unexpected(from_storage(log.error()));
+  // Against the device's reference swing among its earlier logs (pipeline/device_history.hpp).
+  std::optional<ChangeDetector> detector;
+  if (!log->metadata.device_id.empty()) {
+    std::expected<ChangeDetector, PipelineError> opened = ChangeDetector::open(store, log->metadata.device_id);
+    if (!opened) return std::unexpected(opened.error());
+    detector.emplace(std::move(*opened));
+    if (std::expected<void, PipelineError> warned = detector->annotate(log_id, computed->analysis.result); !warned) {
+      return std::unexpected(warned.error());
+    }
+  }
   const storage::NewAnalysis& analysis = computed->analysis;
   storage::Result<storage::AnalysisRecord> saved =
       store.save_analysis(log_id, analysis.analysis_version, analysis.parameters_key, analysis.result);
   if (!saved) return std::unexpected(from_storage(saved.error()));
-  return RunOutcome{std::move(*saved), computed->refusal};
+  RunOutcome outcome{std::move(*saved), computed->refusal};
+  if (!detector) return outcome;
+  // The device's later swings follow this result; this one is judged again in
+  // case an earlier swing of the device was saved while it was computed.
+  if (std::expected<void, PipelineError> noted = detector->saved(log_id, outcome.record); !noted) {
+    return std::unexpected(noted.error());
+  }
+  std::expected<std::vector<storage::AnalysisRecord>, PipelineError> refreshed = detector->refresh(log_id);
+  if (!refreshed) return std::unexpected(refreshed.error());
+  for (storage::AnalysisRecord& record : *refreshed) {
+    if (record.id == outcome.record.id) outcome.record = std::move(record);
+  }
+  return outcome;
 }
 
 }  // namespace swinglab::pipeline

@@ -123,8 +123,12 @@ std::expected<ComputedResult, PipelineError> compute_result(storage::Store& stor
 
 // compute_result, then saves the result under (log, version, parameters_key):
 // saving again replaces the row, so re-running is idempotent. A refusal is saved
-// as a "refused" result and returned in RunOutcome::refusal. Fails with
-// NotFound, Busy or Storage.
+// as a "refused" result and returned in RunOutcome::refusal. For a log with a
+// device_id the result is first compared with the device's reference swing
+// among its earlier logs (a `calibration_changed` warning when it changed,
+// pipeline/device_history.hpp), and after the save the warnings of the
+// device's later logs are brought in line with it. Fails with NotFound, Busy
+// or Storage.
 std::expected<RunOutcome, PipelineError> run_analysis(storage::Store& store, std::int64_t log_id,
                                                  const AnalysisParameters& parameters,
                                                  std::size_t series_points = kStoredSeriesPoints);

@@ -4,7 +4,9 @@
 #include <algorithm>
 #include <condition_variable>
 #include <exception>
+#include <map>
 #include <mutex>
+#include <set>
 #include <span>
 #include <thread>
 #include <utility>
@@ -12,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "pipeline/analyze.hpp"
+#include "pipeline/device_history.hpp"
 #include "pipeline/log_filter.hpp"
 
 namespace swinglab::pipeline {
@@ -256,6 +259,130 @@ class AnalysedAhead {
   std::vector<std::thread> workers_;
 };
 
+// Retries a storage read or write of the batch while the database is Busy.
+template <typename Call>
+auto retry_busy(Call call) {
+  auto result = call();
+  for (int attempt = 1; !result && result.error().kind == storage::StorageError::Kind::Busy &&
+                        attempt < kBatchBusyRetries;
+       ++attempt) {
+    result = call();
+  }
+  return result;
+}
+
+// The calibration_changed warnings of a batch (pipeline/device_history.hpp).
+// Each analysed log is compared with its device's reference swing when it is
+// committed, on the committing thread: logs are committed in id order, which is
+// upload order, so every log is judged against the new results of the earlier
+// logs of the batch. Afterwards the devices whose later logs were judged on
+// results the batch replaced (logs outside the batch, or committed before an
+// earlier-uploaded one) are refreshed.
+class BatchHistory {
+ public:
+  explicit BatchHistory(storage::Store& store) : store_(store) {}
+
+  // Adds the warning to an analysed step's result before it is committed.
+  std::expected<void, PipelineError> annotate(storage::BatchStep& step) {
+    if (step.kind != storage::BatchStepKind::Analysed || !step.result) return {};
+    storage::Result<storage::LogRecord> log = retry_busy([&] { return store_.get_log(step.log_id); });
+    // Deleted since it was analysed: the commit counts it as skipped.
+    if (!log && log.error().kind == storage::StorageError::Kind::NotFound) return {};
+    if (!log) return std::unexpected(from_storage(log.error()));
+    device_of_[log->id] = log->metadata.device_id;
+    if (log->metadata.device_id.empty()) return {};
+    std::expected<ChangeDetector*, PipelineError> detector = detector_of(log->metadata.device_id);
+    if (!detector) return std::unexpected(detector.error());
+    std::expected<void, PipelineError> warned = (*detector)->annotate(log->id, step.result->result);
+    for (int attempt = 1; !warned && warned.error().retryable() && attempt < kBatchBusyRetries; ++attempt) {
+      warned = (*detector)->annotate(log->id, step.result->result);
+    }
+    return warned;
+  }
+
+  // After the step of log_id was committed: its result is the stored one now.
+  // When its stamp cannot be read the detector merely forgets the figures and
+  // reads the stored result again if a later log needs it: nothing to report.
+  void committed(std::int64_t log_id) {
+    const auto device = device_of_.find(log_id);
+    if (device == device_of_.end() || device->second.empty()) return;
+    const auto detector = detectors_.find(device->second);
+    if (detector != detectors_.end()) static_cast<void>(detector->second.saved(log_id, std::nullopt));
+  }
+
+  // Refreshes the devices of the batch's logs (`scope`, ascending ids) where a
+  // judgement made before the batch, or out of upload order, may be stale.
+  std::expected<void, PipelineError> refresh(std::span<const std::int64_t> scope) {
+    std::map<std::string, std::set<std::int64_t>> by_device;
+    for (std::int64_t id : scope) {
+      auto known = device_of_.find(id);
+      if (known == device_of_.end()) {
+        storage::Result<storage::LogRecord> log = retry_busy([&] { return store_.get_log(id); });
+        if (!log && log.error().kind == storage::StorageError::Kind::NotFound) continue;
+        if (!log) return std::unexpected(from_storage(log.error()));
+        known = device_of_.emplace(id, log->metadata.device_id).first;
+      }
+      if (!known->second.empty()) by_device[known->second].insert(id);
+    }
+    for (const auto& [device, ids] : by_device) {
+      storage::Result<std::vector<storage::LogRecord>> logs = retry_busy([&] { return store_.logs_of_device(device); });
+      if (!logs) return std::unexpected(from_storage(logs.error()));
+      const std::optional<std::int64_t> from = stale_from(*logs, ids);
+      if (!from) continue;
+      std::expected<ChangeDetector*, PipelineError> detector = detector_of(device);
+      if (!detector) return std::unexpected(detector.error());
+      std::expected<std::vector<storage::AnalysisRecord>, PipelineError> refreshed = (*detector)->refresh(from);
+      for (int attempt = 1; !refreshed && refreshed.error().retryable() && attempt < kBatchBusyRetries; ++attempt) {
+        refreshed = (*detector)->refresh(from);
+      }
+      if (!refreshed) return std::unexpected(refreshed.error());
+    }
+    return {};
+  }
+
+ private:
+  // One detector per device, opened at its first log: it keeps the figures of
+  // the device's results it read or committed, so each log is compared without
+  // reading its reference's document again. Logs uploaded meanwhile come after
+  // every log of the batch, so its list of the device's logs still holds each
+  // batch log's earlier logs.
+  std::expected<ChangeDetector*, PipelineError> detector_of(const std::string& device) {
+    const auto open = detectors_.find(device);
+    if (open != detectors_.end()) return &open->second;
+    std::expected<ChangeDetector, PipelineError> opened = ChangeDetector::open(store_, device);
+    for (int attempt = 1; !opened && opened.error().retryable() && attempt < kBatchBusyRetries; ++attempt) {
+      opened = ChangeDetector::open(store_, device);
+    }
+    if (!opened) return std::unexpected(opened.error());
+    return &detectors_.emplace(device, std::move(*opened)).first->second;
+  }
+
+  // The first of the device's logs (oldest first) whose judgement may rest on
+  // a result the batch replaced after it was made: a log after the batch's
+  // first one that the batch did not analyse, or a batch log committed before
+  // an earlier-uploaded one (a higher id uploaded earlier).
+  static std::optional<std::int64_t> stale_from(const std::vector<storage::LogRecord>& logs,
+                                                const std::set<std::int64_t>& batch) {
+    bool started = false;
+    std::int64_t highest = 0;
+    for (const storage::LogRecord& log : logs) {
+      const bool in_batch = batch.contains(log.id);
+      if (!started) {
+        started = in_batch;
+        highest = log.id;  // of the batch's first log once started
+        continue;
+      }
+      if (!in_batch || log.id < highest) return log.id;
+      highest = std::max(highest, log.id);
+    }
+    return std::nullopt;
+  }
+
+  storage::Store& store_;
+  std::map<std::int64_t, std::string> device_of_;
+  std::map<std::string, ChangeDetector> detectors_;
+};
+
 std::size_t thread_count(std::size_t requested) {
   if (requested > 0) return requested;
   return std::max<std::size_t>(1, std::thread::hardware_concurrency());
@@ -285,6 +412,7 @@ std::expected<BatchResult, PipelineError> run_batch(storage::Store& store, const
   const std::span<const std::int64_t> pending = pending_logs(*ids, batch.progress);
   AnalysedAhead analysed(store, pending, request.parameters,
                          std::min(thread_count(callbacks.analysis_threads), std::max<std::size_t>(1, pending.size())));
+  BatchHistory history(store);
   for (std::size_t index = 0; index < pending.size(); ++index) {
     const std::int64_t log_id = pending[index];
     if (callbacks.should_stop && callbacks.should_stop()) {
@@ -292,9 +420,13 @@ std::expected<BatchResult, PipelineError> run_batch(storage::Store& store, const
       break;
     }
     auto [step, failure] = analysed.take(index);
+    if (std::expected<void, PipelineError> warned = history.annotate(step); !warned) {
+      return std::unexpected(warned.error());
+    }
     std::expected<storage::JobProgress, PipelineError> committed =
         commit_step(store, callbacks.job_id, std::move(step), batch.progress);
     if (!committed) return std::unexpected(committed.error());
+    history.committed(log_id);
     if (committed->failed > batch.progress.failed && batch.failures.size() < kMaxReportedFailures) {
       batch.failures.push_back({log_id, std::move(failure)});
     }
@@ -305,6 +437,14 @@ std::expected<BatchResult, PipelineError> run_batch(storage::Store& store, const
     }
   }
   report();
+  if (!batch.stopped) {
+    // Every log of the batch, those of an earlier interrupted run included.
+    const auto last = batch.progress.through ? std::upper_bound(ids->begin(), ids->end(), *batch.progress.through)
+                                             : ids->begin();
+    if (std::expected<void, PipelineError> refreshed = history.refresh({ids->begin(), last}); !refreshed) {
+      return std::unexpected(refreshed.error());
+    }
+  }
   return batch;
 }
 

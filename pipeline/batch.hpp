@@ -82,9 +82,15 @@ std::span<const std::int64_t> pending_logs(std::span<const std::int64_t> ids, co
 // batch_scope). A log whose analysis is refused, or whose run fails permanently,
 // counts as failed; a log deleted before its result is saved counts as skipped;
 // a Busy database is retried (kBatchBusyRetries) before the log counts as
-// failed. Fails when the list of logs cannot be read or, for a job, when the
-// job's progress cannot be written (Busy, or Storage for a job that is no
-// longer running here).
+// failed. A log with a device_id is compared with its device's reference
+// swing when it is committed, so it sees the new results of the batch's earlier
+// logs, and its result carries a `calibration_changed` warning when the
+// calibration changed (pipeline/device_history.hpp); once the batch has
+// finished, the devices whose other logs were judged on results it replaced
+// are refreshed, so the warnings follow the new results. Fails when the list
+// of logs cannot be read, when the device history cannot be read or, for a
+// job, when the job's progress cannot be written (Busy, or Storage for a job
+// that is no longer running here).
 std::expected<BatchResult, PipelineError> run_batch(storage::Store& store, const ReprocessRequest& request,
                                                const storage::JobProgress& resume_from,
                                                const BatchCallbacks& callbacks);

@@ -952,6 +952,35 @@ Result<AnalysisRecord> Store::save_analysis(std::int64_t log_id, const std::stri
   return saved;
 }
 
+Result<AnalysisRecord> Store::replace_analysis_result(std::int64_t analysis_id, std::int64_t revision,
+                                                      const std::string& result) {
+  SWINGLAB_LEASE(db);
+  SWINGLAB_BEGIN(transaction, db, Immediate);
+  auto statement = db.prepare(std::string("UPDATE analyses SET result = ?3, revision = revision + 1 "
+                                          "WHERE id = ?1 AND revision = ?2 RETURNING ") +
+                              kAnalysisColumns);
+  if (!statement) return std::unexpected(statement.error());
+  statement->bind(1, analysis_id);
+  statement->bind(2, revision);
+  statement->bind(3, std::string_view(result));
+  auto saved = single_analysis(*statement);
+  if (!saved) return std::unexpected(saved.error());
+  if (*saved) {
+    SWINGLAB_TRY(statement->run());
+    SWINGLAB_TRY(transaction->commit());
+    return std::move(**saved);
+  }
+  auto exists = db.prepare("SELECT revision FROM analyses WHERE id = ?1");
+  if (!exists) return std::unexpected(exists.error());
+  exists->bind(1, analysis_id);
+  auto row = exists->step();
+  if (!row) return std::unexpected(row.error());
+  if (!*row) return std::unexpected(error(Kind::NotFound, "no analysis with id " + std::to_string(analysis_id)));
+  return std::unexpected(error(Kind::Conflict, "analysis " + std::to_string(analysis_id) + " is at revision " +
+                                                   std::to_string(exists->int64_at(0)) + ", not " +
+                                                   std::to_string(revision)));
+}
+
 Result<std::optional<AnalysisRecord>> Store::find_analysis(std::int64_t log_id,
                                                            const std::string& analysis_version,
                                                            const std::string& parameters_key) {

@@ -336,6 +336,14 @@ class Store {
   Result<std::optional<AnalysisRecord>> find_analysis(std::int64_t log_id,
                                                       const std::string& analysis_version,
                                                       const std::string& parameters_key);
+  // Replaces the result text of the stored row analysis_id, provided it is
+  // still at `revision` (nobody saved it since it was read): the revision goes
+  // up by 1, created_at stays, so the row keeps its place among the log's
+  // results (a rewrite of a document, e.g. its warnings, not a new analysis).
+  // Conflict when the row has moved on to another revision; NotFound when it
+  // is gone (log deleted).
+  Result<AnalysisRecord> replace_analysis_result(std::int64_t analysis_id, std::int64_t revision,
+                                                 const std::string& result);
   // The most recently saved result of that version, any parameters.
   Result<std::optional<AnalysisRecord>> latest_analysis(std::int64_t log_id,
                                                         const std::string& analysis_version);

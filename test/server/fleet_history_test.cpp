@@ -81,6 +81,30 @@ class FleetHistory : public testing::ServerTest {
     return json::object();
   }
 
+  // The calibration_changed warnings of the log's stored result (GET .../analysis).
+  static json stored_warnings(const ServerProcess& server, std::int64_t id) {
+    const json doc = get_json(server, "/api/v1/logs/" + std::to_string(id) + "/analysis");
+    json out = json::array();
+    for (const json& warning : doc.at("warnings"))
+      if (warning.at("code") == "calibration_changed") out.push_back(warning);
+    return out;
+  }
+
+  // Reprocesses a device's logs as a batch job and waits for it.
+  static void reprocess_device(const ServerProcess& server, const std::string& device) {
+    const Reply queued = server.request(http::verb::post, "/api/v1/reprocess",
+                                        R"({"filter":{"device_id":")" + device + R"("}})", "application/json");
+    ASSERT_EQ(queued.status, 202) << queued.body;
+    const std::string path = "/api/v1/jobs/" + std::to_string(json::parse(queued.body).at("job").at("id").get<std::int64_t>());
+    const auto deadline = std::chrono::steady_clock::now() + kAnalysisDeadline;
+    json job = get_json(server, path);
+    while (job.at("state") != "succeeded" && job.at("state") != "failed" && std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      job = get_json(server, path);
+    }
+    ASSERT_EQ(job.at("state"), "succeeded") << job.dump();
+  }
+
   static double due_gauge(const ServerProcess& server) {
     const std::string text = server.get("/metrics").body;
     const std::string name = "\nswinglab_devices_due ";
@@ -120,6 +144,33 @@ TEST_F(FleetHistory, TheStepIsFlaggedOnTheRightSwingAndTheDueListFollows) {
     EXPECT_NEAR(items[0].at("field_magnitude").get<double>(), field_radius(), 0.005 * field_radius());
     EXPECT_NEAR(items[0].at("heading_rms_after_deg").get<double>(), 0.0, 0.3);
     EXPECT_TRUE(items[0].at("smith_before").is_object());
+
+    // The stored result of the swing after the step carries the warning, with
+    // the same figures as the history's change; no other swing's result does.
+    for (std::size_t i = 0; i < 6; ++i) {
+      const json warnings = stored_warnings(server, van7[i]);
+      ASSERT_EQ(warnings.size(), i == 4 ? 1U : 0U) << i << ": " << warnings.dump();
+    }
+    const json on_result = stored_warnings(server, van7[4])[0];
+    EXPECT_EQ(on_result.at("reference_log_id"), van7[3]);
+    EXPECT_EQ(on_result.at("classification"), "hard_iron");
+    EXPECT_EQ(on_result, items[4].at("warnings")[0]);
+    for (const char* key : {"center_shift", "center_shift_sigma", "center_heading_deg", "reason"}) {
+      EXPECT_EQ(on_result.at(key), items[4].at("change").at(key)) << key;
+    }
+    // The log list counts it among the result's warnings.
+    const json listed = get_json(server, "/api/v1/logs?device_id=van-7&sort=id&order=asc");
+    EXPECT_GE(listed.at("items")[4].at("analysis").at("warnings").get<int>(), 1) << listed.at("items")[4].dump();
+
+    // Reprocessing the device's logs as a batch rebuilds the history: the
+    // warning is still on the swing after the step, and only there.
+    reprocess_device(server, "van-7");
+    for (std::size_t i = 0; i < 6; ++i) {
+      const json warnings = stored_warnings(server, van7[i]);
+      ASSERT_EQ(warnings.size(), i == 4 ? 1U : 0U) << i << ": " << warnings.dump();
+    }
+    EXPECT_EQ(stored_warnings(server, van7[4])[0].at("reference_log_id"), van7[3]);
+    EXPECT_EQ(get_json(server, "/api/v1/devices/van-7/history").at("items"), items);
 
     // Paging and filters list a part; the changes stay judged on the whole history.
     const json page = get_json(server, "/api/v1/devices/van-7/history?limit=2&offset=4");
