@@ -27,8 +27,8 @@ using nlohmann::json;
 constexpr double kDegPerRad = 180.0 / std::numbers::pi;
 
 template <class T, class Build>
-std::unique_ptr<const Object<T>> table(std::string name, std::string description, Build build) {
-  auto t = std::make_unique<Object<T>>(std::move(name), std::move(description));
+std::unique_ptr<const Object<T>> table(std::string name, std::string description, Build build, bool closed = true) {
+  auto t = std::make_unique<Object<T>>(std::move(name), std::move(description), closed);
   build(*t);
   return t;
 }
@@ -49,12 +49,18 @@ struct DocumentWarning {
 };
 
 const Object<DocumentWarning>& warning_table() {
-  static const auto t = table<DocumentWarning>("AnalysisWarning", "Something the figures do not show by themselves",
-                                               [](Object<DocumentWarning>& o) {
-    o.field("code", "Stable machine-readable code, e.g. partial_coverage, phi_undetermined, unit_unknown",
-            &DocumentWarning::code)
-        .field("message", "One sentence with the figures that raised it", &DocumentWarning::message);
-  });
+  // Open: a calibration_changed warning (pipeline/device_history) also carries
+  // the figures of its comparison, the fields of a history item's "change".
+  static const auto t = table<DocumentWarning>(
+      "AnalysisWarning",
+      "Something the figures do not show by themselves. A calibration_changed warning also carries the figures of "
+      "the comparison with the device's reference swing (the fields of a device history item's change object)",
+      [](Object<DocumentWarning>& o) {
+        o.field("code", "Stable machine-readable code, e.g. partial_coverage, phi_undetermined, unit_unknown",
+                &DocumentWarning::code)
+            .field("message", "One sentence with the figures that raised it", &DocumentWarning::message);
+      },
+      false);
   return *t;
 }
 
