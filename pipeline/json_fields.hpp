@@ -106,7 +106,8 @@ json value_of(const T& value) {
     return value ? value_of(*value) : json(nullptr);
   } else if constexpr (std::ranges::range<U>) {
     json out = json::array();
-    for (const auto& item : value) out.push_back(value_of(item));
+    // As the range's value type: a std::vector<bool> yields proxy references.
+    for (const auto& item : value) out.push_back(value_of<std::ranges::range_value_t<U>>(item));
     return out;
   } else {
     static_assert(detail::dependent_false<U>, "json_fields: no JSON value for this C++ type");
