@@ -21,16 +21,19 @@ namespace swinglab::pipeline {
 //        "reference_column": "heading_ref", "axes": "x,y" | "x,-z,y",
 //        "rate_mode": "auto"|"free"|"whole_turns", "baseline_zero_deg": number|null,
 //        "attitude": "auto"|"pitch_roll_columns"|"accelerometer"|"none"}
+// The members are ordered so that the struct has no tail padding: libc++ 16's
+// std::expected keeps its has-value flag in the tail padding of its value, and
+// a copy of a trivially copyable value overwrote it (found by fuzz_http).
 struct AnalysisParameters {
   analysis::ReferenceMode reference_mode = analysis::ReferenceMode::Auto;
+  AttitudeSource attitude = AttitudeSource::Auto;  // pipeline/attitude.hpp
+  analysis::RateMode rate_mode = analysis::RateMode::Auto;
   Channel reference_column = Channel::heading_ref;
   analysis::AxisConvention convention;  // "FORWARD,RIGHT": how the heading reads (mx; my)
   // "FORWARD,RIGHT,DOWN": the sensor's mounting; the field (and accelerometer) is
   // turned into the vehicle's axes before anything else, and convention is x,y.
   std::optional<analysis::SensorAxes> sensor_axes;
-  analysis::RateMode rate_mode = analysis::RateMode::Auto;
   std::optional<double> baseline_zero_deg;  // the paper's baseline-run zero
-  AttitudeSource attitude = AttitudeSource::Auto;  // pipeline/attitude.hpp
 
   friend bool operator==(const AnalysisParameters&, const AnalysisParameters&) = default;
 };
