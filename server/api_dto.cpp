@@ -308,9 +308,14 @@ json device_schemas() {
         {"smith_heading_deg", nullable_number},
         {"field_change_pct", number},
         {"field_magnitude_changed", {{"type", "boolean"}}},
-        {"reason", text}}}};
+        {"reason", text},
+        {"unit", text},
+        {"anisotropy_change", number},
+        {"anisotropy_sigma", number},
+        {"smith_sigma_deg", nullable_number}}}};
+  // Open: a calibration_changed warning also carries the figures of its change.
   const json warning = {{"type", "object"},
-                        {"additionalProperties", false},
+                        {"additionalProperties", true},
                         {"required", json::array({"code", "message"})},
                         {"properties", {{"code", text}, {"message", text}}}};
   const json change_or_null = {{"anyOf", json::array({json{{"$ref", "#/components/schemas/CalibrationChange"}},

@@ -233,7 +233,8 @@ test('CompareListsRefusedLogBesideTheOthers', async (page) => {
   const rows = ['t,mx,my'];
   for (let i = 0; i < 60; i++) rows.push(`${i},${10 * i},${20 * i}`);
   const created = await api('/logs?file_name=line.csv&session_id=refused-demo', { method: 'POST', headers: { 'content-type': 'text/csv' }, body: `${rows.join('\n')}\n` });
-  assert(created.status === 201, `upload answered ${created.status}`);
+  // 200: the contract test may have stored the same bytes already (deduplicated).
+  assert(created.status === 201 || created.status === 200, `upload answered ${created.status}`);
   const lineId = created.body.log.id;
   const deadline = Date.now() + ANALYSIS_TIMEOUT_MS;
   while ((await api(`/logs/${lineId}/analysis`)).status === 202 && Date.now() < deadline) await new Promise((r) => setTimeout(r, 100));
@@ -312,7 +313,8 @@ test('XssUnitAndLabelsReachChartsAsText', async (page) => {
   const query = new URLSearchParams({ unit: 'uT', case_label: label, file_name: 'unit-xss.csv' });
   const upload = async (params, seed) => {
     const created = await api(`/logs?${params}`, { method: 'POST', headers: { 'content-type': 'text/csv' }, body: caseCsv(soft1, { seed }) });
-    assert(created.status === 201, `upload answered ${created.status}`);
+    // 200: the contract test may have stored the same bytes already (deduplicated).
+  assert(created.status === 201 || created.status === 200, `upload answered ${created.status}`);
     const id = created.body.log.id;
     const deadline = Date.now() + ANALYSIS_TIMEOUT_MS;
     while ((await api(`/logs/${id}/analysis`)).status === 202 && Date.now() < deadline) await new Promise((r) => setTimeout(r, 100));
@@ -444,7 +446,8 @@ test('GaussScaleFiguresAndPlainMessages', async (page) => {
   // The original case with a field of radius ~0.2 (gauss): figures keep their digits.
   const original = TABLE1.find((c) => c.name === 'original');
   const created = await api('/logs?file_name=gauss.csv&unit=gauss', { method: 'POST', headers: { 'content-type': 'text/csv' }, body: caseCsv(original, { seed: 31, scale: 1 / 30000 }) });
-  assert(created.status === 201, `upload answered ${created.status}`);
+  // 200: the contract test may have stored the same bytes already (deduplicated).
+  assert(created.status === 201 || created.status === 200, `upload answered ${created.status}`);
   const id = created.body.log.id;
   const deadline = Date.now() + ANALYSIS_TIMEOUT_MS;
   let result;
@@ -1034,7 +1037,8 @@ test('ContractEveryRouteAnswersItsSchema', async () => {
 
 test('ThreeAxisLogShowsSamplesEllipsoidAndCoverageGaps', async (page) => {
   const created = await api('/logs?file_name=tumble.csv&unit=uT', { method: 'POST', headers: { 'content-type': 'text/csv' }, body: tumbleCsv() });
-  assert(created.status === 201, `upload answered ${created.status}`);
+  // 200: the contract test may have stored the same bytes already (deduplicated).
+  assert(created.status === 201 || created.status === 200, `upload answered ${created.status}`);
   const id = created.body.log.id;
   await page.goto(`${ctx.base}/logs/${id}`);
   const chart = page.locator('[data-testid="samples-3d"]');
