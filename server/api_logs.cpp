@@ -563,15 +563,23 @@ std::expected<pipeline::AnalysisParameters, Response> reprocess_parameters(const
 Response handle_reprocess_log(const Request& request, Services& services) {
   const std::optional<std::int64_t> id = parse_id(request.path_param("id"));
   if (!id) return problem_response({ApiErrorKind::NotFound, "No log with this id.", {}, {}}, request.path);
+  // The request is checked before any running job is looked at, so that a bad
+  // body is refused the same way whatever the queue holds.
+  std::expected<pipeline::AnalysisParameters, Response> parameters = reprocess_parameters(request, *id, services);
+  if (!parameters) return std::move(parameters.error());
+  const std::string payload = pipeline::analysis_parameters_text(*parameters);
   storage::Result<std::optional<storage::JobRecord>> job = services.store.latest_job_for_log(*id);
   if (!job) return storage_problem(job.error(), request);
   if (*job && ((*job)->state == storage::JobState::Queued || (*job)->state == storage::JobState::Running)) {
-    return json_response(202, job_body(**job));
+    if ((*job)->payload == payload) return json_response(202, job_body(**job));
+    return problem_response({ApiErrorKind::Conflict,
+                             "Job " + std::to_string((*job)->id) + " is still analysing this log with other "
+                             "parameters; send the request again when it has ended (GET /api/v1/jobs/" +
+                             std::to_string((*job)->id) + ").",
+                             {}, {}},
+                            request.path);
   }
-  std::expected<pipeline::AnalysisParameters, Response> parameters = reprocess_parameters(request, *id, services);
-  if (!parameters) return std::move(parameters.error());
-  storage::Result<storage::JobRecord> created = services.store.create_job(
-      storage::JobKind::Analyze, *id, pipeline::analysis_parameters_text(*parameters));
+  storage::Result<storage::JobRecord> created = services.store.create_job(storage::JobKind::Analyze, *id, payload);
   if (!created) return storage_problem(created.error(), request);
   if (services.wake_workers) services.wake_workers();
   return json_response(202, job_body(*created));

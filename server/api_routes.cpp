@@ -137,8 +137,9 @@ const std::vector<Route>& routes() {
        {{200, "AnalysisResponse"}, {202, "JobResponse"}}},
       {"POST", "/api/v1/logs/{id}/analysis", handle_reprocess_log, Access::Write,
        "Queue the analysis of this log with the current analysis version (202 with the job); optional body "
-       "{parameters}, else the parameters of its latest result",
-       {202, 400, 404}, {}, {{202, "JobResponse"}}, "AnalysisRequest"},
+       "{parameters}, else the parameters of its latest result. A job already queued or running for the log "
+       "with the same parameters is answered as is; with other parameters, 409",
+       {202, 400, 404, 409}, {}, {{202, "JobResponse"}}, "AnalysisRequest"},
       {"GET", "/api/v1/logs/{id}/calibration", handle_log_calibration, Access::Read,
        "Three-axis ellipsoid calibration as swinglab JSON, ArduPilot or PX4 parameters, or a C header",
        {200, 400, 404, 422}, {choice("format", calibration_formats(), "Body format (default json)")},

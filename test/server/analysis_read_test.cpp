@@ -35,9 +35,9 @@ class AnalysisReadTest : public ::testing::Test {
     id_ = outcome->log.id;
   }
 
-  Response request(const std::string& method) {
+  Response request(const std::string& method, const std::string& body = {}) {
     Services services{*store_, config_, metrics_, {}};
-    return dispatch(make_request(method, "/api/v1/logs/" + std::to_string(id_) + "/analysis", {}, {}), services);
+    return dispatch(make_request(method, "/api/v1/logs/" + std::to_string(id_) + "/analysis", {}, body), services);
   }
 
   bool has_job() {
@@ -89,6 +89,24 @@ TEST_F(AnalysisReadTest, ReprocessingIsAnExplicitPost) {
   const nlohmann::json first = nlohmann::json::parse(queued.body);
   const nlohmann::json again = nlohmann::json::parse(request("POST").body);
   EXPECT_EQ(first.at("job").at("id"), again.at("job").at("id"));
+}
+
+TEST_F(AnalysisReadTest, ABadBodyIsRefusedWhileAJobWaits) {
+  ASSERT_EQ(request("POST").status, 202);
+  const Response bad = request("POST", R"({"parameters": {"reference_mode": "sideways"}})");
+  EXPECT_EQ(bad.status, 400) << bad.body;
+  EXPECT_NE(bad.body.find("sideways"), std::string::npos) << bad.body;
+}
+
+TEST_F(AnalysisReadTest, OtherParametersWhileAJobWaitsAreAConflict) {
+  const nlohmann::json first = nlohmann::json::parse(request("POST").body);
+  const Response other = request("POST", R"({"parameters": {"reference_mode": "uniform_rotation"}})");
+  EXPECT_EQ(other.status, 409) << other.body;
+  const std::string job = "Job " + std::to_string(first.at("job").at("id").get<std::int64_t>());
+  EXPECT_NE(other.body.find(job), std::string::npos) << other.body;
+  storage::Result<std::optional<storage::JobRecord>> latest = store_->latest_job_for_log(id_);
+  ASSERT_TRUE(latest.has_value() && latest->has_value());
+  EXPECT_EQ((*latest)->id, first.at("job").at("id").get<std::int64_t>());  // no second job queued
 }
 
 }  // namespace
