@@ -615,4 +615,19 @@ std::expected<std::vector<storage::AnalysisRecord>, PipelineError> refresh_calib
   return detector->refresh(from_log_id);
 }
 
+std::expected<void, PipelineError> refresh_after_log_change(storage::Store& store, const storage::LogRecord& before,
+                                                            const std::optional<storage::LogRecord>& after) {
+  const std::string& left = before.metadata.device_id;
+  if (after && after->metadata.device_id == left && is_baseline(*after) == is_baseline(before)) return {};
+  std::vector<std::string> devices{left};
+  if (after && after->metadata.device_id != left) devices.push_back(after->metadata.device_id);
+  for (const std::string& device : devices) {
+    if (device.empty()) continue;
+    std::expected<std::vector<storage::AnalysisRecord>, PipelineError> refreshed =
+        refresh_calibration_warnings(store, device);
+    if (!refreshed) return std::unexpected(refreshed.error());
+  }
+  return {};
+}
+
 }  // namespace swinglab::pipeline

@@ -180,4 +180,13 @@ std::expected<std::vector<storage::AnalysisRecord>, PipelineError> refresh_calib
     storage::Store& store, const std::string& device_id, std::optional<std::int64_t> from_log_id = std::nullopt,
     const analysis::ChangePolicy& policy = {});
 
+// A log's metadata was changed (`after`) or the log deleted (std::nullopt):
+// when that moved it to another device, or tagged or untagged it as the
+// baseline, the `calibration_changed` warnings of the device it left and of
+// the one it joined are refreshed, since what their swings compare with may
+// have changed. Other edits change nothing. Fails with Busy or Storage (the
+// edit itself stands; the next analysis of the device refreshes again).
+std::expected<void, PipelineError> refresh_after_log_change(storage::Store& store, const storage::LogRecord& before,
+                                                            const std::optional<storage::LogRecord>& after);
+
 }  // namespace swinglab::pipeline

@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <array>
 #include <charconv>
+#include <iostream>
 #include <limits>
 #include <sstream>
 
@@ -9,6 +10,7 @@
 
 #include "analysis/swing_analysis.hpp"
 #include "ingest/parse.hpp"
+#include "pipeline/device_history.hpp"
 #include "pipeline/result_document.hpp"
 #include "pipeline/log_filter.hpp"
 #include "server/api_dto.hpp"
@@ -316,6 +318,21 @@ json log_request_schemas() {
   return {{"LogPatch", std::move(patch)}, {"AnalysisRequest", std::move(analysis)}};
 }
 
+namespace {
+
+// The edit stands even when the refresh fails (a busy store): the warnings
+// follow at the device's next analysis, so the failure is logged, not answered.
+void refresh_histories(Services& services, const storage::LogRecord& before,
+                       const std::optional<storage::LogRecord>& after, const Request& request) {
+  std::expected<void, pipeline::PipelineError> refreshed = pipeline::refresh_after_log_change(services.store, before, after);
+  if (!refreshed) {
+    std::cerr << "warning: " << percent_encode_path(request.path) << ": the device history's change warnings were not refreshed: "
+              << refreshed.error().message << '\n';
+  }
+}
+
+}  // namespace
+
 Response handle_patch_log(const Request& request, Services& services) {
   const std::optional<std::int64_t> id = parse_id(request.path_param("id"));
   if (!id) return problem_response({ApiErrorKind::NotFound, "No log with this id.", {}, {}}, request.path);
@@ -349,16 +366,22 @@ Response handle_patch_log(const Request& request, Services& services) {
       return bad_request("Unknown or read-only field \"" + key + "\".", request);
     }
   }
+  storage::Result<storage::LogRecord> before = services.store.get_log(*id);
+  if (!before) return storage_problem(before.error(), request);
   storage::Result<storage::LogRecord> updated = services.store.update_log_metadata(*id, patch);
   if (!updated) return storage_problem(updated.error(), request);
+  refresh_histories(services, *before, *updated, request);
   return json_response(200, log_body(*updated));
 }
 
 Response handle_delete_log(const Request& request, Services& services) {
   const std::optional<std::int64_t> id = parse_id(request.path_param("id"));
   if (!id) return problem_response({ApiErrorKind::NotFound, "No log with this id.", {}, {}}, request.path);
+  storage::Result<storage::LogRecord> before = services.store.get_log(*id);
+  if (!before) return storage_problem(before.error(), request);
   storage::Result<void> deleted = services.store.delete_log(*id);
   if (!deleted) return storage_problem(deleted.error(), request);
+  refresh_histories(services, *before, std::nullopt, request);
   Response response;
   response.status = 204;
   response.content_type.clear();  // no content, so no content type

@@ -263,6 +263,45 @@ TEST_F(DeviceHistoryWarnings, TheLatestBaselineBeforeASwingIsItsReference) {
   for (std::int64_t id : ids) EXPECT_TRUE(warnings_of(id).empty()) << id;
 }
 
+// Metadata edits that change what a swing compares with refresh the stored
+// warnings at once (the server calls refresh_after_log_change after PATCH and
+// DELETE), not at the device's next analysis.
+TEST_F(DeviceHistoryWarnings, TaggingMovingAndDeletingALogRefreshTheWarnings) {
+  const std::vector<std::int64_t> ids = insert_step_history();
+  for (std::int64_t id : ids) analyse(id);
+  expect_step_flagged(ids);
+  auto edit = [&](std::int64_t id, const storage::LogPatch& patch) {
+    storage::Result<storage::LogRecord> before = store_->get_log(id);
+    ASSERT_TRUE(before.has_value());
+    storage::Result<storage::LogRecord> after = store_->update_log_metadata(id, patch);
+    ASSERT_TRUE(after.has_value());
+    ASSERT_TRUE(refresh_after_log_change(*store_, *before, *after).has_value());
+  };
+  // The swing after the step becomes the baseline: it is no longer compared.
+  edit(ids[4], {.tags = std::vector<std::string>{std::string(kBaselineTag)}});
+  for (std::int64_t id : ids) EXPECT_TRUE(warnings_of(id).empty()) << id;
+  edit(ids[4], {.tags = std::vector<std::string>{}});
+  expect_step_flagged(ids);
+  // Moved to another vehicle: the next swing of van-7 now shows the step.
+  edit(ids[4], {.device_id = "van-8"});
+  EXPECT_TRUE(warnings_of(ids[4]).empty());
+  ASSERT_EQ(warnings_of(ids[5]).size(), 1U);
+  EXPECT_EQ(warnings_of(ids[5])[0].at("reference_log_id"), ids[3]);
+  edit(ids[4], {.device_id = "van-7"});
+  expect_step_flagged(ids);
+  // Deleted: the same.
+  storage::Result<storage::LogRecord> removed = store_->get_log(ids[4]);
+  ASSERT_TRUE(removed.has_value());
+  ASSERT_TRUE(store_->delete_log(ids[4]).has_value());
+  ASSERT_TRUE(refresh_after_log_change(*store_, *removed, std::nullopt).has_value());
+  ASSERT_EQ(warnings_of(ids[5]).size(), 1U);
+  EXPECT_EQ(warnings_of(ids[5])[0].at("reference_log_id"), ids[3]);
+  // A note changes nothing and reads no history.
+  const std::string kept = stored(ids[5]).result;
+  edit(ids[5], {.notes = "after the repair"});
+  EXPECT_EQ(stored(ids[5]).result, kept);
+}
+
 TEST_F(DeviceHistoryWarnings, TheDueRuleReadsTheLastSwing) {
   const std::vector<std::int64_t> ids = insert_step_history();
   for (std::int64_t id : ids) analyse(id);

@@ -206,6 +206,12 @@ TEST_F(FleetHistory, TheStepIsFlaggedOnTheRightSwingAndTheDueListFollows) {
       EXPECT_EQ(against[i].at("change").at("reference_log_id"), van7[1]);
       EXPECT_EQ(against[i].at("change").at("changed").get<bool>(), i >= 4) << i;
     }
+    // The edit refreshed the stored results at once: the last swing, now
+    // compared with the baseline before the step, carries the warning.
+    const json last = stored_warnings(server, van7[5]);
+    ASSERT_EQ(last.size(), 1U) << last.dump();
+    EXPECT_EQ(last[0].at("reference_log_id"), van7[1]);
+    EXPECT_TRUE(device(get_json(server, "/api/v1/devices"), "van-7").at("due").get<bool>());
   }
   // With a swing interval of zero every device is due, for that reason too.
   ServerProcess server(db(), {"--swing-interval-days", "0"});
