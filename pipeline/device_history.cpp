@@ -7,12 +7,14 @@
 #include <cstdio>
 #include <ctime>
 #include <map>
+#include <memory>
 #include <utility>
 
 #include <nlohmann/json.hpp>
 
 #include "analysis/swing_analysis.hpp"
 #include "ingest/parse.hpp"
+#include "pipeline/device_history_tables.hpp"
 
 namespace swinglab::pipeline {
 namespace {
@@ -330,38 +332,64 @@ std::optional<std::string> unify_units(std::vector<DeviceSwing>& swings) {
 
 // ---- JSON of a comparison ----------------------------------------------------
 
-json comparison_json(const SwingComparison& comparison) {
-  const analysis::CalibrationChange& c = comparison.change;
-  const auto optional_number = [](const std::optional<double>& value) { return value ? json(*value) : json(nullptr); };
-  return json{{"reference_log_id", comparison.reference_log_id},
-              {"changed", c.changed()},
-              {"classification", std::string(analysis::to_string(c.disturbance))},
-              {"unit", comparison.unit},
-              {"center_shift", c.center_shift},
-              {"center_shift_sigma", c.center_shift_sigma},
-              {"center_heading_deg", c.center_heading_deg},
-              {"anisotropy_change", c.anisotropy_change},
-              {"anisotropy_sigma", c.anisotropy_sigma},
-              {"anisotropy_heading_deg", c.anisotropy_heading_deg},
-              {"smith_heading_deg", optional_number(c.smith_heading_deg)},
-              {"smith_sigma_deg", optional_number(c.smith_sigma_deg)},
-              {"field_change_pct", 100.0 * c.field_change_fraction},
-              {"field_magnitude_changed", c.field_magnitude_changed},
-              {"reason", c.reason}};
+using json_fields::Meta;
+using json_fields::Object;
+
+template <class T, class Build>
+std::unique_ptr<const Object<T>> table(std::string name, std::string description, Build build) {
+  auto t = std::make_unique<Object<T>>(std::move(name), std::move(description));
+  build(*t);
+  return t;
 }
 
-json warning_json(const SwingComparison& comparison) {
-  json out = comparison_json(comparison);
-  out["code"] = kCalibrationChangedCode;
-  out["message"] = "calibration changed since log " + std::to_string(comparison.reference_log_id) + " (" +
-                   std::string(analysis::to_string(comparison.change.disturbance)) + "): " + comparison.change.reason;
+std::vector<std::string> disturbance_names() {
+  std::vector<std::string> out;
+  for (analysis::Disturbance d : {analysis::Disturbance::Unchanged, analysis::Disturbance::HardIron,
+                                  analysis::Disturbance::SoftIron, analysis::Disturbance::Combined}) {
+    out.emplace_back(analysis::to_string(d));
+  }
   return out;
+}
+
+// The fields of a comparison, in the change object and in the warning.
+void change_fields(Object<SwingComparison>& o) {
+  using S = SwingComparison;
+  using C = analysis::CalibrationChange;
+  const auto of = [](auto member) { return [member](const S& s) -> decltype(auto) { return s.change.*member; }; };
+  o.field("reference_log_id", "The reference swing's log", &S::reference_log_id)
+      .field("changed", "The calibration changed (centre, anisotropy or A-E beyond their thresholds)",
+             [](const S& s) { return s.change.changed(); })
+      .field("classification", "The disturbance", [](const S& s) { return analysis::to_string(s.change.disturbance); },
+             Meta{.values = disturbance_names()})
+      .field("unit", "Unit of center_shift and center_shift_sigma: uT when both logs convert, else the unit they share",
+             &S::unit)
+      .field("center_shift", "|c - c0|, in unit", of(&C::center_shift))
+      .field("center_shift_sigma", "Its 1-sigma along the shift, from both fits", of(&C::center_shift_sigma))
+      .field("center_heading_deg", "Heading error the centre shift makes: atan(shift / H)", of(&C::center_heading_deg))
+      .field("anisotropy_change", "|q - q0|, dimensionless", of(&C::anisotropy_change))
+      .field("anisotropy_sigma", "Its 1-sigma", of(&C::anisotropy_sigma))
+      .field("anisotropy_heading_deg", "Heading error the anisotropy change makes: asin(|q - q0|)",
+             of(&C::anisotropy_heading_deg))
+      .field("smith_heading_deg", "Bound of the difference of the A-E curves; null when either swing has none",
+             of(&C::smith_heading_deg))
+      .field("smith_sigma_deg", "Its 1-sigma; null when either swing has no A-E", of(&C::smith_sigma_deg))
+      .field("field_change_pct", "Change of the mean radius against the reference's, %",
+             [](const S& s) { return 100.0 * s.change.field_change_fraction; })
+      .field("field_magnitude_changed", "The field magnitude changed (reported, never a calibration change alone)",
+             of(&C::field_magnitude_changed))
+      .field("reason", "The figures that decided it", of(&C::reason));
+}
+
+// The warning's message.
+std::string warning_message(const SwingComparison& comparison) {
+  return "calibration changed since log " + std::to_string(comparison.reference_log_id) + " (" +
+         std::string(analysis::to_string(comparison.change.disturbance)) + "): " + comparison.change.reason;
 }
 
 // The calibration_changed warnings a swing's result should carry, as a JSON array text.
 std::string wanted_warnings(const std::optional<SwingComparison>& comparison) {
   json out = json::array();
-  if (comparison && comparison->change.changed()) out.push_back(warning_json(*comparison));
+  if (comparison && comparison->change.changed()) out.push_back(calibration_warning_table().write(*comparison));
   return out.dump();
 }
 
@@ -400,9 +428,29 @@ std::string_view to_string(SwingStatus status) {
   return "unreadable";
 }
 
-std::string swing_comparison_text(const SwingComparison& comparison) { return comparison_json(comparison).dump(); }
+const json_fields::Object<SwingComparison>& calibration_change_table() {
+  static const auto t = table<SwingComparison>(
+      "CalibrationChange", "A swing's change against its reference swing (analysis/calibration_history.hpp)",
+      [](Object<SwingComparison>& o) { change_fields(o); });
+  return *t;
+}
 
-std::string calibration_warning_text(const SwingComparison& comparison) { return warning_json(comparison).dump(); }
+const json_fields::Object<SwingComparison>& calibration_warning_table() {
+  static const auto t = table<SwingComparison>(
+      "CalibrationWarning",
+      "The calibration_changed warning of a changed swing, with the figures of its comparison",
+      [](Object<SwingComparison>& o) {
+        o.field("code", "calibration_changed", [](const SwingComparison&) { return kCalibrationChangedCode; },
+                Meta{.values = {std::string(kCalibrationChangedCode)}})
+            .field("message", "One sentence: the reference log, the disturbance and the figures", warning_message);
+        change_fields(o);
+      });
+  return *t;
+}
+
+std::string calibration_warning_text(const SwingComparison& comparison) {
+  return calibration_warning_table().write(comparison).dump();
+}
 
 storage::Result<DeviceHistory> device_history(storage::Store& store, const std::string& device_id,
                                               const analysis::ChangePolicy& policy) {

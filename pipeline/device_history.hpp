@@ -17,7 +17,7 @@
 //
 // No HTTP and no JSON types here: the API writes the typed history, and the
 // one JSON form of a change (the history's `change` object and the figures of
-// the warning) comes out as text from swing_comparison_text.
+// the warning) is the field tables of pipeline/device_history_tables.hpp.
 #pragma once
 
 #include <chrono>
@@ -113,16 +113,11 @@ DeviceStatus device_status(const storage::DeviceRecord& device, const DeviceHist
 storage::Result<std::vector<DeviceStatus>> fleet_status(storage::Store& store, const DuePolicy& policy,
                                                         std::chrono::system_clock::time_point now);
 
-// The JSON object of a comparison, the vocabulary of the history's `change`
-// and of the warning's figures: {reference_log_id, changed, classification
-// (unchanged, hard_iron, soft_iron, combined), unit, center_shift,
-// center_shift_sigma, center_heading_deg, anisotropy_change, anisotropy_sigma,
-// anisotropy_heading_deg, smith_heading_deg|null, smith_sigma_deg|null,
-// field_change_pct, field_magnitude_changed, reason}.
-std::string swing_comparison_text(const SwingComparison& comparison);
-
-// The `calibration_changed` warning of a changed swing: {code, message} and
-// every field of swing_comparison_text.
+// The `calibration_changed` warning of a changed swing: {code, message} and the
+// fields of the comparison ({reference_log_id, changed, classification, unit,
+// center_shift, ...}), written by calibration_warning_table()
+// (pipeline/device_history_tables.hpp), which with calibration_change_table()
+// also writes the history's `change` object.
 std::string calibration_warning_text(const SwingComparison& comparison);
 
 // ---- the warning on stored results -----------------------------------------

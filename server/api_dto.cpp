@@ -6,9 +6,12 @@
 #include <initializer_list>
 #include <limits>
 #include <memory>
+#include <numbers>
+#include <span>
 
 #include "analysis/swing_analysis.hpp"
 #include "pipeline/calibration.hpp"
+#include "pipeline/device_history_tables.hpp"
 #include "pipeline/result_document.hpp"
 
 namespace swinglab::server {
@@ -280,119 +283,148 @@ const Object<ServedStamp>& stamp_table() {
   return *t;
 }
 
-// Devices and device history are still written by api_devices.cpp's own
-// functions (swing_json, device_json, change_json): these schemas are kept by
-// hand beside them until those writers move onto field tables, and the
-// contract test (test/web) holds them to the server's answers.
-json device_schemas() {
-  const json number = {{"type", "number"}};
-  const json nullable_number = {{"type", json::array({"number", "null"})}};
-  const json integer = {{"type", "integer"}, {"format", "int64"}};
-  const json text = {{"type", "string"}};
-  const json stamp = {{"type", "string"}, {"format", "date-time"}};
-  const json change = {
-      {"type", "object"},
-      {"description", "A swing's change against its reference swing (analysis/calibration_history.hpp)"},
-      {"additionalProperties", false},
-      {"required", json::array({"reference_log_id", "changed", "classification", "center_shift", "center_shift_sigma",
-                                "center_heading_deg", "anisotropy_heading_deg", "smith_heading_deg",
-                                "field_change_pct", "field_magnitude_changed", "reason"})},
-      {"properties",
-       {{"reference_log_id", integer},
-        {"changed", {{"type", "boolean"}}},
-        {"classification", {{"type", "string"}, {"enum", json::array({"unchanged", "hard_iron", "soft_iron", "combined"})}}},
-        {"center_shift", number},
-        {"center_shift_sigma", number},
-        {"center_heading_deg", number},
-        {"anisotropy_heading_deg", number},
-        {"smith_heading_deg", nullable_number},
-        {"field_change_pct", number},
-        {"field_magnitude_changed", {{"type", "boolean"}}},
-        {"reason", text},
-        {"unit", text},
-        {"anisotropy_change", number},
-        {"anisotropy_sigma", number},
-        {"smith_sigma_deg", nullable_number}}}};
-  // Open: a calibration_changed warning also carries the figures of its change.
-  const json warning = {{"type", "object"},
-                        {"additionalProperties", true},
-                        {"required", json::array({"code", "message"})},
-                        {"properties", {{"code", text}, {"message", text}}}};
-  const json change_or_null = {{"anyOf", json::array({json{{"$ref", "#/components/schemas/CalibrationChange"}},
-                                                      json{{"type", "null"}}})}};
-  json swing = {
-      {"type", "object"},
-      {"description", "One swing of a device; the figures (center ... heading_rms_after_deg) only when analysed"},
-      {"additionalProperties", false},
-      {"required", json::array({"log_id", "file_name", "case_label", "uploaded_at", "unit", "stored_unit", "baseline",
-                                "status", "analysis_version", "change", "warnings"})},
-      {"properties",
-       {{"log_id", integer},
-        {"file_name", text},
-        {"case_label", text},
-        {"uploaded_at", stamp},
-        {"unit", text},
-        {"stored_unit", text},
-        {"baseline", {{"type", "boolean"}}},
-        {"status", {{"type", "string"}, {"enum", json::array({"ok", "refused", "not_analysed", "unreadable"})}}},
-        {"analysis_version", text},
-        {"change", change_or_null},
-        {"warnings", {{"type", "array"}, {"items", warning}}},
-        {"center", {{"type", "array"}, {"items", number}, {"minItems", 2}, {"maxItems", 2}}},
-        {"center_sigma", {{"type", "array"}, {"items", number}, {"minItems", 2}, {"maxItems", 2}}},
-        {"rx", number},
-        {"ry", number},
-        {"phi_deg", number},
-        {"phi_determined", {{"type", "boolean"}}},
-        {"field_magnitude", number},
-        {"smith_before",
-         {{"type", json::array({"object", "null"})},
-          {"additionalProperties", false},
-          {"required", json::array({"A", "B", "C", "D", "E"})},
-          {"properties", {{"A", number}, {"B", number}, {"C", number}, {"D", number}, {"E", number}}}}},
-        {"heading_rms_before_deg", nullable_number},
-        {"heading_rms_after_deg", nullable_number}}}};
-  json device = {
-      {"type", "object"},
-      {"description", "A device with its last swing and whether a swing is due"},
-      {"additionalProperties", false},
-      {"required", json::array({"device_id", "log_count", "last_uploaded_at", "last_swing", "due_at", "due", "due_reasons"})},
-      {"properties",
-       {{"device_id", text},
-        {"log_count", integer},
-        {"last_uploaded_at", stamp},
-        {"last_swing",
-         {{"type", json::array({"object", "null"})},
-          {"additionalProperties", false},
-          {"required", json::array({"log_id", "uploaded_at", "heading_rms_after_deg", "change"})},
-          {"properties",
-           {{"log_id", integer}, {"uploaded_at", stamp}, {"heading_rms_after_deg", nullable_number}, {"change", change_or_null}}}}},
-        {"due_at", {{"type", json::array({"string", "null"})}, {"format", "date-time"}}},
-        {"due", {{"type", "boolean"}}},
-        {"due_reasons", {{"type", "array"}, {"items", text}}}}}};
-  const json page_fields = {{"total", integer}, {"limit", integer}, {"offset", integer}};
-  json device_page = {{"type", "object"},
-                      {"description", "A page of devices, by name"},
-                      {"additionalProperties", false},
-                      {"required", json::array({"items", "total", "limit", "offset", "swing_interval_days",
-                                                "heading_tolerance_deg"})},
-                      {"properties",
-                       {{"items", {{"type", "array"}, {"items", {{"$ref", "#/components/schemas/Device"}}}}},
-                        {"swing_interval_days", number},
-                        {"heading_tolerance_deg", number}}}};
-  device_page["properties"].update(page_fields);
-  json history = {{"type", "object"},
-                  {"description", "A device's swings, oldest first"},
-                  {"additionalProperties", false},
-                  {"required", json::array({"device_id", "unit", "items", "total", "limit", "offset", "warnings"})},
-                  {"properties",
-                   {{"device_id", text},
-                    {"unit", {{"type", json::array({"string", "null"})}}},
-                    {"items", {{"type", "array"}, {"items", {{"$ref", "#/components/schemas/Swing"}}}}},
-                    {"warnings", {{"type", "array"}, {"items", warning}}}}}};
-  history["properties"].update(page_fields);
-  return {{"CalibrationChange", change}, {"Swing", swing}, {"Device", device}, {"DevicePage", device_page},
-          {"DeviceHistory", history}};
+std::vector<std::string> swing_statuses() {
+  std::vector<std::string> out;
+  for (pipeline::SwingStatus status : {pipeline::SwingStatus::Ok, pipeline::SwingStatus::Refused,
+                                       pipeline::SwingStatus::NotAnalysed, pipeline::SwingStatus::Unreadable}) {
+    out.emplace_back(pipeline::to_string(status));
+  }
+  return out;
+}
+
+const Object<analysis::SmithCoefficients>& swing_smith_table() {
+  static const auto t = table<analysis::SmithCoefficients>(
+      "SwingSmith", "A-E of the raw heading's error (the result's deviation.before.coefficients), degrees",
+      [](auto& o) {
+        using K = analysis::SmithCoefficients;
+        o.field("A", "Constant (index) error", &K::a)
+            .field("B", "sin psi term (hard iron fore-aft)", &K::b)
+            .field("C", "cos psi term (hard iron athwartships)", &K::c)
+            .field("D", "sin 2psi term (soft iron)", &K::d)
+            .field("E", "cos 2psi term (soft iron)", &K::e);
+      });
+  return *t;
+}
+
+// A figure of an analysed swing: left out of a swing that has none.
+template <class Get>
+auto figure(Get get) {
+  return [get](const SwingItem& item) {
+    using Value = std::invoke_result_t<Get, const analysis::SwingFigures&, const pipeline::DeviceSwing&>;
+    const pipeline::DeviceSwing& swing = *item.swing;
+    return swing.figures ? std::optional<Value>(get(*swing.figures, swing)) : std::nullopt;
+  };
+}
+
+const Object<SwingItem>& swing_table() {
+  static const auto t = table<SwingItem>(
+      "Swing", "One swing of a device; the figures (center ... heading_rms_after_deg) only when analysed",
+      [](auto& o) {
+        using I = SwingItem;
+        using F = analysis::SwingFigures;
+        using S = pipeline::DeviceSwing;
+        const Meta analysed{.optional = true};
+        o.field("log_id", "The swing's log", [](const I& i) { return i.swing->log.id; })
+            .field("file_name", "Its file name", [](const I& i) -> const auto& { return i.swing->log.metadata.file_name; })
+            .field("case_label", "Its case label",
+                   [](const I& i) -> const auto& { return i.swing->log.metadata.case_label; })
+            .field("uploaded_at", "Upload time (UTC)", [](const I& i) -> const auto& { return i.swing->log.uploaded_at; },
+                   kTimestamp)
+            .field("unit", "Unit of the field figures: the history's unit, else the log's own", &I::unit)
+            .field("stored_unit", "The log's own unit", [](const I& i) -> const auto& { return i.swing->log.metadata.unit; })
+            .field("baseline", "Tagged baseline: later swings are compared with it", [](const I& i) { return i.swing->baseline; })
+            .field("status", "What the stored result of the current analysis version says",
+                   [](const I& i) { return pipeline::to_string(i.swing->status); }, Meta{.values = swing_statuses()})
+            .field("analysis_version", "The analysis version the figures come from",
+                   [](const I&) { return analysis::kAnalysisVersion; })
+            .object("change", "Against the reference swing; null without one", pipeline::calibration_change_table(),
+                    [](const I& i) -> const auto& { return i.swing->comparison; })
+            .object("warnings", "The calibration_changed warning of a changed swing", pipeline::calibration_warning_table(),
+                    [](const I& i) {
+                      const pipeline::DeviceSwing& s = *i.swing;
+                      return s.changed() ? std::span<const pipeline::SwingComparison>(&*s.comparison, 1)
+                                         : std::span<const pipeline::SwingComparison>();
+                    })
+            .field("center", "Ellipse centre [x, y] (hard iron), in unit",
+                   figure([](const F& f, const S&) { return std::array<double, 2>{f.ellipse.center.x(), f.ellipse.center.y()}; }),
+                   analysed)
+            .field("center_sigma", "Its 1-sigma [x, y]",
+                   figure([](const F& f, const S&) { return std::array<double, 2>{f.sigma.cx, f.sigma.cy}; }), analysed)
+            .field("rx", "Semi-major axis", figure([](const F& f, const S&) { return f.ellipse.rx; }), analysed)
+            .field("ry", "Semi-minor axis", figure([](const F& f, const S&) { return f.ellipse.ry; }), analysed)
+            .field("phi_deg", "Rotation of the major axis, degrees",
+                   figure([](const F& f, const S&) { return f.ellipse.phi * 180.0 / std::numbers::pi; }), analysed)
+            .field("phi_determined", "false for a near-circular fit: phi means nothing",
+                   figure([](const F& f, const S&) { return f.phi_determined; }), analysed)
+            .field("field_magnitude", "Mean radius (rx + ry) / 2",
+                   figure([](const F& f, const S&) { return 0.5 * (f.ellipse.rx + f.ellipse.ry); }), analysed)
+            .object("smith_before", "A-E of the raw heading; null when the log had no reference heading",
+                    swing_smith_table(), figure([](const F& f, const S&) { return f.smith; }), analysed)
+            .field("heading_rms_before_deg", "Heading RMS error before compensation; null when unknown",
+                   figure([](const F&, const S& s) { return s.heading_rms_before_deg; }), analysed)
+            .field("heading_rms_after_deg", "Heading RMS error after compensation; null when unknown",
+                   figure([](const F&, const S& s) { return s.heading_rms_after_deg; }), analysed);
+      });
+  return *t;
+}
+
+const Object<pipeline::DeviceSwing>& last_swing_table() {
+  static const auto t = table<pipeline::DeviceSwing>("LastSwing", "A device's last analysed swing", [](auto& o) {
+    using S = pipeline::DeviceSwing;
+    o.field("log_id", "Its log", [](const S& s) { return s.log.id; })
+        .field("uploaded_at", "Upload time (UTC)", [](const S& s) -> const auto& { return s.log.uploaded_at; }, kTimestamp)
+        .field("heading_rms_after_deg", "Heading RMS error after compensation; null when unknown",
+               &S::heading_rms_after_deg)
+        .object("change", "Against its reference swing; null without one", pipeline::calibration_change_table(),
+                &S::comparison);
+  });
+  return *t;
+}
+
+const Object<pipeline::DeviceStatus>& device_table() {
+  static const auto t = table<pipeline::DeviceStatus>(
+      "Device", "A device with its last swing and whether a swing is due", [](auto& o) {
+        using D = pipeline::DeviceStatus;
+        o.field("device_id", "The device", [](const D& d) -> const auto& { return d.device.device_id; })
+            .field("log_count", "Logs recorded on it", [](const D& d) { return d.device.log_count; })
+            .field("last_uploaded_at", "Upload time of its latest log (UTC)",
+                   [](const D& d) -> const auto& { return d.device.last_uploaded_at; }, kTimestamp)
+            .object("last_swing", "Its last analysed swing; null when none", last_swing_table(), &D::last_swing)
+            .field("due_at", "When the next swing is due (last swing + the interval); null without one", &D::due_at,
+                   kTimestamp)
+            .field("due", "A swing is due now", [](const D& d) { return d.due(); })
+            .field("due_reasons", "Why it is due; empty when it is not", &D::due_reasons);
+      });
+  return *t;
+}
+
+const Object<DevicePageBody>& device_page_table() {
+  static const auto t = table<DevicePageBody>("DevicePage", "A page of devices, by name", [](auto& o) {
+    page_fields(o, device_table());
+    o.field("swing_interval_days", "A swing is due this long after the last one", &DevicePageBody::swing_interval_days)
+        .field("heading_tolerance_deg", "A swing is due when the heading RMS error after compensation exceeds this",
+               &DevicePageBody::heading_tolerance_deg);
+  });
+  return *t;
+}
+
+const Object<HistoryWarning>& history_warning_table() {
+  static const auto t = table<HistoryWarning>("HistoryWarning", "Something about the history as a whole", [](auto& o) {
+    o.field("code", "Stable code, e.g. mixed_units", &HistoryWarning::code)
+        .field("message", "What it means for the figures", &HistoryWarning::message);
+  });
+  return *t;
+}
+
+const Object<DeviceHistoryBody>& device_history_table() {
+  static const auto t = table<DeviceHistoryBody>("DeviceHistory", "A device's swings, oldest first", [](auto& o) {
+    o.field("device_id", "The device", &DeviceHistoryBody::device_id)
+        .field("unit", "Unit of the swings' field figures; null when mixed (each swing in its own unit)",
+               &DeviceHistoryBody::unit);
+    page_fields(o, swing_table());
+    o.object("warnings", "About the history as a whole", history_warning_table(), &DeviceHistoryBody::warnings);
+  });
+  return *t;
 }
 
 }  // namespace
@@ -404,6 +436,8 @@ std::string write_body(const UploadDuplicate& body) { return dump(upload_duplica
 std::string write_body(const LogDetail& body) { return dump(log_detail_table().write(body)); }
 std::string write_body(const SamplesBody& body) { return dump(samples_table().write(body)); }
 std::string write_body(const Health& body) { return dump(health_table().write(body)); }
+std::string write_body(const DevicePageBody& body) { return dump(device_page_table().write(body)); }
+std::string write_body(const DeviceHistoryBody& body) { return dump(device_history_table().write(body)); }
 std::string log_body(const storage::LogRecord& log) { return dump(log_envelope_table().write(log)); }
 std::string job_body(const storage::JobRecord& job) { return dump(job_envelope_table().write(job)); }
 
@@ -416,11 +450,11 @@ json api_schemas() {
        std::initializer_list<const json_fields::Node*>{&log_list_table(), &job_list_table(), &log_envelope_table(),
                                                        &job_envelope_table(), &log_detail_table(),
                                                        &upload_created_table(), &upload_duplicate_table(),
-                                                       &samples_table(), &health_table()}) {
+                                                       &samples_table(), &health_table(), &device_page_table(),
+                                                       &device_history_table()}) {
     node->collect(components);
   }
   add_comparison_schemas(components);
-  components.update(device_schemas());
   components.update(log_request_schemas());
   components.update(route_request_schemas());
   // Channel names are a closed set.

@@ -12,6 +12,7 @@
 
 #include "core/sample_table.hpp"
 #include "ingest/parse.hpp"
+#include "pipeline/device_history.hpp"
 #include "pipeline/json_fields.hpp"
 #include "server/http_message.hpp"
 #include "server/problem.hpp"
@@ -105,6 +106,37 @@ struct ServedStamp {
   bool stale = false;
 };
 
+// GET /devices: a page of the fleet with the due rule's figures.
+struct DevicePageBody {
+  std::vector<pipeline::DeviceStatus> items;
+  std::int64_t total = 0;
+  storage::Page page;
+  double swing_interval_days = 0.0;
+  double heading_tolerance_deg = 0.0;
+};
+
+// One swing of a device's history, listed with the unit of its figures.
+struct SwingItem {
+  const pipeline::DeviceSwing* swing = nullptr;  // into the history it was read from
+  std::string unit;                              // the history's unit, else the log's own
+};
+
+// Something about the history as a whole (mixed_units).
+struct HistoryWarning {
+  std::string code;
+  std::string message;
+};
+
+// GET /devices/{id}/history.
+struct DeviceHistoryBody {
+  std::string device_id;
+  std::optional<std::string> unit;  // pipeline::DeviceHistory::unit
+  std::vector<SwingItem> items;
+  std::int64_t total = 0;
+  storage::Page page;
+  std::vector<HistoryWarning> warnings;
+};
+
 std::string write_body(const LogListBody& body);
 std::string write_body(const JobListBody& body);
 std::string write_body(const UploadCreated& body);
@@ -112,6 +144,8 @@ std::string write_body(const UploadDuplicate& body);
 std::string write_body(const LogDetail& body);
 std::string write_body(const SamplesBody& body);
 std::string write_body(const Health& body);
+std::string write_body(const DevicePageBody& body);
+std::string write_body(const DeviceHistoryBody& body);
 // {"log": ...} and {"job": ...}.
 std::string log_body(const storage::LogRecord& log);
 std::string job_body(const storage::JobRecord& job);
