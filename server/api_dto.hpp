@@ -159,9 +159,10 @@ nlohmann::json api_schemas();
 // The comparison's schemas (api_comparisons.cpp), written from its tables.
 void add_comparison_schemas(nlohmann::json& components);
 
-// Request schemas, each next to the code that reads the body: LogPatch and
-// AnalysisRequest (api_logs.cpp), UploadForm, ReprocessFilter and
-// ReprocessRequest (api_routes.cpp, from the route table's field lists).
+// Request schemas, each next to the code that reads the body: LogPatch,
+// AnalysisRequest and UploadForm (api_logs.cpp, from the lists the handlers
+// read), ReprocessFilter and ReprocessRequest (api_routes.cpp, from the route
+// table's field lists).
 nlohmann::json log_request_schemas();
 nlohmann::json route_request_schemas();
 

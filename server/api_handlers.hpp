@@ -4,8 +4,10 @@
 
 #include <cstdint>
 #include <expected>
+#include <vector>
 
 #include "server/http_message.hpp"
+#include "server/router.hpp"
 #include "server/services.hpp"
 
 namespace swinglab::server {
@@ -16,6 +18,10 @@ Response handle_openapi(const Request& request, Services& services);
 Response handle_problem_docs(const Request& request, Services& services);
 
 Response handle_upload_log(const Request& request, Services& services);
+// The fields an upload takes besides its file (multipart form fields, or the
+// query parameters of a raw body): the one list that the route's query
+// parameters, the UploadForm schema and the handler's check of a form use.
+const std::vector<QueryParam>& upload_fields();
 Response handle_list_logs(const Request& request, Services& services);
 Response handle_get_log(const Request& request, Services& services);
 Response handle_patch_log(const Request& request, Services& services);

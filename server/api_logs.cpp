@@ -58,6 +58,18 @@ struct Upload {
   }
 };
 
+// Why a multipart form field is refused, as dispatch refuses a raw upload's
+// query parameter: a name upload_fields() does not hold, or a value outside its
+// type; nullopt when it is fine.
+std::optional<std::string> form_field_error(std::string_view name, std::string_view value) {
+  const std::vector<QueryParam>& fields = upload_fields();
+  const auto field = std::find_if(fields.begin(), fields.end(), [&](const QueryParam& f) { return f.name == name; });
+  if (field != fields.end()) return query_param_error(*field, value);
+  std::string known = "file";
+  for (const QueryParam& f : fields) known += ", " + f.name;
+  return "Unknown form field \"" + std::string(name) + "\"; an upload takes: " + known + ".";
+}
+
 std::expected<Upload, Response> read_upload(const Request& request) {
   Upload upload;
   const std::string content_type(request.header("content-type").value_or(""));
@@ -71,6 +83,8 @@ std::expected<Upload, Response> read_upload(const Request& request) {
         upload.file_name = part.file_name;
         upload.content_type = part.content_type;
         have_file = true;
+      } else if (std::optional<std::string> wrong = form_field_error(part.name, part.body)) {
+        return std::unexpected(bad_request(std::move(*wrong), request));
       } else {
         upload.fields.emplace_back(part.name, std::move(part.body));
       }
@@ -174,6 +188,30 @@ std::expected<LogOutcome, storage::StorageError> log_outcome(std::int64_t id, Se
 }
 
 }  // namespace
+
+const std::vector<QueryParam>& upload_fields() {
+  const auto text = [](std::string name, std::string description) {
+    return QueryParam{std::move(name), ParamType::String, std::move(description)};
+  };
+  static const std::vector<QueryParam> fields = {
+      text("file_name", "Name to store the log under (default: the multipart file name)"),
+      text("format", "auto (default), csv, json, nmea, ulog or dataflash"),
+      text("columns", "Column mapping, e.g. t:time_ms,mx:field_a,my:field_b (docs/log-formats.md)"),
+      text("time_unit", "Clock of the time column: s, ms, us or ns (default: from the name or spacing)"),
+      text("unit", "Field unit: T, mT, uT, nT, G, mG, counts or counts*SCALE UNIT"),
+      QueryParam{"instance", ParamType::Integer,
+                 "Magnetometer instance in a ULog or DataFlash log (default: the first)", 0, 255},
+      text("device_id", "Device the log was recorded on"),
+      text("platform", "Vehicle or platform"),
+      text("case_label", "Disturbance case (original, hard1, soft1, ...)"),
+      text("session_id", "Session the log belongs to"),
+      text("tags", "Comma-separated tags; repeatable"),
+      text("notes", "Free text"),
+      text("parameters",
+           "Analysis parameters, a JSON object as the reprocess body's \"parameters\" "
+           "(reference_mode, reference_column, axes, rate_mode, baseline_zero_deg, attitude); kept for reprocessing")};
+  return fields;
+}
 
 Response handle_upload_log(const Request& request, Services& services) {
   std::expected<Upload, Response> upload = read_upload(request);
@@ -313,7 +351,18 @@ json log_request_schemas() {
                    {"description", "Parameters of the new analysis; without a body, those of the log's latest result"},
                    {"properties", {{"parameters", {{"$ref", "#/components/schemas/AnalysisParametersRequest"}}}}},
                    {"additionalProperties", false}};
-  return {{"LogPatch", std::move(patch)}, {"AnalysisRequest", std::move(analysis)}};
+  // The upload form: the file and upload_fields() (the raw upload's query parameters).
+  json form = {{"type", "object"},
+               {"description", "multipart/form-data: a part named file and the metadata fields"},
+               {"required", json::array({"file"})},
+               {"properties", {{"file", {{"type", "string"}, {"format", "binary"}, {"description", "The log file"}}}}},
+               {"additionalProperties", false}};
+  for (const QueryParam& field : upload_fields()) {
+    json schema = param_schema(field);
+    schema["description"] = field.description;
+    form["properties"][field.name] = std::move(schema);
+  }
+  return {{"LogPatch", std::move(patch)}, {"AnalysisRequest", std::move(analysis)}, {"UploadForm", std::move(form)}};
 }
 
 Response handle_patch_log(const Request& request, Services& services) {

@@ -60,24 +60,6 @@ std::vector<QueryParam> log_filters() {
   return params;
 }
 
-std::vector<QueryParam> upload_fields() {
-  return {text("file_name", "Name to store the log under (default: the multipart file name)"),
-          text("format", "auto (default), csv, json, nmea, ulog or dataflash"),
-          text("columns", "Column mapping, e.g. t:time_ms,mx:field_a,my:field_b (docs/log-formats.md)"),
-          text("time_unit", "Clock of the time column: s, ms, us or ns (default: from the name or spacing)"),
-          text("unit", "Field unit: T, mT, uT, nT, G, mG, counts or counts*SCALE UNIT"),
-          integer("instance", 0, 255, "Magnetometer instance in a ULog or DataFlash log (default: the first)"),
-          text("device_id", "Device the log was recorded on"),
-          text("platform", "Vehicle or platform"),
-          text("case_label", "Disturbance case (original, hard1, soft1, ...)"),
-          text("session_id", "Session the log belongs to"),
-          text("tags", "Comma-separated tags; repeatable"),
-          text("notes", "Free text"),
-          text("parameters",
-               "Analysis parameters, a JSON object as the reprocess body's \"parameters\" "
-               "(reference_mode, reference_column, axes, rate_mode, baseline_zero_deg, attitude); kept for reprocessing")};
-}
-
 std::vector<std::string> calibration_formats() {
   std::vector<std::string> out;
   for (pipeline::CalibrationFormat format : {pipeline::CalibrationFormat::Json, pipeline::CalibrationFormat::ArduPilot,
@@ -177,18 +159,6 @@ const std::vector<Route>& routes() {
 
 nlohmann::json route_request_schemas() {
   using nlohmann::json;
-  // The upload form: the file and the fields the handler reads (the same list
-  // as the raw upload's query parameters).
-  json form = {{"type", "object"},
-               {"description", "multipart/form-data: a part named file and the metadata fields"},
-               {"required", json::array({"file"})},
-               {"properties", {{"file", {{"type", "string"}, {"format", "binary"}, {"description", "The log file"}}}}},
-               {"additionalProperties", false}};
-  for (const QueryParam& field : upload_fields()) {
-    json schema = param_schema(field);
-    schema["description"] = field.description;
-    form["properties"][field.name] = std::move(schema);
-  }
   // POST /reprocess: the filter takes the names and forms of GET /logs.
   json filter = {{"type", "object"},
                  {"description", "Which logs: every field optional, all must match (the names of GET /logs)"},
@@ -209,6 +179,6 @@ nlohmann::json route_request_schemas() {
         {"parameters", {{"$ref", "#/components/schemas/AnalysisParametersRequest"}}}}},
       {"additionalProperties", false},
       {"examples", json::array({json{{"filter", {{"session_id", "table1"}}}, {"parameters", {{"reference_mode", "column"}}}}})}};
-  return {{"UploadForm", std::move(form)}, {"ReprocessFilter", std::move(filter)}, {"ReprocessRequest", std::move(reprocess)}};
+  return {{"ReprocessFilter", std::move(filter)}, {"ReprocessRequest", std::move(reprocess)}};
 }
 }  // namespace swinglab::server

@@ -191,6 +191,26 @@ TEST_F(DispatchTest, MultipartUploadReadsFileAndFields) {
   EXPECT_NE(std::string(raw.header("Content-Disposition").value_or("")).find("run1.csv"), std::string::npos);
 }
 
+// A form takes the fields a raw upload takes as query parameters, checked alike.
+TEST_F(DispatchTest, MultipartUploadRefusesAFieldTheUploadDoesNotTake) {
+  const std::string csv = preset_csv("original", 40);
+  const std::string boundary = "----swinglabBoundary43";
+  const auto form = [&](const std::string& name, const std::string& value) {
+    return "--" + boundary + "\r\nContent-Disposition: form-data; name=\"" + name + "\"\r\n\r\n" + value + "\r\n--" +
+           boundary + "\r\nContent-Disposition: form-data; name=\"file\"; filename=\"run1.csv\"\r\n" +
+           "Content-Type: text/csv\r\n\r\n" + csv + "\r\n--" + boundary + "--\r\n";
+  };
+  const std::vector<std::pair<std::string, std::string>> type = {
+      {"Content-Type", "multipart/form-data; boundary=" + boundary}};
+  const Response unknown = call("POST", "/api/v1/logs", form("device", "van-7"), type);
+  ASSERT_EQ(unknown.status, 400) << unknown.body;
+  EXPECT_NE(unknown.body.find("device_id"), std::string::npos) << unknown.body;
+  EXPECT_EQ(call("POST", "/api/v1/logs", form("instance", "256"), type).status, 400);
+  EXPECT_EQ(call("POST", "/api/v1/logs?device=van-7", csv, {{"Content-Type", "text/csv"}}).status, 400);
+  EXPECT_EQ(log_count(), 0);
+  EXPECT_EQ(call("POST", "/api/v1/logs", form("device_id", "van-7"), type).status, 201);
+}
+
 TEST_F(DispatchTest, BadUploadIsUnprocessableWithPositionAndStoresNothing) {
   std::string csv = preset_csv("original", 50);
   const std::size_t third_line = csv.find('\n', csv.find('\n') + 1) + 1;
