@@ -133,22 +133,6 @@ const Object<analysis::EllipseUncertainty>& sigma_table() {
   return *t;
 }
 
-const Object<analysis::EllipseFit>& ellipse_table() {
-  static const auto t = table<analysis::EllipseFit>(
-      "Ellipse", "The ellipse fitted to (mx, my), field values in the document's unit", [](auto& o) {
-        using F = analysis::EllipseFit;
-        o.field("cx", "Centre x (hard iron)", [](const F& f) { return f.ellipse.center.x(); })
-            .field("cy", "Centre y (hard iron)", [](const F& f) { return f.ellipse.center.y(); })
-            .field("rx", "Semi-major axis", [](const F& f) { return f.ellipse.rx; })
-            .field("ry", "Semi-minor axis", [](const F& f) { return f.ellipse.ry; })
-            .field("phi_rad", "Rotation of the major axis from x, radians (meaningless when fit.phi_determined is false)",
-                   [](const F& f) { return f.ellipse.phi; })
-            .field("phi_deg", "The same rotation in degrees", [](const F& f) { return f.ellipse.phi * kDegPerRad; })
-            .object("sigma", "1-sigma uncertainties", sigma_table(), &F::sigma);
-      });
-  return *t;
-}
-
 const Object<analysis::EllipseFit>& fit_table() {
   static const auto t = table<analysis::EllipseFit>("FitQuality", "How well the ellipse fits", [](auto& o) {
     using F = analysis::EllipseFit;
@@ -448,7 +432,8 @@ const Object<Document>& result_table() {
         o.field("status", "ok", [](const D&) { return std::string_view("ok"); }, Meta{.values = {"ok"}})
             .merge(header_table(), [](const D& d) -> const ResultContext& { return d.context; })
             .field("sample_count", "Samples analysed", [](const D& d) { return static_cast<std::size_t>(d.points.cols()); })
-            .object("ellipse", "The fitted ellipse", ellipse_table(), [](const D& d) -> const auto& { return d.result.fit; })
+            .object("ellipse", "The fitted ellipse", ellipse_table(),
+                    [](const D& d) { return FittedEllipse{d.result.fit.ellipse, d.result.fit.sigma}; })
             .object("fit", "Fit quality", fit_table(), [](const D& d) -> const auto& { return d.result.fit; })
             .object("coverage", "Heading coverage", coverage_table(),
                     [](const D& d) -> const auto& { return d.result.fit.coverage; })
@@ -508,6 +493,22 @@ const json_fields::Object<analysis::DeviationStats>& deviation_stats_table() {
             .field("absolute_max_deg", "Largest |error|", &S::absolute_max_deg)
             .field("absolute_rms_deg", "RMS of the error", &S::absolute_rms_deg)
             .field("count", "Samples counted", &S::count);
+      });
+  return *t;
+}
+
+const json_fields::Object<FittedEllipse>& ellipse_table() {
+  static const auto t = table<FittedEllipse>(
+      "Ellipse", "The ellipse fitted to (mx, my), field values in the document's unit", [](auto& o) {
+        using F = FittedEllipse;
+        o.field("cx", "Centre x (hard iron)", [](const F& f) { return f.ellipse.center.x(); })
+            .field("cy", "Centre y (hard iron)", [](const F& f) { return f.ellipse.center.y(); })
+            .field("rx", "Semi-major axis", [](const F& f) { return f.ellipse.rx; })
+            .field("ry", "Semi-minor axis", [](const F& f) { return f.ellipse.ry; })
+            .field("phi_rad", "Rotation of the major axis from x, radians (meaningless when phi_determined is false)",
+                   [](const F& f) { return f.ellipse.phi; })
+            .field("phi_deg", "The same rotation in degrees", [](const F& f) { return f.ellipse.phi * kDegPerRad; })
+            .object("sigma", "1-sigma uncertainties", sigma_table(), [](const F& f) -> const auto& { return f.sigma; });
       });
   return *t;
 }

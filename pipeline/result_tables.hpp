@@ -1,14 +1,26 @@
 // Field tables of the result document that other documents reuse (the
-// comparison's statistics), so one schema describes them everywhere. Only for
+// comparison's ellipses and statistics), so one schema describes them everywhere. Only for
 // .cpp files of libraries that link nlohmann_json (pipeline/json_fields.hpp).
 #pragma once
 
 #include "analysis/deviation.hpp"
+#include "analysis/ellipse.hpp"
+#include "analysis/ellipse_fit.hpp"
 #include "pipeline/json_fields.hpp"
 
 namespace swinglab::pipeline {
 
 // "DeviationStats": zero offset, relative and absolute max and RMS, count.
 const json_fields::Object<analysis::DeviationStats>& deviation_stats_table();
+
+// An ellipse with its 1-sigma uncertainties: a result's fit, or a comparison's row.
+struct FittedEllipse {
+  const analysis::Ellipse& ellipse;
+  const analysis::EllipseUncertainty& sigma;
+};
+
+// "Ellipse": cx, cy, rx, ry, phi_rad, phi_deg and sigma ("EllipseSigma"), field
+// values in the unit of the document that holds it.
+const json_fields::Object<FittedEllipse>& ellipse_table();
 
 }  // namespace swinglab::pipeline

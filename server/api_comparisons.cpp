@@ -47,32 +47,12 @@ struct EllipseRow {
   const analysis::SwingAnalysis& analysis;
 };
 
-const Object<analysis::EllipseUncertainty>& row_sigma_table() {
-  static const auto t = table<analysis::EllipseUncertainty>(
-      "ComparisonEllipseSigma", "1-sigma uncertainties (field values in the log's unit)", [](auto& o) {
-        using U = analysis::EllipseUncertainty;
-        o.field("cx", "Of cx", &U::cx)
-            .field("cy", "Of cy", &U::cy)
-            .field("rx", "Of rx", &U::rx)
-            .field("ry", "Of ry", &U::ry)
-            .field("phi_rad", "Of phi, radians", &U::phi)
-            .field("phi_deg", "Of phi, degrees", [](const U& s) { return s.phi * kDegPerRad; });
-      });
-  return *t;
-}
-
 const Object<EllipseRow>& row_ellipse_table() {
   static const auto t = table<EllipseRow>(
       "ComparisonEllipse", "One run's fitted ellipse (Table 1 row), field values in the log's unit", [](auto& o) {
         o.field("name", "Case label and log id, e.g. hard1 #3", [](const EllipseRow& r) -> const auto& { return r.row.name; })
-            .field("cx", "Centre x", [](const EllipseRow& r) { return r.row.ellipse.center.x(); })
-            .field("cy", "Centre y", [](const EllipseRow& r) { return r.row.ellipse.center.y(); })
-            .field("rx", "Semi-major axis", [](const EllipseRow& r) { return r.row.ellipse.rx; })
-            .field("ry", "Semi-minor axis", [](const EllipseRow& r) { return r.row.ellipse.ry; })
-            .field("phi_rad", "Rotation of the major axis, radians", [](const EllipseRow& r) { return r.row.ellipse.phi; })
-            .field("phi_deg", "The same in degrees", [](const EllipseRow& r) { return r.row.ellipse.phi * kDegPerRad; })
-            .object("sigma", "1-sigma uncertainties", row_sigma_table(),
-                    [](const EllipseRow& r) -> const auto& { return r.row.sigma; })
+            .merge(pipeline::ellipse_table(),
+                   [](const EllipseRow& r) { return pipeline::FittedEllipse{r.row.ellipse, r.row.sigma}; })
             .field("axis_ratio", "rx / ry", [](const EllipseRow& r) { return r.row.axis_ratio; })
             .field("phi_determined", "false for a near-circular fit: phi means nothing",
                    [](const EllipseRow& r) { return r.row.phi_determined; })
