@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -19,6 +20,7 @@
 #include "ingest/parse.hpp"
 #include "pipeline/analyze.hpp"
 #include "pipeline/parameters.hpp"
+#include "pipeline/result_document.hpp"
 
 namespace swinglab::cli {
 namespace {
@@ -144,7 +146,11 @@ void run_analyze(const AnalyzeOptions& options) {
   const pipeline::LogAnalysis analysed = pipeline::analyze_log(log, parameters);
   const analysis::SwingAnalysis& result = analysis_or_fail(options.file, analysed);
   if (options.json) {
-    std::cout << analysed.document << '\n';
+    // As GET .../analysis serves it with include=series.
+    std::expected<std::string, std::string> stamped = pipeline::stamped_result_text(
+        analysed.document, pipeline::fresh_stamp(std::chrono::system_clock::now()), true);
+    if (!stamped) throw CommandFailed("analyze: " + stamped.error(), 1);
+    std::cout << *stamped << '\n';
     return;
   }
   print_summary(options.file, log, analysed.input, result);

@@ -16,6 +16,7 @@
 #include "pipeline/json_fields.hpp"
 #include "pipeline/parameters_table.hpp"
 #include "pipeline/result_tables.hpp"
+#include "storage/store.hpp"
 
 namespace swinglab::pipeline {
 namespace {
@@ -553,6 +554,39 @@ std::string analysis_error_text(const analysis::AnalysisError& error) { return e
 std::string refused_result_text(const analysis::AnalysisError& error, const ResultContext& context) {
   return refused_table().write(Refusal{error, context}).dump();
 }
+
+namespace {
+
+const Object<ResultStamp>& stamp_table() {
+  static const auto t = table<ResultStamp>("ResultStamp", "What a served or printed result adds to a stored result",
+                                           [](auto& o) {
+    o.field("analysis_version", "Version of the analysis that produced the result", &ResultStamp::analysis_version)
+        .field("analysed_at", "When the result was computed and saved (UTC)", &ResultStamp::analysed_at,
+               Meta{.format = "date-time", .example = json("2026-12-01T08:30:00.000Z")})
+        .field("stale", "true when an older analysis version produced the result (reprocess to update)",
+               &ResultStamp::stale)
+        .field("current_analysis_version", "The analysis version of the swinglab that serves or prints the result",
+               [](const ResultStamp&) { return analysis::kAnalysisVersion; });
+  });
+  return *t;
+}
+
+}  // namespace
+
+ResultStamp fresh_stamp(std::chrono::system_clock::time_point analysed_at) {
+  return {std::string(analysis::kAnalysisVersion), storage::format_timestamp(analysed_at), false};
+}
+
+std::expected<std::string, std::string> stamped_result_text(std::string_view document, const ResultStamp& stamp,
+                                                            bool series) {
+  json doc = json::parse(document, nullptr, false);
+  if (doc.is_discarded() || !doc.is_object()) return std::unexpected(std::string("result is not a JSON object"));
+  if (!series) doc.erase("series");
+  doc.update(stamp_table().write(stamp));
+  return doc.dump(-1, ' ', false, json::error_handler_t::replace);
+}
+
+std::string result_stamp_schema_text() { return stamp_table().schema().dump(); }
 
 std::string result_schemas_text() {
   json components = json::object();

@@ -3,6 +3,7 @@
 // pipeline library; the CLI and the HTTP handlers both call these.
 #pragma once
 
+#include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <expected>
@@ -90,6 +91,28 @@ std::string analysis_result_text(const analysis::SwingAnalysis& result,
 // components/schemas of the OpenAPI document. Written from the same field
 // tables as the documents.
 std::string result_schemas_text();
+
+// What a result document is served and printed with beside its analysis: the
+// version that produced it, when, and whether the running version is newer.
+struct ResultStamp {
+  std::string analysis_version;  // of the result
+  std::string analysed_at;       // when it was computed and saved, as storage::format_timestamp writes it
+  bool stale = false;            // analysis_version is not the running one
+};
+
+// The stamp of a result computed now by the running analysis version.
+ResultStamp fresh_stamp(std::chrono::system_clock::time_point analysed_at);
+
+// A result document as GET .../analysis serves it and `swinglab analyze
+// --json` prints it: the document with the stamp's fields (analysis_version,
+// analysed_at, stale, current_analysis_version), and its per-sample series
+// only when `series`. A message when the document is not a JSON object.
+std::expected<std::string, std::string> stamped_result_text(std::string_view document, const ResultStamp& stamp,
+                                                            bool series);
+
+// The JSON Schema of the stamp's fields ("ResultStamp", written from the same
+// table), for the served document's schema.
+std::string result_stamp_schema_text();
 
 // {"kind": "too_few_points", "message": "..."}.
 std::string analysis_error_text(const analysis::AnalysisError& error);

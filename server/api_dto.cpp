@@ -271,18 +271,6 @@ const Object<Health>& health_table() {
   return *t;
 }
 
-const Object<ServedStamp>& stamp_table() {
-  static const auto t = table<ServedStamp>("ServedStamp", "What GET .../analysis adds to a stored result", [](auto& o) {
-    o.field("analysis_version", "Version of the analysis that produced the result", &ServedStamp::analysis_version)
-        .field("analysed_at", "When the result was computed and saved (UTC)", &ServedStamp::analysed_at, kTimestamp)
-        .field("stale", "true when an older analysis version produced the result (reprocess to update)",
-               &ServedStamp::stale)
-        .field("current_analysis_version", "The analysis version the server runs now",
-               [](const ServedStamp&) { return analysis::kAnalysisVersion; });
-  });
-  return *t;
-}
-
 std::vector<std::string> swing_statuses() {
   std::vector<std::string> out;
   for (pipeline::SwingStatus status : {pipeline::SwingStatus::Ok, pipeline::SwingStatus::Refused,
@@ -441,8 +429,6 @@ std::string write_body(const DeviceHistoryBody& body) { return dump(device_histo
 std::string log_body(const storage::LogRecord& log) { return dump(log_envelope_table().write(log)); }
 std::string job_body(const storage::JobRecord& job) { return dump(job_envelope_table().write(job)); }
 
-void stamp_result(json& document, const ServedStamp& stamp) { document.update(stamp_table().write(stamp)); }
-
 json api_schemas() {
   json components = json::parse(pipeline::result_schemas_text());
   components.update(json::parse(pipeline::calibration_schemas_text()));
@@ -462,7 +448,7 @@ json api_schemas() {
   // The served result: the stored document with the stamp's fields, its
   // per-sample series only with include=series.
   json served = components.at("AnalysisResult");
-  const json stamp = stamp_table().schema();
+  const json stamp = json::parse(pipeline::result_stamp_schema_text());
   served["properties"].update(stamp.at("properties"));
   for (const json& name : stamp.at("required")) {
     if (std::find(served["required"].begin(), served["required"].end(), name) == served["required"].end()) {

@@ -99,13 +99,6 @@ struct Health {
   int schema_version = 0;
 };
 
-// What GET .../analysis adds to a stored result document.
-struct ServedStamp {
-  std::string analysis_version;  // of the stored result
-  std::string analysed_at;       // when it was saved
-  bool stale = false;
-};
-
 // GET /devices: a page of the fleet with the due rule's figures.
 struct DevicePageBody {
   std::vector<pipeline::DeviceStatus> items;
@@ -149,8 +142,6 @@ std::string write_body(const DeviceHistoryBody& body);
 // {"log": ...} and {"job": ...}.
 std::string log_body(const storage::LogRecord& log);
 std::string job_body(const storage::JobRecord& job);
-// Sets the ServedStamp fields on a stored result document.
-void stamp_result(nlohmann::json& document, const ServedStamp& stamp);
 
 // Every schema of the API's JSON bodies, keyed by name, for components/schemas:
 // the tables above, the pipeline's documents and the comparison's.

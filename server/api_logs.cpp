@@ -480,10 +480,13 @@ std::expected<std::string, Response> served_document(const storage::AnalysisReco
     return std::unexpected(
         problem_response({ApiErrorKind::AnalysisRefused, std::move(detail), {}, {}}, request.path));
   }
-  json document = json::parse(record.result, nullptr, false);
-  if (!series) document.erase("series");
-  stamp_result(document, ServedStamp{record.analysis_version, record.created_at, stale});
-  return dump(document);
+  std::expected<std::string, std::string> served =
+      pipeline::stamped_result_text(record.result, {record.analysis_version, record.created_at, stale}, series);
+  if (!served) {
+    return std::unexpected(problem_response(
+        {ApiErrorKind::Internal, "stored result unreadable: " + served.error(), {}, {}}, request.path));
+  }
+  return std::move(*served);
 }
 
 bool wants_series(const Request& request) { return request.query_param("include") == "series"; }

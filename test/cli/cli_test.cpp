@@ -85,6 +85,23 @@ TEST_F(CliTest, AnalyzeJsonRecoversSimulatedSoftIronEllipse) {
   EXPECT_GT(result.at("deviation").at("before").at("stats").at("relative_max_deg").get<double>(), 1.0);
 }
 
+// The printed document has the fields of a served result (ServedAnalysis).
+TEST_F(CliTest, AnalyzeJsonCarriesTheFieldsOfAServedResult) {
+  ASSERT_EQ(run_swinglab("simulate --case original --seed 7 -o " + path("original.csv")).exit_code, 0);
+  CommandResult analyzed = run_swinglab("analyze --json " + path("original.csv"));
+  ASSERT_EQ(analyzed.exit_code, 0) << analyzed.output;
+  const nlohmann::json result = nlohmann::json::parse(analyzed.output);
+  const std::string at = result.at("analysed_at").get<std::string>();
+  // UTC with milliseconds, as the server's rows: 2026-12-13T17:57:30.123Z.
+  ASSERT_EQ(at.size(), 24u) << at;
+  EXPECT_EQ(at[10], 'T');
+  EXPECT_EQ(at.back(), 'Z');
+  EXPECT_FALSE(result.at("software_version").get<std::string>().empty());
+  EXPECT_EQ(result.at("analysis_version"), result.at("current_analysis_version"));
+  EXPECT_EQ(result.at("stale"), false);
+  EXPECT_TRUE(result.contains("series"));
+}
+
 TEST_F(CliTest, AnalyzeSummaryNamesTheFitAndTheReference) {
   ASSERT_EQ(run_swinglab("simulate --case hard1 --seed 5 -o " + path("hard1.csv")).exit_code, 0);
   CommandResult analyzed = run_swinglab("analyze " + path("hard1.csv"));
