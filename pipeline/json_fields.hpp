@@ -54,6 +54,15 @@ using bare = std::remove_cvref_t<T>;
 template <class T>
 constexpr bool is_text = std::is_convertible_v<const T&, std::string_view>;
 
+// An empty std::optional or a null pointer; a value of another type is never
+// empty. Writers test their skip flag through it for every type: a capture
+// used in one branch of an if constexpr only is an unused capture to clang.
+template <class V>
+bool is_empty(const V& value) {
+  if constexpr (is_optional<bare<V>>::value || std::is_pointer_v<bare<V>>) return !value;
+  else return false;
+}
+
 }  // namespace detail
 
 // `schema` that also admits null: a second type, or anyOf for a $ref.
@@ -177,9 +186,7 @@ class Object : public Node {
     fields_.push_back({std::move(name), std::move(schema), !meta.optional,
                        [get = std::move(get), skip_empty](const T& value, const std::string& key, json& out) {
                          decltype(auto) v = std::invoke(get, value);
-                         if constexpr (detail::is_optional<R>::value) {
-                           if (skip_empty && !v) return;
-                         }
+                         if (skip_empty && detail::is_empty(v)) return;
                          out[key] = value_of(v);
                        }});
     return *this;
@@ -206,9 +213,7 @@ class Object : public Node {
     fields_.push_back({std::move(name), std::move(schema), !meta.optional,
                        [&nested, get = std::move(get), skip_empty](const T& value, const std::string& key, json& out) {
                          decltype(auto) v = std::invoke(get, value);
-                         if constexpr (detail::is_optional<R>::value || std::is_pointer_v<R>) {
-                           if (skip_empty && !v) return;
-                         }
+                         if (skip_empty && detail::is_empty(v)) return;
                          out[key] = nested_value<U, R>(nested, v);
                        }});
     return *this;
