@@ -16,6 +16,7 @@
 #include "pipeline/json_fields.hpp"
 #include "pipeline/parameters_table.hpp"
 #include "pipeline/result_tables.hpp"
+#include "storage/store.hpp"
 
 namespace swinglab::pipeline {
 namespace {
@@ -129,22 +130,6 @@ const Object<analysis::EllipseUncertainty>& sigma_table() {
             .field("ry", "Of ry", &U::ry)
             .field("phi_rad", "Of phi, radians", &U::phi)
             .field("phi_deg", "Of phi, degrees", [](const U& s) { return s.phi * kDegPerRad; });
-      });
-  return *t;
-}
-
-const Object<analysis::EllipseFit>& ellipse_table() {
-  static const auto t = table<analysis::EllipseFit>(
-      "Ellipse", "The ellipse fitted to (mx, my), field values in the document's unit", [](auto& o) {
-        using F = analysis::EllipseFit;
-        o.field("cx", "Centre x (hard iron)", [](const F& f) { return f.ellipse.center.x(); })
-            .field("cy", "Centre y (hard iron)", [](const F& f) { return f.ellipse.center.y(); })
-            .field("rx", "Semi-major axis", [](const F& f) { return f.ellipse.rx; })
-            .field("ry", "Semi-minor axis", [](const F& f) { return f.ellipse.ry; })
-            .field("phi_rad", "Rotation of the major axis from x, radians (meaningless when fit.phi_determined is false)",
-                   [](const F& f) { return f.ellipse.phi; })
-            .field("phi_deg", "The same rotation in degrees", [](const F& f) { return f.ellipse.phi * kDegPerRad; })
-            .object("sigma", "1-sigma uncertainties", sigma_table(), &F::sigma);
       });
   return *t;
 }
@@ -448,7 +433,8 @@ const Object<Document>& result_table() {
         o.field("status", "ok", [](const D&) { return std::string_view("ok"); }, Meta{.values = {"ok"}})
             .merge(header_table(), [](const D& d) -> const ResultContext& { return d.context; })
             .field("sample_count", "Samples analysed", [](const D& d) { return static_cast<std::size_t>(d.points.cols()); })
-            .object("ellipse", "The fitted ellipse", ellipse_table(), [](const D& d) -> const auto& { return d.result.fit; })
+            .object("ellipse", "The fitted ellipse", ellipse_table(),
+                    [](const D& d) { return FittedEllipse{d.result.fit.ellipse, d.result.fit.sigma}; })
             .object("fit", "Fit quality", fit_table(), [](const D& d) -> const auto& { return d.result.fit; })
             .object("coverage", "Heading coverage", coverage_table(),
                     [](const D& d) -> const auto& { return d.result.fit.coverage; })
@@ -512,6 +498,22 @@ const json_fields::Object<analysis::DeviationStats>& deviation_stats_table() {
   return *t;
 }
 
+const json_fields::Object<FittedEllipse>& ellipse_table() {
+  static const auto t = table<FittedEllipse>(
+      "Ellipse", "The ellipse fitted to (mx, my), field values in the document's unit", [](auto& o) {
+        using F = FittedEllipse;
+        o.field("cx", "Centre x (hard iron)", [](const F& f) { return f.ellipse.center.x(); })
+            .field("cy", "Centre y (hard iron)", [](const F& f) { return f.ellipse.center.y(); })
+            .field("rx", "Semi-major axis", [](const F& f) { return f.ellipse.rx; })
+            .field("ry", "Semi-minor axis", [](const F& f) { return f.ellipse.ry; })
+            .field("phi_rad", "Rotation of the major axis from x, radians (meaningless when phi_determined is false)",
+                   [](const F& f) { return f.ellipse.phi; })
+            .field("phi_deg", "The same rotation in degrees", [](const F& f) { return f.ellipse.phi * kDegPerRad; })
+            .object("sigma", "1-sigma uncertainties", sigma_table(), [](const F& f) -> const auto& { return f.sigma; });
+      });
+  return *t;
+}
+
 std::vector<std::size_t> decimation_indices(std::size_t count, std::size_t max_points) {
   std::vector<std::size_t> out;
   if (count == 0 || max_points == 0) return out;
@@ -552,6 +554,39 @@ std::string analysis_error_text(const analysis::AnalysisError& error) { return e
 std::string refused_result_text(const analysis::AnalysisError& error, const ResultContext& context) {
   return refused_table().write(Refusal{error, context}).dump();
 }
+
+namespace {
+
+const Object<ResultStamp>& stamp_table() {
+  static const auto t = table<ResultStamp>("ResultStamp", "What a served or printed result adds to a stored result",
+                                           [](auto& o) {
+    o.field("analysis_version", "Version of the analysis that produced the result", &ResultStamp::analysis_version)
+        .field("analysed_at", "When the result was computed and saved (UTC)", &ResultStamp::analysed_at,
+               Meta{.format = "date-time", .example = json("2026-12-01T08:30:00.000Z")})
+        .field("stale", "true when an older analysis version produced the result (reprocess to update)",
+               &ResultStamp::stale)
+        .field("current_analysis_version", "The analysis version of the swinglab that serves or prints the result",
+               [](const ResultStamp&) { return analysis::kAnalysisVersion; });
+  });
+  return *t;
+}
+
+}  // namespace
+
+ResultStamp fresh_stamp(std::chrono::system_clock::time_point analysed_at) {
+  return {std::string(analysis::kAnalysisVersion), storage::format_timestamp(analysed_at), false};
+}
+
+std::expected<std::string, std::string> stamped_result_text(std::string_view document, const ResultStamp& stamp,
+                                                            bool series) {
+  json doc = json::parse(document, nullptr, false);
+  if (doc.is_discarded() || !doc.is_object()) return std::unexpected(std::string("result is not a JSON object"));
+  if (!series) doc.erase("series");
+  doc.update(stamp_table().write(stamp));
+  return doc.dump(-1, ' ', false, json::error_handler_t::replace);
+}
+
+std::string result_stamp_schema_text() { return stamp_table().schema().dump(); }
 
 std::string result_schemas_text() {
   json components = json::object();

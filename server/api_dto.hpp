@@ -12,6 +12,7 @@
 
 #include "core/sample_table.hpp"
 #include "ingest/parse.hpp"
+#include "pipeline/device_history.hpp"
 #include "pipeline/json_fields.hpp"
 #include "server/http_message.hpp"
 #include "server/problem.hpp"
@@ -98,11 +99,35 @@ struct Health {
   int schema_version = 0;
 };
 
-// What GET .../analysis adds to a stored result document.
-struct ServedStamp {
-  std::string analysis_version;  // of the stored result
-  std::string analysed_at;       // when it was saved
-  bool stale = false;
+// GET /devices: a page of the fleet with the due rule's figures.
+struct DevicePageBody {
+  std::vector<pipeline::DeviceStatus> items;
+  std::int64_t total = 0;
+  storage::Page page;
+  double swing_interval_days = 0.0;
+  double heading_tolerance_deg = 0.0;
+};
+
+// One swing of a device's history, listed with the unit of its figures.
+struct SwingItem {
+  const pipeline::DeviceSwing* swing = nullptr;  // into the history it was read from
+  std::string unit;                              // the history's unit, else the log's own
+};
+
+// Something about the history as a whole (mixed_units).
+struct HistoryWarning {
+  std::string code;
+  std::string message;
+};
+
+// GET /devices/{id}/history.
+struct DeviceHistoryBody {
+  std::string device_id;
+  std::optional<std::string> unit;  // pipeline::DeviceHistory::unit
+  std::vector<SwingItem> items;
+  std::int64_t total = 0;
+  storage::Page page;
+  std::vector<HistoryWarning> warnings;
 };
 
 std::string write_body(const LogListBody& body);
@@ -112,11 +137,11 @@ std::string write_body(const UploadDuplicate& body);
 std::string write_body(const LogDetail& body);
 std::string write_body(const SamplesBody& body);
 std::string write_body(const Health& body);
+std::string write_body(const DevicePageBody& body);
+std::string write_body(const DeviceHistoryBody& body);
 // {"log": ...} and {"job": ...}.
 std::string log_body(const storage::LogRecord& log);
 std::string job_body(const storage::JobRecord& job);
-// Sets the ServedStamp fields on a stored result document.
-void stamp_result(nlohmann::json& document, const ServedStamp& stamp);
 
 // Every schema of the API's JSON bodies, keyed by name, for components/schemas:
 // the tables above, the pipeline's documents and the comparison's.
@@ -125,9 +150,10 @@ nlohmann::json api_schemas();
 // The comparison's schemas (api_comparisons.cpp), written from its tables.
 void add_comparison_schemas(nlohmann::json& components);
 
-// Request schemas, each next to the code that reads the body: LogPatch and
-// AnalysisRequest (api_logs.cpp), UploadForm, ReprocessFilter and
-// ReprocessRequest (api_routes.cpp, from the route table's field lists).
+// Request schemas, each next to the code that reads the body: LogPatch,
+// AnalysisRequest and UploadForm (api_logs.cpp, from the lists the handlers
+// read), ReprocessFilter and ReprocessRequest (api_routes.cpp, from the route
+// table's field lists).
 nlohmann::json log_request_schemas();
 nlohmann::json route_request_schemas();
 
