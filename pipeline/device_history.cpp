@@ -15,6 +15,7 @@
 #include "analysis/swing_analysis.hpp"
 #include "ingest/parse.hpp"
 #include "pipeline/device_history_tables.hpp"
+#include "pipeline/result_tables.hpp"
 
 namespace swinglab::pipeline {
 namespace {
@@ -340,15 +341,6 @@ std::unique_ptr<const Object<T>> table(std::string name, std::string description
   auto t = std::make_unique<Object<T>>(std::move(name), std::move(description));
   build(*t);
   return t;
-}
-
-std::vector<std::string> disturbance_names() {
-  std::vector<std::string> out;
-  for (analysis::Disturbance d : {analysis::Disturbance::Unchanged, analysis::Disturbance::HardIron,
-                                  analysis::Disturbance::SoftIron, analysis::Disturbance::Combined}) {
-    out.emplace_back(analysis::to_string(d));
-  }
-  return out;
 }
 
 // The fields of a comparison, in the change object and in the warning.

@@ -498,6 +498,15 @@ const json_fields::Object<analysis::DeviationStats>& deviation_stats_table() {
   return *t;
 }
 
+std::vector<std::string> disturbance_names() {
+  std::vector<std::string> out;
+  for (analysis::Disturbance d : {analysis::Disturbance::Unchanged, analysis::Disturbance::HardIron,
+                                  analysis::Disturbance::SoftIron, analysis::Disturbance::Combined}) {
+    out.emplace_back(analysis::to_string(d));
+  }
+  return out;
+}
+
 const json_fields::Object<FittedEllipse>& ellipse_table() {
   static const auto t = table<FittedEllipse>(
       "Ellipse", "The ellipse fitted to (mx, my), field values in the document's unit", [](auto& o) {

@@ -3,6 +3,10 @@
 // .cpp files of libraries that link nlohmann_json (pipeline/json_fields.hpp).
 #pragma once
 
+#include <string>
+#include <vector>
+
+#include "analysis/comparison.hpp"
 #include "analysis/deviation.hpp"
 #include "analysis/ellipse.hpp"
 #include "analysis/ellipse_fit.hpp"
@@ -22,5 +26,9 @@ struct FittedEllipse {
 // "Ellipse": cx, cy, rx, ry, phi_rad, phi_deg and sigma ("EllipseSigma"), field
 // values in the unit of the document that holds it.
 const json_fields::Object<FittedEllipse>& ellipse_table();
+
+// The classification vocabulary (unchanged, hard_iron, soft_iron, combined) as
+// the schema's enum, for the case comparison and the device history alike.
+std::vector<std::string> disturbance_names();
 
 }  // namespace swinglab::pipeline

@@ -83,15 +83,6 @@ const Object<analysis::CaseChange>& change_table() {
   return *t;
 }
 
-std::vector<std::string> disturbance_names() {
-  std::vector<std::string> out;
-  for (analysis::Disturbance d : {analysis::Disturbance::Unchanged, analysis::Disturbance::HardIron,
-                                  analysis::Disturbance::SoftIron, analysis::Disturbance::Combined}) {
-    out.emplace_back(analysis::to_string(d));
-  }
-  return out;
-}
-
 struct CaseBody {
   std::int64_t log_id;
   const analysis::CaseComparison& comparison;
@@ -109,7 +100,7 @@ const Object<CaseBody>& case_table() {
                 pipeline::deviation_stats_table(),
                 [](const CaseBody& c) -> const auto& { return c.comparison.against_baseline; })
         .field("classification", "The disturbance", [](const CaseBody& c) { return analysis::to_string(c.comparison.disturbance); },
-               Meta{.values = disturbance_names()})
+               Meta{.values = pipeline::disturbance_names()})
         .field("reason", "The figures that decided it", [](const CaseBody& c) -> const auto& { return c.comparison.reason; });
   });
   return *t;
