@@ -648,8 +648,8 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
   // Pass 3: Sampson residuals r = G / |grad G| of the direct fit, G = u^2/rx^2 +
   // v^2/ry^2 - 1 (u, v along the axes), fused with their information matrix (the
   // direct fit's covariance when it is not refined): do the points trace an
-  // ellipse at all?
-  const RefinedEllipse direct = evaluate_ellipse(points, mean, spread, *g);
+  // ellipse at all? The refinement takes its first scale from this pass.
+  const RefinedEllipse direct = evaluate_ellipse(points, mean, spread, *g, options.refine);
   const double rms_n = std::sqrt(direct.inlier_r2 / count);
   const double direct_rms = spread * rms_n;
 
@@ -679,7 +679,8 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
   }
 
   // Passes 4+: robust geometric refinement from the direct fit.
-  const RefinedEllipse refined = options.refine ? refine_ellipse(points, mean, spread, *g) : direct;
+  const RefinedEllipse refined =
+      options.refine ? refine_ellipse(points, mean, spread, *g, direct.scale) : direct;
   const Geometry& h = refined.geometry;
   EllipseFit fit;
   fit.point_count = n;

@@ -96,7 +96,8 @@ struct FitOptions {
 // InsufficientCoverage when the residual exceeds 25% of the minor semi-axis (a
 // thin ellipse hugging a noisy short arc); and on the refined fit:
 // InsufficientCoverage when the predicted heading error exceeds 1 deg, quoting
-// it (a short arc). Memory: one residual per sample for the robust scale.
+// it (a short arc). Memory: independent of N (histograms for the robust
+// scale) but for the outliers' indices.
 std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, FitOptions options = {});
 
 // Coverage of the points around a given centre (used by fit_ellipse). Never fails;

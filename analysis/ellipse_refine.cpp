@@ -4,7 +4,10 @@
 #include "analysis/ellipse_refine.hpp"
 
 #include <algorithm>
+#include <array>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <numbers>
 #include <utility>
@@ -54,9 +57,35 @@ constexpr int kMaxIterations = 50;
 constexpr double kScaleTolerance = 0.01;
 constexpr int kMaxScaleRounds = 8;
 
+// The median of |r| comes from a histogram filled by the pass itself, not from
+// a stored residual per sample: a bin spans at most 2^-10 = 0.098% of its values
+// (MedianHistogram), so the scale is within 0.1% of the exact MAD -- a tenth of
+// kScaleTolerance, so that a settled scale is settled by the data and not by
+// the bins, and below the MAD's own sampling error (1.17 / sqrt(N) of it at
+// Gaussian noise) up to N = 10^6. The first pass's window is centred on the
+// median of a subsample of kScaleSubsample residuals (about 2% off the full
+// one), a later pass's on the scale it runs at; a miss costs two passes more.
+constexpr Eigen::Index kScaleSubsample = 4096;
+
+// Samples per block of a tallied pass: the residuals of one block are kept (on
+// the stack, 8 KiB) for the histogram and the outlier indices after its
+// vectorised loop.
+constexpr Eigen::Index kTallyBlock = 1024;
+
 // A damping diagonal entry below this fraction of the largest is a direction
 // the data do not constrain (phi of a circle): it is damped as if it were this.
 constexpr double kDampingFloor = 1e-12;
+
+// Iteratively reweighted least squares solves with J'WJ, w = psi(r) / r, while
+// the Tukey loss curves by sum psi'(r) J J' (psi' = (1 - q)(1 - 5q) <= w): at
+// Gaussian noise the mean psi' is 0.83 of the mean w, so the plain IRLS step
+// falls 17% short and converges only linearly (by a factor 0.17 per pass). The
+// step is lengthened by sum w / sum psi' (Newton's step, the weights' share of
+// the curvature taken as the same in every direction): one or two passes
+// instead of four, to the same fixed point (J'W r = 0). The share is floored at
+// a quarter: where most residuals sit near the cut-off (psi' < 0 beyond 0.45 c)
+// it says little, and the step stays within 4x IRLS's.
+constexpr double kMinCurvatureShare = 0.25;
 
 using Vector5d = Eigen::Matrix<double, 5, 1>;
 
@@ -72,6 +101,18 @@ struct Pass {
   std::size_t inliers = 0;
 };
 
+// What a pass keeps of its residuals: their median histogram and the indices of
+// the samples with |r| >= the Tukey cut-off (none at an infinite scale).
+struct Tally {
+  MedianHistogram histogram{0.0};
+  std::vector<std::size_t> outliers;
+
+  void reset(double reference) {
+    histogram.reset(reference);
+    outliers.clear();
+  }
+};
+
 bool valid(const EllipseGeometry& g) {
   return std::isfinite(g.cx) && std::isfinite(g.cy) && std::isfinite(g.phi) && std::isfinite(g.rx) &&
          std::isfinite(g.ry) && g.rx > 0.0 && g.ry > 0.0;
@@ -82,12 +123,13 @@ bool valid(const EllipseGeometry& g) {
 // minimum of the cost), Tukey weight w = (1 - (r / c s)^2)^2 and loss
 // rho = r^2 / 2 (1 - q + q^2 / 3) with q = (r / c s)^2, saturating at c^2 s^2 / 6.
 // The body is branch-free (masks instead of `continue`) and every sum is a
-// local scalar, so that `omp simd` vectorises it. |r| goes to abs_r when
-// kStoreResiduals (a compile-time choice: a run-time test in the loop stops
-// the vectoriser).
-template <bool kStoreResiduals>
-SWINGLAB_VECTOR_CLONES Pass accumulate(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double inv_spread,
-                const EllipseGeometry& g, double scale, double* abs_r) {
+// local scalar, so that `omp simd` vectorises it. It runs in blocks; with
+// kTally (a compile-time choice: a run-time test in the loop stops the
+// vectoriser) each block's |r| are then added to tally's histogram, and the
+// samples at or beyond the cut-off to its outliers.
+template <bool kTally>
+SWINGLAB_VECTOR_CLONES Pass accumulate(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean,
+                                       double inv_spread, const EllipseGeometry& g, double scale, Tally* tally) {
   const double cphi = std::cos(g.phi), sphi = std::sin(g.phi);
   const double irx = 1.0 / g.rx, iry = 1.0 / g.ry;
   const double irx2 = irx * irx, iry2 = iry * iry;
@@ -102,63 +144,74 @@ SWINGLAB_VECTOR_CLONES Pass accumulate(Eigen::Ref<const Eigen::Matrix2Xd> points
   double g0 = 0, g1 = 0, g2 = 0, g3 = 0, g4 = 0;
   double cost = 0.0, weight_sum = 0.0, psi2 = 0.0, psi_slope = 0.0, inlier_r2 = 0.0, inliers = 0.0;
   const Eigen::Index n = points.cols();
+  [[maybe_unused]] std::array<double, kTallyBlock> block_abs_r;
+  for (Eigen::Index begin = 0; begin < n; begin += kTallyBlock) {
+    const Eigen::Index end = std::min(begin + kTallyBlock, n);
 #pragma omp simd reduction(+ : h00, h10, h11, h20, h21, h22, h30, h31, h32, h33, h40, h41, h42, h43, h44, g0, g1, \
                                g2, g3, g4, cost, weight_sum, psi2, psi_slope, inlier_r2, inliers)
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const double x = (data[2 * i] - mx) * inv_spread;
-    const double y = (data[2 * i + 1] - my) * inv_spread;
-    const double dx = x - cx, dy = y - cy;
-    const double u = cphi * dx + sphi * dy;
-    const double v = -sphi * dx + cphi * dy;
-    const double ur = u * irx2, vr = v * iry2;
-    const double gradient2 = ur * ur + vr * vr;
-    // A point at the exact centre has no direction to measure along: it counts
-    // nowhere. The choices are 0/1 factors, not branches, so the loop vectorises.
-    const double measurable = static_cast<double>(gradient2 > 0.0);
-    const double ig = measurable * 0.5 / std::sqrt(gradient2 + (1.0 - measurable));  // 1 / |grad G|
-    const double r = (u * ur + v * vr - 1.0) * ig;
-    if constexpr (kStoreResiduals) abs_r[i] = std::abs(r);
-    const double q = r * r * inv_cut2;
-    const double inlier = measurable * static_cast<double>(q < 1.0);
-    const double w = inlier * (1.0 - q) * (1.0 - q);
-    // q stays far below the double range (residuals of normalised points over a
-    // scale of at least kMinScale), so 0 * the inlier loss is 0.
-    cost += inlier * 0.5 * r * r * (1.0 - q + q * q / 3.0) + (measurable - inlier) * saturated;
-    weight_sum += w;
-    psi2 += w * w * r * r;
-    psi_slope += inlier * (1.0 - q) * (1.0 - 5.0 * q);
-    inlier_r2 += inlier * r * r;
-    inliers += inlier;
-    // dr = dG / |grad G| - 4 r ig^2 (ur dur + vr dvr): the derivative of G and of
-    // the gradient's length, with (ur, vr) = (u / rx^2, v / ry^2).
-    const double ig2 = 2.0 * ig;
-    const double k2 = 4.0 * r * ig * ig;
-    const double j0 = (-cphi * ur + sphi * vr) * ig2 - k2 * (-cphi * ur * irx2 + sphi * vr * iry2);
-    const double j1 = (-sphi * ur - cphi * vr) * ig2 - k2 * (-sphi * ur * irx2 - cphi * vr * iry2);
-    const double j2 = -u * ur * irx * ig2 + k2 * 2.0 * ur * ur * irx;
-    const double j3 = -v * vr * iry * ig2 + k2 * 2.0 * vr * vr * iry;
-    const double j4 = u * v * (irx2 - iry2) * ig2 - k2 * (ur * v * irx2 - vr * u * iry2);
-    const double w0 = w * j0, w1 = w * j1, w2 = w * j2, w3 = w * j3, w4 = w * j4;
-    g0 += w0 * r;
-    g1 += w1 * r;
-    g2 += w2 * r;
-    g3 += w3 * r;
-    g4 += w4 * r;
-    h00 += w0 * j0;
-    h10 += w1 * j0;
-    h11 += w1 * j1;
-    h20 += w2 * j0;
-    h21 += w2 * j1;
-    h22 += w2 * j2;
-    h30 += w3 * j0;
-    h31 += w3 * j1;
-    h32 += w3 * j2;
-    h33 += w3 * j3;
-    h40 += w4 * j0;
-    h41 += w4 * j1;
-    h42 += w4 * j2;
-    h43 += w4 * j3;
-    h44 += w4 * j4;
+    for (Eigen::Index i = begin; i < end; ++i) {
+      const double x = (data[2 * i] - mx) * inv_spread;
+      const double y = (data[2 * i + 1] - my) * inv_spread;
+      const double dx = x - cx, dy = y - cy;
+      const double u = cphi * dx + sphi * dy;
+      const double v = -sphi * dx + cphi * dy;
+      const double ur = u * irx2, vr = v * iry2;
+      const double gradient2 = ur * ur + vr * vr;
+      // A point at the exact centre has no direction to measure along: it counts
+      // nowhere. The choices are 0/1 factors, not branches, so the loop vectorises.
+      const double measurable = static_cast<double>(gradient2 > 0.0);
+      const double ig = measurable * 0.5 / std::sqrt(gradient2 + (1.0 - measurable));  // 1 / |grad G|
+      const double r = (u * ur + v * vr - 1.0) * ig;
+      if constexpr (kTally) block_abs_r[static_cast<std::size_t>(i - begin)] = std::abs(r);
+      const double q = r * r * inv_cut2;
+      const double inlier = measurable * static_cast<double>(q < 1.0);
+      const double w = inlier * (1.0 - q) * (1.0 - q);
+      // q stays far below the double range (residuals of normalised points over a
+      // scale of at least kMinScale), so 0 * the inlier loss is 0.
+      cost += inlier * 0.5 * r * r * (1.0 - q + q * q / 3.0) + (measurable - inlier) * saturated;
+      weight_sum += w;
+      psi2 += w * w * r * r;
+      psi_slope += inlier * (1.0 - q) * (1.0 - 5.0 * q);
+      inlier_r2 += inlier * r * r;
+      inliers += inlier;
+      // dr = dG / |grad G| - 4 r ig^2 (ur dur + vr dvr): the derivative of G and of
+      // the gradient's length, with (ur, vr) = (u / rx^2, v / ry^2).
+      const double ig2 = 2.0 * ig;
+      const double k2 = 4.0 * r * ig * ig;
+      const double j0 = (-cphi * ur + sphi * vr) * ig2 - k2 * (-cphi * ur * irx2 + sphi * vr * iry2);
+      const double j1 = (-sphi * ur - cphi * vr) * ig2 - k2 * (-sphi * ur * irx2 - cphi * vr * iry2);
+      const double j2 = -u * ur * irx * ig2 + k2 * 2.0 * ur * ur * irx;
+      const double j3 = -v * vr * iry * ig2 + k2 * 2.0 * vr * vr * iry;
+      const double j4 = u * v * (irx2 - iry2) * ig2 - k2 * (ur * v * irx2 - vr * u * iry2);
+      const double w0 = w * j0, w1 = w * j1, w2 = w * j2, w3 = w * j3, w4 = w * j4;
+      g0 += w0 * r;
+      g1 += w1 * r;
+      g2 += w2 * r;
+      g3 += w3 * r;
+      g4 += w4 * r;
+      h00 += w0 * j0;
+      h10 += w1 * j0;
+      h11 += w1 * j1;
+      h20 += w2 * j0;
+      h21 += w2 * j1;
+      h22 += w2 * j2;
+      h30 += w3 * j0;
+      h31 += w3 * j1;
+      h32 += w3 * j2;
+      h33 += w3 * j3;
+      h40 += w4 * j0;
+      h41 += w4 * j1;
+      h42 += w4 * j2;
+      h43 += w4 * j3;
+      h44 += w4 * j4;
+    }
+    if constexpr (kTally) {
+      for (Eigen::Index i = begin; i < end; ++i) {
+        const double a = block_abs_r[static_cast<std::size_t>(i - begin)];
+        tally->histogram.add(a);
+        if (!(a < cut)) tally->outliers.push_back(static_cast<std::size_t>(i));
+      }
+    }
   }
   Pass pass;
   pass.gradient << g0, g1, g2, g3, g4;
@@ -176,21 +229,12 @@ SWINGLAB_VECTOR_CLONES Pass accumulate(Eigen::Ref<const Eigen::Matrix2Xd> points
   return pass;
 }
 
-// 1.4826 times the median absolute residual (the residuals of a fitted curve
-// are centred on zero), floored at kMinScale.
-double robust_scale(const std::vector<double>& abs_r, std::vector<double>& scratch) {
-  if (abs_r.empty()) return kMinScale;
-  scratch = abs_r;
-  const std::size_t middle = scratch.size() / 2;
-  std::nth_element(scratch.begin(), scratch.begin() + static_cast<std::ptrdiff_t>(middle), scratch.end());
-  return std::max(kMadToSigma * scratch[middle], kMinScale);
-}
-
 EllipseGeometry step(const EllipseGeometry& g, const Vector5d& delta) {
   return {g.cx + delta(0), g.cy + delta(1), g.rx + delta(2), g.ry + delta(3), g.phi + delta(4)};
 }
 
-// Marquardt's step: (J'WJ + lambda diag(J'WJ)) delta = -J'Wr, by LDLT.
+// Marquardt's step: (J'WJ + lambda diag(J'WJ)) delta = -J'Wr, by LDLT, lengthened
+// by sum w / sum psi' (kMinCurvatureShare).
 bool solve_step(const Pass& pass, double lambda, Vector5d& delta) {
   Vector5d diagonal = pass.information.diagonal();
   const double floor = kDampingFloor * std::max(diagonal.maxCoeff(), std::numeric_limits<double>::min());
@@ -199,19 +243,62 @@ bool solve_step(const Pass& pass, double lambda, Vector5d& delta) {
   damped.diagonal() += lambda * diagonal;
   const Eigen::LDLT<Matrix5d> ldlt(damped);
   if (ldlt.info() != Eigen::Success) return false;
-  delta = -ldlt.solve(pass.gradient);
+  const double share = pass.weight_sum > 0.0 ? pass.psi_slope / pass.weight_sum : 1.0;
+  delta = -ldlt.solve(pass.gradient) / std::clamp(share, kMinCurvatureShare, 1.0);
   return delta.allFinite();
 }
 
 struct State {
   EllipseGeometry geometry;
   Pass pass;
-  std::vector<double> abs_r;  // |r| at geometry
+  Tally tally;  // of the residuals at geometry
 };
 
-// Levenberg-Marquardt at a fixed scale from state; returns the number of passes.
+// The median |r| a scale implies: the centre of the window of a pass at it.
+double median_of_scale(double scale) { return scale / kMadToSigma; }
+
+// The robust scale 1.4826 median |r| at geometry from tally, filled by a pass
+// there at scale; a median outside its window is located by a coarse pass and
+// read from a fine one around it (passes counts them). Floored at kMinScale.
+double scale_from(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double inv_spread,
+                  const EllipseGeometry& geometry, double scale, const Tally& tally, int& passes) {
+  std::optional<double> median = tally.histogram.median();
+  if (!median) {
+    Tally search;
+    search.histogram = MedianHistogram::coarse();
+    accumulate<true>(points, mean, inv_spread, geometry, scale, &search);
+    ++passes;
+    const double binade = search.histogram.median().value_or(0.0);  // the coarse window holds every double
+    if (!(kMadToSigma * binade * MedianHistogram::kWindowFactor > kMinScale)) return kMinScale;
+    search.reset(binade);
+    accumulate<true>(points, mean, inv_spread, geometry, scale, &search);
+    ++passes;
+    median = search.histogram.median();
+  }
+  return std::max(kMadToSigma * median.value_or(0.0), kMinScale);
+}
+
+// The robust scale of the residuals at geometry (one pass at an infinite scale),
+// its window centred on the median of a subsample's residuals.
+double scale_at(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double inv_spread,
+                const EllipseGeometry& geometry, Pass& pass, int& passes) {
+  const double inf = std::numeric_limits<double>::infinity();
+  const Eigen::Index stride = std::max<Eigen::Index>(points.cols() / kScaleSubsample, 1);
+  Eigen::Matrix2Xd subsample(2, (points.cols() + stride - 1) / stride);
+  for (Eigen::Index i = 0; i < subsample.cols(); ++i) subsample.col(i) = points.col(i * stride);
+  Tally tally;
+  tally.histogram = MedianHistogram::coarse();
+  accumulate<true>(subsample, mean, inv_spread, geometry, inf, &tally);
+  tally.reset(tally.histogram.median().value_or(0.0));
+  pass = accumulate<true>(points, mean, inv_spread, geometry, inf, &tally);
+  ++passes;
+  return scale_from(points, mean, inv_spread, geometry, inf, tally, passes);
+}
+
+// Levenberg-Marquardt at a fixed scale from state, until it converges or an
+// accepted step moves the scale; returns the number of passes.
 int minimise(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double inv_spread, double scale,
-             State& state, std::vector<double>& trial_abs_r) {
+             State& state, Tally& trial_tally) {
   double lambda = kInitialDamping;
   int passes = 0;
   for (int iteration = 0; iteration < kMaxIterations && lambda <= kMaxDamping; ++iteration) {
@@ -228,13 +315,20 @@ int minimise(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& m
       lambda *= kDampingFactor;
       continue;
     }
-    Pass trial_pass = accumulate<true>(points, mean, inv_spread, trial, scale, trial_abs_r.data());
+    trial_tally.reset(median_of_scale(scale));
+    Pass trial_pass = accumulate<true>(points, mean, inv_spread, trial, scale, &trial_tally);
     ++passes;
     if (trial_pass.cost <= state.pass.cost) {
       state.geometry = trial;
       state.pass = trial_pass;
-      std::swap(state.abs_r, trial_abs_r);
+      std::swap(state.tally, trial_tally);
       lambda = std::max(lambda / kDampingFactor, kMinDamping);
+      // A step that has already moved the residuals' scale by more than
+      // kScaleTolerance (from the direct fit's, inflated by outliers) ends the
+      // round: further steps at the old scale would be redone at the new one.
+      if (const std::optional<double> median = state.tally.histogram.median();
+          median && std::abs(std::max(kMadToSigma * *median, kMinScale) - scale) > kScaleTolerance * scale)
+        break;
     } else {
       lambda *= kDampingFactor;
     }
@@ -274,48 +368,84 @@ RefinedEllipse summarise(const EllipseGeometry& geometry, const Pass& pass) {
 }  // namespace
 
 RefinedEllipse refine_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double spread,
-                              const EllipseGeometry& start) {
-  if (points.outerStride() != 2) return refine_ellipse(Eigen::Matrix2Xd(points), mean, spread, start);
+                              const EllipseGeometry& start, double start_scale) {
+  if (points.outerStride() != 2) return refine_ellipse(Eigen::Matrix2Xd(points), mean, spread, start, start_scale);
   const double inv_spread = 1.0 / spread;
-  const std::size_t n = static_cast<std::size_t>(points.cols());
-  State state{start, {}, std::vector<double>(n, 0.0)};
-  std::vector<double> trial_abs_r(n, 0.0);
-  std::vector<double> scratch;
-  RefinedEllipse out;
-
-  // The first scale comes from the direct fit's residuals.
-  state.pass = accumulate<true>(points, mean, inv_spread, start, std::numeric_limits<double>::infinity(), state.abs_r.data());
-  double scale = robust_scale(state.abs_r, scratch);
-  state.pass = accumulate<true>(points, mean, inv_spread, start, scale, state.abs_r.data());
-  out.passes = 2;
+  int passes = 0;
+  State state{start, {}, {}};
+  // The first scale comes from the direct fit's residuals, from the caller's
+  // pass when it gave it.
+  double scale = start_scale;
+  if (!(scale > 0.0)) scale = scale_at(points, mean, inv_spread, start, state.pass, passes);
+  state.tally.reset(median_of_scale(scale));
+  state.pass = accumulate<true>(points, mean, inv_spread, start, scale, &state.tally);
+  ++passes;
+  Tally trial_tally;
   for (int round = 0; round < kMaxScaleRounds; ++round) {
-    out.passes += minimise(points, mean, inv_spread, scale, state, trial_abs_r);
-    const double next = robust_scale(state.abs_r, scratch);
+    passes += minimise(points, mean, inv_spread, scale, state, trial_tally);
+    const double next = scale_from(points, mean, inv_spread, state.geometry, scale, state.tally, passes);
     if (std::abs(next - scale) <= kScaleTolerance * scale) break;
     scale = next;
-    state.pass = accumulate<true>(points, mean, inv_spread, state.geometry, scale, state.abs_r.data());
-    ++out.passes;
+    state.tally.reset(median_of_scale(scale));
+    state.pass = accumulate<true>(points, mean, inv_spread, state.geometry, scale, &state.tally);
+    ++passes;
   }
 
-  const int passes = out.passes;
-  out = summarise(state.geometry, state.pass);
+  RefinedEllipse out = summarise(state.geometry, state.pass);
   out.passes = passes;
   out.scale = scale;
-  const double cut = kTukeyC * scale;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!(state.abs_r[i] < cut)) out.outliers.push_back(i);
-  }
+  out.outliers = std::move(state.tally.outliers);  // ascending: the pass visits the samples in order
   return out;
 }
 
 RefinedEllipse evaluate_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double spread,
-                                const EllipseGeometry& geometry) {
-  if (points.outerStride() != 2) return evaluate_ellipse(Eigen::Matrix2Xd(points), mean, spread, geometry);
-  const Pass pass =
-      accumulate<false>(points, mean, 1.0 / spread, geometry, std::numeric_limits<double>::infinity(), nullptr);
+                                const EllipseGeometry& geometry, bool with_scale) {
+  if (points.outerStride() != 2) return evaluate_ellipse(Eigen::Matrix2Xd(points), mean, spread, geometry, with_scale);
+  Pass pass;
+  int passes = 0;
+  double scale = 0.0;
+  if (with_scale) {
+    scale = scale_at(points, mean, 1.0 / spread, geometry, pass, passes);
+  } else {
+    pass = accumulate<false>(points, mean, 1.0 / spread, geometry, std::numeric_limits<double>::infinity(), nullptr);
+    passes = 1;
+  }
   RefinedEllipse out = summarise(geometry, pass);
-  out.passes = 1;
+  out.passes = passes;
+  out.scale = scale;
   return out;
+}
+
+MedianHistogram::MedianHistogram() : shift_(52), base_(0), bins_(2048), counts_(2048 + 2, 0) {}
+
+void MedianHistogram::reset(double reference) {
+  if (!(reference > 0.0) || !std::isfinite(reference * kWindowFactor)) {
+    *this = MedianHistogram();
+    return;
+  }
+  shift_ = 52 - kMantissaBits;
+  base_ = static_cast<std::int64_t>(std::bit_cast<std::uint64_t>(reference / kWindowFactor) >> shift_);
+  bins_ = kFineBins;
+  counts_.assign(static_cast<std::size_t>(bins_) + 2, 0);
+}
+
+std::optional<double> MedianHistogram::median() const {
+  std::uint64_t total = 0;
+  for (const std::uint64_t c : counts_) total += c;
+  if (total == 0) return std::nullopt;
+  const std::uint64_t rank = total / 2;
+  std::uint64_t below = counts_[0];
+  if (rank < below) return std::nullopt;
+  for (std::int64_t bin = 0; bin < bins_; ++bin) {
+    const std::uint64_t count = counts_[static_cast<std::size_t>(bin + 1)];
+    if (rank < below + count) {
+      const auto value = [&](std::int64_t key) { return std::bit_cast<double>(static_cast<std::uint64_t>(key) << shift_); };
+      const double lo = value(base_ + bin), hi = value(base_ + bin + 1);
+      return lo + (hi - lo) * (static_cast<double>(rank - below) + 0.5) / static_cast<double>(count);
+    }
+    below += count;
+  }
+  return std::nullopt;
 }
 
 }  // namespace swinglab::analysis

@@ -1,9 +1,14 @@
 // Geometric refinement of an ellipse fit: robust Levenberg-Marquardt on Sampson
 // distances in the five geometric parameters (cx, cy, rx, ry, phi), with Tukey
-// weights and a MAD scale (iteratively reweighted least squares).
+// weights and a MAD scale (iteratively reweighted least squares, its steps
+// lengthened to Newton's), the MAD read from a histogram that each pass fills.
 #pragma once
 
+#include <algorithm>
+#include <bit>
 #include <cstddef>
+#include <cstdint>
+#include <optional>
 #include <vector>
 
 #include <Eigen/Core>
@@ -41,16 +46,54 @@ struct RefinedEllipse {
 
 // Refines start on points normalised as (p - mean) / spread, minimising the
 // Tukey loss of the Sampson distances. Each iteration is one fused pass
-// (residual, weight, normal equations, robust cost); the scale is re-estimated
-// between rounds of iterations until it settles. Never fails: a step that does
-// not lower the cost is damped, and start itself is returned when none does.
-// Memory: one residual per sample (for the median and the outlier indices).
+// (residual, weight, normal equations, robust cost, and the residuals' median
+// histogram and outliers); the scale is re-estimated between rounds of
+// iterations until it settles. start_scale > 0 is the robust scale of the
+// residuals at start (evaluate_ellipse's, when asked for it): the first scale
+// then costs no pass of its own. Never fails: a step that does not lower the
+// cost is damped, and start itself is returned when none does. Memory: fixed
+// (two histograms) plus the outliers' indices.
 RefinedEllipse refine_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double spread,
-                              const EllipseGeometry& start);
+                              const EllipseGeometry& start, double start_scale = 0.0);
 
 // The same summary of geometry itself in one plain least-squares pass (every
-// weight 1, no outliers, no scale): what the direct fit alone determines.
+// weight 1, no outliers): what the direct fit alone determines. With
+// with_scale, the pass also gives the robust scale of its residuals (scale).
 RefinedEllipse evaluate_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double spread,
-                                const EllipseGeometry& geometry);
+                                const EllipseGeometry& geometry, bool with_scale = false);
+
+// The median of many non-negative values (|residuals|) in one pass and fixed
+// memory: a bin is a double's exponent and its top 10 mantissa bits, so it spans
+// at most 2^-10 (0.098%) of the values in it; the fine window holds 4 binades,
+// [reference / 4, 4 reference), and counts what falls outside it. A coarse
+// histogram (whole binades over every double) locates a median that a fine
+// window missed, for a second fine pass around it.
+class MedianHistogram {
+ public:
+  static constexpr int kMantissaBits = 10;
+  static constexpr std::int64_t kFineBins = std::int64_t{4} << kMantissaBits;
+  static constexpr double kWindowFactor = 4.0;
+
+  // Fine bins around reference (> 0 and finite, else the coarse histogram).
+  explicit MedianHistogram(double reference) { reset(reference); }
+  static MedianHistogram coarse() { return MedianHistogram(); }
+  void reset(double reference);
+
+  void add(double value) {
+    const auto key = static_cast<std::int64_t>(std::bit_cast<std::uint64_t>(value) >> shift_);
+    ++counts_[static_cast<std::size_t>(std::clamp<std::int64_t>(key - base_ + 1, 0, bins_ + 1))];
+  }
+  // The value of rank count / 2 (0-based, the upper median of an even count),
+  // interpolated within its bin as if its values were evenly spread over it;
+  // nullopt when it lies outside the window.
+  std::optional<double> median() const;
+
+ private:
+  MedianHistogram();  // coarse
+  int shift_ = 0;
+  std::int64_t base_ = 0;
+  std::int64_t bins_ = 0;
+  std::vector<std::uint64_t> counts_;  // slot 0: below the window, slot bins_ + 1: above
+};
 
 }  // namespace swinglab::analysis

@@ -1,6 +1,7 @@
 // Google Benchmark of fit_ellipse at 720 to 1e7 points: the direct fit alone (a
 // few passes, memory independent of N), the robust geometric refinement after it
-// (one fused pass per iteration), and the refinement on data with 5% outliers.
+// (one fused pass per iteration, its scale from histograms the passes fill), and
+// both on data with 5% outliers.
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -52,7 +53,12 @@ BENCHMARK(BM_FitEllipse)->Arg(720)->Arg(100'000)->Arg(1'000'000)->Arg(10'000'000
 void BM_FitEllipseRobust(benchmark::State& state) { run_fit(state, make_points(state.range(0)), true); }
 BENCHMARK(BM_FitEllipseRobust)->Arg(720)->Arg(100'000)->Arg(1'000'000)->Arg(10'000'000)->Unit(benchmark::kMillisecond);
 
-// The same with 5% gross outliers, where the refinement has most to do.
+// The direct fit alone on the data with 5% gross outliers: what the refinement
+// on them costs is measured against this.
+void BM_FitEllipseOutliers(benchmark::State& state) { run_fit(state, make_points(state.range(0), 0.05), false); }
+BENCHMARK(BM_FitEllipseOutliers)->Arg(720)->Arg(1'000'000)->Unit(benchmark::kMillisecond);
+
+// The default fit with 5% gross outliers, where the refinement has most to do.
 void BM_FitEllipseRobustOutliers(benchmark::State& state) {
   run_fit(state, make_points(state.range(0), 0.05), true);
 }

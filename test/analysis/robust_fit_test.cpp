@@ -8,6 +8,8 @@
 #include <cstdint>
 #include <cstdio>
 #include <numbers>
+#include <optional>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -16,6 +18,7 @@
 #include <gtest/gtest.h>
 
 #include "analysis/compensation.hpp"
+#include "analysis/ellipse_refine.hpp"
 #include "simulation/presets.hpp"
 #include "simulation/simulator.hpp"
 
@@ -89,7 +92,8 @@ struct Figures {
   double direct = 0.0;  // with the direct fit alone (the fit before refinement)
 };
 
-// Mean heading RMS over seeds 1..seeds, printed under the name; every fit must succeed.
+// Mean heading RMS over seeds 1..seeds, printed under the name (and the first ten
+// seeds' fits); every fit must succeed.
 Figures heading_figures(const char* name, const simulation::SwingSpec& spec, int seeds) {
   Figures figures;
   for (int seed = 1; seed <= seeds; ++seed) {
@@ -97,8 +101,10 @@ Figures heading_figures(const char* name, const simulation::SwingSpec& spec, int
     const std::expected<EllipseFit, FitError> fit = fit_ellipse(c.points);
     EXPECT_TRUE(fit) << "seed " << seed << ": " << (fit ? "" : fit.error().message);
     if (!fit) continue;
-    std::printf("[ figures  ] %s seed %d: predicted heading error %.3f deg, %zu outliers\n", name, seed,
-                fit->predicted_heading_error_deg, fit->outliers.size());
+    if (seed <= 10) {
+      std::printf("[ figures  ] %s seed %d: predicted heading error %.3f deg, %zu outliers\n", name, seed,
+                  fit->predicted_heading_error_deg, fit->outliers.size());
+    }
     figures.truth += heading_rms_deg(c, c.log.truth.horizontal_ellipse) / seeds;
     figures.fitted += heading_rms_deg(c, fit->ellipse) / seeds;
     const std::expected<EllipseFit, FitError> direct = fit_ellipse(c.points, {.refine = false});
@@ -135,13 +141,26 @@ TEST(RobustFit, GrossOutliersFlaggedAndIgnored) {
 
 // On a half turn the five parameters are strongly correlated (the centre along
 // the arc's axis trades against the semi-axes), so the fitted ellipse's own
-// estimation error adds to the noise: about 1.07x the true ellipse's heading RMS
-// at 720 samples, whatever the noise level, against 1.13x for the direct fit.
-// The bound asserts the refinement's gain and the size of that excess.
-constexpr double kHalfTurnRatio = 1.10;
+// estimation error adds to the noise in quadrature. Its least possible size is
+// the Cramer-Rao bound: propagating sigma^2 (J'J)^-1 of the orthogonal
+// distances (J in the five parameters, at the true ellipse) to the compensated
+// heading of every sample, about its mean, gives 0.077 deg at 0.5% noise and
+// 720 samples, so heading RMS 1.035x the true ellipse's (1.037x with Rx/Ry
+// 1.56), at any noise level (both scale with it) -- the direct fit adds its bias
+// (1.08x, as scikit-image's EllipseModel on the same samples). That excess is
+// dominated by one ill-determined direction, so it varies widely from log to
+// log (per seed: median 1.013x, 90th percentile 1.09x, largest of 200 1.32x) and
+// a mean over 10 seeds spreads from 1.007x to 1.076x (seeds 1-10: 1.076x, where
+// an orthogonal-distance maximum-likelihood fit gets 1.071x). So the figure is
+// the mean over 200 seeds (standard error 0.004x): 1.035x (and 1.035x with Rx/Ry
+// 1.56), where the orthogonal-distance fit gets 1.034x -- the refinement is at
+// the bound, and no fit of the samples alone can be closer to the truth (only a
+// prior, such as a known field magnitude).
+constexpr int kHalfTurnSeeds = 200;
+constexpr double kHalfTurnRatio = 1.05;
 
 TEST(RobustFit, HalfTurnAnalysedCloseToTruth) {
-  const Figures figures = heading_figures("half turn", spec_of(0.5, kNoise), 10);
+  const Figures figures = heading_figures("half turn", spec_of(0.5, kNoise), kHalfTurnSeeds);
   EXPECT_LE(figures.fitted, kHalfTurnRatio * figures.truth)
       << "truth " << figures.truth << " fitted " << figures.fitted;
   EXPECT_LT(figures.fitted, figures.direct);
@@ -151,7 +170,7 @@ TEST(RobustFit, HalfTurnWithStrongSoftIronAnalysed) {
   const simulation::SwingSpec spec = strong_soft_iron(0.5);
   const Case c = simulate_case(spec, 3);
   EXPECT_NEAR(c.log.truth.horizontal_ellipse.rx / c.log.truth.horizontal_ellipse.ry, 1.5625, 1e-9);
-  const Figures figures = heading_figures("half turn, Rx/Ry 1.56", spec, 10);
+  const Figures figures = heading_figures("half turn, Rx/Ry 1.56", spec, kHalfTurnSeeds);
   EXPECT_LE(figures.fitted, kHalfTurnRatio * figures.truth)
       << "truth " << figures.truth << " fitted " << figures.fitted;
   EXPECT_LT(figures.fitted, figures.direct);
@@ -244,6 +263,130 @@ TEST(RobustFit, OneSigmaCoversTheTruthAboutTwoThirdsOfTheTime) {
       EXPECT_LE(covered[k], 0.80) << turn.name << " parameter " << k;
     }
   }
+}
+
+
+// The histogram median (every scale of the refinement comes from one) against
+// the exact one, nth_element's.
+double exact_median(std::vector<double> values) {
+  const auto middle = static_cast<std::ptrdiff_t>(values.size() / 2);
+  std::nth_element(values.begin(), values.begin() + middle, values.end());
+  return values[static_cast<std::size_t>(middle)];
+}
+
+TEST(RobustFit, HistogramMedianWithinATenthPercentOfTheExactOne) {
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  std::uniform_real_distribution<double> uniform(0.0, 1.0);
+  struct Sample {
+    const char* name;
+    std::vector<double> values;
+  };
+  std::vector<Sample> samples;
+  std::vector<double> gaussian(1'000'000), contaminated(1'000'000), tiny(1'000'000), small(721);
+  for (double& v : gaussian) v = std::abs(0.005 * gauss(rng));
+  for (double& v : contaminated) v = uniform(rng) < 0.3 ? 0.3 + 0.1 * uniform(rng) : std::abs(0.005 * gauss(rng));
+  for (double& v : tiny) v = std::abs(1e-16 * gauss(rng));
+  for (double& v : small) v = std::abs(gauss(rng));
+  samples.push_back({"|N(0, 0.005)|", gaussian});
+  samples.push_back({"30% gross outliers", contaminated});
+  samples.push_back({"rounding-size residuals", tiny});
+  samples.push_back({"721 values", small});
+  for (const Sample& sample : samples) {
+    const double exact = exact_median(sample.values);
+    // Centred on the exact figure, and then 3.5x off it (still inside the window).
+    for (const double reference : {exact, 3.5 * exact, exact / 3.5}) {
+      MedianHistogram histogram(reference);
+      for (const double v : sample.values) histogram.add(v);
+      const std::optional<double> median = histogram.median();
+      ASSERT_TRUE(median) << sample.name;
+      EXPECT_NEAR(*median, exact, 0x1p-10 * exact) << sample.name << ", reference " << reference;
+    }
+    // A window that misses the median says so; the coarse histogram then finds
+    // its binade, and a fine window around that finds the median.
+    MedianHistogram missed(100.0 * exact);
+    MedianHistogram coarse = MedianHistogram::coarse();
+    for (const double v : sample.values) {
+      missed.add(v);
+      coarse.add(v);
+    }
+    EXPECT_FALSE(missed.median()) << sample.name;
+    ASSERT_TRUE(coarse.median()) << sample.name;
+    EXPECT_EQ(std::ilogb(*coarse.median()), std::ilogb(exact)) << sample.name;
+    MedianHistogram fine(*coarse.median());
+    for (const double v : sample.values) fine.add(v);
+    ASSERT_TRUE(fine.median()) << sample.name;
+    EXPECT_NEAR(*fine.median(), exact, 0x1p-10 * exact) << sample.name;
+  }
+}
+
+// The exact MAD scale of the direct fit's Sampson residuals, computed here
+// from the geometry in normalised coordinates.
+double exact_scale(const Eigen::Matrix2Xd& points, const Eigen::Vector2d& mean, double spread,
+                   const EllipseGeometry& g) {
+  std::vector<double> abs_r;
+  for (Eigen::Index i = 0; i < points.cols(); ++i) {
+    const Eigen::Vector2d p = (points.col(i) - mean) / spread - Eigen::Vector2d(g.cx, g.cy);
+    const double u = std::cos(g.phi) * p.x() + std::sin(g.phi) * p.y();
+    const double v = -std::sin(g.phi) * p.x() + std::cos(g.phi) * p.y();
+    const double G = u * u / (g.rx * g.rx) + v * v / (g.ry * g.ry) - 1.0;
+    const double grad = 2.0 * std::hypot(u / (g.rx * g.rx), v / (g.ry * g.ry));
+    abs_r.push_back(std::abs(G / grad));
+  }
+  return 1.482602218505602 * exact_median(std::move(abs_r));
+}
+
+// 2 x 10^5 samples with 5% gross outliers: the refinement's scales come from
+// its passes' histograms. The scale matches the exact MAD at the same
+// geometry within 0.1%, the outliers are flagged and the fit keeps to the truth.
+TEST(RobustFit, LargeLogWithOutliersUsesTheHistogramScale) {
+  simulation::SwingSpec spec = spec_of(1.0, kNoise, 0.05);
+  spec.sample_count = 200'000;
+  const Case c = simulate_case(spec, 5);
+  const Eigen::Vector2d mean = c.points.rowwise().mean();
+  const double spread = std::sqrt((c.points.colwise() - mean).squaredNorm() / static_cast<double>(c.points.cols()));
+  const Ellipse& truth = c.log.truth.horizontal_ellipse;
+  const EllipseGeometry start{(truth.center.x() - mean.x()) / spread, (truth.center.y() - mean.y()) / spread,
+                              truth.rx / spread, truth.ry / spread, truth.phi};
+  const RefinedEllipse direct = evaluate_ellipse(c.points, mean, spread, start, true);
+  EXPECT_NEAR(direct.scale, exact_scale(c.points, mean, spread, start), 1e-3 * direct.scale);
+  const RefinedEllipse refined = refine_ellipse(c.points, mean, spread, start, direct.scale);
+  // The last round's scale settled within 1% of the next one, which is within
+  // 0.1% of the exact MAD.
+  EXPECT_NEAR(refined.scale, exact_scale(c.points, mean, spread, refined.geometry), 0.011 * refined.scale);
+  // The MAD of a sample with 5% gross outliers is that of the inliers' 52.6%
+  // quantile: 1.06 times the noise sigma.
+  std::printf("[ figures  ] 2e5 samples, 5%% outliers: robust scale %.4f of the noise sigma, %d passes\n",
+              refined.scale * spread / (kNoise * c.log.truth.radius), refined.passes);
+  EXPECT_NEAR(refined.scale * spread, 1.06 * kNoise * c.log.truth.radius, 0.02 * kNoise * c.log.truth.radius);
+
+  const std::expected<EllipseFit, FitError> fit = fit_ellipse(c.points);
+  ASSERT_TRUE(fit) << fit.error().message;
+  std::size_t true_outliers = 0, flagged_true = 0;
+  for (const bool outlier : c.log.truth.outlier) true_outliers += outlier ? 1 : 0;
+  for (const std::size_t i : fit->outliers) flagged_true += c.log.truth.outlier[i] ? 1 : 0;
+  EXPECT_GE(static_cast<double>(flagged_true), 0.9 * static_cast<double>(true_outliers));
+  EXPECT_LE(fit->outliers.size() - flagged_true, 10u);
+  EXPECT_LT(std::abs(fit->ellipse.rx - truth.rx), 4.0 * fit->sigma.rx);
+  EXPECT_LT(std::abs(fit->ellipse.ry - truth.ry), 4.0 * fit->sigma.ry);
+  EXPECT_LT((fit->ellipse.center - truth.center).norm(), 4.0 * std::hypot(fit->sigma.cx, fit->sigma.cy));
+}
+
+
+// Noise-free samples leave residuals of rounding size, far below the scale's
+// floor: the window around the floor misses their median, the coarse histogram
+// places it below the floor, and the scale stays there, every sample an inlier.
+TEST(RobustFit, LargeNoiseFreeLogKeepsTheScaleFloor) {
+  simulation::SwingSpec spec = spec_of(1.0, 0.0);
+  spec.sample_count = 100'000;
+  const Case c = simulate_case(spec, 1);
+  const std::expected<EllipseFit, FitError> fit = fit_ellipse(c.points);
+  ASSERT_TRUE(fit) << fit.error().message;
+  const Ellipse& truth = c.log.truth.horizontal_ellipse;
+  EXPECT_TRUE(fit->outliers.empty());
+  EXPECT_NEAR(fit->ellipse.rx, truth.rx, 1e-9 * truth.rx);
+  EXPECT_NEAR(fit->ellipse.ry, truth.ry, 1e-9 * truth.ry);
+  EXPECT_NEAR((fit->ellipse.center - truth.center).norm(), 0.0, 1e-9 * truth.rx);
 }
 
 }  // namespace
