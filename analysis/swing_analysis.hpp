@@ -21,7 +21,7 @@ namespace swinglab::analysis {
 
 // Bump whenever the same input would give a different SwingAnalysis: stored
 // results are keyed by it.
-inline constexpr std::string_view kAnalysisVersion = "1";
+inline constexpr std::string_view kAnalysisVersion = "2";
 
 enum class ReferenceMode {
   Auto,             // the column when one is given, else uniform rotation
@@ -110,6 +110,8 @@ enum class AnalysisErrorKind {
   StaticSensor,                 // the field barely changes: the sensor did not turn
   ThreeDimensional,             // the field covers the sphere but no attitude levels it
   TiltCorruptedByAcceleration,  // accelerometer tilt taken in motion scatters the levelled field
+  TurnAxisNotZ,                 // the field turns about the sensor's x or y axis: a sensor on its side
+  AccelerometerAxesMismatch,    // the dip varies with attitude: the accelerometer is in other axes
 };
 
 struct AnalysisError {

@@ -81,7 +81,7 @@ TEST_F(CliTest, AnalyzeJsonRecoversSimulatedSoftIronEllipse) {
   EXPECT_TRUE(result.at("fit").at("phi_determined").get<bool>());
   EXPECT_EQ(result.at("reference").at("source"), "column");
   // Body-fixed soft iron is fully undone by the ellipse map (issue 2: < 0.5 deg RMS).
-  EXPECT_LT(result.at("deviation").at("stats").at("absolute_rms_deg").get<double>(), 0.5);
+  EXPECT_LT(result.at("deviation").at("after").at("stats").at("absolute_rms_deg").get<double>(), 0.5);
   EXPECT_GT(result.at("deviation").at("before").at("stats").at("relative_max_deg").get<double>(), 1.0);
 }
 
@@ -100,6 +100,22 @@ TEST_F(CliTest, AnalyzeSummaryNamesTheFitAndTheReference) {
   EXPECT_NE(analyzed.output.find("reference: column"), std::string::npos) << analyzed.output;
 }
 
+TEST_F(CliTest, AnalyzeReadsAPipeAsAFile) {
+  // A regular file is memory-mapped, a pipe read into memory: the same result.
+  ASSERT_EQ(run_swinglab("simulate --case hard1 --seed 5 -o " + path("piped.csv")).exit_code, 0);
+  CommandResult mapped = run_swinglab("analyze --json " + path("piped.csv"));
+  CommandResult piped = run_swinglab("analyze --json /dev/stdin < '" + path("piped.csv") + "'");
+  ASSERT_EQ(mapped.exit_code, 0) << mapped.output;
+  ASSERT_EQ(piped.exit_code, 0) << piped.output;
+  const nlohmann::json a = nlohmann::json::parse(mapped.output);
+  const nlohmann::json b = nlohmann::json::parse(piped.output);
+  EXPECT_EQ(a.at("ellipse"), b.at("ellipse"));
+  EXPECT_EQ(a.at("sample_count"), 3600);
+  CommandResult missing = run_swinglab("analyze " + path("no-such-file.csv"));
+  EXPECT_NE(missing.exit_code, 0);
+  EXPECT_NE(missing.output.find("no-such-file.csv"), std::string::npos) << missing.output;
+}
+
 TEST_F(CliTest, AnalyzeWithBaselineUsesTheBaselineZero) {
   ASSERT_EQ(run_swinglab("simulate --case original --seed 1 --channels t,mx,my -o " + path("original.csv")).exit_code, 0);
   ASSERT_EQ(run_swinglab("simulate --case soft1 --seed 2 --channels t,mx,my -o " + path("soft1.csv")).exit_code, 0);
@@ -108,6 +124,24 @@ TEST_F(CliTest, AnalyzeWithBaselineUsesTheBaselineZero) {
   nlohmann::json result = nlohmann::json::parse(analyzed.output);
   EXPECT_EQ(result.at("reference").at("source"), "uniform_rotation");
   EXPECT_TRUE(result.at("reference").at("baseline_zero_applied").get<bool>());
+}
+
+TEST_F(CliTest, AnalyzeReadsASideMountedSensorWithThreeAxes) {
+  // The turn of this recording shows in mx-mz: refused with the axes to give,
+  // analysed in the vehicle's axes with them.
+  const std::string file =
+      std::string(SWINGLAB_REAL_LOGS_DIR) + "/sunsided-hmc5883l/set-1_rotate-360ccw-around-z-pointing-up/mag.csv";
+  CommandResult refused = run_swinglab("analyze --attitude none " + file);
+  EXPECT_NE(refused.exit_code, 0);
+  EXPECT_NE(refused.output.find("turn_axis_not_z"), std::string::npos) << refused.output;
+  EXPECT_NE(refused.output.find("axes=x,-z,y"), std::string::npos) << refused.output;
+  CommandResult analyzed = run_swinglab("analyze --json --attitude none --axes x,-z,y " + file);
+  ASSERT_EQ(analyzed.exit_code, 0) << analyzed.output;
+  const nlohmann::json result = nlohmann::json::parse(analyzed.output.substr(analyzed.output.find('{')));
+  EXPECT_EQ(result.at("axes"), "x,-z,y");
+  EXPECT_EQ(result.at("horizontal").at("source"), "vehicle_axes");
+  EXPECT_EQ(result.at("parameters").at("axes"), "x,-z,y");
+  EXPECT_EQ(run_swinglab("analyze --axes x,-z,-z " + file).exit_code, 2);
 }
 
 TEST_F(CliTest, AnalyzeRefusesABadFileWithLineAndColumn) {
@@ -162,7 +196,7 @@ TEST_F(CliTest, TiltedThreeAxisLogIsProjectedOntoTheHorizontal) {
   EXPECT_EQ(result.at("horizontal").at("source"), "tilt_compensated");
   EXPECT_EQ(result.at("horizontal").at("attitude"), "pitch_roll_columns");
   // Eq. 2-3 undo the tilt, the ellipse map the iron: the 0.5% noise alone remains.
-  EXPECT_LT(result.at("deviation").at("stats").at("absolute_rms_deg").get<double>(), 0.5);
+  EXPECT_LT(result.at("deviation").at("after").at("stats").at("absolute_rms_deg").get<double>(), 0.5);
 
   // The same log without its attitude columns is analysed in the tilted sensor
   // plane: the ellipse map absorbs part of a constant tilt, but the vertical
@@ -173,7 +207,7 @@ TEST_F(CliTest, TiltedThreeAxisLogIsProjectedOntoTheHorizontal) {
   ASSERT_EQ(flat.exit_code, 0) << flat.output;
   nlohmann::json flat_result = nlohmann::json::parse(flat.output);
   EXPECT_EQ(flat_result.at("horizontal").at("source"), "sensor_xy");
-  EXPECT_GT(flat_result.at("deviation").at("stats").at("absolute_rms_deg").get<double>(), 2.0);
+  EXPECT_GT(flat_result.at("deviation").at("after").at("stats").at("absolute_rms_deg").get<double>(), 2.0);
 }
 
 }  // namespace
