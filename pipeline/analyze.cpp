@@ -97,9 +97,7 @@ Eigen::Matrix3Xd accel_3d(const SampleTable& samples) {
 
 // Refuses an accelerometer attitude whose dip against the calibrated field is
 // not constant while a permutation of its axes would make it so (DipConsistency).
-std::optional<analysis::AnalysisError> accelerometer_axes_mismatch(const SampleTable& samples,
-                                                                   const Eigen::Matrix3Xd& calibrated) {
-  const std::optional<analysis::DipConsistency> dip = analysis::dip_consistency(calibrated, accel_3d(samples));
+std::optional<analysis::AnalysisError> accelerometer_axes_mismatch(const std::optional<analysis::DipConsistency>& dip) {
   if (!dip || dip->logged_spread_deg <= kDipSpreadLimitDeg) return std::nullopt;
   if (dip->best_spread_deg > kDipSteadierShare * dip->logged_spread_deg) return std::nullopt;
   char figures[160];
@@ -136,8 +134,13 @@ void project_tilted_field(const SampleTable& samples, AttitudeSource source, Pip
   }
   input.moving_samples = choice.attitude->moving_samples;
   if (sphere) field = analysis::apply_calibration(sphere->calibration(), field);
-  if (sphere && choice.attitude->source == "accelerometer") {
-    if (std::optional<analysis::AnalysisError> mismatch = accelerometer_axes_mismatch(samples, field)) {
+  // On the raw field (no sphere to calibrate it) the hard iron moves the dip
+  // only through |m|, little over the short arc a refused fit is suspected of.
+  std::optional<analysis::DipConsistency> dip;
+  if (choice.attitude->source == "accelerometer") dip = analysis::dip_consistency(field, accel_3d(samples));
+  if (dip) input.dip_spread_deg = dip->logged_spread_deg;
+  if (sphere) {
+    if (std::optional<analysis::AnalysisError> mismatch = accelerometer_axes_mismatch(dip)) {
       input.refusal = std::move(*mismatch);
       return;
     }
@@ -218,8 +221,121 @@ std::optional<analysis::AnalysisError> side_mounted(const Eigen::Matrix3Xd& fiel
           analysis::to_string(side_mounting(down, -1.0)) + " if it points up (" + error.message + ")"};
 }
 
+// A sensor that stays put scatters its points by noise alone, from one sample
+// to the next as much as over the whole log; a turning one moves them along a
+// path, so their RMS spread is many times the sample-to-sample noise (white
+// noise gives a ratio of 1, a full turn of 3,600 samples over 100). Past five,
+// the points moved: a refused fit is then too short an arc, not a static sensor.
+constexpr double kPathToNoiseRatio = 5.0;
+
+// RMS spread about the mean, and the noise sqrt(E[d^2] / 2) of successive
+// differences d between distinct samples (a held magnetometer repeats its
+// reading, and repeats say nothing about its noise).
+struct PathSpread {
+  double spread = 0.0;
+  double noise = 0.0;
+};
+
+PathSpread path_spread(const Eigen::Matrix2Xd& points) {
+  PathSpread out;
+  const Eigen::Index n = points.cols();
+  if (n < 2) return out;
+  const Eigen::Vector2d mean = points.rowwise().mean();
+  out.spread = std::sqrt((points.colwise() - mean).squaredNorm() / static_cast<double>(n));
+  double sum = 0.0;
+  Eigen::Index steps = 0;
+  for (Eigen::Index i = 1; i < n; ++i) {
+    const double d2 = (points.col(i) - points.col(i - 1)).squaredNorm();
+    if (d2 == 0.0) continue;
+    sum += d2;
+    ++steps;
+  }
+  out.noise = steps > 0 ? std::sqrt(sum / (2.0 * static_cast<double>(steps))) : 0.0;
+  return out;
+}
+
+// The span of the unwrapped reference heading, in degrees; nothing without one.
+std::optional<double> reference_span_deg(const std::vector<double>& reference_deg) {
+  if (reference_deg.size() < 2) return std::nullopt;
+  double heading = reference_deg.front();
+  double low = heading;
+  double high = heading;
+  for (std::size_t i = 1; i < reference_deg.size(); ++i) {
+    heading += std::remainder(reference_deg[i] - reference_deg[i - 1], 360.0);
+    low = std::min(low, heading);
+    high = std::max(high, heading);
+  }
+  return high - low;
+}
+
+// A refused fit of points that moved along a path (kPathToNoiseRatio): the
+// heading covered too little of a turn to trace an ellipse. Points that stay
+// within their noise while the 3-D field changed (the static check passed)
+// come from a sensor that tilted without turning. Quotes the reference's span
+// when there is one; nothing for a blob without a levelled 3-D field.
+std::optional<analysis::AnalysisError> short_arc(const PipelineInput& input, const analysis::AnalysisError& error) {
+  const PathSpread path = path_spread(input.points);
+  const bool moved = path.spread > kPathToNoiseRatio * path.noise;
+  if (!moved && input.attitude_source.empty()) return std::nullopt;
+  char figures[240];
+  if (moved) {
+    std::snprintf(figures, sizeof figures,
+                  "the field moved along a path (RMS spread %.3g, %.0f times its sample-to-sample noise %.3g) without "
+                  "tracing an ellipse",
+                  path.spread, path.noise > 0.0 ? path.spread / path.noise : 0.0, path.noise);
+  } else {
+    std::snprintf(figures, sizeof figures,
+                  "the sensor tilted but its levelled field stayed within its noise (RMS spread %.3g against a "
+                  "sample-to-sample noise of %.3g)",
+                  path.spread, path.noise);
+  }
+  std::string message = std::string("insufficient coverage: ") + figures;
+  if (const std::optional<double> span = reference_span_deg(input.reference_deg)) {
+    char covered[80];
+    std::snprintf(covered, sizeof covered, "; the reference heading spans only %.0f deg", *span);
+    message += covered;
+  }
+  return analysis::AnalysisError{analysis::AnalysisErrorKind::InsufficientCoverage,
+                                 message + ": the heading covered too short an arc. Turn the sensor through a full "
+                                           "circle (" + error.message + ")"};
+}
+
+// A levelled field whose dip against gravity varies by more than this (RMS)
+// was levelled with a wrong tilt: the 3-D calibration leaves well under 1 deg
+// (a calibrated field is steady to 0.5 % of its size), and an error of e in the
+// tilt moves the horizontal field by |B| e, 2.6 e of the heading at a dip of
+// 67 deg. A static sensor held still in the real test data keeps it within 0.5 deg.
+constexpr double kLevelledDipSpreadDeg = 2.0;
+
+// Accelerometer tilt taken in motion: many samples off 1 g, or a dip that
+// wanders although |a| stays near 1 g, as when a hand swings the sensor round
+// and the centripetal force tilts the estimate.
+std::optional<analysis::AnalysisError> tilt_in_motion(const SampleTable& samples, const PipelineInput& input,
+                                                      const analysis::AnalysisError& error) {
+  const std::size_t n = samples.size();
+  if (input.attitude_source != "accelerometer" || n == 0) return std::nullopt;
+  const bool off_one_g = static_cast<double>(input.moving_samples) > kMovingShareLimit * static_cast<double>(n);
+  const bool wandering_dip = input.dip_spread_deg && *input.dip_spread_deg > kLevelledDipSpreadDeg;
+  if (!off_one_g && !wandering_dip) return std::nullopt;
+  char figures[240];
+  if (off_one_g) {
+    std::snprintf(figures, sizeof figures, "%zu of %zu samples were taken in motion (|a| off 1 g)", input.moving_samples,
+                  n);
+  } else {
+    std::snprintf(figures, sizeof figures,
+                  "the angle between the accelerometer's gravity and the field, fixed by the dip, varies by "
+                  "%.1f deg RMS (above %.1f deg) although |a| stays near 1 g",
+                  *input.dip_spread_deg, kLevelledDipSpreadDeg);
+  }
+  return analysis::AnalysisError{
+      analysis::AnalysisErrorKind::TiltCorruptedByAcceleration,
+      std::string("tilt corrupted by acceleration: ") + figures +
+          ", so the accelerometer tilt scatters the levelled field; log pitch/roll from an attitude filter (or gyro "
+          "columns) or swing more slowly (" + error.message + ")"};
+}
+
 // The real cause of a refused fit, when the log shows one: a static sensor, a
-// sensor mounted on its side, or accelerometer tilt taken in motion. Otherwise the fit's own reason stands.
+// sensor mounted on its side, accelerometer tilt taken in motion, or too short an arc. Otherwise the fit's own reason stands.
 analysis::AnalysisError diagnose(const SampleTable& samples, const PipelineInput& input,
                                  analysis::AnalysisError error) {
   const bool on_its_side = samples.has(Channel::mz) && !input.vehicle_samples;
@@ -239,15 +355,8 @@ analysis::AnalysisError diagnose(const SampleTable& samples, const PipelineInput
   if (on_its_side) {
     if (std::optional<analysis::AnalysisError> side = side_mounted(field_3d(samples), error)) return *side;
   }
-  const std::size_t n = samples.size();
-  if (input.attitude_source == "accelerometer" && n > 0 &&
-      static_cast<double>(input.moving_samples) > kMovingShareLimit * static_cast<double>(n)) {
-    return {analysis::AnalysisErrorKind::TiltCorruptedByAcceleration,
-            "tilt corrupted by acceleration: " + std::to_string(input.moving_samples) + " of " + std::to_string(n) +
-                " samples were taken in motion (|a| off 1 g), so the accelerometer tilt scatters the levelled field; "
-                "log pitch/roll from an attitude filter or swing more slowly (" + error.message + ")"};
-  }
-  return error;
+  if (std::optional<analysis::AnalysisError> tilt = tilt_in_motion(samples, input, error)) return *tilt;
+  return short_arc(input, error).value_or(error);
 }
 }  // namespace
 

@@ -46,6 +46,9 @@ struct PipelineInput {
   // without attitude): run_pipeline returns it instead of fitting.
   std::optional<analysis::AnalysisError> refusal;
   std::size_t moving_samples = 0;  // accelerometer tilt: samples taken in motion
+  // Accelerometer tilt on a 3-D calibrated field: RMS variation of the angle
+  // between gravity and the field (analysis::dip_consistency), which a right tilt keeps fixed.
+  std::optional<double> dip_spread_deg;
   std::string attitude_source;  // "pitch_roll_columns", "accelerometer" or empty
   std::vector<std::string> warnings;  // from the axes and the tilt estimate, for the result
   // The samples turned into the vehicle's axes when the parameters name the
