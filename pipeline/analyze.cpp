@@ -112,6 +112,18 @@ std::optional<analysis::AnalysisError> accelerometer_axes_mismatch(const std::op
           "calibration, GET /api/v1/logs/{id}/calibration) needs no accelerometer"};
 }
 
+// A level turn levelled without a 3-D calibration: its offset in mz leaks
+// into the levelled field as the sensor tilts, so it is estimated with the
+// ellipse and removed when significant. A fit that fails here is left to the
+// analysis, which refuses the points with its own reason.
+void remove_vertical_hard_iron(const Attitude& attitude, PipelineInput& input) {
+  std::expected<analysis::VerticalHardIron, analysis::FitError> vertical =
+      analysis::estimate_vertical_hard_iron(input.points, attitude.pitch_deg, attitude.roll_deg);
+  if (!vertical || !vertical->applied) return;
+  input.points = std::move(vertical->points);
+  input.vertical_hard_iron = vertical->offset;
+}
+
 // Replaces the sensor's (mx; my) by the horizontal components when the log has
 // mz and an attitude (the one policy, choose_attitude). When the field covers
 // the sphere well enough for the ellipsoid fit, the hard and full soft iron are
@@ -152,6 +164,7 @@ void project_tilted_field(const SampleTable& samples, AttitudeSource source, Pip
     return;
   }
   input.points = std::move(*horizontal);
+  if (!sphere) remove_vertical_hard_iron(*choice.attitude, input);
   input.horizontal_source = sphere ? "ellipsoid_tilt_compensated" : "tilt_compensated";
   input.chain = sphere ? "3d" : "2d";
   input.attitude_source = choice.attitude->source;
@@ -419,6 +432,7 @@ ResultContext result_context(const SampleTable& samples, const PipelineInput& in
   context.horizontal_source = input.horizontal_source;
   context.attitude_source = input.attitude_source;
   context.chain = input.chain;
+  context.vertical_hard_iron = input.vertical_hard_iron;
   context.input_warnings = input.warnings;
   if (!result) {
     context.model_comparison_unavailable = "the analysis refused the log";

@@ -19,6 +19,7 @@
 
 #include "analysis/model_comparison.hpp"
 #include "analysis/swing_analysis.hpp"
+#include "analysis/vertical_hard_iron.hpp"
 #include "core/sample_table.hpp"
 #include "ingest/parse.hpp"
 #include "pipeline/error.hpp"
@@ -49,6 +50,10 @@ struct PipelineInput {
   // Accelerometer tilt on a 3-D calibrated field: RMS variation of the angle
   // between gravity and the field (analysis::dip_consistency), which a right tilt keeps fixed.
   std::optional<double> dip_spread_deg;
+  // A level turn levelled with its attitude: the offset in mz estimated with
+  // the ellipse and removed before it (analysis/vertical_hard_iron.hpp); none
+  // when it was not significant or the 3-D chain ran (the ellipsoid has it).
+  std::optional<analysis::VerticalOffset> vertical_hard_iron;
   std::string attitude_source;  // "pitch_roll_columns", "accelerometer" or empty
   std::vector<std::string> warnings;  // from the axes and the tilt estimate, for the result
   // The samples turned into the vehicle's axes when the parameters name the

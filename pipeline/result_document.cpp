@@ -292,6 +292,16 @@ const Object<ResultContext>& horizontal_table() {
                    })
             .field("chain", "2d, or 3d (ellipsoid calibration, then levelling)", &C::chain,
                    Meta{.values = {"2d", "3d"}})
+            .field("vertical_hard_iron",
+                   "Offset in mz (field unit) estimated with the ellipse of a tilting level turn and removed before "
+                   "levelling; null when not significant or when the 3-D chain ran",
+                   [](const C& c) {
+                     return c.vertical_hard_iron ? std::optional<double>(c.vertical_hard_iron->hz) : std::nullopt;
+                   })
+            .field("vertical_hard_iron_sigma", "1-sigma uncertainty of vertical_hard_iron",
+                   [](const C& c) {
+                     return c.vertical_hard_iron ? std::optional<double>(c.vertical_hard_iron->sigma) : std::nullopt;
+                   })
             .field("warnings", "What the projection noticed", &C::input_warnings);
       });
   return *t;

@@ -19,6 +19,7 @@
 #include "analysis/model_comparison.hpp"
 #include "analysis/reference.hpp"
 #include "analysis/swing_analysis.hpp"
+#include "analysis/vertical_hard_iron.hpp"
 #include "core/sample_table.hpp"
 #include "pipeline/parameters.hpp"
 
@@ -40,6 +41,8 @@ struct ResultContext {
   std::string horizontal_source = "sensor_xy";
   std::string attitude_source = {};  // "pitch_roll_columns", "accelerometer" or empty
   std::string chain = "2d";          // "2d", or "3d" (ellipsoid calibration, then levelling)
+  // The offset in mz a levelled level turn was corrected for (PipelineInput).
+  std::optional<analysis::VerticalOffset> vertical_hard_iron = {};
   std::vector<std::string> input_warnings = {};
   // Heading error of each model (none, ellipse, ellipsoid+tilt, ellipse+A-E)
   // against the log's reference column, with the recommended one; absent when
@@ -56,7 +59,7 @@ std::vector<std::size_t> decimation_indices(std::size_t count, std::size_t max_p
 // The result document, status "ok":
 //  {"status":"ok", "analysis_version", "software_version", "parameters", "parameters_key", "log_id",
 //   "unit" (absent, with a unit_unknown warning, when the log names none), "sample_count",
-//   "horizontal": {source, attitude|null, chain, warnings[]},
+//   "horizontal": {source, attitude|null, chain, vertical_hard_iron|null, vertical_hard_iron_sigma|null, warnings[]},
 //   "ellipse": {cx, cy, rx, ry, phi_rad, phi_deg, sigma {cx, cy, rx, ry, phi_rad, phi_deg}},
 //   "fit": {rms_residual, rms_residual_pct, axis_ratio, phi_determined, point_count, conic[6],
 //           predicted_heading_error_deg, outlier_count, outliers[] (every sample index, ascending)},
