@@ -1,0 +1,119 @@
+// Store: analysis results, one row per (log, analysis version, parameters),
+// with a revision that rises each time the row is replaced.
+#include "storage/store.hpp"
+
+#include "storage/codec.hpp"
+#include "storage/store_impl.hpp"
+
+#include <utility>
+
+namespace swinglab::storage {
+namespace {
+
+using Kind = StorageError::Kind;
+
+constexpr const char* kAnalysisColumns =
+    "id, log_id, analysis_version, parameters_key, result, created_at, revision";
+// The same row with an empty result: the result is never read from the file.
+constexpr const char* kAnalysisStampColumns =
+    "id, log_id, analysis_version, parameters_key, '', created_at, revision";
+
+AnalysisRecord read_analysis_row(const sql::Statement& row) {
+  return AnalysisRecord{row.int64_at(0), row.int64_at(1), row.text_at(2), row.text_at(3),
+                        row.text_at(4),  row.text_at(5),  row.int64_at(6)};
+}
+
+std::string select_analyses(const char* columns, const char* rest) {
+  return std::string("SELECT ") + columns + " FROM analyses WHERE " + rest;
+}
+
+// Conflict naming the revision the row has moved on to, or NotFound when it is gone.
+StorageError stale_revision(sql::Connection& db, std::int64_t analysis_id, std::int64_t revision) {
+  auto current = sql::query_one(db, "SELECT revision FROM analyses WHERE id = ?1", sql::int64_column,
+                                sql::not_found("analysis", analysis_id), analysis_id);
+  if (!current) return current.error();
+  return sql::error(Kind::Conflict, "analysis " + std::to_string(analysis_id) + " is at revision " +
+                                        std::to_string(*current) + ", not " + std::to_string(revision));
+}
+
+Result<std::optional<AnalysisRecord>> latest_of_version(sql::Connection& db, std::int64_t log_id,
+                                                        const std::string& analysis_version, const char* columns) {
+  SWINGLAB_BEGIN(transaction, db, Deferred);
+  SWINGLAB_TRY(detail::require_log(db, log_id));
+  return sql::query_optional(
+      db, select_analyses(columns, "log_id = ?1 AND analysis_version = ?2 ORDER BY created_at DESC, id DESC LIMIT 1"),
+      read_analysis_row, log_id, analysis_version);
+}
+
+}  // namespace
+
+Result<AnalysisRecord> detail::upsert_analysis(sql::Connection& db, std::int64_t log_id,
+                                               const NewAnalysis& analysis) {
+  SWINGLAB_TRY(require_log(db, log_id));
+  return sql::query_one(
+      db,
+      std::string("INSERT INTO analyses (log_id, analysis_version, parameters_key, result, created_at) "
+                  "VALUES (?1, ?2, ?3, ?4, ?5) "
+                  "ON CONFLICT (log_id, analysis_version, parameters_key) "
+                  "DO UPDATE SET result = excluded.result, created_at = excluded.created_at, "
+                  "revision = analyses.revision + 1 RETURNING ") +
+          kAnalysisColumns,
+      read_analysis_row, sql::error(Kind::Io, "saving an analysis returned no row"), log_id,
+      analysis.analysis_version, analysis.parameters_key, analysis.result, codec::now_text());
+}
+
+Result<AnalysisRecord> Store::save_analysis(std::int64_t log_id, const std::string& analysis_version,
+                                            const std::string& parameters_key, const std::string& result) {
+  SWINGLAB_LEASE(db);
+  SWINGLAB_BEGIN(transaction, db, Immediate);
+  return sql::commit(*transaction,
+                     detail::upsert_analysis(db, log_id, NewAnalysis{analysis_version, parameters_key, result}));
+}
+
+Result<AnalysisRecord> Store::replace_analysis_result(std::int64_t analysis_id, std::int64_t revision,
+                                                      const std::string& result) {
+  SWINGLAB_LEASE(db);
+  SWINGLAB_BEGIN(transaction, db, Immediate);
+  auto saved = sql::query_optional(db,
+                                   std::string("UPDATE analyses SET result = ?3, revision = revision + 1 "
+                                               "WHERE id = ?1 AND revision = ?2 RETURNING ") +
+                                       kAnalysisColumns,
+                                   read_analysis_row, analysis_id, revision, result);
+  if (!saved) return std::unexpected(saved.error());
+  if (!*saved) return std::unexpected(stale_revision(db, analysis_id, revision));
+  return sql::commit(*transaction, Result<AnalysisRecord>(std::move(**saved)));
+}
+
+Result<std::optional<AnalysisRecord>> Store::find_analysis(std::int64_t log_id,
+                                                           const std::string& analysis_version,
+                                                           const std::string& parameters_key) {
+  SWINGLAB_LEASE(db);
+  SWINGLAB_BEGIN(transaction, db, Deferred);
+  SWINGLAB_TRY(detail::require_log(db, log_id));
+  return sql::query_optional(
+      db, select_analyses(kAnalysisColumns, "log_id = ?1 AND analysis_version = ?2 AND parameters_key = ?3"),
+      read_analysis_row, log_id, analysis_version, parameters_key);
+}
+
+Result<std::optional<AnalysisRecord>> Store::latest_analysis(std::int64_t log_id,
+                                                             const std::string& analysis_version) {
+  SWINGLAB_LEASE(db);
+  return latest_of_version(db, log_id, analysis_version, kAnalysisColumns);
+}
+
+Result<std::optional<AnalysisRecord>> Store::latest_analysis_stamp(std::int64_t log_id,
+                                                                   const std::string& analysis_version) {
+  SWINGLAB_LEASE(db);
+  return latest_of_version(db, log_id, analysis_version, kAnalysisStampColumns);
+}
+
+Result<std::optional<AnalysisRecord>> Store::latest_analysis_any_version(std::int64_t log_id) {
+  SWINGLAB_LEASE(db);
+  SWINGLAB_BEGIN(transaction, db, Deferred);
+  SWINGLAB_TRY(detail::require_log(db, log_id));
+  return sql::query_optional(
+      db, select_analyses(kAnalysisColumns, "log_id = ?1 ORDER BY created_at DESC, id DESC LIMIT 1"),
+      read_analysis_row, log_id);
+}
+
+}  // namespace swinglab::storage

@@ -1,0 +1,311 @@
+// Store: the job queue. Jobs move queued → running → succeeded/failed only
+// through these members; a running job holds a lease that a crashed worker
+// lets expire, after which recover_stale_jobs requeues or fails it.
+#include "storage/store.hpp"
+
+#include "storage/codec.hpp"
+#include "storage/store_impl.hpp"
+
+#include <initializer_list>
+#include <utility>
+
+namespace swinglab::storage {
+namespace {
+
+using Kind = StorageError::Kind;
+using sql::error;
+using sql::not_found;
+
+constexpr JobState kJobStates[] = {JobState::Queued, JobState::Running, JobState::Succeeded, JobState::Failed};
+
+constexpr const char* kJobColumns =
+    "id, kind, state, log_id, payload, attempts, max_attempts, error, progress_done, progress_total, "
+    "progress_failed, created_at, started_at, finished_at, lease_expires_at, progress_skipped, "
+    "progress_cursor, progress_through";
+
+std::string select_jobs(const char* rest) { return std::string("SELECT ") + kJobColumns + " FROM jobs " + rest; }
+std::string returning_job(const char* statement) { return std::string(statement) + " RETURNING " + kJobColumns; }
+
+// Unknown text is read as a queued job, as it always has been.
+Result<JobState> state_of(std::int64_t, const std::string& text) {
+  return job_state_from_string(text).value_or(JobState::Queued);
+}
+
+Result<JobRecord> read_job_row(const sql::Statement& row) {
+  JobRecord job;
+  job.id = row.int64_at(0);
+  job.kind = job_kind_from_string(row.text_at(1)).value_or(JobKind::Analyze);
+  job.state = *state_of(job.id, row.text_at(2));
+  job.log_id = row.optional_int64_at(3);
+  job.payload = row.text_at(4);
+  job.attempts = static_cast<int>(row.int64_at(5));
+  job.max_attempts = static_cast<int>(row.int64_at(6));
+  job.error = row.optional_text_at(7);
+  job.progress = JobProgress{row.int64_at(8),  row.int64_at(9),           row.int64_at(10),
+                             row.int64_at(15), row.optional_int64_at(16), row.optional_int64_at(17)};
+  job.created_at = row.text_at(11);
+  job.started_at = row.optional_text_at(12);
+  job.finished_at = row.optional_text_at(13);
+  job.lease_expires_at = row.optional_text_at(14);
+  return job;
+}
+
+// Conflict unless the job is running; NotFound for an unknown id.
+Result<void> require_running(sql::Connection& db, std::int64_t id, std::string_view action) {
+  auto text = sql::query_one(db, "SELECT state FROM jobs WHERE id = ?1", sql::text_column, not_found("job", id), id);
+  if (!text) return std::unexpected(text.error());
+  auto state = state_of(id, *text);
+  if (!state) return std::unexpected(state.error());
+  if (*state == JobState::Running) return {};
+  return std::unexpected(error(Kind::Conflict, "cannot " + std::string(action) + " job " + std::to_string(id) +
+                                                   ": it is " + std::string(to_string(*state)) + ", not running"));
+}
+
+Result<void> check_counts(std::initializer_list<std::int64_t> counts) {
+  for (std::int64_t count : counts) {
+    if (count < 0) return std::unexpected(error(Kind::Invalid, "job progress counts must not be negative"));
+  }
+  return {};
+}
+
+// Conflict when a batch's cursor is already at or past log_id.
+Result<void> require_before_cursor(sql::Connection& db, std::int64_t job_id, std::int64_t log_id) {
+  auto cursor = sql::query_one(
+      db, "SELECT progress_cursor FROM jobs WHERE id = ?1",
+      [](const sql::Statement& row) { return row.optional_int64_at(0); }, not_found("job", job_id), job_id);
+  if (!cursor) return std::unexpected(cursor.error());
+  if (!*cursor || log_id > **cursor) return {};
+  return std::unexpected(error(Kind::Conflict, "job " + std::to_string(job_id) + " is already past log " +
+                                                   std::to_string(log_id) + " (cursor at log " +
+                                                   std::to_string(**cursor) + ")"));
+}
+
+JobProgress read_progress_row(const sql::Statement& row) {
+  return JobProgress{row.int64_at(0),          row.int64_at(1),         row.int64_at(2),
+                     row.int64_at(3),          row.optional_int64_at(4), row.optional_int64_at(5)};
+}
+
+}  // namespace
+
+std::string_view to_string(JobKind kind) { return kind == JobKind::Analyze ? "analyze" : "reprocess"; }
+
+std::string_view to_string(JobState state) {
+  switch (state) {
+    case JobState::Queued: return "queued";
+    case JobState::Running: return "running";
+    case JobState::Succeeded: return "succeeded";
+    case JobState::Failed: return "failed";
+  }
+  return "queued";
+}
+
+std::optional<JobKind> job_kind_from_string(std::string_view text) {
+  for (JobKind kind : {JobKind::Analyze, JobKind::Reprocess}) {
+    if (to_string(kind) == text) return kind;
+  }
+  return std::nullopt;
+}
+
+std::optional<JobState> job_state_from_string(std::string_view text) {
+  for (JobState state : kJobStates) {
+    if (to_string(state) == text) return state;
+  }
+  return std::nullopt;
+}
+
+Result<JobRecord> detail::insert_job(sql::Connection& db, JobKind kind, std::optional<std::int64_t> log_id,
+                                     const std::string& payload, int max_attempts) {
+  return sql::query_one(db,
+                        returning_job("INSERT INTO jobs (kind, state, log_id, payload, max_attempts, created_at) "
+                                      "VALUES (?1, 'queued', ?2, ?3, ?4, ?5)"),
+                        read_job_row, error(Kind::Io, "INSERT INTO jobs returned no row"), to_string(kind), log_id,
+                        payload, std::int64_t{max_attempts}, codec::now_text());
+}
+
+Result<JobRecord> Store::create_job(JobKind kind, std::optional<std::int64_t> log_id, const std::string& payload,
+                                    int max_attempts) {
+  if (max_attempts < 1) {
+    return std::unexpected(error(Kind::Invalid, "max_attempts must be at least 1, got " +
+                                                    std::to_string(max_attempts)));
+  }
+  SWINGLAB_LEASE(db);
+  SWINGLAB_BEGIN(transaction, db, Immediate);
+  if (log_id) SWINGLAB_TRY(detail::require_log(db, *log_id));
+  return sql::commit(*transaction, detail::insert_job(db, kind, log_id, payload, max_attempts));
+}
+
+Result<std::optional<JobRecord>> Store::claim_next_job(std::chrono::seconds lease) {
+  SWINGLAB_LEASE(db);
+  SWINGLAB_BEGIN(transaction, db, Immediate);
+  return sql::commit(*transaction,
+                     sql::query_optional(db,
+                                         returning_job("UPDATE jobs SET state = 'running', attempts = attempts + 1, "
+                                                       "started_at = ?1, lease_expires_at = ?2, error = NULL "
+                                                       "WHERE id = (SELECT id FROM jobs WHERE state = 'queued' "
+                                                       "ORDER BY created_at, id LIMIT 1)"),
+                                         read_job_row, codec::now_text(), codec::lease_end(lease)));
+}
+
+Result<JobRecord> Store::finish_job(std::int64_t id, JobOutcome outcome, const std::string& error_text) {
+  SWINGLAB_LEASE(db);
+  SWINGLAB_BEGIN(transaction, db, Immediate);
+  SWINGLAB_TRY(require_running(db, id, "finish"));
+  const bool failed = outcome == JobOutcome::Failed;
+  return sql::commit(
+      *transaction,
+      sql::query_one(db,
+                     returning_job("UPDATE jobs SET state = ?2, finished_at = ?3, lease_expires_at = NULL, "
+                                   "error = ?4 WHERE id = ?1"),
+                     read_job_row, not_found("job", id), id,
+                     to_string(failed ? JobState::Failed : JobState::Succeeded), codec::now_text(),
+                     failed ? std::optional<std::string>(error_text) : std::nullopt));
+}
+
+Result<JobRecord> Store::requeue_job(std::int64_t id) {
+  SWINGLAB_LEASE(db);
+  SWINGLAB_BEGIN(transaction, db, Immediate);
+  SWINGLAB_TRY(require_running(db, id, "requeue"));
+  return sql::commit(*transaction,
+                     sql::query_one(db,
+                                    returning_job("UPDATE jobs SET state = 'queued', attempts = max(attempts - 1, 0), "
+                                                  "started_at = NULL, lease_expires_at = NULL WHERE id = ?1"),
+                                    read_job_row, not_found("job", id), id));
+}
+
+Result<void> Store::update_job_progress(std::int64_t id, std::int64_t done, std::int64_t total,
+                                        std::int64_t failed) {
+  SWINGLAB_TRY(check_counts({done, total, failed}));
+  SWINGLAB_LEASE(db);
+  SWINGLAB_BEGIN(transaction, db, Immediate);
+  SWINGLAB_TRY(require_running(db, id, "update the progress of"));
+  return sql::commit(*transaction, sql::execute(db,
+                                                "UPDATE jobs SET progress_done = ?2, progress_total = ?3, "
+                                                "progress_failed = ?4 WHERE id = ?1",
+                                                id, done, total, failed));
+}
+
+Result<void> Store::update_job_progress(std::int64_t id, const JobProgress& progress) {
+  SWINGLAB_TRY(check_counts({progress.done, progress.total, progress.failed, progress.skipped}));
+  SWINGLAB_LEASE(db);
+  SWINGLAB_BEGIN(transaction, db, Immediate);
+  SWINGLAB_TRY(require_running(db, id, "update the progress of"));
+  return sql::commit(*transaction,
+                     sql::execute(db,
+                                  "UPDATE jobs SET progress_done = ?2, progress_total = ?3, progress_failed = ?4, "
+                                  "progress_skipped = ?5, progress_cursor = ?6, progress_through = ?7 WHERE id = ?1",
+                                  id, progress.done, progress.total, progress.failed, progress.skipped,
+                                  progress.cursor, progress.through));
+}
+
+Result<JobProgress> Store::record_batch_step(std::int64_t job_id, const BatchStep& step) {
+  if (step.kind == BatchStepKind::Skipped && step.result) {
+    return std::unexpected(error(Kind::Invalid, "a skipped log has no result to save"));
+  }
+  SWINGLAB_LEASE(db);
+  SWINGLAB_BEGIN(transaction, db, Immediate);
+  SWINGLAB_TRY(require_running(db, job_id, "record a log of"));
+  SWINGLAB_TRY(require_before_cursor(db, job_id, step.log_id));
+  if (step.result) {
+    auto saved = detail::upsert_analysis(db, step.log_id, *step.result);
+    if (!saved) return std::unexpected(saved.error());
+  }
+  const bool skipped = step.kind == BatchStepKind::Skipped;
+  const bool failed = step.kind == BatchStepKind::Failed;
+  return sql::commit(
+      *transaction,
+      sql::query_one(db,
+                     "UPDATE jobs SET progress_cursor = ?2, progress_done = progress_done + ?3, "
+                     "progress_failed = progress_failed + ?4, progress_skipped = progress_skipped + ?5 WHERE id = ?1 "
+                     "RETURNING progress_done, progress_total, progress_failed, progress_skipped, progress_cursor, "
+                     "progress_through",
+                     read_progress_row, error(Kind::Io, "recording a batch step returned no row"), job_id,
+                     step.log_id, std::int64_t{skipped ? 0 : 1}, std::int64_t{failed ? 1 : 0},
+                     std::int64_t{skipped ? 1 : 0}));
+}
+
+Result<void> Store::extend_job_lease(std::int64_t id, std::chrono::seconds lease) {
+  SWINGLAB_LEASE(db);
+  SWINGLAB_BEGIN(transaction, db, Immediate);
+  SWINGLAB_TRY(require_running(db, id, "extend the lease of"));
+  return sql::commit(*transaction, sql::execute(db, "UPDATE jobs SET lease_expires_at = ?2 WHERE id = ?1", id,
+                                                codec::lease_end(lease)));
+}
+
+Result<StaleJobRecovery> Store::recover_stale_jobs(std::chrono::system_clock::time_point now) {
+  const std::string now_text = format_timestamp(now);
+  SWINGLAB_LEASE(db);
+  SWINGLAB_BEGIN(transaction, db, Immediate);
+  StaleJobRecovery recovery;
+  // Out of attempts first, so that the requeue below only sees jobs with
+  // attempts left.
+  SWINGLAB_TRY(sql::execute(db,
+                            "UPDATE jobs SET state = 'failed', finished_at = ?1, "
+                            "error = 'abandoned while running (lease expired ' || lease_expires_at || ') after ' || "
+                            "attempts || ' of ' || max_attempts || ' attempts', lease_expires_at = NULL "
+                            "WHERE state = 'running' AND lease_expires_at < ?1 AND attempts >= max_attempts",
+                            now_text));
+  recovery.failed = db.changes();
+  SWINGLAB_TRY(sql::execute(db,
+                            "UPDATE jobs SET state = 'queued', started_at = NULL, lease_expires_at = NULL "
+                            "WHERE state = 'running' AND lease_expires_at < ?1",
+                            now_text));
+  recovery.requeued = db.changes();
+  SWINGLAB_TRY(transaction->commit());
+  return recovery;
+}
+
+Result<JobRecord> Store::get_job(std::int64_t id) {
+  SWINGLAB_LEASE(db);
+  return sql::query_one(db, select_jobs("WHERE id = ?1"), read_job_row, not_found("job", id), id);
+}
+
+Result<std::optional<JobRecord>> Store::latest_job_for_log(std::int64_t log_id) {
+  SWINGLAB_LEASE(db);
+  return sql::query_optional(db, select_jobs("WHERE log_id = ?1 ORDER BY created_at DESC, id DESC LIMIT 1"),
+                             read_job_row, log_id);
+}
+
+Result<JobPage> Store::list_jobs(std::optional<JobState> state, const Page& page) {
+  SWINGLAB_TRY(detail::check_page(page));
+  SWINGLAB_LEASE(db);
+  SWINGLAB_BEGIN(transaction, db, Deferred);
+  // ?1 IS NULL selects every state.
+  const std::optional<std::string> state_text =
+      state ? std::optional<std::string>(std::string(to_string(*state))) : std::nullopt;
+  auto total = sql::query_one(db, "SELECT count(*) FROM jobs WHERE ?1 IS NULL OR state = ?1", sql::int64_column,
+                              error(Kind::Io, "SELECT count(*) returned no row"), state_text);
+  if (!total) return std::unexpected(total.error());
+  auto rows = sql::query_all(
+      db, select_jobs("WHERE ?1 IS NULL OR state = ?1 ORDER BY created_at DESC, id DESC LIMIT ?2 OFFSET ?3"),
+      read_job_row, state_text, page.limit, page.offset);
+  if (!rows) return std::unexpected(rows.error());
+  return JobPage{std::move(*rows), *total};
+}
+
+Result<JobCounts> Store::count_jobs_by_state() {
+  SWINGLAB_LEASE(db);
+  struct StateCount {
+    std::string state;
+    std::int64_t count;
+    std::int64_t first_id;
+  };
+  auto rows = sql::query_all(db, "SELECT state, count(*), min(id) FROM jobs GROUP BY state",
+                             [](const sql::Statement& row) {
+                               return StateCount{row.text_at(0), row.int64_at(1), row.int64_at(2)};
+                             });
+  if (!rows) return std::unexpected(rows.error());
+  JobCounts counts;
+  for (const StateCount& row : *rows) {
+    auto state = state_of(row.first_id, row.state);
+    if (!state) return std::unexpected(state.error());
+    switch (*state) {
+      case JobState::Queued: counts.queued = row.count; break;
+      case JobState::Running: counts.running = row.count; break;
+      case JobState::Succeeded: counts.succeeded = row.count; break;
+      case JobState::Failed: counts.failed = row.count; break;
+    }
+  }
+  return counts;
+}
+
+}  // namespace swinglab::storage
