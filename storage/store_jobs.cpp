@@ -26,16 +26,26 @@ constexpr const char* kJobColumns =
 std::string select_jobs(const char* rest) { return std::string("SELECT ") + kJobColumns + " FROM jobs " + rest; }
 std::string returning_job(const char* statement) { return std::string(statement) + " RETURNING " + kJobColumns; }
 
-// Unknown text is read as a queued job, as it always has been.
-Result<JobState> state_of(std::int64_t, const std::string& text) {
-  return job_state_from_string(text).value_or(JobState::Queued);
+// Corrupt: the schema's CHECK allows no other text, so the file was altered.
+StorageError unknown_text(std::int64_t id, std::string_view column, const std::string& text) {
+  return error(Kind::Corrupt, "job " + std::to_string(id) + " has an unknown " + std::string(column) + " \"" +
+                                  text + "\"");
+}
+
+Result<JobState> state_of(std::int64_t id, const std::string& text) {
+  if (auto state = job_state_from_string(text)) return *state;
+  return std::unexpected(unknown_text(id, "state", text));
 }
 
 Result<JobRecord> read_job_row(const sql::Statement& row) {
   JobRecord job;
   job.id = row.int64_at(0);
-  job.kind = job_kind_from_string(row.text_at(1)).value_or(JobKind::Analyze);
-  job.state = *state_of(job.id, row.text_at(2));
+  const std::optional<JobKind> kind = job_kind_from_string(row.text_at(1));
+  if (!kind) return std::unexpected(unknown_text(job.id, "kind", row.text_at(1)));
+  auto state = state_of(job.id, row.text_at(2));
+  if (!state) return std::unexpected(state.error());
+  job.kind = *kind;
+  job.state = *state;
   job.log_id = row.optional_int64_at(3);
   job.payload = row.text_at(4);
   job.attempts = static_cast<int>(row.int64_at(5));
@@ -287,7 +297,7 @@ Result<JobCounts> Store::count_jobs_by_state() {
   struct StateCount {
     std::string state;
     std::int64_t count;
-    std::int64_t first_id;
+    std::int64_t first_id;  // names a job in an unknown state
   };
   auto rows = sql::query_all(db, "SELECT state, count(*), min(id) FROM jobs GROUP BY state",
                              [](const sql::Statement& row) {
