@@ -98,9 +98,14 @@ std::optional<double> angle_spread_deg(Eigen::Ref<const Eigen::Matrix3Xd> field,
 
 }  // namespace
 
+std::optional<double> dip_spread_deg(Eigen::Ref<const Eigen::Matrix3Xd> field,
+                                     Eigen::Ref<const Eigen::Matrix3Xd> accel) {
+  return angle_spread_deg(field, accel, Eigen::Matrix3d::Identity());
+}
+
 std::optional<DipConsistency> dip_consistency(Eigen::Ref<const Eigen::Matrix3Xd> field,
                                               Eigen::Ref<const Eigen::Matrix3Xd> accel) {
-  const std::optional<double> logged = angle_spread_deg(field, accel, Eigen::Matrix3d::Identity());
+  const std::optional<double> logged = dip_spread_deg(field, accel);
   if (!logged) return std::nullopt;
   DipConsistency out{*logged, SensorAxes{}, *logged};
   std::array<int, 3> order{0, 1, 2};

@@ -56,4 +56,8 @@ struct DipConsistency {
 std::optional<DipConsistency> dip_consistency(Eigen::Ref<const Eigen::Matrix3Xd> field,
                                               Eigen::Ref<const Eigen::Matrix3Xd> accel);
 
+// The logged spread alone (DipConsistency::logged_spread_deg), without trying
+// the other axes: one pass instead of 24.
+std::optional<double> dip_spread_deg(Eigen::Ref<const Eigen::Matrix3Xd> field, Eigen::Ref<const Eigen::Matrix3Xd> accel);
+
 }  // namespace swinglab::analysis

@@ -146,12 +146,9 @@ void project_tilted_field(const SampleTable& samples, AttitudeSource source, Pip
   }
   input.moving_samples = choice.attitude->moving_samples;
   if (sphere) field = analysis::apply_calibration(sphere->calibration(), field);
-  // On the raw field (no sphere to calibrate it) the hard iron moves the dip
-  // only through |m|, little over the short arc a refused fit is suspected of.
-  std::optional<analysis::DipConsistency> dip;
-  if (choice.attitude->source == "accelerometer") dip = analysis::dip_consistency(field, accel_3d(samples));
-  if (dip) input.dip_spread_deg = dip->logged_spread_deg;
-  if (sphere) {
+  if (sphere && choice.attitude->source == "accelerometer") {
+    const std::optional<analysis::DipConsistency> dip = analysis::dip_consistency(field, accel_3d(samples));
+    if (dip) input.dip_spread_deg = dip->logged_spread_deg;
     if (std::optional<analysis::AnalysisError> mismatch = accelerometer_axes_mismatch(dip)) {
       input.refusal = std::move(*mismatch);
       return;
@@ -328,7 +325,11 @@ std::optional<analysis::AnalysisError> tilt_in_motion(const SampleTable& samples
   const std::size_t n = samples.size();
   if (input.attitude_source != "accelerometer" || n == 0) return std::nullopt;
   const bool off_one_g = static_cast<double>(input.moving_samples) > kMovingShareLimit * static_cast<double>(n);
-  const bool wandering_dip = input.dip_spread_deg && *input.dip_spread_deg > kLevelledDipSpreadDeg;
+  // Without a sphere to calibrate the field, on the raw one: its hard iron moves
+  // the dip only through |m|, little over the short arc a refused fit is suspected of.
+  const std::optional<double> dip = input.dip_spread_deg ? input.dip_spread_deg
+                                                         : analysis::dip_spread_deg(field_3d(samples), accel_3d(samples));
+  const bool wandering_dip = dip && *dip > kLevelledDipSpreadDeg;
   if (!off_one_g && !wandering_dip) return std::nullopt;
   char figures[240];
   if (off_one_g) {
@@ -338,7 +339,7 @@ std::optional<analysis::AnalysisError> tilt_in_motion(const SampleTable& samples
     std::snprintf(figures, sizeof figures,
                   "the angle between the accelerometer's gravity and the field, fixed by the dip, varies by "
                   "%.1f deg RMS (above %.1f deg) although |a| stays near 1 g",
-                  *input.dip_spread_deg, kLevelledDipSpreadDeg);
+                  *dip, kLevelledDipSpreadDeg);
   }
   return analysis::AnalysisError{
       analysis::AnalysisErrorKind::TiltCorruptedByAcceleration,
