@@ -14,14 +14,19 @@ namespace swinglab {
 
 // Every channel a log may carry. Angles (heading_ref, pitch, roll) are degrees;
 // time is seconds; field (mx, my, mz) and acceleration (ax, ay, az) keep the
-// sensor's own unit, which travels beside the table as a string.
-enum class Channel : std::uint8_t { t, mx, my, mz, heading_ref, pitch, roll, ax, ay, az };
+// sensor's own unit, which travels beside the table as a string. The body
+// angular rate (gx, gy, gz) is in deg/s about the sensor's x, y, z axes. The
+// attitude quaternion (qw, qx, qy, qz; Hamilton, scalar first) rotates body
+// vectors into NED: v_ned = q v_body q*, i.e. R_ned<-body (analysis/tilt.hpp frames).
+// New channels go at the end: storage keeps channels by name, and the order is
+// the canonical CSV's column order.
+enum class Channel : std::uint8_t { t, mx, my, mz, heading_ref, pitch, roll, ax, ay, az, gx, gy, gz, qw, qx, qy, qz };
 
-inline constexpr std::size_t kChannelCount = 10;
+inline constexpr std::size_t kChannelCount = 17;
 
 // Canonical channel names, used in CSV headers, JSON keys and storage.
 inline constexpr std::array<std::string_view, kChannelCount> kChannelNames = {
-    "t", "mx", "my", "mz", "heading_ref", "pitch", "roll", "ax", "ay", "az"};
+    "t", "mx", "my", "mz", "heading_ref", "pitch", "roll", "ax", "ay", "az", "gx", "gy", "gz", "qw", "qx", "qy", "qz"};
 
 constexpr std::string_view channel_name(Channel channel) {
   return kChannelNames[static_cast<std::size_t>(channel)];

@@ -117,6 +117,68 @@ constexpr std::array kAliases = {
     Alias{"a_z", Channel::az, 1.0}, Alias{"accelerometer_z", Channel::az, 1.0},
     Alias{"acceleration_z", Channel::az, 1.0},
     Alias{"accelerometer_m_s2_2", Channel::az, 1.0}, Alias{"imu_accz", Channel::az, 1.0},
+
+    // Angular rate in deg/s; a name or unit saying rad/s is converted (unit_scale).
+    Alias{"gx", Channel::gx, 1.0},
+    Alias{"gyro_x", Channel::gx, 1.0},
+    Alias{"gyr_x", Channel::gx, 1.0},
+    Alias{"gyrox", Channel::gx, 1.0},
+    Alias{"gyrx", Channel::gx, 1.0},
+    Alias{"gyroscope_x", Channel::gx, 1.0},
+    Alias{"imu_gyrx", Channel::gx, 1.0},
+    Alias{"angular_velocity_x", Channel::gx, 1.0},
+    Alias{"rotation_rate_x", Channel::gx, 1.0},
+    Alias{"gyro_rad_0", Channel::gx, kDegreesPerRadian},
+    Alias{"gy", Channel::gy, 1.0},
+    Alias{"gyro_y", Channel::gy, 1.0},
+    Alias{"gyr_y", Channel::gy, 1.0},
+    Alias{"gyroy", Channel::gy, 1.0},
+    Alias{"gyry", Channel::gy, 1.0},
+    Alias{"gyroscope_y", Channel::gy, 1.0},
+    Alias{"imu_gyry", Channel::gy, 1.0},
+    Alias{"angular_velocity_y", Channel::gy, 1.0},
+    Alias{"rotation_rate_y", Channel::gy, 1.0},
+    Alias{"gyro_rad_1", Channel::gy, kDegreesPerRadian},
+    Alias{"gz", Channel::gz, 1.0},
+    Alias{"gyro_z", Channel::gz, 1.0},
+    Alias{"gyr_z", Channel::gz, 1.0},
+    Alias{"gyroz", Channel::gz, 1.0},
+    Alias{"gyrz", Channel::gz, 1.0},
+    Alias{"gyroscope_z", Channel::gz, 1.0},
+    Alias{"imu_gyrz", Channel::gz, 1.0},
+    Alias{"angular_velocity_z", Channel::gz, 1.0},
+    Alias{"rotation_rate_z", Channel::gz, 1.0},
+    Alias{"gyro_rad_2", Channel::gz, kDegreesPerRadian},
+
+    // Attitude quaternion, scalar first (q0 = w), body to NED (core/sample_table.hpp).
+    Alias{"qw", Channel::qw, 1.0},
+    Alias{"q0", Channel::qw, 1.0},
+    Alias{"q_w", Channel::qw, 1.0},
+    Alias{"quat_w", Channel::qw, 1.0},
+    Alias{"quaternion_w", Channel::qw, 1.0},
+    Alias{"q_0", Channel::qw, 1.0},
+    Alias{"quaternion_0", Channel::qw, 1.0},
+    Alias{"qx", Channel::qx, 1.0},
+    Alias{"q1", Channel::qx, 1.0},
+    Alias{"q_x", Channel::qx, 1.0},
+    Alias{"quat_x", Channel::qx, 1.0},
+    Alias{"quaternion_x", Channel::qx, 1.0},
+    Alias{"q_1", Channel::qx, 1.0},
+    Alias{"quaternion_1", Channel::qx, 1.0},
+    Alias{"qy", Channel::qy, 1.0},
+    Alias{"q2", Channel::qy, 1.0},
+    Alias{"q_y", Channel::qy, 1.0},
+    Alias{"quat_y", Channel::qy, 1.0},
+    Alias{"quaternion_y", Channel::qy, 1.0},
+    Alias{"q_2", Channel::qy, 1.0},
+    Alias{"quaternion_2", Channel::qy, 1.0},
+    Alias{"qz", Channel::qz, 1.0},
+    Alias{"q3", Channel::qz, 1.0},
+    Alias{"q_z", Channel::qz, 1.0},
+    Alias{"quat_z", Channel::qz, 1.0},
+    Alias{"quaternion_z", Channel::qz, 1.0},
+    Alias{"q_3", Channel::qz, 1.0},
+    Alias{"quaternion_3", Channel::qz, 1.0},
 };
 
 // The compass-heading column of a swing table (reference and compass
@@ -135,14 +197,17 @@ bool is_compass_name(std::string_view raw) {
 
 // Unit suffixes written into a name ("heading_deg", "time_ms"); tried only
 // when the full name is not an alias itself.
-constexpr std::array<std::string_view, 13> kUnitSuffixes = {
-    "_deg", "_degrees", "_rad", "_ms", "_us", "_ns", "_s", "_ut", "_mg", "_gauss", "_nt", "_counts", "_g"};
+constexpr std::array<std::string_view, 16> kUnitSuffixes = {
+    "_deg_s", "_rad_s", "_dps", "_deg", "_degrees", "_rad", "_ms", "_us", "_ns", "_s", "_ut", "_mg", "_gauss", "_nt", "_counts", "_g"};
 
 bool is_field(Channel channel) {
   return channel == Channel::mx || channel == Channel::my || channel == Channel::mz;
 }
 bool is_angle(Channel channel) {
   return channel == Channel::heading_ref || channel == Channel::pitch || channel == Channel::roll;
+}
+bool is_rate(Channel channel) {
+  return channel == Channel::gx || channel == Channel::gy || channel == Channel::gz;
 }
 
 // Hashed once: a header of a million names must not scan the table per name and suffix.
@@ -193,6 +258,11 @@ std::optional<double> unit_scale(Channel channel, std::string_view unit_hint) {
     if (unit == "rad") return kDegreesPerRadian;
     return std::nullopt;
   }
+  if (is_rate(channel)) {
+    if (unit == "deg/s" || unit == "deg_s" || unit == "dps" || unit == "deg" || unit == "\xC2\xB0/s") return 1.0;
+    if (unit == "rad/s" || unit == "rad_s" || unit == "rps" || unit == "rad") return kDegreesPerRadian;
+    return std::nullopt;
+  }
   return 1.0;
 }
 
@@ -216,6 +286,15 @@ std::optional<std::pair<Alias, std::string>> resolve_alias(std::string_view raw)
 }
 
 }  // namespace
+
+std::string channel_name_list() {
+  std::string out;
+  for (std::string_view name : kChannelNames) {
+    if (!out.empty()) out += ", ";
+    out += name;
+  }
+  return out;
+}
 
 std::string to_lower(std::string_view text) {
   std::string out(text);
@@ -372,8 +451,8 @@ std::expected<std::vector<ColumnBinding>, ParseError> bind_columns(
     if (!channel) {
       return std::unexpected(make_error(
           ParseError::Kind::BadMapping,
-          "column mapping names unknown channel \"" + channel_text + "\"; channels are t, mx, "
-          "my, mz, heading_ref, pitch, roll, ax, ay, az"));
+          "column mapping names unknown channel \"" + channel_text + "\"; channels are " +
+              channel_name_list()));
     }
     const std::optional<std::size_t> found = find_source(names, source);
     if (!found) {

@@ -473,8 +473,10 @@ std::expected<ParsedLog, ParseError> assemble(Messages&& messages, const ParseOp
   if (imu_all != messages.series.end()) {
     const Series imu = select_instance(imu_all->second, 0);
     const std::vector<double> it = times_of(imu);
+    // IMU GyrX.. are rad/s; the unit in the name converts them to deg/s (gx, gy, gz).
     const std::array<std::pair<std::string_view, std::string_view>, 6> wanted = {{
-        {"AccX", "ax"}, {"AccY", "ay"}, {"AccZ", "az"}, {"GyrX", "gyro_x"}, {"GyrY", "gyro_y"}, {"GyrZ", "gyro_z"}}};
+        {"AccX", "ax"}, {"AccY", "ay"}, {"AccZ", "az"}, {"GyrX", "gyro_x (rad/s)"}, {"GyrY", "gyro_y (rad/s)"},
+        {"GyrZ", "gyro_z (rad/s)"}}};
     if (!it.empty()) {
       for (const auto& [source, name] : wanted) {
         const std::vector<double>* values = imu.column(source);

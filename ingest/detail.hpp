@@ -57,6 +57,9 @@ std::expected<void, ParseError> check_utf8(std::string_view bytes);
 // first kMaxQuotedChars characters and an ellipsis.
 std::string quote_input(std::string_view text);
 
+// "t, mx, my, ...": every channel name (kChannelNames), for messages.
+std::string channel_name_list();
+
 // The mapping key of a compass swing table's compass-heading column: not a
 // channel of the SampleTable, it becomes mx = cos(h), my = -sin(h).
 inline constexpr std::string_view kCompassChannel = "compass";

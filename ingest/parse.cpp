@@ -193,7 +193,7 @@ std::expected<ParsedLog, ParseError> parse_log(std::string_view bytes,
     if (!channel_from_name(channel) && channel != detail::kCompassChannel) {
       return std::unexpected(detail::make_error(
           Kind::BadMapping, "column mapping names unknown channel \"" + channel +
-                                "\"; channels are t, mx, my, mz, heading_ref, pitch, roll, ax, ay, az"));
+                                "\"; channels are " + detail::channel_name_list()));
     }
   }
   if (!options.unit.empty()) {

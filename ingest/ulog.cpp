@@ -595,10 +595,12 @@ std::expected<ParsedLog, ParseError> ULogReader::assemble() {
       add_triplet(found->second, "", "", {"ax", "ay", "az"});
     }
   }
-  bool gyro = have_combined && add_triplet(combined->second, "gyro_rad", "", {"gyro_x", "gyro_y", "gyro_z"});
+  // PX4 logs the body rate in rad/s; the unit in the name converts it to deg/s (gx, gy, gz).
+  const std::array<std::string_view, 3> gyro_names = {"gyro_x (rad/s)", "gyro_y (rad/s)", "gyro_z (rad/s)"};
+  bool gyro = have_combined && add_triplet(combined->second, "gyro_rad", "", gyro_names);
   if (!gyro) {
     if (const auto found = series_.find({"sensor_gyro", instance}); found != series_.end() && !found->second.offsets.empty()) {
-      add_triplet(found->second, "", "", {"gyro_x", "gyro_y", "gyro_z"});
+      add_triplet(found->second, "", "", gyro_names);
     }
   }
   if (dropouts_ > 0) {

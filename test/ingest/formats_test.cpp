@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include <numbers>
+
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -118,8 +120,9 @@ TEST(LoggerAliases, Px4SensorCombinedCsvIsReadInMicroseconds) {
   EXPECT_EQ(log.samples[Channel::mz][0], 0.43);
   EXPECT_EQ(log.samples[Channel::az][0], -9.81);
   // Every numeric column the file has is kept.
-  ASSERT_NE(extra(log, "gyro_rad[2]"), nullptr);
-  EXPECT_EQ(extra(log, "gyro_rad[2]")->values, Values(8, 0.5));
+  // gyro_rad[2] is the body rate about z in rad/s: gz in deg/s.
+  ASSERT_EQ(log.samples[Channel::gz].size(), 8U);
+  EXPECT_NEAR(log.samples[Channel::gz][0], 0.5 * 180.0 / std::numbers::pi, 1e-12);
   EXPECT_NE(extra(log, "magnetometer_timestamp_relative"), nullptr);
 }
 
@@ -721,7 +724,8 @@ TEST(DataFlash, BinaryLogDecodesMagAttAndImuAsTheFormatSays) {
   EXPECT_DOUBLE_EQ(log.samples[Channel::pitch][2], -1.8);
   EXPECT_DOUBLE_EQ(extra(log, "yaw")->values[2], 90.0);
   EXPECT_FLOAT_EQ(static_cast<float>(log.samples[Channel::az][5]), -9.81F);
-  EXPECT_FLOAT_EQ(static_cast<float>(extra(log, "gyro_z")->values[5]), 0.5F);
+  // IMU GyrZ is rad/s: gz in deg/s.
+  EXPECT_FLOAT_EQ(static_cast<float>(log.samples[Channel::gz][5]), static_cast<float>(0.5 * 180.0 / std::numbers::pi));
   EXPECT_EQ(extra(log, "MAG.OfsY")->values[0], -7);
   EXPECT_NE(warning(log, "dataflash_source")->message.find("instances 0, 1"), std::string::npos);
   ParseOptions second;

@@ -131,6 +131,41 @@ TEST(DelimitedParse, MapsAliasesCaseInsensitively) {
   EXPECT_TRUE(has_warning(log, "unused_columns", "\"temperature\""));
 }
 
+// Gyro columns are body rates in deg/s under any of the usual names.
+TEST(DelimitedParse, MapsGyroAliasesInDegreesPerSecond) {
+  for (const char* name : {"gyro_deg.csv", "gyro_xio.csv"}) {
+    SCOPED_TRACE(name);
+    const ParsedLog log = parse_ok(fixture(name));
+    EXPECT_EQ(log.samples[Channel::gx], (Values(5, 0.5)));
+    EXPECT_EQ(log.samples[Channel::gy], (Values(5, -1.5)));
+    EXPECT_EQ(log.samples[Channel::gz], (Values(5, 10.0)));
+  }
+}
+
+// A name or unit saying rad/s is converted to deg/s.
+TEST(DelimitedParse, ConvertsGyroInRadiansPerSecond) {
+  const ParsedLog log = parse_ok(fixture("gyro_rad.csv"));
+  constexpr double kDegreesPerRadian = 180.0 / std::numbers::pi;
+  for (std::size_t i = 0; i < log.samples.size(); ++i) {
+    EXPECT_NEAR(log.samples[Channel::gx][i], 0.5 * kDegreesPerRadian, 1e-12);
+    EXPECT_NEAR(log.samples[Channel::gy][i], -1.5 * kDegreesPerRadian, 1e-12);
+    EXPECT_NEAR(log.samples[Channel::gz][i], 180.0, 1e-9);
+  }
+  EXPECT_FALSE(has_warning(log, "unknown_unit", ""));
+}
+
+// q0..q3 are scalar first; quat_w and quaternion_x name their component.
+TEST(DelimitedParse, MapsQuaternionAliasesScalarFirst) {
+  for (const char* name : {"quaternion.csv", "quaternion_named.csv"}) {
+    SCOPED_TRACE(name);
+    const ParsedLog log = parse_ok(fixture(name));
+    EXPECT_EQ(log.samples[Channel::qw], (Values{1, 0.5, 1, 0.5, 1}));
+    EXPECT_EQ(log.samples[Channel::qx], (Values{0, 0.5, 0, 0.5, 0}));
+    EXPECT_EQ(log.samples[Channel::qy], (Values{0, 0.5, 0, 0.5, 0}));
+    EXPECT_EQ(log.samples[Channel::qz], (Values{0, 0.5, 0, 0.5, 0}));
+  }
+}
+
 TEST(DelimitedParse, ExplicitMappingOverridesAliases) {
   ParseOptions options;
   options.column_mapping = {{"mx", "A"}, {"my", "b"}, {"heading_ref", "yaw"}};
@@ -232,7 +267,7 @@ TEST(ParseErrors, UnknownChannelInMapping) {
   EXPECT_EQ(error.kind, Kind::BadMapping);
   EXPECT_EQ(error.message,
             "column mapping names unknown channel \"magx\"; channels are t, mx, my, mz, "
-            "heading_ref, pitch, roll, ax, ay, az");
+            "heading_ref, pitch, roll, ax, ay, az, gx, gy, gz, qw, qx, qy, qz");
 }
 
 TEST(ParseErrors, EmptyFiles) {
@@ -526,7 +561,8 @@ TEST(RealLogs, XioOriginalMatchesConversion) {
   const ParsedLog original = parse_ok(real_log("xio-fusion/sensor_data.csv"));
   const ParsedLog converted = parse_ok(real_log("xio-fusion/mag.csv"));
   EXPECT_EQ(original.unit, "uT");
-  EXPECT_TRUE(has_warning(original, "unused_columns", "\"Gyroscope X (deg/s)\""));
+  EXPECT_FALSE(has_warning(original, "unused_columns", "\"Gyroscope X (deg/s)\""));
+  EXPECT_EQ(original.samples[Channel::gx][0], 0.01644619);  // the first row, in deg/s as logged
   ASSERT_EQ(original.samples.size(), 13514U);
   ASSERT_EQ(converted.samples.size(), 13514U);
   // The conversion rounded t to 1e-6 s, the field to 1e-5 uT and acceleration to
