@@ -45,6 +45,13 @@ std::expected<void, SimulationError> validate(const SwingSpec& spec) {
     return invalid("noise.outlier_fraction must lie in [0, 1]");
   if (!(spec.noise.outlier_size >= 0.0)) return invalid("noise.outlier_size must be >= 0");
   if (!(spec.reference.noise_deg >= 0.0)) return invalid("reference.noise_deg must be >= 0");
+  const HandHeld& hand = spec.hand;
+  if (!(hand.acceleration_g >= 0.0) || !(hand.accel_noise_g >= 0.0) || !(hand.attitude_noise_deg >= 0.0) ||
+      !(hand.gyro_noise_dps >= 0.0))
+    return invalid("hand: acceleration_g and the noise sigmas must be >= 0");
+  if (!hand.gyro_bias_dps.allFinite() ||
+      !std::all_of(hand.frequencies_hz.begin(), hand.frequencies_hz.end(), [](double f) { return std::isfinite(f); }))
+    return invalid("hand: gyro_bias_dps and frequencies_hz must be finite");
   if (!spec.soft_iron.allFinite() || !spec.hard_iron.allFinite())
     return invalid("soft_iron and hard_iron must be finite");
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(spec.soft_iron);
@@ -65,6 +72,116 @@ double heading_at(const Rotation& rotation, double u) {
   }
   const double sign = rotation.clockwise ? 1.0 : -1.0;
   return rotation.start_heading_deg + sign * 360.0 * rotation.turns * progress;
+}
+
+// Rate of heading_at per unit of progress u, in degrees.
+double heading_rate_per_progress(const Rotation& rotation, double u) {
+  const double cycles = rotation.rate_modulation_cycles;
+  double rate = 1.0;
+  if (rotation.rate_modulation != 0.0 && cycles != 0.0) {
+    rate += rotation.rate_modulation * std::cos(2.0 * std::numbers::pi * cycles * u);
+  }
+  const double sign = rotation.clockwise ? 1.0 : -1.0;
+  return sign * 360.0 * rotation.turns * rate;
+}
+
+// The attitude of one sample and its Euler rates (degrees, deg/s).
+struct Pose {
+  double heading = 0.0, pitch = 0.0, roll = 0.0;
+  Eigen::Vector3d rate_dps = Eigen::Vector3d::Zero();  // body rate
+};
+
+Pose pose_at(const SwingSpec& spec, std::size_t i) {
+  const Attitude& att = spec.attitude;
+  const double two_pi = 2.0 * std::numbers::pi;
+  const double t = static_cast<double>(i) / spec.sample_rate_hz;
+  const double u = static_cast<double>(i) / static_cast<double>(spec.sample_count);
+  const double pitch_arg = two_pi * att.pitch_wobble_hz * t;
+  const double roll_arg = two_pi * att.roll_wobble_hz * t + att.roll_wobble_phase_deg * kDegToRad;
+  Pose pose;
+  pose.heading = heading_at(spec.rotation, u);
+  pose.pitch = att.pitch_deg + att.pitch_wobble_deg * std::sin(pitch_arg);
+  pose.roll = att.roll_deg + att.roll_wobble_deg * std::sin(roll_arg);
+  const double heading_rate =
+      heading_rate_per_progress(spec.rotation, u) * spec.sample_rate_hz / static_cast<double>(spec.sample_count);
+  const double pitch_rate = att.pitch_wobble_deg * two_pi * att.pitch_wobble_hz * std::cos(pitch_arg);
+  const double roll_rate = att.roll_wobble_deg * two_pi * att.roll_wobble_hz * std::cos(roll_arg);
+  pose.rate_dps = body_rate(pose.pitch, pose.roll, heading_rate, pitch_rate, roll_rate);
+  return pose;
+}
+
+// The hand's linear acceleration (NED, g): per axis, sinusoids with phases
+// drawn once per log.
+struct HandAcceleration {
+  const HandHeld& hand;
+  std::vector<Eigen::Vector3d> phases;
+
+  Eigen::Vector3d at(double t) const {
+    Eigen::Vector3d a = Eigen::Vector3d::Zero();
+    for (std::size_t k = 0; k < phases.size(); ++k) {
+      const Eigen::Vector3d arg = Eigen::Vector3d::Constant(2.0 * std::numbers::pi * hand.frequencies_hz[k] * t) +
+                                  phases[k];
+      a += hand.acceleration_g * arg.array().sin().matrix();
+    }
+    return a;
+  }
+};
+
+HandAcceleration hand_acceleration(const HandHeld& hand, std::mt19937_64& rng) {
+  HandAcceleration out{hand, {}};
+  if (hand.acceleration_g == 0.0) return out;
+  std::uniform_real_distribution<double> phase(0.0, 2.0 * std::numbers::pi);
+  for (std::size_t k = 0; k < hand.frequencies_hz.size(); ++k) {
+    const double x = phase(rng);
+    const double y = phase(rng);
+    const double z = phase(rng);
+    out.phases.emplace_back(x, y, z);
+  }
+  return out;
+}
+
+Eigen::Vector3d gaussian_vector(std::normal_distribution<double>& gauss, std::mt19937_64& rng, double sigma) {
+  if (sigma == 0.0) return Eigen::Vector3d::Zero();
+  const double x = gauss(rng);
+  const double y = gauss(rng);
+  const double z = gauss(rng);
+  return sigma * Eigen::Vector3d(x, y, z);
+}
+
+// The accelerometer, pitch/roll, gyro and quaternion columns of one sample.
+// Draws (accelerometer, attitude, gyro noise) only for the options that need them.
+void write_imu(const SwingSpec& spec, const Pose& pose, const Eigen::Matrix3d& rotation, const Eigen::Vector3d& hand_g,
+               std::normal_distribution<double>& gauss, std::mt19937_64& rng, SampleTable& table) {
+  const HandHeld& hand = spec.hand;
+  if (spec.accelerometer) {
+    const Eigen::Vector3d specific_force =
+        rotation * (hand_g + Eigen::Vector3d(0.0, 0.0, -1.0)) + gaussian_vector(gauss, rng, hand.accel_noise_g);
+    double pitch = pose.pitch;
+    double roll = pose.roll;
+    if (hand.attitude_noise_deg > 0.0) {
+      pitch += hand.attitude_noise_deg * gauss(rng);
+      roll += hand.attitude_noise_deg * gauss(rng);
+    }
+    table[Channel::pitch].push_back(pitch);
+    table[Channel::roll].push_back(roll);
+    table[Channel::ax].push_back(specific_force(0));
+    table[Channel::ay].push_back(specific_force(1));
+    table[Channel::az].push_back(specific_force(2));
+  }
+  if (hand.gyro) {
+    const Eigen::Vector3d rate = pose.rate_dps + hand.gyro_bias_dps + gaussian_vector(gauss, rng, hand.gyro_noise_dps);
+    table[Channel::gx].push_back(rate(0));
+    table[Channel::gy].push_back(rate(1));
+    table[Channel::gz].push_back(rate(2));
+  }
+  if (hand.quaternion) {
+    Eigen::Quaterniond q(rotation.transpose());
+    if (q.w() < 0.0) q.coeffs() = -q.coeffs();
+    table[Channel::qw].push_back(q.w());
+    table[Channel::qx].push_back(q.x());
+    table[Channel::qy].push_back(q.y());
+    table[Channel::qz].push_back(q.z());
+  }
 }
 
 SwingTruth make_truth(const SwingSpec& spec) {
@@ -94,6 +211,15 @@ Eigen::Matrix3d body_from_ned(double heading_deg, double pitch_deg, double roll_
        Eigen::AngleAxisd(roll_deg * kDegToRad, Eigen::Vector3d::UnitX()))
           .toRotationMatrix();
   return ned_from_body.transpose();
+}
+
+Eigen::Vector3d body_rate(double pitch_deg, double roll_deg, double heading_rate, double pitch_rate,
+                          double roll_rate) {
+  const double theta = pitch_deg * kDegToRad;
+  const double gamma = roll_deg * kDegToRad;
+  return {roll_rate - heading_rate * std::sin(theta),
+          pitch_rate * std::cos(gamma) + heading_rate * std::sin(gamma) * std::cos(theta),
+          -pitch_rate * std::sin(gamma) + heading_rate * std::cos(gamma) * std::cos(theta)};
 }
 
 Eigen::Vector3d earth_field_ned(const EarthField& earth) {
@@ -142,23 +268,22 @@ std::expected<SimulatedLog, SimulationError> simulate(const SwingSpec& spec, std
   truth.heading_deg.reserve(n);
   truth.pitch_deg.reserve(n);
   truth.roll_deg.reserve(n);
+  truth.body_rate_dps.reserve(n);
   truth.outlier.assign(n, false);
 
   std::normal_distribution<double> gauss(0.0, 1.0);
   std::uniform_real_distribution<double> uniform(0.0, 1.0);
-  const Attitude& att = spec.attitude;
+  const HandAcceleration hand = hand_acceleration(spec.hand, rng);
 
   for (std::size_t i = 0; i < n; ++i) {
     const double t = static_cast<double>(i) / spec.sample_rate_hz;
-    const double u = static_cast<double>(i) / static_cast<double>(n);
-    const double heading = heading_at(spec.rotation, u);
-    const double pitch = att.pitch_deg + att.pitch_wobble_deg * std::sin(2.0 * std::numbers::pi * att.pitch_wobble_hz * t);
-    const double roll = att.roll_deg + att.roll_wobble_deg * std::sin(2.0 * std::numbers::pi * att.roll_wobble_hz * t +
-                                                                      att.roll_wobble_phase_deg * kDegToRad);
-    const Eigen::Matrix3d rotation = body_from_ned(heading, pitch, roll);
+    const Pose pose = pose_at(spec, i);
+    const double heading = pose.heading;
+    const Eigen::Matrix3d rotation = body_from_ned(heading, pose.pitch, pose.roll);
     const Eigen::Vector3d field_ned = truth.earth_ned + dipole_field_ned(spec.dipole, rotation);
     Eigen::Vector3d m = spec.soft_iron * (rotation * field_ned) + spec.hard_iron;
-    // Draw order is fixed per sample (noise, outlier, reference) so a seed fixes the table.
+    // Draw order is fixed per sample (noise, outlier, reference, then the IMU's)
+    // so a seed fixes the table.
     if (sigma > 0.0) {
       const double nx = gauss(rng);
       const double ny = gauss(rng);
@@ -180,17 +305,11 @@ std::expected<SimulatedLog, SimulationError> simulate(const SwingSpec& spec, std
       if (spec.reference.noise_deg > 0.0) reading += spec.reference.noise_deg * gauss(rng);
       table[Channel::heading_ref].push_back(wrap_360(reading));
     }
-    if (spec.accelerometer) {
-      const Eigen::Vector3d specific_force = rotation * Eigen::Vector3d(0.0, 0.0, -1.0);
-      table[Channel::pitch].push_back(pitch);
-      table[Channel::roll].push_back(roll);
-      table[Channel::ax].push_back(specific_force(0));
-      table[Channel::ay].push_back(specific_force(1));
-      table[Channel::az].push_back(specific_force(2));
-    }
+    write_imu(spec, pose, rotation, hand.at(t), gauss, rng, table);
     truth.heading_deg.push_back(wrap_360(heading));
-    truth.pitch_deg.push_back(pitch);
-    truth.roll_deg.push_back(roll);
+    truth.pitch_deg.push_back(pose.pitch);
+    truth.roll_deg.push_back(pose.roll);
+    truth.body_rate_dps.push_back(pose.rate_dps);
   }
   return log;
 }

@@ -81,6 +81,26 @@ struct ReferenceColumn {
   double noise_deg = 0.0;   // Gaussian sigma of the reading
 };
 
+// A hand holding the sensor, and the extra channels of an IMU. Everything is off
+// by default, so a spec without it gives the same table as before.
+struct HandHeld {
+  // Linear acceleration of the sensor, in g, added to the specific force: on
+  // each NED axis the sum of sinusoids of this amplitude at frequencies_hz, each
+  // with a random phase. A hand moving a sensor by centimetres gives 0.05-0.2 g
+  // at 1-3 Hz (0.1 g at 1 Hz is 2.5 cm of travel).
+  double acceleration_g = 0.0;
+  std::vector<double> frequencies_hz = {1.3, 2.1, 3.4};
+  double accel_noise_g = 0.0;       // Gaussian sigma per accelerometer axis and sample
+  double attitude_noise_deg = 0.0;  // Gaussian sigma of the pitch and roll columns (an AHRS's own error)
+  // Gyro columns gx, gy, gz (deg/s): the true body rate of the attitude history
+  // plus a constant bias and Gaussian noise per sample and axis.
+  bool gyro = false;
+  Eigen::Vector3d gyro_bias_dps = Eigen::Vector3d::Zero();
+  double gyro_noise_dps = 0.0;
+  // Quaternion columns qw, qx, qy, qz of the true attitude (R_ned<-body, w >= 0).
+  bool quaternion = false;
+};
+
 struct SwingSpec {
   std::size_t sample_count = 3600;
   double sample_rate_hz = 10.0;
@@ -93,6 +113,7 @@ struct SwingSpec {
   Noise noise;
   ReferenceColumn reference;
   bool accelerometer = true;  // fill ax, ay, az (and pitch, roll columns)
+  HandHeld hand;
 };
 
 // What the log was made from, per sample and overall.
@@ -100,6 +121,7 @@ struct SwingTruth {
   std::vector<double> heading_deg;  // true heading in [0, 360)
   std::vector<double> pitch_deg;
   std::vector<double> roll_deg;
+  std::vector<Eigen::Vector3d> body_rate_dps;  // true body rate, without gyro bias or noise
   std::vector<bool> outlier;        // sample replaced by an outlier
   Eigen::Vector3d earth_ned = Eigen::Vector3d::Zero();
   Eigen::Matrix3d soft_iron = Eigen::Matrix3d::Identity();
@@ -112,7 +134,7 @@ struct SwingTruth {
 };
 
 struct SimulatedLog {
-  SampleTable table;  // t, mx, my, mz, heading_ref (if enabled), pitch, roll, ax, ay, az
+  SampleTable table;  // t, mx, my, mz, heading_ref (if enabled), pitch, roll, ax, ay, az, and gx..gz, qw..qz if asked
   SwingTruth truth;
 };
 
@@ -134,6 +156,12 @@ std::expected<SimulatedLog, SimulationError> simulate(const SwingSpec& spec, std
 
 // R_body<-ned for ZYX Euler angles in degrees (see the frame notes above).
 Eigen::Matrix3d body_from_ned(double heading_deg, double pitch_deg, double roll_deg);
+
+// Body angular rate (p, q, r about the body x, y, z axes) of ZYX Euler angles
+// and their rates: p = γ' − ψ' sinθ, q = θ' cosγ + ψ' sinγ cosθ,
+// r = −θ' sinγ + ψ' cosγ cosθ. Angles in degrees, rates in any one unit.
+Eigen::Vector3d body_rate(double pitch_deg, double roll_deg, double heading_rate, double pitch_rate,
+                          double roll_rate);
 
 // Earth field vector in NED: (H, 0, H tan(inclination)).
 Eigen::Vector3d earth_field_ned(const EarthField& earth);

@@ -1,10 +1,12 @@
 // Simulator: determinism, the 3-D truth and the Table 1 presets' geometry.
 #include "simulation/simulator.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
 #include <Eigen/Dense>
+#include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
 #include "simulation/presets.hpp"
@@ -177,6 +179,117 @@ TEST(Simulator, RejectsInvalidSpec) {
   spec.soft_iron.row(2).setZero();
   EXPECT_FALSE(simulate(spec, 1u).has_value());
   EXPECT_FALSE(preset("nonsense").has_value());
+}
+
+
+// A hand-held level turn with an IMU: wobble, hand accelerations, gyro, quaternion.
+SwingSpec hand_held_spec() {
+  SwingSpec spec;
+  spec.sample_count = 2000;
+  spec.sample_rate_hz = 50.0;
+  spec.attitude.pitch_wobble_deg = 6.0;
+  spec.attitude.pitch_wobble_hz = 0.13;
+  spec.attitude.roll_wobble_deg = 4.0;
+  spec.attitude.roll_wobble_hz = 0.21;
+  spec.rotation.rate_modulation = 0.4;
+  spec.hand.acceleration_g = 0.1;
+  spec.hand.gyro = true;
+  spec.hand.quaternion = true;
+  return spec;
+}
+
+TEST(HandHeld, OffByDefaultAddsNoChannels) {
+  const SimulatedLog log = simulate(SwingSpec{}, 5u).value();
+  for (Channel channel : {Channel::gx, Channel::gy, Channel::gz, Channel::qw, Channel::qx, Channel::qy, Channel::qz}) {
+    EXPECT_FALSE(log.table.has(channel)) << channel_name(channel);
+  }
+}
+
+// R(q) is R_ned<-body: its transpose is body_from_ned of the true angles.
+TEST(HandHeld, QuaternionIsTheTrueAttitude) {
+  const SimulatedLog log = simulate(hand_held_spec(), 6u).value();
+  const SampleTable& t = log.table;
+  for (std::size_t i = 0; i < t.size(); i += 37) {
+    const Eigen::Quaterniond q(t[Channel::qw][i], t[Channel::qx][i], t[Channel::qy][i], t[Channel::qz][i]);
+    EXPECT_NEAR(q.norm(), 1.0, kExact);
+    const Eigen::Matrix3d expected =
+        body_from_ned(log.truth.heading_deg[i], log.truth.pitch_deg[i], log.truth.roll_deg[i]);
+    EXPECT_LT((q.toRotationMatrix().transpose() - expected).norm(), kExact) << i;
+  }
+}
+
+// Integrating the noise-free gyro from the first true attitude follows the
+// truth: the body rate is the derivative of the Euler-angle history.
+TEST(HandHeld, GyroIntegratesBackToTheAttitude) {
+  const SimulatedLog log = simulate(hand_held_spec(), 7u).value();
+  const SampleTable& t = log.table;
+  const SwingTruth& truth = log.truth;
+  Eigen::Quaterniond q(body_from_ned(truth.heading_deg[0], truth.pitch_deg[0], truth.roll_deg[0]).transpose());
+  double worst_deg = 0.0;
+  for (std::size_t i = 1; i < t.size(); ++i) {
+    const double dt = t[Channel::t][i] - t[Channel::t][i - 1];
+    const Eigen::Vector3d rate = 0.5 * (Eigen::Vector3d(t[Channel::gx][i], t[Channel::gy][i], t[Channel::gz][i]) +
+                                        Eigen::Vector3d(t[Channel::gx][i - 1], t[Channel::gy][i - 1],
+                                                        t[Channel::gz][i - 1])) *
+                                 std::numbers::pi / 180.0;
+    if (rate.norm() > 0.0) q = (q * Eigen::Quaterniond(Eigen::AngleAxisd(rate.norm() * dt, rate.normalized()))).normalized();
+    const Eigen::Matrix3d truth_ned_from_body =
+        body_from_ned(truth.heading_deg[i], truth.pitch_deg[i], truth.roll_deg[i]).transpose();
+    const Eigen::AngleAxisd error(Eigen::Matrix3d(q.toRotationMatrix().transpose() * truth_ned_from_body));
+    worst_deg = std::max(worst_deg, error.angle() * 180.0 / std::numbers::pi);
+  }
+  // Trapezoidal integration of rates of up to ~15 deg/s at 50 Hz: second-order
+  // errors of about 1e-4 deg per step, 2000 steps.
+  EXPECT_LT(worst_deg, 0.05);
+}
+
+// Bias and noise are added on top of the true rate; the hand's acceleration is
+// added to the specific force with the amplitude asked for.
+TEST(HandHeld, GyroBiasNoiseAndAccelerationAreAsSpecified) {
+  SwingSpec spec = hand_held_spec();
+  spec.hand.gyro_bias_dps = Eigen::Vector3d(0.5, -0.3, 0.8);
+  spec.hand.gyro_noise_dps = 0.2;
+  const SimulatedLog log = simulate(spec, 8u).value();
+  const SampleTable& t = log.table;
+  const std::size_t n = t.size();
+  Eigen::Vector3d mean_error = Eigen::Vector3d::Zero();
+  double accel_sq = 0.0;
+  double accel_max = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    mean_error += Eigen::Vector3d(t[Channel::gx][i], t[Channel::gy][i], t[Channel::gz][i]) - log.truth.body_rate_dps[i];
+    // The specific force back in NED, less gravity's: the hand's acceleration.
+    const Eigen::Matrix3d ned_from_body =
+        body_from_ned(log.truth.heading_deg[i], log.truth.pitch_deg[i], log.truth.roll_deg[i]).transpose();
+    const Eigen::Vector3d hand =
+        ned_from_body * Eigen::Vector3d(t[Channel::ax][i], t[Channel::ay][i], t[Channel::az][i]) -
+        Eigen::Vector3d(0.0, 0.0, -1.0);
+    accel_sq += hand.squaredNorm();
+    accel_max = std::max(accel_max, hand.cwiseAbs().maxCoeff());
+  }
+  mean_error /= static_cast<double>(n);
+  // The mean of 2000 draws of sigma 0.2 deg/s is within 4 sigma / sqrt(2000) = 0.018.
+  EXPECT_LT((mean_error - spec.hand.gyro_bias_dps).cwiseAbs().maxCoeff(), 0.018);
+  // Three sinusoids of 0.1 g per axis: RMS 0.1 sqrt(3/2) g per axis, at most 0.3 g.
+  EXPECT_NEAR(std::sqrt(accel_sq / static_cast<double>(n) / 3.0), 0.1 * std::sqrt(1.5), 0.02);
+  EXPECT_LE(accel_max, 0.3 + kExact);
+}
+
+TEST(HandHeld, NoisyAttitudeColumnsScatterAboutTheTruth) {
+  SwingSpec spec = hand_held_spec();
+  spec.hand.attitude_noise_deg = 0.5;
+  const SimulatedLog log = simulate(spec, 9u).value();
+  double sq = 0.0;
+  for (std::size_t i = 0; i < log.table.size(); ++i) {
+    const double d = log.table[Channel::pitch][i] - log.truth.pitch_deg[i];
+    sq += d * d;
+  }
+  EXPECT_NEAR(std::sqrt(sq / static_cast<double>(log.table.size())), 0.5, 0.05);
+}
+
+TEST(HandHeld, NegativeSigmasAreInvalid) {
+  SwingSpec spec = hand_held_spec();
+  spec.hand.gyro_noise_dps = -1.0;
+  EXPECT_EQ(simulate(spec, 1u).error().kind, SimulationErrorKind::InvalidSpec);
 }
 
 }  // namespace
