@@ -27,8 +27,8 @@ bool all_finite(std::span<const double> values) {
 
 }  // namespace
 
-std::expected<AccelTilt, TiltError> tilt_from_accelerometer(std::span<const double> ax, std::span<const double> ay,
-                                                            std::span<const double> az, AccelSense sense) {
+std::expected<AccelScale, TiltError> accelerometer_scale(std::span<const double> ax, std::span<const double> ay,
+                                                         std::span<const double> az) {
   const std::size_t n = ax.size();
   if (n == 0) return std::unexpected(TiltError{TiltErrorKind::Empty, "no accelerometer samples"});
   if (ay.size() != n || az.size() != n) {
@@ -39,23 +39,25 @@ std::expected<AccelTilt, TiltError> tilt_from_accelerometer(std::span<const doub
   }
   std::vector<double> magnitude(n);
   for (std::size_t i = 0; i < n; ++i) magnitude[i] = std::sqrt(ax[i] * ax[i] + ay[i] * ay[i] + az[i] * az[i]);
-  std::vector<double> sorted = magnitude;
-  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(n / 2), sorted.end());
-  const double median = sorted[n / 2];
-
-  AccelTilt out;
-  double per_g = 1.0;
-  if (median >= 1.0 / kUnitWindowFactor && median <= kUnitWindowFactor) {
-    out.unit = AccelUnit::StandardGravity;
-  } else if (median >= kStandardGravity / kUnitWindowFactor && median <= kStandardGravity * kUnitWindowFactor) {
-    out.unit = AccelUnit::MetresPerSecondSquared;
-    per_g = kStandardGravity;
-  } else {
-    return std::unexpected(TiltError{TiltErrorKind::UnknownAccelUnit,
-                                     "median acceleration " + fixed(median, 3) +
-                                         " is neither about 1 (g) nor about 9.8 (m/s²): unknown accelerometer unit"});
+  std::nth_element(magnitude.begin(), magnitude.begin() + static_cast<std::ptrdiff_t>(n / 2), magnitude.end());
+  const double median = magnitude[n / 2];
+  if (median >= 1.0 / kUnitWindowFactor && median <= kUnitWindowFactor) return AccelScale{};
+  if (median >= kStandardGravity / kUnitWindowFactor && median <= kStandardGravity * kUnitWindowFactor) {
+    return AccelScale{AccelUnit::MetresPerSecondSquared, kStandardGravity};
   }
+  return std::unexpected(TiltError{TiltErrorKind::UnknownAccelUnit,
+                                   "median acceleration " + fixed(median, 3) +
+                                       " is neither about 1 (g) nor about 9.8 (m/s²): unknown accelerometer unit"});
+}
 
+std::expected<AccelTilt, TiltError> tilt_from_accelerometer(std::span<const double> ax, std::span<const double> ay,
+                                                            std::span<const double> az, AccelSense sense) {
+  const std::expected<AccelScale, TiltError> scale = accelerometer_scale(ax, ay, az);
+  if (!scale) return std::unexpected(scale.error());
+  const std::size_t n = ax.size();
+  AccelTilt out;
+  out.unit = scale->unit;
+  const double per_g = scale->per_g;
   const double sign = sense == AccelSense::SpecificForce ? 1.0 : -1.0;
   out.pitch_deg.resize(n);
   out.roll_deg.resize(n);
@@ -63,7 +65,7 @@ std::expected<AccelTilt, TiltError> tilt_from_accelerometer(std::span<const doub
     const double fx = sign * ax[i];
     const double fy = sign * ay[i];
     const double fz = sign * az[i];
-    const double norm = magnitude[i];
+    const double norm = std::sqrt(fx * fx + fy * fy + fz * fz);
     // A zero reading (free fall or a dropped sample) has no direction: level.
     out.pitch_deg[i] = norm > 0.0 ? std::asin(std::clamp(fx / norm, -1.0, 1.0)) * kDegPerRad : 0.0;
     out.roll_deg[i] = norm > 0.0 ? std::atan2(-fy, -fz) * kDegPerRad : 0.0;

@@ -22,6 +22,8 @@ enum class TiltErrorKind {
   LengthMismatch,     // the columns differ in length
   NonFinite,          // a NaN or infinite value
   UnknownAccelUnit,   // the typical |a| is neither about 1 (g) nor about 9.8 (m/s²)
+  NoTime,             // a time-based estimate without a usable time column
+  NotUnitQuaternion,  // quaternion columns whose norm is far from 1
 };
 
 struct TiltError {
@@ -42,6 +44,18 @@ enum class AccelUnit { StandardGravity, MetresPerSecondSquared };
 inline constexpr double kStaticAccelToleranceG = 0.1;
 
 inline constexpr double kStandardGravity = 9.80665;  // m/s² per g (CGPM 1901)
+
+// The accelerometer's unit and the reading of 1 g in it.
+struct AccelScale {
+  AccelUnit unit = AccelUnit::StandardGravity;
+  double per_g = 1.0;
+};
+
+// Checks the three columns and detects their unit from the median |a|
+// (0.5–2 → g, 4.9–19.6 → m/s²). Fails with Empty, LengthMismatch, NonFinite or
+// UnknownAccelUnit.
+std::expected<AccelScale, TiltError> accelerometer_scale(std::span<const double> ax, std::span<const double> ay,
+                                                         std::span<const double> az);
 
 struct AccelTilt {
   std::vector<double> pitch_deg;
