@@ -176,8 +176,12 @@ void add_analyze_command(CLI::App& app) {
   command->add_option("--reference", options->reference_mode, "auto, column or uniform_rotation")->capture_default_str();
   command->add_option("--axes", options->axes, "Sensor axes pointing FORWARD,RIGHT (e.g. x,y or y,-x), or FORWARD,RIGHT,DOWN over "
                       "the three axes for a sensor mounted on its side (e.g. x,-z,y)")->capture_default_str();
-  command->add_option("--attitude", options->attitude,
-                      "Where pitch and roll come from: auto, pitch_roll_columns, accelerometer or none (level)")
+  std::string attitude_help = "Where pitch and roll come from:";
+  for (pipeline::AttitudeSource source : pipeline::kAttitudeSources) {
+    attitude_help += std::string(source == pipeline::AttitudeSource::Auto ? " " : ", ") +
+                     std::string(pipeline::to_string(source));
+  }
+  command->add_option("--attitude", options->attitude, attitude_help + " (none: level)")
       ->capture_default_str();
   command->add_option("--format", options->format, "auto, csv, json, nmea, ulog or dataflash")->capture_default_str();
   add_read_flags(*command, options->read, true);

@@ -10,6 +10,7 @@
 #include <utility>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 
 #include "analysis/ellipsoid_fit.hpp"
 #include "analysis/sensor_axes.hpp"
@@ -35,9 +36,29 @@ void turn_columns(SampleTable& samples, const std::array<Channel, 3>& columns, c
   }
 }
 
-// A copy of the samples with the field, and the accelerometer when logged (it
-// is taken to share the magnetometer's axes), in the vehicle's forward, right
-// and down axes (analysis/tilt.hpp). InvalidOption when the log has no mz.
+// Turns the attitude quaternion columns: R_ned<-vehicle = R_ned<-sensor · M⁻¹
+// for M = vehicle_from_sensor. A mirroring M makes no rotation of it: the
+// columns are dropped then (the axes are warned of as left-handed).
+void turn_quaternion(SampleTable& samples, const analysis::SensorAxes& axes) {
+  const std::array<Channel, 4> q = {Channel::qw, Channel::qx, Channel::qy, Channel::qz};
+  if (!analysis::right_handed(axes)) {
+    for (Channel channel : q) samples[channel].clear();
+    return;
+  }
+  const Eigen::Quaterniond sensor_from_vehicle(Eigen::Matrix3d(analysis::vehicle_from_sensor(axes).transpose()));
+  for (std::size_t i = 0; i < samples[Channel::qw].size(); ++i) {
+    const Eigen::Quaterniond turned = Eigen::Quaterniond(samples[q[0]][i], samples[q[1]][i], samples[q[2]][i],
+                                                         samples[q[3]][i]) * sensor_from_vehicle;
+    samples[q[0]][i] = turned.w();
+    samples[q[1]][i] = turned.x();
+    samples[q[2]][i] = turned.y();
+    samples[q[3]][i] = turned.z();
+  }
+}
+
+// A copy of the samples with the field, and the accelerometer and gyro when
+// logged (taken to share the magnetometer's axes), in the vehicle's forward,
+// right and down axes (analysis/tilt.hpp). InvalidOption when the log has no mz.
 std::expected<SampleTable, analysis::AnalysisError> in_vehicle_axes(const SampleTable& samples,
                                                                     const analysis::SensorAxes& axes) {
   if (!samples.has(Channel::mz)) {
@@ -50,6 +71,12 @@ std::expected<SampleTable, analysis::AnalysisError> in_vehicle_axes(const Sample
   turn_columns(turned, {Channel::mx, Channel::my, Channel::mz}, axes);
   if (samples.has(Channel::ax) && samples.has(Channel::ay) && samples.has(Channel::az)) {
     turn_columns(turned, {Channel::ax, Channel::ay, Channel::az}, axes);
+  }
+  if (samples.has(Channel::gx) && samples.has(Channel::gy) && samples.has(Channel::gz)) {
+    turn_columns(turned, {Channel::gx, Channel::gy, Channel::gz}, axes);
+  }
+  if (samples.has(Channel::qw) && samples.has(Channel::qx) && samples.has(Channel::qy) && samples.has(Channel::qz)) {
+    turn_quaternion(turned, axes);
   }
   return turned;
 }
@@ -136,7 +163,9 @@ void project_tilted_field(const SampleTable& samples, AttitudeSource source, Pip
   }
   input.moving_samples = choice.attitude->moving_samples;
   if (sphere) field = analysis::apply_calibration(sphere->calibration(), field);
-  if (sphere && choice.attitude->source == "accelerometer") {
+  const bool from_accelerometer = choice.attitude->source == to_string(AttitudeSource::Accelerometer) ||
+                                  choice.attitude->source == to_string(AttitudeSource::GyroAccelerometer);
+  if (sphere && from_accelerometer) {
     if (std::optional<analysis::AnalysisError> mismatch = accelerometer_axes_mismatch(samples, field)) {
       input.refusal = std::move(*mismatch);
       return;
@@ -240,7 +269,7 @@ analysis::AnalysisError diagnose(const SampleTable& samples, const PipelineInput
     if (std::optional<analysis::AnalysisError> side = side_mounted(field_3d(samples), error)) return *side;
   }
   const std::size_t n = samples.size();
-  if (input.attitude_source == "accelerometer" && n > 0 &&
+  if (input.attitude_source == to_string(AttitudeSource::Accelerometer) && n > 0 &&
       static_cast<double>(input.moving_samples) > kMovingShareLimit * static_cast<double>(n)) {
     return {analysis::AnalysisErrorKind::TiltCorruptedByAcceleration,
             "tilt corrupted by acceleration: " + std::to_string(input.moving_samples) + " of " + std::to_string(n) +
@@ -289,7 +318,7 @@ analysis::EllipsoidTiltHeading ellipsoid_tilt_heading(const SampleTable& samples
                                                      AttitudeSource source) {
   if (!samples.has(Channel::mz)) return {{}, "the log has no mz column"};
   const AttitudeChoice choice = choose_attitude(samples, source);
-  if (!choice.attitude) return {{}, "the log has no usable attitude (pitch/roll or accelerometer)"};
+  if (!choice.attitude) return {{}, "the log has no usable attitude (pitch/roll, quaternion, gyro or accelerometer)"};
   const Eigen::Matrix3Xd field = field_3d(samples);
   std::expected<analysis::EllipsoidFit, analysis::EllipsoidError> fit = analysis::fit_ellipsoid(field);
   if (!fit) return {{}, "ellipsoid fit refused: " + fit.error().message};

@@ -46,7 +46,7 @@ struct PipelineInput {
   // without attitude): run_pipeline returns it instead of fitting.
   std::optional<analysis::AnalysisError> refusal;
   std::size_t moving_samples = 0;  // accelerometer tilt: samples taken in motion
-  std::string attitude_source;  // "pitch_roll_columns", "accelerometer" or empty
+  std::string attitude_source;  // to_string of the AttitudeSource that ran (pipeline/attitude.hpp), or empty
   std::vector<std::string> warnings;  // from the axes and the tilt estimate, for the result
   // The samples turned into the vehicle's axes when the parameters name the
   // sensor's three axes (sensor_axes); null when the log is read as logged.

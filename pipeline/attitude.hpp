@@ -17,21 +17,24 @@ namespace swinglab::pipeline {
 struct Attitude {
   std::vector<double> pitch_deg;
   std::vector<double> roll_deg;
-  std::string source;  // "pitch_roll_columns" or "accelerometer"
-  // Accelerometer only: samples whose |a| departs from 1 g (analysis/tilt.hpp),
-  // where gravity was not the only force and the tilt is doubtful.
+  std::string source;  // to_string of the AttitudeSource that ran
+  // Gyro fusion and accelerometer: samples whose |a| departs from 1 g
+  // (analysis/tilt.hpp), whose accelerometer reading was left out.
   std::size_t moving_samples = 0;
 };
 
 // Where the attitude may come from (the "attitude" analysis parameter): auto
-// as below, only one of the two sets of columns, or none (the log is read as
-// level, its tilt columns ignored).
-enum class AttitudeSource { Auto, PitchRollColumns, Accelerometer, None };
+// as below, only one source, or none (the log is read as level, its tilt
+// columns ignored).
+enum class AttitudeSource { Auto, PitchRollColumns, QuaternionColumns, GyroAccelerometer, Accelerometer, None };
 
-inline constexpr AttitudeSource kAttitudeSources[] = {AttitudeSource::Auto, AttitudeSource::PitchRollColumns,
-                                                      AttitudeSource::Accelerometer, AttitudeSource::None};
+// Every source, in the order auto tries them between Auto and None.
+inline constexpr AttitudeSource kAttitudeSources[] = {
+    AttitudeSource::Auto,          AttitudeSource::PitchRollColumns, AttitudeSource::QuaternionColumns,
+    AttitudeSource::GyroAccelerometer, AttitudeSource::Accelerometer, AttitudeSource::None};
 
-// "auto", "pitch_roll_columns", "accelerometer", "none".
+// "auto", "pitch_roll_columns", "quaternion_columns", "gyro_accelerometer",
+// "accelerometer", "none".
 std::string_view to_string(AttitudeSource source);
 
 struct AttitudeChoice {
@@ -39,12 +42,16 @@ struct AttitudeChoice {
   std::vector<std::string> warnings;  // what the estimate noticed or why it was not used
 };
 
-// The pitch/roll columns win over the accelerometer: they come from the
-// logger's own attitude filter, which copes with motion. The accelerometer is
-// read as specific force (a level sensor reads (0, 0, -1 g)); samples in motion
-// are reported in warnings. No attitude when neither set of columns is complete.
-// A source other than auto restricts the choice to it (a warning says when the
-// log lacks it); none gives no attitude.
+// Auto tries, in order: the pitch/roll columns and then a quaternion (both from
+// the logger's own attitude filter, which copes with motion); the gyro fused
+// with the accelerometer (analysis/attitude_filter.hpp), which rides through
+// a hand's accelerations; the accelerometer alone, smoothed in time over its
+// static samples. The accelerometer is read as specific force (a level sensor
+// reads (0, 0, -1 g)); samples in motion are reported in warnings. A source
+// that fails (a quaternion that is not one, a log without time) gives way to
+// the next with a warning. No attitude when no source is complete. A source
+// other than auto restricts the choice to it (a warning says when the log
+// lacks it); none gives no attitude.
 AttitudeChoice choose_attitude(const SampleTable& samples, AttitudeSource source = AttitudeSource::Auto);
 
 }  // namespace swinglab::pipeline

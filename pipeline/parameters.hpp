@@ -20,7 +20,8 @@ namespace swinglab::pipeline {
 // JSON: {"reference_mode": "auto"|"column"|"uniform_rotation",
 //        "reference_column": "heading_ref", "axes": "x,y" | "x,-z,y",
 //        "rate_mode": "auto"|"free"|"whole_turns", "baseline_zero_deg": number|null,
-//        "attitude": "auto"|"pitch_roll_columns"|"accelerometer"|"none"}
+//        "attitude": "auto"|"pitch_roll_columns"|"quaternion_columns"|"gyro_accelerometer"|
+//                    "accelerometer"|"none"}
 // The members are ordered so that the struct has no tail padding: libc++ 16's
 // std::expected keeps its has-value flag in the tail padding of its value, and
 // a copy of a trivially copyable value overwrote it (found by fuzz_http).

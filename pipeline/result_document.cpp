@@ -286,7 +286,8 @@ const Object<ResultContext>& horizontal_table() {
                 "sensor_xy (a level log), tilt_compensated (projected with pitch and roll) or "
                 "ellipsoid_tilt_compensated (ellipsoid calibration, then levelling)",
                 &C::horizontal_source)
-            .field("attitude", "Where pitch and roll came from (pitch_roll_columns, accelerometer); null when unused",
+            .field("attitude", "Where pitch and roll came from (pitch_roll_columns, quaternion_columns, gyro_accelerometer, "
+                   "accelerometer: the attitude parameter's values); null when unused",
                    [](const C& c) {
                      return c.attitude_source.empty() ? std::nullopt : std::optional<std::string>(c.attitude_source);
                    })

@@ -38,7 +38,7 @@ struct ResultContext {
   // "tilt_compensated" (projected with pitch/roll, paper eq. 2-3), and what the
   // projection noticed (e.g. samples in motion corrupting accelerometer tilt).
   std::string horizontal_source = "sensor_xy";
-  std::string attitude_source = {};  // "pitch_roll_columns", "accelerometer" or empty
+  std::string attitude_source = {};  // to_string of the AttitudeSource that ran, or empty
   std::string chain = "2d";          // "2d", or "3d" (ellipsoid calibration, then levelling)
   std::vector<std::string> input_warnings = {};
   // Heading error of each model (none, ellipse, ellipsoid+tilt, ellipse+A-E)

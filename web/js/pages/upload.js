@@ -173,8 +173,10 @@ function filled(fields) {
 // the server for every later reprocess of the log. Empty: the defaults.
 // auto: the log's reference column when it has one, else a uniform turn.
 const REFERENCES = [['', 'auto'], ['column', 'reference column'], ['uniform_rotation', 'uniform rotation']];
-// auto: the pitch/roll columns when the log has them, else the accelerometer.
-const ATTITUDES = [['', 'auto'], ['pitch_roll_columns', 'pitch/roll columns'], ['accelerometer', 'accelerometer'], ['none', 'none (level)']];
+// auto: the pitch/roll columns when the log has them, else a quaternion, else
+// the gyro with the accelerometer, else the accelerometer (pipeline/attitude.hpp).
+const ATTITUDES = [['', 'auto'], ['pitch_roll_columns', 'pitch/roll columns'], ['quaternion_columns', 'quaternion'],
+  ['gyro_accelerometer', 'gyro + accelerometer'], ['accelerometer', 'accelerometer'], ['none', 'none (level)']];
 
 function analysisOptions() {
   const reference = field('Reference heading', 'reference_mode', { type: 'select', options: REFERENCES });
