@@ -4,15 +4,19 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
+#include "analysis/sensor_axes.hpp"
 #include "pipeline/analyze.hpp"
 #include "pipeline/attitude.hpp"
+#include "pipeline/parameters.hpp"
 #include "simulation/simulator.hpp"
 
 namespace swinglab::pipeline {
@@ -183,6 +187,46 @@ TEST(AttitudeSources, AnInvalidQuaternionGivesWayToTheGyro) {
   ASSERT_TRUE(choice.attitude.has_value());
   EXPECT_EQ(choice.attitude->source, "gyro_accelerometer");
   EXPECT_NE(choice.warnings.front().find("not a unit attitude quaternion"), std::string::npos) << choice.warnings.front();
+}
+
+
+// A sensor mounted on its side (axes x,-z,y: its y axis points down) logs its
+// gyro and quaternion in its own axes; with the axes given, both are turned
+// into the vehicle's and level the turn as well as when mounted upright.
+TEST(AttitudeSources, AxesTurnTheGyroAndTheQuaternion) {
+  const auto log = simulation::simulate(hand_held_turn(), 108u);
+  ASSERT_TRUE(log.has_value());
+  AnalysisParameters parameters;
+  ASSERT_TRUE(set_axes(parameters, "x,-z,y").has_value());
+  // s = M^T v for the vectors; R_ned<-sensor = R_ned<-vehicle M for the attitude.
+  const Eigen::Matrix3d vehicle_from_sensor = analysis::vehicle_from_sensor(*parameters.sensor_axes);
+  const Eigen::Quaterniond turn(vehicle_from_sensor);
+  SampleTable mounted = log->table;
+  for (const auto& columns : {std::array{Channel::mx, Channel::my, Channel::mz}, std::array{Channel::ax, Channel::ay, Channel::az},
+                              std::array{Channel::gx, Channel::gy, Channel::gz}}) {
+    for (std::size_t i = 0; i < mounted.size(); ++i) {
+      const Eigen::Vector3d v(mounted[columns[0]][i], mounted[columns[1]][i], mounted[columns[2]][i]);
+      const Eigen::Vector3d sensor = vehicle_from_sensor.transpose() * v;
+      for (std::size_t k = 0; k < 3; ++k) mounted[columns[k]][i] = sensor(static_cast<Eigen::Index>(k));
+    }
+  }
+  for (std::size_t i = 0; i < mounted.size(); ++i) {
+    const Eigen::Quaterniond q = Eigen::Quaterniond(mounted[Channel::qw][i], mounted[Channel::qx][i],
+                                                    mounted[Channel::qy][i], mounted[Channel::qz][i]) * turn;
+    mounted[Channel::qw][i] = q.w();
+    mounted[Channel::qx][i] = q.x();
+    mounted[Channel::qy][i] = q.y();
+    mounted[Channel::qz][i] = q.z();
+  }
+  for (AttitudeSource source : {AttitudeSource::QuaternionColumns, AttitudeSource::GyroAccelerometer}) {
+    SCOPED_TRACE(std::string(to_string(source)));
+    LoadedLog loaded;
+    loaded.samples = only(mounted, source);
+    const LogAnalysis analysed = analyze_log(loaded, parameters);
+    ASSERT_TRUE(analysed.result.has_value()) << analysed.result.error().message;
+    EXPECT_EQ(analysed.input.attitude_source, to_string(source));
+    EXPECT_LE(rms_heading_error(analysed.result->compensated_heading_deg, log->truth.heading_deg), 1.5);
+  }
 }
 
 }  // namespace
