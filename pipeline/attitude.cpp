@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <expected>
+#include <iterator>
 #include <utility>
 
 #include "analysis/attitude_filter.hpp"
@@ -16,8 +17,8 @@ namespace {
 
 using Estimate = std::expected<analysis::AttitudeEstimate, analysis::TiltError>;
 
-// What each source needs (the first `count` channels), in auto's order, and
-// how a log that lacks it is told.
+// What each source needs (the first `count` channels), and how a log that
+// lacks it is told. Auto tries the sources in kAttitudeSources' order.
 struct SourceNeeds {
   AttitudeSource source;
   std::array<Channel, 6> channels;
@@ -121,8 +122,12 @@ std::string_view to_string(AttitudeSource source) {
 AttitudeChoice choose_attitude(const SampleTable& samples, AttitudeSource source) {
   AttitudeChoice choice;
   if (source == AttitudeSource::None) return choice;
-  for (const SourceNeeds& needs : kNeeds) {
-    if (source != AttitudeSource::Auto && source != needs.source) continue;
+  for (AttitudeSource candidate : kAttitudeSources) {
+    const auto found = std::find_if(std::begin(kNeeds), std::end(kNeeds),
+                                    [&](const SourceNeeds& needs) { return needs.source == candidate; });
+    if (found == std::end(kNeeds)) continue;  // auto and none need nothing
+    if (source != AttitudeSource::Auto && source != candidate) continue;
+    const SourceNeeds& needs = *found;
     if (!needs.met_by(samples)) {
       if (source == needs.source) {
         choice.warnings.push_back("attitude \"" + std::string(to_string(source)) + "\" was asked for but the log has " +

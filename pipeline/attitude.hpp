@@ -28,7 +28,7 @@ struct Attitude {
 // columns ignored).
 enum class AttitudeSource { Auto, PitchRollColumns, QuaternionColumns, GyroAccelerometer, Accelerometer, None };
 
-// Every source, in the order auto tries them between Auto and None.
+// Every source; auto tries those between Auto and None in this order.
 inline constexpr AttitudeSource kAttitudeSources[] = {
     AttitudeSource::Auto,          AttitudeSource::PitchRollColumns, AttitudeSource::QuaternionColumns,
     AttitudeSource::GyroAccelerometer, AttitudeSource::Accelerometer, AttitudeSource::None};
