@@ -54,7 +54,7 @@ struct PipelineInput {
   // the ellipse and removed before it (analysis/vertical_hard_iron.hpp); none
   // when it was not significant or the 3-D chain ran (the ellipsoid has it).
   std::optional<analysis::VerticalOffset> vertical_hard_iron;
-  std::string attitude_source;  // "pitch_roll_columns", "accelerometer" or empty
+  std::string attitude_source;  // to_string of the AttitudeSource that ran (pipeline/attitude.hpp), or empty
   std::vector<std::string> warnings;  // from the axes and the tilt estimate, for the result
   // The samples turned into the vehicle's axes when the parameters name the
   // sensor's three axes (sensor_axes); null when the log is read as logged.

@@ -39,7 +39,7 @@ struct ResultContext {
   // "tilt_compensated" (projected with pitch/roll, paper eq. 2-3), and what the
   // projection noticed (e.g. samples in motion corrupting accelerometer tilt).
   std::string horizontal_source = "sensor_xy";
-  std::string attitude_source = {};  // "pitch_roll_columns", "accelerometer" or empty
+  std::string attitude_source = {};  // to_string of the AttitudeSource that ran, or empty
   std::string chain = "2d";          // "2d", or "3d" (ellipsoid calibration, then levelling)
   // The offset in mz a levelled level turn was corrected for (PipelineInput).
   std::optional<analysis::VerticalOffset> vertical_hard_iron = {};
