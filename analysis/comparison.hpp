@@ -35,6 +35,9 @@ enum class Disturbance {
   Combined,   // both
 };
 
+inline constexpr Disturbance kDisturbances[] = {Disturbance::Unchanged, Disturbance::HardIron, Disturbance::SoftIron,
+                                                Disturbance::Combined};
+
 // One Table-1 row: the fitted ellipse with its sigmas.
 struct CaseRow {
   std::string name;

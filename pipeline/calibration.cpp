@@ -149,14 +149,22 @@ std::string_view to_string(CalibrationFormat format) {
   return "json";
 }
 
+std::string calibration_format_list() {
+  std::string out;
+  for (CalibrationFormat format : kCalibrationFormats) {
+    if (!out.empty()) out += ", ";
+    out += to_string(format);
+  }
+  return out;
+}
+
 std::expected<CalibrationFormat, PipelineError> parse_calibration_format(std::string_view name) {
-  for (CalibrationFormat format :
-       {CalibrationFormat::Json, CalibrationFormat::ArduPilot, CalibrationFormat::Px4, CalibrationFormat::CHeader}) {
+  for (CalibrationFormat format : kCalibrationFormats) {
     if (to_string(format) == name) return format;
   }
-  return std::unexpected(PipelineError{PipelineError::Kind::UnknownFormat,
-                                       "unknown calibration format \"" + std::string(name) + "\" (" +
-                                           std::string(kCalibrationFormats) + ")"});
+  return std::unexpected(PipelineError{PipelineError::Kind::UnknownFormat, "unknown calibration format \"" +
+                                                                               std::string(name) + "\" (" +
+                                                                               calibration_format_list() + ")"});
 }
 
 std::expected<CalibrationDocument, PipelineError> calibrate_log(storage::Store& store, std::int64_t log_id,

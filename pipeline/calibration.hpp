@@ -21,13 +21,17 @@ struct CalibrationDocument {
 
 enum class CalibrationFormat { Json, ArduPilot, Px4, CHeader };
 
-// The names parse_calibration_format reads, for help texts.
-inline constexpr std::string_view kCalibrationFormats = "json, ardupilot, px4, c-header";
+inline constexpr CalibrationFormat kCalibrationFormats[] = {CalibrationFormat::Json, CalibrationFormat::ArduPilot,
+                                                            CalibrationFormat::Px4, CalibrationFormat::CHeader};
 
 // "json", "ardupilot", "px4", "c-header".
 std::string_view to_string(CalibrationFormat format);
 
-// The format of a name in kCalibrationFormats; UnknownFormat (listing them) otherwise.
+// The names parse_calibration_format reads, comma separated, for help texts:
+// "json, ardupilot, px4, c-header".
+std::string calibration_format_list();
+
+// The format of a name in calibration_format_list(); UnknownFormat (listing them) otherwise.
 std::expected<CalibrationFormat, PipelineError> parse_calibration_format(std::string_view name);
 
 // Loads the log's (mx, my, mz), fits the ellipsoid model ladder and renders the

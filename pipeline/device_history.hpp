@@ -44,6 +44,9 @@ inline constexpr std::string_view kCalibrationChangedCode = "calibration_changed
 
 // What the stored result of the current analysis version says about a log.
 enum class SwingStatus { NotAnalysed, Ok, Refused, Unreadable };
+// Every status, in the order the schema lists them.
+inline constexpr SwingStatus kSwingStatuses[] = {SwingStatus::Ok, SwingStatus::Refused, SwingStatus::NotAnalysed,
+                                                 SwingStatus::Unreadable};
 // "not_analysed", "ok", "refused", "unreadable".
 std::string_view to_string(SwingStatus status);
 

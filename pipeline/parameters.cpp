@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "pipeline/enum_names.hpp"
 #include "pipeline/parameters_table.hpp"
 
 namespace swinglab::pipeline {

@@ -10,12 +10,4 @@ namespace swinglab::pipeline {
 
 const json_fields::Object<AnalysisParameters>& analysis_parameters_table();
 
-// The names of a closed set of enum values, in the order given.
-template <typename Enum, std::size_t N, typename Name>
-std::vector<std::string> names_of(const Enum (&values)[N], Name name) {
-  std::vector<std::string> out;
-  for (Enum value : values) out.emplace_back(name(value));
-  return out;
-}
-
 }  // namespace swinglab::pipeline

@@ -13,6 +13,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "pipeline/enum_names.hpp"
 #include "pipeline/json_fields.hpp"
 #include "pipeline/parameters_table.hpp"
 #include "pipeline/result_tables.hpp"
@@ -509,12 +510,7 @@ const json_fields::Object<analysis::DeviationStats>& deviation_stats_table() {
 }
 
 std::vector<std::string> disturbance_names() {
-  std::vector<std::string> out;
-  for (analysis::Disturbance d : {analysis::Disturbance::Unchanged, analysis::Disturbance::HardIron,
-                                  analysis::Disturbance::SoftIron, analysis::Disturbance::Combined}) {
-    out.emplace_back(analysis::to_string(d));
-  }
-  return out;
+  return names_of(analysis::kDisturbances, [](analysis::Disturbance d) { return analysis::to_string(d); });
 }
 
 const json_fields::Object<FittedEllipse>& ellipse_table() {

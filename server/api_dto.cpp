@@ -12,6 +12,7 @@
 #include "analysis/swing_analysis.hpp"
 #include "pipeline/calibration.hpp"
 #include "pipeline/device_history_tables.hpp"
+#include "pipeline/enum_names.hpp"
 #include "pipeline/result_document.hpp"
 
 namespace swinglab::server {
@@ -272,12 +273,7 @@ const Object<Health>& health_table() {
 }
 
 std::vector<std::string> swing_statuses() {
-  std::vector<std::string> out;
-  for (pipeline::SwingStatus status : {pipeline::SwingStatus::Ok, pipeline::SwingStatus::Refused,
-                                       pipeline::SwingStatus::NotAnalysed, pipeline::SwingStatus::Unreadable}) {
-    out.emplace_back(pipeline::to_string(status));
-  }
-  return out;
+  return pipeline::names_of(pipeline::kSwingStatuses, [](pipeline::SwingStatus s) { return pipeline::to_string(s); });
 }
 
 const Object<analysis::SmithCoefficients>& swing_smith_table() {

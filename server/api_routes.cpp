@@ -4,6 +4,7 @@
 #include <limits>
 
 #include "pipeline/calibration.hpp"
+#include "pipeline/enum_names.hpp"
 #include "pipeline/log_filter.hpp"
 #include "server/api_dto.hpp"
 #include "server/api_handlers.hpp"
@@ -61,21 +62,12 @@ std::vector<QueryParam> log_filters() {
 }
 
 std::vector<std::string> calibration_formats() {
-  std::vector<std::string> out;
-  for (pipeline::CalibrationFormat format : {pipeline::CalibrationFormat::Json, pipeline::CalibrationFormat::ArduPilot,
-                                             pipeline::CalibrationFormat::Px4, pipeline::CalibrationFormat::CHeader}) {
-    out.emplace_back(pipeline::to_string(format));
-  }
-  return out;
+  return pipeline::names_of(pipeline::kCalibrationFormats,
+                            [](pipeline::CalibrationFormat f) { return pipeline::to_string(f); });
 }
 
 std::vector<std::string> job_state_names() {
-  std::vector<std::string> out;
-  for (storage::JobState state : {storage::JobState::Queued, storage::JobState::Running, storage::JobState::Succeeded,
-                                  storage::JobState::Failed}) {
-    out.emplace_back(storage::to_string(state));
-  }
-  return out;
+  return pipeline::names_of(storage::kJobStates, [](storage::JobState s) { return storage::to_string(s); });
 }
 
 }  // namespace

@@ -102,6 +102,9 @@ struct LogRecord {
 enum class JobKind { Analyze, Reprocess };
 enum class JobState { Queued, Running, Succeeded, Failed };
 
+inline constexpr JobKind kJobKinds[] = {JobKind::Analyze, JobKind::Reprocess};
+inline constexpr JobState kJobStates[] = {JobState::Queued, JobState::Running, JobState::Succeeded, JobState::Failed};
+
 // "analyze"/"reprocess" and "queued"/"running"/"succeeded"/"failed", as stored.
 std::string_view to_string(JobKind kind);
 std::string_view to_string(JobState state);

@@ -16,8 +16,6 @@ using Kind = StorageError::Kind;
 using sql::error;
 using sql::not_found;
 
-constexpr JobState kJobStates[] = {JobState::Queued, JobState::Running, JobState::Succeeded, JobState::Failed};
-
 constexpr const char* kJobColumns =
     "id, kind, state, log_id, payload, attempts, max_attempts, error, progress_done, progress_total, "
     "progress_failed, created_at, started_at, finished_at, lease_expires_at, progress_skipped, "
@@ -110,7 +108,7 @@ std::string_view to_string(JobState state) {
 }
 
 std::optional<JobKind> job_kind_from_string(std::string_view text) {
-  for (JobKind kind : {JobKind::Analyze, JobKind::Reprocess}) {
+  for (JobKind kind : kJobKinds) {
     if (to_string(kind) == text) return kind;
   }
   return std::nullopt;
