@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <cmath>
 #include <memory>
 #include <numbers>
@@ -74,12 +75,8 @@ const Object<analysis::SmithCoefficients>& smith_table() {
       "A-E of delta(psi) = A + B sin psi + C cos psi + D sin 2psi + E cos 2psi, degrees, psi the compass heading",
       [](auto& o) {
         using K = analysis::SmithCoefficients;
-        o.field("a", "A: constant (index) error, deg", &K::a)
-            .field("b", "B: sin psi term (hard iron fore-aft), deg", &K::b)
-            .field("c", "C: cos psi term (hard iron athwartships), deg", &K::c)
-            .field("d", "D: sin 2psi term (soft iron), deg", &K::d)
-            .field("e", "E: cos 2psi term (soft iron), deg", &K::e)
-            .field("residual_rms_deg", "RMS of the error left after the A-E curve over the fitted samples",
+        smith_term_fields(o, SmithKeys::Lower);
+        o.field("residual_rms_deg", "RMS of the error left after the A-E curve over the fitted samples",
                    &K::residual_rms_deg)
             .field("count", "Samples fitted", &K::count);
       });
@@ -507,6 +504,34 @@ const json_fields::Object<analysis::DeviationStats>& deviation_stats_table() {
             .field("count", "Samples counted", &S::count);
       });
   return *t;
+}
+
+void smith_term_fields(Object<analysis::SmithCoefficients>& object, SmithKeys keys) {
+  struct Term {
+    char letter;
+    std::string_view meaning;  // as a description starts: capitalised
+    double analysis::SmithCoefficients::* member;
+  };
+  using K = analysis::SmithCoefficients;
+  static constexpr Term kTerms[] = {
+      {'A', "Constant (index) error", &K::a},
+      {'B', "sin psi term (hard iron fore-aft)", &K::b},
+      {'C', "cos psi term (hard iron athwartships)", &K::c},
+      {'D', "sin 2psi term (soft iron)", &K::d},
+      {'E', "cos 2psi term (soft iron)", &K::e},
+  };
+  const auto lower = [](char c) { return static_cast<char>(std::tolower(static_cast<unsigned char>(c))); };
+  for (const Term& term : kTerms) {
+    if (keys == SmithKeys::Upper) {
+      object.field(std::string(1, term.letter), term.meaning, term.member);
+      continue;
+    }
+    // "A: constant (index) error, deg": the meaning runs on after the letter.
+    std::string meaning(term.meaning);
+    meaning[0] = lower(meaning[0]);
+    object.field(std::string(1, lower(term.letter)), std::string(1, term.letter) + ": " + meaning + ", deg",
+                 term.member);
+  }
 }
 
 std::vector<std::string> disturbance_names() {

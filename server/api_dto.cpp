@@ -14,6 +14,7 @@
 #include "pipeline/device_history_tables.hpp"
 #include "pipeline/enum_names.hpp"
 #include "pipeline/result_document.hpp"
+#include "pipeline/result_tables.hpp"
 
 namespace swinglab::server {
 namespace {
@@ -279,14 +280,7 @@ std::vector<std::string> swing_statuses() {
 const Object<analysis::SmithCoefficients>& swing_smith_table() {
   static const auto t = table<analysis::SmithCoefficients>(
       "SwingSmith", "A-E of the raw heading's error (the result's deviation.before.coefficients), degrees",
-      [](auto& o) {
-        using K = analysis::SmithCoefficients;
-        o.field("A", "Constant (index) error", &K::a)
-            .field("B", "sin psi term (hard iron fore-aft)", &K::b)
-            .field("C", "cos psi term (hard iron athwartships)", &K::c)
-            .field("D", "sin 2psi term (soft iron)", &K::d)
-            .field("E", "cos 2psi term (soft iron)", &K::e);
-      });
+      [](auto& o) { pipeline::smith_term_fields(o, pipeline::SmithKeys::Upper); });
   return *t;
 }
 
