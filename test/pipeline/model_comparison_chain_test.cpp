@@ -9,6 +9,7 @@
 #include "pipeline/analyze.hpp"
 #include "simulation/presets.hpp"
 #include "simulation/simulator.hpp"
+#include "test/pipeline/simulated_logs.hpp"
 
 namespace swinglab::pipeline {
 namespace {
@@ -27,20 +28,8 @@ LoadedLog loaded(const simulation::SwingSpec& spec, std::uint64_t seed) {
 // A hand-tilted swing: three turns while pitch and roll wobble widely, with
 // soft and hard iron, so only the 3-D chain removes the iron before levelling.
 simulation::SwingSpec tilted_spec() {
-  simulation::SwingSpec spec;
-  spec.sample_count = 6000;
-  spec.sample_rate_hz = 50.0;
-  spec.earth.horizontal = 500.0;
-  spec.earth.inclination_deg = 65.0;
-  spec.rotation.turns = 3.0;
-  spec.attitude.pitch_wobble_deg = 60.0;
-  spec.attitude.pitch_wobble_hz = 0.37;
-  spec.attitude.roll_wobble_deg = 80.0;
-  spec.attitude.roll_wobble_hz = 0.23;
+  simulation::SwingSpec spec = testing::wide_tumble();
   spec.soft_iron << 1.08, 0.05, -0.03, 0.05, 0.94, 0.04, -0.03, 0.04, 1.02;
-  spec.hard_iron = Eigen::Vector3d(250.0, -120.0, 60.0);
-  spec.noise.sigma = 0.005;
-  spec.noise.relative = true;
   return spec;
 }
 

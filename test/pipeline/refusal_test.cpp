@@ -8,29 +8,10 @@
 
 #include "pipeline/analyze.hpp"
 #include "simulation/simulator.hpp"
+#include "test/pipeline/simulated_logs.hpp"
 
 namespace swinglab::pipeline {
 namespace {
-
-// A hand tumbling the sensor: three heading turns while pitch and roll swing
-// through +-90 deg at unrelated rates, with hard and soft iron.
-simulation::SwingSpec tumbling_spec() {
-  simulation::SwingSpec spec;
-  spec.sample_count = 6000;
-  spec.sample_rate_hz = 50.0;
-  spec.earth.horizontal = 200.0;
-  spec.earth.inclination_deg = 60.0;
-  spec.rotation.turns = 3.0;
-  spec.attitude.pitch_wobble_deg = 90.0;
-  spec.attitude.pitch_wobble_hz = 0.37;
-  spec.attitude.roll_wobble_deg = 90.0;
-  spec.attitude.roll_wobble_hz = 0.23;
-  spec.soft_iron << 1.06, 0.04, -0.02, 0.04, 0.95, 0.03, -0.02, 0.03, 1.01;
-  spec.hard_iron = Eigen::Vector3d(120.0, -80.0, 45.0);
-  spec.noise.sigma = 0.002;
-  spec.noise.relative = true;
-  return spec;
-}
 
 LoadedLog loaded(const SampleTable& table) {
   LoadedLog out;
@@ -52,7 +33,7 @@ double rms_heading_error(const std::vector<double>& a, const std::vector<double>
 constexpr double kTumbleRmsLimitDeg = 1.5;
 
 TEST(ThreeDimensionalChain, TumblingLogIsCalibratedIn3dThenLevelled) {
-  auto log = simulation::simulate(tumbling_spec(), 71);
+  auto log = simulation::simulate(testing::full_tumble(), 71);
   ASSERT_TRUE(log.has_value());
   const LogAnalysis analysed = analyze_log(loaded(log->table), {});
   ASSERT_TRUE(analysed.result.has_value()) << analysed.result.error().message;
@@ -64,7 +45,7 @@ TEST(ThreeDimensionalChain, TumblingLogIsCalibratedIn3dThenLevelled) {
 }
 
 TEST(Refusal, TumbleWithoutAttitudeIsThreeDimensional) {
-  simulation::SwingSpec spec = tumbling_spec();
+  simulation::SwingSpec spec = testing::full_tumble();
   spec.accelerometer = false;
   auto log = simulation::simulate(spec, 72);
   ASSERT_TRUE(log.has_value());

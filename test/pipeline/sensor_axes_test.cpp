@@ -15,6 +15,7 @@
 #include "pipeline/analyze.hpp"
 #include "pipeline/parameters.hpp"
 #include "simulation/simulator.hpp"
+#include "test/pipeline/simulated_logs.hpp"
 
 namespace swinglab::pipeline {
 namespace {
@@ -171,20 +172,8 @@ std::string read_file(const std::string& path);
 // A hand-held tumble through +-60 deg of pitch and +-80 deg of roll over three
 // turns: the sphere is covered, so the 3-D chain runs with the accelerometer.
 SampleTable tumble() {
-  simulation::SwingSpec spec;
-  spec.sample_count = 6000;
-  spec.sample_rate_hz = 50.0;
-  spec.earth.horizontal = 500.0;
-  spec.earth.inclination_deg = 65.0;
-  spec.rotation.turns = 3.0;
-  spec.attitude.pitch_wobble_deg = 60.0;
-  spec.attitude.pitch_wobble_hz = 0.37;
-  spec.attitude.roll_wobble_deg = 80.0;
-  spec.attitude.roll_wobble_hz = 0.23;
-  spec.hard_iron = Eigen::Vector3d(250.0, -120.0, 60.0);
-  spec.noise.sigma = 0.005;
-  spec.noise.relative = true;
-  std::expected<simulation::SimulatedLog, simulation::SimulationError> log = simulation::simulate(spec, 43);
+  std::expected<simulation::SimulatedLog, simulation::SimulationError> log =
+      simulation::simulate(testing::wide_tumble(), 43);
   EXPECT_TRUE(log.has_value());
   return without(log->table, {Channel::pitch, Channel::roll});
 }
