@@ -364,7 +364,10 @@ class Store {
                                const std::string& payload,
                                int max_attempts = kDefaultMaxAttempts);
   // Atomically takes the oldest queued job: running, attempts + 1, started_at
-  // now, lease until now + lease. std::nullopt when nothing is queued.
+  // now, lease until now + lease. std::nullopt when nothing is queued. A queued
+  // job of an unknown kind met on the way (a file altered past the CHECK
+  // constraints) is failed in the same transaction, its error naming the kind,
+  // and the claim goes on to the next.
   Result<std::optional<JobRecord>> claim_next_job(std::chrono::seconds lease);
   // running → succeeded/failed (error kept for failed). Conflict from any
   // other state; NotFound for an unknown id.

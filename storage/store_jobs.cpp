@@ -145,13 +145,34 @@ Result<JobRecord> Store::create_job(JobKind kind, std::optional<std::int64_t> lo
 Result<std::optional<JobRecord>> Store::claim_next_job(std::chrono::seconds lease) {
   SWINGLAB_LEASE(db);
   SWINGLAB_BEGIN(transaction, db, Immediate);
-  return sql::commit(*transaction,
-                     sql::query_optional(db,
-                                         returning_job("UPDATE jobs SET state = 'running', attempts = attempts + 1, "
-                                                       "started_at = ?1, lease_expires_at = ?2, error = NULL "
-                                                       "WHERE id = (SELECT id FROM jobs WHERE state = 'queued' "
-                                                       "ORDER BY created_at, id LIMIT 1)"),
-                                         read_job_row, codec::now_text(), codec::lease_end(lease)));
+  struct Queued {
+    std::int64_t id;
+    std::string kind;
+  };
+  for (;;) {
+    Result<std::optional<Queued>> next = sql::query_optional(
+        db, "SELECT id, kind FROM jobs WHERE state = 'queued' ORDER BY created_at, id LIMIT 1",
+        [](const sql::Statement& row) { return Queued{row.int64_at(0), row.text_at(1)}; });
+    if (!next) return std::unexpected(next.error());
+    if (!*next) return sql::commit(*transaction, Result<std::optional<JobRecord>>(std::nullopt));
+    const Queued& job = **next;
+    if (job_kind_from_string(job.kind)) {
+      return sql::commit(*transaction,
+                         sql::query_optional(db,
+                                             returning_job("UPDATE jobs SET state = 'running', attempts = attempts + 1, "
+                                                           "started_at = ?1, lease_expires_at = ?2, error = NULL "
+                                                           "WHERE id = ?3"),
+                                             read_job_row, codec::now_text(), codec::lease_end(lease), job.id));
+    }
+    // A kind no code runs (a file altered past the CHECK constraints): failed
+    // here, naming the kind, rather than refused, because a refusal rolls back
+    // and every later claim would meet the same job first, stalling the queue.
+    // The UPDATE leaves kind alone, so SQLite does not check its CHECK.
+    SWINGLAB_TRY(sql::execute(db,
+                              "UPDATE jobs SET state = 'failed', finished_at = ?2, lease_expires_at = NULL, "
+                              "error = ?3 WHERE id = ?1",
+                              job.id, codec::now_text(), unknown_text(job.id, "kind", job.kind).message));
+  }
 }
 
 Result<JobRecord> Store::finish_job(std::int64_t id, JobOutcome outcome, const std::string& error_text) {

@@ -3,6 +3,7 @@
 #include "server/jobs/job_engine.hpp"
 
 #include <algorithm>
+#include <iostream>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -74,11 +75,20 @@ void JobEngine::worker_loop() {
       run_job(**claimed);
       continue;
     }
+    if (!claimed) log_claim_error(claimed.error());
     // Nothing queued (or the database is busy): sleep until woken or the poll
     // interval passes, whichever is first. A wake() since `seen` returns at once.
     std::unique_lock lock(mutex_);
     wake_cv_.wait_for(lock, options_.poll_interval, [&] { return stopping_.load() || wake_count_ != seen; });
   }
+}
+
+void JobEngine::log_claim_error(const storage::StorageError& error) {
+  {
+    std::lock_guard lock(mutex_);
+    if (!logged_claim_errors_.insert(error.message).second) return;
+  }
+  std::cerr << "error: job engine: cannot claim a job: " << error.message << '\n';
 }
 
 void JobEngine::maintenance_loop() {

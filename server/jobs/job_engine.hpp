@@ -11,6 +11,7 @@
 #include <functional>
 #include <mutex>
 #include <set>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -79,6 +80,9 @@ class JobEngine {
   void run_analyze_job(const storage::JobRecord& job);
   void run_reprocess_job(const storage::JobRecord& job);
   void finish(const storage::JobRecord& job, storage::JobOutcome outcome, const std::string& error);
+  // Writes a failed claim to stderr the first time its message is seen, so a
+  // database that keeps refusing claims is reported without flooding the log.
+  void log_claim_error(const storage::StorageError& error);
   bool stopping() const { return stopping_.load(); }
 
   storage::Store& store_;
@@ -89,6 +93,7 @@ class JobEngine {
   std::condition_variable wake_cv_;
   std::uint64_t wake_count_ = 0;
   std::set<std::int64_t> running_;  // ids whose lease this engine renews
+  std::set<std::string> logged_claim_errors_;
   JobEngineStats stats_;
   std::vector<std::thread> workers_;
   std::thread maintenance_;

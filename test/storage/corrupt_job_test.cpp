@@ -1,5 +1,6 @@
 // A job row whose state or kind the schema does not know (a file altered
-// outside swinglab) is reported as Corrupt, never read as a queued job.
+// outside swinglab) is reported as Corrupt, never read as a queued job; a
+// claim fails a queued job of an unknown kind rather than stall the queue.
 #include "storage/store.hpp"
 
 #include <gtest/gtest.h>
@@ -40,6 +41,26 @@ class CorruptJobs : public ::testing::Test {
     EXPECT_EQ(sqlite3_changes(db), 1);
     sqlite3_finalize(statement);
     sqlite3_close(db);
+  }
+
+  // One text column of a job, read through a second connection (the store
+  // refuses to read a row of an unknown kind).
+  std::string read_text(std::int64_t job_id, const std::string& column) {
+    sqlite3* db = nullptr;
+    EXPECT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+    const std::string select = "SELECT " + column + " FROM jobs WHERE id = ?1";
+    sqlite3_stmt* statement = nullptr;
+    EXPECT_EQ(sqlite3_prepare_v2(db, select.c_str(), -1, &statement, nullptr), SQLITE_OK);
+    sqlite3_bind_int64(statement, 1, job_id);
+    std::string text;
+    if (sqlite3_step(statement) == SQLITE_ROW && sqlite3_column_text(statement, 0) != nullptr) {
+      text = reinterpret_cast<const char*>(sqlite3_column_text(statement, 0));
+    } else {
+      ADD_FAILURE() << "job " << job_id << " has no " << column;
+    }
+    sqlite3_finalize(statement);
+    sqlite3_close(db);
+    return text;
   }
 
   fs::path dir;
@@ -92,15 +113,32 @@ TEST_F(CorruptJobs, UnknownKindIsCorrupt) {
   auto store = Store::open(path);
   ASSERT_TRUE(store.has_value()) << store.error().message;
   const std::int64_t bad = store->create_job(JobKind::Analyze, std::nullopt, "{}").value().id;
+  const std::int64_t good = store->create_job(JobKind::Reprocess, std::nullopt, "{}").value().id;
   overwrite(bad, "kind", "defragment");
 
   auto job = store->get_job(bad);
   ASSERT_FALSE(job.has_value());
   expect_corrupt(job.error(), bad, "defragment");
 
+  // The claim fails the bad job instead of stalling on it, and takes the
+  // sound job queued behind it.
   auto claimed = store->claim_next_job(std::chrono::seconds{600});
-  ASSERT_FALSE(claimed.has_value());
-  expect_corrupt(claimed.error(), bad, "defragment");
+  ASSERT_TRUE(claimed.has_value()) << claimed.error().message;
+  ASSERT_TRUE(claimed->has_value());
+  EXPECT_EQ((*claimed)->id, good);
+  EXPECT_EQ((*claimed)->state, JobState::Running);
+
+  EXPECT_EQ(read_text(bad, "state"), "failed");
+  EXPECT_EQ(read_text(bad, "kind"), "defragment");
+  const std::string error = read_text(bad, "error");
+  EXPECT_NE(error.find("job " + std::to_string(bad)), std::string::npos) << error;
+  EXPECT_NE(error.find("unknown kind \"defragment\""), std::string::npos) << error;
+  EXPECT_FALSE(read_text(bad, "finished_at").empty());
+
+  // Nothing else is queued; the failed job is not claimed again.
+  auto next = store->claim_next_job(std::chrono::seconds{600});
+  ASSERT_TRUE(next.has_value()) << next.error().message;
+  EXPECT_FALSE(next->has_value());
 }
 
 }  // namespace
