@@ -206,6 +206,11 @@ TEST_F(DispatchTest, MultipartUploadRefusesAFieldTheUploadDoesNotTake) {
   ASSERT_EQ(unknown.status, 400) << unknown.body;
   EXPECT_NE(unknown.body.find("device_id"), std::string::npos) << unknown.body;
   EXPECT_EQ(call("POST", "/api/v1/logs", form("instance", "256"), type).status, 400);
+  // "-0" is an integer in [0, 255] to the field check, but no instance: the
+  // upload's reading options refuse it (a 422, like any unreadable option).
+  const Response negative_zero = call("POST", "/api/v1/logs", form("instance", "-0"), type);
+  EXPECT_EQ(negative_zero.status, 422) << negative_zero.body;
+  EXPECT_NE(negative_zero.body.find("is not a magnetometer instance"), std::string::npos) << negative_zero.body;
   EXPECT_EQ(call("POST", "/api/v1/logs?device=van-7", csv, {{"Content-Type", "text/csv"}}).status, 400);
   EXPECT_EQ(log_count(), 0);
   EXPECT_EQ(call("POST", "/api/v1/logs", form("device_id", "van-7"), type).status, 201);
