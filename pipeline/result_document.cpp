@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <cmath>
 #include <memory>
 #include <numbers>
@@ -13,6 +14,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "pipeline/enum_names.hpp"
 #include "pipeline/json_fields.hpp"
 #include "pipeline/parameters_table.hpp"
 #include "pipeline/result_tables.hpp"
@@ -73,12 +75,8 @@ const Object<analysis::SmithCoefficients>& smith_table() {
       "A-E of delta(psi) = A + B sin psi + C cos psi + D sin 2psi + E cos 2psi, degrees, psi the compass heading",
       [](auto& o) {
         using K = analysis::SmithCoefficients;
-        o.field("a", "A: constant (index) error, deg", &K::a)
-            .field("b", "B: sin psi term (hard iron fore-aft), deg", &K::b)
-            .field("c", "C: cos psi term (hard iron athwartships), deg", &K::c)
-            .field("d", "D: sin 2psi term (soft iron), deg", &K::d)
-            .field("e", "E: cos 2psi term (soft iron), deg", &K::e)
-            .field("residual_rms_deg", "RMS of the error left after the A-E curve over the fitted samples",
+        smith_term_fields(o, SmithKeys::Lower);
+        o.field("residual_rms_deg", "RMS of the error left after the A-E curve over the fitted samples",
                    &K::residual_rms_deg)
             .field("count", "Samples fitted", &K::count);
       });
@@ -509,13 +507,36 @@ const json_fields::Object<analysis::DeviationStats>& deviation_stats_table() {
   return *t;
 }
 
-std::vector<std::string> disturbance_names() {
-  std::vector<std::string> out;
-  for (analysis::Disturbance d : {analysis::Disturbance::Unchanged, analysis::Disturbance::HardIron,
-                                  analysis::Disturbance::SoftIron, analysis::Disturbance::Combined}) {
-    out.emplace_back(analysis::to_string(d));
+void smith_term_fields(Object<analysis::SmithCoefficients>& object, SmithKeys keys) {
+  struct Term {
+    char letter;
+    std::string_view meaning;  // as a description starts: capitalised
+    double analysis::SmithCoefficients::* member;
+  };
+  using K = analysis::SmithCoefficients;
+  static constexpr Term kTerms[] = {
+      {'A', "Constant (index) error", &K::a},
+      {'B', "sin psi term (hard iron fore-aft)", &K::b},
+      {'C', "cos psi term (hard iron athwartships)", &K::c},
+      {'D', "sin 2psi term (soft iron)", &K::d},
+      {'E', "cos 2psi term (soft iron)", &K::e},
+  };
+  const auto lower = [](char c) { return static_cast<char>(std::tolower(static_cast<unsigned char>(c))); };
+  for (const Term& term : kTerms) {
+    if (keys == SmithKeys::Upper) {
+      object.field(std::string(1, term.letter), term.meaning, term.member);
+      continue;
+    }
+    // "A: constant (index) error, deg": the meaning runs on after the letter.
+    std::string meaning(term.meaning);
+    meaning[0] = lower(meaning[0]);
+    object.field(std::string(1, lower(term.letter)), std::string(1, term.letter) + ": " + meaning + ", deg",
+                 term.member);
   }
-  return out;
+}
+
+std::vector<std::string> disturbance_names() {
+  return names_of(analysis::kDisturbances, [](analysis::Disturbance d) { return analysis::to_string(d); });
 }
 
 const json_fields::Object<FittedEllipse>& ellipse_table() {
