@@ -63,6 +63,7 @@ find_package(OpenSSL REQUIRED)
 find_package(ZLIB REQUIRED)
 
 add_subdirectory(core)
+add_subdirectory(io)
 add_subdirectory(analysis)
 add_subdirectory(simulation)
 add_subdirectory(ingest)

@@ -8,7 +8,7 @@ add_library(swinglab_cli ${swinglab_cli_sources})
 add_library(swinglab::cli ALIAS swinglab_cli)
 target_include_directories(swinglab_cli PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(swinglab_cli
-  PUBLIC swinglab::pipeline swinglab::simulation
+  PUBLIC swinglab::pipeline swinglab::simulation swinglab::io
   PRIVATE CLI11::CLI11)
 
 add_executable(swinglab main.cpp serve_command.cpp)

@@ -26,6 +26,7 @@ struct ImportOptions {
   std::string case_label, device_id, platform, session_id, notes, unit;
   std::vector<std::string> tags;
   ReadFlags read;
+  std::size_t max_bytes = ingest::kDefaultMaxBytes;
 };
 
 // A metadata field from the command line wins; otherwise the file's own
@@ -40,7 +41,8 @@ void run_import(const ImportOptions& options) {
   ReadFlags flags = options.read;
   flags.format = options.format;
   flags.unit = options.unit;
-  const ingest::ParseOptions read_options = parse_options_from(flags);
+  ingest::ParseOptions read_options = parse_options_from(flags);
+  read_options.max_bytes = options.max_bytes;
   storage::Store store = open_store(options.db);
   int refused = 0;
   for (const std::string& path : options.files) {
@@ -55,7 +57,7 @@ void run_import(const ImportOptions& options) {
       std::cerr << path << ": warning: " << warning.message << '\n';
     }
     storage::NewLog log;
-    log.bytes = std::string(bytes.view());  // kept byte for byte
+    log.bytes = storage::LogBytes::borrowed(bytes.view());  // kept byte for byte, from the map
     log.samples = std::move(parsed->samples);
     log.metadata.file_name = std::filesystem::path(path).filename().string();
     log.metadata.source_format = std::string(ingest::to_string(parsed->format));
@@ -127,6 +129,11 @@ void add_import_command(CLI::App& app) {
   command->add_option("--db", options->db, "SQLite database file")->envname("SWINGLAB_DB");
   command->add_option("--format", options->format, "auto, csv, json, nmea, ulog or dataflash");
   add_read_flags(*command, options->read, false);
+  command->add_option("--max-bytes", options->max_bytes,
+                      "Largest file to import (the archive keeps at most " + std::to_string(storage::kMaxStoredBytes) +
+                          " bytes a file)")
+      ->check(CLI::Range(std::size_t{1}, storage::kMaxStoredBytes))
+      ->capture_default_str();
   command->add_option("--case", options->case_label, "Case label: original, hard_iron, soft_iron, combined or free text");
   command->add_option("--device", options->device_id, "Device id");
   command->add_option("--platform", options->platform, "Platform or vehicle");

@@ -3,11 +3,6 @@
 
 #include <CLI/CLI.hpp>
 
-#include <fcntl.h>
-#include <sys/mman.h>
-#include <sys/stat.h>
-#include <unistd.h>
-
 #include <cerrno>
 #include <cstring>
 #include <fstream>
@@ -29,27 +24,14 @@ std::string read_file_bytes(const std::string& path) {
 }
 
 FileBytes::FileBytes(const std::string& path) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) throw CommandFailed(path + ": cannot open: " + std::strerror(errno));
-  struct stat info {};
-  const bool regular = ::fstat(fd, &info) == 0 && S_ISREG(info.st_mode);
-  if (regular && info.st_size > 0) {
-    size_ = static_cast<std::size_t>(info.st_size);
-    void* map = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE, fd, 0);
-    if (map != MAP_FAILED) {
-      map_ = map;
-      ::madvise(map_, size_, MADV_SEQUENTIAL);  // a hint: read ahead, drop behind
-    }
-  }
-  ::close(fd);
-  if (!map_) {
-    size_ = 0;
+  std::expected<io::MappedFile, io::MappedFile::Error> mapped = io::MappedFile::open(path);
+  if (mapped) {
+    map_ = std::move(*mapped);
+  } else if (mapped.error().not_regular) {
     buffer_ = read_file_bytes(path);
+  } else {
+    throw CommandFailed(path + ": " + mapped.error().message);
   }
-}
-
-FileBytes::~FileBytes() {
-  if (map_) ::munmap(map_, size_);
 }
 
 void write_file_bytes(const std::string& path, const std::string& bytes) {

@@ -7,6 +7,7 @@
 
 #include "cli/commands.hpp"
 #include "ingest/parse.hpp"
+#include "io/mapped_file.hpp"
 #include "pipeline/error.hpp"
 #include "storage/store.hpp"
 
@@ -44,15 +45,11 @@ std::string read_file_bytes(const std::string& path);
 class FileBytes {
  public:
   explicit FileBytes(const std::string& path);
-  ~FileBytes();
-  FileBytes(const FileBytes&) = delete;
-  FileBytes& operator=(const FileBytes&) = delete;
 
-  std::string_view view() const { return map_ ? std::string_view(static_cast<const char*>(map_), size_) : buffer_; }
+  std::string_view view() const { return buffer_.empty() ? map_.view() : std::string_view(buffer_); }
 
  private:
-  void* map_ = nullptr;
-  std::size_t size_ = 0;
+  io::MappedFile map_;
   std::string buffer_;
 };
 

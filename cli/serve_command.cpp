@@ -36,6 +36,14 @@ void add_serve_command(CLI::App& app) {
   serve->add_option("--body-limit", config->body_limit, "Largest request body in bytes (413 above)")
       ->envname("SWINGLAB_BODY_LIMIT")
       ->capture_default_str();
+  serve->add_option("--spool-threshold", config->spool_threshold,
+                    "Request bodies above this many bytes (and chunked ones) are spooled to a temporary file, "
+                    "not held in memory")
+      ->envname("SWINGLAB_SPOOL_THRESHOLD")
+      ->capture_default_str();
+  serve->add_option("--spool-dir", config->spool_dir, "Folder for spooled request bodies (default: $TMPDIR or /tmp)")
+      ->envname("SWINGLAB_SPOOL_DIR")
+      ->check(CLI::ExistingDirectory);
   serve->add_option("--header-limit", config->header_limit, "Largest request header block in bytes")
       ->envname("SWINGLAB_HEADER_LIMIT")
       ->capture_default_str();

@@ -5,7 +5,7 @@ add_library(swinglab_server ${swinglab_server_sources})
 add_library(swinglab::server ALIAS swinglab_server)
 target_include_directories(swinglab_server PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(swinglab_server
-  PUBLIC swinglab::pipeline Boost::headers Threads::Threads
+  PUBLIC swinglab::pipeline swinglab::io Boost::headers Threads::Threads
   PRIVATE nlohmann_json::nlohmann_json ZLIB::ZLIB)
 # The web UI is served from this folder unless --web-root says otherwise.
 # PUBLIC: ServerConfig's default is compiled into every target that builds a

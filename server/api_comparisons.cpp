@@ -251,7 +251,7 @@ void add_comparison_schemas(json& components) {
 }
 
 Response handle_post_comparison(const Request& request, Services& services) {
-  const json body = json::parse(request.body, nullptr, false);
+  const json body = json::parse(request.body.view(), nullptr, false);
   if (body.is_discarded() || !body.is_object()) return bad_request("The body must be a JSON object.", request);
   for (const auto& [key, value] : body.items()) {
     if (key != "baseline" && key != "logs") {

@@ -34,7 +34,7 @@ Response handle_list_jobs(const Request& request, Services& services) {
 }
 
 Response handle_reprocess(const Request& request, Services& services) {
-  std::expected<pipeline::ReprocessRequest, pipeline::ParametersError> parsed = pipeline::parse_reprocess_request(request.body);
+  std::expected<pipeline::ReprocessRequest, pipeline::ParametersError> parsed = pipeline::parse_reprocess_request(request.body.view());
   if (!parsed) return bad_request(parsed.error().message, request);
   storage::Result<storage::JobRecord> job =
       services.store.create_job(storage::JobKind::Reprocess, std::nullopt, pipeline::reprocess_request_text(*parsed));

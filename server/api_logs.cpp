@@ -39,8 +39,9 @@ std::vector<std::string> split_tags(const std::vector<std::string>& values) {
   return tags;
 }
 
+// The parts of an upload request; bytes point into the request's body.
 struct Upload {
-  std::string bytes;
+  std::string_view bytes;
   std::string file_name;
   std::string content_type;
   std::vector<std::pair<std::string, std::string>> fields;
@@ -76,24 +77,24 @@ std::expected<Upload, Response> read_upload(const Request& request) {
   Upload upload;
   const std::string content_type(request.header("content-type").value_or(""));
   if (std::optional<std::string> boundary = multipart_boundary(content_type)) {
-    std::expected<std::vector<MultipartPart>, std::string> parts = parse_multipart(request.body, *boundary);
+    std::expected<std::vector<MultipartPart>, std::string> parts = parse_multipart(request.body.view(), *boundary);
     if (!parts) return std::unexpected(bad_request("Malformed multipart body: " + parts.error(), request));
     bool have_file = false;
     for (MultipartPart& part : *parts) {
       if (part.name == "file") {
-        upload.bytes = std::move(part.body);
+        upload.bytes = part.body;
         upload.file_name = part.file_name;
         upload.content_type = part.content_type;
         have_file = true;
       } else if (std::optional<std::string> wrong = form_field_error(part.name, part.body)) {
         return std::unexpected(bad_request(std::move(*wrong), request));
       } else {
-        upload.fields.emplace_back(part.name, std::move(part.body));
+        upload.fields.emplace_back(part.name, std::string(part.body));
       }
     }
     if (!have_file) return std::unexpected(bad_request("The multipart body has no \"file\" part.", request));
   } else {
-    upload.bytes = request.body;
+    upload.bytes = request.body.view();
     upload.content_type = content_type;
     upload.fields = request.query;
   }
@@ -219,6 +220,8 @@ Response handle_upload_log(const Request& request, Services& services) {
   std::expected<Upload, Response> upload = read_upload(request);
   if (!upload) return std::move(upload.error());
   ingest::ParseOptions options;
+  // The body limit (--body-limit) bounds an upload; the parser adds none of its own.
+  options.max_bytes = storage::kMaxStoredBytes;
   options.format = format_for_content_type(upload->content_type);
   if (const std::string format = upload->field("format"); !format.empty()) {
     std::optional<ingest::LogFormat> chosen = ingest::from_string(format);
@@ -250,7 +253,7 @@ Response handle_upload_log(const Request& request, Services& services) {
   if (options.instance) log.metadata.instance = static_cast<std::int64_t>(*options.instance);
   log.metadata.tags = split_tags(upload->all("tags"));
   log.samples = std::move(parsed->samples);
-  log.bytes = std::move(upload->bytes);
+  log.bytes = storage::LogBytes::borrowed(upload->bytes);  // the request outlives the insert
   log.enqueue_analysis = true;
   log.analysis_payload = pipeline::analysis_parameters_text(*parameters);
   storage::Result<storage::InsertOutcome> inserted = services.store.insert_log(log);
@@ -385,7 +388,7 @@ void refresh_histories(Services& services, const storage::LogRecord& before,
 Response handle_patch_log(const Request& request, Services& services) {
   const std::optional<std::int64_t> id = parse_id(request.path_param("id"));
   if (!id) return problem_response({ApiErrorKind::NotFound, "No log with this id.", {}, {}}, request.path);
-  const json body = json::parse(request.body, nullptr, false);
+  const json body = json::parse(request.body.view(), nullptr, false);
   if (body.is_discarded() || !body.is_object()) return bad_request("The body must be a JSON object.", request);
   storage::LogPatch patch;
   for (const auto& [key, value] : body.items()) {
@@ -611,7 +614,7 @@ Response handle_log_analysis(const Request& request, Services& services) {
 std::expected<pipeline::AnalysisParameters, Response> reprocess_parameters(const Request& request, std::int64_t id,
                                                                           Services& services) {
   if (!request.body.empty()) {
-    const json body = json::parse(request.body, nullptr, false);
+    const json body = json::parse(request.body.view(), nullptr, false);
     if (!body.is_object()) return std::unexpected(bad_request("The body is not a JSON object.", request));
     for (const auto& [key, value] : body.items()) {
       if (key != "parameters") {

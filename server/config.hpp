@@ -34,6 +34,13 @@ struct ServerConfig {
   // Matches ingest's 64 MiB file limit, so every file the parser accepts can be
   // uploaded; a multipart envelope adds only a few hundred bytes.
   std::size_t body_limit = 64U * 1024U * 1024U + 64U * 1024U;
+  // A body larger than this, or chunked with no length, is written to an
+  // unlinked temporary file in spool_dir as it arrives and mapped for the
+  // handler, instead of held in memory: a 3,600-sample CSV (about 300 kB) stays
+  // in memory, while concurrent 64 MiB uploads cost page cache, not heap.
+  std::size_t spool_threshold = 1024U * 1024U;
+  // Where spooled bodies go; empty: the system's temporary folder ($TMPDIR).
+  std::string spool_dir;
   // Real clients send well under 8 KiB of headers; 16 KiB leaves room for
   // cookies while bounding what a hostile client can make us buffer.
   std::size_t header_limit = 16U * 1024U;

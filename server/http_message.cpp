@@ -94,7 +94,7 @@ std::vector<std::pair<std::string, std::string>> parse_query(std::string_view qu
 }
 
 Request make_request(std::string method, std::string_view target,
-                     std::vector<std::pair<std::string, std::string>> headers, std::string body) {
+                     std::vector<std::pair<std::string, std::string>> headers, RequestBody body) {
   Request request;
   request.method = std::move(method);
   const std::size_t question = target.find('?');

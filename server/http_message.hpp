@@ -10,14 +10,35 @@
 #include <utility>
 #include <vector>
 
+#include "io/mapped_file.hpp"
+
 namespace swinglab::server {
+
+// A request body: held in memory, or spooled by the server to an unlinked
+// temporary file and mapped (bodies above ServerConfig::spool_threshold), read
+// through view() either way, without a copy.
+class RequestBody {
+ public:
+  RequestBody() = default;
+  RequestBody(std::string text) : text_(std::move(text)) {}  // implicit, as a string
+  RequestBody(const char* text) : text_(text) {}             // implicit, as a string
+  explicit RequestBody(std::shared_ptr<const io::MappedFile> spooled) : spooled_(std::move(spooled)) {}
+
+  std::string_view view() const { return spooled_ ? spooled_->view() : std::string_view(text_); }
+  bool empty() const { return view().empty(); }
+  bool spooled() const { return spooled_ != nullptr; }
+
+ private:
+  std::string text_;
+  std::shared_ptr<const io::MappedFile> spooled_;
+};
 
 struct Request {
   std::string method;  // upper case, as sent: "GET", "POST", ...
   std::string path;    // percent-decoded path, no query string
   std::vector<std::pair<std::string, std::string>> query;    // decoded, in order
   std::vector<std::pair<std::string, std::string>> headers;  // names lower-cased
-  std::string body;
+  RequestBody body;
   std::map<std::string, std::string, std::less<>> path_params;  // filled by dispatch
 
   // The first header with this (case-insensitive) name, or nullopt.
@@ -50,7 +71,7 @@ struct Response {
 // malformed escapes are kept literally.
 Request make_request(std::string method, std::string_view target,
                      std::vector<std::pair<std::string, std::string>> headers = {},
-                     std::string body = {});
+                     RequestBody body = {});
 
 // Percent-decodes `text`; '+' becomes a space when `plus_is_space`.
 std::string percent_decode(std::string_view text, bool plus_is_space);

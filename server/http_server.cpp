@@ -6,7 +6,11 @@
 #include <array>
 #include <atomic>
 #include <chrono>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
+#include <expected>
+#include <filesystem>
 #include <map>
 #include <mutex>
 #include <optional>
@@ -22,6 +26,10 @@
 #include <boost/asio/thread_pool.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
+
+#include <fcntl.h>
+#include <stdlib.h>
+#include <unistd.h>
 
 #include "server/metrics.hpp"
 #include "server/problem.hpp"
@@ -160,6 +168,25 @@ std::optional<ApiError> refuse_framing(const http::request_header<>& header) {
   return ApiError{ApiErrorKind::MalformedRequest, "The request is chunked more than once.", {}, {}};
 }
 
+// An unlinked temporary file in dir (empty: the system's temporary folder) to
+// receive a request body: it has no name, so it disappears with its descriptor,
+// also when the server is killed.
+std::expected<http::file_body::value_type, std::string> open_spool_file(const std::string& dir) {
+  std::error_code ignored;
+  std::string path = (dir.empty() ? std::filesystem::temp_directory_path(ignored).string() : dir) +
+                     "/swinglab-body-XXXXXX";
+  const int fd = ::mkostemp(path.data(), O_CLOEXEC);
+  if (fd < 0) return std::unexpected(path + ": " + std::strerror(errno));
+  ::unlink(path.c_str());
+  beast::file file;
+  file.native_handle(fd);
+  http::file_body::value_type body;
+  beast::error_code ec;
+  body.reset(std::move(file), ec);
+  if (ec) return std::unexpected(ec.message());
+  return body;
+}
+
 class Session : public std::enable_shared_from_this<Session> {
  public:
   Session(tcp::socket socket, asio::ip::address client, std::shared_ptr<HttpServer::State> state)
@@ -210,26 +237,30 @@ class Session : public std::enable_shared_from_this<Session> {
  private:
   void read_header() {
     if (state_->stopping.load()) return close();
-    parser_.emplace();
-    parser_->header_limit(static_cast<std::uint32_t>(state_->config.header_limit));
-    parser_->body_limit(state_->config.body_limit);
+    parser_.reset();
+    spool_parser_.reset();
+    host_.clear();
+    header_parser_.emplace();
+    header_parser_->header_limit(static_cast<std::uint32_t>(state_->config.header_limit));
+    header_parser_->body_limit(state_->config.body_limit);
     // One deadline for the whole header, set once: trickling bytes does not
     // extend it.
     stream_.expires_after(first_request_ ? state_->config.header_timeout : state_->config.idle_timeout);
     waiting_since_.store(std::chrono::steady_clock::now().time_since_epoch().count());
-    http::async_read_header(stream_, buffer_, *parser_,
+    http::async_read_header(stream_, buffer_, *header_parser_,
                             [self = shared_from_this()](beast::error_code ec, std::size_t) { self->on_header(ec); });
   }
 
   void on_header(beast::error_code ec) {
     waiting_since_.store(0);
+    host_ = std::string(to_std(header_parser_->get()[http::field::host]));
     if (ec) {
       // Beast refuses a Content-Length above the body limit as soon as the
       // header is complete.
       if (ec == http::error::body_limit) {
         started_ = std::chrono::steady_clock::now();
-        method_ = std::string(parser_->get().method_string());
-        path_ = target_path(to_std(parser_->get().target()));
+        method_ = std::string(header_parser_->get().method_string());
+        path_ = target_path(to_std(header_parser_->get().target()));
         return reject_too_large();
       }
       if (ec == http::error::header_limit) {
@@ -249,7 +280,7 @@ class Session : public std::enable_shared_from_this<Session> {
     busy_ = true;
     first_request_ = false;
     started_ = std::chrono::steady_clock::now();
-    const auto& header = parser_->get();
+    const auto& header = header_parser_->get();
     method_ = std::string(header.method_string());
     path_ = target_path(to_std(header.target()));
     if (std::optional<ApiError> refused = refuse_framing(header)) {
@@ -257,11 +288,31 @@ class Session : public std::enable_shared_from_this<Session> {
       linger_ = true;
       return write_problem(*refused, status_for(refused->kind), method_, path_);
     }
-    const boost::optional<std::uint64_t> length = parser_->content_length();
+    const boost::optional<std::uint64_t> length = header_parser_->content_length();
     if (length && *length > state_->config.body_limit) return reject_too_large();
     const auto expect = header.find(http::field::expect);
-    if (expect != header.end() && beast::iequals(expect->value(), "100-continue")) {
-      auto cont = std::make_shared<http::response<http::empty_body>>(http::status::continue_, header.version());
+    const bool continue_first = expect != header.end() && beast::iequals(expect->value(), "100-continue");
+    const unsigned version = header.version();
+    // A large or chunked body goes to a spool file as it arrives.
+    const bool spool = header_parser_->chunked() || (length && *length > state_->config.spool_threshold);
+    if (spool) {
+      std::expected<http::file_body::value_type, std::string> file = open_spool_file(state_->config.spool_dir);
+      if (!file) {
+        std::fputs(("error: cannot spool a request body: " + file.error() + "\n").c_str(), stderr);
+        linger_ = true;
+        return write_problem({ApiErrorKind::Internal, "The server cannot store the request body now.", {}, {}},
+                             500, method_, path_);
+      }
+      spool_parser_.emplace(std::move(*header_parser_));
+      spool_parser_->body_limit(state_->config.body_limit);
+      spool_parser_->get().body() = std::move(*file);
+    } else {
+      parser_.emplace(std::move(*header_parser_));
+      parser_->body_limit(state_->config.body_limit);
+    }
+    header_parser_.reset();
+    if (continue_first) {
+      auto cont = std::make_shared<http::response<http::empty_body>>(http::status::continue_, version);
       stream_.expires_after(state_->config.read_timeout);
       return http::async_write(stream_, *cont,
                                [self = shared_from_this(), cont](beast::error_code write_ec, std::size_t) {
@@ -274,24 +325,50 @@ class Session : public std::enable_shared_from_this<Session> {
 
   void read_body() {
     stream_.expires_after(state_->config.read_timeout);
-    http::async_read(stream_, buffer_, *parser_,
-                     [self = shared_from_this()](beast::error_code ec, std::size_t) { self->on_body(ec); });
+    const auto done = [self = shared_from_this()](beast::error_code ec, std::size_t) { self->on_body(ec); };
+    if (spool_parser_) return http::async_read(stream_, buffer_, *spool_parser_, done);
+    http::async_read(stream_, buffer_, *parser_, done);
+  }
+
+  // The request of a complete message, its body moved or mapped.
+  template <typename Body>
+  Request to_request(http::request<Body>& message, RequestBody body) {
+    std::vector<std::pair<std::string, std::string>> headers;
+    for (const auto& field : message) headers.emplace_back(std::string(field.name_string()), std::string(field.value()));
+    return make_request(method_, to_std(message.target()), std::move(headers), std::move(body));
   }
 
   void on_body(beast::error_code ec) {
     if (ec == http::error::body_limit) return reject_too_large();
     if (ec) return close();
-    http::request<http::string_body> message = parser_->release();
-    std::vector<std::pair<std::string, std::string>> headers;
-    for (const auto& field : message) headers.emplace_back(std::string(field.name_string()), std::string(field.value()));
-    Request request = make_request(method_, to_std(message.target()), std::move(headers), std::move(message.body()));
-    const bool head = message.method() == http::verb::head;
-    const bool client_keep_alive = message.keep_alive();
-    const unsigned version = message.version();
+    std::optional<Request> request;
+    bool head = false;
+    bool client_keep_alive = false;
+    unsigned version = 11;
+    if (spool_parser_) {
+      http::request<http::file_body> message = spool_parser_->release();
+      std::expected<io::MappedFile, io::MappedFile::Error> mapped =
+          io::MappedFile::of_descriptor(message.body().file().native_handle());
+      if (!mapped) {
+        std::fputs(("error: cannot map a spooled request body: " + mapped.error().message + "\n").c_str(), stderr);
+        return write_problem({ApiErrorKind::Internal, "The server cannot read the request body now.", {}, {}},
+                             500, method_, path_);
+      }
+      request = to_request(message, RequestBody(std::make_shared<const io::MappedFile>(std::move(*mapped))));
+      head = message.method() == http::verb::head;
+      client_keep_alive = message.keep_alive();
+      version = message.version();
+    } else {
+      http::request<http::string_body> message = parser_->release();
+      request = to_request(message, RequestBody(std::move(message.body())));
+      head = message.method() == http::verb::head;
+      client_keep_alive = message.keep_alive();
+      version = message.version();
+    }
     // The handler runs on the handler pool; the work guard keeps io.run()
     // going (graceful shutdown included) until the response is back on this
     // session's strand and written.
-    asio::post(state_->handlers, [self = shared_from_this(), request = std::move(request), version, head,
+    asio::post(state_->handlers, [self = shared_from_this(), request = std::move(*request), version, head,
                                   client_keep_alive, work = asio::make_work_guard(state_->io)]() mutable {
       Response response = answer(std::move(request), self->state_->services);
       asio::post(self->stream_.get_executor(),
@@ -315,8 +392,7 @@ class Session : public std::enable_shared_from_this<Session> {
     if (path_.empty()) path_ = path;
     Response response = problem_response(error, path_);
     response.status = status;
-    const std::string host(parser_ ? to_std(parser_->get()[http::field::host]) : std::string_view());
-    make_problem_type_absolute(response, problem_base_url(host, state_->config));
+    make_problem_type_absolute(response, problem_base_url(host_, state_->config));
     write(std::move(response), 11, false, true);
   }
 
@@ -409,7 +485,12 @@ class Session : public std::enable_shared_from_this<Session> {
   std::atomic<std::chrono::steady_clock::rep> waiting_since_{0};
   std::atomic<bool> evicting_{false};
   beast::flat_buffer buffer_;
+  // The header is read alone, then the parser becomes one of the other two:
+  // the body in memory, or spooled to a file (ServerConfig::spool_threshold).
+  std::optional<http::request_parser<http::empty_body>> header_parser_;
   std::optional<http::request_parser<http::string_body>> parser_;
+  std::optional<http::request_parser<http::file_body>> spool_parser_;
+  std::string host_;  // the request's Host header, for absolute problem types
   bool busy_ = false;
   bool first_request_ = true;
   bool linger_ = false;

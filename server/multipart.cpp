@@ -157,7 +157,7 @@ std::expected<std::vector<MultipartPart>, std::string> parse_multipart(std::stri
     const std::size_t content_start = header_end + 4;
     const std::size_t next = body.find(next_delimiter, content_start);
     if (next == std::string_view::npos) return std::unexpected("the multipart body has no closing delimiter");
-    part.body = std::string(body.substr(content_start, next - content_start));
+    part.body = body.substr(content_start, next - content_start);
     parts.push_back(std::move(part));
     pos = next + 2;
   }

@@ -21,13 +21,14 @@ struct MultipartPart {
   std::string name;       // form field name
   std::string file_name;  // empty for plain fields; filename* (RFC 8187) decoded to UTF-8 when present
   std::string content_type;
-  std::string body;
+  std::string_view body;  // within the body given to parse_multipart
 };
 
 // The boundary parameter of a multipart Content-Type, or nullopt.
 std::optional<std::string> multipart_boundary(std::string_view content_type);
 
-// Splits the body into its parts; parameter values may be quoted strings
+// Splits the body into its parts, whose bodies point into it (a file part of a
+// spooled upload is not copied); parameter values may be quoted strings
 // with backslash escapes. Fails with a message when a delimiter, the closing
 // delimiter or a part's header block is missing, or when the body has more
 // than kMaxMultipartParts parts (the message names the limit).

@@ -14,6 +14,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 namespace swinglab::storage {
@@ -75,8 +76,36 @@ struct LogMetadata {
   friend bool operator==(const LogMetadata&, const LogMetadata&) = default;
 };
 
+// The largest file the archive keeps: SQLite's default SQLITE_MAX_LENGTH, the
+// most one blob may hold. A larger file is refused as Invalid before any write.
+inline constexpr std::size_t kMaxStoredBytes = 1'000'000'000;
+
+// The original bytes of a new log: owned, or borrowed from memory that outlives
+// the insert (a mapped file, a spooled upload), so that a large file reaches the
+// database without a copy.
+class LogBytes {
+ public:
+  LogBytes() = default;
+  LogBytes(std::string owned) : owned_(std::move(owned)) {}  // implicit, as a string
+  LogBytes(const char* owned) : owned_(owned) {}             // implicit, as a string
+  static LogBytes borrowed(std::string_view bytes) {
+    LogBytes out;
+    out.borrowed_ = bytes;
+    return out;
+  }
+
+  std::string_view view() const { return borrowed_ ? *borrowed_ : std::string_view(owned_); }
+  const char* data() const { return view().data(); }
+  std::size_t size() const { return view().size(); }
+  bool empty() const { return view().empty(); }
+
+ private:
+  std::string owned_;
+  std::optional<std::string_view> borrowed_;
+};
+
 struct NewLog {
-  std::string bytes;    // the file exactly as uploaded; hashed and kept verbatim
+  LogBytes bytes;       // the file exactly as uploaded; hashed and kept verbatim
   SampleTable samples;  // parsed once by ingest; mx and my must be present
   LogMetadata metadata;
   // When absent the upload time is now; set it to archive old recordings.

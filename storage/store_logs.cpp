@@ -29,6 +29,11 @@ Result<void> check_tags(const std::vector<std::string>& tags) {
 
 Result<void> check_new_log(const NewLog& log) {
   if (log.bytes.empty()) return std::unexpected(error(Kind::Invalid, "the uploaded file is empty"));
+  if (log.bytes.size() > kMaxStoredBytes) {
+    return std::unexpected(error(Kind::Invalid, "the file is " + std::to_string(log.bytes.size()) +
+                                                    " bytes; the archive keeps files of at most " +
+                                                    std::to_string(kMaxStoredBytes) + " bytes"));
+  }
   const SampleTable& samples = log.samples;
   if (!samples.has(Channel::mx) || !samples.has(Channel::my)) {
     return std::unexpected(error(Kind::Invalid, "a log needs the samples of both mx and my"));
@@ -216,7 +221,7 @@ Result<void> require_log(sql::Connection& db, std::int64_t id) {
 
 Result<InsertOutcome> Store::insert_log(const NewLog& log) {
   SWINGLAB_TRY(check_new_log(log));
-  std::string hash = codec::sha256_hex(log.bytes);
+  std::string hash = codec::sha256_hex(log.bytes.view());
   SWINGLAB_LEASE(db);
   SWINGLAB_BEGIN(transaction, db, Immediate);
   auto existing = log_with_hash(db, hash);

@@ -19,6 +19,7 @@ endfunction()
 
 swinglab_add_module_test(analysis swinglab::analysis swinglab::simulation)
 swinglab_add_module_test(simulation swinglab::simulation)
+swinglab_add_module_test(io swinglab::io)
 swinglab_add_module_test(ingest swinglab::ingest)
 swinglab_add_module_test(storage swinglab::storage swinglab::ingest)
 swinglab_add_module_test(pipeline swinglab::pipeline swinglab::simulation nlohmann_json::nlohmann_json)

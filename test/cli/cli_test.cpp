@@ -201,6 +201,26 @@ TEST_F(CliTest, ImportOfABadFileStoresNothing) {
   EXPECT_NE(run_swinglab("export 2 --db " + db).exit_code, 0);
 }
 
+TEST_F(CliTest, ImportTakesItsSizeLimitFromMaxBytes) {
+  ASSERT_EQ(run_swinglab("simulate --case original --seed 2 -o " + path("swing.csv")).exit_code, 0);
+  const std::size_t size = read_bytes(path("swing.csv")).size();
+  const std::string db = path("archive.db");
+  CommandResult refused = run_swinglab("import --db " + db + " --max-bytes " + std::to_string(size - 1) + " " +
+                                       path("swing.csv"));
+  EXPECT_EQ(refused.exit_code, 1);
+  EXPECT_NE(refused.output.find("more than the limit of " + std::to_string(size - 1)), std::string::npos)
+      << refused.output;
+  CommandResult imported =
+      run_swinglab("import --db " + db + " --max-bytes " + std::to_string(size) + " " + path("swing.csv"));
+  ASSERT_EQ(imported.exit_code, 0) << imported.output;
+  ASSERT_EQ(run_swinglab("export 1 --db " + db + " -o " + path("copy.csv")).exit_code, 0);
+  EXPECT_EQ(read_bytes(path("copy.csv")), read_bytes(path("swing.csv")));
+  // Above what the archive can keep in one file is a usage error.
+  CommandResult too_high = run_swinglab("import --db " + db + " --max-bytes 1000000001 " + path("swing.csv"));
+  EXPECT_NE(too_high.exit_code, 0);
+  EXPECT_NE(too_high.output.find("not in range"), std::string::npos) << too_high.output;
+}
+
 }  // namespace
 
 namespace {

@@ -71,7 +71,7 @@ TEST_F(HardeningTest, ValidUtf8AndReservedBytesInTheInstanceAreEncoded) {
 
 TEST_F(HardeningTest, JsonErrorQuotingInvalidUtf8BecomesBadRequest) {
   const std::vector<Route> table = {test_route("POST", "/api/echo", [](const Request& request, Services&) {
-    return json_response(200, json::parse(request.body).dump());
+    return json_response(200, json::parse(request.body.view()).dump());
   })};
   const Response response =
       dispatch(make_request("POST", "/api/echo", {}, "[\"\xFF\xFE\", 1"), services_, table);

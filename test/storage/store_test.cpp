@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/mman.h>
+
 #include <bit>
 #include <cmath>
 #include <cstdint>
@@ -112,6 +114,40 @@ TEST(Store, ContentHashIsSha256OfTheBytes) {
   EXPECT_EQ(outcome->log.content_hash, "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
 }
 
+TEST(Store, BorrowedBytesAreStoredAsOwnedOnes) {
+  Store store = open_memory();
+  NewLog log = make_log(3);
+  const std::string original = "t,mx,my\n# borrowed\n";
+  log.bytes = LogBytes::borrowed(original);
+  auto outcome = store.insert_log(log);
+  ASSERT_TRUE(outcome.has_value()) << outcome.error().message;
+  EXPECT_EQ(outcome->log.byte_size, static_cast<std::int64_t>(original.size()));
+  EXPECT_EQ(*store.load_original(outcome->log.id), original);
+  // The same bytes owned are the same log.
+  log.bytes = std::string(original);
+  auto again = store.insert_log(log);
+  ASSERT_TRUE(again.has_value());
+  EXPECT_TRUE(again->duplicate);
+}
+
+TEST(Store, AFileLargerThanTheArchiveKeepsIsRefusedBeforeAnyWrite) {
+  Store store = open_memory();
+  // Address space only: the pages are never touched, the refusal comes first.
+  const std::size_t size = kMaxStoredBytes + 1;
+  void* pages = ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE | MAP_ANONYMOUS | MAP_NORESERVE, -1, 0);
+  ASSERT_NE(pages, MAP_FAILED);
+  NewLog log = make_log(4);
+  log.bytes = LogBytes::borrowed({static_cast<const char*>(pages), size});
+  auto outcome = store.insert_log(log);
+  ::munmap(pages, size);
+  ASSERT_FALSE(outcome.has_value());
+  EXPECT_EQ(outcome.error().kind, Kind::Invalid);
+  EXPECT_NE(outcome.error().message.find("at most 1000000000 bytes"), std::string::npos) << outcome.error().message;
+  auto listed = store.find_logs({}, {}, {});
+  ASSERT_TRUE(listed.has_value());
+  EXPECT_EQ(listed->total, 0);
+}
+
 TEST(Store, SamplesAreBitIdentical) {
   Store store = open_memory();
   NewLog log = make_log(2, 8);
@@ -211,7 +247,7 @@ TEST(Store, RejectsBadInputAndStoresNothing) {
   ragged.samples[Channel::t].pop_back();
   expect_invalid(ragged, "channel t has 15 samples, mx has 16");
   NewLog no_bytes = make_log(8);
-  no_bytes.bytes.clear();
+  no_bytes.bytes = LogBytes{};
   expect_invalid(no_bytes, "the uploaded file is empty");
   NewLog empty_tag = make_log(9);
   empty_tag.metadata.tags = {"ok", ""};
