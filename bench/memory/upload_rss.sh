@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # Peak memory of the server while it takes large uploads: a log of SAMPLES
 # rows of seven channels (about 90 bytes a row, as `simulate` writes them) is
-# uploaded COUNT times, each copy made unique by a comment line so that each is
-# parsed and stored, once with bodies spooled to a temporary file (the default)
+# uploaded COUNT times at once, each copy made unique by a comment line so that
+# each is parsed and stored, once with bodies spooled to a temporary file (the default)
 # and once held in memory (--spool-threshold at the body limit). The sensor
 # does not turn, so each queued analysis is refused at once and the peak is the
-# upload path's: body, parse, hash and insert. Peak RSS from /usr/bin/time -v.
+# upload path's: body, parse, hash and insert. Peak RSS from /usr/bin/time -v,
+# peak anonymous memory (RssAnon) sampled from /proc.
 # Usage: bench/memory/upload_rss.sh BUILD_DIR [SAMPLES] [COUNT]
 set -euo pipefail
 build_dir=${1:-build}
@@ -38,18 +39,39 @@ run() {
   for _ in $(seq 100); do grep -q "listening on" "$work/server.out" 2>/dev/null && break; sleep 0.1; done
   local base
   base=$(grep -o 'http://[^ ]*' "$work/server.out" | head -1)
-  local start=$SECONDS
+  local serve_pid
+  serve_pid=$(pgrep -P "$pid")
   for i in $(seq "$count"); do
-    { cat "$work/log.csv"; echo "# copy $i"; } > "$work/upload.csv"
-    curl -sf -o /dev/null -X POST -H 'Content-Type: text/csv' --data-binary @"$work/upload.csv" "$base/api/v1/logs"
+    { cat "$work/log.csv"; echo "# copy $i"; } > "$work/upload-$i.csv"
   done
+  # Peak anonymous memory (heap: what the kernel cannot drop, unlike the clean
+  # file pages of a spooled body's map), sampled every 20 ms.
+  (while kill -0 "$serve_pid" 2>/dev/null; do
+     sed -n 's/^RssAnon:[[:space:]]*\([0-9]*\) kB/\1/p' "/proc/$serve_pid/status" 2>/dev/null
+     sleep 0.02
+   done) > "$work/anon.txt" &
+  local sampler=$!
+  local start=$SECONDS
+  # All at once, as several field engineers or a fleet script would.
+  local curls=()
+  for i in $(seq "$count"); do
+    curl -sf -o /dev/null -X POST -H 'Content-Type: text/csv' --data-binary @"$work/upload-$i.csv" "$base/api/v1/logs" &
+    curls+=($!)
+  done
+  wait "${curls[@]}" || echo "an upload failed" >&2
   local took=$((SECONDS - start))
-  # serve is a child of time: stop it through its process group member.
-  pkill -TERM -f "serve --port 0 --db $work/bench.db" || true
+  # Stop serve, the child of time, so that time reports on it.
+  kill -TERM "$serve_pid" || true
   wait "$pid" || true
+  wait "$sampler" 2>/dev/null || true
+  local anon_peak
+  anon_peak=$(sort -n "$work/anon.txt" | tail -1)
   local rss
   rss=$(sed -n 's/.*Maximum resident set size (kbytes): //p' "$work/server.err")
-  echo "$label: $count uploads in ${took} s, peak RSS $((rss / 1024)) MB"
+  local stored
+  stored=$(sqlite3 "$work/bench.db" "SELECT count(*) FROM logs")
+  echo "$label: $count concurrent uploads ($stored stored) in ${took} s, peak RSS $((rss / 1024)) MB," \
+    "peak anonymous $((anon_peak / 1024)) MB"
 }
 
 run "spooled (default --spool-threshold)"
