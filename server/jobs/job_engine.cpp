@@ -72,6 +72,12 @@ void JobEngine::worker_loop() {
     }
     storage::Result<std::optional<storage::JobRecord>> claimed = store_.claim_next_job(options_.lease);
     if (claimed && *claimed) {
+      // Claimed as the engine stops (another worker may just have put it
+      // back): hand it back untouched for the next start.
+      if (stopping()) {
+        (void)store_.requeue_job((*claimed)->id);
+        break;
+      }
       run_job(**claimed);
       continue;
     }
