@@ -350,26 +350,96 @@ struct Document {
   Eigen::Matrix2Xd compensated;
 };
 
-// The series picked at indices; an empty series (absent channel) stays empty.
-std::vector<double> pick(std::span<const double> values, const std::vector<std::size_t>& indices) {
+// The series are written to the precision the data has, not to the 17 digits
+// of a double (a third of the document's bytes), each value rounded to a
+// number of decimals, 10^decimals being the scale below:
+// - angles to 1e-4 deg (0.36"), a hundredth of the finest heading resolution
+//   a magnetometer compass reports (0.01 deg);
+// - field values below a millionth of the series' own spread (the RMS distance
+//   from its mean, about the radius of the turn): a magnetometer's noise is a
+//   thousandth of it, so three more digits than the noise remain;
+// - time to 1 ns, the finest clock of any log format.
+constexpr double kAngleScale = 1e4;
+constexpr double kTimeScale = 1e9;
+constexpr double kFieldQuantumOfSpread = 1e-6;
+// Powers of ten up to 10^22 are exact doubles; a series finer than 1e-15 of a
+// unit is kept as it is.
+constexpr int kMaxDecimals = 15;
+// Beyond 2^53 a double is already an integer: nothing to round.
+constexpr double kExactIntegerLimit = 9007199254740992.0;
+
+// value rounded to the decimals of scale (10^decimals): the quotient of two
+// exact integers, so it is the double nearest to that decimal and is written
+// as it. Scale 0 keeps the value.
+double rounded(double value, double scale) {
+  const double scaled = value * scale;
+  if (scale == 0.0 || !(std::abs(scaled) < kExactIntegerLimit)) return value;
+  return std::round(scaled) / scale + 0.0;  // + 0.0: no "-0"
+}
+
+// The scale for field values of spread `spread`; 0 (keep) for a constant series.
+double field_scale(const std::vector<double>& x, const std::vector<double>& y) {
+  if (x.empty()) return 0.0;
+  const double n = static_cast<double>(x.size());
+  double mx = 0.0, my = 0.0;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    mx += x[i];
+    my += y[i];
+  }
+  mx /= n;
+  my /= n;
+  double squares = 0.0;
+  for (std::size_t i = 0; i < x.size(); ++i) squares += (x[i] - mx) * (x[i] - mx) + (y[i] - my) * (y[i] - my);
+  const double spread = std::sqrt(squares / n);
+  if (!(spread > 0.0) || !std::isfinite(spread)) return 0.0;
+  const int decimals = static_cast<int>(std::ceil(-std::log10(spread * kFieldQuantumOfSpread)));
+  return std::pow(10.0, std::clamp(decimals, 0, kMaxDecimals));
+}
+
+// The series picked at indices, rounded to scale; an empty series (absent
+// channel) stays empty.
+std::vector<double> pick(std::span<const double> values, const std::vector<std::size_t>& indices, double scale) {
   std::vector<double> out;
   if (values.empty()) return out;
   out.reserve(indices.size());
-  for (std::size_t i : indices) out.push_back(values[i]);
+  for (std::size_t i : indices) out.push_back(rounded(values[i], scale));
   return out;
 }
 
-std::vector<double> row_pick(const Eigen::Ref<const Eigen::Matrix2Xd>& points, Eigen::Index row,
-                             const std::vector<std::size_t>& indices) {
-  std::vector<double> out;
-  out.reserve(indices.size());
-  for (std::size_t i : indices) out.push_back(points(row, static_cast<Eigen::Index>(i)));
+// Headings rounded to kAngleScale stay in [0, 360) and deviations in
+// (-180, 180]: a value that rounds onto the open end wraps.
+std::vector<double> pick_headings(std::span<const double> values, const std::vector<std::size_t>& indices) {
+  std::vector<double> out = pick(values, indices, kAngleScale);
+  for (double& v : out) v = v >= 360.0 ? v - 360.0 : v;
+  return out;
+}
+
+std::vector<double> pick_deviations(std::span<const double> values, const std::vector<std::size_t>& indices) {
+  std::vector<double> out = pick(values, indices, kAngleScale);
+  for (double& v : out) v = v <= -180.0 ? v + 360.0 : v;
   return out;
 }
 
 struct Plane {
   std::vector<double> x, y;
 };
+
+// The points picked at indices, rounded to the decimals their spread calls for.
+Plane plane_pick(const Eigen::Ref<const Eigen::Matrix2Xd>& points, const std::vector<std::size_t>& indices) {
+  Plane plane;
+  plane.x.reserve(indices.size());
+  plane.y.reserve(indices.size());
+  for (std::size_t i : indices) {
+    plane.x.push_back(points(0, static_cast<Eigen::Index>(i)));
+    plane.y.push_back(points(1, static_cast<Eigen::Index>(i)));
+  }
+  const double scale = field_scale(plane.x, plane.y);
+  for (std::size_t k = 0; k < indices.size(); ++k) {
+    plane.x[k] = rounded(plane.x[k], scale);
+    plane.y[k] = rounded(plane.y[k], scale);
+  }
+  return plane;
+}
 
 const Object<Plane>& plane_table() {
   static const auto t = table<Plane>("SeriesPoints", "Field points, in the document's unit", [](auto& o) {
@@ -382,32 +452,33 @@ const Object<Document>& series_table() {
   static const auto t = table<Document>(
       "AnalysisSeries",
       "Per-sample series, decimated evenly to at most max_points samples (first and last kept); every array "
-      "has one value per picked sample (headings and deviations in degrees; an absent channel gives an empty array)",
+      "has one value per picked sample (headings and deviations in degrees; an absent channel gives an empty array). "
+      "Values are rounded to the precision the data has: angles to 1e-4 deg, field values to the decimal below a "
+      "millionth of the series' spread about its mean, time to 1 ns",
       [](auto& o) {
         using D = Document;
         o.field("max_points", "Most samples picked", &D::max_points)
             .field("sample_count", "Samples in the log", [](const D& d) { return static_cast<std::size_t>(d.points.cols()); })
             .field("index", "Sample index of each picked sample", &D::indices)
-            .field("t", "Time of each picked sample, seconds; null when the log has no time column",
+            .field("t", "Time of each picked sample, seconds (to 1 ns); null when the log has no time column",
                    [](const D& d) {
-                     return d.time_s.empty() ? std::nullopt : std::optional<std::vector<double>>(pick(d.time_s, d.indices));
+                     return d.time_s.empty() ? std::nullopt
+                                             : std::optional<std::vector<double>>(pick(d.time_s, d.indices, kTimeScale));
                    })
             .object("raw", "The (mx, my) the analysis ran on", plane_table(),
-                    [](const D& d) { return Plane{row_pick(d.points, 0, d.indices), row_pick(d.points, 1, d.indices)}; })
+                    [](const D& d) { return plane_pick(d.points, d.indices); })
             .object("compensated", "After the compensation map", plane_table(),
-                    [](const D& d) {
-                      return Plane{row_pick(d.compensated, 0, d.indices), row_pick(d.compensated, 1, d.indices)};
-                    })
+                    [](const D& d) { return plane_pick(d.compensated, d.indices); })
             .field("raw_heading_deg", "Heading of the raw field, [0, 360)",
-                   [](const D& d) { return pick(d.result.raw_heading_deg, d.indices); })
+                   [](const D& d) { return pick_headings(d.result.raw_heading_deg, d.indices); })
             .field("compensated_heading_deg", "Heading of the compensated field, [0, 360)",
-                   [](const D& d) { return pick(d.result.compensated_heading_deg, d.indices); })
+                   [](const D& d) { return pick_headings(d.result.compensated_heading_deg, d.indices); })
             .field("reference_heading_deg", "Reference heading, [0, 360)",
-                   [](const D& d) { return pick(d.result.reference_heading_deg, d.indices); })
+                   [](const D& d) { return pick_headings(d.result.reference_heading_deg, d.indices); })
             .field("deviation_raw_deg", "Reference - raw heading, (-180, 180]",
-                   [](const D& d) { return pick(d.result.deviation_raw_deg, d.indices); })
+                   [](const D& d) { return pick_deviations(d.result.deviation_raw_deg, d.indices); })
             .field("deviation_compensated_deg", "Reference - compensated heading, (-180, 180]",
-                   [](const D& d) { return pick(d.result.deviation_compensated_deg, d.indices); })
+                   [](const D& d) { return pick_deviations(d.result.deviation_compensated_deg, d.indices); })
             .field("outlier", "Per picked sample: the fit gave it zero weight", [](const D& d) {
               std::vector<bool> out;
               for (std::size_t i : d.indices) {

@@ -5,7 +5,10 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <string>
+#include <vector>
 #include <numbers>
 
 #include "pipeline/analyze.hpp"
@@ -154,11 +157,14 @@ TEST(AnalysisResultJson, CarriesTheFittedEllipseAndDecimatedSeries) {
   const json& series = doc.at("series");
   ASSERT_EQ(series.at("index").size(), 360U);
   EXPECT_EQ(series.at("index").back(), 3599);
-  EXPECT_DOUBLE_EQ(series.at("raw").at("x")[0].get<double>(), input.points(0, 0));
-  EXPECT_DOUBLE_EQ(series.at("raw").at("y").back().get<double>(), input.points(1, 3599));
-  EXPECT_DOUBLE_EQ(series.at("t").back().get<double>(), input.time_s.back());
-  EXPECT_DOUBLE_EQ(series.at("compensated_heading_deg").back().get<double>(),
-                   result->compensated_heading_deg.back());
+  // To the precision of the data (AnalysisSeriesPrecision below): a millionth
+  // of the radius, 1 ns, 1e-4 deg.
+  const double field_quantum = 1e-6 * log.truth.radius;
+  EXPECT_NEAR(series.at("raw").at("x")[0].get<double>(), input.points(0, 0), field_quantum);
+  EXPECT_NEAR(series.at("raw").at("y").back().get<double>(), input.points(1, 3599), field_quantum);
+  EXPECT_NEAR(series.at("t").back().get<double>(), input.time_s.back(), 1e-9);
+  EXPECT_NEAR(series.at("compensated_heading_deg").back().get<double>(), result->compensated_heading_deg.back(),
+              0.5e-4);
   // Compensated points lie on the circle of the compensation's radius (noise aside).
   const double radius = doc.at("compensation").at("radius").get<double>();
   for (std::size_t k = 0; k < 360; k += 45) {
@@ -174,6 +180,61 @@ TEST(AnalysisResultJson, CarriesTheFittedEllipseAndDecimatedSeries) {
       read_result_status(analysis_result_text(*result, input.points, input.time_s, context));
   ASSERT_TRUE(status.has_value());
   EXPECT_FALSE(status->refused);
+}
+
+// The decimals of a number as JSON writes it ("123.4567" -> 4).
+int decimals_of(const json& value) {
+  const std::string text = value.dump();
+  const std::size_t point = text.find('.');
+  EXPECT_EQ(text.find_first_of("eE"), std::string::npos) << text;
+  return point == std::string::npos ? 0 : static_cast<int>(text.size() - point - 1);
+}
+
+TEST(AnalysisSeriesPrecision, ValuesCarryTheDigitsOfTheDataAndNoMore) {
+  const simulation::SimulatedLog log = simulated("combined", 3600, 11);
+  const PipelineInput input = make_pipeline_input(log.table, {});
+  std::expected<analysis::SwingAnalysis, analysis::AnalysisError> result = run_pipeline(input, {});
+  ASSERT_TRUE(result.has_value()) << result.error().message;
+  // Values that round onto the open end of their range wrap into it.
+  result->raw_heading_deg.front() = 359.99996;
+  result->deviation_raw_deg.front() = -179.99996;
+  const std::string text = analysis_result_text(*result, input.points, input.time_s, ResultContext{1, "uT", {}}, 360);
+  const json series = json::parse(text).at("series");
+  EXPECT_EQ(series.at("raw_heading_deg")[0], 0.0);
+  EXPECT_EQ(series.at("deviation_raw_deg")[0], 180.0);
+
+  const std::vector<std::size_t> picked = series.at("index").get<std::vector<std::size_t>>();
+  for (std::size_t k = 1; k < picked.size(); ++k) {
+    const std::size_t i = picked[k];
+    const json& heading = series.at("compensated_heading_deg")[k];
+    EXPECT_LE(decimals_of(heading), 4) << heading;
+    EXPECT_NEAR(heading.get<double>(), result->compensated_heading_deg[i], 0.5e-4);
+    const json& deviation = series.at("deviation_raw_deg")[k];
+    EXPECT_LE(decimals_of(deviation), 4) << deviation;
+    EXPECT_NEAR(deviation.get<double>(), result->deviation_raw_deg[i], 0.5e-4);
+  }
+  // The field series spread about the radius of the turn: their decimals are those of a millionth of it.
+  const double radius = log.truth.radius;
+  const int field_decimals = static_cast<int>(std::ceil(-std::log10(radius * 1e-6)));
+  for (const char* plane : {"raw", "compensated"}) {
+    for (const char* axis : {"x", "y"}) {
+      const json& values = series.at(plane).at(axis);
+      int most = 0;
+      for (const json& v : values) most = std::max(most, decimals_of(v));
+      EXPECT_EQ(most, field_decimals) << plane << "." << axis;
+    }
+  }
+  for (std::size_t k = 0; k < picked.size(); k += 37) {
+    EXPECT_NEAR(series.at("raw").at("x")[k].get<double>(), input.points(0, static_cast<Eigen::Index>(picked[k])),
+                0.5 * std::pow(10.0, -field_decimals));
+  }
+  // The heading error the series shows is the analysis's, to the rounding.
+  double squares = 0.0;
+  for (std::size_t k = 0; k < picked.size(); ++k) {
+    const double d = series.at("deviation_compensated_deg")[k].get<double>() - result->deviation_compensated_deg[picked[k]];
+    squares += d * d;
+  }
+  EXPECT_LT(std::sqrt(squares / static_cast<double>(picked.size())), 0.5e-4);
 }
 
 TEST(AnalysisResultJson, RefusalCarriesKindAndMessage) {

@@ -145,7 +145,8 @@ TEST_F(AnalysisCaching, TheSeriesIsSentOnlyWhenAskedFor) {
   const Response full = get("?include=series");
   ASSERT_EQ(full.status, 200);
   EXPECT_EQ(nlohmann::json::parse(full.content()).at("series").at("raw").at("x").size(), pipeline::kStoredSeriesPoints);
-  EXPECT_GT(full.content().size(), 10 * figures.content().size());
+  // The series (rounded to the data's precision) is still nine tenths of the document.
+  EXPECT_GT(full.content().size(), 8 * figures.content().size());
   EXPECT_NE(full.header("etag"), figures.header("etag"));
   EXPECT_EQ(get("?include=everything").status, 400);
 }
