@@ -1,6 +1,7 @@
 // Attitude from a quaternion, from gyro + accelerometer (forward-backward
 // Mahony filter) and from the accelerometer alone (static samples, smoothed).
 #include "analysis/attitude_filter.hpp"
+#include "analysis/internal.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -13,6 +14,9 @@
 
 namespace swinglab::analysis {
 namespace {
+
+using internal::fixed;
+using internal::all_finite;
 
 constexpr double kDegPerRad = 180.0 / std::numbers::pi;
 
@@ -40,16 +44,6 @@ constexpr double kMinStaticLeadS = 0.5;
 
 // The Gaussian smoothing window is cut at this many sigmas (weights below 1 %).
 constexpr double kSmoothingCutSigmas = 3.0;
-
-std::string fixed(double value, int decimals) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof buffer, "%.*f", decimals, value);
-  return buffer;
-}
-
-bool all_finite(std::span<const double> values) {
-  return std::all_of(values.begin(), values.end(), [](double v) { return std::isfinite(v); });
-}
 
 TiltError error(TiltErrorKind kind, std::string message) { return TiltError{kind, std::move(message)}; }
 

@@ -1,5 +1,6 @@
 // Deviation statistics, Archibald Smith A-E least squares and the deviation card.
 #include "analysis/deviation.hpp"
+#include "analysis/internal.hpp"
 
 #include <algorithm>
 #include <array>
@@ -10,6 +11,8 @@
 
 namespace swinglab::analysis {
 namespace {
+
+using internal::all_finite;
 
 constexpr double kDegToRad = std::numbers::pi / 180.0;
 constexpr double kRadToDeg = 180.0 / std::numbers::pi;
@@ -27,10 +30,6 @@ constexpr double kMinSmithReciprocalCondition = 0.02;
 
 using SmithRow = Eigen::Matrix<double, kSmithTerms, 1>;
 using SmithMatrix = Eigen::Matrix<double, kSmithTerms, kSmithTerms>;
-
-bool all_finite(std::span<const double> values) {
-  return std::all_of(values.begin(), values.end(), [](double v) { return std::isfinite(v); });
-}
 
 DeviationError error(DeviationErrorKind kind, std::string message) { return {kind, std::move(message)}; }
 

@@ -1,6 +1,7 @@
 // Ellipsoid-specific direct least squares (Li & Griffiths 2004) and the
 // sphere / diagonal / full model ladder, all solved from one 10x10 scatter.
 #include "analysis/ellipsoid_fit.hpp"
+#include "analysis/internal.hpp"
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -13,6 +14,8 @@
 
 namespace swinglab::analysis {
 namespace {
+
+using internal::fixed;
 
 // The full quadric has 10 coefficients; fewer samples cannot determine it.
 constexpr std::size_t kMinPoints = 10;
@@ -45,12 +48,6 @@ constexpr double kLiGriffithsK = 4.0;
 
 using Matrix10d = Eigen::Matrix<double, 10, 10>;
 using Vector10d = Eigen::Matrix<double, 10, 1>;
-
-std::string fixed(double value, int decimals) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof buffer, "%.*f", decimals, value);
-  return buffer;
-}
 
 // Design row in normalised coordinates: [x², y², z², 2yz, 2xz, 2xy, 2x, 2y, 2z, 1].
 Vector10d design_row(const Eigen::Vector3d& y) {

@@ -1,5 +1,6 @@
 // Heading-model comparison: scores each model of one log against the main result's reference.
 #include "analysis/model_comparison.hpp"
+#include "analysis/internal.hpp"
 
 #include <cstdio>
 
@@ -8,11 +9,7 @@
 namespace swinglab::analysis {
 namespace {
 
-std::string fixed(double value, int decimals) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof buffer, "%.*f", decimals, value);
-  return buffer;
-}
+using internal::fixed;
 
 ModelScore from_stats(HeadingModel model, const DeviationStats& stats) {
   ModelScore out;

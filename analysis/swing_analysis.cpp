@@ -1,5 +1,6 @@
 // One log's pipeline: fit -> compensate -> headings -> reference -> deviation.
 #include "analysis/swing_analysis.hpp"
+#include "analysis/internal.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -8,6 +9,8 @@
 
 namespace swinglab::analysis {
 namespace {
+
+using internal::all_finite;
 
 // Points further from the ellipse than this, as % of the radius (RMS), are more
 // than sensor noise: Table 1's runs fit to well under 1%, so 2% means outliers,
@@ -61,10 +64,6 @@ DeviationReport deviation_report(std::span<const double> heading_deg, std::span<
   report.card = deviation_card(*smith);
   report.smith = *smith;
   return report;
-}
-
-bool all_finite(std::span<const double> values) {
-  return std::all_of(values.begin(), values.end(), [](double v) { return std::isfinite(v); });
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 // Tilt from a static accelerometer and the horizontal projection of the field.
 #include "analysis/tilt.hpp"
+#include "analysis/internal.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -9,21 +10,14 @@
 namespace swinglab::analysis {
 namespace {
 
+using internal::fixed;
+using internal::all_finite;
+
 constexpr double kDegPerRad = 180.0 / std::numbers::pi;
 
 // Median |a| windows for the unit: a factor 2 either side of 1 g leaves room for
 // a badly scaled sensor while keeping g and m/s² (a factor 9.8 apart) distinct.
 constexpr double kUnitWindowFactor = 2.0;
-
-std::string fixed(double value, int decimals) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof buffer, "%.*f", decimals, value);
-  return buffer;
-}
-
-bool all_finite(std::span<const double> values) {
-  return std::all_of(values.begin(), values.end(), [](double v) { return std::isfinite(v); });
-}
 
 }  // namespace
 

@@ -18,9 +18,12 @@
 #include "pipeline/attitude.hpp"
 #include "pipeline/parameters.hpp"
 #include "simulation/simulator.hpp"
+#include "test/pipeline/simulated_logs.hpp"
 
 namespace swinglab::pipeline {
 namespace {
+
+using testing::rms_heading_error;
 
 // A level turn by hand: the hand rocks the sensor by a few degrees at a fifth
 // of a hertz and moves it by centimetres at 1-3 Hz (0.1 g per sinusoid, 0.12 g
@@ -66,12 +69,6 @@ SampleTable only(const SampleTable& full, AttitudeSource source) {
     clear(table, {Channel::ax, Channel::ay, Channel::az});
   }
   return table;
-}
-
-double rms_heading_error(const std::vector<double>& a, const std::vector<double>& b) {
-  double sum = 0.0;
-  for (std::size_t i = 0; i < a.size(); ++i) sum += std::pow(std::remainder(a[i] - b[i], 360.0), 2);
-  return std::sqrt(sum / static_cast<double>(a.size()));
 }
 
 struct Acceptance {

@@ -10,15 +10,12 @@
 #include "ingest/parse.hpp"
 #include "pipeline/analyze.hpp"
 #include "simulation/simulator.hpp"
+#include "test/pipeline/simulated_logs.hpp"
 
 namespace swinglab::pipeline {
 namespace {
 
-LoadedLog loaded(const SampleTable& table) {
-  LoadedLog out;
-  out.samples = table;
-  return out;
-}
+using testing::loaded;
 
 std::string read_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

@@ -13,21 +13,8 @@
 namespace swinglab::pipeline {
 namespace {
 
-LoadedLog loaded(const SampleTable& table) {
-  LoadedLog out;
-  out.samples = table;
-  return out;
-}
-
-// RMS of the wrapped difference between two heading series, in degrees.
-double rms_heading_error(const std::vector<double>& a, const std::vector<double>& b) {
-  double sum = 0.0;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    const double d = std::remainder(a[i] - b[i], 360.0);
-    sum += d * d;
-  }
-  return std::sqrt(sum / static_cast<double>(a.size()));
-}
+using testing::loaded;
+using testing::rms_heading_error;
 
 // Acceptance of the 3-D chain: a tumbling log with pitch/roll columns.
 constexpr double kTumbleRmsLimitDeg = 1.5;

@@ -1,10 +1,17 @@
-// Simulated hand tumbles shared by the pipeline tests: three heading turns
-// while pitch and roll wobble widely at unrelated rates, so the samples cover
-// the sphere and the 3-D chain runs. Header-only.
+// Simulated logs and helpers shared by the pipeline tests: hand tumbles (three
+// heading turns while pitch and roll wobble widely at unrelated rates, so the
+// samples cover the sphere and the 3-D chain runs), a table as a loaded log,
+// and the heading error against the simulator's truth. Header-only.
 #pragma once
+
+#include <cmath>
+#include <cstddef>
+#include <vector>
 
 #include <Eigen/Core>
 
+#include "core/sample_table.hpp"
+#include "pipeline/analyze.hpp"
 #include "simulation/simulator.hpp"
 
 namespace swinglab::pipeline::testing {
@@ -46,6 +53,23 @@ inline simulation::SwingSpec full_tumble() {
   spec.soft_iron << 1.06, 0.04, -0.02, 0.04, 0.95, 0.03, -0.02, 0.03, 1.01;
   spec.hard_iron = Eigen::Vector3d(120.0, -80.0, 45.0);
   return spec;
+}
+
+// The samples as a stored log would give them to analyze_log.
+inline LoadedLog loaded(const SampleTable& table) {
+  LoadedLog out;
+  out.samples = table;
+  return out;
+}
+
+// RMS of the wrapped difference between two heading series, in degrees.
+inline double rms_heading_error(const std::vector<double>& a, const std::vector<double>& b) {
+  double sum = 0.0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const double d = std::remainder(a[i] - b[i], 360.0);
+    sum += d * d;
+  }
+  return std::sqrt(sum / static_cast<double>(a.size()));
 }
 
 }  // namespace swinglab::pipeline::testing

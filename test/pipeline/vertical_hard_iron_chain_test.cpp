@@ -8,9 +8,12 @@
 
 #include "pipeline/analyze.hpp"
 #include "simulation/simulator.hpp"
+#include "test/pipeline/simulated_logs.hpp"
 
 namespace swinglab::pipeline {
 namespace {
+
+using testing::rms_heading_error;
 
 // A vehicle turning once while it rocks by +-8 deg, with body iron below the
 // sensor: an mz offset of 0.6 of the horizontal field, and soft iron.
@@ -30,15 +33,6 @@ simulation::SwingSpec rocking_turn(double hz) {
   return spec;
 }
 
-double rms_heading_error(const std::vector<double>& a, const std::vector<double>& b) {
-  double sum = 0.0;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    const double d = std::remainder(a[i] - b[i], 360.0);
-    sum += d * d;
-  }
-  return std::sqrt(sum / static_cast<double>(a.size()));
-}
-
 // A level turn with pitch/roll columns: 1 deg RMS, the figure the issue sets
 // for a turn levelled with an attitude filter's pitch and roll.
 constexpr double kLevelTurnRmsLimitDeg = 1.0;
@@ -49,11 +43,7 @@ constexpr double kLevelTurnRmsLimitDeg = 1.0;
 // (analysis/vertical_hard_iron_test.cpp).
 constexpr double kOffsetCostDeg = 0.05;
 
-LogAnalysis analyse(const SampleTable& table) {
-  LoadedLog loaded;
-  loaded.samples = table;
-  return analyze_log(loaded, {});
-}
+LogAnalysis analyse(const SampleTable& table) { return analyze_log(testing::loaded(table), {}); }
 
 TEST(VerticalHardIronChain, TheOffsetIsRemovedAndReported) {
   for (std::uint64_t seed : {61u, 62u, 63u}) {
