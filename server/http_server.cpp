@@ -293,24 +293,7 @@ class Session : public std::enable_shared_from_this<Session> {
     const auto expect = header.find(http::field::expect);
     const bool continue_first = expect != header.end() && beast::iequals(expect->value(), "100-continue");
     const unsigned version = header.version();
-    // A large or chunked body goes to a spool file as it arrives.
-    const bool spool = header_parser_->chunked() || (length && *length > state_->config.spool_threshold);
-    if (spool) {
-      std::expected<http::file_body::value_type, std::string> file = open_spool_file(state_->config.spool_dir);
-      if (!file) {
-        std::fputs(("error: cannot spool a request body: " + file.error() + "\n").c_str(), stderr);
-        linger_ = true;
-        return write_problem({ApiErrorKind::Internal, "The server cannot store the request body now.", {}, {}},
-                             500, method_, path_);
-      }
-      spool_parser_.emplace(std::move(*header_parser_));
-      spool_parser_->body_limit(state_->config.body_limit);
-      spool_parser_->get().body() = std::move(*file);
-    } else {
-      parser_.emplace(std::move(*header_parser_));
-      parser_->body_limit(state_->config.body_limit);
-    }
-    header_parser_.reset();
+    if (!prepare_body_parser(length)) return;
     if (continue_first) {
       auto cont = std::make_shared<http::response<http::empty_body>>(http::status::continue_, version);
       stream_.expires_after(state_->config.read_timeout);
@@ -323,6 +306,32 @@ class Session : public std::enable_shared_from_this<Session> {
     read_body();
   }
 
+  // Turns the header's parser into the body's: a large or chunked body goes to
+  // a spool file as it arrives, any other is read into memory. False when no
+  // spool file can be made; the problem is being written then.
+  bool prepare_body_parser(const boost::optional<std::uint64_t>& length) {
+    const bool spool = header_parser_->chunked() || (length && *length > state_->config.spool_threshold);
+    if (!spool) {
+      parser_.emplace(std::move(*header_parser_));
+      parser_->body_limit(state_->config.body_limit);
+      header_parser_.reset();
+      return true;
+    }
+    std::expected<http::file_body::value_type, std::string> file = open_spool_file(state_->config.spool_dir);
+    if (!file) {
+      std::fputs(("error: cannot spool a request body: " + file.error() + "\n").c_str(), stderr);
+      linger_ = true;
+      write_problem({ApiErrorKind::Internal, "The server cannot store the request body now.", {}, {}}, 500, method_,
+                    path_);
+      return false;
+    }
+    spool_parser_.emplace(std::move(*header_parser_));
+    spool_parser_->body_limit(state_->config.body_limit);
+    spool_parser_->get().body() = std::move(*file);
+    header_parser_.reset();
+    return true;
+  }
+
   void read_body() {
     stream_.expires_after(state_->config.read_timeout);
     const auto done = [self = shared_from_this()](beast::error_code ec, std::size_t) { self->on_body(ec); };
@@ -330,45 +339,39 @@ class Session : public std::enable_shared_from_this<Session> {
     http::async_read(stream_, buffer_, *parser_, done);
   }
 
-  // The request of a complete message, its body moved or mapped.
-  template <typename Body>
-  Request to_request(http::request<Body>& message, RequestBody body) {
-    std::vector<std::pair<std::string, std::string>> headers;
-    for (const auto& field : message) headers.emplace_back(std::string(field.name_string()), std::string(field.value()));
-    return make_request(method_, to_std(message.target()), std::move(headers), std::move(body));
-  }
-
   void on_body(beast::error_code ec) {
     if (ec == http::error::body_limit) return reject_too_large();
     if (ec) return close();
-    std::optional<Request> request;
-    bool head = false;
-    bool client_keep_alive = false;
-    unsigned version = 11;
-    if (spool_parser_) {
-      http::request<http::file_body> message = spool_parser_->release();
-      std::expected<io::MappedFile, io::MappedFile::Error> mapped =
-          io::MappedFile::of_descriptor(message.body().file().native_handle());
-      if (!mapped) {
-        std::fputs(("error: cannot map a spooled request body: " + mapped.error().message + "\n").c_str(), stderr);
-        return write_problem({ApiErrorKind::Internal, "The server cannot read the request body now.", {}, {}},
-                             500, method_, path_);
-      }
-      request = to_request(message, RequestBody(std::make_shared<const io::MappedFile>(std::move(*mapped))));
-      head = message.method() == http::verb::head;
-      client_keep_alive = message.keep_alive();
-      version = message.version();
-    } else {
+    if (!spool_parser_) {
       http::request<http::string_body> message = parser_->release();
-      request = to_request(message, RequestBody(std::move(message.body())));
-      head = message.method() == http::verb::head;
-      client_keep_alive = message.keep_alive();
-      version = message.version();
+      RequestBody body(std::move(message.body()));
+      return hand_over(message, std::move(body));
     }
+    http::request<http::file_body> message = spool_parser_->release();
+    std::expected<io::MappedFile, io::MappedFile::Error> mapped =
+        io::MappedFile::of_descriptor(message.body().file().native_handle());
+    if (!mapped) {
+      std::fputs(("error: cannot map a spooled request body: " + mapped.error().message + "\n").c_str(), stderr);
+      return write_problem({ApiErrorKind::Internal, "The server cannot read the request body now.", {}, {}}, 500,
+                           method_, path_);
+    }
+    // The map outlives the descriptor, which closes with the message.
+    hand_over(message, RequestBody(std::make_shared<const io::MappedFile>(std::move(*mapped))));
+  }
+
+  // Runs the handler of a complete message, whose body is given moved or mapped.
+  template <typename Body>
+  void hand_over(const http::request<Body>& message, RequestBody body) {
+    std::vector<std::pair<std::string, std::string>> headers;
+    for (const auto& field : message) headers.emplace_back(std::string(field.name_string()), std::string(field.value()));
+    Request request = make_request(method_, to_std(message.target()), std::move(headers), std::move(body));
+    const bool head = message.method() == http::verb::head;
+    const bool client_keep_alive = message.keep_alive();
+    const unsigned version = message.version();
     // The handler runs on the handler pool; the work guard keeps io.run()
     // going (graceful shutdown included) until the response is back on this
     // session's strand and written.
-    asio::post(state_->handlers, [self = shared_from_this(), request = std::move(*request), version, head,
+    asio::post(state_->handlers, [self = shared_from_this(), request = std::move(request), version, head,
                                   client_keep_alive, work = asio::make_work_guard(state_->io)]() mutable {
       Response response = answer(std::move(request), self->state_->services);
       asio::post(self->stream_.get_executor(),
