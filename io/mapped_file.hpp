@@ -23,7 +23,7 @@ class MappedFile {
   // not a regular file (a pipe, a device), which a caller may read another way.
   struct Error {
     std::string message;
-    bool not_regular = false;  // the caller may read it another way
+    bool not_regular = false;
   };
   // Maps the regular file at path.
   static std::expected<MappedFile, Error> open(const std::string& path);

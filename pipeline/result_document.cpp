@@ -351,7 +351,7 @@ struct Document {
 };
 
 // The series are written to the precision the data has, not to the 17 digits
-// of a double (a third of the document's bytes), each value rounded to a
+// of a double (nearly half of a full document's bytes), each value rounded to a
 // number of decimals, 10^decimals being the scale below:
 // - angles to 1e-4 deg (0.36"), a hundredth of the finest heading resolution
 //   a magnetometer compass reports (0.01 deg);
@@ -377,7 +377,8 @@ double rounded(double value, double scale) {
   return std::round(scaled) / scale + 0.0;  // + 0.0: no "-0"
 }
 
-// The scale for field values of spread `spread`; 0 (keep) for a constant series.
+// The scale (10^decimals) for the field points (x, y), from their spread about
+// their mean; 0 (keep as they are) for a constant series.
 double field_scale(const std::vector<double>& x, const std::vector<double>& y) {
   if (x.empty()) return 0.0;
   const double n = static_cast<double>(x.size());

@@ -26,7 +26,6 @@ class RequestBody {
 
   std::string_view view() const { return spooled_ ? spooled_->view() : std::string_view(text_); }
   bool empty() const { return view().empty(); }
-  bool spooled() const { return spooled_ != nullptr; }
 
  private:
   std::string text_;
