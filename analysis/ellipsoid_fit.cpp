@@ -200,6 +200,11 @@ std::string cell_list(const std::vector<std::string>& names) {
   return out;
 }
 
+// soft_iron · (m − hard_iron) for one sample.
+Eigen::Vector3d calibrated(const EllipsoidCalibration& calibration, const Eigen::Ref<const Eigen::Vector3d>& m) {
+  return calibration.soft_iron * (m - calibration.hard_iron);
+}
+
 }  // namespace
 
 const EllipsoidCalibration& EllipsoidFit::calibration() const {
@@ -225,19 +230,36 @@ Eigen::Matrix3Xd apply_calibration(const EllipsoidCalibration& calibration,
   return calibration.soft_iron * (points.colwise() - calibration.hard_iron);
 }
 
+void calibrate_in_place(const EllipsoidCalibration& calibration, Eigen::Ref<Eigen::Matrix3Xd> points) {
+  for (Eigen::Index i = 0; i < points.cols(); ++i) points.col(i) = calibrated(calibration, points.col(i));
+}
+
 MagnitudeResidual magnitude_residual(const EllipsoidCalibration& calibration,
                                      Eigen::Ref<const Eigen::Matrix3Xd> points) {
   MagnitudeResidual out;
   const Eigen::Index n = points.cols();
   if (n == 0) return out;
-  const Eigen::VectorXd magnitude = apply_calibration(calibration, points).colwise().norm().transpose();
-  const Eigen::VectorXd error = magnitude.array() - calibration.field_magnitude;
+  // Two passes over the samples, each magnitude computed on the fly: no 3xN
+  // copy of the calibrated field (it is the largest allocation of a long log).
   const double count = static_cast<double>(n);
-  out.mean = error.mean();
-  const double magnitude_mean = magnitude.mean();
-  out.std = std::sqrt((magnitude.array() - magnitude_mean).square().sum() / count);
-  out.rms = std::sqrt(error.squaredNorm() / count);
-  out.max_abs = error.cwiseAbs().maxCoeff();
+  double magnitude_sum = 0.0;
+  double error_square_sum = 0.0;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double magnitude = calibrated(calibration, points.col(i)).norm();
+    const double error = magnitude - calibration.field_magnitude;
+    magnitude_sum += magnitude;
+    error_square_sum += error * error;
+    out.max_abs = std::max(out.max_abs, std::abs(error));
+  }
+  const double magnitude_mean = magnitude_sum / count;
+  double spread_sum = 0.0;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double deviation = calibrated(calibration, points.col(i)).norm() - magnitude_mean;
+    spread_sum += deviation * deviation;
+  }
+  out.mean = magnitude_mean - calibration.field_magnitude;
+  out.std = std::sqrt(spread_sum / count);
+  out.rms = std::sqrt(error_square_sum / count);
   out.pct = calibration.field_magnitude > 0.0 ? 100.0 * out.rms / calibration.field_magnitude : 0.0;
   return out;
 }
@@ -245,13 +267,13 @@ MagnitudeResidual magnitude_residual(const EllipsoidCalibration& calibration,
 SphereCoverage sphere_coverage(const EllipsoidCalibration& calibration,
                                Eigen::Ref<const Eigen::Matrix3Xd> points) {
   SphereCoverage out;
-  const Eigen::Matrix3Xd corrected = apply_calibration(calibration, points);
   const double cap_cos = std::cos(kAxisCapHalfAngleDeg * std::numbers::pi / 180.0);
   std::array<bool, 6> axis_seen{};  // +x, -x, +y, -y, +z, -z
-  for (Eigen::Index i = 0; i < corrected.cols(); ++i) {
-    const double norm = corrected.col(i).norm();
+  for (Eigen::Index i = 0; i < points.cols(); ++i) {
+    const Eigen::Vector3d corrected = calibrated(calibration, points.col(i));
+    const double norm = corrected.norm();
     if (!(norm > 0.0) || !std::isfinite(norm)) continue;
-    const Eigen::Vector3d u = corrected.col(i) / norm;
+    const Eigen::Vector3d u = corrected / norm;
     // Equal heights in z are equal areas on the sphere (Archimedes' hat-box theorem).
     const int band = std::clamp(static_cast<int>((u.z() + 1.0) / 2.0 * SphereCoverage::kBands), 0,
                                 SphereCoverage::kBands - 1);
@@ -289,19 +311,24 @@ std::expected<EllipsoidFit, EllipsoidError> fit_ellipsoid(Eigen::Ref<const Eigen
 
   Normalisation norm;
   norm.mean = points.rowwise().mean();
-  const Eigen::Matrix3Xd centred = points.colwise() - norm.mean;
   const double count = static_cast<double>(n);
-  const Eigen::Matrix3d covariance = centred * centred.transpose() / count;
+  // Centred on the fly, column by column: no 3xN centred copy of the field.
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+  for (Eigen::Index i = 0; i < points.cols(); ++i) {
+    const Eigen::Vector3d centred = points.col(i) - norm.mean;
+    covariance.noalias() += centred * centred.transpose();
+  }
+  covariance /= count;
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> pca(covariance);
   Eigen::Vector3d spread = pca.eigenvalues().cwiseMax(0.0).cwiseSqrt().reverse();  // descending
-  norm.scale = std::sqrt(centred.colwise().squaredNorm().sum() / count);
+  norm.scale = std::sqrt(covariance.trace());  // RMS distance from the mean
   if (!(norm.scale > 0.0)) {
     return std::unexpected(EllipsoidError{EllipsoidErrorKind::DegenerateSpread,
                                           "all samples are identical: the sensor was not rotated"});
   }
   Matrix10d scatter = Matrix10d::Zero();
-  for (Eigen::Index i = 0; i < centred.cols(); ++i) {
-    const Vector10d row = design_row(centred.col(i) / norm.scale);
+  for (Eigen::Index i = 0; i < points.cols(); ++i) {
+    const Vector10d row = design_row((points.col(i) - norm.mean) / norm.scale);
     scatter.selfadjointView<Eigen::Lower>().rankUpdate(row);
   }
   scatter = scatter.selfadjointView<Eigen::Lower>();

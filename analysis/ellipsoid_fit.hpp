@@ -105,6 +105,8 @@ std::expected<EllipsoidFit, EllipsoidError> fit_ellipsoid(Eigen::Ref<const Eigen
 // Applies a calibration: returns soft_iron · (m − hard_iron) per column.
 Eigen::Matrix3Xd apply_calibration(const EllipsoidCalibration& calibration,
                                    Eigen::Ref<const Eigen::Matrix3Xd> points);
+// The same, overwriting the samples: no second 3xN matrix for a long log.
+void calibrate_in_place(const EllipsoidCalibration& calibration, Eigen::Ref<Eigen::Matrix3Xd> points);
 
 // Residual of |calibration(m)| against its field magnitude.
 MagnitudeResidual magnitude_residual(const EllipsoidCalibration& calibration,

@@ -108,7 +108,10 @@ std::expected<VerticalHardIron, FitError> estimate_vertical_hard_iron(Eigen::Ref
   out.offset.sigma = std::sqrt(variance_hz);
   out.applied = determined && std::abs(out.offset.hz) > kSignificanceSigmas * out.offset.sigma;
   if (!out.applied) out.offset.hz = determined ? out.offset.hz : 0.0;
-  out.points = out.applied ? std::move(points) : Eigen::Matrix2Xd(levelled);
+  // Not applied: the levelled field as given, copied into the working buffer
+  // (same size, no second allocation).
+  if (!out.applied) points = levelled;
+  out.points = std::move(points);
   return out;
 }
 

@@ -172,7 +172,7 @@ void project_tilted_field(const SampleTable& samples, AttitudeSource source, Pip
     return;
   }
   input.moving_samples = choice.attitude->moving_samples;
-  if (sphere) field = analysis::apply_calibration(sphere->calibration(), field);
+  if (sphere) analysis::calibrate_in_place(sphere->calibration(), field);
   const bool from_accelerometer = choice.attitude->source == to_string(AttitudeSource::Accelerometer) ||
                                   choice.attitude->source == to_string(AttitudeSource::GyroAccelerometer);
   if (sphere && from_accelerometer) {
@@ -189,6 +189,10 @@ void project_tilted_field(const SampleTable& samples, AttitudeSource source, Pip
     input.warnings.push_back("tilt compensation not applied: " + horizontal.error().message);
     return;
   }
+  // Neither the 3-D field nor the unlevelled points are read again: free them
+  // before the vertical hard iron's working copies (a long log's peak).
+  field = Eigen::Matrix3Xd();
+  input.points = Eigen::Matrix2Xd();
   input.points = std::move(*horizontal);
   if (!sphere) remove_vertical_hard_iron(*choice.attitude, input);
   input.horizontal_source = sphere ? "ellipsoid_tilt_compensated" : "tilt_compensated";
@@ -294,7 +298,7 @@ PathSpread path_spread(const Eigen::Matrix2Xd& points) {
 }
 
 // The span of the unwrapped reference heading, in degrees; nothing without one.
-std::optional<double> reference_span_deg(const std::vector<double>& reference_deg) {
+std::optional<double> reference_span_deg(std::span<const double> reference_deg) {
   if (reference_deg.size() < 2) return std::nullopt;
   double heading = reference_deg.front();
   double low = heading;
@@ -442,11 +446,12 @@ analysis::EllipsoidTiltHeading ellipsoid_tilt_heading(const SampleTable& samples
   if (!samples.has(Channel::mz)) return {{}, "the log has no mz column"};
   const AttitudeChoice choice = choose_attitude(samples, source);
   if (!choice.attitude) return {{}, "the log has no usable attitude (pitch/roll, quaternion, gyro or accelerometer)"};
-  const Eigen::Matrix3Xd field = field_3d(samples);
+  Eigen::Matrix3Xd field = field_3d(samples);
   std::expected<analysis::EllipsoidFit, analysis::EllipsoidError> fit = analysis::fit_ellipsoid(field);
   if (!fit) return {{}, "ellipsoid fit refused: " + fit.error().message};
-  std::expected<Eigen::Matrix2Xd, analysis::TiltError> level = analysis::horizontal_components(
-      analysis::apply_calibration(fit->calibration(), field), choice.attitude->pitch_deg, choice.attitude->roll_deg);
+  analysis::calibrate_in_place(fit->calibration(), field);
+  std::expected<Eigen::Matrix2Xd, analysis::TiltError> level =
+      analysis::horizontal_components(field, choice.attitude->pitch_deg, choice.attitude->roll_deg);
   if (!level) return {{}, level.error().message};
   return {analysis::headings_deg(*level, convention), {}};
 }

@@ -33,8 +33,10 @@ namespace swinglab::pipeline {
 // reference column if the parameters name one the log has.
 struct PipelineInput {
   Eigen::Matrix2Xd points;
-  std::vector<double> time_s;
-  std::vector<double> reference_deg;
+  // Views of the t and reference columns of the samples given to
+  // make_pipeline_input (or of vehicle_samples): valid while those live.
+  std::span<const double> time_s;
+  std::span<const double> reference_deg;
   // "sensor_xy", or "tilt_compensated" when mz and an attitude (pitch/roll
   // columns, else a static accelerometer) projected the field onto the horizontal.
   // "ellipsoid_tilt_compensated" when the sphere coverage allowed a 3-D
@@ -61,7 +63,8 @@ struct PipelineInput {
   std::shared_ptr<const SampleTable> vehicle_samples;
 };
 
-// Copies the columns the analysis reads, in the vehicle's axes when the
+// The horizontal field the analysis reads (and views of the time and reference
+// columns: `samples` must outlive the input), in the vehicle's axes when the
 // parameters give the sensor's three (a log without mz is then refused through
 // refusal). A three-axis log with an attitude (choose_attitude) is projected
 // onto the horizontal first (seed paper eq. 2-3), so tilted swings are analysed
