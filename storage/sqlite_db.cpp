@@ -52,10 +52,26 @@ StorageError error_from(sqlite3* db, int rc, std::string_view context) {
 // ---- Statement --------------------------------------------------------------
 
 Statement::Statement(Statement&& other) noexcept
-    : db_(other.db_), stmt_(std::exchange(other.stmt_, nullptr)), bind_rc_(other.bind_rc_) {}
+    : db_(other.db_),
+      stmt_(std::exchange(other.stmt_, nullptr)),
+      bind_rc_(other.bind_rc_),
+      owner_(std::exchange(other.owner_, nullptr)),
+      cached_(std::move(other.cached_)) {}
+
+Statement::Statement(Connection& owner, StatementMap::node_type cached)
+    : db_(owner.handle()), stmt_(cached.mapped()), owner_(&owner), cached_(std::move(cached)) {}
 
 Statement::~Statement() {
-  if (stmt_ != nullptr) sqlite3_finalize(stmt_);
+  if (stmt_ == nullptr) return;
+  if (owner_ == nullptr) {
+    sqlite3_finalize(stmt_);
+    return;
+  }
+  // Ends the statement's read (an unfinished SELECT holds one) and drops
+  // references to bound blobs before it waits for its next use.
+  sqlite3_reset(stmt_);
+  sqlite3_clear_bindings(stmt_);
+  owner_->give_back(std::move(cached_));
 }
 
 void Statement::bind(int index, std::int64_t value) {
@@ -193,13 +209,40 @@ Result<std::unique_ptr<Connection>> Connection::open(const std::string& path,
   return connection;
 }
 
-Connection::~Connection() { sqlite3_close_v2(db_); }
+Connection::~Connection() {
+  for (const auto& [text, stmt] : idle_) sqlite3_finalize(stmt);
+  sqlite3_close_v2(db_);
+}
 
 Result<Statement> Connection::prepare(std::string_view text) {
+  if (auto found = idle_.find(text); found != idle_.end()) return Statement(*this, idle_.extract(found));
   sqlite3_stmt* stmt = nullptr;
-  const int rc = sqlite3_prepare_v2(db_, text.data(), static_cast<int>(text.size()), &stmt, nullptr);
+  const int rc = sqlite3_prepare_v3(db_, text.data(), static_cast<int>(text.size()), SQLITE_PREPARE_PERSISTENT,
+                                    &stmt, nullptr);
   if (rc != SQLITE_OK) return std::unexpected(error_from(db_, rc, "preparing a statement"));
-  return Statement(db_, stmt);
+  StatementMap fresh;
+  return Statement(*this, fresh.extract(fresh.emplace(std::string(text), stmt).first));
+}
+
+void Connection::give_back(StatementMap::node_type cached) {
+  // The store's fixed statements number a few dozen; searches build their text
+  // from the filters given, so the cache is bounded rather than keyed by all.
+  static constexpr std::size_t kMaxIdleStatements = 128;
+  if (idle_.size() < kMaxIdleStatements) {
+    StatementMap::insert_return_type filed = idle_.insert(std::move(cached));
+    if (filed.inserted) return;
+    cached = std::move(filed.node);
+  }
+  sqlite3_finalize(cached.mapped());
+}
+
+Result<void> Connection::run(std::string_view text) {
+  auto statement = prepare(text);
+  auto ran = statement ? statement->run() : std::unexpected(statement.error());
+  if (ran) return {};
+  StorageError error = ran.error();
+  error.message = std::string(text) + ": " + sqlite3_errmsg(db_);
+  return std::unexpected(std::move(error));
 }
 
 Result<void> Connection::exec(const std::string& script) {
@@ -219,12 +262,7 @@ std::int64_t Connection::changes() const { return sqlite3_changes64(db_); }
 
 Result<Transaction> Transaction::begin(Connection& connection, Mode mode) {
   const char* text = mode == Mode::Immediate ? "BEGIN IMMEDIATE" : "BEGIN DEFERRED";
-  auto ok = connection.exec(text);
-  if (!ok) {
-    StorageError error = ok.error();
-    error.message = std::string(text) + ": " + error.message;
-    return std::unexpected(std::move(error));
-  }
+  if (auto ok = connection.run(text); !ok) return std::unexpected(std::move(ok.error()));
   return Transaction(&connection);
 }
 
@@ -234,16 +272,11 @@ Transaction::Transaction(Transaction&& other) noexcept
 Transaction::~Transaction() {
   if (connection_ == nullptr) return;
   // Errors are ignored: a failed ROLLBACK leaves SQLite to roll back itself.
-  sqlite3_exec(connection_->handle(), "ROLLBACK", nullptr, nullptr, nullptr);
+  (void)connection_->run("ROLLBACK");
 }
 
 Result<void> Transaction::commit() {
-  auto ok = connection_->exec("COMMIT");
-  if (!ok) {
-    StorageError error = ok.error();
-    error.message = "COMMIT: " + error.message;
-    return std::unexpected(std::move(error));
-  }
+  if (auto ok = connection_->run("COMMIT"); !ok) return std::unexpected(std::move(ok.error()));
   connection_ = nullptr;
   return {};
 }

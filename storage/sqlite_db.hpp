@@ -8,19 +8,34 @@
 #include <sqlite3.h>
 
 #include <chrono>
+#include <cstddef>
+#include <functional>
 #include <cstdint>
 #include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
+#include <unordered_map>
 
 namespace swinglab::storage::sql {
+
+class Connection;
+
+// Hashes a statement's text, so that the cache is searched by a string_view.
+struct TextHash {
+  using is_transparent = void;
+  std::size_t operator()(std::string_view text) const noexcept { return std::hash<std::string_view>{}(text); }
+};
+// Idle compiled statements of one connection, by their SQL text.
+using StatementMap = std::unordered_map<std::string, sqlite3_stmt*, TextHash, std::equal_to<>>;
 
 // Maps a SQLite result code (and the connection's message) to a StorageError:
 // BUSY/LOCKED → Busy, CORRUPT/NOTADB → Corrupt, CONSTRAINT → Conflict,
 // anything else → Io. context says what was being done.
 StorageError error_from(sqlite3* db, int rc, std::string_view context);
 
+// A compiled statement. One that Connection::prepare took from the
+// connection's cache goes back to it, reset and unbound, when destroyed.
 class Statement {
  public:
   Statement(sqlite3* db, sqlite3_stmt* stmt) : db_(db), stmt_(stmt) {}
@@ -52,9 +67,14 @@ class Statement {
   std::string blob_at(int column) const;
 
  private:
+  friend class Connection;
+  Statement(Connection& owner, StatementMap::node_type cached);
+
   sqlite3* db_;
   sqlite3_stmt* stmt_;
   int bind_rc_ = SQLITE_OK;
+  Connection* owner_ = nullptr;   // set when stmt_ came from the owner's cache
+  StatementMap::node_type cached_;  // its text, to file it back under
 };
 
 class Connection {
@@ -70,17 +90,28 @@ class Connection {
   ~Connection();
 
   sqlite3* handle() const { return db_; }
-  // Compiles one statement. Io (or Corrupt) on failure: a bad statement in
-  // this module is a bug, but a damaged file can also fail here.
+  // Compiles one statement, or takes the idle compiled one of the same text
+  // (SQLite recompiles it itself after a schema change). Io (or Corrupt) on
+  // failure: a bad statement in this module is a bug, but a damaged file can
+  // also fail here.
   Result<Statement> prepare(std::string_view text);
+  // Prepares and runs a statement without parameters (BEGIN, COMMIT);
+  // failures say `text` first.
+  Result<void> run(std::string_view text);
   // Runs a script of several statements (migrations, BEGIN/COMMIT).
   Result<void> exec(const std::string& script);
   std::int64_t last_insert_rowid() const;
   std::int64_t changes() const;
 
  private:
+  friend class Statement;
   explicit Connection(sqlite3* db) : db_(db) {}
+  // Files a released statement back under its text, or finalizes it when one
+  // of that text is idle already or the cache is full.
+  void give_back(StatementMap::node_type cached);
+
   sqlite3* db_;
+  StatementMap idle_;
 };
 
 class Transaction {
