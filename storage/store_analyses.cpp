@@ -36,13 +36,23 @@ StorageError stale_revision(sql::Connection& db, std::int64_t analysis_id, std::
                                         std::to_string(*current) + ", not " + std::to_string(revision));
 }
 
+// One statement, so one snapshot without BEGIN and COMMIT (the read of every
+// cached GET): the anchor row always comes back, with the analysis' columns
+// NULL when there is none and the log's existence in the last column.
 Result<std::optional<AnalysisRecord>> latest_of_version(sql::Connection& db, std::int64_t log_id,
                                                         const std::string& analysis_version, const char* columns) {
-  SWINGLAB_BEGIN(transaction, db, Deferred);
-  SWINGLAB_TRY(detail::require_log(db, log_id));
-  return sql::query_optional(
-      db, select_analyses(columns, "log_id = ?1 AND analysis_version = ?2 ORDER BY created_at DESC, id DESC LIMIT 1"),
-      read_analysis_row, log_id, analysis_version);
+  const std::string text =
+      "SELECT found.*, EXISTS (SELECT 1 FROM logs WHERE id = ?1) FROM (SELECT 0) LEFT JOIN (" +
+      select_analyses(columns, "log_id = ?1 AND analysis_version = ?2 ORDER BY created_at DESC, id DESC LIMIT 1") +
+      ") AS found ON 1";
+  constexpr int kLogExists = 7;  // after the seven columns of an analysis row
+  const auto read = [log_id](const sql::Statement& row) -> Result<std::optional<AnalysisRecord>> {
+    if (row.int64_at(kLogExists) == 0) return std::unexpected(sql::not_found("log", log_id));
+    if (row.is_null(0)) return std::nullopt;
+    return read_analysis_row(row);
+  };
+  return sql::query_one(db, text, read, sql::error(Kind::Io, "reading the latest analysis returned no row"), log_id,
+                        analysis_version);
 }
 
 }  // namespace

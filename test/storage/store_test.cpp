@@ -425,6 +425,32 @@ TEST(Store, AnalysisSaveIsIdempotentPerKey) {
   EXPECT_EQ(store.save_analysis(777, "1", "default", "{}").error().kind, Kind::NotFound);
 }
 
+TEST(Store, LatestAnalysisAndItsStampTellAMissingLogFromAMissingResult) {
+  Store store = open_memory();
+  const std::int64_t id = insert(store, make_log(21));
+  EXPECT_EQ(store.latest_analysis(id + 100, "1").error().kind, Kind::NotFound);
+  EXPECT_EQ(store.latest_analysis_stamp(id + 100, "1").error().kind, Kind::NotFound);
+  EXPECT_EQ(store.latest_analysis_stamp(id, "1").value(), std::nullopt);
+  ASSERT_TRUE(store.save_analysis(id, "1", "default", R"({"rx":1})").has_value());
+  auto latest = store.save_analysis(id, "1", "tilt=on", R"({"rx":2})");
+  ASSERT_TRUE(latest.has_value());
+  auto replaced = store.save_analysis(id, "1", "tilt=on", R"({"rx":3})");
+  ASSERT_TRUE(replaced.has_value());
+  ASSERT_TRUE(store.save_analysis(id, "2", "default", R"({"rx":4})").has_value());
+  auto full = store.latest_analysis(id, "1").value();
+  auto stamp = store.latest_analysis_stamp(id, "1").value();
+  ASSERT_TRUE(full && stamp);
+  EXPECT_EQ(full->id, latest->id);
+  EXPECT_EQ(full->result, R"({"rx":3})");
+  EXPECT_EQ(full->parameters_key, "tilt=on");
+  EXPECT_EQ(stamp->id, full->id);
+  EXPECT_EQ(stamp->log_id, id);
+  EXPECT_EQ(stamp->revision, replaced->revision);
+  EXPECT_EQ(stamp->created_at, full->created_at);
+  EXPECT_EQ(stamp->result, "") << "the stamp never reads the result text";
+  EXPECT_EQ(store.latest_analysis_stamp(id, "3").value(), std::nullopt);
+}
+
 TEST(Store, ErrorKindsHaveStableNames) {
   EXPECT_EQ(to_string(Kind::NotFound), "not_found");
   EXPECT_EQ(to_string(Kind::SchemaTooNew), "schema_too_new");
