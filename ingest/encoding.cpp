@@ -3,6 +3,8 @@
 #include "ingest/detail.hpp"
 
 #include <algorithm>
+#include <cstdint>
+#include <cstring>
 
 namespace swinglab::ingest::detail {
 namespace {
@@ -11,6 +13,21 @@ namespace {
 constexpr std::string_view kEllipsis = "\xE2\x80\xA6";
 
 bool is_continuation(unsigned char byte) { return (byte & 0xC0U) == 0x80U; }
+
+// Bytes tested at once for a high bit by check_utf8: four 64-bit words, which
+// the compiler keeps in registers; text without non-ASCII skips decoding.
+constexpr std::size_t kAsciiBlock = 32;
+
+// True when none of the kAsciiBlock bytes at `data` has its high bit set.
+bool ascii_block(const char* data) {
+  std::uint64_t any = 0;
+  for (std::size_t word = 0; word < kAsciiBlock / sizeof any; ++word) {
+    std::uint64_t bits = 0;
+    std::memcpy(&bits, data + word * sizeof bits, sizeof bits);
+    any |= bits;
+  }
+  return (any & 0x8080808080808080ULL) == 0;
+}
 
 // Length of the well-formed UTF-8 sequence at bytes[pos] (Unicode 15, Table 3-7:
 // no overlong forms, no surrogates, nothing above U+10FFFF), or 0.
@@ -106,7 +123,11 @@ std::expected<std::string_view, ParseError> strip_bom(std::string_view bytes) {
 std::expected<void, ParseError> check_utf8(std::string_view bytes) {
   std::size_t pos = 0;
   while (pos < bytes.size()) {
-    // ASCII runs dominate real logs: skip them a byte at a time without decoding.
+    // ASCII runs dominate real logs: skip them a block, then a byte, at a time.
+    if (pos + kAsciiBlock <= bytes.size() && ascii_block(bytes.data() + pos)) {
+      pos += kAsciiBlock;
+      continue;
+    }
     if (static_cast<unsigned char>(bytes[pos]) < 0x80U) {
       ++pos;
       continue;

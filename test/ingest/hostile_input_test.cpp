@@ -46,6 +46,25 @@ TEST(InvalidUtf8, HeaderNameIsRefusedWithPosition) {
             "line 1, column 4: invalid UTF-8 (byte 0xFF at offset 3); save the log as UTF-8");
 }
 
+// The check skips whole blocks of ASCII at once: a bad byte at every offset
+// across several blocks, and valid multi-byte text straddling a block edge.
+TEST(InvalidUtf8, EveryOffsetPastLongAsciiRunsIsFound) {
+  const std::string rows = "0,1,0\n1,0,1\n2,-1,0\n3,0,-1\n4,1,0\n";
+  for (std::size_t extra = 0; extra < 70; ++extra) {
+    const std::string bytes = "t,mx,my,note\n0,1,0," + std::string(extra, 'a') + "\xFE\n" + rows;
+    const ParseError error = refusal(bytes);
+    EXPECT_EQ(error.kind, Kind::BadEncoding) << extra;
+    EXPECT_EQ(error.byte_offset, bytes.find('\xFE')) << extra;
+    EXPECT_EQ(error.line, 2U) << extra;
+  }
+  for (std::size_t extra = 0; extra < 40; ++extra) {
+    const std::string note = std::string(extra, 'a') + "\xC3\xA9\xE2\x82\xAC";  // "é€" after `extra` letters
+    std::string bytes = "t,mx,my,note\n";
+    for (std::size_t row = 0; row < 5; ++row) bytes += std::to_string(row) + ",1,0," + note + "\n";
+    EXPECT_EQ(parsed_ok(bytes).samples.size(), 5U) << extra;
+  }
+}
+
 TEST(InvalidUtf8, TextCellIsRefused) {
   const std::string bytes =
       "t,mx,my,note\n0,1,0,ok\n1,0,1,ok\n2,-1,0,caf\xE9\n3,0,-1,ok\n4,1,0,ok\n";
