@@ -14,7 +14,6 @@
 #include <map>
 #include <mutex>
 #include <optional>
-#include <sstream>
 #include <unordered_map>
 
 #include <boost/asio/dispatch.hpp>
@@ -116,13 +115,12 @@ std::string printable_target(std::string_view target) {
 void write_access_log(const std::string& method, const std::string& path, int status, std::size_t bytes,
                       double milliseconds, const char* note = nullptr) {
   // One fputs per line keeps lines whole when several io threads log at once.
-  std::ostringstream line;
-  line.setf(std::ios::fixed);
-  line.precision(1);
-  line << method << ' ' << printable_target(path) << ' ' << status << ' ' << bytes << "B " << milliseconds << "ms";
-  if (note != nullptr) line << ' ' << note;
-  line << '\n';
-  std::fputs(line.str().c_str(), stderr);
+  char figures[96];
+  std::snprintf(figures, sizeof figures, " %d %zuB %.1fms", status, bytes, milliseconds);
+  std::string line = method + ' ' + printable_target(path) + figures;
+  if (note != nullptr) (line += ' ') += note;
+  line += '\n';
+  std::fputs(line.c_str(), stderr);
 }
 
 std::string_view to_std(boost::beast::string_view view) { return {view.data(), view.size()}; }
