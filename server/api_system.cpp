@@ -82,6 +82,7 @@ std::string reason_for(int status) {
     case 422: return "Unparseable log or refused analysis (problem+json, errors[] with line/column)";
     case 500: return "Internal error (problem+json)";
     case 503: return "Database busy (problem+json)";
+    case 507: return "No room for the request body on the server (problem+json)";
     case 405: return "Method not allowed on this path (problem+json, Allow header)";
     default: return "See problem+json";
   }

@@ -125,6 +125,15 @@ void write_access_log(const std::string& method, const std::string& path, int st
 
 std::string_view to_std(boost::beast::string_view view) { return {view.data(), view.size()}; }
 
+// A body read that failed on the spool file's side (disk full, quota, the
+// process' file size limit, an I/O error), not on the socket's: the client is
+// still there to be told.
+bool spool_write_failed(const boost::beast::error_code& ec) {
+  namespace errc = boost::system::errc;
+  return ec == errc::no_space_on_device || ec == errc::file_too_large || ec == errc::io_error ||
+         ec == errc::read_only_file_system || ec.value() == EDQUOT;
+}
+
 std::string target_path(std::string_view target) {
   return std::string(target.substr(0, target.find('?')));
 }
@@ -339,6 +348,13 @@ class Session : public std::enable_shared_from_this<Session> {
 
   void on_body(beast::error_code ec) {
     if (ec == http::error::body_limit) return reject_too_large();
+    if (ec && spool_parser_ && spool_write_failed(ec)) {
+      std::fputs(("error: cannot spool a request body: " + ec.message() + "\n").c_str(), stderr);
+      linger_ = true;  // the rest of the body is still on its way
+      return write_problem({ApiErrorKind::InsufficientStorage,
+                            "The server has no room for the request body now; nothing was stored.", {}, {}},
+                           507, method_, path_);
+    }
     if (ec) return close();
     if (!spool_parser_) {
       http::request<http::string_body> message = parser_->release();

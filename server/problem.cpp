@@ -21,6 +21,7 @@ int status_for(ApiErrorKind kind) {
     case ApiErrorKind::UnprocessableLog: return 422;
     case ApiErrorKind::AnalysisRefused: return 422;
     case ApiErrorKind::Busy: return 503;
+    case ApiErrorKind::InsufficientStorage: return 507;
     case ApiErrorKind::Internal: return 500;
     case ApiErrorKind::NotImplemented: return 501;
   }
@@ -66,6 +67,7 @@ const char* title_for(ApiErrorKind kind) {
     case ApiErrorKind::UnprocessableLog: return "Unprocessable log";
     case ApiErrorKind::AnalysisRefused: return "Analysis refused";
     case ApiErrorKind::Busy: return "Database busy";
+    case ApiErrorKind::InsufficientStorage: return "Insufficient storage";
     case ApiErrorKind::Internal: return "Internal server error";
     case ApiErrorKind::NotImplemented: return "Not implemented";
   }
@@ -87,6 +89,7 @@ const char* type_slug(ApiErrorKind kind) {
     case ApiErrorKind::UnprocessableLog: return "unprocessable-log";
     case ApiErrorKind::AnalysisRefused: return "analysis-refused";
     case ApiErrorKind::Busy: return "busy";
+    case ApiErrorKind::InsufficientStorage: return "insufficient-storage";
     case ApiErrorKind::Internal: return "internal";
     case ApiErrorKind::NotImplemented: return "not-implemented";
   }
@@ -99,7 +102,7 @@ const std::vector<ApiErrorKind>& all_error_kinds() {
       ApiErrorKind::CrossSite,        ApiErrorKind::NotFound,         ApiErrorKind::MethodNotAllowed,
       ApiErrorKind::Conflict,         ApiErrorKind::PayloadTooLarge,  ApiErrorKind::UnsupportedMediaType,
       ApiErrorKind::UnprocessableLog, ApiErrorKind::AnalysisRefused,  ApiErrorKind::Busy,
-      ApiErrorKind::Internal,         ApiErrorKind::NotImplemented};
+      ApiErrorKind::InsufficientStorage, ApiErrorKind::Internal, ApiErrorKind::NotImplemented};
   return kinds;
 }
 
@@ -143,6 +146,10 @@ const char* advice_for(ApiErrorKind kind) {
     case ApiErrorKind::Busy:
       return "The database stayed locked past its busy timeout, or the server is at its connection limit. "
              "Retry after a short wait (Retry-After, when sent).";
+    case ApiErrorKind::InsufficientStorage:
+      return "The server could not write the request body to its spool folder: its disk is full, or the "
+             "operator's file size limit was reached. Nothing was stored. Retry later, or ask the operator to "
+             "free space in --spool-dir.";
     case ApiErrorKind::Internal:
       return "The server failed; the detail is in its log, never in the answer. Report it with the request and "
              "the time.";

@@ -24,6 +24,7 @@ enum class ApiErrorKind {
   UnprocessableLog,      // 422: the log file cannot be parsed
   AnalysisRefused,       // 422: the analysis refused the data (FitError)
   Busy,                  // 503: the database stayed locked past its busy timeout
+  InsufficientStorage,   // 507: the server's disk took no more of a request body (spool full)
   Internal,              // 500: anything else (details logged, never sent)
   NotImplemented,        // 501: a transfer coding the server does not decode
 };

@@ -84,6 +84,9 @@ std::expected<void, std::string> serve(const ServerConfig& config) {
   std::expected<std::unique_ptr<HttpServer>, std::string> server = HttpServer::create(io, config, services);
   if (!server) return std::unexpected(server.error());
 
+  // A write past the file size limit (ulimit -f) fails with EFBIG instead of
+  // ending the process: a spooled body is then refused, a database write fails.
+  std::signal(SIGXFSZ, SIG_IGN);
   boost::asio::signal_set signals(io, SIGINT, SIGTERM);
   signals.async_wait([&](const boost::system::error_code& ec, int) {
     if (ec) return;

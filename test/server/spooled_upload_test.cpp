@@ -1,6 +1,8 @@
 // Request bodies above --spool-threshold go to an unlinked temporary file and
 // are parsed and stored from its map: checked against the real server, raw,
 // multipart and chunked, with the stored bytes read back byte for byte.
+#include <sys/resource.h>
+
 #include <cmath>
 #include <filesystem>
 #include <string>
@@ -152,6 +154,50 @@ TEST_F(SpooledUpload, TheBodyLimitHoldsForSpooledAndChunkedBodies) {
   ASSERT_LT(fits.size(), kLimit);
   EXPECT_EQ(server.request(http::verb::post, "/api/v1/logs", fits).status, 201);
   EXPECT_EQ(server.get("/api/v1/logs").parsed().at("total"), 1);
+  expect_spool_empty();
+}
+
+// The file size limit stands in for a full disk: the server's writes past it
+// fail (EFBIG) the way they would with no space left.
+class FileSizeLimit {
+ public:
+  explicit FileSizeLimit(rlim_t bytes) {
+    getrlimit(RLIMIT_FSIZE, &saved_);
+    rlimit lowered = saved_;
+    lowered.rlim_cur = bytes;
+    setrlimit(RLIMIT_FSIZE, &lowered);
+  }
+  FileSizeLimit(const FileSizeLimit&) = delete;
+  FileSizeLimit& operator=(const FileSizeLimit&) = delete;
+  ~FileSizeLimit() { setrlimit(RLIMIT_FSIZE, &saved_); }
+
+ private:
+  rlimit saved_{};
+};
+
+class SpoolWithoutRoom : public SpooledUpload {
+ protected:
+  // The limit is inherited by the server when it starts, then lifted here.
+  ServerProcess start_with_file_limit(rlim_t bytes) {
+    const FileSizeLimit limit(bytes);
+    return start();
+  }
+};
+
+TEST_F(SpoolWithoutRoom, ASpoolFileThatCannotGrowIsAnsweredAndStoresNothing) {
+  constexpr rlim_t kFileLimit = 1 << 20;
+  ServerProcess server = start_with_file_limit(kFileLimit);
+  const std::string large = turn_csv(40000, "larger than the file limit");
+  ASSERT_GT(large.size(), kFileLimit);
+  const Reply refused = server.request(http::verb::post, "/api/v1/logs", large);
+  EXPECT_EQ(refused.status, 507) << refused.body;
+  EXPECT_EQ(refused.header("Content-Type"), "application/problem+json");
+  EXPECT_NE(refused.body.find("nothing was stored"), std::string::npos) << refused.body;
+  ASSERT_TRUE(server.alive()) << "a write past the file size limit must not end the server";
+  EXPECT_NE(server.log_text().find("cannot spool a request body"), std::string::npos) << server.log_text();
+  EXPECT_EQ(server.get("/api/v1/logs").parsed().at("total"), 0);
+  const std::string small = turn_csv(1000, "fits");
+  expect_stored(server, server.request(http::verb::post, "/api/v1/logs", small), small, 1000);
   expect_spool_empty();
 }
 
