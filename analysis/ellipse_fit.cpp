@@ -381,78 +381,58 @@ Moments rescaled(Moments m, double ratio) {
           m.m12 * r3, m.m03 * r3, m.m20 * r2, m.m11 * r2, m.m02 * r2, m.m10 * ratio, m.m01 * ratio};
 }
 
-// Angles without a per-sample atan2: the octant of (dx, dy) from the signs and
-// the larger of |dx|, |dy|, and within it t = min / max = tan(a), a in [0, 45]
-// deg. A 0.1-deg bin is then a comparison of t with tan(j / 10 deg): a uniform
-// grid of kTanCells cells in t (narrower than any bin, as tan' >= 1) gives the
-// candidate j, and one comparison with the next boundary settles it.
-constexpr int kBinsPerOctant = kGapBins / 8;
 constexpr int kBinsPerSector = kGapBins / Coverage::kSectorCount;
-constexpr int kTanCells = 1024;
+constexpr double kBinsPerDeg = kGapBins / 360.0;
 
-// Below this the angle 360 - a deg rounds to 360 in double, which the angle in
-// [0, 360) calls 0: such a sample goes to bin 0 (ulp(360) / 2, in radians).
-constexpr double kTurnRoundingRad = 0x1p-45 * std::numbers::pi / 180.0;
+// tan(pi/8): above it atan(t) = pi/4 + atan((t - 1) / (t + 1)), so that the
+// polynomial below only sees |x| <= tan(pi/8).
+constexpr double kTanEighthTurn = 0.41421356237309503;
 
-struct TanTables {
-  std::array<double, kBinsPerOctant + 2> boundary{};  // tan(j * 0.1 deg); 1 at 45 deg, then +inf
-  std::array<int, kTanCells + 1> first{};             // largest j with boundary[j] <= cell / kTanCells
-};
-
-const TanTables& tan_tables() {
-  static const TanTables tables = [] {
-    TanTables t;
-    for (int j = 0; j < kBinsPerOctant; ++j) t.boundary[static_cast<std::size_t>(j)] = std::tan(j * 0.1 / kRadToDeg);
-    t.boundary[kBinsPerOctant] = 1.0;
-    t.boundary[kBinsPerOctant + 1] = std::numeric_limits<double>::infinity();
-    int j = 0;
-    for (int cell = 0; cell <= kTanCells; ++cell) {
-      const double start = static_cast<double>(cell) / kTanCells;
-      while (t.boundary[static_cast<std::size_t>(j + 1)] <= start) ++j;
-      t.first[static_cast<std::size_t>(cell)] = j;
-    }
-    return t;
-  }();
-  return tables;
+// atan(x) for |x| < 7/16 as x - x z P(z), z = x^2, with the coefficients of
+// fdlibm's s_atan.c (its error there is below one unit in the last place, far
+// below a 0.1-deg bin), evaluated in two chains of z^2 for the vector units.
+inline double atan_small(double x) {
+  const double z = x * x, w = z * z;
+  const double even = 3.33333333333329318027e-01 +
+                      w * (1.42857142725034663711e-01 +
+                           w * (9.09088713343650656196e-02 +
+                                w * (6.66107313738753120669e-02 +
+                                     w * (4.97687799461593236017e-02 + w * 1.62858201153657823623e-02))));
+  const double odd = -1.99999999998764832476e-01 +
+                     w * (-1.11111104054623557880e-01 +
+                          w * (-7.69187620504482999495e-02 +
+                               w * (-5.83357013379057348645e-02 + w * -3.65315727442169155270e-02)));
+  return x - x * (z * even + w * odd);
 }
 
-// Degrees of bin b's key t: octants with an even index run counter-clockwise
-// from their start (45 o + a), odd ones clockwise from their end (45 (o + 1) - a).
-double bin_angle_deg(int bin, double t) {
-  const int octant = std::min(bin / kBinsPerOctant, 7);
-  const double a = std::atan(t) * kRadToDeg;
-  return octant % 2 == 0 ? 45.0 * octant + a : 45.0 * (octant + 1) - a;
-}
-
-// Bin (0.1 deg, counter-clockwise from +x) and key t of each sample of a block.
+// Bin (0.1 deg, counter-clockwise from +x) and angle in [0, 360) deg of each
+// sample of a block, without atan2: the quadrant from the signs, then the angle
+// a = atan(min / max) of |dx|, |dy| in [0, 45] deg, which lies along the
+// quadrant's first axis or back from its second (90 - a).
 constexpr Eigen::Index kCoverageBlock = 512;
 
-SWINGLAB_VECTOR_CLONES void bin_block(const double* xy, Eigen::Index count, double cx, double cy, const TanTables& tables, int* bins,
-               double* keys) {
-  const double* const boundary = tables.boundary.data();
-  const int* const first = tables.first.data();
+SWINGLAB_VECTOR_CLONES void bin_block(const double* xy, Eigen::Index count, double cx, double cy, int* bins,
+                                      double* angles) {
 #pragma omp simd
   for (Eigen::Index i = 0; i < count; ++i) {
     const double dx = xy[2 * i] - cx, dy = xy[2 * i + 1] - cy;
     const double ax = std::abs(dx), ay = std::abs(dy);
-    // Choices as 0/1 integers and selects, not branches, so the loop vectorises.
-    const int west = static_cast<int>(dx < 0.0), south = static_cast<int>(dy < 0.0);
-    const int quadrant = 2 * south + (south ^ west);
-    // Quadrants 0 and 2 start on the x axis, 1 and 3 on the y axis.
-    const int x_major = static_cast<int>(ax >= ay), y_major = static_cast<int>(ay >= ax);
-    const int ascending = x_major + (quadrant & 1) * (y_major - x_major);
-    const int octant = 2 * quadrant + 1 - ascending;
+    // Selects, not branches, so the loop vectorises. Quadrants 0 and 2 start on
+    // the x axis (the angle is atan(ay / ax)), 1 and 3 on the y axis.
+    const bool west = dx < 0.0, south = dy < 0.0;
+    const double quadrant = south ? (west ? 2.0 : 3.0) : (west ? 1.0 : 0.0);
+    const double along = (west == south) ? ay : ax;  // the coordinate across the quadrant's first axis
     const double lo = ax < ay ? ax : ay, hi = ax < ay ? ay : ax;
-    double t = lo / (hi > 0.0 ? hi : 1.0);
-    t = ((t >= 0.0) & (t <= 1.0)) ? t : 0.0;  // NaN coordinates: counted, at the octant's start
-    const int candidate = first[static_cast<int>(t * kTanCells)];
-    const int j = candidate + static_cast<int>(t >= boundary[candidate + 1]);  // floor(10 a)
-    const int ceil_j = j + static_cast<int>(t > boundary[j]);                 // ceil(10 a)
-    const int descending_bin = kBinsPerOctant * (octant + 1) - ceil_j;
-    const int bin = descending_bin + ascending * (kBinsPerOctant * octant + j - descending_bin);
-    const bool wraps = (bin >= kGapBins) | ((octant == 7) & (t < kTurnRoundingRad));
-    bins[i] = wraps ? 0 : bin;
-    keys[i] = wraps ? 0.0 : t;
+    const bool wide = lo > kTanEighthTurn * hi;
+    const double denominator = wide ? lo + hi : hi;
+    double x = (wide ? lo - hi : lo) / (denominator > 0.0 ? denominator : 1.0);
+    x = ((x >= -1.0) & (x <= 1.0)) ? x : 0.0;  // NaN coordinates: counted, at the quadrant's start
+    const double a = ((wide ? std::numbers::pi / 4.0 : 0.0) + atan_small(x)) * kRadToDeg;
+    double angle = 90.0 * quadrant + (along <= lo ? a : 90.0 - a);
+    angle = angle < 360.0 ? angle : 0.0;  // 360 - a rounded to 360: the turn's start, as atan2 + 360 is
+    const int bin = static_cast<int>(angle * kBinsPerDeg);
+    bins[i] = bin < kGapBins ? bin : kGapBins - 1;
+    angles[i] = angle;
   }
 }
 
@@ -460,12 +440,11 @@ SWINGLAB_VECTOR_CLONES void bin_block(const double* xy, Eigen::Index count, doub
 
 Coverage angular_coverage(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& center) {
   if (points.outerStride() != 2) return angular_coverage(Eigen::Matrix2Xd(points), center);
-  const TanTables& tables = tan_tables();
-  // Per fine bin, the samples and the smallest and largest key seen: the widest
+  // Per fine bin, the samples and the smallest and largest angle seen: the widest
   // empty arc lies between one occupied bin's last angle and the next one's first.
   std::vector<std::size_t> bin_count(kGapBins, 0);
-  std::vector<double> key_min(kGapBins, std::numeric_limits<double>::infinity());
-  std::vector<double> key_max(kGapBins, -std::numeric_limits<double>::infinity());
+  std::vector<double> angle_min(kGapBins, std::numeric_limits<double>::infinity());
+  std::vector<double> angle_max(kGapBins, -std::numeric_limits<double>::infinity());
   // A swing visits its bins in turn: a run of samples in one bin is summed in
   // registers and stored once, so consecutive samples do not wait on memory.
   int run_bin = 0;
@@ -474,14 +453,14 @@ Coverage angular_coverage(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen
   auto flush = [&] {
     const auto b = static_cast<std::size_t>(run_bin);
     bin_count[b] += run_count;
-    key_min[b] = std::min(key_min[b], run_lo);
-    key_max[b] = std::max(key_max[b], run_hi);
+    angle_min[b] = std::min(angle_min[b], run_lo);
+    angle_max[b] = std::max(angle_max[b], run_hi);
   };
   std::array<int, kCoverageBlock> bins;
-  std::array<double, kCoverageBlock> keys;
+  std::array<double, kCoverageBlock> angles;
   for (Eigen::Index start = 0; start < points.cols(); start += kCoverageBlock) {
     const Eigen::Index count = std::min(kCoverageBlock, points.cols() - start);
-    bin_block(points.data() + 2 * start, count, center.x(), center.y(), tables, bins.data(), keys.data());
+    bin_block(points.data() + 2 * start, count, center.x(), center.y(), bins.data(), angles.data());
     for (Eigen::Index i = 0; i < count; ++i) {
       const auto k = static_cast<std::size_t>(i);
       if (bins[k] != run_bin) {
@@ -492,8 +471,8 @@ Coverage angular_coverage(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen
         run_hi = -run_lo;
       }
       ++run_count;
-      run_lo = std::min(run_lo, keys[k]);
-      run_hi = std::max(run_hi, keys[k]);
+      run_lo = std::min(run_lo, angles[k]);
+      run_hi = std::max(run_hi, angles[k]);
     }
   }
   flush();
@@ -512,8 +491,7 @@ Coverage angular_coverage(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen
   for (int bin = 0; bin < kGapBins; ++bin) {
     const auto b = static_cast<std::size_t>(bin);
     if (bin_count[b] == 0) continue;
-    const double at_min = bin_angle_deg(bin, key_min[b]), at_max = bin_angle_deg(bin, key_max[b]);
-    const double lowest = std::min(at_min, at_max), highest = std::max(at_min, at_max);
+    const double lowest = angle_min[b], highest = angle_max[b];
     if (!any) {
       first_min = lowest;
       any = true;
