@@ -231,22 +231,27 @@ SWINGLAB_VECTOR_CLONES Pass accumulate(Eigen::Ref<const Eigen::Matrix2Xd> points
 
 // accumulate's pass at an infinite scale (every measurable sample weighs 1),
 // reduced to what summarise reads: J'J, sum r^2 and the count. With
-// e = 1 / |grad G|^2 the residual is r^2 = e G^2 and J = sqrt(e) K, K free of
-// square roots, so that J'J = sum e K K' needs one division per sample and no
-// square root (the same sums as accumulate's, to rounding).
+// q = 1 / |grad G / 2|^2 the residual is r^2 = q G^2 / 4 and J = sqrt(q) K,
+// K free of square roots, so J'J = sum q K K' needs one division per sample and
+// no square root. K is accumulate's J / sqrt(q) simplified: the centre's two
+// entries are K_uv = (ur (1 - h / rx^2), vr (1 - h / ry^2)), h = G q / 2, turned
+// by the constant rotation (to_centre, applied to the sums once), and
+// K_phi = u v (1/rx^2 - 1/ry^2) (1 - h (1/rx^2 + 1/ry^2)). The same sums as
+// accumulate's, to rounding.
 SWINGLAB_VECTOR_CLONES Pass plain_pass(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean,
                                        double inv_spread, const EllipseGeometry& g) {
   const double cphi = std::cos(g.phi), sphi = std::sin(g.phi);
   const double irx = 1.0 / g.rx, iry = 1.0 / g.ry;
   const double irx2 = irx * irx, iry2 = iry * iry;
+  const double axis_difference = irx2 - iry2, axis_sum = irx2 + iry2;
   const double mx = mean.x(), my = mean.y();
   const double cx = g.cx, cy = g.cy;
   const double* const data = points.data();  // contiguous: the callers make sure (stride 2)
   double h00 = 0, h10 = 0, h11 = 0, h20 = 0, h21 = 0, h22 = 0, h30 = 0, h31 = 0, h32 = 0, h33 = 0, h40 = 0, h41 = 0,
-         h42 = 0, h43 = 0, h44 = 0;  // lower triangle of sum J J'
-  double r2_sum = 0.0, measured = 0.0;
+         h42 = 0, h43 = 0, h44 = 0;  // lower triangle of sum K K' q, the centre along the axes (u, v)
+  double g2_sum = 0.0, measured = 0.0;
   const Eigen::Index n = points.cols();
-#pragma omp simd reduction(+ : h00, h10, h11, h20, h21, h22, h30, h31, h32, h33, h40, h41, h42, h43, h44, r2_sum, \
+#pragma omp simd reduction(+ : h00, h10, h11, h20, h21, h22, h30, h31, h32, h33, h40, h41, h42, h43, h44, g2_sum, \
                                measured)
   for (Eigen::Index i = 0; i < n; ++i) {
     const double x = (data[2 * i] - mx) * inv_spread;
@@ -255,43 +260,48 @@ SWINGLAB_VECTOR_CLONES Pass plain_pass(Eigen::Ref<const Eigen::Matrix2Xd> points
     const double u = cphi * dx + sphi * dy;
     const double v = -sphi * dx + cphi * dy;
     const double ur = u * irx2, vr = v * iry2;
-    const double gradient2 = ur * ur + vr * vr;  // |grad G|^2 / 4
+    const double gradient2 = ur * ur + vr * vr;  // |grad G / 2|^2
     // A point at the exact centre has no direction to measure along: it counts nowhere.
     const double measurable = static_cast<double>(gradient2 > 0.0);
-    const double e = measurable * 0.25 / (gradient2 + (1.0 - measurable));  // 1 / |grad G|^2
+    const double q = measurable / (gradient2 + (1.0 - measurable));
     const double G = u * ur + v * vr - 1.0;
-    r2_sum += e * G * G;
+    g2_sum += q * G * G;
     measured += measurable;
-    // accumulate's J with its factor sqrt(e) taken out: dG - 4 G e (ur dur + vr dvr).
-    const double k = 4.0 * G * e;
-    const double k0 = 2.0 * (-cphi * ur + sphi * vr) - k * (-cphi * ur * irx2 + sphi * vr * iry2);
-    const double k1 = 2.0 * (-sphi * ur - cphi * vr) - k * (-sphi * ur * irx2 - cphi * vr * iry2);
-    const double k2 = -2.0 * u * ur * irx + k * 2.0 * ur * ur * irx;
-    const double k3 = -2.0 * v * vr * iry + k * 2.0 * vr * vr * iry;
-    const double k4 = 2.0 * u * v * (irx2 - iry2) - k * (ur * v * irx2 - vr * u * iry2);
-    const double e0 = e * k0, e1 = e * k1, e2 = e * k2, e3 = e * k3, e4 = e * k4;
-    h00 += e0 * k0;
-    h10 += e1 * k0;
-    h11 += e1 * k1;
-    h20 += e2 * k0;
-    h21 += e2 * k1;
-    h22 += e2 * k2;
-    h30 += e3 * k0;
-    h31 += e3 * k1;
-    h32 += e3 * k2;
-    h33 += e3 * k3;
-    h40 += e4 * k0;
-    h41 += e4 * k1;
-    h42 += e4 * k2;
-    h43 += e4 * k3;
-    h44 += e4 * k4;
+    const double h = 0.5 * G * q;
+    const double k0 = ur * (1.0 - h * irx2);
+    const double k1 = vr * (1.0 - h * iry2);
+    const double k2 = irx * ur * (2.0 * h * ur - u);
+    const double k3 = iry * vr * (2.0 * h * vr - v);
+    const double k4 = u * v * axis_difference * (1.0 - h * axis_sum);
+    const double q0 = q * k0, q1 = q * k1, q2 = q * k2, q3 = q * k3, q4 = q * k4;
+    h00 += q0 * k0;
+    h10 += q1 * k0;
+    h11 += q1 * k1;
+    h20 += q2 * k0;
+    h21 += q2 * k1;
+    h22 += q2 * k2;
+    h30 += q3 * k0;
+    h31 += q3 * k1;
+    h32 += q3 * k2;
+    h33 += q3 * k3;
+    h40 += q4 * k0;
+    h41 += q4 * k1;
+    h42 += q4 * k2;
+    h43 += q4 * k3;
+    h44 += q4 * k4;
   }
-  Pass pass;
-  pass.information << h00, h10, h20, h30, h40,  //
-      h10, h11, h21, h31, h41,                  //
-      h20, h21, h22, h32, h42,                  //
-      h30, h31, h32, h33, h43,                  //
+  Matrix5d along_axes;
+  along_axes << h00, h10, h20, h30, h40,  //
+      h10, h11, h21, h31, h41,            //
+      h20, h21, h22, h32, h42,            //
+      h30, h31, h32, h33, h43,            //
       h40, h41, h42, h43, h44;
+  // d/d(cx, cy) = -R d/d(u, v), R the rotation by phi.
+  Matrix5d to_centre = Matrix5d::Identity();
+  to_centre.topLeftCorner<2, 2>() << -cphi, sphi, -sphi, -cphi;
+  const double r2_sum = 0.25 * g2_sum;
+  Pass pass;
+  pass.information = to_centre * along_axes * to_centre.transpose();
   pass.cost = 0.5 * r2_sum;
   pass.weight_sum = measured;
   pass.psi2 = r2_sum;
