@@ -411,8 +411,19 @@ inline double atan_small(double x) {
 // quadrant's first axis or back from its second (90 - a).
 constexpr Eigen::Index kCoverageBlock = 512;
 
+// The bins and angles of each kRunChunk samples of a block, summarised: a chunk
+// that lies in one bin (a swing stays about N / 3600 samples in each) is then
+// added as one run, without a look at each of its samples.
+constexpr Eigen::Index kRunChunk = 32;
+static_assert(kCoverageBlock % kRunChunk == 0);
+
+struct ChunkSpan {
+  int lo_bin = 0, hi_bin = 0;
+  double lo = 0.0, hi = 0.0;
+};
+
 SWINGLAB_VECTOR_CLONES void bin_block(const double* xy, Eigen::Index count, double cx, double cy, int* bins,
-                                      double* angles) {
+                                      double* angles, ChunkSpan* spans) {
 #pragma omp simd
   for (Eigen::Index i = 0; i < count; ++i) {
     const double dx = xy[2 * i] - cx, dy = xy[2 * i + 1] - cy;
@@ -434,52 +445,66 @@ SWINGLAB_VECTOR_CLONES void bin_block(const double* xy, Eigen::Index count, doub
     bins[i] = bin < kGapBins ? bin : kGapBins - 1;
     angles[i] = angle;
   }
+  for (Eigen::Index begin = 0; begin < count; begin += kRunChunk) {
+    const Eigen::Index end = std::min(begin + kRunChunk, count);
+    int lo_bin = kGapBins, hi_bin = -1;
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+#pragma omp simd reduction(min : lo_bin, lo) reduction(max : hi_bin, hi)
+    for (Eigen::Index i = begin; i < end; ++i) {
+      lo_bin = bins[i] < lo_bin ? bins[i] : lo_bin;
+      hi_bin = bins[i] > hi_bin ? bins[i] : hi_bin;
+      lo = angles[i] < lo ? angles[i] : lo;
+      hi = angles[i] > hi ? angles[i] : hi;
+    }
+    spans[begin / kRunChunk] = {lo_bin, hi_bin, lo, hi};
+  }
+}
+
+// Per fine bin, the samples and the smallest and largest angle seen: the widest
+// empty arc lies between one occupied bin's last angle and the next one's first.
+struct Bin {
+  std::size_t count = 0;
+  double lo = std::numeric_limits<double>::infinity();
+  double hi = -std::numeric_limits<double>::infinity();
+};
+
+// Adds samples in bin with angles within [lo, hi], without a branch: noisy
+// samples hop between neighbouring bins, which no branch predicts.
+void add_to(std::vector<Bin>& bins, int bin, std::size_t samples, double lo, double hi) {
+  Bin& b = bins[static_cast<std::size_t>(bin)];
+  b.count += samples;
+  b.lo = std::min(b.lo, lo);
+  b.hi = std::max(b.hi, hi);
 }
 
 }  // namespace
 
 Coverage angular_coverage(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& center) {
   if (points.outerStride() != 2) return angular_coverage(Eigen::Matrix2Xd(points), center);
-  // Per fine bin, the samples and the smallest and largest angle seen: the widest
-  // empty arc lies between one occupied bin's last angle and the next one's first.
-  std::vector<std::size_t> bin_count(kGapBins, 0);
-  std::vector<double> angle_min(kGapBins, std::numeric_limits<double>::infinity());
-  std::vector<double> angle_max(kGapBins, -std::numeric_limits<double>::infinity());
-  // A swing visits its bins in turn: a run of samples in one bin is summed in
-  // registers and stored once, so consecutive samples do not wait on memory.
-  int run_bin = 0;
-  std::size_t run_count = 0;
-  double run_lo = std::numeric_limits<double>::infinity(), run_hi = -run_lo;
-  auto flush = [&] {
-    const auto b = static_cast<std::size_t>(run_bin);
-    bin_count[b] += run_count;
-    angle_min[b] = std::min(angle_min[b], run_lo);
-    angle_max[b] = std::max(angle_max[b], run_hi);
-  };
+  std::vector<Bin> fine(kGapBins);
   std::array<int, kCoverageBlock> bins;
   std::array<double, kCoverageBlock> angles;
+  std::array<ChunkSpan, kCoverageBlock / kRunChunk> spans;
   for (Eigen::Index start = 0; start < points.cols(); start += kCoverageBlock) {
     const Eigen::Index count = std::min(kCoverageBlock, points.cols() - start);
-    bin_block(points.data() + 2 * start, count, center.x(), center.y(), bins.data(), angles.data());
-    for (Eigen::Index i = 0; i < count; ++i) {
-      const auto k = static_cast<std::size_t>(i);
-      if (bins[k] != run_bin) {
-        flush();
-        run_bin = bins[k];
-        run_count = 0;
-        run_lo = std::numeric_limits<double>::infinity();
-        run_hi = -run_lo;
+    bin_block(points.data() + 2 * start, count, center.x(), center.y(), bins.data(), angles.data(), spans.data());
+    for (Eigen::Index begin = 0; begin < count; begin += kRunChunk) {
+      const ChunkSpan& span = spans[static_cast<std::size_t>(begin / kRunChunk)];
+      const Eigen::Index end = std::min(begin + kRunChunk, count);
+      if (span.lo_bin == span.hi_bin) {
+        add_to(fine, span.lo_bin, static_cast<std::size_t>(end - begin), span.lo, span.hi);
+        continue;
       }
-      ++run_count;
-      run_lo = std::min(run_lo, angles[k]);
-      run_hi = std::max(run_hi, angles[k]);
+      for (Eigen::Index i = begin; i < end; ++i) {
+        const auto k = static_cast<std::size_t>(i);
+        add_to(fine, bins[k], 1, angles[k], angles[k]);
+      }
     }
   }
-  flush();
 
   Coverage coverage;
   for (std::size_t bin = 0; bin < static_cast<std::size_t>(kGapBins); ++bin)
-    coverage.samples_per_sector[bin / kBinsPerSector] += bin_count[bin];
+    coverage.samples_per_sector[bin / kBinsPerSector] += fine[bin].count;
   coverage.occupied_sectors = static_cast<int>(std::count_if(
       coverage.samples_per_sector.begin(), coverage.samples_per_sector.end(), [](std::size_t n) { return n > 0; }));
   coverage.full_turn = coverage.occupied_sectors == Coverage::kSectorCount;
@@ -490,8 +515,8 @@ Coverage angular_coverage(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen
   double gap = 0.0;
   for (int bin = 0; bin < kGapBins; ++bin) {
     const auto b = static_cast<std::size_t>(bin);
-    if (bin_count[b] == 0) continue;
-    const double lowest = angle_min[b], highest = angle_max[b];
+    if (fine[b].count == 0) continue;
+    const double lowest = fine[b].lo, highest = fine[b].hi;
     if (!any) {
       first_min = lowest;
       any = true;
