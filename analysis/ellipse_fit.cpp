@@ -406,7 +406,7 @@ inline double atan_small(double x) {
 }
 
 // Bin (0.1 deg, counter-clockwise from +x) and angle in [0, 360) deg of each
-// sample of a block, without atan2: the quadrant from the signs, then the angle
+// offset (dx, dy) of a block, without atan2: the quadrant from the signs, then the angle
 // a = atan(min / max) of |dx|, |dy| in [0, 45] deg, which lies along the
 // quadrant's first axis or back from its second (90 - a).
 constexpr Eigen::Index kCoverageBlock = 512;
@@ -422,11 +422,11 @@ struct ChunkSpan {
   double lo = 0.0, hi = 0.0;
 };
 
-SWINGLAB_VECTOR_CLONES void bin_block(const double* xy, Eigen::Index count, double cx, double cy, int* bins,
+SWINGLAB_VECTOR_CLONES void bin_block(const double* dxs, const double* dys, Eigen::Index count, int* bins,
                                       double* angles, ChunkSpan* spans) {
 #pragma omp simd
   for (Eigen::Index i = 0; i < count; ++i) {
-    const double dx = xy[2 * i] - cx, dy = xy[2 * i + 1] - cy;
+    const double dx = dxs[i], dy = dys[i];
     const double ax = std::abs(dx), ay = std::abs(dy);
     // Selects, not branches, so the loop vectorises. Quadrants 0 and 2 start on
     // the x axis (the angle is atan(ay / ax)), 1 and 3 on the y axis.
@@ -477,34 +477,44 @@ void add_to(std::vector<Bin>& bins, int bin, std::size_t samples, double lo, dou
   b.hi = std::max(b.hi, hi);
 }
 
-}  // namespace
+// The coverage of offsets from a centre, added block by block.
+class CoverageTally final : public CentredBlockSink {
+ public:
+  void add(const double* dx, const double* dy, Eigen::Index count) override {
+    for (Eigen::Index start = 0; start < count; start += kCoverageBlock) {
+      const Eigen::Index size = std::min(kCoverageBlock, count - start);
+      bin_block(dx + start, dy + start, size, bins_.data(), angles_.data(), spans_.data());
+      add_block(size);
+    }
+  }
+  Coverage result() const;
 
-Coverage angular_coverage(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& center) {
-  if (points.outerStride() != 2) return angular_coverage(Eigen::Matrix2Xd(points), center);
-  std::vector<Bin> fine(kGapBins);
-  std::array<int, kCoverageBlock> bins;
-  std::array<double, kCoverageBlock> angles;
-  std::array<ChunkSpan, kCoverageBlock / kRunChunk> spans;
-  for (Eigen::Index start = 0; start < points.cols(); start += kCoverageBlock) {
-    const Eigen::Index count = std::min(kCoverageBlock, points.cols() - start);
-    bin_block(points.data() + 2 * start, count, center.x(), center.y(), bins.data(), angles.data(), spans.data());
+ private:
+  void add_block(Eigen::Index count) {
     for (Eigen::Index begin = 0; begin < count; begin += kRunChunk) {
-      const ChunkSpan& span = spans[static_cast<std::size_t>(begin / kRunChunk)];
+      const ChunkSpan& span = spans_[static_cast<std::size_t>(begin / kRunChunk)];
       const Eigen::Index end = std::min(begin + kRunChunk, count);
       if (span.lo_bin == span.hi_bin) {
-        add_to(fine, span.lo_bin, static_cast<std::size_t>(end - begin), span.lo, span.hi);
+        add_to(fine_, span.lo_bin, static_cast<std::size_t>(end - begin), span.lo, span.hi);
         continue;
       }
       for (Eigen::Index i = begin; i < end; ++i) {
         const auto k = static_cast<std::size_t>(i);
-        add_to(fine, bins[k], 1, angles[k], angles[k]);
+        add_to(fine_, bins_[k], 1, angles_[k], angles_[k]);
       }
     }
   }
 
+  std::vector<Bin> fine_ = std::vector<Bin>(kGapBins);
+  std::array<int, kCoverageBlock> bins_;
+  std::array<double, kCoverageBlock> angles_;
+  std::array<ChunkSpan, kCoverageBlock / kRunChunk> spans_;
+};
+
+Coverage CoverageTally::result() const {
   Coverage coverage;
   for (std::size_t bin = 0; bin < static_cast<std::size_t>(kGapBins); ++bin)
-    coverage.samples_per_sector[bin / kBinsPerSector] += fine[bin].count;
+    coverage.samples_per_sector[bin / kBinsPerSector] += fine_[bin].count;
   coverage.occupied_sectors = static_cast<int>(std::count_if(
       coverage.samples_per_sector.begin(), coverage.samples_per_sector.end(), [](std::size_t n) { return n > 0; }));
   coverage.full_turn = coverage.occupied_sectors == Coverage::kSectorCount;
@@ -515,8 +525,8 @@ Coverage angular_coverage(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen
   double gap = 0.0;
   for (int bin = 0; bin < kGapBins; ++bin) {
     const auto b = static_cast<std::size_t>(bin);
-    if (fine[b].count == 0) continue;
-    const double lowest = fine[b].lo, highest = fine[b].hi;
+    if (fine_[b].count == 0) continue;
+    const double lowest = fine_[b].lo, highest = fine_[b].hi;
     if (!any) {
       first_min = lowest;
       any = true;
@@ -528,6 +538,22 @@ Coverage angular_coverage(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen
   // The wrap from the last sample round to the first; a single sample leaves 360.
   coverage.largest_gap_deg = any ? std::max(gap, first_min + 360.0 - previous_max) : 360.0;
   return coverage;
+}
+
+}  // namespace
+
+Coverage angular_coverage(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& center) {
+  CoverageTally tally;
+  std::array<double, kCoverageBlock> dx, dy;
+  for (Eigen::Index start = 0; start < points.cols(); start += kCoverageBlock) {
+    const Eigen::Index count = std::min(kCoverageBlock, points.cols() - start);
+    for (Eigen::Index i = 0; i < count; ++i) {
+      dx[static_cast<std::size_t>(i)] = points(0, start + i) - center.x();
+      dy[static_cast<std::size_t>(i)] = points(1, start + i) - center.y();
+    }
+    tally.add(dx.data(), dy.data(), count);
+  }
+  return tally.result();
 }
 
 std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, FitOptions options) {
@@ -652,7 +678,10 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
   // v^2/ry^2 - 1 (u, v along the axes), fused with their information matrix (the
   // direct fit's covariance when it is not refined): do the points trace an
   // ellipse at all? The refinement takes its first scale from this pass.
-  const RefinedEllipse direct = evaluate_ellipse(points, mean, spread, *g, options.refine);
+  // Unrefined, the fit's centre is the direct one: its coverage comes from this pass.
+  CoverageTally direct_coverage;
+  const RefinedEllipse direct =
+      evaluate_ellipse(points, mean, spread, *g, options.refine, options.refine ? nullptr : &direct_coverage);
   const double rms_n = std::sqrt(direct.inlier_r2 / count);
   const double direct_rms = spread * rms_n;
 
@@ -699,7 +728,7 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
   const double refined_rms_n = inliers > 0 ? std::sqrt(refined.inlier_r2 / static_cast<double>(inliers)) : 0.0;
   fit.rms_residual = spread * refined_rms_n;
   fit.rms_residual_pct = 100.0 * refined_rms_n / mean_radius_n;
-  fit.coverage = angular_coverage(points, fit.ellipse.center);
+  fit.coverage = options.refine ? angular_coverage(points, fit.ellipse.center) : direct_coverage.result();
 
   // Covariance sigma^2 (J'J)^-1 over the inliers, sigma^2 the M-estimator's
   // residual variance floored at kMinNoiseFraction of the radius.

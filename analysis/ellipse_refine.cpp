@@ -238,8 +238,12 @@ SWINGLAB_VECTOR_CLONES Pass accumulate(Eigen::Ref<const Eigen::Matrix2Xd> points
 // by the constant rotation (to_centre, applied to the sums once), and
 // K_phi = u v (1/rx^2 - 1/ry^2) (1 - h (1/rx^2 + 1/ry^2)). The same sums as
 // accumulate's, to rounding.
+// Samples per block of the plain pass: their offsets from the centre (8 KiB on
+// the stack) go to the sink after each block's vectorised loop.
+constexpr Eigen::Index kCentredBlock = 512;
+
 SWINGLAB_VECTOR_CLONES Pass plain_pass(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean,
-                                       double inv_spread, const EllipseGeometry& g) {
+                                       double inv_spread, const EllipseGeometry& g, CentredBlockSink* sink) {
   const double cphi = std::cos(g.phi), sphi = std::sin(g.phi);
   const double irx = 1.0 / g.rx, iry = 1.0 / g.ry;
   const double irx2 = irx * irx, iry2 = iry * iry;
@@ -251,44 +255,51 @@ SWINGLAB_VECTOR_CLONES Pass plain_pass(Eigen::Ref<const Eigen::Matrix2Xd> points
          h42 = 0, h43 = 0, h44 = 0;  // lower triangle of sum K K' q, the centre along the axes (u, v)
   double g2_sum = 0.0, measured = 0.0;
   const Eigen::Index n = points.cols();
+  std::array<double, kCentredBlock> block_dx, block_dy;
+  for (Eigen::Index begin = 0; begin < n; begin += kCentredBlock) {
+    const Eigen::Index end = std::min(begin + kCentredBlock, n);
 #pragma omp simd reduction(+ : h00, h10, h11, h20, h21, h22, h30, h31, h32, h33, h40, h41, h42, h43, h44, g2_sum, \
                                measured)
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const double x = (data[2 * i] - mx) * inv_spread;
-    const double y = (data[2 * i + 1] - my) * inv_spread;
-    const double dx = x - cx, dy = y - cy;
-    const double u = cphi * dx + sphi * dy;
-    const double v = -sphi * dx + cphi * dy;
-    const double ur = u * irx2, vr = v * iry2;
-    const double gradient2 = ur * ur + vr * vr;  // |grad G / 2|^2
-    // A point at the exact centre has no direction to measure along: it counts nowhere.
-    const double measurable = static_cast<double>(gradient2 > 0.0);
-    const double q = measurable / (gradient2 + (1.0 - measurable));
-    const double G = u * ur + v * vr - 1.0;
-    g2_sum += q * G * G;
-    measured += measurable;
-    const double h = 0.5 * G * q;
-    const double k0 = ur * (1.0 - h * irx2);
-    const double k1 = vr * (1.0 - h * iry2);
-    const double k2 = irx * ur * (2.0 * h * ur - u);
-    const double k3 = iry * vr * (2.0 * h * vr - v);
-    const double k4 = u * v * axis_difference * (1.0 - h * axis_sum);
-    const double q0 = q * k0, q1 = q * k1, q2 = q * k2, q3 = q * k3, q4 = q * k4;
-    h00 += q0 * k0;
-    h10 += q1 * k0;
-    h11 += q1 * k1;
-    h20 += q2 * k0;
-    h21 += q2 * k1;
-    h22 += q2 * k2;
-    h30 += q3 * k0;
-    h31 += q3 * k1;
-    h32 += q3 * k2;
-    h33 += q3 * k3;
-    h40 += q4 * k0;
-    h41 += q4 * k1;
-    h42 += q4 * k2;
-    h43 += q4 * k3;
-    h44 += q4 * k4;
+    for (Eigen::Index i = begin; i < end; ++i) {
+      const double x = (data[2 * i] - mx) * inv_spread;
+      const double y = (data[2 * i + 1] - my) * inv_spread;
+      const double dx = x - cx, dy = y - cy;
+      block_dx[static_cast<std::size_t>(i - begin)] = dx;
+      block_dy[static_cast<std::size_t>(i - begin)] = dy;
+      const double u = cphi * dx + sphi * dy;
+      const double v = -sphi * dx + cphi * dy;
+      const double ur = u * irx2, vr = v * iry2;
+      const double gradient2 = ur * ur + vr * vr;  // |grad G / 2|^2
+      // A point at the exact centre has no direction to measure along: it counts nowhere.
+      const double measurable = static_cast<double>(gradient2 > 0.0);
+      const double q = measurable / (gradient2 + (1.0 - measurable));
+      const double G = u * ur + v * vr - 1.0;
+      g2_sum += q * G * G;
+      measured += measurable;
+      const double h = 0.5 * G * q;
+      const double k0 = ur * (1.0 - h * irx2);
+      const double k1 = vr * (1.0 - h * iry2);
+      const double k2 = irx * ur * (2.0 * h * ur - u);
+      const double k3 = iry * vr * (2.0 * h * vr - v);
+      const double k4 = u * v * axis_difference * (1.0 - h * axis_sum);
+      const double q0 = q * k0, q1 = q * k1, q2 = q * k2, q3 = q * k3, q4 = q * k4;
+      h00 += q0 * k0;
+      h10 += q1 * k0;
+      h11 += q1 * k1;
+      h20 += q2 * k0;
+      h21 += q2 * k1;
+      h22 += q2 * k2;
+      h30 += q3 * k0;
+      h31 += q3 * k1;
+      h32 += q3 * k2;
+      h33 += q3 * k3;
+      h40 += q4 * k0;
+      h41 += q4 * k1;
+      h42 += q4 * k2;
+      h43 += q4 * k3;
+      h44 += q4 * k4;
+    }
+    if (sink) sink->add(block_dx.data(), block_dy.data(), end - begin);
   }
   Matrix5d along_axes;
   along_axes << h00, h10, h20, h30, h40,  //
@@ -481,15 +492,16 @@ RefinedEllipse refine_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, const E
 }
 
 RefinedEllipse evaluate_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double spread,
-                                const EllipseGeometry& geometry, bool with_scale) {
-  if (points.outerStride() != 2) return evaluate_ellipse(Eigen::Matrix2Xd(points), mean, spread, geometry, with_scale);
+                                const EllipseGeometry& geometry, bool with_scale, CentredBlockSink* sink) {
+  if (points.outerStride() != 2)
+    return evaluate_ellipse(Eigen::Matrix2Xd(points), mean, spread, geometry, with_scale, sink);
   Pass pass;
   int passes = 0;
   double scale = 0.0;
   if (with_scale) {
     scale = scale_at(points, mean, 1.0 / spread, geometry, pass, passes);
   } else {
-    pass = plain_pass(points, mean, 1.0 / spread, geometry);
+    pass = plain_pass(points, mean, 1.0 / spread, geometry, sink);
     passes = 1;
   }
   RefinedEllipse out = summarise(geometry, pass);

@@ -56,11 +56,24 @@ struct RefinedEllipse {
 RefinedEllipse refine_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double spread,
                               const EllipseGeometry& start, double start_scale = 0.0);
 
+// Receives the samples block by block, as offsets (dx, dy) from the ellipse's
+// centre in normalised units, from the pass that computes them anyway (the
+// angular coverage around the direct fit's centre costs no read of its own).
+class CentredBlockSink {
+ public:
+  virtual void add(const double* dx, const double* dy, Eigen::Index count) = 0;
+
+ protected:
+  ~CentredBlockSink() = default;
+};
+
 // The same summary of geometry itself in one plain least-squares pass (every
 // weight 1, no outliers): what the direct fit alone determines. With
-// with_scale, the pass also gives the robust scale of its residuals (scale).
+// with_scale, the pass also gives the robust scale of its residuals (scale);
+// without it, sink (if any) receives every sample's offset from the centre.
 RefinedEllipse evaluate_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double spread,
-                                const EllipseGeometry& geometry, bool with_scale = false);
+                                const EllipseGeometry& geometry, bool with_scale = false,
+                                CentredBlockSink* sink = nullptr);
 
 // The median of many non-negative values (|residuals|) in one pass and fixed
 // memory: a bin is a double's exponent and its top 10 mantissa bits, so it spans
