@@ -247,12 +247,18 @@ Conic conic_of_geometry(const Geometry& g) {
 }
 
 // Compensated direction (seed paper eq. 5-7) of the point p under geometry g, as an
-// angle: R(phi) diag(1, rx/ry) R(-phi) (p - c).
-double compensated_angle(const Geometry& g, const Eigen::Vector2d& p) {
-  const Eigen::Matrix2d rotation = Eigen::Rotation2Dd(g.phi).toRotationMatrix();
+// angle: R(phi) diag(1, rx/ry) R(-phi) (p - c), with rotation = R(g.phi).
+double compensated_angle(const Geometry& g, const Eigen::Matrix2d& rotation, const Eigen::Vector2d& p) {
   const Eigen::Vector2d local = rotation.transpose() * (p - Eigen::Vector2d(g.cx, g.cy));
   const Eigen::Vector2d mapped = rotation * Eigen::Vector2d(local.x(), local.y() * g.rx / g.ry);
   return std::atan2(mapped.y(), mapped.x());
+}
+
+// The difference of two angles in (-pi, pi] brought to [-pi, pi]: what
+// std::remainder(d, 2 pi) gives, as d -+ 2 pi is exact there (Sterbenz).
+double wrapped_difference(double d) {
+  constexpr double kTurn = 2.0 * std::numbers::pi;
+  return d > std::numbers::pi ? d - kTurn : (d < -std::numbers::pi ? d + kTurn : d);
 }
 
 // Worst 1-sigma heading error over a full turn, in degrees, that the covariance
@@ -264,6 +270,9 @@ double predicted_heading_error_deg(const Geometry& g, const Eigen::MatrixXd& cov
   const Eigen::Index used = covariance.rows();
   Eigen::MatrixXd derivatives(used, kPredictionHeadings);
   const Eigen::Matrix2d rotation = Eigen::Rotation2Dd(g.phi).toRotationMatrix();
+  // R(phi +- step), for the perturbed phi; every other perturbation keeps R(phi).
+  const Eigen::Matrix2d rotation_plus = Eigen::Rotation2Dd(g.phi + kDerivativeStep).toRotationMatrix();
+  const Eigen::Matrix2d rotation_minus = Eigen::Rotation2Dd(g.phi - kDerivativeStep).toRotationMatrix();
   for (int k = 0; k < kPredictionHeadings; ++k) {
     const double t = 2.0 * std::numbers::pi * k / kPredictionHeadings;
     const Eigen::Vector2d p =
@@ -274,8 +283,9 @@ double predicted_heading_error_deg(const Geometry& g, const Eigen::MatrixXd& cov
       double* const minus_parameters[5] = {&minus.cx, &minus.cy, &minus.rx, &minus.ry, &minus.phi};
       *plus_parameters[j] += kDerivativeStep;
       *minus_parameters[j] -= kDerivativeStep;
-      const double difference =
-          std::remainder(compensated_angle(plus, p) - compensated_angle(minus, p), 2.0 * std::numbers::pi);
+      const bool turned = j == 4;
+      const double difference = wrapped_difference(compensated_angle(plus, turned ? rotation_plus : rotation, p) -
+                                                   compensated_angle(minus, turned ? rotation_minus : rotation, p));
       derivatives(j, k) = difference / (2.0 * kDerivativeStep);
     }
   }
