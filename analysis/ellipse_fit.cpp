@@ -247,12 +247,18 @@ Conic conic_of_geometry(const Geometry& g) {
 }
 
 // Compensated direction (seed paper eq. 5-7) of the point p under geometry g, as an
-// angle: R(phi) diag(1, rx/ry) R(-phi) (p - c).
-double compensated_angle(const Geometry& g, const Eigen::Vector2d& p) {
-  const Eigen::Matrix2d rotation = Eigen::Rotation2Dd(g.phi).toRotationMatrix();
+// angle: R(phi) diag(1, rx/ry) R(-phi) (p - c), with rotation = R(g.phi).
+double compensated_angle(const Geometry& g, const Eigen::Matrix2d& rotation, const Eigen::Vector2d& p) {
   const Eigen::Vector2d local = rotation.transpose() * (p - Eigen::Vector2d(g.cx, g.cy));
   const Eigen::Vector2d mapped = rotation * Eigen::Vector2d(local.x(), local.y() * g.rx / g.ry);
   return std::atan2(mapped.y(), mapped.x());
+}
+
+// The difference of two angles in (-pi, pi] brought to [-pi, pi]: what
+// std::remainder(d, 2 pi) gives, as d -+ 2 pi is exact there (Sterbenz).
+double wrapped_difference(double d) {
+  constexpr double kTurn = 2.0 * std::numbers::pi;
+  return d > std::numbers::pi ? d - kTurn : (d < -std::numbers::pi ? d + kTurn : d);
 }
 
 // Worst 1-sigma heading error over a full turn, in degrees, that the covariance
@@ -264,6 +270,9 @@ double predicted_heading_error_deg(const Geometry& g, const Eigen::MatrixXd& cov
   const Eigen::Index used = covariance.rows();
   Eigen::MatrixXd derivatives(used, kPredictionHeadings);
   const Eigen::Matrix2d rotation = Eigen::Rotation2Dd(g.phi).toRotationMatrix();
+  // R(phi +- step), for the perturbed phi; every other perturbation keeps R(phi).
+  const Eigen::Matrix2d rotation_plus = Eigen::Rotation2Dd(g.phi + kDerivativeStep).toRotationMatrix();
+  const Eigen::Matrix2d rotation_minus = Eigen::Rotation2Dd(g.phi - kDerivativeStep).toRotationMatrix();
   for (int k = 0; k < kPredictionHeadings; ++k) {
     const double t = 2.0 * std::numbers::pi * k / kPredictionHeadings;
     const Eigen::Vector2d p =
@@ -274,8 +283,9 @@ double predicted_heading_error_deg(const Geometry& g, const Eigen::MatrixXd& cov
       double* const minus_parameters[5] = {&minus.cx, &minus.cy, &minus.rx, &minus.ry, &minus.phi};
       *plus_parameters[j] += kDerivativeStep;
       *minus_parameters[j] -= kDerivativeStep;
-      const double difference =
-          std::remainder(compensated_angle(plus, p) - compensated_angle(minus, p), 2.0 * std::numbers::pi);
+      const bool turned = j == 4;
+      const double difference = wrapped_difference(compensated_angle(plus, turned ? rotation_plus : rotation, p) -
+                                                   compensated_angle(minus, turned ? rotation_minus : rotation, p));
       derivatives(j, k) = difference / (2.0 * kDerivativeStep);
     }
   }
@@ -381,126 +391,140 @@ Moments rescaled(Moments m, double ratio) {
           m.m12 * r3, m.m03 * r3, m.m20 * r2, m.m11 * r2, m.m02 * r2, m.m10 * ratio, m.m01 * ratio};
 }
 
-// Angles without a per-sample atan2: the octant of (dx, dy) from the signs and
-// the larger of |dx|, |dy|, and within it t = min / max = tan(a), a in [0, 45]
-// deg. A 0.1-deg bin is then a comparison of t with tan(j / 10 deg): a uniform
-// grid of kTanCells cells in t (narrower than any bin, as tan' >= 1) gives the
-// candidate j, and one comparison with the next boundary settles it.
-constexpr int kBinsPerOctant = kGapBins / 8;
 constexpr int kBinsPerSector = kGapBins / Coverage::kSectorCount;
-constexpr int kTanCells = 1024;
+constexpr double kBinsPerDeg = kGapBins / 360.0;
 
-// Below this the angle 360 - a deg rounds to 360 in double, which the angle in
-// [0, 360) calls 0: such a sample goes to bin 0 (ulp(360) / 2, in radians).
-constexpr double kTurnRoundingRad = 0x1p-45 * std::numbers::pi / 180.0;
+// tan(pi/8): above it atan(t) = pi/4 + atan((t - 1) / (t + 1)), so that the
+// polynomial below only sees |x| <= tan(pi/8).
+constexpr double kTanEighthTurn = 0.41421356237309503;
 
-struct TanTables {
-  std::array<double, kBinsPerOctant + 2> boundary{};  // tan(j * 0.1 deg); 1 at 45 deg, then +inf
-  std::array<int, kTanCells + 1> first{};             // largest j with boundary[j] <= cell / kTanCells
-};
-
-const TanTables& tan_tables() {
-  static const TanTables tables = [] {
-    TanTables t;
-    for (int j = 0; j < kBinsPerOctant; ++j) t.boundary[static_cast<std::size_t>(j)] = std::tan(j * 0.1 / kRadToDeg);
-    t.boundary[kBinsPerOctant] = 1.0;
-    t.boundary[kBinsPerOctant + 1] = std::numeric_limits<double>::infinity();
-    int j = 0;
-    for (int cell = 0; cell <= kTanCells; ++cell) {
-      const double start = static_cast<double>(cell) / kTanCells;
-      while (t.boundary[static_cast<std::size_t>(j + 1)] <= start) ++j;
-      t.first[static_cast<std::size_t>(cell)] = j;
-    }
-    return t;
-  }();
-  return tables;
+// atan(x) for |x| < 7/16 as x - x z P(z), z = x^2, with the coefficients of
+// fdlibm's s_atan.c (its error there is below one unit in the last place, far
+// below a 0.1-deg bin), evaluated in two chains of z^2 for the vector units.
+inline double atan_small(double x) {
+  const double z = x * x, w = z * z;
+  const double even = 3.33333333333329318027e-01 +
+                      w * (1.42857142725034663711e-01 +
+                           w * (9.09088713343650656196e-02 +
+                                w * (6.66107313738753120669e-02 +
+                                     w * (4.97687799461593236017e-02 + w * 1.62858201153657823623e-02))));
+  const double odd = -1.99999999998764832476e-01 +
+                     w * (-1.11111104054623557880e-01 +
+                          w * (-7.69187620504482999495e-02 +
+                               w * (-5.83357013379057348645e-02 + w * -3.65315727442169155270e-02)));
+  return x - x * (z * even + w * odd);
 }
 
-// Degrees of bin b's key t: octants with an even index run counter-clockwise
-// from their start (45 o + a), odd ones clockwise from their end (45 (o + 1) - a).
-double bin_angle_deg(int bin, double t) {
-  const int octant = std::min(bin / kBinsPerOctant, 7);
-  const double a = std::atan(t) * kRadToDeg;
-  return octant % 2 == 0 ? 45.0 * octant + a : 45.0 * (octant + 1) - a;
-}
-
-// Bin (0.1 deg, counter-clockwise from +x) and key t of each sample of a block.
+// Bin (0.1 deg, counter-clockwise from +x) and angle in [0, 360) deg of each
+// offset (dx, dy) of a block, without atan2: the quadrant from the signs, then the angle
+// a = atan(min / max) of |dx|, |dy| in [0, 45] deg, which lies along the
+// quadrant's first axis or back from its second (90 - a).
 constexpr Eigen::Index kCoverageBlock = 512;
 
-SWINGLAB_VECTOR_CLONES void bin_block(const double* xy, Eigen::Index count, double cx, double cy, const TanTables& tables, int* bins,
-               double* keys) {
-  const double* const boundary = tables.boundary.data();
-  const int* const first = tables.first.data();
+// The bins and angles of each kRunChunk samples of a block, summarised: a chunk
+// that lies in one bin (a swing stays about N / 3600 samples in each) is then
+// added as one run, without a look at each of its samples.
+constexpr Eigen::Index kRunChunk = 32;
+static_assert(kCoverageBlock % kRunChunk == 0);
+
+struct ChunkSpan {
+  int lo_bin = 0, hi_bin = 0;
+  double lo = 0.0, hi = 0.0;
+};
+
+SWINGLAB_VECTOR_CLONES void bin_block(const double* dxs, const double* dys, Eigen::Index count, int* bins,
+                                      double* angles, ChunkSpan* spans) {
 #pragma omp simd
   for (Eigen::Index i = 0; i < count; ++i) {
-    const double dx = xy[2 * i] - cx, dy = xy[2 * i + 1] - cy;
+    const double dx = dxs[i], dy = dys[i];
     const double ax = std::abs(dx), ay = std::abs(dy);
-    // Choices as 0/1 integers and selects, not branches, so the loop vectorises.
-    const int west = static_cast<int>(dx < 0.0), south = static_cast<int>(dy < 0.0);
-    const int quadrant = 2 * south + (south ^ west);
-    // Quadrants 0 and 2 start on the x axis, 1 and 3 on the y axis.
-    const int x_major = static_cast<int>(ax >= ay), y_major = static_cast<int>(ay >= ax);
-    const int ascending = x_major + (quadrant & 1) * (y_major - x_major);
-    const int octant = 2 * quadrant + 1 - ascending;
+    // Selects, not branches, so the loop vectorises. Quadrants 0 and 2 start on
+    // the x axis (the angle is atan(ay / ax)), 1 and 3 on the y axis.
+    const bool west = dx < 0.0, south = dy < 0.0;
+    const double quadrant = south ? (west ? 2.0 : 3.0) : (west ? 1.0 : 0.0);
+    const double along = (west == south) ? ay : ax;  // the coordinate across the quadrant's first axis
     const double lo = ax < ay ? ax : ay, hi = ax < ay ? ay : ax;
-    double t = lo / (hi > 0.0 ? hi : 1.0);
-    t = ((t >= 0.0) & (t <= 1.0)) ? t : 0.0;  // NaN coordinates: counted, at the octant's start
-    const int candidate = first[static_cast<int>(t * kTanCells)];
-    const int j = candidate + static_cast<int>(t >= boundary[candidate + 1]);  // floor(10 a)
-    const int ceil_j = j + static_cast<int>(t > boundary[j]);                 // ceil(10 a)
-    const int descending_bin = kBinsPerOctant * (octant + 1) - ceil_j;
-    const int bin = descending_bin + ascending * (kBinsPerOctant * octant + j - descending_bin);
-    const bool wraps = (bin >= kGapBins) | ((octant == 7) & (t < kTurnRoundingRad));
-    bins[i] = wraps ? 0 : bin;
-    keys[i] = wraps ? 0.0 : t;
+    const bool wide = lo > kTanEighthTurn * hi;
+    const double denominator = wide ? lo + hi : hi;
+    double x = (wide ? lo - hi : lo) / (denominator > 0.0 ? denominator : 1.0);
+    x = ((x >= -1.0) & (x <= 1.0)) ? x : 0.0;  // NaN coordinates: counted, at the quadrant's start
+    const double a = ((wide ? std::numbers::pi / 4.0 : 0.0) + atan_small(x)) * kRadToDeg;
+    double angle = 90.0 * quadrant + (along <= lo ? a : 90.0 - a);
+    angle = angle < 360.0 ? angle : 0.0;  // 360 - a rounded to 360: the turn's start, as atan2 + 360 is
+    const int bin = static_cast<int>(angle * kBinsPerDeg);
+    bins[i] = bin < kGapBins ? bin : kGapBins - 1;
+    angles[i] = angle;
+  }
+  for (Eigen::Index begin = 0; begin < count; begin += kRunChunk) {
+    const Eigen::Index end = std::min(begin + kRunChunk, count);
+    int lo_bin = kGapBins, hi_bin = -1;
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+#pragma omp simd reduction(min : lo_bin, lo) reduction(max : hi_bin, hi)
+    for (Eigen::Index i = begin; i < end; ++i) {
+      lo_bin = bins[i] < lo_bin ? bins[i] : lo_bin;
+      hi_bin = bins[i] > hi_bin ? bins[i] : hi_bin;
+      lo = angles[i] < lo ? angles[i] : lo;
+      hi = angles[i] > hi ? angles[i] : hi;
+    }
+    spans[begin / kRunChunk] = {lo_bin, hi_bin, lo, hi};
   }
 }
 
-}  // namespace
+// Per fine bin, the samples and the smallest and largest angle seen: the widest
+// empty arc lies between one occupied bin's last angle and the next one's first.
+struct Bin {
+  std::size_t count = 0;
+  double lo = std::numeric_limits<double>::infinity();
+  double hi = -std::numeric_limits<double>::infinity();
+};
 
-Coverage angular_coverage(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& center) {
-  if (points.outerStride() != 2) return angular_coverage(Eigen::Matrix2Xd(points), center);
-  const TanTables& tables = tan_tables();
-  // Per fine bin, the samples and the smallest and largest key seen: the widest
-  // empty arc lies between one occupied bin's last angle and the next one's first.
-  std::vector<std::size_t> bin_count(kGapBins, 0);
-  std::vector<double> key_min(kGapBins, std::numeric_limits<double>::infinity());
-  std::vector<double> key_max(kGapBins, -std::numeric_limits<double>::infinity());
-  // A swing visits its bins in turn: a run of samples in one bin is summed in
-  // registers and stored once, so consecutive samples do not wait on memory.
-  int run_bin = 0;
-  std::size_t run_count = 0;
-  double run_lo = std::numeric_limits<double>::infinity(), run_hi = -run_lo;
-  auto flush = [&] {
-    const auto b = static_cast<std::size_t>(run_bin);
-    bin_count[b] += run_count;
-    key_min[b] = std::min(key_min[b], run_lo);
-    key_max[b] = std::max(key_max[b], run_hi);
-  };
-  std::array<int, kCoverageBlock> bins;
-  std::array<double, kCoverageBlock> keys;
-  for (Eigen::Index start = 0; start < points.cols(); start += kCoverageBlock) {
-    const Eigen::Index count = std::min(kCoverageBlock, points.cols() - start);
-    bin_block(points.data() + 2 * start, count, center.x(), center.y(), tables, bins.data(), keys.data());
-    for (Eigen::Index i = 0; i < count; ++i) {
-      const auto k = static_cast<std::size_t>(i);
-      if (bins[k] != run_bin) {
-        flush();
-        run_bin = bins[k];
-        run_count = 0;
-        run_lo = std::numeric_limits<double>::infinity();
-        run_hi = -run_lo;
-      }
-      ++run_count;
-      run_lo = std::min(run_lo, keys[k]);
-      run_hi = std::max(run_hi, keys[k]);
+// Adds samples in bin with angles within [lo, hi], without a branch: noisy
+// samples hop between neighbouring bins, which no branch predicts.
+void add_to(std::vector<Bin>& bins, int bin, std::size_t samples, double lo, double hi) {
+  Bin& b = bins[static_cast<std::size_t>(bin)];
+  b.count += samples;
+  b.lo = std::min(b.lo, lo);
+  b.hi = std::max(b.hi, hi);
+}
+
+// The coverage of offsets from a centre, added block by block.
+class CoverageTally final : public CentredBlockSink {
+ public:
+  void add(const double* dx, const double* dy, Eigen::Index count) override {
+    for (Eigen::Index start = 0; start < count; start += kCoverageBlock) {
+      const Eigen::Index size = std::min(kCoverageBlock, count - start);
+      bin_block(dx + start, dy + start, size, bins_.data(), angles_.data(), spans_.data());
+      add_block(size);
     }
   }
-  flush();
+  Coverage result() const;
 
+ private:
+  void add_block(Eigen::Index count) {
+    for (Eigen::Index begin = 0; begin < count; begin += kRunChunk) {
+      const ChunkSpan& span = spans_[static_cast<std::size_t>(begin / kRunChunk)];
+      const Eigen::Index end = std::min(begin + kRunChunk, count);
+      if (span.lo_bin == span.hi_bin) {
+        add_to(fine_, span.lo_bin, static_cast<std::size_t>(end - begin), span.lo, span.hi);
+        continue;
+      }
+      for (Eigen::Index i = begin; i < end; ++i) {
+        const auto k = static_cast<std::size_t>(i);
+        add_to(fine_, bins_[k], 1, angles_[k], angles_[k]);
+      }
+    }
+  }
+
+  std::vector<Bin> fine_ = std::vector<Bin>(kGapBins);
+  std::array<int, kCoverageBlock> bins_;
+  std::array<double, kCoverageBlock> angles_;
+  std::array<ChunkSpan, kCoverageBlock / kRunChunk> spans_;
+};
+
+Coverage CoverageTally::result() const {
   Coverage coverage;
   for (std::size_t bin = 0; bin < static_cast<std::size_t>(kGapBins); ++bin)
-    coverage.samples_per_sector[bin / kBinsPerSector] += bin_count[bin];
+    coverage.samples_per_sector[bin / kBinsPerSector] += fine_[bin].count;
   coverage.occupied_sectors = static_cast<int>(std::count_if(
       coverage.samples_per_sector.begin(), coverage.samples_per_sector.end(), [](std::size_t n) { return n > 0; }));
   coverage.full_turn = coverage.occupied_sectors == Coverage::kSectorCount;
@@ -511,9 +535,8 @@ Coverage angular_coverage(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen
   double gap = 0.0;
   for (int bin = 0; bin < kGapBins; ++bin) {
     const auto b = static_cast<std::size_t>(bin);
-    if (bin_count[b] == 0) continue;
-    const double at_min = bin_angle_deg(bin, key_min[b]), at_max = bin_angle_deg(bin, key_max[b]);
-    const double lowest = std::min(at_min, at_max), highest = std::max(at_min, at_max);
+    if (fine_[b].count == 0) continue;
+    const double lowest = fine_[b].lo, highest = fine_[b].hi;
     if (!any) {
       first_min = lowest;
       any = true;
@@ -525,6 +548,22 @@ Coverage angular_coverage(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen
   // The wrap from the last sample round to the first; a single sample leaves 360.
   coverage.largest_gap_deg = any ? std::max(gap, first_min + 360.0 - previous_max) : 360.0;
   return coverage;
+}
+
+}  // namespace
+
+Coverage angular_coverage(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& center) {
+  CoverageTally tally;
+  std::array<double, kCoverageBlock> dx, dy;
+  for (Eigen::Index start = 0; start < points.cols(); start += kCoverageBlock) {
+    const Eigen::Index count = std::min(kCoverageBlock, points.cols() - start);
+    for (Eigen::Index i = 0; i < count; ++i) {
+      dx[static_cast<std::size_t>(i)] = points(0, start + i) - center.x();
+      dy[static_cast<std::size_t>(i)] = points(1, start + i) - center.y();
+    }
+    tally.add(dx.data(), dy.data(), count);
+  }
+  return tally.result();
 }
 
 std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, FitOptions options) {
@@ -649,7 +688,10 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
   // v^2/ry^2 - 1 (u, v along the axes), fused with their information matrix (the
   // direct fit's covariance when it is not refined): do the points trace an
   // ellipse at all? The refinement takes its first scale from this pass.
-  const RefinedEllipse direct = evaluate_ellipse(points, mean, spread, *g, options.refine);
+  // Unrefined, the fit's centre is the direct one: its coverage comes from this pass.
+  CoverageTally direct_coverage;
+  const RefinedEllipse direct =
+      evaluate_ellipse(points, mean, spread, *g, options.refine, options.refine ? nullptr : &direct_coverage);
   const double rms_n = std::sqrt(direct.inlier_r2 / count);
   const double direct_rms = spread * rms_n;
 
@@ -696,7 +738,7 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
   const double refined_rms_n = inliers > 0 ? std::sqrt(refined.inlier_r2 / static_cast<double>(inliers)) : 0.0;
   fit.rms_residual = spread * refined_rms_n;
   fit.rms_residual_pct = 100.0 * refined_rms_n / mean_radius_n;
-  fit.coverage = angular_coverage(points, fit.ellipse.center);
+  fit.coverage = options.refine ? angular_coverage(points, fit.ellipse.center) : direct_coverage.result();
 
   // Covariance sigma^2 (J'J)^-1 over the inliers, sigma^2 the M-estimator's
   // residual variance floored at kMinNoiseFraction of the radius.
