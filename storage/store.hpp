@@ -419,6 +419,17 @@ class Store {
   // NotFound for an unknown job, or for a deleted log when step.result is set
   // (record it as Skipped then); Invalid for a Skipped step with a result.
   Result<JobProgress> record_batch_step(std::int64_t job_id, const BatchStep& step);
+  // Records several logs of a running batch job (ascending log ids) in one
+  // transaction, as record_batch_step does each: their results are saved, the
+  // cursor moves once, to the last step's log, and each log is counted. All or
+  // nothing: NotFound when any step with a result names a deleted log (record
+  // the steps one by one then), and the Conflict and Invalid of
+  // record_batch_step for any step; an empty span changes nothing.
+  Result<JobProgress> record_batch_steps(std::int64_t job_id, std::span<const BatchStep> steps);
+  // Saves the results of several steps in one transaction, as save_analysis
+  // does each (a batch outside the job queue). All or nothing: NotFound when
+  // any step names a deleted log.
+  Result<void> save_batch_results(std::span<const BatchStep> steps);
   // Pushes a running job's lease to now + lease (long batch jobs). Conflict/NotFound.
   Result<void> extend_job_lease(std::int64_t id, std::chrono::seconds lease);
   // At startup: running jobs whose lease ended before now go back to queued

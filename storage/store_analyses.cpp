@@ -5,6 +5,7 @@
 #include "storage/codec.hpp"
 #include "storage/store_impl.hpp"
 
+#include <span>
 #include <utility>
 
 namespace swinglab::storage {
@@ -60,6 +61,22 @@ Result<AnalysisRecord> detail::upsert_analysis(sql::Connection& db, std::int64_t
           kAnalysisColumns,
       read_analysis_row, sql::error(Kind::Io, "saving an analysis returned no row"), log_id,
       analysis.analysis_version, analysis.parameters_key, analysis.result, codec::now_text());
+}
+
+Result<void> detail::upsert_step_results(sql::Connection& db, std::span<const BatchStep> steps) {
+  for (const BatchStep& step : steps) {
+    if (!step.result) continue;
+    auto saved = upsert_analysis(db, step.log_id, *step.result);
+    if (!saved) return std::unexpected(saved.error());
+  }
+  return {};
+}
+
+Result<void> Store::save_batch_results(std::span<const BatchStep> steps) {
+  SWINGLAB_LEASE(db);
+  SWINGLAB_BEGIN(transaction, db, Immediate);
+  SWINGLAB_TRY(detail::upsert_step_results(db, steps));
+  return transaction->commit();
 }
 
 Result<AnalysisRecord> Store::save_analysis(std::int64_t log_id, const std::string& analysis_version,

@@ -11,6 +11,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -83,6 +84,9 @@ Result<void> require_log(sql::Connection& db, std::int64_t id);
 // Inserts or replaces a result inside the caller's transaction. NotFound for
 // an unknown log.
 Result<AnalysisRecord> upsert_analysis(sql::Connection& db, std::int64_t log_id, const NewAnalysis& analysis);
+// Upserts the result of each step that has one, inside the caller's
+// transaction. NotFound for a step of an unknown log.
+Result<void> upsert_step_results(sql::Connection& db, std::span<const BatchStep> steps);
 
 // ---- jobs (store_jobs.cpp) ----
 // A new queued job inside the caller's transaction.

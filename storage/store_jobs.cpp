@@ -7,6 +7,7 @@
 #include "storage/store_impl.hpp"
 
 #include <initializer_list>
+#include <span>
 #include <utility>
 
 namespace swinglab::storage {
@@ -91,6 +92,43 @@ Result<void> require_before_cursor(sql::Connection& db, std::int64_t job_id, std
 JobProgress read_progress_row(const sql::Statement& row) {
   return JobProgress{row.int64_at(0),          row.int64_at(1),         row.int64_at(2),
                      row.int64_at(3),          row.optional_int64_at(4), row.optional_int64_at(5)};
+}
+
+constexpr const char* kSelectProgress =
+    "SELECT progress_done, progress_total, progress_failed, progress_skipped, progress_cursor, progress_through "
+    "FROM jobs WHERE id = ?1";
+
+// Invalid for a Skipped step with a result, or for steps out of ascending log order.
+Result<void> check_steps(std::span<const BatchStep> steps) {
+  for (std::size_t i = 0; i < steps.size(); ++i) {
+    if (steps[i].kind == BatchStepKind::Skipped && steps[i].result) {
+      return std::unexpected(error(Kind::Invalid, "a skipped log has no result to save"));
+    }
+    if (i > 0 && steps[i].log_id <= steps[i - 1].log_id) {
+      return std::unexpected(error(Kind::Invalid, "batch steps must be in ascending log order"));
+    }
+  }
+  return {};
+}
+
+// What a set of steps adds to a batch's progress counts.
+struct StepCounts {
+  std::int64_t done = 0;
+  std::int64_t failed = 0;
+  std::int64_t skipped = 0;
+};
+
+StepCounts count_steps(std::span<const BatchStep> steps) {
+  StepCounts counts;
+  for (const BatchStep& step : steps) {
+    if (step.kind == BatchStepKind::Skipped) {
+      ++counts.skipped;
+    } else {
+      ++counts.done;
+      if (step.kind == BatchStepKind::Failed) ++counts.failed;
+    }
+  }
+  return counts;
 }
 
 }  // namespace
@@ -227,19 +265,21 @@ Result<void> Store::update_job_progress(std::int64_t id, const JobProgress& prog
 }
 
 Result<JobProgress> Store::record_batch_step(std::int64_t job_id, const BatchStep& step) {
-  if (step.kind == BatchStepKind::Skipped && step.result) {
-    return std::unexpected(error(Kind::Invalid, "a skipped log has no result to save"));
-  }
+  return record_batch_steps(job_id, std::span<const BatchStep>(&step, 1));
+}
+
+Result<JobProgress> Store::record_batch_steps(std::int64_t job_id, std::span<const BatchStep> steps) {
+  SWINGLAB_TRY(check_steps(steps));
   SWINGLAB_LEASE(db);
   SWINGLAB_BEGIN(transaction, db, Immediate);
   SWINGLAB_TRY(require_running(db, job_id, "record a log of"));
-  SWINGLAB_TRY(require_before_cursor(db, job_id, step.log_id));
-  if (step.result) {
-    auto saved = detail::upsert_analysis(db, step.log_id, *step.result);
-    if (!saved) return std::unexpected(saved.error());
+  if (steps.empty()) {
+    return sql::commit(*transaction, sql::query_one(db, kSelectProgress, read_progress_row, not_found("job", job_id),
+                                                    job_id));
   }
-  const bool skipped = step.kind == BatchStepKind::Skipped;
-  const bool failed = step.kind == BatchStepKind::Failed;
+  SWINGLAB_TRY(require_before_cursor(db, job_id, steps.front().log_id));
+  SWINGLAB_TRY(detail::upsert_step_results(db, steps));
+  const StepCounts counts = count_steps(steps);
   return sql::commit(
       *transaction,
       sql::query_one(db,
@@ -248,8 +288,7 @@ Result<JobProgress> Store::record_batch_step(std::int64_t job_id, const BatchSte
                      "RETURNING progress_done, progress_total, progress_failed, progress_skipped, progress_cursor, "
                      "progress_through",
                      read_progress_row, error(Kind::Io, "recording a batch step returned no row"), job_id,
-                     step.log_id, std::int64_t{skipped ? 0 : 1}, std::int64_t{failed ? 1 : 0},
-                     std::int64_t{skipped ? 1 : 0}));
+                     steps.back().log_id, counts.done, counts.failed, counts.skipped));
 }
 
 Result<void> Store::extend_job_lease(std::int64_t id, std::chrono::seconds lease) {

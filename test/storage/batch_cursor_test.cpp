@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <stdexcept>
+#include <vector>
 
 namespace swinglab::storage {
 namespace {
@@ -109,6 +110,66 @@ TEST(BatchCursor, FullProgressSurvivesRequeueAndClaim) {
   EXPECT_EQ(store.update_job_progress(job, JobProgress{.skipped = -1}).error().kind, Kind::Invalid);
   EXPECT_EQ(store.requeue_job(job).value().progress, progress);
   EXPECT_EQ(store.claim_next_job(kLease).value()->progress, progress);
+}
+
+TEST(BatchCursor, StepsOfAGroupAreSavedAndCountedWithTheCursorMovedOnce) {
+  Store store = open_memory();
+  const std::int64_t a = add_log(store, 1);
+  const std::int64_t b = add_log(store, 2);
+  const std::int64_t c = add_log(store, 3);
+  const std::int64_t job = running_batch(store);
+  ASSERT_TRUE(store.update_job_progress(job, JobProgress{.total = 4, .skipped = 1, .through = c}).has_value());
+
+  const std::vector<BatchStep> group{{a, BatchStepKind::Analysed, result("{\"a\":1}")},
+                                     {b, BatchStepKind::Failed, result("{\"b\":0}")},
+                                     {c, BatchStepKind::Failed}};
+  const JobProgress progress = store.record_batch_steps(job, group).value();
+  EXPECT_EQ(progress, (JobProgress{.done = 3, .total = 4, .failed = 2, .skipped = 1, .cursor = c, .through = c}));
+  EXPECT_EQ(store.get_job(job).value().progress, progress);
+  EXPECT_EQ(store.find_analysis(a, "v1", "default").value()->result, "{\"a\":1}");
+  EXPECT_EQ(store.find_analysis(b, "v1", "default").value()->result, "{\"b\":0}");
+  EXPECT_EQ(store.find_analysis(b, "v1", "default").value()->revision, 1);
+  EXPECT_FALSE(store.find_analysis(c, "v1", "default").value().has_value());
+  // The cursor is past every log of the group now.
+  EXPECT_EQ(store.record_batch_steps(job, std::vector<BatchStep>{{b, BatchStepKind::Skipped}}).error().kind,
+            Kind::Conflict);
+  EXPECT_EQ(store.record_batch_steps(job, {}).value(), progress);
+}
+
+TEST(BatchCursor, AGroupWithADeletedLogSavesNothing) {
+  Store store = open_memory();
+  const std::int64_t a = add_log(store, 1);
+  const std::int64_t b = add_log(store, 2);
+  const std::int64_t c = add_log(store, 3);
+  const std::int64_t job = running_batch(store);
+  ASSERT_TRUE(store.delete_log(b).has_value());
+  const std::vector<BatchStep> group{{a, BatchStepKind::Analysed, result("a")},
+                                     {b, BatchStepKind::Analysed, result("b")},
+                                     {c, BatchStepKind::Analysed, result("c")}};
+
+  const auto recorded = store.record_batch_steps(job, group);
+  ASSERT_FALSE(recorded.has_value());
+  EXPECT_EQ(recorded.error().kind, Kind::NotFound);
+  EXPECT_EQ(store.get_job(job).value().progress, JobProgress{});  // rolled back, cursor included
+  EXPECT_FALSE(store.find_analysis(a, "v1", "default").value().has_value());
+  EXPECT_EQ(store.save_batch_results(group).error().kind, Kind::NotFound);
+  EXPECT_FALSE(store.find_analysis(a, "v1", "default").value().has_value());
+
+  const std::vector<BatchStep> without_b{group[0], group[2]};
+  ASSERT_TRUE(store.save_batch_results(without_b).has_value());
+  EXPECT_EQ(store.find_analysis(a, "v1", "default").value()->result, "a");
+  EXPECT_EQ(store.find_analysis(c, "v1", "default").value()->result, "c");
+}
+
+TEST(BatchCursor, AGroupOutOfLogOrderIsInvalid) {
+  Store store = open_memory();
+  const std::int64_t a = add_log(store, 1);
+  const std::int64_t b = add_log(store, 2);
+  const std::int64_t job = running_batch(store);
+  const std::vector<BatchStep> backwards{{b, BatchStepKind::Analysed, result("b")},
+                                         {a, BatchStepKind::Analysed, result("a")}};
+  EXPECT_EQ(store.record_batch_steps(job, backwards).error().kind, Kind::Invalid);
+  EXPECT_FALSE(store.find_analysis(b, "v1", "default").value().has_value());
 }
 
 TEST(AnalysisRevision, EachReplacingSaveAddsOne) {
