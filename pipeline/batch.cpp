@@ -144,9 +144,22 @@ storage::BatchStep batch_step(storage::Store& store, std::int64_t log_id, const 
   return step;
 }
 
+// The progress after a step of a batch outside the job queue (whose progress
+// lives only in memory), as Store::record_batch_step counts it for a job.
+storage::JobProgress advance(storage::JobProgress progress, const storage::BatchStep& step) {
+  progress.cursor = step.log_id;
+  if (step.kind == storage::BatchStepKind::Skipped) {
+    ++progress.skipped;
+  } else {
+    ++progress.done;
+    if (step.kind == storage::BatchStepKind::Failed) ++progress.failed;
+  }
+  return progress;
+}
+
 // Saves a step with the job's cursor (job_id set) or on its own (a batch
-// outside the job queue, whose progress lives only in memory). A log deleted
-// between its analysis and the save becomes Skipped.
+// outside the job queue). A log deleted between its analysis and the save
+// becomes Skipped.
 std::expected<storage::JobProgress, PipelineError> commit_step(storage::Store& store, std::optional<std::int64_t> job_id,
                                                           storage::BatchStep step, storage::JobProgress progress) {
   const auto save = [&]() -> storage::Result<storage::JobProgress> {
@@ -157,14 +170,7 @@ std::expected<storage::JobProgress, PipelineError> commit_step(storage::Store& s
           store.save_analysis(step.log_id, analysis.analysis_version, analysis.parameters_key, analysis.result);
       if (!saved) return std::unexpected(saved.error());
     }
-    progress.cursor = step.log_id;
-    if (step.kind == storage::BatchStepKind::Skipped) {
-      ++progress.skipped;
-    } else {
-      ++progress.done;
-      if (step.kind == storage::BatchStepKind::Failed) ++progress.failed;
-    }
-    return progress;
+    return advance(progress, step);
   };
   storage::Result<storage::JobProgress> saved = save();
   for (int attempt = 1; !saved && saved.error().kind == storage::StorageError::Kind::Busy &&
@@ -282,20 +288,30 @@ class BatchHistory {
  public:
   explicit BatchHistory(storage::Store& store) : store_(store) {}
 
-  // Adds the warning to an analysed step's result before it is committed.
-  std::expected<void, PipelineError> annotate(storage::BatchStep& step) {
-    if (step.kind != storage::BatchStepKind::Analysed || !step.result) return {};
+  // The device of a step that saves a result ("" for none, for a step with
+  // nothing to save, and for a log deleted since it was analysed, which the
+  // commit counts as skipped). A later log of the same device is judged on
+  // this step's result, so it must be committed first.
+  std::expected<std::string, PipelineError> device(const storage::BatchStep& step) {
+    if (!step.result) return std::string();
     storage::Result<storage::LogRecord> log = retry_busy([&] { return store_.get_log(step.log_id); });
-    // Deleted since it was analysed: the commit counts it as skipped.
-    if (!log && log.error().kind == storage::StorageError::Kind::NotFound) return {};
+    if (!log && log.error().kind == storage::StorageError::Kind::NotFound) return std::string();
     if (!log) return std::unexpected(from_storage(log.error()));
     device_of_[log->id] = log->metadata.device_id;
-    if (log->metadata.device_id.empty()) return {};
-    std::expected<ChangeDetector*, PipelineError> detector = detector_of(log->metadata.device_id);
+    return log->metadata.device_id;
+  }
+
+  // Adds the warning to an analysed step's result before it is committed;
+  // device(step) first.
+  std::expected<void, PipelineError> annotate(storage::BatchStep& step) {
+    if (step.kind != storage::BatchStepKind::Analysed || !step.result) return {};
+    const auto known = device_of_.find(step.log_id);
+    if (known == device_of_.end() || known->second.empty()) return {};
+    std::expected<ChangeDetector*, PipelineError> detector = detector_of(known->second);
     if (!detector) return std::unexpected(detector.error());
-    std::expected<void, PipelineError> warned = (*detector)->annotate(log->id, step.result->result);
+    std::expected<void, PipelineError> warned = (*detector)->annotate(step.log_id, step.result->result);
     for (int attempt = 1; !warned && warned.error().retryable() && attempt < kBatchBusyRetries; ++attempt) {
-      warned = (*detector)->annotate(log->id, step.result->result);
+      warned = (*detector)->annotate(step.log_id, step.result->result);
     }
     return warned;
   }
@@ -383,6 +399,93 @@ class BatchHistory {
   std::map<std::string, ChangeDetector> detectors_;
 };
 
+// Logs committed together in one transaction at most: enough to spread the
+// cost of a write transaction (BEGIN IMMEDIATE, the cursor's update, the WAL
+// commit) thin, few enough that a group holds a few MB of results and the
+// write lock for milliseconds, and that a stop waits for little.
+constexpr std::size_t kCommitGroupSize = 32;
+
+// The analysed logs waiting to be committed together, in id order, and how
+// they are committed: in one transaction (Store::record_batch_steps for a
+// job, else Store::save_batch_results), or one by one (commit_step) when a
+// log of the group was deleted meanwhile, so that log counts as skipped and
+// the others are saved. A group holds at most one log per device, since a
+// log is judged on the committed results of its device's earlier logs
+// (BatchHistory); the caller flushes before a device repeats.
+class CommitGroup {
+ public:
+  CommitGroup(storage::Store& store, std::optional<std::int64_t> job_id, BatchHistory& history, BatchResult& batch)
+      : store_(store), job_id_(job_id), history_(history), batch_(batch) {}
+
+  bool holds_device(const std::string& device) const { return !device.empty() && devices_.contains(device); }
+  bool full() const { return steps_.size() >= kCommitGroupSize; }
+
+  void add(storage::BatchStep step, std::string failure, std::string device) {
+    steps_.push_back(std::move(step));
+    failures_.push_back(std::move(failure));
+    if (!device.empty()) devices_.insert(std::move(device));
+  }
+
+  // Commits the group; returns how many logs it held.
+  std::expected<std::size_t, PipelineError> flush() {
+    const std::size_t count = steps_.size();
+    if (count == 0) return count;
+    std::expected<void, PipelineError> committed = commit_together();
+    if (!committed && committed.error().kind == PipelineError::Kind::NotFound) committed = commit_one_by_one();
+    steps_.clear();
+    failures_.clear();
+    devices_.clear();
+    if (!committed) return std::unexpected(committed.error());
+    return count;
+  }
+
+ private:
+  std::expected<void, PipelineError> commit_together() {
+    const storage::Result<storage::JobProgress> saved = retry_busy([&]() -> storage::Result<storage::JobProgress> {
+      if (job_id_) return store_.record_batch_steps(*job_id_, steps_);
+      storage::Result<void> results = store_.save_batch_results(steps_);
+      if (!results) return std::unexpected(results.error());
+      storage::JobProgress progress = batch_.progress;
+      for (const storage::BatchStep& step : steps_) progress = advance(progress, step);
+      return progress;
+    });
+    if (!saved) return std::unexpected(from_storage(saved.error()));
+    for (std::size_t i = 0; i < steps_.size(); ++i) {
+      history_.committed(steps_[i].log_id);
+      if (steps_[i].kind == storage::BatchStepKind::Failed) report_failure(i);
+    }
+    batch_.progress = *saved;
+    return {};
+  }
+
+  std::expected<void, PipelineError> commit_one_by_one() {
+    for (std::size_t i = 0; i < steps_.size(); ++i) {
+      const std::int64_t log_id = steps_[i].log_id;
+      std::expected<storage::JobProgress, PipelineError> committed =
+          commit_step(store_, job_id_, std::move(steps_[i]), batch_.progress);
+      if (!committed) return std::unexpected(committed.error());
+      history_.committed(log_id);
+      if (committed->failed > batch_.progress.failed) report_failure(i);
+      batch_.progress = *committed;
+    }
+    return {};
+  }
+
+  void report_failure(std::size_t i) {
+    if (batch_.failures.size() < kMaxReportedFailures) {
+      batch_.failures.push_back({steps_[i].log_id, std::move(failures_[i])});
+    }
+  }
+
+  storage::Store& store_;
+  std::optional<std::int64_t> job_id_;
+  BatchHistory& history_;
+  BatchResult& batch_;
+  std::vector<storage::BatchStep> steps_;
+  std::vector<std::string> failures_;
+  std::set<std::string> devices_;
+};
+
 std::size_t thread_count(std::size_t requested) {
   if (requested > 0) return requested;
   return std::max<std::size_t>(1, std::thread::hardware_concurrency());
@@ -413,29 +516,38 @@ std::expected<BatchResult, PipelineError> run_batch(storage::Store& store, const
   AnalysedAhead analysed(store, pending, request.parameters,
                          std::min(thread_count(callbacks.analysis_threads), std::max<std::size_t>(1, pending.size())));
   BatchHistory history(store);
+  CommitGroup group(store, callbacks.job_id, history, batch);
+  const auto flush = [&]() -> std::expected<void, PipelineError> {
+    std::expected<std::size_t, PipelineError> flushed = group.flush();
+    if (!flushed) return std::unexpected(flushed.error());
+    since_report += *flushed;
+    if (since_report >= interval) {
+      since_report = 0;
+      report();
+    }
+    return {};
+  };
   for (std::size_t index = 0; index < pending.size(); ++index) {
-    const std::int64_t log_id = pending[index];
     if (callbacks.should_stop && callbacks.should_stop()) {
       batch.stopped = true;
       break;
     }
     auto [step, failure] = analysed.take(index);
+    std::expected<std::string, PipelineError> device = history.device(step);
+    if (!device) return std::unexpected(device.error());
+    if (group.holds_device(*device)) {
+      if (std::expected<void, PipelineError> flushed = flush(); !flushed) return std::unexpected(flushed.error());
+    }
     if (std::expected<void, PipelineError> warned = history.annotate(step); !warned) {
       return std::unexpected(warned.error());
     }
-    std::expected<storage::JobProgress, PipelineError> committed =
-        commit_step(store, callbacks.job_id, std::move(step), batch.progress);
-    if (!committed) return std::unexpected(committed.error());
-    history.committed(log_id);
-    if (committed->failed > batch.progress.failed && batch.failures.size() < kMaxReportedFailures) {
-      batch.failures.push_back({log_id, std::move(failure)});
-    }
-    batch.progress = *committed;
-    if (++since_report >= interval) {
-      since_report = 0;
-      report();
+    group.add(std::move(step), std::move(failure), std::move(*device));
+    if (group.full()) {
+      if (std::expected<void, PipelineError> flushed = flush(); !flushed) return std::unexpected(flushed.error());
     }
   }
+  // The logs analysed before a stop are saved too: the cursor is then past them.
+  if (std::expected<void, PipelineError> flushed = flush(); !flushed) return std::unexpected(flushed.error());
   report();
   if (!batch.stopped) {
     // Every log of the batch, those of an earlier interrupted run included.

@@ -56,13 +56,13 @@ struct BatchCallbacks {
   // Checked before each log; true ends the batch early (stopped = true).
   std::function<bool()> should_stop;
   std::size_t progress_interval = 1;
-  // Threads that analyse logs ahead of the commits (each log's result is still
-  // saved in id order, by the calling thread, one transaction per log).
+  // Threads that analyse logs ahead of the commits (the results are still
+  // saved in id order, by the calling thread, several logs per transaction).
   // 0: one per core.
   std::size_t analysis_threads = 1;
   // The running batch job this is, if any: its scope is written when it starts
-  // and each log's result is saved together with the job's cursor
-  // (Store::record_batch_step), so the job resumes after the last saved log.
+  // and the results are saved together with the job's cursor
+  // (Store::record_batch_steps), so the job resumes after the last saved log.
   std::optional<std::int64_t> job_id;
 };
 

@@ -8,6 +8,7 @@
 
 #include <chrono>
 #include <filesystem>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -206,6 +207,53 @@ TEST_F(DeviceHistoryWarnings, ABatchOutOfUploadOrderIsRefreshedAtTheEnd) {
   EXPECT_EQ(flagged[0].at("reference_log_id"), clean.back());
   for (std::int64_t id : clean) EXPECT_TRUE(warnings_of(id).empty());
   EXPECT_TRUE(warnings_of(after).empty());
+}
+
+TEST_F(DeviceHistoryWarnings, ABatchCommittingDevicesTogetherJudgesAsOneLogAtATime) {
+  // Logs without a device, then two vans with a step each uploaded
+  // interleaved, then a third van's two swings in a row: the batch commits
+  // several logs per transaction, and commits a group before a device seen in
+  // it comes again.
+  const auto upload = [&] {
+    std::vector<std::int64_t> loose, van_a, van_b, van_c;
+    for (std::uint64_t i = 0; i < 3; ++i) loose.push_back(insert("", swing(50 + i)));
+    for (std::uint64_t i = 0; i < 6; ++i) {
+      const double shift = i < 4 ? 0.0 : 0.02 * field_radius();
+      van_a.push_back(insert("van-a", swing(60 + i, shift)));
+      van_b.push_back(insert("van-b", swing(70 + i, shift)));
+    }
+    van_c.push_back(insert("van-c", swing(80)));
+    van_c.push_back(insert("van-c", swing(81, 0.02 * field_radius())));
+    return std::vector<std::vector<std::int64_t>>{loose, van_a, van_b, van_c};
+  };
+  const std::vector<std::vector<std::int64_t>> ids = upload();
+  const std::int64_t last = ids.back().back();
+  BatchCallbacks callbacks;
+  callbacks.analysis_threads = 3;
+  std::expected<BatchResult, PipelineError> batch = run_batch(*store_, {}, {}, callbacks);
+  ASSERT_TRUE(batch.has_value()) << batch.error().message;
+  EXPECT_EQ(batch->progress.done, last);
+  expect_step_flagged(ids[1]);
+  expect_step_flagged(ids[2]);
+  EXPECT_TRUE(warnings_of(ids[3][0]).empty());
+  ASSERT_EQ(warnings_of(ids[3][1]).size(), 1U);
+  EXPECT_EQ(warnings_of(ids[3][1])[0].at("reference_log_id"), ids[3][0]);
+  std::map<std::int64_t, std::string> batched;
+  for (std::int64_t id = 1; id <= last; ++id) batched[id] = stored(id).result;
+
+  // The same logs in a fresh database, each analysed and saved on its own in
+  // id order: the same documents, warnings included, to the byte.
+  store_.reset();
+  remove_files();
+  storage::Result<storage::Store> reopened = storage::Store::open(path_.string());
+  ASSERT_TRUE(reopened.has_value()) << reopened.error().message;
+  store_.emplace(std::move(*reopened));
+  inserted_ = 0;
+  ASSERT_EQ(upload(), ids);
+  for (std::int64_t id = 1; id <= last; ++id) {
+    analyse(id);
+    EXPECT_EQ(stored(id).result, batched.at(id)) << "log " << id;
+  }
 }
 
 TEST_F(DeviceHistoryWarnings, LaterLogsFollowWhenTheyWereAnalysedFirst) {

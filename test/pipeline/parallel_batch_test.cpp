@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <filesystem>
 #include <map>
 #include <string>
@@ -109,6 +110,88 @@ TEST_F(ParallelBatch, StoppingEarlyLeavesEveryLogBeforeTheCursorSaved) {
   EXPECT_EQ(batch->progress.cursor, 6);
   const std::map<std::int64_t, std::string> saved = results();
   for (std::int64_t id = 1; id <= kLogs; ++id) EXPECT_EQ(saved.contains(id), id <= 6) << "log " << id;
+}
+
+TEST_F(ParallelBatch, ALogDeletedMidBatchIsSkippedAndEveryOtherLogSavedOnce) {
+  BatchCallbacks one;
+  ASSERT_TRUE(run_batch(*store_, {}, {}, one).has_value());
+  const std::map<std::int64_t, std::string> expected = results();
+  // Each log's revision before the batch, which saves each once more.
+  std::map<std::int64_t, std::int64_t> revision;
+  for (std::int64_t id = 1; id <= kLogs; ++id) {
+    revision[id] = store_->latest_analysis(id, std::string(analysis::kAnalysisVersion)).value()->revision;
+  }
+
+  constexpr std::int64_t kDeleted = 8;
+  BatchCallbacks callbacks;
+  callbacks.analysis_threads = 3;
+  int checks = 0;
+  // Before log 9 is taken: log 8 has been analysed and waits, with logs 1 to
+  // 7, in a commit group that is not full yet.
+  callbacks.should_stop = [&] {
+    if (++checks == kDeleted + 1) {
+      EXPECT_TRUE(store_->delete_log(kDeleted).has_value());
+    }
+    return false;
+  };
+  std::expected<BatchResult, PipelineError> batch = run_batch(*store_, {}, {}, callbacks);
+  ASSERT_TRUE(batch.has_value()) << batch.error().message;
+  EXPECT_EQ(batch->progress.done, kLogs - 1);
+  EXPECT_EQ(batch->progress.skipped, 1);
+  EXPECT_EQ(batch->progress.failed, kLogs / kRefusedEvery);
+  EXPECT_EQ(batch->progress.cursor, kLogs);
+  for (std::int64_t id = 1; id <= kLogs; ++id) {
+    auto stored = store_->latest_analysis(id, std::string(analysis::kAnalysisVersion));
+    if (id == kDeleted) {
+      ASSERT_FALSE(stored.has_value());
+      EXPECT_EQ(stored.error().kind, storage::StorageError::Kind::NotFound);
+      continue;
+    }
+    ASSERT_TRUE(stored.has_value() && stored->has_value()) << "log " << id;
+    EXPECT_EQ((*stored)->revision, revision[id] + 1) << "log " << id;  // saved exactly once
+    EXPECT_EQ((*stored)->result, expected.at(id)) << "log " << id;
+  }
+}
+
+TEST_F(ParallelBatch, AJobStoppedMidGroupResumesFromItsCursorWithNoLogTwiceOrSkipped) {
+  BatchCallbacks one;
+  ASSERT_TRUE(run_batch(*store_, {}, {}, one).has_value());
+  const std::map<std::int64_t, std::string> expected = results();
+  ASSERT_TRUE(store_->create_job(storage::JobKind::Reprocess, std::nullopt, "{}").has_value());
+  const std::optional<storage::JobRecord> job = store_->claim_next_job(std::chrono::seconds(600)).value();
+  ASSERT_TRUE(job.has_value());
+
+  BatchCallbacks callbacks;
+  callbacks.analysis_threads = 2;
+  callbacks.job_id = job->id;
+  int checks = 0;
+  callbacks.should_stop = [&] { return ++checks > 9; };  // nine logs, then stop, inside one group
+  std::expected<BatchResult, PipelineError> first = run_batch(*store_, {}, job->progress, callbacks);
+  ASSERT_TRUE(first.has_value()) << first.error().message;
+  EXPECT_TRUE(first->stopped);
+  const storage::JobProgress stopped = store_->get_job(job->id).value().progress;
+  EXPECT_EQ(stopped, first->progress);
+  EXPECT_EQ(stopped.done, 9);
+  EXPECT_EQ(stopped.cursor, 9);
+  EXPECT_EQ(stopped.total, kLogs);
+
+  callbacks.should_stop = {};
+  std::expected<BatchResult, PipelineError> resumed = run_batch(*store_, {}, stopped, callbacks);
+  ASSERT_TRUE(resumed.has_value()) << resumed.error().message;
+  EXPECT_FALSE(resumed->stopped);
+  const storage::JobProgress done = store_->get_job(job->id).value().progress;
+  EXPECT_EQ(done, resumed->progress);
+  EXPECT_EQ(done.done, kLogs);
+  EXPECT_EQ(done.failed, kLogs / kRefusedEvery);
+  EXPECT_EQ(done.skipped, 0);
+  EXPECT_EQ(done.cursor, kLogs);
+  // Each log saved by exactly one of the two runs, after the first batch's save.
+  for (std::int64_t id = 1; id <= kLogs; ++id) {
+    const storage::AnalysisRecord stored =
+        store_->latest_analysis(id, std::string(analysis::kAnalysisVersion)).value().value();
+    EXPECT_EQ(stored.revision, 2) << "log " << id;
+    EXPECT_EQ(stored.result, expected.at(id)) << "log " << id;
+  }
 }
 
 }  // namespace
