@@ -144,19 +144,6 @@ storage::BatchStep batch_step(storage::Store& store, std::int64_t log_id, const 
   return step;
 }
 
-// The progress after a step of a batch outside the job queue (whose progress
-// lives only in memory), as Store::record_batch_step counts it for a job.
-storage::JobProgress advance(storage::JobProgress progress, const storage::BatchStep& step) {
-  progress.cursor = step.log_id;
-  if (step.kind == storage::BatchStepKind::Skipped) {
-    ++progress.skipped;
-  } else {
-    ++progress.done;
-    if (step.kind == storage::BatchStepKind::Failed) ++progress.failed;
-  }
-  return progress;
-}
-
 // Saves a step with the job's cursor (job_id set) or on its own (a batch
 // outside the job queue). A log deleted between its analysis and the save
 // becomes Skipped.
@@ -170,7 +157,7 @@ std::expected<storage::JobProgress, PipelineError> commit_step(storage::Store& s
           store.save_analysis(step.log_id, analysis.analysis_version, analysis.parameters_key, analysis.result);
       if (!saved) return std::unexpected(saved.error());
     }
-    return advance(progress, step);
+    return storage::advanced(progress, std::span<const storage::BatchStep>(&step, 1));
   };
   storage::Result<storage::JobProgress> saved = save();
   for (int attempt = 1; !saved && saved.error().kind == storage::StorageError::Kind::Busy &&
@@ -445,9 +432,7 @@ class CommitGroup {
       if (job_id_) return store_.record_batch_steps(*job_id_, steps_);
       storage::Result<void> results = store_.save_batch_results(steps_);
       if (!results) return std::unexpected(results.error());
-      storage::JobProgress progress = batch_.progress;
-      for (const storage::BatchStep& step : steps_) progress = advance(progress, step);
-      return progress;
+      return storage::advanced(batch_.progress, steps_);
     });
     if (!saved) return std::unexpected(from_storage(saved.error()));
     for (std::size_t i = 0; i < steps_.size(); ++i) {

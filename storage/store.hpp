@@ -282,6 +282,11 @@ struct BatchStep {
   std::optional<NewAnalysis> result = {};  // never for Skipped
 };
 
+// The progress after the steps of a batch (ascending log ids), counted as
+// Store::record_batch_steps counts them: each log done (and failed) or
+// skipped, the cursor on the last. For batches whose progress is kept in memory.
+JobProgress advanced(JobProgress progress, std::span<const BatchStep> steps);
+
 struct JobPage {
   std::vector<JobRecord> rows;  // newest first
   std::int64_t total = 0;

@@ -8,6 +8,8 @@
 
 #include <initializer_list>
 #include <span>
+#include <string>
+#include <string_view>
 #include <utility>
 
 namespace swinglab::storage {
@@ -94,9 +96,9 @@ JobProgress read_progress_row(const sql::Statement& row) {
                      row.int64_at(3),          row.optional_int64_at(4), row.optional_int64_at(5)};
 }
 
-constexpr const char* kSelectProgress =
-    "SELECT progress_done, progress_total, progress_failed, progress_skipped, progress_cursor, progress_through "
-    "FROM jobs WHERE id = ?1";
+// The columns read_progress_row reads, in its order.
+constexpr std::string_view kProgressColumns =
+    "progress_done, progress_total, progress_failed, progress_skipped, progress_cursor, progress_through";
 
 // Invalid for a Skipped step with a result, or for steps out of ascending log order.
 Result<void> check_steps(std::span<const BatchStep> steps) {
@@ -111,27 +113,20 @@ Result<void> check_steps(std::span<const BatchStep> steps) {
   return {};
 }
 
-// What a set of steps adds to a batch's progress counts.
-struct StepCounts {
-  std::int64_t done = 0;
-  std::int64_t failed = 0;
-  std::int64_t skipped = 0;
-};
+}  // namespace
 
-StepCounts count_steps(std::span<const BatchStep> steps) {
-  StepCounts counts;
+JobProgress advanced(JobProgress progress, std::span<const BatchStep> steps) {
   for (const BatchStep& step : steps) {
+    progress.cursor = step.log_id;
     if (step.kind == BatchStepKind::Skipped) {
-      ++counts.skipped;
+      ++progress.skipped;
     } else {
-      ++counts.done;
-      if (step.kind == BatchStepKind::Failed) ++counts.failed;
+      ++progress.done;
+      if (step.kind == BatchStepKind::Failed) ++progress.failed;
     }
   }
-  return counts;
+  return progress;
 }
-
-}  // namespace
 
 std::string_view to_string(JobKind kind) { return kind == JobKind::Analyze ? "analyze" : "reprocess"; }
 
@@ -274,21 +269,20 @@ Result<JobProgress> Store::record_batch_steps(std::int64_t job_id, std::span<con
   SWINGLAB_BEGIN(transaction, db, Immediate);
   SWINGLAB_TRY(require_running(db, job_id, "record a log of"));
   if (steps.empty()) {
-    return sql::commit(*transaction, sql::query_one(db, kSelectProgress, read_progress_row, not_found("job", job_id),
-                                                    job_id));
+    const std::string select = "SELECT " + std::string(kProgressColumns) + " FROM jobs WHERE id = ?1";
+    return sql::commit(*transaction, sql::query_one(db, select, read_progress_row, not_found("job", job_id), job_id));
   }
   SWINGLAB_TRY(require_before_cursor(db, job_id, steps.front().log_id));
   SWINGLAB_TRY(detail::upsert_step_results(db, steps));
-  const StepCounts counts = count_steps(steps);
-  return sql::commit(
-      *transaction,
-      sql::query_one(db,
-                     "UPDATE jobs SET progress_cursor = ?2, progress_done = progress_done + ?3, "
-                     "progress_failed = progress_failed + ?4, progress_skipped = progress_skipped + ?5 WHERE id = ?1 "
-                     "RETURNING progress_done, progress_total, progress_failed, progress_skipped, progress_cursor, "
-                     "progress_through",
-                     read_progress_row, error(Kind::Io, "recording a batch step returned no row"), job_id,
-                     steps.back().log_id, counts.done, counts.failed, counts.skipped));
+  const JobProgress counts = advanced({}, steps);
+  const std::string update =
+      "UPDATE jobs SET progress_cursor = ?2, progress_done = progress_done + ?3, "
+      "progress_failed = progress_failed + ?4, progress_skipped = progress_skipped + ?5 WHERE id = ?1 RETURNING " +
+      std::string(kProgressColumns);
+  return sql::commit(*transaction,
+                     sql::query_one(db, update, read_progress_row,
+                                    error(Kind::Io, "recording a batch step returned no row"), job_id,
+                                    steps.back().log_id, counts.done, counts.failed, counts.skipped));
 }
 
 Result<void> Store::extend_job_lease(std::int64_t id, std::chrono::seconds lease) {
