@@ -52,6 +52,13 @@ std::expected<std::string_view, ParseError> strip_bom(std::string_view bytes);
 // Checks that the whole text is well-formed UTF-8 (no overlong forms, no
 // surrogates); BadEncoding at the first offending byte otherwise.
 std::expected<void, ParseError> check_utf8(std::string_view bytes);
+// Index of the first byte of `bytes` that starts no well-formed UTF-8
+// sequence (a sequence cut by the end counts as ill-formed), if any.
+std::optional<std::size_t> first_invalid_utf8(std::string_view bytes);
+// "invalid UTF-8 (byte 0xFF at offset 12); save the log as UTF-8".
+std::string invalid_utf8_message(unsigned char byte, std::size_t file_offset);
+// Why a NUL byte at file_offset refuses a text log, and what the binary formats start with.
+std::string binary_content_message(std::size_t file_offset);
 
 // The text itself when at most kMaxQuotedChars characters long, otherwise its
 // first kMaxQuotedChars characters and an ellipsis.

@@ -120,7 +120,7 @@ std::expected<std::string_view, ParseError> strip_bom(std::string_view bytes) {
   return std::unexpected(std::move(error));
 }
 
-std::expected<void, ParseError> check_utf8(std::string_view bytes) {
+std::optional<std::size_t> first_invalid_utf8(std::string_view bytes) {
   std::size_t pos = 0;
   while (pos < bytes.size()) {
     // ASCII runs dominate real logs: skip them a block, then a byte, at a time.
@@ -133,15 +133,28 @@ std::expected<void, ParseError> check_utf8(std::string_view bytes) {
       continue;
     }
     const std::size_t length = sequence_length(bytes, pos);
-    if (length == 0) {
-      return std::unexpected(
-          error_at(ParseError::Kind::BadEncoding, bytes, pos,
-                   "invalid UTF-8 (byte " + hex(static_cast<unsigned char>(bytes[pos])) +
-                       " at offset " + std::to_string(pos) + "); save the log as UTF-8"));
-    }
+    if (length == 0) return pos;
     pos += length;
   }
-  return {};
+  return std::nullopt;
+}
+
+std::string invalid_utf8_message(unsigned char byte, std::size_t file_offset) {
+  return "invalid UTF-8 (byte " + hex(byte) + " at offset " + std::to_string(file_offset) +
+         "); save the log as UTF-8";
+}
+
+std::string binary_content_message(std::size_t file_offset) {
+  return "binary content (NUL byte at offset " + std::to_string(file_offset) +
+         "); expected CSV, JSON or NMEA text, a PX4 ULog (starts \"ULog\") or an ArduPilot "
+         "DataFlash log (starts A3 95)";
+}
+
+std::expected<void, ParseError> check_utf8(std::string_view bytes) {
+  const std::optional<std::size_t> bad = first_invalid_utf8(bytes);
+  if (!bad) return {};
+  return std::unexpected(error_at(ParseError::Kind::BadEncoding, bytes, *bad,
+                                  invalid_utf8_message(static_cast<unsigned char>(bytes[*bad]), *bad)));
 }
 
 std::string quote_input(std::string_view text) {

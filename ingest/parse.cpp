@@ -3,10 +3,13 @@
 #include "ingest/parse.hpp"
 
 #include "ingest/detail.hpp"
+#include "ingest/reader.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
+#include <optional>
 #include <utility>
 
 namespace swinglab::ingest {
@@ -24,53 +27,89 @@ bool starts_like_nmea(std::string_view line) {
   return detail::parse_number(prefix, ignored) == detail::NumberStatus::Ok;
 }
 
-LogFormat detect(std::string_view bytes) {
-  std::size_t pos = 0;
-  while (pos < bytes.size()) {
-    const std::size_t end = bytes.find('\n', pos);
-    const std::size_t stop = end == std::string_view::npos ? bytes.size() : end;
-    const std::string_view line = detail::trim(bytes.substr(pos, stop - pos));
-    pos = stop + 1;
-    if (line.empty() || line.starts_with('#') || line.starts_with("//")) continue;
-    if (line.starts_with('{') || line.starts_with('[')) return LogFormat::Json;
-    if (detail::looks_like_dataflash_text(line)) return LogFormat::DataFlash;
-    if (starts_like_nmea(line)) return LogFormat::Nmea;
-    return LogFormat::Delimited;
+// The format a text's first content line says (nullopt for blank and
+// comment lines).
+std::optional<LogFormat> format_of_line(std::string_view line) {
+  line = detail::trim(line);
+  if (line.empty() || line.starts_with('#') || line.starts_with("//")) return std::nullopt;
+  if (line.starts_with('{') || line.starts_with('[')) return LogFormat::Json;
+  if (detail::looks_like_dataflash_text(line)) return LogFormat::DataFlash;
+  if (starts_like_nmea(line)) return LogFormat::Nmea;
+  return LogFormat::Delimited;
+}
+
+// The format of the text from the reader's position, from its first content
+// line, read ahead without consuming; Empty when the text holds only blanks.
+std::expected<LogFormat, ParseError> detect(detail::ChunkReader& reader) {
+  std::size_t want = 1;
+  for (;;) {
+    std::expected<std::string_view, ParseError> view = reader.peek(want);
+    if (!view) return std::unexpected(std::move(view.error()));
+    const bool ended = view->size() < want;
+    std::size_t pos = 0;
+    while (pos < view->size()) {
+      const std::size_t end = view->find('\n', pos);
+      if (end == std::string_view::npos && !ended) break;  // the line goes on past the window
+      const std::size_t stop = end == std::string_view::npos ? view->size() : end;
+      if (std::optional<LogFormat> format = format_of_line(view->substr(pos, stop - pos))) return *format;
+      pos = stop + 1;
+    }
+    if (ended) break;
+    want = view->size() * 2 + 1;
+  }
+  const std::string_view text = reader.available();
+  if (text.find_first_not_of(" \t\r\n") == std::string_view::npos) {
+    return std::unexpected(detail::make_error(ParseError::Kind::Empty, "file is empty"));
   }
   return LogFormat::Delimited;
 }
 
-// Encoding checks, format detection and dispatch on BOM-free text.
-std::expected<ParsedLog, ParseError> parse_text(std::string_view bytes, const ParseOptions& options) {
+// A parser still written for the whole text in one view: the rest of the
+// input is read into the window and the parser's offsets made file offsets.
+template <typename Parser>
+std::expected<ParsedLog, ParseError> parse_whole(detail::ChunkReader& reader, const ParseOptions& options,
+                                                 Parser parser) {
+  // Past the limit by one byte, so that a larger input is TooLarge.
+  const std::size_t all = options.max_bytes == std::numeric_limits<std::size_t>::max() ? options.max_bytes
+                                                                                      : options.max_bytes + 1;
+  std::expected<std::string_view, ParseError> rest = reader.peek(all);
+  if (!rest) return std::unexpected(std::move(rest.error()));
+  const std::size_t origin = reader.offset();
+  std::expected<ParsedLog, ParseError> parsed = parser(*rest, options);
+  if (!parsed && parsed.error().byte_offset) *parsed.error().byte_offset += origin;
+  reader.consume(rest->size());
+  return parsed;
+}
+
+// Byte order mark, UTF-16, encoding checks, format detection and dispatch of
+// a text log.
+std::expected<ParsedLog, ParseError> parse_text(detail::ChunkReader& reader, const ParseOptions& options) {
   using Kind = ParseError::Kind;
-  if (bytes.starts_with("\xFF\xFE") || bytes.starts_with("\xFE\xFF")) {
+  constexpr std::size_t kTwoMarks = 6;  // enough to see a doubled or cut byte order mark
+  std::expected<std::string_view, ParseError> head = reader.peek(kTwoMarks);
+  if (!head) return std::unexpected(std::move(head.error()));
+  std::expected<std::string_view, ParseError> text = detail::strip_bom(*head);
+  if (!text) return std::unexpected(std::move(text.error()));
+  reader.consume(head->size() - text->size());
+  if (text->starts_with("\xFF\xFE") || text->starts_with("\xFE\xFF")) {
     return std::unexpected(detail::make_error(
         Kind::UnknownFormat, "UTF-16 text is not supported; save the log as UTF-8"));
   }
-  if (const void* nul = std::memchr(bytes.data(), '\0', bytes.size()); nul != nullptr) {
-    const auto offset = static_cast<std::size_t>(static_cast<const char*>(nul) - bytes.data());
-    return std::unexpected(detail::error_at(
-        Kind::UnknownFormat, bytes, offset,
-        "binary content (NUL byte at offset " + std::to_string(offset) +
-            "); expected CSV, JSON or NMEA text, a PX4 ULog (starts \"ULog\") or an ArduPilot "
-            "DataFlash log (starts A3 95)"));
-  }
   // Before any format parser: names, cells, strings and metadata are then valid
   // UTF-8 wherever they travel (JSON documents, the archive, the web page).
-  if (auto valid = detail::check_utf8(bytes); !valid) return std::unexpected(std::move(valid.error()));
-  if (detail::trim(bytes).find_first_not_of(" \t\r\n") == std::string_view::npos) {
-    return std::unexpected(detail::make_error(Kind::Empty, "file is empty"));
-  }
-  const LogFormat format = options.format == LogFormat::Auto ? detect(bytes) : options.format;
+  if (auto begun = reader.begin_text(); !begun) return std::unexpected(std::move(begun.error()));
+  std::expected<LogFormat, ParseError> detected = detect(reader);
+  if (!detected) return std::unexpected(std::move(detected.error()));
+  const LogFormat format = options.format == LogFormat::Auto ? *detected : options.format;
   switch (format) {
-    case LogFormat::Json: return detail::parse_json(bytes, options);
-    case LogFormat::Nmea: return detail::parse_nmea(bytes, options);
-    case LogFormat::DataFlash: return detail::parse_dataflash_text(bytes, options);
-    case LogFormat::ULog: return detail::parse_ulog(bytes, options);
+    case LogFormat::Json: return parse_whole(reader, options, detail::parse_json);
+    case LogFormat::Nmea: return parse_whole(reader, options, detail::parse_nmea);
+    case LogFormat::DataFlash: return parse_whole(reader, options, detail::parse_dataflash_text);
+    case LogFormat::ULog: return parse_whole(reader, options, detail::parse_ulog);
     case LogFormat::Delimited:
     case LogFormat::Auto: break;
   }
-  return detail::parse_delimited(bytes, options);
+  return parse_whole(reader, options, detail::parse_delimited);
 }
 
 // Earth's field is 20-70 uT at the surface; a horizontal component alone is at most that.
@@ -177,18 +216,16 @@ std::string_view to_string(ParseError::Kind kind) {
     case Kind::BadUnit: return "bad_unit";
     case Kind::BadULog: return "bad_ulog";
     case Kind::BadDataFlash: return "bad_dataflash";
+    case Kind::ReadFailed: return "read_failed";
   }
   return "unknown";
 }
 
-std::expected<ParsedLog, ParseError> parse_log(std::string_view bytes,
-                                               const ParseOptions& options) {
+namespace {
+
+// The options' own checks, before any byte is read.
+std::expected<void, ParseError> check_options(const ParseOptions& options) {
   using Kind = ParseError::Kind;
-  if (bytes.size() > options.max_bytes) {
-    return std::unexpected(detail::make_error(
-        Kind::TooLarge, "file is " + std::to_string(bytes.size()) + " bytes, more than the limit of " +
-                            std::to_string(options.max_bytes)));
-  }
   for (const auto& [channel, source] : options.column_mapping) {
     if (!channel_from_name(channel) && channel != detail::kCompassChannel) {
       return std::unexpected(detail::make_error(
@@ -201,23 +238,27 @@ std::expected<ParsedLog, ParseError> parse_log(std::string_view bytes,
       return std::unexpected(detail::make_error(Kind::BadUnit, "the unit given with the upload: " + unit.error()));
     }
   }
+  return {};
+}
+
+std::expected<ParsedLog, ParseError> parse_from(detail::ChunkReader& reader, const ParseOptions& options) {
+  if (auto checked = check_options(options); !checked) return std::unexpected(std::move(checked.error()));
   std::expected<ParsedLog, ParseError> parsed;
   // Binary formats are known by their first bytes, before any text check.
+  constexpr std::size_t kMagicBytes = 8;
+  std::expected<std::string_view, ParseError> head = reader.peek(kMagicBytes);
+  if (!head) return std::unexpected(std::move(head.error()));
   const bool ulog = options.format == LogFormat::ULog ||
-                    (options.format == LogFormat::Auto && detail::looks_like_ulog(bytes));
+                    (options.format == LogFormat::Auto && detail::looks_like_ulog(*head));
   const bool dataflash_binary =
       (options.format == LogFormat::DataFlash || options.format == LogFormat::Auto) &&
-      detail::looks_like_dataflash(bytes);
+      detail::looks_like_dataflash(*head);
   if (ulog) {
-    parsed = detail::parse_ulog(bytes, options);
+    parsed = parse_whole(reader, options, detail::parse_ulog);
   } else if (dataflash_binary) {
-    parsed = detail::parse_dataflash(bytes, options);
+    parsed = parse_whole(reader, options, detail::parse_dataflash);
   } else {
-    std::expected<std::string_view, ParseError> text = detail::strip_bom(bytes);
-    if (!text) return std::unexpected(std::move(text.error()));
-    parsed = parse_text(*text, options);
-    // The parsers count from the first byte after the BOM; the file from its start.
-    if (!parsed && parsed.error().byte_offset) *parsed.error().byte_offset += bytes.size() - text->size();
+    parsed = parse_text(reader, options);
   }
   if (parsed) {
     if (auto finished = finish_log(*parsed, options); !finished) return std::unexpected(std::move(finished.error()));
@@ -225,6 +266,25 @@ std::expected<ParsedLog, ParseError> parse_log(std::string_view bytes,
   // A hostile header or key can be megabytes long; an error names it, capped.
   if (!parsed) parsed.error().column_name = detail::quote_input(parsed.error().column_name);
   return parsed;
+}
+
+}  // namespace
+
+std::expected<ParsedLog, ParseError> parse_log(std::string_view bytes,
+                                               const ParseOptions& options) {
+  if (bytes.size() > options.max_bytes) {
+    return std::unexpected(detail::make_error(
+        ParseError::Kind::TooLarge, "file is " + std::to_string(bytes.size()) +
+                                        " bytes, more than the limit of " + std::to_string(options.max_bytes)));
+  }
+  detail::ChunkReader reader(bytes);
+  return parse_from(reader, options);
+}
+
+std::expected<ParsedLog, ParseError> parse_log(ByteSource& source, const ParseOptions& options,
+                                               std::size_t chunk_bytes) {
+  detail::ChunkReader reader(source, options.max_bytes, chunk_bytes);
+  return parse_from(reader, options);
 }
 
 std::string write_csv(const SampleTable& samples, std::string_view unit) {

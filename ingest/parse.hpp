@@ -7,6 +7,7 @@
 #pragma once
 
 #include "core/sample_table.hpp"
+#include "ingest/source.hpp"
 
 #include <cstddef>
 #include <expected>
@@ -113,6 +114,7 @@ struct ParseError {
     BadUnit,         // a field unit outside the closed set (normalize_unit), or a bad time unit
     BadULog,         // PX4 ULog: truncated or corrupt (byte_offset says where)
     BadDataFlash,    // ArduPilot DataFlash: truncated or corrupt message (byte_offset / line)
+    ReadFailed,      // the ByteSource failed (I/O error); message says after how many bytes
   };
   Kind kind;
   std::string message;      // complete, e.g. line 17, column "my": "1.2.3" is not a number
@@ -181,6 +183,14 @@ std::string_view to_string(ParseError::Kind kind);
 // columns (reserved once from the line count).
 std::expected<ParsedLog, ParseError> parse_log(std::string_view bytes,
                                                const ParseOptions& options = {});
+// The same, read from `source` as the parsers move on, chunk_bytes at a time:
+// memory is the longest line or message plus the columns, not the file. The
+// result and every refusal (kind, message, line, column, byte_offset) are
+// those of the in-memory form for the same bytes, except that a file with
+// several faults is refused for the first one reached, and a failing source
+// is ReadFailed. More than options.max_bytes is TooLarge once read.
+std::expected<ParsedLog, ParseError> parse_log(ByteSource& source, const ParseOptions& options = {},
+                                               std::size_t chunk_bytes = kDefaultChunkBytes);
 
 // Writes the canonical CSV: header of the channels present in kChannelNames
 // order (field channels suffixed " [unit]" when unit is non-empty), then one

@@ -1,0 +1,45 @@
+// Where a log's bytes come from when they are not all in memory: a file, a
+// pipe, standard input. parse_log(ByteSource&) reads them once, in order, a
+// chunk at a time, so that its memory is the longest record plus the columns,
+// not the file.
+#pragma once
+
+#include <cstddef>
+#include <expected>
+#include <span>
+#include <string>
+
+namespace swinglab::ingest {
+
+// Bytes a parser asks of its source per read: large enough that the calls
+// cost nothing beside the parse, small enough to stay in the cache's reach.
+inline constexpr std::size_t kDefaultChunkBytes = std::size_t{1} << 20U;
+
+class ByteSource {
+ public:
+  ByteSource() = default;
+  ByteSource(const ByteSource&) = delete;
+  ByteSource& operator=(const ByteSource&) = delete;
+  virtual ~ByteSource() = default;
+
+  // Copies the next bytes into `out` (at most out.size()) and says how many;
+  // 0 only at the end of the input. A failure to read is a message.
+  virtual std::expected<std::size_t, std::string> read(std::span<char> out) = 0;
+
+ protected:
+  ByteSource(ByteSource&&) = default;
+  ByteSource& operator=(ByteSource&&) = default;
+};
+
+// Reads an open file descriptor (a file, a pipe, a socket) with read(2),
+// retrying interrupted calls. Does not own or close it.
+class DescriptorSource final : public ByteSource {
+ public:
+  explicit DescriptorSource(int fd) : fd_(fd) {}
+  std::expected<std::size_t, std::string> read(std::span<char> out) override;
+
+ private:
+  int fd_;
+};
+
+}  // namespace swinglab::ingest
