@@ -42,10 +42,11 @@ pipeline::LoadedLog load_log(const std::string& path, const AnalyzeOptions& opti
   flags.format = options.format;
   ingest::ParseOptions parse_options = parse_options_from(flags);
   if (options.reference_column) parse_options.column_mapping["heading_ref"] = *options.reference_column;
-  // Offline there is no size limit: the mapped file costs no copy (FileBytes).
+  // Offline there is no size limit: the file is read as the parser moves on
+  // and never held whole (StreamedFile).
   parse_options.max_bytes = std::numeric_limits<std::size_t>::max();
-  const FileBytes bytes(path);
-  std::expected<pipeline::LoadedLog, pipeline::PipelineError> log = pipeline::load_log(bytes.view(), parse_options);
+  StreamedFile file(path);
+  std::expected<pipeline::LoadedLog, pipeline::PipelineError> log = pipeline::load_log(file.source(), parse_options);
   if (!log) throw command_failed(log.error(), path + ": ");
   for (const std::string& warning : log->parse_warnings) std::cerr << path << ": warning: " << warning << '\n';
   return std::move(*log);
@@ -170,8 +171,10 @@ void run_analyze(const AnalyzeOptions& options) {
 void add_analyze_command(CLI::App& app) {
   auto options = std::make_shared<AnalyzeOptions>();
   CLI::App* command = app.add_subcommand("analyze", "Analyse one rotation log: ellipse fit, compensation, deviation");
-  command->add_option("file", options->file, "Log file (CSV/TSV, JSON, HMR3000 NMEA, PX4 ULog, ArduPilot DataFlash)")->required()->check(CLI::ExistingFile);
-  command->add_option("--baseline", options->baseline_file, "Baseline run whose compensated zero is the true zero")->check(CLI::ExistingFile);
+  // "-" reads the log from standard input (a pipe: gunzip -c log.csv.gz | swinglab analyze -).
+  const CLI::Validator file_or_stdin = CLI::ExistingFile | CLI::IsMember({"-"});
+  command->add_option("file", options->file, "Log file (CSV/TSV, JSON, HMR3000 NMEA, PX4 ULog, ArduPilot DataFlash), - for standard input")->required()->check(file_or_stdin);
+  command->add_option("--baseline", options->baseline_file, "Baseline run whose compensated zero is the true zero")->check(file_or_stdin);
   command->add_option("--reference-column", options->reference_column, "Column holding the reference heading (degrees)");
   command->add_option("--reference", options->reference_mode, "auto, column or uniform_rotation")->capture_default_str();
   command->add_option("--axes", options->axes, "Sensor axes pointing FORWARD,RIGHT (e.g. x,y or y,-x), or FORWARD,RIGHT,DOWN over "

@@ -10,6 +10,9 @@
 #include <iterator>
 #include <sstream>
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include "cli/commands.hpp"
 
 namespace swinglab::cli {
@@ -32,6 +35,24 @@ FileBytes::FileBytes(const std::string& path) {
   } else {
     throw CommandFailed(path + ": " + mapped.error().message);
   }
+}
+
+namespace {
+
+int open_for_reading(const std::string& path) {
+  if (path == "-") return STDIN_FILENO;
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw CommandFailed(path + ": cannot open: " + std::strerror(errno));
+  return fd;
+}
+
+}  // namespace
+
+StreamedFile::StreamedFile(const std::string& path)
+    : fd_(open_for_reading(path)), owned_(path != "-"), source_(fd_) {}
+
+StreamedFile::~StreamedFile() {
+  if (owned_) ::close(fd_);
 }
 
 void write_file_bytes(const std::string& path, const std::string& bytes) {

@@ -7,6 +7,7 @@
 
 #include "cli/commands.hpp"
 #include "ingest/parse.hpp"
+#include "ingest/source.hpp"
 #include "io/mapped_file.hpp"
 #include "pipeline/error.hpp"
 #include "storage/store.hpp"
@@ -51,6 +52,24 @@ class FileBytes {
  private:
   io::MappedFile map_;
   std::string buffer_;
+};
+
+// A log file read a chunk at a time as the parser moves on ("-" is standard
+// input): memory is the parser's window, not the file, and a pipe works as
+// well as a file. Throws CommandFailed naming the file when it cannot be opened.
+class StreamedFile {
+ public:
+  explicit StreamedFile(const std::string& path);
+  ~StreamedFile();
+  StreamedFile(const StreamedFile&) = delete;
+  StreamedFile& operator=(const StreamedFile&) = delete;
+
+  ingest::ByteSource& source() { return source_; }
+
+ private:
+  int fd_;
+  bool owned_;
+  ingest::DescriptorSource source_;
 };
 
 // Writes bytes to path ("-" = standard output); throws CommandFailed on failure.

@@ -11,6 +11,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   ingest::ParseOptions options;
   options.format = ingest::LogFormat::Nmea;
   const std::string_view bytes(reinterpret_cast<const char*>(data), size);
-  fuzz::check_parse_result(ingest::parse_log(bytes, options), options);
+  fuzz::check_parse(bytes, options);
   return 0;
 }

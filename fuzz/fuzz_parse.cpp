@@ -14,8 +14,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   using namespace swinglab;
   const ingest::ParseOptions options;
   const std::string_view bytes(reinterpret_cast<const char*>(data), size);
-  const std::expected<ingest::ParsedLog, ingest::ParseError> parsed = ingest::parse_log(bytes, options);
-  fuzz::check_parse_result(parsed, options);
+  const std::expected<ingest::ParsedLog, ingest::ParseError> parsed = fuzz::check_parse(bytes, options);
   if (!parsed) return 0;
 
   const std::string csv = ingest::write_csv(parsed->samples, parsed->unit);

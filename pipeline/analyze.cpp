@@ -514,8 +514,9 @@ std::expected<LoadedLog, PipelineError> load_log(storage::Store& store, std::int
   return loaded;
 }
 
-std::expected<LoadedLog, PipelineError> load_log(std::string_view bytes, const ingest::ParseOptions& options) {
-  std::expected<ingest::ParsedLog, ingest::ParseError> parsed = ingest::parse_log(bytes, options);
+namespace {
+
+std::expected<LoadedLog, PipelineError> loaded(std::expected<ingest::ParsedLog, ingest::ParseError>&& parsed) {
   if (!parsed) return std::unexpected(PipelineError{PipelineError::Kind::InvalidPayload, parsed.error().message});
   LoadedLog loaded;
   loaded.samples = std::move(parsed->samples);
@@ -523,6 +524,16 @@ std::expected<LoadedLog, PipelineError> load_log(std::string_view bytes, const i
   loaded.format = parsed->format;
   for (const ingest::ParseWarning& warning : parsed->warnings) loaded.parse_warnings.push_back(warning.message);
   return loaded;
+}
+
+}  // namespace
+
+std::expected<LoadedLog, PipelineError> load_log(std::string_view bytes, const ingest::ParseOptions& options) {
+  return loaded(ingest::parse_log(bytes, options));
+}
+
+std::expected<LoadedLog, PipelineError> load_log(ingest::ByteSource& source, const ingest::ParseOptions& options) {
+  return loaded(ingest::parse_log(source, options));
 }
 
 LogAnalysis analyze_log(const LoadedLog& log, const AnalysisParameters& parameters, std::size_t series_points) {

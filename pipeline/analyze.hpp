@@ -88,6 +88,8 @@ std::expected<LoadedLog, PipelineError> load_log(storage::Store& store, std::int
 // A log file's samples, parsed with the options. Fails with InvalidPayload,
 // whose message names where the file is malformed and how to fix it.
 std::expected<LoadedLog, PipelineError> load_log(std::string_view bytes, const ingest::ParseOptions& options);
+// The same, read from the source as the parser moves on (ingest::parse_log).
+std::expected<LoadedLog, PipelineError> load_log(ingest::ByteSource& source, const ingest::ParseOptions& options);
 
 // The result context of an input: where its horizontal field came from, and
 // (with the analysis' result) the comparison of heading models scored on the

@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -118,16 +119,41 @@ TEST_F(CliTest, AnalyzeSummaryNamesTheFitAndTheReference) {
 }
 
 TEST_F(CliTest, AnalyzeReadsAPipeAsAFile) {
-  // A regular file is memory-mapped, a pipe read into memory: the same result.
+  // The file is read as the parser moves on: a file, standard input ("-") and
+  // a pipe give the same result.
   ASSERT_EQ(run_swinglab("simulate --case hard1 --seed 5 -o " + path("piped.csv")).exit_code, 0);
-  CommandResult mapped = run_swinglab("analyze --json " + path("piped.csv"));
+  CommandResult file = run_swinglab("analyze --json " + path("piped.csv"));
+  CommandResult redirected = run_swinglab("analyze --json - < '" + path("piped.csv") + "'");
   CommandResult piped = run_swinglab("analyze --json /dev/stdin < '" + path("piped.csv") + "'");
-  ASSERT_EQ(mapped.exit_code, 0) << mapped.output;
+  ASSERT_EQ(file.exit_code, 0) << file.output;
+  ASSERT_EQ(redirected.exit_code, 0) << redirected.output;
   ASSERT_EQ(piped.exit_code, 0) << piped.output;
-  const nlohmann::json a = nlohmann::json::parse(mapped.output);
-  const nlohmann::json b = nlohmann::json::parse(piped.output);
-  EXPECT_EQ(a.at("ellipse"), b.at("ellipse"));
+  const nlohmann::json a = nlohmann::json::parse(file.output);
+  EXPECT_EQ(a.at("ellipse"), nlohmann::json::parse(redirected.output).at("ellipse"));
+  EXPECT_EQ(a.at("ellipse"), nlohmann::json::parse(piped.output).at("ellipse"));
   EXPECT_EQ(a.at("sample_count"), 3600);
+  // Through a real pipe (cat |): not a regular file, read chunk by chunk.
+  const std::string command = "cat '" + path("piped.csv") + "' | '" + SWINGLAB_EXECUTABLE + "' analyze --json -";
+  FILE* pipe = popen(command.c_str(), "r");
+  ASSERT_NE(pipe, nullptr);
+  std::string output;
+  std::array<char, 4096> buffer{};
+  std::size_t got = 0;
+  while ((got = std::fread(buffer.data(), 1, buffer.size(), pipe)) > 0) output.append(buffer.data(), got);
+  ASSERT_EQ(pclose(pipe), 0) << output;
+  EXPECT_EQ(a.at("ellipse"), nlohmann::json::parse(output).at("ellipse"));
+  // A bad line far into a piped file is refused with its line number.
+  std::string bad = read_bytes(path("piped.csv"));
+  const std::size_t at = bad.find('\n', bad.size() - 200) + 1;
+  bad.insert(at, "359.75,x,2,0,0,0,0,0,0,0\n");
+  const auto line = static_cast<std::size_t>(std::count(bad.begin(), bad.begin() + static_cast<std::ptrdiff_t>(at), '\n')) + 1;
+  std::ofstream(path("bad.csv"), std::ios::binary) << bad;
+  CommandResult refused = run_swinglab("analyze - < '" + path("bad.csv") + "'");
+  EXPECT_EQ(refused.exit_code, 1);
+  EXPECT_GT(line, 3000U);
+  EXPECT_NE(refused.output.find("-: line " + std::to_string(line) + ", column \"mx\""), std::string::npos)
+      << refused.output;
+  EXPECT_NE(refused.output.find("\"x\" is not a number"), std::string::npos) << refused.output;
   CommandResult missing = run_swinglab("analyze " + path("no-such-file.csv"));
   EXPECT_NE(missing.exit_code, 0);
   EXPECT_NE(missing.output.find("no-such-file.csv"), std::string::npos) << missing.output;
