@@ -1,5 +1,7 @@
 // Ellipse -> circle map and heading computation.
 #include "analysis/compensation.hpp"
+#include "analysis/angle_deg.hpp"
+#include "analysis/simd.hpp"
 
 #include <cmath>
 #include <numbers>
@@ -9,8 +11,6 @@
 
 namespace swinglab::analysis {
 namespace {
-
-constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 
 CompensationError bad_convention(std::string message) {
   return {CompensationErrorKind::InvalidAxisConvention, std::move(message)};
@@ -76,27 +76,40 @@ Eigen::Matrix2Xd compensate(const Compensation& compensation, Eigen::Ref<const E
 }
 
 double heading_deg(const Eigen::Vector2d& field, const AxisConvention& c) {
-  const double forward = c.forward_sign * field(c.forward_axis);
-  const double right = c.right_sign * field(c.right_axis);
-  double deg = std::atan2(-right, forward) * kRadToDeg + 0.0;  // + 0.0 turns -0 into 0
-  if (deg < 0.0) deg += 360.0;
-  if (deg >= 360.0) deg -= 360.0;
-  return deg;
+  // Clockwise from forward: the angle of (forward, -right).
+  return internal::angle_deg(c.forward_sign * field(c.forward_axis), -c.right_sign * field(c.right_axis));
 }
 
+namespace {
+
+// The headings of the points after the affine map x -> m (x - center), for
+// each of the 2 x N coordinates at xy (column-major), into out.
+SWINGLAB_VECTOR_CLONES void mapped_headings(const double* xy, std::size_t count, const Eigen::Matrix2d& m,
+                                            const Eigen::Vector2d& center, const AxisConvention& c, double* out) {
+  // The row of m that gives each axis, signed by the convention.
+  const double f0 = c.forward_sign * m(c.forward_axis, 0), f1 = c.forward_sign * m(c.forward_axis, 1);
+  const double r0 = -c.right_sign * m(c.right_axis, 0), r1 = -c.right_sign * m(c.right_axis, 1);
+  const double cx = center.x(), cy = center.y();
+#pragma omp simd
+  for (std::size_t i = 0; i < count; ++i) {
+    const double x = xy[2 * i] - cx, y = xy[2 * i + 1] - cy;
+    out[i] = internal::angle_deg(f0 * x + f1 * y, r0 * x + r1 * y);
+  }
+}
+
+}  // namespace
+
 std::vector<double> headings_deg(Eigen::Ref<const Eigen::Matrix2Xd> points, const AxisConvention& c) {
-  std::vector<double> out;
-  out.reserve(static_cast<std::size_t>(points.cols()));
-  for (Eigen::Index i = 0; i < points.cols(); ++i) out.push_back(heading_deg(points.col(i), c));
-  return out;
+  return compensated_headings_deg(Compensation{}, points, c);
 }
 
 std::vector<double> compensated_headings_deg(const Compensation& compensation,
                                              Eigen::Ref<const Eigen::Matrix2Xd> points, const AxisConvention& c) {
-  std::vector<double> out;
-  out.reserve(static_cast<std::size_t>(points.cols()));
-  for (Eigen::Index i = 0; i < points.cols(); ++i)
-    out.push_back(heading_deg(compensation.matrix * (points.col(i) - compensation.center), c));
+  std::vector<double> out(static_cast<std::size_t>(points.cols()));
+  // A column stride other than 2 (a block of a larger matrix) is copied first.
+  const Eigen::Matrix2Xd packed = points.outerStride() == 2 ? Eigen::Matrix2Xd() : Eigen::Matrix2Xd(points);
+  const double* xy = points.outerStride() == 2 ? points.data() : packed.data();
+  mapped_headings(xy, out.size(), compensation.matrix, compensation.center, c, out.data());
   return out;
 }
 

@@ -1,6 +1,8 @@
 // Deviation statistics, Archibald Smith A-E least squares and the deviation card.
 #include "analysis/deviation.hpp"
 #include "analysis/internal.hpp"
+#include "analysis/simd.hpp"
+#include "analysis/sincos_deg.hpp"
 
 #include <algorithm>
 #include <array>
@@ -14,7 +16,6 @@ namespace {
 
 using internal::all_finite;
 
-constexpr double kDegToRad = std::numbers::pi / 180.0;
 constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 constexpr int kSmithTerms = 5;
 
@@ -32,6 +33,33 @@ using SmithRow = Eigen::Matrix<double, kSmithTerms, 1>;
 using SmithMatrix = Eigen::Matrix<double, kSmithTerms, kSmithTerms>;
 
 DeviationError error(DeviationErrorKind kind, std::string message) { return {kind, std::move(message)}; }
+
+using internal::kSinCosBlock;
+
+// The sines and cosines of one block of angles (at most kSinCosBlock).
+struct SinCosBlock {
+  std::array<double, kSinCosBlock> s;
+  std::array<double, kSinCosBlock> c;
+};
+
+SWINGLAB_VECTOR_CLONES void sincos_block(const double* deg, std::size_t count, SinCosBlock& out) {
+  double* s = out.s.data();
+  double* c = out.c.data();
+#pragma omp simd
+  for (std::size_t i = 0; i < count; ++i) internal::sincos_deg(deg[i], s[i], c[i]);
+}
+
+// Calls visit(first, count, block) for consecutive blocks of `deg`, with the
+// sines and cosines of that block.
+template <typename Visit>
+void for_each_sincos(std::span<const double> deg, Visit visit) {
+  SinCosBlock block;
+  for (std::size_t first = 0; first < deg.size(); first += kSinCosBlock) {
+    const std::size_t count = std::min(kSinCosBlock, deg.size() - first);
+    sincos_block(deg.data() + first, count, block);
+    visit(first, count, block);
+  }
+}
 
 }  // namespace
 
@@ -55,10 +83,12 @@ std::expected<DeviationStats, DeviationError> deviation_stats(std::span<const do
   // Circular mean: a deviation that straddles +-180 must not average to 0.
   double s = 0.0;
   double c = 0.0;
-  for (double d : deviation_deg) {
-    s += std::sin(d * kDegToRad);
-    c += std::cos(d * kDegToRad);
-  }
+  for_each_sincos(deviation_deg, [&](std::size_t, std::size_t count, const SinCosBlock& block) {
+    for (std::size_t i = 0; i < count; ++i) {
+      s += block.s[i];
+      c += block.c[i];
+    }
+  });
   DeviationStats stats;
   stats.count = deviation_deg.size();
   stats.zero_offset_deg = (s == 0.0 && c == 0.0) ? 0.0 : wrap_180(std::atan2(s, c) * kRadToDeg);
@@ -84,11 +114,13 @@ namespace {
 // cos 2psi = (cos psi - sin psi)(cos psi + sin psi), accurate where it crosses zero.
 using SmithRegressors = std::array<double, kSmithTerms>;
 
+SmithRegressors smith_row(double s, double c) { return {1.0, s, c, 2.0 * s * c, (c - s) * (c + s)}; }
+
 SmithRegressors smith_row(double compass_heading_deg) {
-  const double psi = compass_heading_deg * kDegToRad;
-  const double s = std::sin(psi);
-  const double c = std::cos(psi);
-  return {1.0, s, c, 2.0 * s * c, (c - s) * (c + s)};
+  double s = 0.0;
+  double c = 0.0;
+  internal::sincos_deg(compass_heading_deg, s, c);
+  return smith_row(s, c);
 }
 
 double model_at(const SmithRegressors& row, const SmithRow& x) {
@@ -113,13 +145,15 @@ struct NormalEquations {
 
 NormalEquations normal_equations(std::span<const double> heading_deg, std::span<const double> deviation_deg) {
   NormalEquations eq;
-  for (std::size_t n = 0; n < heading_deg.size(); ++n) {
-    const SmithRegressors row = smith_row(heading_deg[n]);
-    for (int i = 0, k = 0; i < kSmithTerms; ++i) {
-      eq.rhs[i] += row[i] * deviation_deg[n];
-      for (int j = i; j < kSmithTerms; ++j, ++k) eq.gram[k] += row[i] * row[j];
+  for_each_sincos(heading_deg, [&](std::size_t first, std::size_t count, const SinCosBlock& block) {
+    for (std::size_t n = 0; n < count; ++n) {
+      const SmithRegressors row = smith_row(block.s[n], block.c[n]);
+      for (int i = 0, k = 0; i < kSmithTerms; ++i) {
+        eq.rhs[i] += row[i] * deviation_deg[first + n];
+        for (int j = i; j < kSmithTerms; ++j, ++k) eq.gram[k] += row[i] * row[j];
+      }
     }
-  }
+  });
   return eq;
 }
 
@@ -163,11 +197,13 @@ SmithCoefficients coefficients(const SmithRow& x, std::size_t count) {
 double residual_rms(const SmithRow& x, std::span<const double> heading_deg, std::span<const double> deviation_deg,
                     std::span<double> left) {
   double sq = 0.0;
-  for (std::size_t i = 0; i < heading_deg.size(); ++i) {
-    const double r = deviation_deg[i] - model_at(smith_row(heading_deg[i]), x);
-    sq += r * r;
-    if (!left.empty()) left[i] = wrap_180(r);
-  }
+  for_each_sincos(heading_deg, [&](std::size_t first, std::size_t count, const SinCosBlock& block) {
+    for (std::size_t n = 0; n < count; ++n) {
+      const double r = deviation_deg[first + n] - model_at(smith_row(block.s[n], block.c[n]), x);
+      sq += r * r;
+      if (!left.empty()) left[first + n] = wrap_180(r);
+    }
+  });
   return std::sqrt(sq / static_cast<double>(heading_deg.size()));
 }
 

@@ -16,6 +16,7 @@
 #include <Eigen/Dense>
 #include <Eigen/Eigenvalues>
 
+#include "analysis/angle_deg.hpp"
 #include "analysis/ellipse_refine.hpp"
 #include "analysis/simd.hpp"
 
@@ -394,31 +395,8 @@ Moments rescaled(Moments m, double ratio) {
 constexpr int kBinsPerSector = kGapBins / Coverage::kSectorCount;
 constexpr double kBinsPerDeg = kGapBins / 360.0;
 
-// tan(pi/8): above it atan(t) = pi/4 + atan((t - 1) / (t + 1)), so that the
-// polynomial below only sees |x| <= tan(pi/8).
-constexpr double kTanEighthTurn = 0.41421356237309503;
-
-// atan(x) for |x| < 7/16 as x - x z P(z), z = x^2, with the coefficients of
-// fdlibm's s_atan.c (its error there is below one unit in the last place, far
-// below a 0.1-deg bin), evaluated in two chains of z^2 for the vector units.
-inline double atan_small(double x) {
-  const double z = x * x, w = z * z;
-  const double even = 3.33333333333329318027e-01 +
-                      w * (1.42857142725034663711e-01 +
-                           w * (9.09088713343650656196e-02 +
-                                w * (6.66107313738753120669e-02 +
-                                     w * (4.97687799461593236017e-02 + w * 1.62858201153657823623e-02))));
-  const double odd = -1.99999999998764832476e-01 +
-                     w * (-1.11111104054623557880e-01 +
-                          w * (-7.69187620504482999495e-02 +
-                               w * (-5.83357013379057348645e-02 + w * -3.65315727442169155270e-02)));
-  return x - x * (z * even + w * odd);
-}
-
 // Bin (0.1 deg, counter-clockwise from +x) and angle in [0, 360) deg of each
-// offset (dx, dy) of a block, without atan2: the quadrant from the signs, then the angle
-// a = atan(min / max) of |dx|, |dy| in [0, 45] deg, which lies along the
-// quadrant's first axis or back from its second (90 - a).
+// offset (dx, dy) of a block, without atan2 (internal::angle_deg).
 constexpr Eigen::Index kCoverageBlock = 512;
 
 // The bins and angles of each kRunChunk samples of a block, summarised: a chunk
@@ -436,21 +414,7 @@ SWINGLAB_VECTOR_CLONES void bin_block(const double* dxs, const double* dys, Eige
                                       double* angles, ChunkSpan* spans) {
 #pragma omp simd
   for (Eigen::Index i = 0; i < count; ++i) {
-    const double dx = dxs[i], dy = dys[i];
-    const double ax = std::abs(dx), ay = std::abs(dy);
-    // Selects, not branches, so the loop vectorises. Quadrants 0 and 2 start on
-    // the x axis (the angle is atan(ay / ax)), 1 and 3 on the y axis.
-    const bool west = dx < 0.0, south = dy < 0.0;
-    const double quadrant = south ? (west ? 2.0 : 3.0) : (west ? 1.0 : 0.0);
-    const double along = (west == south) ? ay : ax;  // the coordinate across the quadrant's first axis
-    const double lo = ax < ay ? ax : ay, hi = ax < ay ? ay : ax;
-    const bool wide = lo > kTanEighthTurn * hi;
-    const double denominator = wide ? lo + hi : hi;
-    double x = (wide ? lo - hi : lo) / (denominator > 0.0 ? denominator : 1.0);
-    x = ((x >= -1.0) & (x <= 1.0)) ? x : 0.0;  // NaN coordinates: counted, at the quadrant's start
-    const double a = ((wide ? std::numbers::pi / 4.0 : 0.0) + atan_small(x)) * kRadToDeg;
-    double angle = 90.0 * quadrant + (along <= lo ? a : 90.0 - a);
-    angle = angle < 360.0 ? angle : 0.0;  // 360 - a rounded to 360: the turn's start, as atan2 + 360 is
+    const double angle = internal::angle_deg(dxs[i], dys[i]);
     const int bin = static_cast<int>(angle * kBinsPerDeg);
     bins[i] = bin < kGapBins ? bin : kGapBins - 1;
     angles[i] = angle;

@@ -2,6 +2,8 @@
 // headings, reference, deviation before/after with A-E) on a 3,600-sample log.
 #include <benchmark/benchmark.h>
 
+#include "bench/bench_main.hpp"
+
 #include "analysis/swing_analysis.hpp"
 #include "simulation/presets.hpp"
 #include "simulation/simulator.hpp"
@@ -62,4 +64,4 @@ BENCHMARK(BM_SimulatePreset)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
-BENCHMARK_MAIN();
+SWINGLAB_BENCHMARK_MAIN()

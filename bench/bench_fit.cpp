@@ -8,6 +8,8 @@
 
 #include <benchmark/benchmark.h>
 
+#include "bench/bench_main.hpp"
+
 #include "analysis/ellipse_fit.hpp"
 #include "analysis/ellipse_refine.hpp"
 
@@ -89,4 +91,4 @@ BENCHMARK(BM_AngularCoverage)->Arg(1'000'000)->Arg(10'000'000)->Unit(benchmark::
 
 }  // namespace
 
-BENCHMARK_MAIN();
+SWINGLAB_BENCHMARK_MAIN()

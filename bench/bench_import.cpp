@@ -5,6 +5,8 @@
 
 #include <benchmark/benchmark.h>
 
+#include "bench/bench_main.hpp"
+
 #include <cmath>
 #include <filesystem>
 #include <string>
@@ -90,4 +92,4 @@ BENCHMARK(BM_Import1000Logs)->Unit(benchmark::kMillisecond)->Iterations(1)->Repe
 
 }  // namespace
 
-BENCHMARK_MAIN();
+SWINGLAB_BENCHMARK_MAIN()

@@ -3,6 +3,8 @@
 // SWINGLAB_BENCH_LOGS (default 10000) and SWINGLAB_BENCH_SAMPLES (default 3600) size it.
 #include <benchmark/benchmark.h>
 
+#include "bench/bench_main.hpp"
+
 #include <cstdint>
 #include <cstdlib>
 #include <filesystem>
@@ -95,4 +97,4 @@ BENCHMARK(BM_ReprocessArchive)->Iterations(1)->Unit(benchmark::kSecond)->UseReal
 
 }  // namespace
 
-BENCHMARK_MAIN();
+SWINGLAB_BENCHMARK_MAIN()
