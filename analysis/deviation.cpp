@@ -84,9 +84,12 @@ std::expected<DeviationStats, DeviationError> deviation_stats(std::span<const do
   double s = 0.0;
   double c = 0.0;
   for_each_sincos(deviation_deg, [&](std::size_t, std::size_t count, const SinCosBlock& block) {
+    const double* sines = block.s.data();
+    const double* cosines = block.c.data();
+#pragma omp simd reduction(+ : s, c)
     for (std::size_t i = 0; i < count; ++i) {
-      s += block.s[i];
-      c += block.c[i];
+      s += sines[i];
+      c += cosines[i];
     }
   });
   DeviationStats stats;
@@ -143,16 +146,38 @@ struct NormalEquations {
   }
 };
 
+// The sums of one block: the regressors (1, s, c, s2, c2) of sample n are
+// those of smith_row, each product summed in its own accumulator so that
+// the loop vectorises (the order of the additions is the vector lanes').
+SWINGLAB_VECTOR_CLONES void add_block(const SinCosBlock& block, const double* deviation, std::size_t count,
+                                      NormalEquations& eq) {
+  double g1 = 0, g2 = 0, g3 = 0, g4 = 0, g5 = 0, g6 = 0, g7 = 0, g8 = 0, g9 = 0, g10 = 0, g11 = 0, g12 = 0,
+         g13 = 0, g14 = 0;
+  double r0 = 0, r1 = 0, r2 = 0, r3 = 0, r4 = 0;
+  const double* sines = block.s.data();
+  const double* cosines = block.c.data();
+#pragma omp simd reduction(+ : g1, g2, g3, g4, g5, g6, g7, g8, g9, g10, g11, g12, g13, g14, r0, r1, r2, r3, r4)
+  for (std::size_t n = 0; n < count; ++n) {
+    const double s = sines[n], c = cosines[n], d = deviation[n];
+    const double s2 = 2.0 * s * c, c2 = (c - s) * (c + s);
+    g1 += s, g2 += c, g3 += s2, g4 += c2;
+    g5 += s * s, g6 += s * c, g7 += s * s2, g8 += s * c2;
+    g9 += c * c, g10 += c * s2, g11 += c * c2;
+    g12 += s2 * s2, g13 += s2 * c2, g14 += c2 * c2;
+    r0 += d, r1 += s * d, r2 += c * d, r3 += s2 * d, r4 += c2 * d;
+  }
+  // Upper triangle row by row: (1,1) (1,s) (1,c) (1,s2) (1,c2) (s,s) ... (c2,c2).
+  const std::array<double, 15> gram{static_cast<double>(count), g1, g2, g3, g4, g5, g6, g7,
+                                    g8, g9, g10, g11, g12, g13, g14};
+  const std::array<double, kSmithTerms> rhs{r0, r1, r2, r3, r4};
+  for (std::size_t k = 0; k < gram.size(); ++k) eq.gram[k] += gram[k];
+  for (std::size_t k = 0; k < rhs.size(); ++k) eq.rhs[k] += rhs[k];
+}
+
 NormalEquations normal_equations(std::span<const double> heading_deg, std::span<const double> deviation_deg) {
   NormalEquations eq;
   for_each_sincos(heading_deg, [&](std::size_t first, std::size_t count, const SinCosBlock& block) {
-    for (std::size_t n = 0; n < count; ++n) {
-      const SmithRegressors row = smith_row(block.s[n], block.c[n]);
-      for (int i = 0, k = 0; i < kSmithTerms; ++i) {
-        eq.rhs[i] += row[i] * deviation_deg[first + n];
-        for (int j = i; j < kSmithTerms; ++j, ++k) eq.gram[k] += row[i] * row[j];
-      }
-    }
+    add_block(block, deviation_deg.data() + first, count, eq);
   });
   return eq;
 }

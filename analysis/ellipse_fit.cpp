@@ -247,19 +247,17 @@ Conic conic_of_geometry(const Geometry& g) {
   return conic;
 }
 
-// Compensated direction (seed paper eq. 5-7) of the point p under geometry g, as an
-// angle: R(phi) diag(1, rx/ry) R(-phi) (p - c), with rotation = R(g.phi).
-double compensated_angle(const Geometry& g, const Eigen::Matrix2d& rotation, const Eigen::Vector2d& p) {
+// Compensated direction (seed paper eq. 5-7) of the point p under geometry g, as a
+// vector: R(phi) diag(1, rx/ry) R(-phi) (p - c), with rotation = R(g.phi).
+Eigen::Vector2d compensated_direction(const Geometry& g, const Eigen::Matrix2d& rotation, const Eigen::Vector2d& p) {
   const Eigen::Vector2d local = rotation.transpose() * (p - Eigen::Vector2d(g.cx, g.cy));
-  const Eigen::Vector2d mapped = rotation * Eigen::Vector2d(local.x(), local.y() * g.rx / g.ry);
-  return std::atan2(mapped.y(), mapped.x());
+  return rotation * Eigen::Vector2d(local.x(), local.y() * g.rx / g.ry);
 }
 
-// The difference of two angles in (-pi, pi] brought to [-pi, pi]: what
-// std::remainder(d, 2 pi) gives, as d -+ 2 pi is exact there (Sterbenz).
-double wrapped_difference(double d) {
-  constexpr double kTurn = 2.0 * std::numbers::pi;
-  return d > std::numbers::pi ? d - kTurn : (d < -std::numbers::pi ? d + kTurn : d);
+// The angle from direction a to direction b in (-pi, pi]: one atan2 of their
+// cross and dot products, without the cancellation of two nearly equal angles.
+double angle_between(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  return std::atan2(a.x() * b.y() - a.y() * b.x(), a.dot(b));
 }
 
 // Worst 1-sigma heading error over a full turn, in degrees, that the covariance
@@ -285,8 +283,8 @@ double predicted_heading_error_deg(const Geometry& g, const Eigen::MatrixXd& cov
       *plus_parameters[j] += kDerivativeStep;
       *minus_parameters[j] -= kDerivativeStep;
       const bool turned = j == 4;
-      const double difference = wrapped_difference(compensated_angle(plus, turned ? rotation_plus : rotation, p) -
-                                                   compensated_angle(minus, turned ? rotation_minus : rotation, p));
+      const double difference = angle_between(compensated_direction(minus, turned ? rotation_minus : rotation, p),
+                                              compensated_direction(plus, turned ? rotation_plus : rotation, p));
       derivatives(j, k) = difference / (2.0 * kDerivativeStep);
     }
   }
