@@ -2,6 +2,7 @@
 // separated, detected from the header), optionally preceded by comment lines
 // and "key,value" preamble lines such as the QMC5883L logger's "Fs,50.00".
 #include "ingest/detail.hpp"
+#include "ingest/reader.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -38,28 +39,13 @@ char delimiter_char(Delimiter delimiter) {
   return ',';
 }
 
-// Walks the text line by line without copying; numbers lines from 1.
-class LineCursor {
- public:
-  explicit LineCursor(std::string_view bytes) : bytes_(bytes) {}
-  bool next(std::string_view& line) {
-    if (pos_ >= bytes_.size()) return false;
-    const std::size_t end = bytes_.find('\n', pos_);
-    const std::size_t stop = end == std::string_view::npos ? bytes_.size() : end;
-    line = bytes_.substr(pos_, stop - pos_);
-    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-    pos_ = stop + 1;
-    ++number_;
-    return true;
-  }
-  std::size_t number() const { return number_; }
-  std::string_view rest() const { return pos_ < bytes_.size() ? bytes_.substr(pos_) : ""; }
-
- private:
-  std::string_view bytes_;
-  std::size_t pos_ = 0;
-  std::size_t number_ = 0;
-};
+// The next line without its "\n" or "\r\n", nullopt at the end; valid until
+// the reader's next reading call.
+std::expected<std::optional<std::string_view>, ParseError> next_text_line(ChunkReader& reader) {
+  std::expected<std::optional<std::string_view>, ParseError> line = reader.next_line();
+  if (line && *line && (*line)->ends_with('\r')) (*line)->remove_suffix(1);
+  return line;
+}
 
 bool is_blank(std::string_view line) { return trim(line).empty(); }
 
@@ -264,103 +250,126 @@ std::expected<void, ParseError> time_from_rate(ParsedLog& log, std::size_t rows,
   return {};
 }
 
-}  // namespace
 
-std::expected<ParsedLog, ParseError> parse_delimited(std::string_view bytes,
-                                                     const ParseOptions& options) {
-  ParsedLog log;
-  log.format = LogFormat::Delimited;
-  LineCursor cursor(bytes);
-  std::string_view line;
+// A line before the header that is not a comment, read as "key,value".
+struct PreambleLine {
+  std::size_t number = 0;
+  std::string key;
+  std::string value;
+};
 
-  // Locate the header: the first non-comment line naming mx and my.
-  std::size_t first_candidate_line = 0;
-  std::string_view first_candidate;
-  std::vector<std::pair<std::size_t, std::string_view>> preamble;
+// The preamble entry of a line of two or more fields.
+std::optional<PreambleLine> preamble_entry(std::string_view line, std::size_t number) {
+  std::vector<std::string_view> fields;
+  split_fields(line, detect_delimiter(line), fields);
+  if (fields.size() < 2) return std::nullopt;
+  return PreambleLine{number, normalize_name(fields[0]).base, std::string(trim(fields[1]))};
+}
+
+// The header line and what the lines before it held.
+struct Header {
+  std::size_t line = 0;
+  std::string text;
+  std::vector<std::string> names;
+  std::vector<PreambleLine> preamble;
   std::map<std::string, std::size_t> metadata_lines;  // where each metadata key was read
-  std::optional<std::size_t> header_line;
-  std::string_view header;
-  while (cursor.next(line)) {
+};
+
+// No header found: reported against the first non-comment line, which is the
+// header in all but odd files; Empty when there is none.
+ParseError missing_header(std::size_t first_line, const std::vector<std::string>& first_names,
+                          const ParseOptions& options) {
+  if (first_line == 0) {
+    return make_error(ParseError::Kind::Empty, "no header line: the file holds only blank or comment lines");
+  }
+  std::string unused_unit;
+  std::vector<ParseWarning> unused_warnings;
+  auto bound = bind_columns(first_names, options, unused_unit, unused_warnings);
+  ParseError error =
+      bound ? make_error(ParseError::Kind::MissingColumns, "no header line naming mx and my") : bound.error();
+  error.line = first_line;
+  error.message = "line " + std::to_string(first_line) + ": " + error.message;
+  return error;
+}
+
+// Reads up to the header, the first non-comment line naming mx and my;
+// comment metadata goes into the log, preamble lines are kept for later.
+std::expected<Header, ParseError> find_header(ChunkReader& reader, const ParseOptions& options, ParsedLog& log) {
+  Header header;
+  std::size_t first_line = 0;
+  std::vector<std::string> first_names;
+  std::size_t preamble_lines = 0;
+  for (;;) {
+    std::expected<std::optional<std::string_view>, ParseError> next = next_text_line(reader);
+    if (!next) return std::unexpected(std::move(next.error()));
+    if (!*next) break;
+    const std::string_view line = **next;
+    const std::size_t number = reader.line_number();
     if (is_blank(line)) {
       ++log.skipped_lines;
       continue;
     }
     if (is_comment(line)) {
       ++log.skipped_lines;
-      if (auto key = read_comment_metadata(line, log.metadata)) metadata_lines[*key] = cursor.number();
+      if (auto key = read_comment_metadata(line, log.metadata)) header.metadata_lines[*key] = number;
       continue;
     }
-    if (first_candidate_line == 0) {
-      first_candidate_line = cursor.number();
-      first_candidate = line;
-    }
-    if (std::optional<ParseError> wide = refuse_wide_line(line, cursor.number())) return std::unexpected(*wide);
-    const std::vector<std::string> names = header_names(line, detect_delimiter(line));
+    if (std::optional<ParseError> wide = refuse_wide_line(line, number)) return std::unexpected(*wide);
+    std::vector<std::string> names = header_names(line, detect_delimiter(line));
     if (names_have_required(names, options)) {
-      header_line = cursor.number();
-      header = line;
-      break;
+      header.line = number;
+      header.text = line;
+      header.names = std::move(names);
+      return header;
     }
-    preamble.emplace_back(cursor.number(), line);
-    if (preamble.size() > kMaxPreambleLines) break;
+    if (first_line == 0) {
+      first_line = number;
+      first_names = std::move(names);
+    }
+    if (std::optional<PreambleLine> entry = preamble_entry(line, number)) header.preamble.push_back(std::move(*entry));
+    if (++preamble_lines > kMaxPreambleLines) break;
   }
-  if (first_candidate_line == 0) {
-    return std::unexpected(make_error(ParseError::Kind::Empty,
-                                      "no header line: the file holds only blank or comment "
-                                      "lines"));
-  }
-  if (!header_line) {
-    // Report against the first line: it is the header in all but odd files.
-    const std::vector<std::string> names =
-        header_names(first_candidate, detect_delimiter(first_candidate));
-    std::string unused_unit;
-    std::vector<ParseWarning> unused_warnings;
-    auto bound = bind_columns(names, options, unused_unit, unused_warnings);
-    ParseError error = bound ? make_error(ParseError::Kind::MissingColumns,
-                                          "no header line naming mx and my")
-                             : bound.error();
-    error.line = first_candidate_line;
-    error.message = "line " + std::to_string(first_candidate_line) + ": " + error.message;
-    return std::unexpected(std::move(error));
-  }
+  return std::unexpected(missing_header(first_line, first_names, options));
+}
 
-  for (const auto& [number, text] : preamble) {
-    std::vector<std::string_view> fields;
-    split_fields(text, detect_delimiter(text), fields);
-    if (fields.size() < 2) continue;
-    const std::string key = normalize_name(fields[0]).base;
-    if (!key.empty()) {
-      log.metadata[key] = std::string(trim(fields[1]));
-      metadata_lines[key] = number;
+// The preamble's "key,value" lines become metadata, each with a warning.
+void apply_preamble(Header& header, ParsedLog& log) {
+  for (const PreambleLine& entry : header.preamble) {
+    if (!entry.key.empty()) {
+      log.metadata[entry.key] = entry.value;
+      header.metadata_lines[entry.key] = entry.number;
     }
     add_warning(log.warnings, "preamble_line",
-                "line " + std::to_string(number) + " before the header read as metadata \"" +
-                    quote_input(key) + "\"",
-                number);
+                "line " + std::to_string(entry.number) + " before the header read as metadata \"" +
+                    quote_input(entry.key) + "\"",
+                entry.number);
   }
+}
 
-  const Delimiter delimiter = detect_delimiter(header);
-  log.source_columns = header_names(header, delimiter);
-  // A "header" of numbers only matched because the mapping names positions:
-  // the file has no header, its columns are called 1..N and that line is data.
-  std::optional<std::string_view> first_row;
-  if (all_numbers(log.source_columns, delimiter != Delimiter::Comma)) {
-    first_row = header;
+// Names the columns and binds them; the unit comes from the metadata when
+// the names give none. A "header" of numbers only matched because the
+// mapping names positions: the file has no header, its columns are called
+// 1..N and that line is data (`headerless`).
+std::expected<std::vector<ColumnBinding>, ParseError> bind_header(Header& header, Delimiter delimiter,
+                                                                  const ParseOptions& options, ParsedLog& log,
+                                                                  bool& headerless) {
+  log.source_columns = std::move(header.names);
+  headerless = all_numbers(log.source_columns, delimiter != Delimiter::Comma);
+  if (headerless) {
     for (std::size_t i = 0; i < log.source_columns.size(); ++i) log.source_columns[i] = std::to_string(i + 1);
     add_warning(log.warnings, "no_header",
-                "line " + std::to_string(*header_line) +
+                "line " + std::to_string(header.line) +
                     " holds numbers: the file has no header, its columns are named by position 1.." +
                     std::to_string(log.source_columns.size()),
-                *header_line);
+                header.line);
   }
   auto bound = bind_columns(log.source_columns, options, log.unit, log.warnings);
   if (!bound) {
     ParseError error = std::move(bound.error());
-    error.line = *header_line;
-    error.message = "line " + std::to_string(*header_line) + ": " + error.message;
+    error.line = header.line;
+    error.message = "line " + std::to_string(header.line) + ": " + error.message;
     return std::unexpected(std::move(error));
   }
-  const std::vector<ColumnBinding>& bindings = *bound;
   if (log.unit.empty()) {
     for (std::string_view key : {"unit", "units", "field_unit", "mag_unit"}) {
       const auto found = log.metadata.find(std::string(key));
@@ -370,171 +379,277 @@ std::expected<ParsedLog, ParseError> parse_delimited(std::string_view bytes,
       }
     }
   }
+  return bound;
+}
 
-  // One vector per used column, reserved from the count of non-blank lines:
-  // no regrowth, and a flood of blank lines reserves nothing.
-  const std::size_t estimated_rows = count_content_lines(cursor.rest()) + (first_row ? 1U : 0U);
-  std::vector<std::vector<double>*> targets(bindings.size(), nullptr);
-  std::optional<std::size_t> time_column;
+// The data rows into the log's channels and the extra columns.
+class RowReader {
+ public:
+  // `lines_stay`: the lines read stay in memory (the whole input at once).
+  RowReader(ParsedLog& log, const std::vector<ColumnBinding>& bindings, Delimiter delimiter,
+            std::size_t estimated_rows, bool lines_stay);
+  // One line after the header: blank and comment lines are skipped.
+  std::expected<void, ParseError> read_line(std::string_view line, std::size_t number);
+  std::size_t rows() const { return rows_; }
+  // Time from the sample rate or the calendar, or its clock guessed; the
+  // swing table's headings, the extra columns that stayed numbers.
+  std::expected<void, ParseError> finish(const std::map<std::string, std::size_t>& metadata_lines);
+
+ private:
+  // The cell's value; false when it is refused, cell_error then says why.
+  // Defined here, to be inlined: this is the loop's body.
+  bool read_number(std::size_t column, std::string_view field, double& value) const {
+    NumberStatus status = parse_number(field, value);
+    if (status == NumberStatus::NotANumber && comma_decimals_) status = parse_number(field, value, ',');
+    value *= bindings_[column].scale;
+    return status == NumberStatus::Ok && std::isfinite(value);
+  }
+  bool read_time(std::string_view field, std::size_t number, double& value);
+  ParseError cell_error(std::size_t column, std::string_view field, std::size_t number) const;
+  ParseError time_error(std::string_view field, std::size_t number) const;
+  void read_extras();
+  void finish_calendar_time();
+  void keep_extras();
+
+  ParsedLog& log_;
+  const std::vector<ColumnBinding>& bindings_;
+  Delimiter delimiter_;
+  // A comma decimal point is only possible when the comma is not the separator.
+  bool comma_decimals_;
+  std::vector<std::vector<double>*> targets_;
+  std::optional<std::size_t> time_column_;
   // Columns bound to no channel are read too and kept when every cell is a
   // number; the first cell that is not drops the column (names, labels).
   // At most kMaxExtraColumns of them: a header of a million names must not
   // cost a vector each.
-  std::vector<std::vector<double>> extras;
-  std::vector<bool> extra_alive;
-  std::vector<std::size_t> extra_column;
-  std::size_t extra_count = 0;
-  for (std::size_t i = 0; i < bindings.size(); ++i) {
-    if (!bindings[i].channel) {
-      if (extra_count < kMaxExtraColumns) {
-        extras.emplace_back();
-        extra_alive.push_back(true);
-        extra_column.push_back(i);
-      }
-      ++extra_count;
-      continue;
-    }
-    targets[i] = &log.samples[*bindings[i].channel];
-    targets[i]->reserve(estimated_rows);
-    if (*bindings[i].channel == Channel::t) time_column = i;
-  }
+  std::vector<std::vector<double>> extras_;
+  std::vector<bool> extra_alive_;
+  std::vector<std::size_t> extra_column_;
+  std::size_t extra_count_ = 0;
   // A time column of calendar timestamps ("2024-05-01 12:00:00.25"): read as
   // seconds since the epoch, then made relative to the first sample.
-  bool calendar_time = false;
-  std::string first_time_text;
+  bool calendar_time_ = false;
+  std::string first_time_text_;
+  // The previous time cell: a view while the lines stay, else a copy (the
+  // reader reuses its window).
+  bool lines_stay_;
+  std::string_view previous_time_cell_;
+  std::string previous_time_copy_;
+  std::size_t previous_time_line_ = 0;
+  double previous_time_ = 0.0;
+  std::vector<std::string_view> fields_;
+  std::size_t rows_ = 0;
+};
 
-  // A comma decimal point is only possible when the comma is not the separator.
-  const bool comma_decimals_possible = delimiter != Delimiter::Comma;
-  std::vector<std::string_view> fields;
-  fields.reserve(bindings.size());
-  std::string_view previous_time_text;
-  std::size_t previous_time_line = 0;
-  double previous_time = 0.0;
-  std::size_t rows = 0;
-  while (first_row || cursor.next(line)) {
-    std::size_t number = cursor.number();
-    if (first_row) {
-      line = *first_row;
-      number = *header_line;
-      first_row.reset();
-    }
-    if (is_blank(line) || is_comment(line)) {
-      ++log.skipped_lines;
+RowReader::RowReader(ParsedLog& log, const std::vector<ColumnBinding>& bindings, Delimiter delimiter,
+                     std::size_t estimated_rows, bool lines_stay)
+    : log_(log),
+      bindings_(bindings),
+      delimiter_(delimiter),
+      comma_decimals_(delimiter != Delimiter::Comma),
+      targets_(bindings.size(), nullptr),
+      lines_stay_(lines_stay) {
+  for (std::size_t i = 0; i < bindings.size(); ++i) {
+    if (!bindings[i].channel) {
+      if (extra_count_ < kMaxExtraColumns) {
+        extras_.emplace_back();
+        extra_alive_.push_back(true);
+        extra_column_.push_back(i);
+      }
+      ++extra_count_;
       continue;
     }
-    split_fields(line, delimiter, fields);
-    if (fields.size() != bindings.size()) {
-      return std::unexpected(make_error(
-          ParseError::Kind::RaggedRow,
-          "line " + std::to_string(number) + ": " + std::to_string(fields.size()) +
-              " fields where the header has " + std::to_string(bindings.size()),
-          number, std::min(fields.size(), bindings.size()) + 1));
-    }
-    for (std::size_t i = 0; i < bindings.size(); ++i) {
-      if (targets[i] == nullptr) continue;  // extra columns are read below
-      double value = 0.0;
-      const bool is_time = time_column && i == *time_column;
-      NumberStatus status = NumberStatus::NotANumber;
-      if (is_time && rows == 0) {
-        if (std::optional<double> stamp = parse_datetime(fields[i])) {
-          calendar_time = true;
-          first_time_text = std::string(trim(fields[i]));
-        }
-      }
-      if (is_time && calendar_time) {
-        const std::optional<double> stamp = parse_datetime(fields[i]);
-        if (!stamp) {
-          return std::unexpected(make_error(
-              ParseError::Kind::NotANumber,
-              "line " + std::to_string(number) + ", column \"" + quote_input(log.source_columns[i]) +
-                  "\": \"" + quote_input(trim(fields[i])) +
-                  "\" is not a timestamp like the first one (YYYY-MM-DD HH:MM:SS[.fff][Z|+hh:mm])",
-              number, i + 1, log.source_columns[i]));
-        }
-        value = *stamp;
-        status = NumberStatus::Ok;
-      } else {
-        status = parse_number(fields[i], value);
-        if (status == NumberStatus::NotANumber && comma_decimals_possible) {
-          status = parse_number(fields[i], value, ',');
-        }
-      }
-      if (status != NumberStatus::Ok) {
-        ParseError error = number_error(status, fields[i], number, i + 1, log.source_columns[i]);
-        if (is_time && status == NumberStatus::NotANumber) {
-          error.message += " (a time column holds numbers or timestamps like 2024-05-01 12:00:00.250)";
-        }
-        return std::unexpected(std::move(error));
-      }
-      if (!(is_time && calendar_time)) value *= bindings[i].scale;
-      if (!std::isfinite(value)) {
-        return std::unexpected(
-            conversion_error(fields[i], bindings[i].scale, number, i + 1, log.source_columns[i]));
-      }
-      if (time_column && i == *time_column) {
-        if (rows > 0 && value < previous_time) {
-          return std::unexpected(make_error(
-              ParseError::Kind::TimeBackwards,
-              "line " + std::to_string(number) + ", column \"" + quote_input(log.source_columns[i]) +
-                  "\": time goes backwards from \"" + quote_input(previous_time_text) +
-                  "\" (line " + std::to_string(previous_time_line) + ") to \"" +
-                  quote_input(trim(fields[i])) + "\"",
-              number, i + 1, log.source_columns[i]));
-        }
-        previous_time = value;
-        previous_time_text = trim(fields[i]);
-        previous_time_line = number;
-      }
-      targets[i]->push_back(value);
-    }
-    for (std::size_t k = 0; k < extras.size(); ++k) {
-      if (!extra_alive[k]) continue;
-      const std::string_view cell = fields[extra_column[k]];
-      double value = 0.0;
-      NumberStatus status = parse_number(cell, value);
-      if (status == NumberStatus::NotANumber && comma_decimals_possible) status = parse_number(cell, value, ',');
-      if (status == NumberStatus::Ok) {
-        extras[k].push_back(value);
-      } else {
-        extra_alive[k] = false;
-        std::vector<double>().swap(extras[k]);
-      }
-    }
-    ++rows;
+    targets_[i] = &log.samples[*bindings[i].channel];
+    targets_[i]->reserve(estimated_rows);
+    if (*bindings[i].channel == Channel::t) time_column_ = i;
   }
-  if (rows == 0) {
-    return std::unexpected(make_error(
-        ParseError::Kind::Empty,
-        "header on line " + std::to_string(*header_line) + " but no data rows", *header_line));
-  }
+  fields_.reserve(bindings.size());
+}
 
-  if (!time_column) {
-    if (auto timed = time_from_rate(log, rows, metadata_lines); !timed) {
-      return std::unexpected(std::move(timed.error()));
-    }
-  } else if (calendar_time) {
-    std::vector<double>& t = log.samples[Channel::t];
-    const double start = t.front();
-    for (double& value : t) value -= start;
-    log.metadata["start_time"] = first_time_text;
-    log.time_unit = TimeUnit::Seconds;
-    add_warning(log.warnings, "time_from_timestamps",
-                "column \"" + quote_input(log.source_columns[*time_column]) +
-                    "\" holds calendar timestamps: t is seconds since the first one (" +
-                    quote_input(first_time_text) + ", kept as metadata \"start_time\"; no zone means UTC)");
+std::expected<void, ParseError> RowReader::read_line(std::string_view line, std::size_t number) {
+  if (is_blank(line) || is_comment(line)) {
+    ++log_.skipped_lines;
+    return {};
+  }
+  split_fields(line, delimiter_, fields_);
+  if (fields_.size() != bindings_.size()) {
+    return std::unexpected(make_error(
+        ParseError::Kind::RaggedRow,
+        "line " + std::to_string(number) + ": " + std::to_string(fields_.size()) + " fields where the header has " +
+            std::to_string(bindings_.size()),
+        number, std::min(fields_.size(), bindings_.size()) + 1));
+  }
+  for (std::size_t i = 0; i < bindings_.size(); ++i) {
+    if (targets_[i] == nullptr) continue;  // extra columns are read below
+    double value = 0.0;
+    const bool read = time_column_ == i ? read_time(fields_[i], number, value) : read_number(i, fields_[i], value);
+    if (!read) return std::unexpected(time_column_ == i ? time_error(fields_[i], number)
+                                                        : cell_error(i, fields_[i], number));
+    targets_[i]->push_back(value);
+  }
+  read_extras();
+  ++rows_;
+  return {};
+}
+
+bool RowReader::read_time(std::string_view field, std::size_t number, double& value) {
+  if (rows_ == 0 && parse_datetime(field)) {
+    calendar_time_ = true;
+    first_time_text_ = trim(field);
+  }
+  if (calendar_time_) {
+    const std::optional<double> stamp = parse_datetime(field);
+    if (!stamp || !std::isfinite(*stamp)) return false;
+    value = *stamp;
+  } else if (!read_number(*time_column_, field, value)) {
+    return false;
+  }
+  if (rows_ > 0 && value < previous_time_) return false;
+  previous_time_ = value;
+  if (lines_stay_) {
+    previous_time_cell_ = field;
   } else {
-    guess_clock(log, bindings, log.source_columns);
+    previous_time_copy_.assign(field);
+    previous_time_cell_ = previous_time_copy_;
   }
-  finish_swing_table(log, bindings, log.source_columns);
-  for (std::size_t k = 0; k < extras.size(); ++k) {
-    if (extra_alive[k] && extras[k].size() == rows) {
-      log.extra_columns.push_back(NamedColumn{log.source_columns[extra_column[k]], std::move(extras[k])});
+  previous_time_line_ = number;
+  return true;
+}
+
+// Why read_number refused a cell.
+ParseError RowReader::cell_error(std::size_t column, std::string_view field, std::size_t number) const {
+  double value = 0.0;
+  NumberStatus status = parse_number(field, value);
+  if (status == NumberStatus::NotANumber && comma_decimals_) status = parse_number(field, value, ',');
+  const std::string& name = log_.source_columns[column];
+  if (status != NumberStatus::Ok) return number_error(status, field, number, column + 1, name);
+  return conversion_error(field, bindings_[column].scale, number, column + 1, name);
+}
+
+// Why read_time refused a cell (its state is that of before the cell).
+ParseError RowReader::time_error(std::string_view field, std::size_t number) const {
+  const std::size_t column = *time_column_;
+  const std::string& name = log_.source_columns[column];
+  double value = 0.0;
+  if (calendar_time_) {
+    const std::optional<double> stamp = parse_datetime(field);
+    if (!stamp) {
+      return make_error(ParseError::Kind::NotANumber,
+                        "line " + std::to_string(number) + ", column \"" + quote_input(name) + "\": \"" +
+                            quote_input(trim(field)) +
+                            "\" is not a timestamp like the first one (YYYY-MM-DD HH:MM:SS[.fff][Z|+hh:mm])",
+                        number, column + 1, name);
+    }
+    if (!std::isfinite(*stamp)) return conversion_error(field, bindings_[column].scale, number, column + 1, name);
+    value = *stamp;
+  } else if (!read_number(column, field, value)) {
+    ParseError error = cell_error(column, field, number);
+    if (error.kind == ParseError::Kind::NotANumber) {
+      error.message += " (a time column holds numbers or timestamps like 2024-05-01 12:00:00.250)";
+    }
+    return error;
+  }
+  return make_error(ParseError::Kind::TimeBackwards,
+                    "line " + std::to_string(number) + ", column \"" + quote_input(name) +
+                        "\": time goes backwards from \"" + quote_input(trim(previous_time_cell_)) + "\" (line " +
+                        std::to_string(previous_time_line_) + ") to \"" + quote_input(trim(field)) + "\"",
+                    number, column + 1, name);
+}
+
+void RowReader::read_extras() {
+  for (std::size_t k = 0; k < extras_.size(); ++k) {
+    if (!extra_alive_[k]) continue;
+    const std::string_view cell = fields_[extra_column_[k]];
+    double value = 0.0;
+    NumberStatus status = parse_number(cell, value);
+    if (status == NumberStatus::NotANumber && comma_decimals_) status = parse_number(cell, value, ',');
+    if (status == NumberStatus::Ok) {
+      extras_[k].push_back(value);
+    } else {
+      extra_alive_[k] = false;
+      std::vector<double>().swap(extras_[k]);
     }
   }
-  if (extra_count > kMaxExtraColumns) {
-    add_warning(log.warnings, "extra_columns_capped",
-                std::to_string(extra_count) + " columns feed no channel; only the first " +
-                    std::to_string(kMaxExtraColumns) + " are kept as extra columns (a mapping can still name any)");
+}
+
+void RowReader::finish_calendar_time() {
+  std::vector<double>& t = log_.samples[Channel::t];
+  const double start = t.front();
+  for (double& value : t) value -= start;
+  log_.metadata["start_time"] = first_time_text_;
+  log_.time_unit = TimeUnit::Seconds;
+  add_warning(log_.warnings, "time_from_timestamps",
+              "column \"" + quote_input(log_.source_columns[*time_column_]) +
+                  "\" holds calendar timestamps: t is seconds since the first one (" +
+                  quote_input(first_time_text_) + ", kept as metadata \"start_time\"; no zone means UTC)");
+}
+
+void RowReader::keep_extras() {
+  for (std::size_t k = 0; k < extras_.size(); ++k) {
+    if (extra_alive_[k] && extras_[k].size() == rows_) {
+      log_.extra_columns.push_back(NamedColumn{log_.source_columns[extra_column_[k]], std::move(extras_[k])});
+    }
+  }
+  if (extra_count_ > kMaxExtraColumns) {
+    add_warning(log_.warnings, "extra_columns_capped",
+                std::to_string(extra_count_) + " columns feed no channel; only the first " +
+                    std::to_string(kMaxExtraColumns) +
+                    " are kept as extra columns (a mapping can still name any)");
+  }
+}
+
+std::expected<void, ParseError> RowReader::finish(const std::map<std::string, std::size_t>& metadata_lines) {
+  if (!time_column_) {
+    if (auto timed = time_from_rate(log_, rows_, metadata_lines); !timed) return timed;
+  } else if (calendar_time_) {
+    finish_calendar_time();
+  } else {
+    guess_clock(log_, bindings_, log_.source_columns);
+  }
+  finish_swing_table(log_, bindings_, log_.source_columns);
+  keep_extras();
+  return {};
+}
+
+// Every line after the header, read as it arrives.
+std::expected<void, ParseError> read_rows(ChunkReader& reader, RowReader& rows) {
+  for (;;) {
+    std::expected<std::optional<std::string_view>, ParseError> next = next_text_line(reader);
+    if (!next) return std::unexpected(std::move(next.error()));
+    if (!*next) return {};
+    if (auto read = rows.read_line(**next, reader.line_number()); !read) return read;
+  }
+}
+
+}  // namespace
+
+std::expected<ParsedLog, ParseError> parse_delimited(ChunkReader& reader, const ParseOptions& options) {
+  ParsedLog log;
+  log.format = LogFormat::Delimited;
+  std::expected<Header, ParseError> header = find_header(reader, options, log);
+  if (!header) return std::unexpected(std::move(header.error()));
+  apply_preamble(*header, log);
+  const Delimiter delimiter = detect_delimiter(header->text);
+  bool headerless = false;
+  auto bound = bind_header(*header, delimiter, options, log, headerless);
+  if (!bound) return std::unexpected(std::move(bound.error()));
+
+  // In memory the channels are reserved from the count of non-blank lines:
+  // no regrowth, and a flood of blank lines reserves nothing. Streamed, they grow.
+  const std::size_t estimated_rows =
+      reader.whole() ? count_content_lines(reader.available()) + (headerless ? 1U : 0U) : 0;
+  RowReader rows(log, *bound, delimiter, estimated_rows, reader.whole());
+  if (headerless) {
+    if (auto read = rows.read_line(header->text, header->line); !read) return std::unexpected(std::move(read.error()));
+  }
+  if (auto read = read_rows(reader, rows); !read) return std::unexpected(std::move(read.error()));
+  if (rows.rows() == 0) {
+    return std::unexpected(make_error(ParseError::Kind::Empty,
+                                      "header on line " + std::to_string(header->line) + " but no data rows",
+                                      header->line));
+  }
+  if (auto finished = rows.finish(header->metadata_lines); !finished) {
+    return std::unexpected(std::move(finished.error()));
   }
   if (auto counted = check_sample_count(log.samples, options); !counted) {
     return std::unexpected(std::move(counted.error()));

@@ -181,9 +181,12 @@ std::expected<void, ParseError> check_sample_count(const SampleTable& samples,
 std::string to_lower(std::string_view text);
 std::string_view trim(std::string_view text);
 
+class ChunkReader;
+
 // The individual parsers; bytes are already size-checked and BOM-stripped.
-std::expected<ParsedLog, ParseError> parse_delimited(std::string_view bytes,
-                                                     const ParseOptions& options);
+// The text parsers that take a reader read it line by line from its position
+// (after the byte order mark, begin_text called).
+std::expected<ParsedLog, ParseError> parse_delimited(ChunkReader& reader, const ParseOptions& options);
 std::expected<ParsedLog, ParseError> parse_json(std::string_view bytes,
                                                 const ParseOptions& options);
 std::expected<ParsedLog, ParseError> parse_nmea(std::string_view bytes,

@@ -109,7 +109,7 @@ std::expected<ParsedLog, ParseError> parse_text(detail::ChunkReader& reader, con
     case LogFormat::Delimited:
     case LogFormat::Auto: break;
   }
-  return parse_whole(reader, options, detail::parse_delimited);
+  return detail::parse_delimited(reader, options);
 }
 
 // Earth's field is 20-70 uT at the surface; a horizontal component alone is at most that.
