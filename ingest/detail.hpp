@@ -189,8 +189,7 @@ class ChunkReader;
 std::expected<ParsedLog, ParseError> parse_delimited(ChunkReader& reader, const ParseOptions& options);
 std::expected<ParsedLog, ParseError> parse_json(std::string_view bytes,
                                                 const ParseOptions& options);
-std::expected<ParsedLog, ParseError> parse_nmea(std::string_view bytes,
-                                                const ParseOptions& options);
+std::expected<ParsedLog, ParseError> parse_nmea(ChunkReader& reader, const ParseOptions& options);
 // Binary formats: bytes are the whole file (no size check, no BOM handling).
 std::expected<ParsedLog, ParseError> parse_ulog(std::string_view bytes, const ParseOptions& options);
 std::expected<ParsedLog, ParseError> parse_dataflash(std::string_view bytes,

@@ -2,6 +2,7 @@
 // sentences ($HCXDR MAGX/MAGY/MAGZ in mG, else $PTNTCCD conditioned counts)
 // with the latest attitude; the compass's own headings are not references.
 #include "ingest/detail.hpp"
+#include "ingest/reader.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -27,8 +28,6 @@ struct MagSample {
   std::optional<double> mz;
   Attitude attitude;
   std::optional<double> t;
-  std::size_t line = 0;
-  std::string_view t_text;
 };
 
 struct Sentence {
@@ -92,225 +91,276 @@ bool optional_number(std::string_view field, std::optional<double>& value) {
   return true;
 }
 
-}  // namespace
 
-std::expected<ParsedLog, ParseError> parse_nmea(std::string_view bytes,
-                                                const ParseOptions& options) {
-  ParsedLog log;
-  log.format = LogFormat::Nmea;
-  std::vector<MagSample> xdr_samples;
-  std::vector<MagSample> ccd_samples;
-  Attitude latest;
-  std::size_t good_sentences = 0;
-  std::size_t first_bad_line = 0;
-  std::string first_bad_reason;
-  std::set<std::string, std::less<>> unused_reported;
-  Sentence sentence;
-
-  auto refuse_sentence = [&](std::size_t line, std::string code, const std::string& reason) {
-    ++log.bad_sentences;
-    if (first_bad_line == 0) {
-      first_bad_line = line;
-      first_bad_reason = reason;
-    }
-    add_warning(log.warnings, std::move(code), "line " + std::to_string(line) + ": " + reason,
-                line);
-  };
-
-  std::size_t pos = 0;
-  std::size_t number = 0;
-  while (pos < bytes.size()) {
-    const std::size_t end = bytes.find('\n', pos);
-    const std::size_t stop = end == std::string_view::npos ? bytes.size() : end;
-    const std::string_view line = trim(bytes.substr(pos, stop - pos));
-    pos = stop + 1;
-    ++number;
-    if (line.empty() || line.starts_with('#') || line.starts_with("//")) {
-      ++log.skipped_lines;
-      continue;
-    }
-    // Optional logger timestamp (seconds) before the '$'.
-    std::optional<double> t;
-    std::string_view t_text;
-    const std::size_t dollar = line.find('$');
-    if (dollar == std::string_view::npos) {
-      refuse_sentence(number, "nmea_malformed", "not an NMEA sentence (no '$')");
-      continue;
-    }
-    if (dollar > 0) {
-      t_text = trim(line.substr(0, dollar));
-      if (t_text.ends_with(',')) t_text = trim(t_text.substr(0, t_text.size() - 1));
-      double value = 0.0;
-      if (parse_number(t_text, value) != NumberStatus::Ok) {
-        refuse_sentence(number, "nmea_malformed",
-                        "text before '$' is not a timestamp: \"" + quote_input(t_text) + "\"");
-        continue;
-      }
-      t = value;
-    }
-    const std::string reason = split_sentence(line.substr(dollar), sentence);
-    if (!reason.empty()) {
-      refuse_sentence(number,
-                      reason.starts_with("checksum mismatch") ? "nmea_checksum" : "nmea_malformed",
-                      reason);
-      continue;
-    }
-    const std::string_view address = sentence.address;
-    const std::vector<std::string_view>& f = sentence.fields;
-
-    if (address == "PTNTHPR") {
-      // heading, status, pitch, status, roll, status
-      std::optional<double> heading;
-      Attitude attitude;
-      if (f.size() != 6 || !optional_number(f[0], heading) ||
-          !optional_number(f[2], attitude.pitch) || !optional_number(f[4], attitude.roll)) {
-        refuse_sentence(number, "nmea_malformed", "malformed $PTNTHPR sentence");
-        continue;
-      }
-      ++good_sentences;
-      if (attitude.pitch) latest.pitch = attitude.pitch;
-      if (attitude.roll) latest.roll = attitude.roll;
-      continue;
-    }
-    if (address.size() == 5 && address.substr(2) == "XDR") {
-      // Repeated groups: type, data, units, id (HMR3000 ids PITCH, ROLL, MAGX..MAGT).
-      if (f.size() % 4 != 0 || f.empty()) {
-        refuse_sentence(number, "nmea_malformed", "malformed $" + quote_input(address) +
-                                                      " sentence (fields not in groups of 4)");
-        continue;
-      }
-      std::optional<double> mx, my, mz;
-      bool has_mx = false, has_my = false;
-      Attitude own;
-      bool ok = true;
-      for (std::size_t g = 0; g < f.size() && ok; g += 4) {
-        const std::string_view id = trim(f[g + 3]);
-        std::optional<double> value;
-        ok = optional_number(f[g + 1], value);
-        if (id == "PITCH") own.pitch = value;
-        if (id == "ROLL") own.roll = value;
-        if (id == "MAGX") { mx = value; has_mx = true; }
-        if (id == "MAGY") { my = value; has_my = true; }
-        if (id == "MAGZ") mz = value;
-      }
-      if (!ok) {
-        refuse_sentence(number, "nmea_malformed",
-                        "malformed $" + quote_input(address) + " sentence (bad number)");
-        continue;
-      }
-      ++good_sentences;
-      if (own.pitch) latest.pitch = own.pitch;
-      if (own.roll) latest.roll = own.roll;
-      if (!has_mx || !has_my) continue;
-      if (!mx || !my) {
-        // The manual: a null data field means a saturated measurement.
-        add_warning(log.warnings, "nmea_saturated",
-                    "line " + std::to_string(number) +
-                        ": magnetometer saturated (null MAGX/MAGY), no sample",
-                    number);
-        continue;
-      }
-      xdr_samples.push_back(MagSample{*mx, *my, mz, latest, t, number, t_text});
-      continue;
-    }
-    if (address == "PTNTCCD") {
-      // TiltX, TiltY, MagX, MagY, MagZ, MagT, Heading
-      std::optional<double> tilt_x, tilt_y, mx, my, mz;
-      if (f.size() != 7 || !optional_number(f[0], tilt_x) || !optional_number(f[1], tilt_y) ||
-          !optional_number(f[2], mx) || !optional_number(f[3], my) ||
-          !optional_number(f[4], mz)) {
-        refuse_sentence(number, "nmea_malformed", "malformed $PTNTCCD sentence");
-        continue;
-      }
-      ++good_sentences;
-      if (!mx || !my) continue;
-      if (tilt_x) latest.pitch = std::atan(*tilt_x / kCcdTiltScale) * kDegreesPerRadian;
-      if (tilt_y) latest.roll = std::atan(*tilt_y / kCcdTiltScale) * kDegreesPerRadian;
-      ccd_samples.push_back(MagSample{*mx, *my, mz, latest, t, number, t_text});
-      continue;
-    }
-    // Valid but not used: compass headings (HDG, HDT, HPR's heading is ignored
-    // above too) are the device's own output, not an independent reference.
-    ++good_sentences;
-    ++log.skipped_lines;
-    if (unused_reported.insert(std::string(address)).second) {
-      add_warning(log.warnings, "nmea_unused",
-                  "$" + quote_input(address) + " sentences are not used (first on line " +
-                      std::to_string(number) + ")",
-                  number);
-    }
+// The first step back in time of one magnetometer stream, found as its
+// samples arrive (their timestamp texts are not kept): among all samples, and
+// among those from the first with pitch and roll on (the ones kept when any
+// has an attitude; once known, an attitude stays known).
+class TimeOrder {
+ public:
+  void add(const MagSample& sample, std::string_view t_text, std::size_t line);
+  const std::optional<ParseError>& backwards(bool from_attitude) const {
+    return from_attitude ? with_attitude_ : anywhere_;
   }
 
-  if (good_sentences == 0) {
-    return std::unexpected(make_error(
-        ParseError::Kind::BadNmea,
-        "no valid NMEA sentence: all " + std::to_string(log.bad_sentences) +
-            " refused (first on line " + std::to_string(first_bad_line) + ": " +
-            first_bad_reason + ")",
-        first_bad_line));
+ private:
+  bool any_ = false;
+  std::optional<double> previous_t_;
+  bool previous_attitude_ = false;
+  std::string previous_text_;
+  std::size_t previous_line_ = 0;
+  std::optional<ParseError> anywhere_;
+  std::optional<ParseError> with_attitude_;
+};
+
+void TimeOrder::add(const MagSample& sample, std::string_view t_text, std::size_t line) {
+  const bool attitude = sample.attitude.pitch && sample.attitude.roll;
+  const bool back = any_ && sample.t && previous_t_ && *sample.t < *previous_t_;
+  if (back && (!anywhere_ || (attitude && previous_attitude_ && !with_attitude_))) {
+    const ParseError error = make_error(
+        ParseError::Kind::TimeBackwards,
+        "line " + std::to_string(line) + ", column \"t\": time goes backwards from \"" + quote_input(previous_text_) +
+            "\" (line " + std::to_string(previous_line_) + ") to \"" + quote_input(t_text) + "\"",
+        line, 1, "t");
+    if (!anywhere_) anywhere_ = error;
+    if (attitude && previous_attitude_ && !with_attitude_) with_attitude_ = error;
   }
-  const bool use_xdr = !xdr_samples.empty();
-  std::vector<MagSample>& chosen = use_xdr ? xdr_samples : ccd_samples;
+  any_ = true;
+  previous_t_ = sample.t;
+  previous_attitude_ = attitude;
+  previous_text_.assign(t_text);
+  previous_line_ = line;
+}
+
+// A magnetometer stream: its samples in order and their time order.
+struct MagStream {
+  std::vector<MagSample> samples;
+  TimeOrder order;
+  void add(const MagSample& sample, std::string_view t_text, std::size_t line) {
+    samples.push_back(sample);
+    order.add(sample, t_text, line);
+  }
+};
+
+// The sentences of a capture, a line at a time, into the magnetometer
+// streams with the latest attitude, and the warnings on the way.
+class SentenceReader {
+ public:
+  explicit SentenceReader(ParsedLog& log) : log_(log) {}
+  void read_line(std::string_view line, std::size_t number);
+  // The log's table from the stream used ($HCXDR before $PTNTCCD).
+  std::expected<void, ParseError> finish();
+
+ private:
+  void refuse(std::size_t line, std::string code, const std::string& reason);
+  void read_hpr(std::size_t number);
+  void read_xdr(std::size_t number, std::optional<double> t, std::string_view t_text);
+  void read_ccd(std::size_t number, std::optional<double> t, std::string_view t_text);
+  void read_unused(std::size_t number);
+  void fill_table(const MagStream& chosen, std::size_t first, bool timed, bool has_mz, bool any_attitude);
+
+  ParsedLog& log_;
+  MagStream xdr_;
+  MagStream ccd_;
+  Attitude latest_;
+  std::size_t good_sentences_ = 0;
+  std::size_t first_bad_line_ = 0;
+  std::string first_bad_reason_;
+  std::set<std::string, std::less<>> unused_reported_;
+  Sentence sentence_;
+};
+
+void SentenceReader::refuse(std::size_t line, std::string code, const std::string& reason) {
+  ++log_.bad_sentences;
+  if (first_bad_line_ == 0) {
+    first_bad_line_ = line;
+    first_bad_reason_ = reason;
+  }
+  add_warning(log_.warnings, std::move(code), "line " + std::to_string(line) + ": " + reason, line);
+}
+
+void SentenceReader::read_line(std::string_view line, std::size_t number) {
+  line = trim(line);
+  if (line.empty() || line.starts_with('#') || line.starts_with("//")) {
+    ++log_.skipped_lines;
+    return;
+  }
+  // Optional logger timestamp (seconds) before the '$'.
+  std::optional<double> t;
+  std::string_view t_text;
+  const std::size_t dollar = line.find('$');
+  if (dollar == std::string_view::npos) {
+    refuse(number, "nmea_malformed", "not an NMEA sentence (no '$')");
+    return;
+  }
+  if (dollar > 0) {
+    t_text = trim(line.substr(0, dollar));
+    if (t_text.ends_with(',')) t_text = trim(t_text.substr(0, t_text.size() - 1));
+    double value = 0.0;
+    if (parse_number(t_text, value) != NumberStatus::Ok) {
+      refuse(number, "nmea_malformed", "text before '$' is not a timestamp: \"" + quote_input(t_text) + "\"");
+      return;
+    }
+    t = value;
+  }
+  const std::string reason = split_sentence(line.substr(dollar), sentence_);
+  if (!reason.empty()) {
+    refuse(number, reason.starts_with("checksum mismatch") ? "nmea_checksum" : "nmea_malformed", reason);
+    return;
+  }
+  const std::string_view address = sentence_.address;
+  if (address == "PTNTHPR") {
+    read_hpr(number);
+  } else if (address.size() == 5 && address.substr(2) == "XDR") {
+    read_xdr(number, t, t_text);
+  } else if (address == "PTNTCCD") {
+    read_ccd(number, t, t_text);
+  } else {
+    read_unused(number);
+  }
+}
+
+void SentenceReader::read_hpr(std::size_t number) {
+  // heading, status, pitch, status, roll, status
+  const std::vector<std::string_view>& f = sentence_.fields;
+  std::optional<double> heading;
+  Attitude attitude;
+  if (f.size() != 6 || !optional_number(f[0], heading) || !optional_number(f[2], attitude.pitch) ||
+      !optional_number(f[4], attitude.roll)) {
+    refuse(number, "nmea_malformed", "malformed $PTNTHPR sentence");
+    return;
+  }
+  ++good_sentences_;
+  if (attitude.pitch) latest_.pitch = attitude.pitch;
+  if (attitude.roll) latest_.roll = attitude.roll;
+}
+
+void SentenceReader::read_xdr(std::size_t number, std::optional<double> t, std::string_view t_text) {
+  // Repeated groups: type, data, units, id (HMR3000 ids PITCH, ROLL, MAGX..MAGT).
+  const std::string_view address = sentence_.address;
+  const std::vector<std::string_view>& f = sentence_.fields;
+  if (f.size() % 4 != 0 || f.empty()) {
+    refuse(number, "nmea_malformed", "malformed $" + quote_input(address) + " sentence (fields not in groups of 4)");
+    return;
+  }
+  std::optional<double> mx, my, mz;
+  bool has_mx = false, has_my = false;
+  Attitude own;
+  bool ok = true;
+  for (std::size_t g = 0; g < f.size() && ok; g += 4) {
+    const std::string_view id = trim(f[g + 3]);
+    std::optional<double> value;
+    ok = optional_number(f[g + 1], value);
+    if (id == "PITCH") own.pitch = value;
+    if (id == "ROLL") own.roll = value;
+    if (id == "MAGX") { mx = value; has_mx = true; }
+    if (id == "MAGY") { my = value; has_my = true; }
+    if (id == "MAGZ") mz = value;
+  }
+  if (!ok) {
+    refuse(number, "nmea_malformed", "malformed $" + quote_input(address) + " sentence (bad number)");
+    return;
+  }
+  ++good_sentences_;
+  if (own.pitch) latest_.pitch = own.pitch;
+  if (own.roll) latest_.roll = own.roll;
+  if (!has_mx || !has_my) return;
+  if (!mx || !my) {
+    // The manual: a null data field means a saturated measurement.
+    add_warning(log_.warnings, "nmea_saturated",
+                "line " + std::to_string(number) + ": magnetometer saturated (null MAGX/MAGY), no sample", number);
+    return;
+  }
+  xdr_.add(MagSample{*mx, *my, mz, latest_, t}, t_text, number);
+}
+
+void SentenceReader::read_ccd(std::size_t number, std::optional<double> t, std::string_view t_text) {
+  // TiltX, TiltY, MagX, MagY, MagZ, MagT, Heading
+  const std::vector<std::string_view>& f = sentence_.fields;
+  std::optional<double> tilt_x, tilt_y, mx, my, mz;
+  if (f.size() != 7 || !optional_number(f[0], tilt_x) || !optional_number(f[1], tilt_y) ||
+      !optional_number(f[2], mx) || !optional_number(f[3], my) || !optional_number(f[4], mz)) {
+    refuse(number, "nmea_malformed", "malformed $PTNTCCD sentence");
+    return;
+  }
+  ++good_sentences_;
+  if (!mx || !my) return;
+  if (tilt_x) latest_.pitch = std::atan(*tilt_x / kCcdTiltScale) * kDegreesPerRadian;
+  if (tilt_y) latest_.roll = std::atan(*tilt_y / kCcdTiltScale) * kDegreesPerRadian;
+  ccd_.add(MagSample{*mx, *my, mz, latest_, t}, t_text, number);
+}
+
+// Valid but not used: compass headings (HDG, HDT, HPR's heading is ignored
+// too) are the device's own output, not an independent reference.
+void SentenceReader::read_unused(std::size_t number) {
+  const std::string_view address = sentence_.address;
+  ++good_sentences_;
+  ++log_.skipped_lines;
+  if (unused_reported_.insert(std::string(address)).second) {
+    add_warning(log_.warnings, "nmea_unused",
+                "$" + quote_input(address) + " sentences are not used (first on line " + std::to_string(number) +
+                    ")",
+                number);
+  }
+}
+
+std::expected<void, ParseError> SentenceReader::finish() {
+  if (good_sentences_ == 0) {
+    return std::unexpected(make_error(ParseError::Kind::BadNmea,
+                                      "no valid NMEA sentence: all " + std::to_string(log_.bad_sentences) +
+                                          " refused (first on line " + std::to_string(first_bad_line_) + ": " +
+                                          first_bad_reason_ + ")",
+                                      first_bad_line_));
+  }
+  const bool use_xdr = !xdr_.samples.empty();
+  const MagStream& stream = use_xdr ? xdr_ : ccd_;
+  const std::vector<MagSample>& chosen = stream.samples;
   if (chosen.empty()) {
-    return std::unexpected(make_error(
-        ParseError::Kind::BadNmea,
-        "no magnetometer sentence ($HCXDR with MAGX and MAGY, or $PTNTCCD) among " +
-            std::to_string(good_sentences) + " valid sentences"));
+    return std::unexpected(make_error(ParseError::Kind::BadNmea,
+                                      "no magnetometer sentence ($HCXDR with MAGX and MAGY, or $PTNTCCD) among " +
+                                          std::to_string(good_sentences_) + " valid sentences"));
   }
-  if (use_xdr && !ccd_samples.empty()) {
-    add_warning(log.warnings, "nmea_unused",
-                "$PTNTCCD magnetometer values ignored: $HCXDR (mG) is used instead");
+  if (use_xdr && !ccd_.samples.empty()) {
+    add_warning(log_.warnings, "nmea_unused", "$PTNTCCD magnetometer values ignored: $HCXDR (mG) is used instead");
   }
-  log.unit = use_xdr ? "mG" : "counts";
-  log.source_columns = use_xdr ? std::vector<std::string>{"XDR MAGX", "XDR MAGY", "XDR MAGZ"}
-                               : std::vector<std::string>{"CCD MagX", "CCD MagY", "CCD MagZ"};
+  log_.unit = use_xdr ? "mG" : "counts";
+  log_.source_columns = use_xdr ? std::vector<std::string>{"XDR MAGX", "XDR MAGY", "XDR MAGZ"}
+                                : std::vector<std::string>{"CCD MagX", "CCD MagY", "CCD MagZ"};
 
   // Samples before the first attitude have none: drop them rather than invent one.
-  std::size_t first_with_attitude = chosen.size();
-  bool any_attitude = false;
-  for (std::size_t i = 0; i < chosen.size(); ++i) {
-    if (chosen[i].attitude.pitch && chosen[i].attitude.roll) {
-      first_with_attitude = i;
-      any_attitude = true;
-      break;
-    }
-  }
-  const std::size_t first = any_attitude ? first_with_attitude : 0;
+  const auto with_attitude = std::find_if(chosen.begin(), chosen.end(), [](const MagSample& s) {
+    return s.attitude.pitch && s.attitude.roll;
+  });
+  const bool any_attitude = with_attitude != chosen.end();
+  const std::size_t first = any_attitude ? static_cast<std::size_t>(with_attitude - chosen.begin()) : 0;
   if (first > 0) {
-    add_warning(log.warnings, "nmea_no_attitude",
-                std::to_string(first) +
-                    " magnetometer sentence(s) before the first pitch/roll were dropped");
+    add_warning(log_.warnings, "nmea_no_attitude",
+                std::to_string(first) + " magnetometer sentence(s) before the first pitch/roll were dropped");
   }
-  const bool timed = std::all_of(chosen.begin() + static_cast<std::ptrdiff_t>(first),
-                                 chosen.end(), [](const MagSample& s) { return s.t.has_value(); });
-  const bool any_time = std::any_of(chosen.begin(), chosen.end(),
-                                    [](const MagSample& s) { return s.t.has_value(); });
+  const auto kept = chosen.begin() + static_cast<std::ptrdiff_t>(first);
+  const bool timed = std::all_of(kept, chosen.end(), [](const MagSample& s) { return s.t.has_value(); });
+  const bool any_time = std::any_of(chosen.begin(), chosen.end(), [](const MagSample& s) { return s.t.has_value(); });
   if (any_time && !timed) {
-    add_warning(log.warnings, "time_partial",
-                "some sentences have a timestamp and some do not: time not used");
+    add_warning(log_.warnings, "time_partial", "some sentences have a timestamp and some do not: time not used");
   }
-  const bool has_mz = std::all_of(chosen.begin() + static_cast<std::ptrdiff_t>(first),
-                                  chosen.end(), [](const MagSample& s) { return s.mz.has_value(); });
+  if (timed) {
+    if (const std::optional<ParseError>& back = stream.order.backwards(any_attitude)) return std::unexpected(*back);
+  }
+  const bool has_mz = std::all_of(kept, chosen.end(), [](const MagSample& s) { return s.mz.has_value(); });
+  fill_table(stream, first, timed, has_mz, any_attitude);
+  return {};
+}
 
-  SampleTable& table = log.samples;
-  const std::size_t count = chosen.size() - first;
-  for (Channel c : {Channel::t, Channel::mx, Channel::my, Channel::mz, Channel::pitch,
-                    Channel::roll}) {
+void SentenceReader::fill_table(const MagStream& chosen, std::size_t first, bool timed, bool has_mz,
+                                bool any_attitude) {
+  SampleTable& table = log_.samples;
+  const std::size_t count = chosen.samples.size() - first;
+  for (Channel c : {Channel::t, Channel::mx, Channel::my, Channel::mz, Channel::pitch, Channel::roll}) {
     table[c].reserve(count);
   }
-  for (std::size_t i = first; i < chosen.size(); ++i) {
-    const MagSample& s = chosen[i];
-    if (timed) {
-      if (i > first && *s.t < *chosen[i - 1].t) {
-        return std::unexpected(make_error(
-            ParseError::Kind::TimeBackwards,
-            "line " + std::to_string(s.line) + ", column \"t\": time goes backwards from \"" +
-                quote_input(chosen[i - 1].t_text) + "\" (line " +
-                std::to_string(chosen[i - 1].line) + ") to \"" + quote_input(s.t_text) + "\"",
-            s.line, 1, "t"));
-      }
-      table[Channel::t].push_back(*s.t);
-    }
+  for (std::size_t i = first; i < chosen.samples.size(); ++i) {
+    const MagSample& s = chosen.samples[i];
+    if (timed) table[Channel::t].push_back(*s.t);
     table[Channel::mx].push_back(s.mx);
     table[Channel::my].push_back(s.my);
     if (has_mz) table[Channel::mz].push_back(*s.mz);
@@ -319,7 +369,22 @@ std::expected<ParsedLog, ParseError> parse_nmea(std::string_view bytes,
       table[Channel::roll].push_back(*s.attitude.roll);
     }
   }
-  if (auto counted = check_sample_count(table, options); !counted) {
+}
+
+}  // namespace
+
+std::expected<ParsedLog, ParseError> parse_nmea(ChunkReader& reader, const ParseOptions& options) {
+  ParsedLog log;
+  log.format = LogFormat::Nmea;
+  SentenceReader sentences(log);
+  for (;;) {
+    std::expected<std::optional<std::string_view>, ParseError> line = reader.next_line();
+    if (!line) return std::unexpected(std::move(line.error()));
+    if (!*line) break;
+    sentences.read_line(**line, reader.line_number());
+  }
+  if (auto finished = sentences.finish(); !finished) return std::unexpected(std::move(finished.error()));
+  if (auto counted = check_sample_count(log.samples, options); !counted) {
     return std::unexpected(std::move(counted.error()));
   }
   return log;

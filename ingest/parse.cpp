@@ -103,7 +103,7 @@ std::expected<ParsedLog, ParseError> parse_text(detail::ChunkReader& reader, con
   const LogFormat format = options.format == LogFormat::Auto ? *detected : options.format;
   switch (format) {
     case LogFormat::Json: return parse_whole(reader, options, detail::parse_json);
-    case LogFormat::Nmea: return parse_whole(reader, options, detail::parse_nmea);
+    case LogFormat::Nmea: return detail::parse_nmea(reader, options);
     case LogFormat::DataFlash: return parse_whole(reader, options, detail::parse_dataflash_text);
     case LogFormat::ULog: return parse_whole(reader, options, detail::parse_ulog);
     case LogFormat::Delimited:
