@@ -104,7 +104,6 @@ class TimeOrder {
   }
 
  private:
-  bool any_ = false;
   std::optional<double> previous_t_;
   bool previous_attitude_ = false;
   std::string previous_text_;
@@ -115,17 +114,17 @@ class TimeOrder {
 
 void TimeOrder::add(const MagSample& sample, std::string_view t_text, std::size_t line) {
   const bool attitude = sample.attitude.pitch && sample.attitude.roll;
-  const bool back = any_ && sample.t && previous_t_ && *sample.t < *previous_t_;
-  if (back && (!anywhere_ || (attitude && previous_attitude_ && !with_attitude_))) {
+  const bool back = sample.t && previous_t_ && *sample.t < *previous_t_;
+  const bool both_kept = attitude && previous_attitude_;
+  if (back && (!anywhere_ || (both_kept && !with_attitude_))) {
     const ParseError error = make_error(
         ParseError::Kind::TimeBackwards,
         "line " + std::to_string(line) + ", column \"t\": time goes backwards from \"" + quote_input(previous_text_) +
             "\" (line " + std::to_string(previous_line_) + ") to \"" + quote_input(t_text) + "\"",
         line, 1, "t");
     if (!anywhere_) anywhere_ = error;
-    if (attitude && previous_attitude_ && !with_attitude_) with_attitude_ = error;
+    if (both_kept && !with_attitude_) with_attitude_ = error;
   }
-  any_ = true;
   previous_t_ = sample.t;
   previous_attitude_ = attitude;
   previous_text_.assign(t_text);
