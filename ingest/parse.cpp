@@ -103,13 +103,13 @@ std::expected<ParsedLog, ParseError> parse_text(detail::ChunkReader& reader, con
   const LogFormat format = options.format == LogFormat::Auto ? *detected : options.format;
   switch (format) {
     case LogFormat::Json: return parse_whole(reader, options, detail::parse_json);
-    case LogFormat::Nmea: return parse_whole(reader, options, detail::parse_nmea);
+    case LogFormat::Nmea: return detail::parse_nmea(reader, options);
     case LogFormat::DataFlash: return parse_whole(reader, options, detail::parse_dataflash_text);
     case LogFormat::ULog: return parse_whole(reader, options, detail::parse_ulog);
     case LogFormat::Delimited:
     case LogFormat::Auto: break;
   }
-  return parse_whole(reader, options, detail::parse_delimited);
+  return detail::parse_delimited(reader, options);
 }
 
 // Earth's field is 20-70 uT at the surface; a horizontal component alone is at most that.
