@@ -184,8 +184,10 @@ std::string_view trim(std::string_view text);
 // The individual parsers; bytes are already size-checked and BOM-stripped.
 std::expected<ParsedLog, ParseError> parse_delimited(std::string_view bytes,
                                                      const ParseOptions& options);
-std::expected<ParsedLog, ParseError> parse_json(std::string_view bytes,
-                                                const ParseOptions& options);
+// JSON reads through the reader's window, from its position (after the BOM,
+// text checks begun).
+class ChunkReader;
+std::expected<ParsedLog, ParseError> parse_json(ChunkReader& reader, const ParseOptions& options);
 std::expected<ParsedLog, ParseError> parse_nmea(std::string_view bytes,
                                                 const ParseOptions& options);
 // Binary formats: bytes are the whole file (no size check, no BOM handling).

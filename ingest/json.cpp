@@ -1,15 +1,19 @@
 // JSON logs: an array of sample objects, or columns {"mx": [...], ...},
 // either optionally wrapped as {"metadata": {...}, "samples": ...}.
-// Read with nlohmann's SAX interface: no DOM is built, nothing recurses per
-// nesting level, and memory follows the samples kept, not the file.
+// Read with nlohmann's SAX interface from the reader's window: no DOM is
+// built, nothing recurses per nesting level, and memory follows the longest
+// token and the samples kept, not the file.
 #include "ingest/detail.hpp"
+#include "ingest/reader.hpp"
 
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <iterator>
+#include <istream>
+#include <limits>
+#include <streambuf>
 #include <unordered_map>
 #include <utility>
 
@@ -26,35 +30,195 @@ constexpr std::size_t kMaxJsonDepth = 64;
 // nlohmann's error id for a number outside the range of a double (out_of_range.406).
 constexpr int kNumberOverflowId = 406;
 
-// A char iterator that counts what the parser has read, so that every event
-// knows its byte offset without nlohmann exposing one.
-class CountingIterator {
- public:
-  using iterator_category = std::input_iterator_tag;
-  using value_type = char;
-  using difference_type = std::ptrdiff_t;
-  using pointer = const char*;
-  using reference = const char&;
+// Bytes between tokens: what separates the end of one SAX event from the first
+// byte of the next token.
+constexpr std::string_view kBetweenTokens = " \t\r\n,:";
 
-  CountingIterator(const char* position, std::size_t* consumed)
-      : position_(position), consumed_(consumed) {}
-  reference operator*() const { return *position_; }
-  CountingIterator& operator++() {
-    ++position_;
-    ++*consumed_;
-    return *this;
+// A UTF-8 sequence is at most 4 bytes: reading this many past the window's end
+// completes (and so checks) any sequence the reader held back at its edge.
+constexpr std::size_t kMaxSequenceBytes = 4;
+
+// Of a container's text that only a message quotes, enough bytes for the
+// kMaxQuotedChars characters quote_input shows and the start of one more, which
+// tells it to cut.
+constexpr std::size_t kQuotedTextBytes = kMaxQuotedChars * kMaxSequenceBytes + 1;
+
+// A byte's file offset and, when the input is streamed, its line and column,
+// taken while the byte was in the window. In memory the position is found
+// from the text only when an error needs it.
+struct Mark {
+  std::size_t offset = 0;
+  TextPosition position;
+};
+
+// Line and column after `bytes`, which follow a byte at `from`.
+TextPosition advanced(TextPosition from, std::string_view bytes) {
+  const auto is_character = [](char c) { return (static_cast<unsigned char>(c) & 0xC0U) != 0x80U; };
+  const std::size_t last = bytes.rfind('\n');
+  const std::string_view tail = last == std::string_view::npos ? bytes : bytes.substr(last + 1);
+  const auto characters = static_cast<std::size_t>(std::count_if(tail.begin(), tail.end(), is_character));
+  if (last == std::string_view::npos) return TextPosition{from.line, from.column + characters};
+  const auto lines = static_cast<std::size_t>(std::count(bytes.begin(), bytes.end(), '\n'));
+  return TextPosition{from.line + lines, characters + 1};
+}
+
+// The bytes nlohmann reads (through an std::istream over this buffer), pulled
+// from the reader a window at a time. Knows the file offset of every byte
+// read, keeps the current token's bytes in the window until its SAX event (so
+// that its start can be searched backwards), copies a container's text as it
+// passes, and follows the line and column of the bytes it marks.
+class Input final : public std::streambuf {
+ public:
+  explicit Input(ChunkReader& reader);
+
+  // File offset of the first byte of the text.
+  std::size_t origin() const { return origin_; }
+  // File offset of the next byte to read: every byte before it was read.
+  std::size_t here() const { return view_offset_ + static_cast<std::size_t>(gptr() - eback()); }
+  // The bytes read from `offset` (still in the window) on.
+  std::string_view read_from(std::size_t offset) const {
+    return reader_.held(offset).substr(0, here() - offset);
   }
-  CountingIterator operator++(int) {
-    CountingIterator before = *this;
-    ++*this;
-    return before;
+  // The text read so far that is still in the window, and its file offset.
+  std::size_t text_start() const { return std::max(origin_, reader_.window_start()); }
+
+  // A SAX event ended the current token at here().
+  void event() {
+    last_event_ = here();
+    token_.reset();
   }
-  bool operator==(const CountingIterator& other) const { return position_ == other.position_; }
+  // First byte of the current token: the first byte after the last event
+  // that is not blank, ',' or ':' (here() if none was read yet).
+  std::size_t token_start();
+
+  Mark mark(std::size_t offset);
+  // The error at the marked byte: its fields and, like every ParseError
+  // message, the message itself name the line and column.
+  ParseError place(ParseError error, const Mark& where) const;
+  ParseError error_at(ParseError::Kind kind, std::size_t offset, const std::string& message,
+                      std::string column_name = {}) {
+    return place(make_error(kind, message, 0, 0, std::move(column_name)), mark(offset));
+  }
+
+  // Copies the bytes from `offset` (just read) on, at most `limit` of them,
+  // until captured() hands them over.
+  void capture(std::size_t offset, std::size_t limit);
+  std::string captured();
+
+  // A failure of the reader (read, size, encoding): the input ended there.
+  const std::optional<ParseError>& failure() const { return failure_; }
+  // Checks the bytes the reader held back at the window's end, which nlohmann
+  // may have read: a parse that stops early is refused for a bad byte read.
+  std::expected<void, ParseError> settle();
 
  private:
-  const char* position_;
-  std::size_t* consumed_;
+  struct Capture {
+    std::size_t from = 0;  // first byte not yet copied
+    std::size_t limit = 0;
+    std::string text;
+  };
+
+  int_type underflow() override { return refill() ? traits_type::to_int_type(*gptr()) : traits_type::eof(); }
+  bool refill();
+  // Makes `view` (the reader's, never written) the bytes to read.
+  void read_next(std::string_view view);
+  TextPosition position_of(std::size_t offset);
+  void copy_captured();
+
+  ChunkReader& reader_;
+  std::size_t origin_;
+  std::size_t view_offset_ = 0;  // file offset of eback()[0]
+  std::size_t last_event_ = 0;
+  std::optional<std::size_t> token_;  // token_start() once found
+  Mark tracked_;                      // streamed: the last byte whose position is known
+  std::optional<Capture> capture_;
+  std::optional<ParseError> failure_;
 };
+
+Input::Input(ChunkReader& reader) : reader_(reader), origin_(reader.offset()), last_event_(origin_) {
+  read_next(reader.available());
+  if (!reader.whole()) tracked_ = Mark{origin_, reader.position(origin_)};
+}
+
+void Input::read_next(std::string_view view) {
+  char* bytes = const_cast<char*>(view.data());  // NOLINT(cppcoreguidelines-pro-type-const-cast): only read
+  setg(bytes, bytes, bytes + view.size());
+  view_offset_ = reader_.offset();
+}
+
+std::size_t Input::token_start() {
+  if (token_) return *token_;
+  const std::string_view gap = read_from(last_event_);
+  const std::size_t found = gap.find_first_not_of(kBetweenTokens);
+  if (found == std::string_view::npos) {
+    last_event_ = here();  // only blanks so far: nothing of them is needed
+    return last_event_;
+  }
+  token_ = last_event_ + found;
+  return *token_;
+}
+
+// At the end of the window: keeps the current token's bytes, brings the
+// position and any capture up to what leaves, and reads on.
+bool Input::refill() {
+  if (reader_.whole() || failure_) return false;
+  const std::size_t end = here();
+  const std::size_t keep = token_start();
+  position_of(keep);
+  copy_captured();
+  reader_.consume(end - reader_.offset());
+  reader_.pin(keep);
+  std::expected<std::string_view, ParseError> view = reader_.peek(1);
+  if (!view) {
+    failure_ = std::move(view.error());
+    return false;
+  }
+  read_next(*view);
+  return !view->empty();
+}
+
+TextPosition Input::position_of(std::size_t offset) {
+  if (offset < tracked_.offset) return reader_.position(offset);
+  const std::string_view bytes = reader_.held(tracked_.offset).substr(0, offset - tracked_.offset);
+  tracked_ = Mark{offset, advanced(tracked_.position, bytes)};
+  return tracked_.position;
+}
+
+Mark Input::mark(std::size_t offset) {
+  if (reader_.whole()) return Mark{offset, {}};
+  return Mark{offset, position_of(offset)};
+}
+
+ParseError Input::place(ParseError error, const Mark& where) const {
+  const TextPosition position = reader_.whole() ? reader_.position(where.offset) : where.position;
+  error.line = position.line;
+  error.column = position.column;
+  error.byte_offset = where.offset;
+  error.message = position_text(position) + ": " + error.message;
+  return error;
+}
+
+void Input::capture(std::size_t offset, std::size_t limit) { capture_ = Capture{offset, limit, {}}; }
+
+void Input::copy_captured() {
+  if (!capture_) return;
+  const std::size_t room = capture_->limit - std::min(capture_->limit, capture_->text.size());
+  capture_->text.append(read_from(capture_->from).substr(0, room));
+  capture_->from = here();
+}
+
+std::string Input::captured() {
+  copy_captured();
+  std::string text = std::move(capture_->text);
+  capture_.reset();
+  return text;
+}
+
+std::expected<void, ParseError> Input::settle() {
+  std::expected<std::string_view, ParseError> rest = reader_.peek(reader_.available().size() + kMaxSequenceBytes);
+  if (!rest) return std::unexpected(std::move(rest.error()));
+  return {};
+}
 
 // One JSON value as a reader sees it: scalars decoded, containers as raw text.
 struct Value {
@@ -62,7 +226,7 @@ struct Value {
   Type type = Type::Other;
   double number = 0.0;
   std::string text;            // a number's or container's JSON text, a string's content
-  std::size_t offset = 0;      // first byte of the value
+  Mark mark;                   // first byte of the value
   std::string_view kind = "";  // JSON type name: "number", "string", "array", ...
 };
 
@@ -79,46 +243,35 @@ std::string where(std::size_t index, std::string_view key) {
   return "samples[" + std::to_string(index) + "], key \"" + quote_input(key) + "\"";
 }
 
-// The error at `offset`: its fields and, like every ParseError message, the
-// message itself name the line and column.
-ParseError placed(ParseError error, std::string_view bytes, std::size_t offset) {
-  set_position(error, bytes, offset);
-  error.message = position_text(TextPosition{error.line, error.column}) + ": " + error.message;
-  return error;
-}
-
 // A JSON number, or a string holding one (some loggers quote numbers), times
 // the column's scale; the result must stay finite.
-std::expected<double, ParseError> sample_value(const Value& value, std::string_view bytes,
-                                               std::size_t index, std::string_view key,
-                                               const ColumnBinding& binding) {
+std::expected<double, ParseError> sample_value(const Value& value, const Input& input, std::size_t index,
+                                               std::string_view key, const ColumnBinding& binding) {
   double number = value.number;
   NumberStatus status =
       value.type == Value::Type::Number ? NumberStatus::Ok : NumberStatus::NotANumber;
   if (value.type == Value::Type::String) status = parse_number(value.text, number);
   if (status == NumberStatus::NonFinite) {
-    return std::unexpected(
-        placed(make_error(ParseError::Kind::NonFinite,
-                          where(index, key) + ": " + shown(value) + " is not a finite number", 0, 0,
-                          std::string(key)),
-               bytes, value.offset));
+    return std::unexpected(input.place(make_error(ParseError::Kind::NonFinite,
+                                                  where(index, key) + ": " + shown(value) + " is not a finite number",
+                                                  0, 0, std::string(key)),
+                                       value.mark));
   }
   if (status != NumberStatus::Ok) {
-    return std::unexpected(
-        placed(make_error(ParseError::Kind::NotANumber,
-                          where(index, key) + ": " + shown(value) + " is not a number", 0, 0,
-                          std::string(key)),
-               bytes, value.offset));
+    return std::unexpected(input.place(make_error(ParseError::Kind::NotANumber,
+                                                  where(index, key) + ": " + shown(value) + " is not a number", 0,
+                                                  0, std::string(key)),
+                                       value.mark));
   }
   const double scaled = number * binding.scale;
   if (!std::isfinite(scaled)) {
     return std::unexpected(
-        placed(make_error(ParseError::Kind::NonFinite,
-                          where(index, key) + ": " + shown(value) +
-                              " is outside the range of a double after unit conversion (x " +
-                              format_double(binding.scale) + ")",
-                          0, 0, std::string(key)),
-               bytes, value.offset));
+        input.place(make_error(ParseError::Kind::NonFinite,
+                               where(index, key) + ": " + shown(value) +
+                                   " is outside the range of a double after unit conversion (x " +
+                                   format_double(binding.scale) + ")",
+                               0, 0, std::string(key)),
+                    value.mark));
   }
   return scaled;
 }
@@ -130,7 +283,7 @@ struct TimeCheck {
 };
 
 // Refuses a time below the previous one; the caller places the error, since
-// only it knows (or can find) where the value stands.
+// only it knows where the value stands.
 std::expected<void, ParseError> check_time(TimeCheck& check, double t, std::size_t index,
                                            std::string_view key) {
   if (check.started && t < check.previous) {
@@ -159,16 +312,14 @@ struct BodyResult {
 // keys define the columns; later objects must hold every bound key.
 class RowsReader {
  public:
-  RowsReader(std::string_view bytes, const ParseOptions& options)
-      : bytes_(bytes), options_(&options) {}
+  RowsReader(const Input& input, const ParseOptions& options) : input_(&input), options_(&options) {}
 
   void begin_row() { in_row_ = true; }
   void not_an_object(const Value& value) {
-    fail(
-        placed(make_error(ParseError::Kind::BadJson,
-                          index_ == 0 ? "samples[0] is not an object of channel values"
-                                      : "samples[" + std::to_string(index_) + "] is not an object"),
-               bytes_, value.offset));
+    fail(input_->place(
+        make_error(ParseError::Kind::BadJson, index_ == 0 ? "samples[0] is not an object of channel values"
+                                                          : "samples[" + std::to_string(index_) + "] is not an object"),
+        value.mark));
   }
   void value(const std::string& key, Value value) {
     if (error_) return;
@@ -178,18 +329,17 @@ class RowsReader {
     }
     take(key, value);
   }
-  // `offset` is the row's opening brace, where a missing key is reported.
-  void end_row(std::size_t offset) {
+  // `row` is the row's opening brace, where a missing key is reported.
+  void end_row(const Mark& row) {
     in_row_ = false;
     if (error_) return;
     if (!bound_ && !bind()) return;
-    finish_row(offset);
+    finish_row(row);
     ++index_;
   }
-  void end(std::size_t offset) {
+  void end(const Mark& array) {
     if (!error_ && index_ == 0) {
-      fail(placed(make_error(ParseError::Kind::Empty, "no samples in the JSON array"), bytes_,
-                  offset));
+      fail(input_->place(make_error(ParseError::Kind::Empty, "no samples in the JSON array"), array));
     }
   }
   bool in_row() const { return in_row_; }
@@ -199,7 +349,7 @@ class RowsReader {
  private:
   struct Cell {
     double value = 0.0;
-    std::size_t offset = 0;
+    Mark mark;
     bool seen = false;
   };
   static constexpr std::size_t kUnused = static_cast<std::size_t>(-1);
@@ -240,31 +390,31 @@ class RowsReader {
     const auto found = column_of_.find(key);
     if (found == column_of_.end() || cell_of_[found->second] == kUnused) return;
     const std::size_t k = found->second;
-    auto number = sample_value(value, bytes_, index_, key, bindings_[k]);
+    auto number = sample_value(value, *input_, index_, key, bindings_[k]);
     if (!number) {
       fail(std::move(number.error()));
       return;
     }
-    cells_[cell_of_[k]] = Cell{*number, value.offset, true};
+    cells_[cell_of_[k]] = Cell{*number, value.mark, true};
   }
 
-  void finish_row(std::size_t row_offset) {
+  void finish_row(const Mark& row) {
     if (error_) return;
     for (std::size_t k : bound_keys_) {
       Cell& cell = cells_[cell_of_[k]];
       const std::string& key = result_.source_columns[k];
       if (!cell.seen) {
-        fail(placed(make_error(ParseError::Kind::RaggedRow,
-                               "samples[" + std::to_string(index_) + "]: key \"" + quote_input(key) +
-                                   "\" missing (present in samples[0])",
-                               0, 0, key),
-                    bytes_, row_offset));
+        fail(input_->place(make_error(ParseError::Kind::RaggedRow,
+                                      "samples[" + std::to_string(index_) + "]: key \"" + quote_input(key) +
+                                          "\" missing (present in samples[0])",
+                                      0, 0, key),
+                           row));
         return;
       }
       const Channel channel = *bindings_[k].channel;
       if (channel == Channel::t) {
         if (auto ok = check_time(time_, cell.value, index_, key); !ok) {
-          fail(placed(std::move(ok.error()), bytes_, cell.offset));
+          fail(input_->place(std::move(ok.error()), cell.mark));
           return;
         }
       }
@@ -273,7 +423,7 @@ class RowsReader {
     }
   }
 
-  std::string_view bytes_;
+  const Input* input_;
   const ParseOptions* options_;
   BodyResult result_;
   std::optional<ParseError> error_;
@@ -289,72 +439,109 @@ class RowsReader {
   TimeCheck time_;
 };
 
-// Byte offset of element `index` of the JSON array opening at bytes[open]:
-// found again only when an error needs it, so columns keep no offsets.
-std::size_t element_offset(std::string_view bytes, std::size_t open, std::size_t index) {
-  std::size_t depth = 0;
-  std::size_t commas = 0;
-  bool in_string = false;
-  for (std::size_t pos = open + 1; pos < bytes.size(); ++pos) {
-    const char c = bytes[pos];
-    if (in_string) {
-      if (c == '\\') ++pos;
-      if (c == '"') in_string = false;
-      continue;
-    }
-    if (commas == index && c != ' ' && c != '\t' && c != '\r' && c != '\n') return pos;
-    if (c == '"') in_string = true;
-    if (c == '[' || c == '{') ++depth;
-    if ((c == ']' || c == '}') && depth-- == 0) break;
-    if (c == ',' && depth == 0) ++commas;
-  }
-  return open;
+// Columns keep no offset per value: a value's place is marked only when a
+// unit conversion or the time check at the end could refuse it, which the
+// value itself tells before the column is bound.
+//
+// Overflow in conversion: a value of at most 2^64 leaves the double range only
+// with a scale above 2^959, where the largest scale is about 3283 (degrees per
+// radian on a radian alias that also says "rad").
+constexpr double kOverflowFloor = 0x1p64;
+// Time going backwards: a drop from p to q larger than both bounds stays a
+// drop after any time scale down to 2^-170 (the smallest is 1e-18, "time_ns"
+// with an "ns" hint): it is 4 units in the last place of either product and
+// far above the smallest subnormal, so rounding cannot make the two equal.
+constexpr double kFirmDropRelative = 0x1p-50;
+constexpr double kFirmDrop = 0x1p-900;
+
+bool firm_drop(double previous, double value) {
+  const double drop = previous - value;
+  return drop > kFirmDrop && drop > kFirmDropRelative * std::max(std::abs(previous), std::abs(value));
 }
 
 // An object of columns: every array member is a column, any other member is
 // metadata. Values are kept as doubles until the object is chosen as the samples.
 class ColumnsReader {
  public:
-  void begin_column(std::string key, std::size_t offset) {
-    columns_.push_back(Column{std::move(key), offset, {}, 0, std::nullopt});
+  explicit ColumnsReader(Input& input) : input_(&input) {}
+
+  void begin_column(std::string key, const Mark& open) {
+    columns_.emplace_back();
+    columns_.back().name = std::move(key);
+    columns_.back().open = open;
   }
-  void value(std::string_view bytes, Value value) {
-    Column& column = columns_.back();
-    const std::size_t index = column.count++;
-    if (column.bad) return;
-    if (value.type == Value::Type::Number) {
-      column.values.push_back(value.number);
-      return;
-    }
-    double number = 0.0;
-    if (value.type == Value::Type::String && parse_number(value.text, number) == NumberStatus::Ok) {
-      column.values.push_back(number);
-      return;
-    }
-    // Checked against the binding at the end: an unused column may hold text.
-    auto refused = sample_value(value, bytes, index, column.name, ColumnBinding{});
-    if (!refused) column.bad = std::move(refused.error());
-  }
+  void value(Value value);
   void metadata(const std::string& key, const Value& value) {
     if (key != "metadata") result_.metadata[key] = metadata_text(value);
   }
-  std::expected<BodyResult, ParseError> finish(std::string_view bytes, const ParseOptions& options);
+  std::expected<BodyResult, ParseError> finish(const ParseOptions& options);
 
  private:
+  // A value that the end may refuse, by its index in the column.
+  struct Marked {
+    std::size_t index = 0;
+    Mark mark;
+  };
   struct Column {
     std::string name;
-    std::size_t open = 0;  // offset of '['
+    Mark open;  // '['
     std::vector<double> values;
     std::size_t count = 0;  // elements, also after the first bad one
     std::optional<ParseError> bad;
+    std::vector<Marked> marked;  // in index order
+    double largest = 0.0;        // magnitude of the largest value marked for overflow
+    bool dropped = false;        // a firm drop was marked: later drops come after it
   };
+  void keep(Column& column, double number);
+  Mark mark_of(const Column& column, std::size_t index) const;
   std::expected<void, ParseError> check_lengths(const std::vector<ColumnBinding>& bindings);
-  std::expected<void, ParseError> store(std::string_view bytes, Column& column,
-                                        const ColumnBinding& binding);
+  std::expected<void, ParseError> store(Column& column, const ColumnBinding& binding);
 
+  Input* input_;
   std::vector<Column> columns_;
   BodyResult result_;
 };
+
+void ColumnsReader::value(Value value) {
+  Column& column = columns_.back();
+  const std::size_t index = column.count++;
+  if (column.bad) return;
+  double number = value.number;
+  if (value.type == Value::Type::Number ||
+      (value.type == Value::Type::String && parse_number(value.text, number) == NumberStatus::Ok)) {
+    keep(column, number);
+    return;
+  }
+  // Checked against the binding at the end: an unused column may hold text.
+  auto refused = sample_value(value, *input_, index, column.name, ColumnBinding{});
+  if (!refused) column.bad = std::move(refused.error());
+}
+
+// Stores the value, marking it when it is the first to pass a magnitude that
+// a scale could overflow, or a drop before the first firm one (one of which
+// is where time first goes backwards, if this column is the time).
+void ColumnsReader::keep(Column& column, double number) {
+  const double magnitude = std::abs(number);
+  bool mark = false;
+  if (magnitude > kOverflowFloor && magnitude > column.largest) {
+    column.largest = magnitude;
+    mark = true;
+  }
+  if (!column.dropped && !column.values.empty() && number < column.values.back()) {
+    column.dropped = firm_drop(column.values.back(), number);
+    mark = true;
+  }
+  if (mark) column.marked.push_back(Marked{column.values.size(), input_->mark(input_->token_start())});
+  column.values.push_back(number);
+}
+
+// Where element `index` stands; every value the end refuses was marked (the
+// column's '[' otherwise).
+Mark ColumnsReader::mark_of(const Column& column, std::size_t index) const {
+  const auto found = std::lower_bound(column.marked.begin(), column.marked.end(), index,
+                                      [](const Marked& marked, std::size_t i) { return marked.index < i; });
+  return found != column.marked.end() && found->index == index ? found->mark : column.open;
+}
 
 std::expected<void, ParseError> ColumnsReader::check_lengths(
     const std::vector<ColumnBinding>& bindings) {
@@ -382,26 +569,23 @@ std::expected<void, ParseError> ColumnsReader::check_lengths(
   return {};
 }
 
-std::expected<void, ParseError> ColumnsReader::store(std::string_view bytes, Column& column,
-                                                     const ColumnBinding& binding) {
+std::expected<void, ParseError> ColumnsReader::store(Column& column, const ColumnBinding& binding) {
   std::vector<double>& target = result_.samples[*binding.channel];
   target.reserve(column.values.size());
   TimeCheck time;
   for (std::size_t i = 0; i < column.values.size(); ++i) {
     const double value = column.values[i] * binding.scale;
     if (!std::isfinite(value)) {
-      return std::unexpected(
-          placed(make_error(ParseError::Kind::NonFinite,
-                            where(i, column.name) + ": " + format_double(column.values[i]) +
-                                " is outside the range of a double after unit conversion (x " +
-                                format_double(binding.scale) + ")",
-                            0, 0, column.name),
-                 bytes, element_offset(bytes, column.open, i)));
+      return std::unexpected(input_->place(make_error(ParseError::Kind::NonFinite,
+                                                      where(i, column.name) + ": " + format_double(column.values[i]) +
+                                                          " is outside the range of a double after unit conversion (x " +
+                                                          format_double(binding.scale) + ")",
+                                                      0, 0, column.name),
+                                           mark_of(column, i)));
     }
     if (*binding.channel == Channel::t) {
       if (auto ok = check_time(time, value, i, column.name); !ok) {
-        return std::unexpected(
-            placed(std::move(ok.error()), bytes, element_offset(bytes, column.open, i)));
+        return std::unexpected(input_->place(std::move(ok.error()), mark_of(column, i)));
       }
     }
     target.push_back(value);
@@ -411,8 +595,7 @@ std::expected<void, ParseError> ColumnsReader::store(std::string_view bytes, Col
   return {};
 }
 
-std::expected<BodyResult, ParseError> ColumnsReader::finish(std::string_view bytes,
-                                                            const ParseOptions& options) {
+std::expected<BodyResult, ParseError> ColumnsReader::finish(const ParseOptions& options) {
   if (columns_.empty()) {
     return std::unexpected(
         make_error(ParseError::Kind::BadJson,
@@ -425,7 +608,7 @@ std::expected<BodyResult, ParseError> ColumnsReader::finish(std::string_view byt
     return std::unexpected(std::move(lengths.error()));
   for (std::size_t k = 0; k < bound->size(); ++k) {
     if (!(*bound)[k].channel) continue;
-    if (auto stored = store(bytes, columns_[k], (*bound)[k]); !stored)
+    if (auto stored = store(columns_[k], (*bound)[k]); !stored)
       return std::unexpected(std::move(stored.error()));
   }
   result_.bindings = std::move(*bound);
@@ -437,7 +620,7 @@ struct Body {
   std::optional<RowsReader> rows;
   std::optional<ColumnsReader> columns;
   std::string_view found;  // JSON type of a member that is neither array nor object
-  std::size_t found_offset = 0;  // where that member's value starts
+  Mark found_mark;         // where that member's value starts
   bool present = false;
 };
 
@@ -449,22 +632,22 @@ enum class Frame { Document, Metadata, Rows, Row, Columns, Column, Skip };
 struct OpenContainer {
   Frame frame;
   Slot slot = Slot::Document;
-  std::string key;         // last key read, in an object
-  std::size_t offset = 0;  // of the opening bracket
+  std::string key;  // last key read, in an object
+  Mark mark;        // of the opening bracket
+  bool object = false;
 };
 
 // The SAX handler: a stack of open containers (bounded by kMaxJsonDepth), each
 // event routed to the reader of the container it belongs to.
 class LogHandler {
  public:
-  LogHandler(std::string_view bytes, const ParseOptions& options, const std::size_t& consumed)
-      : bytes_(bytes), options_(options), consumed_(consumed) {}
+  LogHandler(Input& input, const ParseOptions& options) : input_(input), options_(options) {}
 
-  bool null() { return scalar(Value{Value::Type::Other, 0.0, "null", literal_start(4), "null"}); }
+  bool null() { return ended(scalar(Value{Value::Type::Other, 0.0, "null", mark(literal_start(4)), "null"})); }
   bool boolean(bool value) {
     const std::size_t length = value ? 4 : 5;
-    return scalar(
-        Value{Value::Type::Other, 0.0, value ? "true" : "false", literal_start(length), "boolean"});
+    return ended(
+        scalar(Value{Value::Type::Other, 0.0, value ? "true" : "false", mark(literal_start(length)), "boolean"}));
   }
   bool number_integer(json::number_integer_t value) {
     return integer(std::to_string(value), static_cast<double>(value));
@@ -473,56 +656,63 @@ class LogHandler {
     return integer(std::to_string(value), static_cast<double>(value));
   }
   bool number_float(json::number_float_t value, const json::string_t& text) {
-    return scalar(Value{Value::Type::Number, value, text, token_start(text), "number"});
+    return ended(scalar(Value{Value::Type::Number, value, text, mark(token_start(text)), "number"}));
   }
   bool string(json::string_t& text) {
-    const std::size_t start = string_start();
-    return scalar(Value{Value::Type::String, 0.0, std::move(text), start, "string"});
+    const Mark start = mark(string_start());
+    return ended(scalar(Value{Value::Type::String, 0.0, std::move(text), start, "string"}));
   }
   bool binary(json::binary_t& /*unused*/) {
-    return fatal(
-        error_at(ParseError::Kind::BadJson, bytes_, here(), "binary values are not JSON text"));
+    return fatal(input_.error_at(ParseError::Kind::BadJson, input_.here(), "binary values are not JSON text"));
   }
   bool key(json::string_t& text) {
     stack_.back().key = std::move(text);
-    return true;
+    return ended(true);
   }
-  bool start_object(std::size_t /*unknown*/) { return open(true); }
-  bool start_array(std::size_t /*unknown*/) { return open(false); }
-  bool end_object() { return close(); }
-  bool end_array() { return close(); }
+  bool start_object(std::size_t /*unknown*/) { return ended(open(true)); }
+  bool start_array(std::size_t /*unknown*/) { return ended(open(false)); }
+  bool end_object() { return ended(close()); }
+  bool end_array() { return ended(close()); }
   bool parse_error(std::size_t position, const std::string& last_token,
                    const nlohmann::detail::exception& error);
 
   std::expected<ParsedLog, ParseError> finish();
 
  private:
-  std::size_t here() const { return std::min(consumed_, bytes_.size()); }
+  // After each event: the next token starts after it.
+  bool ended(bool go) {
+    input_.event();
+    return go;
+  }
+  Mark mark(std::size_t offset) { return input_.mark(offset); }
   std::size_t literal_start(std::size_t length) const {
-    return here() >= length ? here() - length : 0;
+    return input_.here() - input_.origin() >= length ? input_.here() - length : input_.origin();
   }
   // A number's text ends at the last byte read or one before it (the lexer's lookahead).
   std::size_t token_start(std::string_view token) const {
-    const std::size_t end = here();
+    const std::size_t start = input_.text_start();
+    const std::string_view text = input_.read_from(start);
     const std::size_t found =
-        end >= token.size() ? bytes_.rfind(token, end - token.size()) : std::string_view::npos;
-    return found == std::string_view::npos ? literal_start(1) : found;
+        text.size() >= token.size() ? text.rfind(token, text.size() - token.size()) : std::string_view::npos;
+    return found == std::string_view::npos ? literal_start(1) : start + found;
   }
   // The closing quote is the last byte read; the opening one is the previous unescaped quote.
   std::size_t string_start() const {
-    std::size_t pos = literal_start(1);
+    const std::size_t start = input_.text_start();
+    const std::string_view text = input_.read_from(start);
+    std::size_t pos = literal_start(1) - start;
     while (pos > 0) {
       --pos;
-      if (bytes_[pos] != '"') continue;
+      if (text[pos] != '"') continue;
       std::size_t backslashes = 0;
-      while (pos > backslashes && bytes_[pos - backslashes - 1] == '\\') ++backslashes;
-      if (backslashes % 2 == 0) return pos;
+      while (pos > backslashes && text[pos - backslashes - 1] == '\\') ++backslashes;
+      if (backslashes % 2 == 0) return start + pos;
     }
-    return 0;
+    return start;
   }
   bool integer(std::string text, double value) {
-    const std::size_t start = token_start(text);
-    return scalar(Value{Value::Type::Number, value, std::move(text), start, "number"});
+    const Mark start = mark(token_start(text));
+    return ended(scalar(Value{Value::Type::Number, value, std::move(text), start, "number"}));
   }
 
   bool fatal(ParseError error) {
@@ -540,15 +730,16 @@ class LogHandler {
 
   bool open(bool is_object);
   Frame child_frame(bool is_object);
+  void begin(Frame frame, Slot& slot, const Mark& bracket);
   bool close();
+  bool close_skipped(const OpenContainer& top);
   bool scalar(Value value);
   bool deliver(Value value);
   bool deliver_to_document(OpenContainer& top, Value value);
   std::expected<BodyResult, ParseError> chosen_result(Slot slot);
 
-  std::string_view bytes_;
+  Input& input_;
   const ParseOptions& options_;
-  const std::size_t& consumed_;
   std::vector<OpenContainer> stack_;
   std::array<Body, 3> bodies_;
   std::map<std::string, std::string> metadata_;  // the "metadata" object
@@ -558,24 +749,35 @@ class LogHandler {
 bool LogHandler::open(bool is_object) {
   const std::size_t offset = literal_start(1);
   if (stack_.size() >= kMaxJsonDepth) {
-    return fatal(error_at(ParseError::Kind::BadJson, bytes_, offset,
-                          "JSON nested deeper than " + std::to_string(kMaxJsonDepth) + " levels"));
+    return fatal(input_.error_at(ParseError::Kind::BadJson, offset,
+                                 "JSON nested deeper than " + std::to_string(kMaxJsonDepth) + " levels"));
   }
   const Frame frame = child_frame(is_object);
   if (error_) return false;
   Slot slot = stack_.empty() ? Slot::Document : stack_.back().slot;
+  const Mark bracket = mark(offset);
+  begin(frame, slot, bracket);
+  stack_.push_back(OpenContainer{frame, slot, {}, bracket, is_object});
+  return true;
+}
+
+// Sets up the reader of a container that opens as `frame`.
+void LogHandler::begin(Frame frame, Slot& slot, const Mark& bracket) {
   if (!stack_.empty() && (frame == Frame::Rows || frame == Frame::Columns)) {
-    const std::string& key = stack_.back().key;
-    slot = key == "samples" ? Slot::Samples : Slot::Data;
+    slot = stack_.back().key == "samples" ? Slot::Samples : Slot::Data;
     body(slot) = Body{};
     body(slot).present = true;
   }
-  if (frame == Frame::Rows) body(slot).rows.emplace(bytes_, options_);
-  if (frame == Frame::Columns || frame == Frame::Document) body(slot).columns.emplace();
+  if (frame == Frame::Rows) body(slot).rows.emplace(input_, options_);
+  if (frame == Frame::Columns || frame == Frame::Document) body(slot).columns.emplace(input_);
   if (frame == Frame::Row) body(slot).rows->begin_row();
-  if (frame == Frame::Column) body(slot).columns->begin_column(stack_.back().key, offset);
-  stack_.push_back(OpenContainer{frame, slot, {}, offset});
-  return true;
+  if (frame == Frame::Column) body(slot).columns->begin_column(stack_.back().key, bracket);
+  if (frame == Frame::Skip && stack_.back().frame != Frame::Skip) {
+    // Metadata keep a container's whole text; anywhere else a message only quotes it.
+    const Frame parent = stack_.back().frame;
+    const bool metadata = parent == Frame::Document || parent == Frame::Metadata || parent == Frame::Columns;
+    input_.capture(bracket.offset, metadata ? std::numeric_limits<std::size_t>::max() : kQuotedTextBytes);
+  }
 }
 
 // The role of a container opening inside the current top container.
@@ -586,8 +788,8 @@ Frame LogHandler::child_frame(bool is_object) {
     case Frame::Document:
       if (top.key == "metadata") {
         if (!is_object)
-          fatal(placed(make_error(ParseError::Kind::BadJson, "\"metadata\" must be an object"), bytes_,
-                       here() == 0 ? 0 : here() - 1));
+          fatal(input_.place(make_error(ParseError::Kind::BadJson, "\"metadata\" must be an object"),
+                             mark(literal_start(1))));
         return Frame::Metadata;
       }
       if (top.key == "samples" || top.key == "data")
@@ -611,18 +813,13 @@ bool LogHandler::close() {
   stack_.pop_back();
   switch (top.frame) {
     case Frame::Row:
-      body(top.slot).rows->end_row(top.offset);
+      body(top.slot).rows->end_row(top.mark);
       return keep_going(top.slot);
     case Frame::Rows:
-      body(top.slot).rows->end(top.offset);
+      body(top.slot).rows->end(top.mark);
       return keep_going(top.slot);
-    case Frame::Skip: {
-      if (!stack_.empty() && stack_.back().frame == Frame::Skip) return true;
-      const bool object = bytes_[top.offset] == '{';
-      std::string text(bytes_.substr(top.offset, here() - top.offset));
-      return deliver(
-          Value{Value::Type::Other, 0.0, std::move(text), top.offset, object ? "object" : "array"});
-    }
+    case Frame::Skip:
+      return close_skipped(top);
     case Frame::Document:
     case Frame::Metadata:
     case Frame::Columns:
@@ -632,12 +829,18 @@ bool LogHandler::close() {
   return true;
 }
 
+// A skipped container is one value, its JSON text, for the container around it.
+bool LogHandler::close_skipped(const OpenContainer& top) {
+  if (!stack_.empty() && stack_.back().frame == Frame::Skip) return true;
+  return deliver(Value{Value::Type::Other, 0.0, input_.captured(), top.mark, top.object ? "object" : "array"});
+}
+
 bool LogHandler::scalar(Value value) {
   if (stack_.empty()) {
-    return fatal(placed(
+    return fatal(input_.place(
         make_error(ParseError::Kind::BadJson,
                    "expected an array of samples or an object of columns, found " + std::string(value.kind)),
-        bytes_, value.offset));
+        value.mark));
   }
   return deliver(std::move(value));
 }
@@ -662,7 +865,7 @@ bool LogHandler::deliver(Value value) {
       target.columns->metadata(top.key, value);
       return true;
     case Frame::Column:
-      target.columns->value(bytes_, std::move(value));
+      target.columns->value(std::move(value));
       return true;
     case Frame::Skip:
       return true;
@@ -672,15 +875,14 @@ bool LogHandler::deliver(Value value) {
 
 bool LogHandler::deliver_to_document(OpenContainer& top, Value value) {
   if (top.key == "metadata") {
-    return fatal(
-        placed(make_error(ParseError::Kind::BadJson, "\"metadata\" must be an object"), bytes_, value.offset));
+    return fatal(input_.place(make_error(ParseError::Kind::BadJson, "\"metadata\" must be an object"), value.mark));
   }
   if (top.key == "samples" || top.key == "data") {
     Body& member = body(top.key == "samples" ? Slot::Samples : Slot::Data);
     member = Body{};
     member.present = true;
     member.found = value.kind;
-    member.found_offset = value.offset;
+    member.found_mark = value.mark;
     return true;
   }
   body(Slot::Document).columns->metadata(top.key, value);
@@ -695,14 +897,14 @@ bool LogHandler::parse_error(std::size_t position, const std::string& last_token
       key = stack_.back().frame == Frame::Column && stack_.size() > 1
                 ? stack_[stack_.size() - 2].key
                 : stack_.back().key;
-    return fatal(error_at(ParseError::Kind::NonFinite, bytes_, token_start(last_token),
-                          "number " + quote_input(last_token) +
-                              " is outside the range of a double" +
-                              (key.empty() ? std::string() : " (key \"" + quote_input(key) + "\")"),
-                          key));
+    return fatal(input_.error_at(ParseError::Kind::NonFinite, token_start(last_token),
+                                 "number " + quote_input(last_token) + " is outside the range of a double" +
+                                     (key.empty() ? std::string() : " (key \"" + quote_input(key) + "\")"),
+                                 key));
   }
   // nlohmann counts characters read, so the offending one is at position - 1.
-  const std::size_t offset = position == 0 ? 0 : std::min(position - 1, bytes_.size());
+  const std::size_t read = input_.here() - input_.origin();
+  const std::size_t offset = input_.origin() + (position == 0 ? 0 : std::min(position - 1, read));
   std::string detail = error.what();
   const std::size_t colon = detail.find(": ", detail.find("parse error"));
   if (colon != std::string::npos) detail = detail.substr(colon + 2);
@@ -711,7 +913,7 @@ bool LogHandler::parse_error(std::size_t position, const std::string& last_token
   if (const std::size_t at = detail.find(token); at != std::string::npos) {
     detail.replace(at, token.size(), "last read: '" + quote_input(last_token) + "'");
   }
-  return fatal(error_at(ParseError::Kind::BadJson, bytes_, offset, "invalid JSON: " + detail));
+  return fatal(input_.error_at(ParseError::Kind::BadJson, offset, "invalid JSON: " + detail));
 }
 
 std::expected<BodyResult, ParseError> LogHandler::chosen_result(Slot slot) {
@@ -720,11 +922,11 @@ std::expected<BodyResult, ParseError> LogHandler::chosen_result(Slot slot) {
     if (chosen.rows->error()) return std::unexpected(*chosen.rows->error());
     return std::move(chosen.rows->result());
   }
-  if (chosen.columns) return chosen.columns->finish(bytes_, options_);
-  return std::unexpected(placed(
+  if (chosen.columns) return chosen.columns->finish(options_);
+  return std::unexpected(input_.place(
       make_error(ParseError::Kind::BadJson,
                  "expected an array of samples or an object of columns, found " + std::string(chosen.found)),
-      bytes_, chosen.found_offset));
+      chosen.found_mark));
 }
 
 std::expected<ParsedLog, ParseError> LogHandler::finish() {
@@ -762,21 +964,30 @@ void apply_metadata_unit(ParsedLog& log) {
   }
 }
 
+// The SAX pass over the input; a reader failure, or a bad byte held back at
+// the window's edge when the pass stopped early, comes before what it found.
+std::expected<ParsedLog, ParseError> read_log(Input& input, const ParseOptions& options) {
+  LogHandler handler(input, options);
+  std::istream stream(&input);
+  const bool complete = json::sax_parse(stream, &handler);
+  if (input.failure()) return std::unexpected(*input.failure());
+  std::expected<ParsedLog, ParseError> log = handler.finish();
+  if (!log || !complete) {
+    if (auto settled = input.settle(); !settled) return std::unexpected(std::move(settled.error()));
+  }
+  if (log && !complete) {
+    return std::unexpected(make_error(ParseError::Kind::BadJson, "the JSON reader stopped without a reason"));
+  }
+  return log;
+}
+
 }  // namespace
 
-std::expected<ParsedLog, ParseError> parse_json(std::string_view bytes,
-                                                const ParseOptions& options) {
-  std::size_t consumed = 0;
-  LogHandler handler(bytes, options, consumed);
-  const CountingIterator first(bytes.data(), &consumed);
-  const CountingIterator last(bytes.data() + bytes.size(), &consumed);
-  const bool complete = json::sax_parse(first, last, &handler);
-  std::expected<ParsedLog, ParseError> log = handler.finish();
+std::expected<ParsedLog, ParseError> parse_json(ChunkReader& reader, const ParseOptions& options) {
+  Input input(reader);
+  std::expected<ParsedLog, ParseError> log = read_log(input, options);
+  reader.consume(reader.available().size());
   if (!log) return log;
-  if (!complete) {
-    return std::unexpected(
-        make_error(ParseError::Kind::BadJson, "the JSON reader stopped without a reason"));
-  }
   apply_metadata_unit(*log);
   if (auto counted = check_sample_count(log->samples, options); !counted) {
     return std::unexpected(std::move(counted.error()));

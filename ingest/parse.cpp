@@ -102,7 +102,7 @@ std::expected<ParsedLog, ParseError> parse_text(detail::ChunkReader& reader, con
   if (!detected) return std::unexpected(std::move(detected.error()));
   const LogFormat format = options.format == LogFormat::Auto ? *detected : options.format;
   switch (format) {
-    case LogFormat::Json: return parse_whole(reader, options, detail::parse_json);
+    case LogFormat::Json: return detail::parse_json(reader, options);
     case LogFormat::Nmea: return parse_whole(reader, options, detail::parse_nmea);
     case LogFormat::DataFlash: return parse_whole(reader, options, detail::parse_dataflash_text);
     case LogFormat::ULog: return parse_whole(reader, options, detail::parse_ulog);
