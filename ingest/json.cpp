@@ -158,12 +158,13 @@ std::size_t Input::token_start() {
   return *token_;
 }
 
-// At the end of the window: keeps the current token's bytes, brings the
-// position and any capture up to what leaves, and reads on.
+// At the end of the window: keeps the current token's bytes and the last
+// byte read (a number's lookahead, where nlohmann may place an error), brings
+// the position and any capture up to what leaves, and reads on.
 bool Input::refill() {
   if (reader_.whole() || failure_) return false;
   const std::size_t end = here();
-  const std::size_t keep = token_start();
+  const std::size_t keep = std::min(token_start(), end > origin_ ? end - 1 : end);
   position_of(keep);
   copy_captured();
   reader_.consume(end - reader_.offset());
