@@ -27,12 +27,19 @@ bool starts_like_nmea(std::string_view line) {
   return detail::parse_number(prefix, ignored) == detail::NumberStatus::Ok;
 }
 
+// JSON is known by a line's first character: no need to read a minified
+// document, one long line, to its end.
+bool starts_like_json(std::string_view line) {
+  line = detail::trim(line);
+  return line.starts_with('{') || line.starts_with('[');
+}
+
 // The format a text's first content line says (nullopt for blank and
 // comment lines).
 std::optional<LogFormat> format_of_line(std::string_view line) {
   line = detail::trim(line);
   if (line.empty() || line.starts_with('#') || line.starts_with("//")) return std::nullopt;
-  if (line.starts_with('{') || line.starts_with('[')) return LogFormat::Json;
+  if (starts_like_json(line)) return LogFormat::Json;
   if (detail::looks_like_dataflash_text(line)) return LogFormat::DataFlash;
   if (starts_like_nmea(line)) return LogFormat::Nmea;
   return LogFormat::Delimited;
@@ -49,7 +56,10 @@ std::expected<LogFormat, ParseError> detect(detail::ChunkReader& reader) {
     std::size_t pos = 0;
     while (pos < view->size()) {
       const std::size_t end = view->find('\n', pos);
-      if (end == std::string_view::npos && !ended) break;  // the line goes on past the window
+      if (end == std::string_view::npos && !ended) {
+        if (starts_like_json(view->substr(pos))) return LogFormat::Json;
+        break;  // the line goes on past the window
+      }
       const std::size_t stop = end == std::string_view::npos ? view->size() : end;
       if (std::optional<LogFormat> format = format_of_line(view->substr(pos, stop - pos))) return *format;
       pos = stop + 1;
