@@ -77,7 +77,8 @@ class Input final : public std::streambuf {
   std::size_t here() const { return view_offset_ + static_cast<std::size_t>(gptr() - eback()); }
   // The bytes read from `offset` (still in the window) on.
   std::string_view read_from(std::size_t offset) const {
-    return reader_.held(offset).substr(0, here() - offset);
+    if (offset < view_offset_) return reader_.held(offset).substr(0, here() - offset);
+    return {eback() + (offset - view_offset_), gptr()};
   }
   // The text read so far that is still in the window, and its file offset.
   std::size_t text_start() const { return std::max(origin_, reader_.window_start()); }
