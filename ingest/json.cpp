@@ -80,7 +80,7 @@ class Input final : public std::streambuf {
     if (offset < view_offset_) return reader_.held(offset).substr(0, here() - offset);
     return {eback() + (offset - view_offset_), gptr()};
   }
-  // The text read so far that is still in the window, and its file offset.
+  // File offset of the first byte of the text still in the window.
   std::size_t text_start() const { return std::max(origin_, reader_.window_start()); }
 
   // A SAX event ended the current token at here().
@@ -166,7 +166,7 @@ bool Input::refill() {
   if (reader_.whole() || failure_) return false;
   const std::size_t end = here();
   const std::size_t keep = std::min(token_start(), end > origin_ ? end - 1 : end);
-  position_of(keep);
+  if (keep > tracked_.offset) position_of(keep);
   copy_captured();
   reader_.consume(end - reader_.offset());
   reader_.pin(keep);
@@ -217,7 +217,8 @@ std::string Input::captured() {
 }
 
 std::expected<void, ParseError> Input::settle() {
-  std::expected<std::string_view, ParseError> rest = reader_.peek(reader_.available().size() + kMaxSequenceBytes);
+  std::expected<std::string_view, ParseError> rest =
+      reader_.peek(reader_.available().size() + kMaxSequenceBytes);
   if (!rest) return std::unexpected(std::move(rest.error()));
   return {};
 }
@@ -254,16 +255,17 @@ std::expected<double, ParseError> sample_value(const Value& value, const Input& 
       value.type == Value::Type::Number ? NumberStatus::Ok : NumberStatus::NotANumber;
   if (value.type == Value::Type::String) status = parse_number(value.text, number);
   if (status == NumberStatus::NonFinite) {
-    return std::unexpected(input.place(make_error(ParseError::Kind::NonFinite,
-                                                  where(index, key) + ": " + shown(value) + " is not a finite number",
-                                                  0, 0, std::string(key)),
-                                       value.mark));
+    return std::unexpected(
+        input.place(make_error(ParseError::Kind::NonFinite,
+                               where(index, key) + ": " + shown(value) + " is not a finite number", 0, 0,
+                               std::string(key)),
+                    value.mark));
   }
   if (status != NumberStatus::Ok) {
-    return std::unexpected(input.place(make_error(ParseError::Kind::NotANumber,
-                                                  where(index, key) + ": " + shown(value) + " is not a number", 0,
-                                                  0, std::string(key)),
-                                       value.mark));
+    return std::unexpected(input.place(
+        make_error(ParseError::Kind::NotANumber, where(index, key) + ": " + shown(value) + " is not a number",
+                   0, 0, std::string(key)),
+        value.mark));
   }
   const double scaled = number * binding.scale;
   if (!std::isfinite(scaled)) {
@@ -318,10 +320,10 @@ class RowsReader {
 
   void begin_row() { in_row_ = true; }
   void not_an_object(const Value& value) {
-    fail(input_->place(
-        make_error(ParseError::Kind::BadJson, index_ == 0 ? "samples[0] is not an object of channel values"
-                                                          : "samples[" + std::to_string(index_) + "] is not an object"),
-        value.mark));
+    fail(input_->place(make_error(ParseError::Kind::BadJson,
+                                  index_ == 0 ? "samples[0] is not an object of channel values"
+                                              : "samples[" + std::to_string(index_) + "] is not an object"),
+                       value.mark));
   }
   void value(const std::string& key, Value value) {
     if (error_) return;
@@ -578,12 +580,13 @@ std::expected<void, ParseError> ColumnsReader::store(Column& column, const Colum
   for (std::size_t i = 0; i < column.values.size(); ++i) {
     const double value = column.values[i] * binding.scale;
     if (!std::isfinite(value)) {
-      return std::unexpected(input_->place(make_error(ParseError::Kind::NonFinite,
-                                                      where(i, column.name) + ": " + format_double(column.values[i]) +
-                                                          " is outside the range of a double after unit conversion (x " +
-                                                          format_double(binding.scale) + ")",
-                                                      0, 0, column.name),
-                                           mark_of(column, i)));
+      return std::unexpected(
+          input_->place(make_error(ParseError::Kind::NonFinite,
+                                   where(i, column.name) + ": " + format_double(column.values[i]) +
+                                       " is outside the range of a double after unit conversion (x " +
+                                       format_double(binding.scale) + ")",
+                                   0, 0, column.name),
+                        mark_of(column, i)));
     }
     if (*binding.channel == Channel::t) {
       if (auto ok = check_time(time, value, i, column.name); !ok) {
@@ -645,11 +648,13 @@ class LogHandler {
  public:
   LogHandler(Input& input, const ParseOptions& options) : input_(input), options_(options) {}
 
-  bool null() { return ended(scalar(Value{Value::Type::Other, 0.0, "null", mark(literal_start(4)), "null"})); }
+  bool null() {
+    return ended(scalar(Value{Value::Type::Other, 0.0, "null", mark(literal_start(4)), "null"}));
+  }
   bool boolean(bool value) {
     const std::size_t length = value ? 4 : 5;
-    return ended(
-        scalar(Value{Value::Type::Other, 0.0, value ? "true" : "false", mark(literal_start(length)), "boolean"}));
+    return ended(scalar(
+        Value{Value::Type::Other, 0.0, value ? "true" : "false", mark(literal_start(length)), "boolean"}));
   }
   bool number_integer(json::number_integer_t value) {
     return integer(std::to_string(value), static_cast<double>(value));
@@ -665,7 +670,8 @@ class LogHandler {
     return ended(scalar(Value{Value::Type::String, 0.0, std::move(text), start, "string"}));
   }
   bool binary(json::binary_t& /*unused*/) {
-    return fatal(input_.error_at(ParseError::Kind::BadJson, input_.here(), "binary values are not JSON text"));
+    return fatal(
+        input_.error_at(ParseError::Kind::BadJson, input_.here(), "binary values are not JSON text"));
   }
   bool key(json::string_t& text) {
     stack_.back().key = std::move(text);
@@ -834,7 +840,8 @@ bool LogHandler::close() {
 // A skipped container is one value, its JSON text, for the container around it.
 bool LogHandler::close_skipped(const OpenContainer& top) {
   if (!stack_.empty() && stack_.back().frame == Frame::Skip) return true;
-  return deliver(Value{Value::Type::Other, 0.0, input_.captured(), top.mark, top.object ? "object" : "array"});
+  return deliver(
+      Value{Value::Type::Other, 0.0, input_.captured(), top.mark, top.object ? "object" : "array"});
 }
 
 bool LogHandler::scalar(Value value) {
@@ -877,7 +884,8 @@ bool LogHandler::deliver(Value value) {
 
 bool LogHandler::deliver_to_document(OpenContainer& top, Value value) {
   if (top.key == "metadata") {
-    return fatal(input_.place(make_error(ParseError::Kind::BadJson, "\"metadata\" must be an object"), value.mark));
+    return fatal(
+        input_.place(make_error(ParseError::Kind::BadJson, "\"metadata\" must be an object"), value.mark));
   }
   if (top.key == "samples" || top.key == "data") {
     Body& member = body(top.key == "samples" ? Slot::Samples : Slot::Data);

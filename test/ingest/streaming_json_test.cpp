@@ -3,14 +3,14 @@
 // read edges and for tokens longer than a chunk), and a large document read a
 // few chunks at a time. Binary values (nlohmann's binary event) come only from
 // the binary formats, never from JSON text, so no test can reach them.
-#include "ingest/parse.hpp"
-#include "test/ingest/chunked_source.hpp"
-
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <string>
 #include <vector>
+
+#include "ingest/parse.hpp"
+#include "test/ingest/chunked_source.hpp"
 
 namespace swinglab::ingest {
 namespace {
@@ -91,9 +91,12 @@ TEST(StreamingJson, ColumnsFormParsesAlikeWithItsValues) {
 TEST(StreamingJson, MetadataOfEveryTypeKeepsItsText) {
   // The nested value is longer than the 4096-byte window chunk.
   const std::string axes = "[" + std::string(6000, ' ') + "1, 2]";
-  const std::string bytes = "{\"metadata\": {\"device\": \"HMR\\\"3000\\\\\", \"rate\": 5.0, \"ok\": true, \"none\": null,\n"
-                            "  \"nested\": {\"name\": \"x\", \"axes\": " + axes + "}},\n"
-                            " \"unit\": \"mG\", \"run\": 3, \"samples\": {\"mx\": [1, 0, -1, 0, 1], \"my\": [0, 1, 0, -1, 0]}}";
+  const std::string bytes =
+      "{\"metadata\": {\"device\": \"HMR\\\"3000\\\\\", \"rate\": 5.0, \"ok\": true, \"none\": null,\n"
+      "  \"nested\": {\"name\": \"x\", \"axes\": " +
+      axes +
+      "}},\n"
+      " \"unit\": \"mG\", \"run\": 3, \"samples\": {\"mx\": [1, 0, -1, 0, 1], \"my\": [0, 1, 0, -1, 0]}}";
   const ParsedLog log = parsed_alike(bytes);
   EXPECT_EQ(log.metadata.at("device"), "HMR\"3000\\");
   EXPECT_EQ(log.metadata.at("rate"), "5.0");
@@ -102,8 +105,10 @@ TEST(StreamingJson, MetadataOfEveryTypeKeepsItsText) {
   EXPECT_EQ(log.metadata.at("nested"), "{\"name\": \"x\", \"axes\": " + axes + "}");
   EXPECT_EQ(log.metadata.count("unit"), 0U);  // beside "samples", not metadata
 
-  const ParsedLog top = parsed_alike("{\"mx\": [1, 0, -1, 0, 1], \"my\": [0, 1, 0, -1, 0], \"unit\": \"mG\", "
-                                     "\"gain\": [" + std::string(5000, ' ') + "]\n, \"extra\": {\"a\": [1, {\"b\": 2}]}}");
+  const ParsedLog top = parsed_alike(
+      "{\"mx\": [1, 0, -1, 0, 1], \"my\": [0, 1, 0, -1, 0], \"unit\": \"mG\", "
+      "\"gain\": [" +
+      std::string(5000, ' ') + "]\n, \"extra\": {\"a\": [1, {\"b\": 2}]}}");
   EXPECT_EQ(top.unit, "mG");
   EXPECT_EQ(top.metadata.at("extra"), "{\"a\": [1, {\"b\": 2}]}");
 }
@@ -177,12 +182,12 @@ TEST(StreamingJson, MissingKeyAndRaggedColumnsAreRefusedAlike) {
 }
 
 TEST(StreamingJson, NestingDeeperThan64IsRefusedAlike) {
-  const ParseError error = refused_alike("[{\"t\":0,\"mx\":" + std::string(50'000, '[') + std::string(50'000, ']') +
-                                         ",\"my\":1}]");
+  const ParseError error = refused_alike("[{\"t\":0,\"mx\":" + std::string(50'000, '[') +
+                                         std::string(50'000, ']') + ",\"my\":1}]");
   EXPECT_EQ(error.kind, Kind::BadJson);
   EXPECT_EQ(error.message, "line 1, column 76: JSON nested deeper than 64 levels");
-  const ParseError lines = refused_alike("{\"metadata\": {\"a\":\n" + std::string(70, '[') + std::string(70, ']') +
-                                         "}, \"samples\": []}");
+  const ParseError lines = refused_alike("{\"metadata\": {\"a\":\n" + std::string(70, '[') +
+                                         std::string(70, ']') + "}, \"samples\": []}");
   EXPECT_EQ(lines.line, 2U);
   EXPECT_EQ(lines.column, 63U);
 }
@@ -201,35 +206,40 @@ TEST(StreamingJson, NumbersOutOfRangeAreRefusedAlike) {
 TEST(StreamingJson, ValuesRefusedAtTheEndKeepTheirPositions) {
   // Found only once the columns are bound: a conversion that overflows, time
   // going backwards (from a value after a drop that rounding does not hide).
-  const std::string overflow = "{\"mx\": [1, 0, -1, 0, 1], \"my\": [0, 1, 0, -1, 0],\n"
-                               " \"heading_rad\": [0, 1e300, 2, 3e307, 4]}";
+  const std::string overflow =
+      "{\"mx\": [1, 0, -1, 0, 1], \"my\": [0, 1, 0, -1, 0],\n"
+      " \"heading_rad\": [0, 1e300, 2, 3e307, 4]}";
   const ParseError degrees = refused_alike(overflow);
   EXPECT_EQ(degrees.kind, Kind::NonFinite);
   EXPECT_EQ(degrees.line, 2U);
   EXPECT_EQ(degrees.column, 31U);
   EXPECT_EQ(degrees.byte_offset, overflow.find("3e307"));
-  const std::string backwards = "{\"t\": [5, 4.999999999999999, 7, 1, -0],\n \"mx\": [1, 2, 3, 4, 5], "
-                                "\"my\": [1, 2, 3, 4, 5]}";
+  const std::string backwards =
+      "{\"t\": [5, 4.999999999999999, 7, 1, -0],\n \"mx\": [1, 2, 3, 4, 5], "
+      "\"my\": [1, 2, 3, 4, 5]}";
   const ParseError time = refused_alike(backwards);
   EXPECT_EQ(time.kind, Kind::TimeBackwards);
   EXPECT_EQ(time.byte_offset, backwards.find("4.99"));
   // 255.8139567136823 to the double below it is a drop that milliseconds hide.
-  const std::string hidden = "{\"time_ms\": [255.8139567136823, 255.81395671368227, 300,\n 200, 400],\n"
-                             " \"mx\": [1, 2, 3, 4, 5], \"my\": [1, 2, 3, 4, 5]}";
+  const std::string hidden =
+      "{\"time_ms\": [255.8139567136823, 255.81395671368227, 300,\n 200, 400],\n"
+      " \"mx\": [1, 2, 3, 4, 5], \"my\": [1, 2, 3, 4, 5]}";
   const ParseError after_hidden = refused_alike(hidden);
   EXPECT_EQ(after_hidden.kind, Kind::TimeBackwards);
   EXPECT_EQ(after_hidden.message.substr(0, 52), "line 2, column 2: samples[3], key \"time_ms\": time go");
-  const ParseError minus_zero = refused_alike("{\"t\": [0, 1, 2, 3,\n   -0],\n \"mx\": [1, 2, 3, 4, 5], "
-                                              "\"my\": [1, 2, 3, 4, 5]}");
+  const ParseError minus_zero = refused_alike(
+      "{\"t\": [0, 1, 2, 3,\n   -0],\n \"mx\": [1, 2, 3, 4, 5], "
+      "\"my\": [1, 2, 3, 4, 5]}");
   EXPECT_EQ(minus_zero.kind, Kind::TimeBackwards);
   EXPECT_EQ(minus_zero.line, 2U);
   EXPECT_EQ(minus_zero.column, 4U);  // the '-', where the element starts
-  const ParseError rows = refused_alike("[{\"t\": 1, \"mx\": 1, \"my\": 0},\n {\"t\": 0.5, \"mx\": 0, \"my\": 1}]");
+  const ParseError rows =
+      refused_alike("[{\"t\": 1, \"mx\": 1, \"my\": 0},\n {\"t\": 0.5, \"mx\": 0, \"my\": 1}]");
   EXPECT_EQ(rows.kind, Kind::TimeBackwards);
   EXPECT_EQ(rows.line, 2U);
   EXPECT_EQ(rows.column, 8U);
-  const ParseError radians =
-      refused_alike("[{\"mx\": 1, \"my\": 0, \"roll_rad\": 0}, {\"mx\": 0, \"my\": 1, \"roll_rad\": -1e308}]");
+  const ParseError radians = refused_alike(
+      "[{\"mx\": 1, \"my\": 0, \"roll_rad\": 0}, {\"mx\": 0, \"my\": 1, \"roll_rad\": -1e308}]");
   EXPECT_EQ(radians.kind, Kind::NonFinite);
   EXPECT_EQ(radians.column, 68U);
 }
@@ -240,7 +250,8 @@ TEST(StreamingJson, ShapeRefusalsAreRefusedAlike) {
   EXPECT_EQ(blank.kind, Kind::Empty);
   EXPECT_EQ(blank.message, "line 1, column 13: no samples in the JSON array");
   const ParseError scalar = refused_alike("{\"samples\":\n  12.5}");
-  EXPECT_EQ(scalar.message, "line 2, column 3: expected an array of samples or an object of columns, found number");
+  EXPECT_EQ(scalar.message,
+            "line 2, column 3: expected an array of samples or an object of columns, found number");
   EXPECT_EQ(refused_alike("{\"metadata\": 3, \"samples\": []}").message,
             "line 1, column 14: \"metadata\" must be an object");
   EXPECT_EQ(refused_alike("{\"metadata\": [], \"samples\": []}").message,
@@ -265,8 +276,9 @@ TEST(StreamingJson, EscapedStringsAcrossReadEdgesKeepTheirPositions) {
   EXPECT_EQ(error.line, 7U);
   EXPECT_EQ(error.column, 8U);
   EXPECT_EQ(error.message, "line 7, column 8: samples[6], key \"mx\": \"\\\\\\\"q\\\\\" is not a number");
-  const ParsedLog log = parsed_alike("{\"metadata\": {\"path\": \"C:\\\\logs\\\\\", \"q\": \"\\\"\"},\n"
-                                     "\"samples\": {\"mx\": [1, \"2\", 3, 4, 5], \"my\": [1, 2, 3, 4, 5]}}");
+  const ParsedLog log = parsed_alike(
+      "{\"metadata\": {\"path\": \"C:\\\\logs\\\\\", \"q\": \"\\\"\"},\n"
+      "\"samples\": {\"mx\": [1, \"2\", 3, 4, 5], \"my\": [1, 2, 3, 4, 5]}}");
   EXPECT_EQ(log.metadata.at("path"), "C:\\logs\\");
   EXPECT_EQ(log.metadata.at("q"), "\"");
 }
@@ -274,12 +286,12 @@ TEST(StreamingJson, EscapedStringsAcrossReadEdgesKeepTheirPositions) {
 TEST(StreamingJson, TokensLongerThanTheChunkAreReadWhole) {
   // Longer than the 4096-byte window chunk of every streamed parse.
   const std::string digits(6000, '1');
-  const ParsedLog log = parsed_alike("[{\"mx\": 0." + digits + ", \"my\": 1, \"" + std::string(5000, 'k') +
-                                     "\": 2}, {\"mx\": 2, \"my\": 3, \"" + std::string(5000, 'k') + "\": 2},\n" +
-                                     std::string(9000, ' ') + "{\"mx\": 3, \"my\": 4, \"" + std::string(5000, 'k') +
-                                     "\": \"" + std::string(7000, 's') + "\"}," +
-                                     "{\"mx\": 4, \"my\": 5, \"" + std::string(5000, 'k') + "\": 0}," +
-                                     "{\"mx\": 5, \"my\": 6, \"" + std::string(5000, 'k') + "\": 0}]");
+  const ParsedLog log =
+      parsed_alike("[{\"mx\": 0." + digits + ", \"my\": 1, \"" + std::string(5000, 'k') +
+                   "\": 2}, {\"mx\": 2, \"my\": 3, \"" + std::string(5000, 'k') + "\": 2},\n" +
+                   std::string(9000, ' ') + "{\"mx\": 3, \"my\": 4, \"" + std::string(5000, 'k') + "\": \"" +
+                   std::string(7000, 's') + "\"}," + "{\"mx\": 4, \"my\": 5, \"" + std::string(5000, 'k') +
+                   "\": 0}," + "{\"mx\": 5, \"my\": 6, \"" + std::string(5000, 'k') + "\": 0}]");
   EXPECT_DOUBLE_EQ(log.samples[Channel::mx][0], 0.11111111111111111);
   EXPECT_EQ(log.samples[Channel::my][4], 6.0);
   const ParseError huge = refused_alike("[{\"my\": 1, \"mx\":\n 1" + std::string(6000, '0') + "}]");
@@ -296,16 +308,18 @@ TEST(StreamingJson, TokensLongerThanTheChunkAreReadWhole) {
 
 TEST(StreamingJson, EncodingFaultsInsideTheDocumentAreRefusedAlike) {
   for (const std::string& bad : {std::string("\xFF"), std::string("\xC3("), std::string("\xE2\x82"),
-                                std::string("\xC0\xAF"), std::string(1, '\0')}) {
+                                 std::string("\xC0\xAF"), std::string(1, '\0')}) {
     SCOPED_TRACE(::testing::PrintToString(bad));
-    const std::string in_string = "[{\"mx\": 1, \"my\": 2, \"note\": \"ab" + bad + "c\"}, {\"mx\": 1, \"my\": 2}]";
+    const std::string in_string =
+        "[{\"mx\": 1, \"my\": 2, \"note\": \"ab" + bad + "c\"}, {\"mx\": 1, \"my\": 2}]";
     const ParseError string_error = refused_alike(in_string);
     EXPECT_TRUE(string_error.kind == Kind::BadEncoding || string_error.kind == Kind::UnknownFormat);
     EXPECT_EQ(string_error.byte_offset, in_string.find(bad.substr(0, 1)));
     const std::string outside = "[{\"mx\": 1, \"my\": 2}, " + bad + "]";
     EXPECT_EQ(refused_alike(outside).byte_offset, outside.find(bad.substr(0, 1)));
   }
-  expect_stream_matches("[{\"mx\": 1, \"my\": 2, \"note\": \"\xC3\xA9\xE2\x82\xAC\xF0\x9F\x98\x80\"}] \xF0\x9F\x98");
+  expect_stream_matches(
+      "[{\"mx\": 1, \"my\": 2, \"note\": \"\xC3\xA9\xE2\x82\xAC\xF0\x9F\x98\x80\"}] \xF0\x9F\x98");
 }
 
 TEST(StreamingJson, AFailingSourceMidDocumentIsReadFailed) {
@@ -326,9 +340,10 @@ ParseOptions large_files() {
 }
 
 TEST(StreamingJson, AFaultNearTheStartOfAHugeRowsDocumentIsFoundInTheFirstChunks) {
-  GeneratedSource source("{\"metadata\": {\"device\": \"gen\"}, \"samples\": [{\"mx\": 1, \"my\": 2},\n"
-                         " {\"mx\": \"bad\", \"my\": 2}",
-                         ",\n {\"mx\": 1.25, \"my\": -2.5, \"mz\": 40}", 5'500'000);
+  GeneratedSource source(
+      "{\"metadata\": {\"device\": \"gen\"}, \"samples\": [{\"mx\": 1, \"my\": 2},\n"
+      " {\"mx\": \"bad\", \"my\": 2}",
+      ",\n {\"mx\": 1.25, \"my\": -2.5, \"mz\": 40}", 5'500'000);
   ASSERT_GT(source.total(), 190'000'000U);
   const auto parsed = parse_log(source, large_files());
   ASSERT_FALSE(parsed);
@@ -374,8 +389,10 @@ TEST(StreamingJson, AHugeDocumentPastTheLimitIsTooLargeOnceRead) {
 
 TEST(StreamingJson, AThirtyMegabyteRowsDocumentIsReadWhole) {
   constexpr std::size_t kRows = 800'000;
-  GeneratedSource body("{\"metadata\": {\"device\": \"gen\", \"rate\": 50},\n \"samples\": [{\"t\": 0, \"mx\": 0.5, \"my\": 7}",
-                       ",\n  {\"t\": 1, \"mx\": 1.5, \"my\": -2.25}", kRows);
+  GeneratedSource body(
+      "{\"metadata\": {\"device\": \"gen\", \"rate\": 50},\n \"samples\": [{\"t\": 0, \"mx\": 0.5, \"my\": "
+      "7}",
+      ",\n  {\"t\": 1, \"mx\": 1.5, \"my\": -2.25}", kRows);
   ASSERT_GT(body.total(), 28'000'000U);
   ClosedSource source(body, ",\n  {\"t\": 2, \"mx\": -4, \"my\": 3}]}\n");
   const auto parsed = parse_log(source, large_files());
