@@ -184,11 +184,10 @@ std::string_view trim(std::string_view text);
 class ChunkReader;
 
 // The individual parsers; bytes are already size-checked and BOM-stripped.
-// The text parsers that take a reader read it line by line from its position
-// (after the byte order mark, begin_text called).
+// The text parsers that take a reader read it from its position (after the
+// byte order mark, begin_text called): line by line, JSON through its window.
 std::expected<ParsedLog, ParseError> parse_delimited(ChunkReader& reader, const ParseOptions& options);
-std::expected<ParsedLog, ParseError> parse_json(std::string_view bytes,
-                                                const ParseOptions& options);
+std::expected<ParsedLog, ParseError> parse_json(ChunkReader& reader, const ParseOptions& options);
 std::expected<ParsedLog, ParseError> parse_nmea(ChunkReader& reader, const ParseOptions& options);
 // Binary formats: bytes are the whole file (no size check, no BOM handling).
 std::expected<ParsedLog, ParseError> parse_ulog(std::string_view bytes, const ParseOptions& options);
