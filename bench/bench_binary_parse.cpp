@@ -1,22 +1,28 @@
 // Parsing speed of the binary formats: a PX4 ULog and an ArduPilot DataFlash
-// .bin of about 50 MB each, generated in memory (a swing with attitude and an
-// IMU, as the loggers write them), and the real PX4 sample log of the shared
-// recordings when it is there. See bench/README.md for the figures.
+// .bin of about 100 MB each, generated in memory (a swing with attitude and an
+// IMU, as the loggers write them), parsed whole and streamed from a source a
+// chunk at a time, and the real PX4 sample log of the shared recordings when
+// it is there. See bench/README.md for the figures.
 #include "ingest/parse.hpp"
+#include "ingest/source.hpp"
 
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <expected>
 #include <fstream>
 #include <numbers>
+#include <span>
 #include <sstream>
 #include <string>
+#include <string_view>
 
 namespace {
 
-constexpr std::size_t kTargetBytes = 50U * 1000U * 1000U;
+constexpr std::size_t kTargetBytes = 100U * 1000U * 1000U;
 
 template <typename T>
 void put(std::string& out, T value) {
@@ -157,12 +163,33 @@ const std::string& dataflash_log() {
   return bytes;
 }
 
-void run(benchmark::State& state, const std::string& bytes) {
+// The bytes of a string handed out as a file or pipe would: copied into the
+// reader's window a chunk at a time.
+class MemorySource final : public swinglab::ingest::ByteSource {
+ public:
+  explicit MemorySource(std::string_view bytes) : bytes_(bytes) {}
+  std::expected<std::size_t, std::string> read(std::span<char> out) override {
+    const std::size_t n = std::min(out.size(), bytes_.size() - given_);
+    std::memcpy(out.data(), bytes_.data() + given_, n);
+    given_ += n;
+    return n;
+  }
+
+ private:
+  std::string_view bytes_;
+  std::size_t given_ = 0;
+};
+
+enum class Mode { Whole, Streamed };
+
+void run(benchmark::State& state, const std::string& bytes, Mode mode = Mode::Whole) {
   swinglab::ingest::ParseOptions options;
   options.max_bytes = bytes.size() + 1;
   std::size_t samples = 0;
   for (auto _ : state) {
-    auto parsed = swinglab::ingest::parse_log(bytes, options);
+    MemorySource source(bytes);
+    auto parsed = mode == Mode::Whole ? swinglab::ingest::parse_log(bytes, options)
+                                      : swinglab::ingest::parse_log(source, options);
     if (!parsed) {
       state.SkipWithError(parsed.error().message.c_str());
       return;
@@ -173,10 +200,14 @@ void run(benchmark::State& state, const std::string& bytes) {
   state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations() * bytes.size()));
   state.counters["samples"] = static_cast<double>(samples);
   state.counters["MB"] = static_cast<double>(bytes.size()) / 1e6;
+  state.counters["MB/s"] =
+      benchmark::Counter(static_cast<double>(bytes.size()) / 1e6, benchmark::Counter::kIsIterationInvariantRate);
 }
 
 void BM_ParseULog(benchmark::State& state) { run(state, ulog_log()); }
+void BM_ParseULogStreamed(benchmark::State& state) { run(state, ulog_log(), Mode::Streamed); }
 void BM_ParseDataFlash(benchmark::State& state) { run(state, dataflash_log()); }
+void BM_ParseDataFlashStreamed(benchmark::State& state) { run(state, dataflash_log(), Mode::Streamed); }
 
 void BM_ParseRealPx4Sample(benchmark::State& state) {
   static const std::string bytes = [] {
@@ -195,7 +226,9 @@ void BM_ParseRealPx4Sample(benchmark::State& state) {
 }  // namespace
 
 BENCHMARK(BM_ParseULog)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_ParseULogStreamed)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_ParseDataFlash)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_ParseDataFlashStreamed)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_ParseRealPx4Sample)->Unit(benchmark::kMillisecond);
 
 BENCHMARK_MAIN();
