@@ -188,8 +188,10 @@ std::expected<ParsedLog, ParseError> parse_json(std::string_view bytes,
                                                 const ParseOptions& options);
 std::expected<ParsedLog, ParseError> parse_nmea(std::string_view bytes,
                                                 const ParseOptions& options);
+class ChunkReader;
 // Binary formats: bytes are the whole file (no size check, no BOM handling).
-std::expected<ParsedLog, ParseError> parse_ulog(std::string_view bytes, const ParseOptions& options);
+// ULog reads from the reader at file offset 0, message by message.
+std::expected<ParsedLog, ParseError> parse_ulog(ChunkReader& reader, const ParseOptions& options);
 std::expected<ParsedLog, ParseError> parse_dataflash(std::string_view bytes,
                                                      const ParseOptions& options);
 // The text form of DataFlash ("FMT, 128, 89, FMT, BBnNZ, ..." lines).

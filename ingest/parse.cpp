@@ -105,7 +105,7 @@ std::expected<ParsedLog, ParseError> parse_text(detail::ChunkReader& reader, con
     case LogFormat::Json: return parse_whole(reader, options, detail::parse_json);
     case LogFormat::Nmea: return parse_whole(reader, options, detail::parse_nmea);
     case LogFormat::DataFlash: return parse_whole(reader, options, detail::parse_dataflash_text);
-    case LogFormat::ULog: return parse_whole(reader, options, detail::parse_ulog);
+    case LogFormat::ULog: return detail::parse_ulog(reader, options);
     case LogFormat::Delimited:
     case LogFormat::Auto: break;
   }
@@ -254,7 +254,7 @@ std::expected<ParsedLog, ParseError> parse_from(detail::ChunkReader& reader, con
       (options.format == LogFormat::DataFlash || options.format == LogFormat::Auto) &&
       detail::looks_like_dataflash(*head);
   if (ulog) {
-    parsed = parse_whole(reader, options, detail::parse_ulog);
+    parsed = detail::parse_ulog(reader, options);
   } else if (dataflash_binary) {
     parsed = parse_whole(reader, options, detail::parse_dataflash);
   } else {

@@ -5,6 +5,7 @@
 // subscribes to them (A), carries their samples (D) and log text (L, C), sync
 // markers (S), dropouts (O) and unsubscriptions (R). Little-endian throughout.
 #include "ingest/detail.hpp"
+#include "ingest/reader.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -147,11 +148,14 @@ std::string_view message_name(char type) {
 
 class ULogReader {
  public:
-  ULogReader(std::string_view bytes, const ParseOptions& options) : bytes_(bytes), options_(options) {}
+  ULogReader(ChunkReader& reader, const ParseOptions& options) : reader_(reader), options_(options) {}
 
   std::expected<ParsedLog, ParseError> run();
 
  private:
+  std::expected<void, ParseError> read_header();
+  std::expected<void, ParseError> read_messages();
+  std::expected<void, ParseError> read_message(std::size_t offset, char type, std::string_view body);
   std::expected<void, ParseError> read_format(std::size_t offset, std::string_view body);
   std::expected<void, ParseError> read_info(std::size_t offset, std::string_view body, bool multi);
   std::expected<void, ParseError> read_subscription(std::size_t offset, std::string_view body);
@@ -160,7 +164,9 @@ class ULogReader {
                                                       int depth);
   std::expected<ParsedLog, ParseError> assemble();
 
-  std::string_view bytes_;
+  // Bodies are views into the reader's window, valid only while their
+  // message is read: everything kept is copied out of them.
+  ChunkReader& reader_;
   const ParseOptions& options_;
   std::map<std::string, FormatDef, std::less<>> formats_;
   std::map<std::string, Layout, std::less<>> layouts_;
@@ -354,66 +360,78 @@ std::expected<void, ParseError> ULogReader::read_data(std::size_t offset, std::s
   return {};
 }
 
-std::expected<ParsedLog, ParseError> ULogReader::run() {
-  if (bytes_.size() < kHeaderSize) {
-    if (!bytes_.starts_with(kMagic.substr(0, std::min(bytes_.size(), kMagic.size())))) {
-      return std::unexpected(ulog_error(0, "not a ULog file: it does not start with \"ULog\" 01 12 35"));
-    }
-    return std::unexpected(ulog_error(bytes_.size(), "the file ends inside the 16-byte ULog header"));
+std::expected<void, ParseError> ULogReader::read_header() {
+  std::expected<std::string_view, ParseError> head = reader_.peek(kHeaderSize);
+  if (!head) return std::unexpected(std::move(head.error()));
+  const std::string_view bytes = head->substr(0, kHeaderSize);
+  const bool magic = bytes.starts_with(kMagic.substr(0, std::min(bytes.size(), kMagic.size())));
+  if (!magic) return std::unexpected(ulog_error(0, "not a ULog file: it does not start with \"ULog\" 01 12 35"));
+  if (bytes.size() < kHeaderSize) {
+    return std::unexpected(ulog_error(reader_.offset() + bytes.size(), "the file ends inside the 16-byte ULog header"));
   }
-  if (!bytes_.starts_with(kMagic)) {
-    return std::unexpected(ulog_error(0, "not a ULog file: it does not start with \"ULog\" 01 12 35"));
-  }
-  const auto start_us = read_le<std::uint64_t>(bytes_.data() + 8);
-  metadata_["ulog_version"] = std::to_string(static_cast<unsigned>(static_cast<unsigned char>(bytes_[7])));
-  metadata_["ulog_start_us"] = std::to_string(start_us);
-  std::size_t pos = kHeaderSize;
-  while (pos < bytes_.size()) {
-    if (bytes_.size() - pos < kMessageHeader) {
-      return std::unexpected(ulog_error(pos, "the file ends inside a message header (" +
-                                                 std::to_string(bytes_.size() - pos) + " of 3 bytes)"));
+  metadata_["ulog_version"] = std::to_string(static_cast<unsigned>(static_cast<unsigned char>(bytes[7])));
+  metadata_["ulog_start_us"] = std::to_string(read_le<std::uint64_t>(bytes.data() + 8));
+  reader_.consume(kHeaderSize);
+  return {};
+}
+
+// Each message is read whole into the window (at most 3 + 65535 bytes), handled, then left.
+std::expected<void, ParseError> ULogReader::read_messages() {
+  for (;;) {
+    std::expected<std::string_view, ParseError> head = reader_.peek(kMessageHeader);
+    if (!head) return std::unexpected(std::move(head.error()));
+    if (head->empty()) return {};
+    const std::size_t offset = reader_.offset();
+    if (head->size() < kMessageHeader) {
+      return std::unexpected(ulog_error(offset, "the file ends inside a message header (" +
+                                                    std::to_string(head->size()) + " of 3 bytes)"));
     }
-    const auto size = read_le<std::uint16_t>(bytes_.data() + pos);
-    const char type = bytes_[pos + 2];
-    if (bytes_.size() - pos - kMessageHeader < size) {
+    const std::size_t size = read_le<std::uint16_t>(head->data());
+    const char type = (*head)[2];
+    std::expected<std::string_view, ParseError> message = reader_.peek(kMessageHeader + size);
+    if (!message) return std::unexpected(std::move(message.error()));
+    if (message->size() < kMessageHeader + size) {
       return std::unexpected(ulog_error(
-          pos, "the file ends inside a " + std::string(message_name(type)) + " message of " +
-                   std::to_string(size) + " bytes (" + std::to_string(bytes_.size() - pos - kMessageHeader) +
-                   " left): the log is truncated"));
+          offset, "the file ends inside a " + std::string(message_name(type)) + " message of " +
+                      std::to_string(size) + " bytes (" + std::to_string(message->size() - kMessageHeader) +
+                      " left): the log is truncated"));
     }
-    const std::string_view body = bytes_.substr(pos + kMessageHeader, size);
-    std::expected<void, ParseError> read;
-    switch (type) {
-      case 'B':
-        if (body.size() < 16) {
-          read = std::unexpected(ulog_error(pos, "flag bits message shorter than 16 bytes"));
-        } else if ((static_cast<unsigned char>(body[8]) & ~1U) != 0 ||
-                   std::any_of(body.begin() + 9, body.begin() + 16, [](char c) { return c != 0; })) {
-          read = std::unexpected(ulog_error(pos, "the log sets incompatible flag bits this reader does not know"));
-        }
-        break;
-      case 'F': read = read_format(pos, body); break;
-      case 'I': read = read_info(pos, body, false); break;
-      case 'M': read = read_info(pos, body, true); break;
-      case 'P':
-      case 'Q': break;  // parameters: not needed for the samples
-      case 'A': read = read_subscription(pos, body); break;
-      case 'R':
-        if (body.size() >= 2) subscriptions_.erase(read_le<std::uint16_t>(body.data()));
-        break;
-      case 'D': read = read_data(pos, body); break;
-      case 'O':
-        ++dropouts_;
-        if (body.size() >= 2) dropout_ms_ += read_le<std::uint16_t>(body.data());
-        break;
-      case 'L':
-      case 'C':
-      case 'S':
-      default: break;  // log text, sync markers and unknown types are skipped, as the spec asks
-    }
-    if (!read) return std::unexpected(std::move(read.error()));
-    pos += kMessageHeader + size;
+    if (auto read = read_message(offset, type, message->substr(kMessageHeader, size)); !read) return read;
+    reader_.consume(kMessageHeader + size);
   }
+}
+
+std::expected<void, ParseError> ULogReader::read_message(std::size_t offset, char type, std::string_view body) {
+  // The flag bits: 8 compat bytes, then 8 incompat bytes of which only bit 0 is known.
+  constexpr std::size_t kFlagBitsSize = 16;
+  constexpr std::size_t kIncompatFlags = 8;
+  switch (type) {
+    case 'B':
+      if (body.size() < kFlagBitsSize) return std::unexpected(ulog_error(offset, "flag bits message shorter than 16 bytes"));
+      if ((static_cast<unsigned char>(body[kIncompatFlags]) & ~1U) != 0 ||
+          std::any_of(body.begin() + kIncompatFlags + 1, body.begin() + kFlagBitsSize, [](char c) { return c != 0; })) {
+        return std::unexpected(ulog_error(offset, "the log sets incompatible flag bits this reader does not know"));
+      }
+      return {};
+    case 'F': return read_format(offset, body);
+    case 'I': return read_info(offset, body, false);
+    case 'M': return read_info(offset, body, true);
+    case 'A': return read_subscription(offset, body);
+    case 'R':
+      if (body.size() >= 2) subscriptions_.erase(read_le<std::uint16_t>(body.data()));
+      return {};
+    case 'D': return read_data(offset, body);
+    case 'O':
+      ++dropouts_;
+      if (body.size() >= 2) dropout_ms_ += read_le<std::uint16_t>(body.data());
+      return {};
+    default: return {};  // parameters (P, Q), log text (L, C), sync (S) and unknown types are skipped, as the spec asks
+  }
+}
+
+std::expected<ParsedLog, ParseError> ULogReader::run() {
+  if (auto header = read_header(); !header) return std::unexpected(std::move(header.error()));
+  if (auto messages = read_messages(); !messages) return std::unexpected(std::move(messages.error()));
   return assemble();
 }
 
@@ -624,9 +642,9 @@ std::expected<ParsedLog, ParseError> ULogReader::assemble() {
 
 bool looks_like_ulog(std::string_view bytes) { return bytes.starts_with(kMagic); }
 
-std::expected<ParsedLog, ParseError> parse_ulog(std::string_view bytes, const ParseOptions& options) {
-  ULogReader reader(bytes, options);
-  return reader.run();
+std::expected<ParsedLog, ParseError> parse_ulog(ChunkReader& reader, const ParseOptions& options) {
+  ULogReader ulog(reader, options);
+  return ulog.run();
 }
 
 }  // namespace swinglab::ingest::detail
