@@ -4,6 +4,7 @@
 // lines first). Samples come from MAG (or MAG2/MAG3, or the I field of newer
 // logs), attitude from ATT, accelerometer and gyro from IMU.
 #include "ingest/detail.hpp"
+#include "ingest/reader.hpp"
 
 #include <algorithm>
 #include <array>
@@ -89,12 +90,22 @@ double read_field(char c, const char* data) {
   }
 }
 
+// A numeric field of a message: its format character, where it lies in the
+// body (binary), the factor to its quantity and its column.
+struct NumericField {
+  char type;
+  std::size_t offset;
+  double scale;
+  std::size_t column;
+};
+
 struct Format {
   std::string name;
   std::string types;
   std::vector<std::string> columns;
   std::size_t length = 0;  // whole message, header included
   bool wanted = false;
+  std::vector<NumericField> numeric;  // in column order
 };
 
 // Samples of one message name: one vector per column, in the FMT's order.
@@ -163,12 +174,14 @@ std::expected<Format, std::string> make_format(std::string_view name, std::strin
   format.length = length;
   if (format.name.empty() || check_utf8(format.name).has_value() == false) return std::unexpected("FMT without a valid name");
   std::size_t size = kHeaderSize;
-  for (char c : format.types) {
+  for (std::size_t k = 0; k < format.types.size(); ++k) {
+    const char c = format.types[k];
     const std::optional<TypeChar> type = type_char(c);
     if (!type) {
       return std::unexpected("FMT of \"" + quote_input(format.name) + "\": unknown format character \"" +
                              quote_input(std::string_view(&c, 1)) + "\"");
     }
+    if (type->numeric) format.numeric.push_back(NumericField{c, size - kHeaderSize, type->scale, k});
     size += type->size;
   }
   if (format.columns.size() != format.types.size()) {
@@ -185,134 +198,198 @@ std::expected<Format, std::string> make_format(std::string_view name, std::strin
   return format;
 }
 
-std::expected<Messages, ParseError> read_binary(std::string_view bytes) {
-  Messages messages;
-  std::array<std::optional<Format>, 256> formats;
-  formats[kFmtType] = Format{"FMT", "BBnNZ", {"Type", "Length", "Name", "Format", "Columns"}, kFmtLength, false};
-  std::size_t pos = 0;
-  while (pos < bytes.size()) {
-    if (bytes.size() - pos < kHeaderSize) {
-      return std::unexpected(binary_error(pos, "the file ends inside a message header (" +
-                                                   std::to_string(bytes.size() - pos) + " of 3 bytes)"));
-    }
-    const auto head1 = static_cast<unsigned char>(bytes[pos]);
-    const auto head2 = static_cast<unsigned char>(bytes[pos + 1]);
-    if (head1 != kHead1 || head2 != kHead2) {
-      char found[8];
-      std::snprintf(found, sizeof found, "%02X %02X", head1, head2);
-      return std::unexpected(binary_error(pos, std::string("expected a message header A3 95, found ") + found +
-                                                   ": the log is corrupt here"));
-    }
-    const auto type = static_cast<std::uint8_t>(bytes[pos + 2]);
-    const std::optional<Format>& format = formats[type];
-    if (!format) {
-      return std::unexpected(binary_error(pos, "message type " + std::to_string(type) +
-                                                   " has no FMT message before it"));
-    }
-    if (bytes.size() - pos < format->length) {
-      return std::unexpected(binary_error(pos, "the file ends inside the " + quote_input(format->name) + " message of " +
-                                                   std::to_string(format->length) + " bytes (" +
-                                                   std::to_string(bytes.size() - pos) + " left): the log is truncated"));
-    }
-    const std::string_view body = bytes.substr(pos + kHeaderSize, format->length - kHeaderSize);
-    if (type == kFmtType) {
-      const auto new_type = static_cast<std::uint8_t>(body[0]);
-      const auto length = static_cast<std::uint8_t>(body[1]);
-      std::expected<Format, std::string> made =
-          make_format(c_string(body.substr(2, 4)), c_string(body.substr(6, 16)), c_string(body.substr(22, 64)),
-                      length, false);
-      if (!made) return std::unexpected(binary_error(pos, made.error()));
-      if (new_type == kFmtType && made->length != kFmtLength) {
-        return std::unexpected(binary_error(pos, "the FMT message redefines itself"));
-      }
-      formats[new_type] = std::move(*made);
-    } else if (format->wanted) {
-      Series& series = messages.series[format->name];
-      if (series.columns.empty()) {
-        series.columns = format->columns;
-        series.values.resize(series.columns.size());
-      } else if (series.columns != format->columns) {
-        return std::unexpected(binary_error(pos, "two FMT messages define \"" + quote_input(format->name) +
-                                                     "\" with different columns"));
-      }
-      std::size_t offset = 0;
-      for (std::size_t k = 0; k < format->types.size(); ++k) {
-        const char c = format->types[k];
-        const TypeChar t = *type_char(c);
-        if (t.numeric) series.values[k].push_back(read_field(c, body.data() + offset) * t.scale);
-        offset += t.size;
-      }
-      series.where.push_back(pos);
-    }
-    pos += format->length;
+// The binary form, message by message: each is read whole into the window
+// (at most 255 bytes), its samples decoded into the series, then left.
+class BinaryReader {
+ public:
+  explicit BinaryReader(ChunkReader& reader) : reader_(reader) {
+    formats_[kFmtType] = Format{"FMT", "BBnNZ", {"Type", "Length", "Name", "Format", "Columns"}, kFmtLength, false, {}};
   }
-  return messages;
+  std::expected<Messages, ParseError> run();
+
+ private:
+  std::expected<std::string_view, ParseError> next_message(std::size_t offset);
+  std::expected<void, ParseError> read_fmt(std::size_t offset, std::string_view body);
+  std::expected<void, ParseError> read_sample(std::size_t offset, std::uint8_t type, std::string_view body);
+
+  ChunkReader& reader_;
+  Messages messages_;
+  std::array<std::optional<Format>, 256> formats_;
+  // The series each type's samples go to, once its columns are checked
+  // against it (never reset while the type's FMT stands: a series' columns
+  // do not change once set).
+  std::array<Series*, 256> checked_{};
+};
+
+// The whole message at the reader's position (empty at the end of the input).
+std::expected<std::string_view, ParseError> BinaryReader::next_message(std::size_t offset) {
+  std::expected<std::string_view, ParseError> head = reader_.peek(kHeaderSize);
+  if (!head || head->empty()) return head;
+  if (head->size() < kHeaderSize) {
+    return std::unexpected(binary_error(offset, "the file ends inside a message header (" +
+                                                    std::to_string(head->size()) + " of 3 bytes)"));
+  }
+  const auto head1 = static_cast<unsigned char>((*head)[0]);
+  const auto head2 = static_cast<unsigned char>((*head)[1]);
+  if (head1 != kHead1 || head2 != kHead2) {
+    char found[8];
+    std::snprintf(found, sizeof found, "%02X %02X", head1, head2);
+    return std::unexpected(binary_error(offset, std::string("expected a message header A3 95, found ") + found +
+                                                    ": the log is corrupt here"));
+  }
+  const auto type = static_cast<std::uint8_t>((*head)[2]);
+  const std::optional<Format>& format = formats_[type];
+  if (!format) {
+    return std::unexpected(binary_error(offset, "message type " + std::to_string(type) +
+                                                    " has no FMT message before it"));
+  }
+  std::expected<std::string_view, ParseError> message = reader_.peek(format->length);
+  if (message && message->size() < format->length) {
+    return std::unexpected(binary_error(offset, "the file ends inside the " + quote_input(format->name) +
+                                                    " message of " + std::to_string(format->length) + " bytes (" +
+                                                    std::to_string(message->size()) + " left): the log is truncated"));
+  }
+  if (message) return message->substr(0, format->length);
+  return message;
 }
 
-std::expected<Messages, ParseError> read_text(std::string_view bytes) {
+std::expected<void, ParseError> BinaryReader::read_fmt(std::size_t offset, std::string_view body) {
+  // Type, Length, Name[4], Format[16], Columns[64].
+  constexpr std::size_t kName = 2, kNameSize = 4, kTypes = 6, kTypesSize = 16, kColumns = 22, kColumnsSize = 64;
+  const auto new_type = static_cast<std::uint8_t>(body[0]);
+  const auto length = static_cast<std::uint8_t>(body[1]);
+  std::expected<Format, std::string> made =
+      make_format(c_string(body.substr(kName, kNameSize)), c_string(body.substr(kTypes, kTypesSize)),
+                  c_string(body.substr(kColumns, kColumnsSize)), length, false);
+  if (!made) return std::unexpected(binary_error(offset, made.error()));
+  if (new_type == kFmtType && made->length != kFmtLength) {
+    return std::unexpected(binary_error(offset, "the FMT message redefines itself"));
+  }
+  formats_[new_type] = std::move(*made);
+  checked_[new_type] = nullptr;
+  return {};
+}
+
+std::expected<void, ParseError> BinaryReader::read_sample(std::size_t offset, std::uint8_t type,
+                                                          std::string_view body) {
+  const Format& format = *formats_[type];
+  Series* series = checked_[type];
+  if (series == nullptr) {
+    series = &messages_.series[format.name];
+    if (series->columns.empty()) {
+      series->columns = format.columns;
+      series->values.resize(series->columns.size());
+    } else if (series->columns != format.columns) {
+      return std::unexpected(binary_error(offset, "two FMT messages define \"" + quote_input(format.name) +
+                                                      "\" with different columns"));
+    }
+    if (!series->columns.empty()) checked_[type] = series;
+  }
+  for (const NumericField& field : format.numeric) {
+    series->values[field.column].push_back(read_field(field.type, body.data() + field.offset) * field.scale);
+  }
+  series->where.push_back(offset);
+  return {};
+}
+
+std::expected<Messages, ParseError> BinaryReader::run() {
+  for (;;) {
+    const std::size_t offset = reader_.offset();
+    std::expected<std::string_view, ParseError> message = next_message(offset);
+    if (!message) return std::unexpected(std::move(message.error()));
+    if (message->empty()) return std::move(messages_);
+    const std::size_t length = message->size();
+    const auto type = static_cast<std::uint8_t>((*message)[2]);
+    const std::string_view body = message->substr(kHeaderSize);
+    std::expected<void, ParseError> read;
+    if (type == kFmtType) {
+      read = read_fmt(offset, body);
+    } else if (formats_[type]->wanted) {
+      read = read_sample(offset, type, body);
+    }
+    if (!read) return std::unexpected(std::move(read.error()));
+    reader_.consume(length);
+  }
+}
+
+// The text form's FMT line: "FMT, Type, Length, Name, Format, Columns...".
+std::expected<void, ParseError> read_text_fmt(const std::vector<std::string>& fields, std::size_t number,
+                                              std::map<std::string, Format, std::less<>>& formats) {
+  constexpr std::size_t kLength = 2, kName = 3, kTypes = 4, kColumns = 5;
+  if (fields.size() < kColumns) {
+    return std::unexpected(text_error(number, 0, "a FMT line needs Type, Length, Name, Format and Columns"));
+  }
+  std::string columns;
+  for (std::size_t i = kColumns; i < fields.size(); ++i) columns += (i > kColumns ? "," : "") + fields[i];
+  double length = 0.0;
+  if (parse_number(fields[kLength], length) != NumberStatus::Ok || !(length >= 0.0 && length <= kMaxByteValue)) {
+    return std::unexpected(text_error(number, kLength + 1, "FMT length \"" + quote_input(fields[kLength]) +
+                                                               "\" is not a message length (0 to 255 bytes)"));
+  }
+  std::expected<Format, std::string> made =
+      make_format(fields[kName], fields[kTypes], columns, static_cast<std::size_t>(length), true);
+  if (!made) return std::unexpected(text_error(number, 0, made.error()));
+  formats[made->name] = std::move(*made);
+  return {};
+}
+
+// A text message line of a wanted format: its values into the series.
+std::expected<void, ParseError> read_text_sample(const std::vector<std::string>& fields, std::size_t number,
+                                                 const Format& format, Messages& messages) {
+  const std::string& name = fields[0];
+  if (fields.size() - 1 != format.types.size()) {
+    return std::unexpected(text_error(number, std::min(fields.size(), format.types.size() + 1) + 1,
+                                      quote_input(name) + " has " + std::to_string(fields.size() - 1) +
+                                          " values where its FMT has " + std::to_string(format.types.size())));
+  }
+  Series& series = messages.series[name];
+  if (series.columns.empty()) {
+    series.columns = format.columns;
+    series.values.resize(series.columns.size());
+  } else if (series.columns != format.columns) {
+    return std::unexpected(text_error(number, 1, "two FMT lines define \"" + quote_input(name) +
+                                                     "\" with different columns"));
+  }
+  for (const NumericField& field : format.numeric) {
+    const std::size_t k = field.column;
+    double value = 0.0;
+    const NumberStatus status = parse_number(fields[k + 1], value);
+    if (status != NumberStatus::Ok) {
+      ParseError error = number_error(status, fields[k + 1], number, k + 2, name + "." + series.columns[k]);
+      error.kind = status == NumberStatus::NonFinite ? ParseError::Kind::NonFinite : ParseError::Kind::BadDataFlash;
+      return std::unexpected(std::move(error));
+    }
+    series.values[k].push_back(value);
+  }
+  series.where.push_back(number);
+  return {};
+}
+
+// The text form, line by line: nothing of a line is kept but its values.
+std::expected<Messages, ParseError> read_text(ChunkReader& reader) {
   Messages messages;
   messages.text = true;
   std::map<std::string, Format, std::less<>> formats;
-  std::size_t pos = 0;
-  std::size_t number = 0;
   std::vector<std::string> fields;
-  while (pos < bytes.size()) {
-    const std::size_t end = bytes.find('\n', pos);
-    const std::size_t stop = end == std::string_view::npos ? bytes.size() : end;
-    const std::string_view line = trim(bytes.substr(pos, stop - pos));
-    pos = stop + 1;
-    ++number;
+  for (;;) {
+    std::expected<std::optional<std::string_view>, ParseError> next = reader.next_line();
+    if (!next) return std::unexpected(std::move(next.error()));
+    if (!*next) return messages;
+    const std::size_t number = reader.line_number();
+    const std::string_view line = trim(**next);
     if (line.empty()) continue;
     fields = split_columns(line);
-    const std::string& name = fields[0];
-    if (name == "FMT") {
-      if (fields.size() < 5) return std::unexpected(text_error(number, 0, "a FMT line needs Type, Length, Name, Format and Columns"));
-      std::string columns;
-      for (std::size_t i = 5; i < fields.size(); ++i) columns += (i > 5 ? "," : "") + fields[i];
-      double length = 0.0;
-      if (parse_number(fields[2], length) != NumberStatus::Ok || !(length >= 0.0 && length <= kMaxByteValue)) {
-        return std::unexpected(text_error(number, 3, "FMT length \"" + quote_input(fields[2]) +
-                                                         "\" is not a message length (0 to 255 bytes)"));
-      }
-      std::expected<Format, std::string> made =
-          make_format(fields[3], fields[4], columns, static_cast<std::size_t>(length), true);
-      if (!made) return std::unexpected(text_error(number, 0, made.error()));
-      formats[made->name] = std::move(*made);
-      continue;
+    std::expected<void, ParseError> read;
+    if (fields[0] == "FMT") {
+      read = read_text_fmt(fields, number, formats);
+    } else if (const auto format = formats.find(fields[0]); format == formats.end()) {
+      read = std::unexpected(text_error(number, 1, "message \"" + quote_input(fields[0]) +
+                                                       "\" has no FMT line before it"));
+    } else if (format->second.wanted) {
+      read = read_text_sample(fields, number, format->second, messages);
     }
-    const auto format = formats.find(name);
-    if (format == formats.end()) {
-      return std::unexpected(text_error(number, 1, "message \"" + quote_input(name) + "\" has no FMT line before it"));
-    }
-    if (!format->second.wanted) continue;
-    if (fields.size() - 1 != format->second.types.size()) {
-      return std::unexpected(text_error(number, std::min(fields.size(), format->second.types.size() + 1) + 1,
-                                        quote_input(name) + " has " + std::to_string(fields.size() - 1) +
-                                            " values where its FMT has " +
-                                            std::to_string(format->second.types.size())));
-    }
-    Series& series = messages.series[name];
-    if (series.columns.empty()) {
-      series.columns = format->second.columns;
-      series.values.resize(series.columns.size());
-    } else if (series.columns != format->second.columns) {
-      return std::unexpected(text_error(number, 1, "two FMT lines define \"" + quote_input(name) +
-                                                       "\" with different columns"));
-    }
-    for (std::size_t k = 0; k < format->second.types.size(); ++k) {
-      if (!type_char(format->second.types[k])->numeric) continue;
-      double value = 0.0;
-      const NumberStatus status = parse_number(fields[k + 1], value);
-      if (status != NumberStatus::Ok) {
-        ParseError error = number_error(status, fields[k + 1], number, k + 2, name + "." + series.columns[k]);
-        error.kind = status == NumberStatus::NonFinite ? ParseError::Kind::NonFinite : ParseError::Kind::BadDataFlash;
-        return std::unexpected(std::move(error));
-      }
-      series.values[k].push_back(value);
-    }
-    series.where.push_back(number);
+    if (!read) return std::unexpected(std::move(read.error()));
   }
-  return messages;
 }
 
 // The time column of a series in seconds: TimeUS, or TimeMS in older logs.
@@ -511,14 +588,14 @@ bool looks_like_dataflash_text(std::string_view line) {
   return line.starts_with(',');
 }
 
-std::expected<ParsedLog, ParseError> parse_dataflash(std::string_view bytes, const ParseOptions& options) {
-  std::expected<Messages, ParseError> messages = read_binary(bytes);
+std::expected<ParsedLog, ParseError> parse_dataflash(ChunkReader& reader, const ParseOptions& options) {
+  std::expected<Messages, ParseError> messages = BinaryReader(reader).run();
   if (!messages) return std::unexpected(std::move(messages.error()));
   return assemble(std::move(*messages), options);
 }
 
-std::expected<ParsedLog, ParseError> parse_dataflash_text(std::string_view bytes, const ParseOptions& options) {
-  std::expected<Messages, ParseError> messages = read_text(bytes);
+std::expected<ParsedLog, ParseError> parse_dataflash_text(ChunkReader& reader, const ParseOptions& options) {
+  std::expected<Messages, ParseError> messages = read_text(reader);
   if (!messages) return std::unexpected(std::move(messages.error()));
   return assemble(std::move(*messages), options);
 }

@@ -189,14 +189,13 @@ std::expected<ParsedLog, ParseError> parse_json(std::string_view bytes,
 std::expected<ParsedLog, ParseError> parse_nmea(std::string_view bytes,
                                                 const ParseOptions& options);
 class ChunkReader;
-// Binary formats: bytes are the whole file (no size check, no BOM handling).
-// ULog reads from the reader at file offset 0, message by message.
+// Binary formats: the reader is at file offset 0 (no BOM handling); they read
+// message by message.
 std::expected<ParsedLog, ParseError> parse_ulog(ChunkReader& reader, const ParseOptions& options);
-std::expected<ParsedLog, ParseError> parse_dataflash(std::string_view bytes,
-                                                     const ParseOptions& options);
-// The text form of DataFlash ("FMT, 128, 89, FMT, BBnNZ, ..." lines).
-std::expected<ParsedLog, ParseError> parse_dataflash_text(std::string_view bytes,
-                                                          const ParseOptions& options);
+std::expected<ParsedLog, ParseError> parse_dataflash(ChunkReader& reader, const ParseOptions& options);
+// The text form of DataFlash ("FMT, 128, 89, FMT, BBnNZ, ..." lines), line by
+// line from the reader's position (begin_text already called).
+std::expected<ParsedLog, ParseError> parse_dataflash_text(ChunkReader& reader, const ParseOptions& options);
 // "ULog\x01\x12\x35": the ULog magic; 0xA3 0x95: a DataFlash message header.
 bool looks_like_ulog(std::string_view bytes);
 bool looks_like_dataflash(std::string_view bytes);

@@ -104,7 +104,7 @@ std::expected<ParsedLog, ParseError> parse_text(detail::ChunkReader& reader, con
   switch (format) {
     case LogFormat::Json: return parse_whole(reader, options, detail::parse_json);
     case LogFormat::Nmea: return parse_whole(reader, options, detail::parse_nmea);
-    case LogFormat::DataFlash: return parse_whole(reader, options, detail::parse_dataflash_text);
+    case LogFormat::DataFlash: return detail::parse_dataflash_text(reader, options);
     case LogFormat::ULog: return detail::parse_ulog(reader, options);
     case LogFormat::Delimited:
     case LogFormat::Auto: break;
@@ -256,7 +256,7 @@ std::expected<ParsedLog, ParseError> parse_from(detail::ChunkReader& reader, con
   if (ulog) {
     parsed = detail::parse_ulog(reader, options);
   } else if (dataflash_binary) {
-    parsed = parse_whole(reader, options, detail::parse_dataflash);
+    parsed = detail::parse_dataflash(reader, options);
   } else {
     parsed = parse_text(reader, options);
   }
