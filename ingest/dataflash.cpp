@@ -22,6 +22,8 @@ constexpr unsigned char kHead1 = 0xA3;
 constexpr unsigned char kHead2 = 0x95;
 constexpr std::size_t kHeaderSize = 3;
 constexpr std::uint8_t kFmtType = 128;
+// The type is one byte.
+constexpr std::size_t kMessageTypes = 256;
 constexpr std::size_t kFmtLength = 89;  // 3 + Type, Length, Name[4], Format[16], Columns[64]
 // Length fields and instance ids are one byte: none is above this.
 constexpr double kMaxByteValue = 255.0;
@@ -214,11 +216,11 @@ class BinaryReader {
 
   ChunkReader& reader_;
   Messages messages_;
-  std::array<std::optional<Format>, 256> formats_;
-  // The series each type's samples go to, once its columns are checked
-  // against it (never reset while the type's FMT stands: a series' columns
-  // do not change once set).
-  std::array<Series*, 256> checked_{};
+  std::array<std::optional<Format>, kMessageTypes> formats_;
+  // The series each type's samples go to, once checked against the type's
+  // FMT columns; reset when a FMT redefines the type. Kept only for a series
+  // with columns: those do not change once set.
+  std::array<Series*, kMessageTypes> checked_{};
 };
 
 // The whole message at the reader's position (empty at the end of the input).
@@ -244,13 +246,13 @@ std::expected<std::string_view, ParseError> BinaryReader::next_message(std::size
                                                     " has no FMT message before it"));
   }
   std::expected<std::string_view, ParseError> message = reader_.peek(format->length);
-  if (message && message->size() < format->length) {
+  if (!message) return message;
+  if (message->size() < format->length) {
     return std::unexpected(binary_error(offset, "the file ends inside the " + quote_input(format->name) +
                                                     " message of " + std::to_string(format->length) + " bytes (" +
                                                     std::to_string(message->size()) + " left): the log is truncated"));
   }
-  if (message) return message->substr(0, format->length);
-  return message;
+  return message->substr(0, format->length);
 }
 
 std::expected<void, ParseError> BinaryReader::read_fmt(std::size_t offset, std::string_view body) {

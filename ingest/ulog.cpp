@@ -361,16 +361,20 @@ std::expected<void, ParseError> ULogReader::read_data(std::size_t offset, std::s
 }
 
 std::expected<void, ParseError> ULogReader::read_header() {
+  // After the magic: the version byte, then the start time (uint64, µs).
+  constexpr std::size_t kVersionAt = 7;
+  constexpr std::size_t kStartTimeAt = 8;
   std::expected<std::string_view, ParseError> head = reader_.peek(kHeaderSize);
   if (!head) return std::unexpected(std::move(head.error()));
   const std::string_view bytes = head->substr(0, kHeaderSize);
-  const bool magic = bytes.starts_with(kMagic.substr(0, std::min(bytes.size(), kMagic.size())));
-  if (!magic) return std::unexpected(ulog_error(0, "not a ULog file: it does not start with \"ULog\" 01 12 35"));
+  if (!bytes.starts_with(kMagic.substr(0, std::min(bytes.size(), kMagic.size())))) {
+    return std::unexpected(ulog_error(0, "not a ULog file: it does not start with \"ULog\" 01 12 35"));
+  }
   if (bytes.size() < kHeaderSize) {
     return std::unexpected(ulog_error(reader_.offset() + bytes.size(), "the file ends inside the 16-byte ULog header"));
   }
-  metadata_["ulog_version"] = std::to_string(static_cast<unsigned>(static_cast<unsigned char>(bytes[7])));
-  metadata_["ulog_start_us"] = std::to_string(read_le<std::uint64_t>(bytes.data() + 8));
+  metadata_["ulog_version"] = std::to_string(static_cast<unsigned>(static_cast<unsigned char>(bytes[kVersionAt])));
+  metadata_["ulog_start_us"] = std::to_string(read_le<std::uint64_t>(bytes.data() + kStartTimeAt));
   reader_.consume(kHeaderSize);
   return {};
 }
@@ -401,31 +405,37 @@ std::expected<void, ParseError> ULogReader::read_messages() {
   }
 }
 
+// The flag bits (B): 8 compat bytes, then 8 incompat bytes of which only bit 0
+// (appended data) is known; a reader must refuse any other.
+std::expected<void, ParseError> check_flag_bits(std::size_t offset, std::string_view body) {
+  constexpr std::size_t kIncompatAt = 8;
+  constexpr std::size_t kFlagsSize = 16;
+  if (body.size() < kFlagsSize) return std::unexpected(ulog_error(offset, "flag bits message shorter than 16 bytes"));
+  if ((static_cast<unsigned char>(body[kIncompatAt]) & ~1U) != 0 ||
+      std::any_of(body.begin() + kIncompatAt + 1, body.begin() + kFlagsSize, [](char c) { return c != 0; })) {
+    return std::unexpected(ulog_error(offset, "the log sets incompatible flag bits this reader does not know"));
+  }
+  return {};
+}
+
 std::expected<void, ParseError> ULogReader::read_message(std::size_t offset, char type, std::string_view body) {
-  // The flag bits: 8 compat bytes, then 8 incompat bytes of which only bit 0 is known.
-  constexpr std::size_t kFlagBitsSize = 16;
-  constexpr std::size_t kIncompatFlags = 8;
+  // R and O start with a uint16 (msg_id, dropout duration in ms).
+  constexpr std::size_t kUint16 = 2;
   switch (type) {
-    case 'B':
-      if (body.size() < kFlagBitsSize) return std::unexpected(ulog_error(offset, "flag bits message shorter than 16 bytes"));
-      if ((static_cast<unsigned char>(body[kIncompatFlags]) & ~1U) != 0 ||
-          std::any_of(body.begin() + kIncompatFlags + 1, body.begin() + kFlagBitsSize, [](char c) { return c != 0; })) {
-        return std::unexpected(ulog_error(offset, "the log sets incompatible flag bits this reader does not know"));
-      }
-      return {};
+    case 'B': return check_flag_bits(offset, body);
     case 'F': return read_format(offset, body);
     case 'I': return read_info(offset, body, false);
     case 'M': return read_info(offset, body, true);
     case 'A': return read_subscription(offset, body);
     case 'R':
-      if (body.size() >= 2) subscriptions_.erase(read_le<std::uint16_t>(body.data()));
+      if (body.size() >= kUint16) subscriptions_.erase(read_le<std::uint16_t>(body.data()));
       return {};
     case 'D': return read_data(offset, body);
     case 'O':
       ++dropouts_;
-      if (body.size() >= 2) dropout_ms_ += read_le<std::uint16_t>(body.data());
+      if (body.size() >= kUint16) dropout_ms_ += read_le<std::uint16_t>(body.data());
       return {};
-    default: return {};  // parameters (P, Q), log text (L, C), sync (S) and unknown types are skipped, as the spec asks
+    default: return {};  // parameters (P, Q), log text (L, C), sync (S), unknown types: skipped, as the spec asks
   }
 }
 

@@ -118,7 +118,8 @@ std::string ulog_subscribe(std::uint8_t multi_id, std::uint16_t msg_id, const st
   return body + topic;
 }
 
-const std::string kSensorMag = "sensor_mag:uint64_t timestamp;uint32_t device_id;float x;float y;float z;uint8_t[4] _padding0;";
+const std::string kSensorMag =
+    "sensor_mag:uint64_t timestamp;uint32_t device_id;float x;float y;float z;uint8_t[4] _padding0;";
 
 // A sensor_mag sample (the trailing padding left out, as PX4 writes it).
 std::string mag_data(std::uint16_t msg_id, std::uint64_t timestamp_us, float x, float y, float z) {
@@ -528,7 +529,9 @@ TEST(StreamingBinary, DataFlashOfManyMegabytesStreamedGivesEverySample) {
 
 // ---- DataFlash text ------------------------------------------------------------------
 
-std::string text_fixture() { return read_bytes(std::string(SWINGLAB_SOURCE_DIR) + "/test/ingest/fixtures/ardupilot.log"); }
+std::string text_fixture() {
+  return read_bytes(std::string(SWINGLAB_SOURCE_DIR) + "/test/ingest/fixtures/ardupilot.log");
+}
 
 TEST(StreamingBinary, DataFlashTextWithABadLineIsRefusedAlikeStreamed) {
   const std::string text = text_fixture();
