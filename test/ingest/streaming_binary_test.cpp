@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -577,6 +578,62 @@ TEST(StreamingBinary, DataFlashTextFaultEarlyInAHugeStreamIsRefusedAfterAFewChun
   EXPECT_EQ(error.column, 4U);
   EXPECT_EQ(error.column_name, "MAG.MagX");
   EXPECT_LT(source.given(), kFewChunks);
+}
+
+// ---- Both ways on many inputs -------------------------------------------------------
+
+TEST(StreamingBinary, EveryFuzzSeedOfTheBinaryFormatsParsesAlike) {
+  std::size_t files = 0;
+  for (const auto& [folder, format] :
+       {std::pair{"ulog", LogFormat::ULog}, std::pair{"dataflash", LogFormat::DataFlash}}) {
+    for (const auto& entry :
+         std::filesystem::directory_iterator(std::string(SWINGLAB_SOURCE_DIR) + "/fuzz/corpus/" + folder)) {
+      SCOPED_TRACE(entry.path().string());
+      const std::string bytes = read_bytes(entry.path());
+      ParseOptions forced;
+      forced.format = format;
+      expect_stream_matches(bytes, forced, {1, 3, 64});
+      forced.instance = 1;
+      expect_stream_matches(bytes, forced, {1, 64});
+      ++files;
+    }
+  }
+  EXPECT_GT(files, 4U);
+}
+
+// Flipped bytes and cuts at random places (a fixed seed): whatever the
+// in-memory parse says, the streamed one says too. The binary logs keep their
+// first bytes (the format stays binary) and the text one gets printable ASCII
+// only: a text fault after a line that is refused first is found in memory
+// (the whole text is checked before it is parsed) but not in a stream.
+TEST(StreamingBinary, RandomlyDamagedLogsParseAlike) {
+  constexpr int kMutants = 150;
+  constexpr std::size_t kKeptHead = 8;  // the ULog magic, A3 95 80 of DataFlash
+  std::mt19937 random(20261218);
+  struct Damage {
+    std::string log;
+    std::size_t from;
+    int low, high;  // the bytes written
+  };
+  const Damage damages[] = {{ulog_fixture().bytes, kKeptHead, 0, 255},
+                            {dataflash_fixture().bytes, kKeptHead, 0, 255},
+                            {text_fixture(), 0, ' ', '~'}};
+  std::size_t refused = 0;
+  for (const Damage& damage : damages) {
+    std::uniform_int_distribution<std::size_t> place(damage.from, damage.log.size() - 1);
+    std::uniform_int_distribution<int> byte(damage.low, damage.high);
+    for (int i = 0; i < kMutants; ++i) {
+      std::string mutant = damage.log;
+      for (int flips = 1 + i % 3; flips > 0; --flips) mutant[place(random)] = static_cast<char>(byte(random));
+      if (i % 4 == 0) mutant.resize(place(random));
+      SCOPED_TRACE("mutant " + std::to_string(i));
+      expect_stream_matches(mutant, {}, {1, 7, 64});
+      refused += parse_log(mutant) ? 0 : 1;
+    }
+  }
+  // Most damage is refused, some lands in values: both kinds were compared.
+  EXPECT_GT(refused, 100U);
+  EXPECT_LT(refused, 3U * kMutants);
 }
 
 }  // namespace
