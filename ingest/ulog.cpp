@@ -8,6 +8,7 @@
 #include "ingest/reader.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -146,6 +147,21 @@ std::string_view message_name(char type) {
   }
 }
 
+// A topic that carries the magnetometer: its x, y, z fields and the field
+// that its time is relative to "timestamp" by (empty: none).
+struct MagSource {
+  std::string topic;
+  std::array<std::string, 3> fields;
+  std::string relative;
+};
+
+// The magnetometer topic read, its instances in the log and the one chosen.
+struct MagChoice {
+  const MagSource* source = nullptr;
+  std::vector<std::uint8_t> instances;
+  std::uint8_t instance = 0;
+};
+
 class ULogReader {
  public:
   ULogReader(ChunkReader& reader, const ParseOptions& options) : reader_(reader), options_(options) {}
@@ -163,6 +179,11 @@ class ULogReader {
   std::expected<const Layout*, ParseError> layout_of(const std::string& format, std::size_t offset,
                                                       int depth);
   std::expected<ParsedLog, ParseError> assemble();
+  std::expected<MagChoice, ParseError> choose_magnetometer() const;
+  std::expected<NamedTable, ParseError> magnetometer_table(const MagChoice& choice, const Series& mag,
+                                                           std::vector<ParseWarning>& warnings) const;
+  void add_attitude(NamedTable& table, const std::vector<double>& t, std::vector<ParseWarning>& warnings) const;
+  void add_motion(NamedTable& table, const std::vector<double>& t, std::uint8_t instance) const;
 
   // Bodies are views into the reader's window, valid only while their
   // message is read: everything kept is copied out of them.
@@ -460,81 +481,84 @@ std::vector<double> times_of(const Series& series, std::string_view relative) {
   return t;
 }
 
-std::expected<ParsedLog, ParseError> ULogReader::assemble() {
-  ParsedLog log;
-  log.format = LogFormat::ULog;
-  log.metadata = std::move(metadata_);
-  log.warnings = std::move(warnings_);
-  log.time_unit = TimeUnit::Microseconds;
+std::string instance_list(const std::vector<std::uint8_t>& instances) {
+  std::string list;
+  for (std::uint8_t id : instances) list += (list.empty() ? "" : ", ") + std::to_string(id);
+  return list;
+}
 
-  // The magnetometer: raw sensor_mag first (what a calibration wants), then
-  // the calibrated vehicle_magnetometer, then sensor_combined.
-  struct Source {
-    std::string topic;
-    std::array<std::string, 3> fields;
-    std::string relative;
-  };
-  const std::array<Source, 3> sources = {{
+// The magnetometer: raw sensor_mag first (what a calibration wants), then
+// the calibrated vehicle_magnetometer, then sensor_combined; the first
+// instance unless options.instance names another.
+std::expected<MagChoice, ParseError> ULogReader::choose_magnetometer() const {
+  static const std::array<MagSource, 3> kSources = {{
       {"sensor_mag", {"x", "y", "z"}, ""},
       {"vehicle_magnetometer", {"magnetometer_ga[0]", "magnetometer_ga[1]", "magnetometer_ga[2]"}, ""},
       {"sensor_combined", {"magnetometer_ga[0]", "magnetometer_ga[1]", "magnetometer_ga[2]"},
        "magnetometer_timestamp_relative"},
   }};
-  const Source* chosen = nullptr;
-  std::vector<std::uint8_t> instances;
-  for (const Source& source : sources) {
-    instances.clear();
+  MagChoice choice;
+  for (const MagSource& source : kSources) {
+    choice.instances.clear();
     for (const auto& [key, series] : series_) {
       if (key.first == source.topic && series.column(source.fields[0]) != nullptr &&
           series.column(source.fields[1]) != nullptr && series.column(source.fields[2]) != nullptr &&
           series.column("timestamp") != nullptr && !series.offsets.empty()) {
-        instances.push_back(key.second);
+        choice.instances.push_back(key.second);
       }
     }
-    if (!instances.empty()) {
-      chosen = &source;
+    if (!choice.instances.empty()) {
+      choice.source = &source;
       break;
     }
   }
-  if (chosen == nullptr) {
+  if (choice.source == nullptr) {
     return std::unexpected(make_error(
         ParseError::Kind::MissingColumns,
         "the ULog holds no magnetometer samples: none of sensor_mag, vehicle_magnetometer or "
         "sensor_combined (magnetometer_ga) was logged"));
   }
-  std::uint8_t instance = instances.front();
+  choice.instance = choice.instances.front();
   if (options_.instance) {
-    const auto wanted = std::find(instances.begin(), instances.end(), *options_.instance);
-    if (wanted == instances.end()) {
-      std::string list;
-      for (std::uint8_t id : instances) list += (list.empty() ? "" : ", ") + std::to_string(id);
+    const auto wanted = std::find(choice.instances.begin(), choice.instances.end(), *options_.instance);
+    if (wanted == choice.instances.end()) {
       return std::unexpected(make_error(ParseError::Kind::MissingColumns,
-                                        chosen->topic + " has no instance " + std::to_string(*options_.instance) +
-                                            "; the log has instance(s) " + list));
+                                        choice.source->topic + " has no instance " +
+                                            std::to_string(*options_.instance) + "; the log has instance(s) " +
+                                            instance_list(choice.instances)));
     }
-    instance = *wanted;
+    choice.instance = *wanted;
   }
-  log.instance = instance;
-  const Series& mag = series_.at({chosen->topic, instance});
-  {
-    std::string list;
-    for (std::uint8_t id : instances) list += (list.empty() ? "" : ", ") + std::to_string(id);
-    std::string said = "magnetometer from " + chosen->topic + " instance " + std::to_string(instance);
-    if (const std::vector<double>* device = mag.column("device_id"); device && !device->empty()) {
-      said += " (device_id " + format_double((*device)[0]) + ")";
-    }
-    if (instances.size() > 1) {
-      said += "; the log has instances " + list + ": choose another with instance=N";
-    }
-    if (chosen->topic != "sensor_mag") said += "; PX4 has already applied its own calibration (CAL_MAG*) to these values";
-    add_warning(log.warnings, "ulog_source", said);
-  }
+  return choice;
+}
 
-  // Samples: strictly increasing times; a repeated time is the same sample
-  // again (sensor_combined repeats the last magnetometer value).
-  const std::vector<double> mag_t = times_of(mag, chosen->relative);
+void say_source(const MagChoice& choice, const Series& mag, std::vector<ParseWarning>& warnings) {
+  const std::string& topic = choice.source->topic;
+  std::string said = "magnetometer from " + topic + " instance " + std::to_string(choice.instance);
+  if (const std::vector<double>* device = mag.column("device_id"); device && !device->empty()) {
+    said += " (device_id " + format_double((*device)[0]) + ")";
+  }
+  if (choice.instances.size() > 1) {
+    said += "; the log has instances " + instance_list(choice.instances) + ": choose another with instance=N";
+  }
+  if (topic != "sensor_mag") said += "; PX4 has already applied its own calibration (CAL_MAG*) to these values";
+  add_warning(warnings, "ulog_source", said);
+}
+
+ParseError sample_error(ParseError::Kind kind, std::size_t offset, const std::string& message) {
+  ParseError error = make_error(kind, "byte " + std::to_string(offset) + ": " + message);
+  error.byte_offset = offset;
+  return error;
+}
+
+// t, mx, my, mz: strictly increasing times; a repeated time is the same
+// sample again (sensor_combined repeats the last magnetometer value).
+std::expected<NamedTable, ParseError> ULogReader::magnetometer_table(const MagChoice& choice, const Series& mag,
+                                                                     std::vector<ParseWarning>& warnings) const {
+  const std::string& topic = choice.source->topic;
+  const std::vector<double> mag_t = times_of(mag, choice.source->relative);
   std::array<const std::vector<double>*, 3> axes{};
-  for (std::size_t k = 0; k < 3; ++k) axes[k] = mag.column(chosen->fields[k]);
+  for (std::size_t k = 0; k < 3; ++k) axes[k] = mag.column(choice.source->fields[k]);
   NamedTable table;
   table.names = {"t", "mx", "my", "mz"};
   table.columns.resize(4);
@@ -547,59 +571,59 @@ std::expected<ParsedLog, ParseError> ULogReader::assemble() {
         continue;
       }
       if (mag_t[i] < last) {
-        ParseError error = make_error(
-            ParseError::Kind::TimeBackwards,
-            "byte " + std::to_string(mag.offsets[i]) + ": " + chosen->topic + " time goes backwards from " +
-                format_double(last) + " s to " + format_double(mag_t[i]) + " s");
-        error.byte_offset = mag.offsets[i];
-        return std::unexpected(std::move(error));
+        return std::unexpected(sample_error(ParseError::Kind::TimeBackwards, mag.offsets[i],
+                                            topic + " time goes backwards from " + format_double(last) +
+                                                " s to " + format_double(mag_t[i]) + " s"));
       }
     }
     bool finite = std::isfinite(mag_t[i]);
     for (std::size_t k = 0; k < 3; ++k) finite = finite && std::isfinite((*axes[k])[i]);
     if (!finite) {
-      ParseError error = make_error(ParseError::Kind::NonFinite,
-                                    "byte " + std::to_string(mag.offsets[i]) + ": " + chosen->topic +
-                                        " sample holds a NaN or infinite value");
-      error.byte_offset = mag.offsets[i];
-      return std::unexpected(std::move(error));
+      return std::unexpected(sample_error(ParseError::Kind::NonFinite, mag.offsets[i],
+                                          topic + " sample holds a NaN or infinite value"));
     }
     table.columns[0].push_back(mag_t[i]);
     for (std::size_t k = 0; k < 3; ++k) table.columns[k + 1].push_back((*axes[k])[i]);
   }
   if (repeated > 0) {
-    add_warning(log.warnings, "repeated_samples",
-                std::to_string(repeated) + " " + chosen->topic +
+    add_warning(warnings, "repeated_samples",
+                std::to_string(repeated) + " " + topic +
                     " messages repeat the previous magnetometer sample (same time) and were left out");
   }
-  const std::vector<double> t = table.columns[0];  // a copy: table.columns grows below
+  return table;
+}
 
-  // Attitude from the EKF quaternion (w, x, y, z), at the magnetometer's times.
-  if (const auto att = series_.find({"vehicle_attitude", 0}); att != series_.end() && !att->second.offsets.empty()) {
-    const Series& series = att->second;
-    std::array<const std::vector<double>*, 4> q{};
-    for (std::size_t k = 0; k < 4; ++k) q[k] = series.column("q[" + std::to_string(k) + "]");
-    if (q[0] && q[1] && q[2] && q[3]) {
-      const std::vector<double> at = times_of(series, "");
-      std::vector<double> roll, pitch, yaw;
-      for (std::size_t i = 0; i < at.size(); ++i) {
-        const double w = (*q[0])[i], x = (*q[1])[i], y = (*q[2])[i], z = (*q[3])[i];
-        roll.push_back(std::atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)) * kDegreesPerRadian);
-        pitch.push_back(std::asin(std::clamp(2.0 * (w * y - z * x), -1.0, 1.0)) * kDegreesPerRadian);
-        double heading = std::atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)) * kDegreesPerRadian;
-        if (heading < 0.0) heading += 360.0;
-        yaw.push_back(heading);
-      }
-      table.names.insert(table.names.end(), {"pitch", "roll", "yaw"});
-      table.columns.push_back(resample(at, pitch, t));
-      table.columns.push_back(resample(at, roll, t));
-      table.columns.push_back(resample(at, yaw, t, true));
-      add_warning(log.warnings, "ulog_attitude",
-                  "pitch and roll from vehicle_attitude (EKF quaternion); its yaw is the column \"yaw\", "
-                  "not used as reference unless mapped (columns=ref:yaw): the EKF fuses this magnetometer");
-    }
+// Attitude from the EKF quaternion (w, x, y, z), at the magnetometer's times.
+void ULogReader::add_attitude(NamedTable& table, const std::vector<double>& t,
+                              std::vector<ParseWarning>& warnings) const {
+  const auto att = series_.find({"vehicle_attitude", 0});
+  if (att == series_.end() || att->second.offsets.empty()) return;
+  const Series& series = att->second;
+  std::array<const std::vector<double>*, 4> q{};
+  for (std::size_t k = 0; k < 4; ++k) q[k] = series.column("q[" + std::to_string(k) + "]");
+  if (!q[0] || !q[1] || !q[2] || !q[3]) return;
+  const std::vector<double> at = times_of(series, "");
+  std::vector<double> roll, pitch, yaw;
+  for (std::size_t i = 0; i < at.size(); ++i) {
+    const double w = (*q[0])[i], x = (*q[1])[i], y = (*q[2])[i], z = (*q[3])[i];
+    roll.push_back(std::atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)) * kDegreesPerRadian);
+    pitch.push_back(std::asin(std::clamp(2.0 * (w * y - z * x), -1.0, 1.0)) * kDegreesPerRadian);
+    double heading = std::atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)) * kDegreesPerRadian;
+    if (heading < 0.0) heading += 360.0;
+    yaw.push_back(heading);
   }
-  // Accelerometer and gyro: sensor_combined, else sensor_accel / sensor_gyro.
+  table.names.insert(table.names.end(), {"pitch", "roll", "yaw"});
+  table.columns.push_back(resample(at, pitch, t));
+  table.columns.push_back(resample(at, roll, t));
+  table.columns.push_back(resample(at, yaw, t, true));
+  add_warning(warnings, "ulog_attitude",
+              "pitch and roll from vehicle_attitude (EKF quaternion); its yaw is the column \"yaw\", "
+              "not used as reference unless mapped (columns=ref:yaw): the EKF fuses this magnetometer");
+}
+
+// Accelerometer and gyro: sensor_combined, else sensor_accel / sensor_gyro of
+// the magnetometer's instance.
+void ULogReader::add_motion(NamedTable& table, const std::vector<double>& t, std::uint8_t instance) const {
   auto add_triplet = [&](const Series& series, const std::string& prefix, std::string_view relative,
                          const std::array<std::string_view, 3>& names) {
     std::array<const std::vector<double>*, 3> columns{};
@@ -614,34 +638,47 @@ std::expected<ParsedLog, ParseError> ULogReader::assemble() {
     }
     return true;
   };
-  const auto combined = series_.find({"sensor_combined", 0});
-  const bool have_combined = combined != series_.end() && !combined->second.offsets.empty();
-  bool accel = have_combined && add_triplet(combined->second, "accelerometer_m_s2",
-                                            "accelerometer_timestamp_relative", {"ax", "ay", "az"});
-  if (!accel) {
-    if (const auto found = series_.find({"sensor_accel", instance}); found != series_.end() && !found->second.offsets.empty()) {
-      add_triplet(found->second, "", "", {"ax", "ay", "az"});
-    }
+  auto logged = [&](const std::string& topic, std::uint8_t id) -> const Series* {
+    const auto found = series_.find({topic, id});
+    return found != series_.end() && !found->second.offsets.empty() ? &found->second : nullptr;
+  };
+  const Series* combined = logged("sensor_combined", 0);
+  const bool accel = combined && add_triplet(*combined, "accelerometer_m_s2", "accelerometer_timestamp_relative",
+                                             {"ax", "ay", "az"});
+  if (const Series* series = logged("sensor_accel", instance); !accel && series) {
+    add_triplet(*series, "", "", {"ax", "ay", "az"});
   }
   // PX4 logs the body rate in rad/s; the unit in the name converts it to deg/s (gx, gy, gz).
   const std::array<std::string_view, 3> gyro_names = {"gyro_x (rad/s)", "gyro_y (rad/s)", "gyro_z (rad/s)"};
-  bool gyro = have_combined && add_triplet(combined->second, "gyro_rad", "", gyro_names);
-  if (!gyro) {
-    if (const auto found = series_.find({"sensor_gyro", instance}); found != series_.end() && !found->second.offsets.empty()) {
-      add_triplet(found->second, "", "", gyro_names);
-    }
-  }
+  const bool gyro = combined && add_triplet(*combined, "gyro_rad", "", gyro_names);
+  if (const Series* series = logged("sensor_gyro", instance); !gyro && series) add_triplet(*series, "", "", gyro_names);
+}
+
+std::expected<ParsedLog, ParseError> ULogReader::assemble() {
+  ParsedLog log;
+  log.format = LogFormat::ULog;
+  log.metadata = std::move(metadata_);
+  log.warnings = std::move(warnings_);
+  log.time_unit = TimeUnit::Microseconds;
+  std::expected<MagChoice, ParseError> choice = choose_magnetometer();
+  if (!choice) return std::unexpected(std::move(choice.error()));
+  log.instance = choice->instance;
+  const Series& mag = series_.at({choice->source->topic, choice->instance});
+  say_source(*choice, mag, log.warnings);
+  std::expected<NamedTable, ParseError> table = magnetometer_table(*choice, mag, log.warnings);
+  if (!table) return std::unexpected(std::move(table.error()));
+  const std::vector<double> t = table->columns[0];  // a copy: table->columns grows below
+  add_attitude(*table, t, log.warnings);
+  add_motion(*table, t, choice->instance);
   if (dropouts_ > 0) {
     add_warning(log.warnings, "ulog_dropouts",
                 std::to_string(dropouts_) + " dropout(s) in the log, " + format_double(dropout_ms_) +
                     " ms of data lost in all");
   }
-  const std::size_t rows = t.size();
-  if (auto assembled = assemble_table(std::move(table), options_, log); !assembled) {
+  if (auto assembled = assemble_table(std::move(*table), options_, log); !assembled) {
     return std::unexpected(std::move(assembled.error()));
   }
   log.unit = "G";
-  (void)rows;
   if (auto counted = check_sample_count(log.samples, options_); !counted) {
     return std::unexpected(std::move(counted.error()));
   }
