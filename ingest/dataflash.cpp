@@ -446,74 +446,87 @@ std::vector<std::size_t> instances_of(const Messages& messages) {
   return found;
 }
 
-std::expected<ParsedLog, ParseError> assemble(Messages&& messages, const ParseOptions& options) {
-  ParsedLog log;
-  log.format = LogFormat::DataFlash;
-  log.metadata = std::move(messages.metadata);
-  log.time_unit = TimeUnit::Microseconds;
-  const std::vector<std::size_t> instances = instances_of(messages);
-  if (instances.empty()) {
+// The compass read: its series (the rows of its instance), the message it
+// comes from, and the instances of the log.
+struct Compass {
+  Series mag;
+  std::string name;
+  bool by_field = false;  // instances by the I field of MAG, not MAG2/MAG3
+  std::size_t instance = 0;
+  std::vector<std::size_t> instances;
+};
+
+std::expected<Compass, ParseError> choose_compass(const Messages& messages, const ParseOptions& options) {
+  Compass compass;
+  compass.instances = instances_of(messages);
+  if (compass.instances.empty()) {
     return std::unexpected(make_error(ParseError::Kind::MissingColumns,
                                       "the DataFlash log holds no MAG messages (compass not logged: "
                                       "set LOG_BITMASK to include the compass)"));
   }
-  std::size_t instance = instances.front();
-  std::string list;
-  for (std::size_t id : instances) list += (list.empty() ? "" : ", ") + std::to_string(id);
+  compass.instance = compass.instances.front();
   if (options.instance) {
-    if (std::find(instances.begin(), instances.end(), *options.instance) == instances.end()) {
+    if (std::find(compass.instances.begin(), compass.instances.end(), *options.instance) == compass.instances.end()) {
+      std::string list;
+      for (std::size_t id : compass.instances) list += (list.empty() ? "" : ", ") + std::to_string(id);
       return std::unexpected(make_error(ParseError::Kind::MissingColumns,
                                         "the log has no compass instance " + std::to_string(*options.instance) +
                                             "; it has instance(s) " + list));
     }
-    instance = *options.instance;
+    compass.instance = *options.instance;
   }
-  log.instance = instance;
   const auto first_mag = messages.series.find("MAG");
-  const bool by_field = first_mag != messages.series.end() && first_mag->second.column("I") != nullptr;
-  const std::string mag_name = by_field || instance == 0 ? "MAG" : "MAG" + std::to_string(instance + 1);
-  const Series mag = by_field ? select_instance(first_mag->second, instance) : messages.series.at(mag_name);
-  add_warning(log.warnings, "dataflash_source",
-              "magnetometer from " + mag_name + (by_field ? " I=" + std::to_string(instance) : std::string()) +
+  compass.by_field = first_mag != messages.series.end() && first_mag->second.column("I") != nullptr;
+  compass.name = compass.by_field || compass.instance == 0 ? "MAG" : "MAG" + std::to_string(compass.instance + 1);
+  compass.mag =
+      compass.by_field ? select_instance(first_mag->second, compass.instance) : messages.series.at(compass.name);
+  return compass;
+}
+
+void say_source(const Compass& compass, std::vector<ParseWarning>& warnings) {
+  std::string list;
+  for (std::size_t id : compass.instances) list += (list.empty() ? "" : ", ") + std::to_string(id);
+  add_warning(warnings, "dataflash_source",
+              "magnetometer from " + compass.name +
+                  (compass.by_field ? " I=" + std::to_string(compass.instance) : std::string()) +
                   " (MagX, MagY, MagZ in mG)" +
-                  (instances.size() > 1 ? "; the log has compass instances " + list + ": choose another with instance=N"
-                                        : std::string()));
+                  (compass.instances.size() > 1
+                       ? "; the log has compass instances " + list + ": choose another with instance=N"
+                       : std::string()));
+}
+
+// A refusal of the compass sample at `where`: a byte offset (binary) or a line (text).
+ParseError sample_error(ParseError::Kind kind, bool text, std::size_t where, const std::string& message) {
+  ParseError error = make_error(kind, std::string(text ? "line " : "byte ") + std::to_string(where) + ": " + message);
+  if (text) {
+    error.line = where;
+  } else {
+    error.byte_offset = where;
+  }
+  return error;
+}
+
+// t, mx, my, mz of the compass: finite fields, times that never go back.
+std::expected<NamedTable, ParseError> compass_table(const Compass& compass, bool text) {
+  const Series& mag = compass.mag;
   const std::vector<double> t = times_of(mag);
   std::array<const std::vector<double>*, 3> axes = {mag.column("MagX"), mag.column("MagY"), mag.column("MagZ")};
   if (t.empty() || !axes[0] || !axes[1] || !axes[2]) {
+    std::string names;
+    for (const std::string& c : mag.columns) names += (names.empty() ? "" : ", ") + c;
     return std::unexpected(make_error(ParseError::Kind::MissingColumns,
-                                      mag_name + " lacks TimeUS (or TimeMS), MagX, MagY or MagZ; its columns are " +
-                                          [&] {
-                                            std::string names;
-                                            for (const std::string& c : mag.columns) names += (names.empty() ? "" : ", ") + c;
-                                            return names;
-                                          }()));
+                                      compass.name + " lacks TimeUS (or TimeMS), MagX, MagY or MagZ; its columns are " +
+                                          names));
   }
   for (std::size_t i = 0; i < t.size(); ++i) {
     if (!std::isfinite((*axes[0])[i]) || !std::isfinite((*axes[1])[i]) || !std::isfinite((*axes[2])[i])) {
-      const std::size_t where = mag.where[i];
-      ParseError error = make_error(ParseError::Kind::NonFinite,
-                                    std::string(messages.text ? "line " : "byte ") + std::to_string(where) + ": " +
-                                        mag_name + " holds a NaN or infinite field value");
-      if (messages.text) {
-        error.line = where;
-      } else {
-        error.byte_offset = where;
-      }
-      return std::unexpected(std::move(error));
+      return std::unexpected(sample_error(ParseError::Kind::NonFinite, text, mag.where[i],
+                                          compass.name + " holds a NaN or infinite field value"));
     }
     if (i > 0 && t[i] < t[i - 1]) {
-      const std::size_t where = mag.where[i];
-      ParseError error = make_error(ParseError::Kind::TimeBackwards,
-                                    std::string(messages.text ? "line " : "byte ") + std::to_string(where) + ": " +
-                                        mag_name + " time goes backwards from " + format_double(t[i - 1]) +
-                                        " s to " + format_double(t[i]) + " s");
-      if (messages.text) {
-        error.line = where;
-      } else {
-        error.byte_offset = where;
-      }
-      return std::unexpected(std::move(error));
+      return std::unexpected(sample_error(ParseError::Kind::TimeBackwards, text, mag.where[i],
+                                          compass.name + " time goes backwards from " + format_double(t[i - 1]) +
+                                              " s to " + format_double(t[i]) + " s"));
     }
   }
   NamedTable table;
@@ -530,42 +543,65 @@ std::expected<ParsedLog, ParseError> assemble(Messages&& messages, const ParseOp
     table.names.push_back("MAG." + name);
     table.columns.push_back(mag.values[k]);
   }
-  if (const auto att = messages.series.find("ATT"); att != messages.series.end()) {
-    const std::vector<double> at = times_of(att->second);
-    const std::vector<double>* pitch = att->second.column("Pitch");
-    const std::vector<double>* roll = att->second.column("Roll");
-    const std::vector<double>* yaw = att->second.column("Yaw");
-    if (!at.empty() && pitch && roll) {
-      table.names.insert(table.names.end(), {"pitch", "roll"});
-      table.columns.push_back(resample(at, *pitch, t));
-      table.columns.push_back(resample(at, *roll, t));
-      if (yaw) {
-        table.names.emplace_back("yaw");
-        table.columns.push_back(resample(at, *yaw, t, true));
-      }
-      add_warning(log.warnings, "dataflash_attitude",
-                  "pitch and roll from ATT; its Yaw is the column \"yaw\", not used as reference unless mapped "
-                  "(columns=ref:yaw): the EKF fuses this compass");
-    }
+  return table;
+}
+
+// Pitch, roll and yaw from ATT at the compass's times.
+void add_attitude(const Messages& messages, const std::vector<double>& t, NamedTable& table,
+                  std::vector<ParseWarning>& warnings) {
+  const auto att = messages.series.find("ATT");
+  if (att == messages.series.end()) return;
+  const std::vector<double> at = times_of(att->second);
+  const std::vector<double>* pitch = att->second.column("Pitch");
+  const std::vector<double>* roll = att->second.column("Roll");
+  const std::vector<double>* yaw = att->second.column("Yaw");
+  if (at.empty() || !pitch || !roll) return;
+  table.names.insert(table.names.end(), {"pitch", "roll"});
+  table.columns.push_back(resample(at, *pitch, t));
+  table.columns.push_back(resample(at, *roll, t));
+  if (yaw) {
+    table.names.emplace_back("yaw");
+    table.columns.push_back(resample(at, *yaw, t, true));
   }
+  add_warning(warnings, "dataflash_attitude",
+              "pitch and roll from ATT; its Yaw is the column \"yaw\", not used as reference unless mapped "
+              "(columns=ref:yaw): the EKF fuses this compass");
+}
+
+// Accelerometer and gyro from the first IMU at the compass's times.
+void add_imu(const Messages& messages, const std::vector<double>& t, NamedTable& table) {
   const auto imu_all = messages.series.find("IMU");
-  if (imu_all != messages.series.end()) {
-    const Series imu = select_instance(imu_all->second, 0);
-    const std::vector<double> it = times_of(imu);
-    // IMU GyrX.. are rad/s; the unit in the name converts them to deg/s (gx, gy, gz).
-    const std::array<std::pair<std::string_view, std::string_view>, 6> wanted = {{
-        {"AccX", "ax"}, {"AccY", "ay"}, {"AccZ", "az"}, {"GyrX", "gyro_x (rad/s)"}, {"GyrY", "gyro_y (rad/s)"},
-        {"GyrZ", "gyro_z (rad/s)"}}};
-    if (!it.empty()) {
-      for (const auto& [source, name] : wanted) {
-        const std::vector<double>* values = imu.column(source);
-        if (values == nullptr) continue;
-        table.names.emplace_back(name);
-        table.columns.push_back(resample(it, *values, t));
-      }
-    }
+  if (imu_all == messages.series.end()) return;
+  const Series imu = select_instance(imu_all->second, 0);
+  const std::vector<double> it = times_of(imu);
+  if (it.empty()) return;
+  // IMU GyrX.. are rad/s; the unit in the name converts them to deg/s (gx, gy, gz).
+  const std::array<std::pair<std::string_view, std::string_view>, 6> wanted = {{
+      {"AccX", "ax"}, {"AccY", "ay"}, {"AccZ", "az"}, {"GyrX", "gyro_x (rad/s)"}, {"GyrY", "gyro_y (rad/s)"},
+      {"GyrZ", "gyro_z (rad/s)"}}};
+  for (const auto& [source, name] : wanted) {
+    const std::vector<double>* values = imu.column(source);
+    if (values == nullptr) continue;
+    table.names.emplace_back(name);
+    table.columns.push_back(resample(it, *values, t));
   }
-  if (auto assembled = assemble_table(std::move(table), options, log); !assembled) {
+}
+
+std::expected<ParsedLog, ParseError> assemble(Messages&& messages, const ParseOptions& options) {
+  ParsedLog log;
+  log.format = LogFormat::DataFlash;
+  log.metadata = std::move(messages.metadata);
+  log.time_unit = TimeUnit::Microseconds;
+  std::expected<Compass, ParseError> compass = choose_compass(messages, options);
+  if (!compass) return std::unexpected(std::move(compass.error()));
+  log.instance = compass->instance;
+  say_source(*compass, log.warnings);
+  std::expected<NamedTable, ParseError> table = compass_table(*compass, messages.text);
+  if (!table) return std::unexpected(std::move(table.error()));
+  const std::vector<double> t = table->columns[0];  // a copy: table->columns grows below
+  add_attitude(messages, t, *table, log.warnings);
+  add_imu(messages, t, *table);
+  if (auto assembled = assemble_table(std::move(*table), options, log); !assembled) {
     return std::unexpected(std::move(assembled.error()));
   }
   log.unit = "mG";
