@@ -4,6 +4,7 @@
 // lines first). Samples come from MAG (or MAG2/MAG3, or the I field of newer
 // logs), attitude from ATT, accelerometer and gyro from IMU.
 #include "ingest/detail.hpp"
+#include "ingest/reader.hpp"
 
 #include <algorithm>
 #include <array>
@@ -21,6 +22,8 @@ constexpr unsigned char kHead1 = 0xA3;
 constexpr unsigned char kHead2 = 0x95;
 constexpr std::size_t kHeaderSize = 3;
 constexpr std::uint8_t kFmtType = 128;
+// The type is one byte.
+constexpr std::size_t kMessageTypes = 256;
 constexpr std::size_t kFmtLength = 89;  // 3 + Type, Length, Name[4], Format[16], Columns[64]
 // Length fields and instance ids are one byte: none is above this.
 constexpr double kMaxByteValue = 255.0;
@@ -89,12 +92,22 @@ double read_field(char c, const char* data) {
   }
 }
 
+// A numeric field of a message: its format character, where it lies in the
+// body (binary), the factor to its quantity and its column.
+struct NumericField {
+  char type;
+  std::size_t offset;
+  double scale;
+  std::size_t column;
+};
+
 struct Format {
   std::string name;
   std::string types;
   std::vector<std::string> columns;
   std::size_t length = 0;  // whole message, header included
   bool wanted = false;
+  std::vector<NumericField> numeric;  // in column order
 };
 
 // Samples of one message name: one vector per column, in the FMT's order.
@@ -163,12 +176,14 @@ std::expected<Format, std::string> make_format(std::string_view name, std::strin
   format.length = length;
   if (format.name.empty() || check_utf8(format.name).has_value() == false) return std::unexpected("FMT without a valid name");
   std::size_t size = kHeaderSize;
-  for (char c : format.types) {
+  for (std::size_t k = 0; k < format.types.size(); ++k) {
+    const char c = format.types[k];
     const std::optional<TypeChar> type = type_char(c);
     if (!type) {
       return std::unexpected("FMT of \"" + quote_input(format.name) + "\": unknown format character \"" +
                              quote_input(std::string_view(&c, 1)) + "\"");
     }
+    if (type->numeric) format.numeric.push_back(NumericField{c, size - kHeaderSize, type->scale, k});
     size += type->size;
   }
   if (format.columns.size() != format.types.size()) {
@@ -185,134 +200,198 @@ std::expected<Format, std::string> make_format(std::string_view name, std::strin
   return format;
 }
 
-std::expected<Messages, ParseError> read_binary(std::string_view bytes) {
-  Messages messages;
-  std::array<std::optional<Format>, 256> formats;
-  formats[kFmtType] = Format{"FMT", "BBnNZ", {"Type", "Length", "Name", "Format", "Columns"}, kFmtLength, false};
-  std::size_t pos = 0;
-  while (pos < bytes.size()) {
-    if (bytes.size() - pos < kHeaderSize) {
-      return std::unexpected(binary_error(pos, "the file ends inside a message header (" +
-                                                   std::to_string(bytes.size() - pos) + " of 3 bytes)"));
-    }
-    const auto head1 = static_cast<unsigned char>(bytes[pos]);
-    const auto head2 = static_cast<unsigned char>(bytes[pos + 1]);
-    if (head1 != kHead1 || head2 != kHead2) {
-      char found[8];
-      std::snprintf(found, sizeof found, "%02X %02X", head1, head2);
-      return std::unexpected(binary_error(pos, std::string("expected a message header A3 95, found ") + found +
-                                                   ": the log is corrupt here"));
-    }
-    const auto type = static_cast<std::uint8_t>(bytes[pos + 2]);
-    const std::optional<Format>& format = formats[type];
-    if (!format) {
-      return std::unexpected(binary_error(pos, "message type " + std::to_string(type) +
-                                                   " has no FMT message before it"));
-    }
-    if (bytes.size() - pos < format->length) {
-      return std::unexpected(binary_error(pos, "the file ends inside the " + quote_input(format->name) + " message of " +
-                                                   std::to_string(format->length) + " bytes (" +
-                                                   std::to_string(bytes.size() - pos) + " left): the log is truncated"));
-    }
-    const std::string_view body = bytes.substr(pos + kHeaderSize, format->length - kHeaderSize);
-    if (type == kFmtType) {
-      const auto new_type = static_cast<std::uint8_t>(body[0]);
-      const auto length = static_cast<std::uint8_t>(body[1]);
-      std::expected<Format, std::string> made =
-          make_format(c_string(body.substr(2, 4)), c_string(body.substr(6, 16)), c_string(body.substr(22, 64)),
-                      length, false);
-      if (!made) return std::unexpected(binary_error(pos, made.error()));
-      if (new_type == kFmtType && made->length != kFmtLength) {
-        return std::unexpected(binary_error(pos, "the FMT message redefines itself"));
-      }
-      formats[new_type] = std::move(*made);
-    } else if (format->wanted) {
-      Series& series = messages.series[format->name];
-      if (series.columns.empty()) {
-        series.columns = format->columns;
-        series.values.resize(series.columns.size());
-      } else if (series.columns != format->columns) {
-        return std::unexpected(binary_error(pos, "two FMT messages define \"" + quote_input(format->name) +
-                                                     "\" with different columns"));
-      }
-      std::size_t offset = 0;
-      for (std::size_t k = 0; k < format->types.size(); ++k) {
-        const char c = format->types[k];
-        const TypeChar t = *type_char(c);
-        if (t.numeric) series.values[k].push_back(read_field(c, body.data() + offset) * t.scale);
-        offset += t.size;
-      }
-      series.where.push_back(pos);
-    }
-    pos += format->length;
+// The binary form, message by message: each is read whole into the window
+// (at most 255 bytes), its samples decoded into the series, then left.
+class BinaryReader {
+ public:
+  explicit BinaryReader(ChunkReader& reader) : reader_(reader) {
+    formats_[kFmtType] = Format{"FMT", "BBnNZ", {"Type", "Length", "Name", "Format", "Columns"}, kFmtLength, false, {}};
   }
-  return messages;
+  std::expected<Messages, ParseError> run();
+
+ private:
+  std::expected<std::string_view, ParseError> next_message(std::size_t offset);
+  std::expected<void, ParseError> read_fmt(std::size_t offset, std::string_view body);
+  std::expected<void, ParseError> read_sample(std::size_t offset, std::uint8_t type, std::string_view body);
+
+  ChunkReader& reader_;
+  Messages messages_;
+  std::array<std::optional<Format>, kMessageTypes> formats_;
+  // The series each type's samples go to, once checked against the type's
+  // FMT columns; reset when a FMT redefines the type. Kept only for a series
+  // with columns: those do not change once set.
+  std::array<Series*, kMessageTypes> checked_{};
+};
+
+// The whole message at the reader's position (empty at the end of the input).
+std::expected<std::string_view, ParseError> BinaryReader::next_message(std::size_t offset) {
+  std::expected<std::string_view, ParseError> head = reader_.peek(kHeaderSize);
+  if (!head || head->empty()) return head;
+  if (head->size() < kHeaderSize) {
+    return std::unexpected(binary_error(offset, "the file ends inside a message header (" +
+                                                    std::to_string(head->size()) + " of 3 bytes)"));
+  }
+  const auto head1 = static_cast<unsigned char>((*head)[0]);
+  const auto head2 = static_cast<unsigned char>((*head)[1]);
+  if (head1 != kHead1 || head2 != kHead2) {
+    char found[8];
+    std::snprintf(found, sizeof found, "%02X %02X", head1, head2);
+    return std::unexpected(binary_error(offset, std::string("expected a message header A3 95, found ") + found +
+                                                    ": the log is corrupt here"));
+  }
+  const auto type = static_cast<std::uint8_t>((*head)[2]);
+  const std::optional<Format>& format = formats_[type];
+  if (!format) {
+    return std::unexpected(binary_error(offset, "message type " + std::to_string(type) +
+                                                    " has no FMT message before it"));
+  }
+  std::expected<std::string_view, ParseError> message = reader_.peek(format->length);
+  if (!message) return message;
+  if (message->size() < format->length) {
+    return std::unexpected(binary_error(offset, "the file ends inside the " + quote_input(format->name) +
+                                                    " message of " + std::to_string(format->length) + " bytes (" +
+                                                    std::to_string(message->size()) + " left): the log is truncated"));
+  }
+  return message->substr(0, format->length);
 }
 
-std::expected<Messages, ParseError> read_text(std::string_view bytes) {
+std::expected<void, ParseError> BinaryReader::read_fmt(std::size_t offset, std::string_view body) {
+  // Type, Length, Name[4], Format[16], Columns[64].
+  constexpr std::size_t kName = 2, kNameSize = 4, kTypes = 6, kTypesSize = 16, kColumns = 22, kColumnsSize = 64;
+  const auto new_type = static_cast<std::uint8_t>(body[0]);
+  const auto length = static_cast<std::uint8_t>(body[1]);
+  std::expected<Format, std::string> made =
+      make_format(c_string(body.substr(kName, kNameSize)), c_string(body.substr(kTypes, kTypesSize)),
+                  c_string(body.substr(kColumns, kColumnsSize)), length, false);
+  if (!made) return std::unexpected(binary_error(offset, made.error()));
+  if (new_type == kFmtType && made->length != kFmtLength) {
+    return std::unexpected(binary_error(offset, "the FMT message redefines itself"));
+  }
+  formats_[new_type] = std::move(*made);
+  checked_[new_type] = nullptr;
+  return {};
+}
+
+std::expected<void, ParseError> BinaryReader::read_sample(std::size_t offset, std::uint8_t type,
+                                                          std::string_view body) {
+  const Format& format = *formats_[type];
+  Series* series = checked_[type];
+  if (series == nullptr) {
+    series = &messages_.series[format.name];
+    if (series->columns.empty()) {
+      series->columns = format.columns;
+      series->values.resize(series->columns.size());
+    } else if (series->columns != format.columns) {
+      return std::unexpected(binary_error(offset, "two FMT messages define \"" + quote_input(format.name) +
+                                                      "\" with different columns"));
+    }
+    if (!series->columns.empty()) checked_[type] = series;
+  }
+  for (const NumericField& field : format.numeric) {
+    series->values[field.column].push_back(read_field(field.type, body.data() + field.offset) * field.scale);
+  }
+  series->where.push_back(offset);
+  return {};
+}
+
+std::expected<Messages, ParseError> BinaryReader::run() {
+  for (;;) {
+    const std::size_t offset = reader_.offset();
+    std::expected<std::string_view, ParseError> message = next_message(offset);
+    if (!message) return std::unexpected(std::move(message.error()));
+    if (message->empty()) return std::move(messages_);
+    const std::size_t length = message->size();
+    const auto type = static_cast<std::uint8_t>((*message)[2]);
+    const std::string_view body = message->substr(kHeaderSize);
+    std::expected<void, ParseError> read;
+    if (type == kFmtType) {
+      read = read_fmt(offset, body);
+    } else if (formats_[type]->wanted) {
+      read = read_sample(offset, type, body);
+    }
+    if (!read) return std::unexpected(std::move(read.error()));
+    reader_.consume(length);
+  }
+}
+
+// The text form's FMT line: "FMT, Type, Length, Name, Format, Columns...".
+std::expected<void, ParseError> read_text_fmt(const std::vector<std::string>& fields, std::size_t number,
+                                              std::map<std::string, Format, std::less<>>& formats) {
+  constexpr std::size_t kLength = 2, kName = 3, kTypes = 4, kColumns = 5;
+  if (fields.size() < kColumns) {
+    return std::unexpected(text_error(number, 0, "a FMT line needs Type, Length, Name, Format and Columns"));
+  }
+  std::string columns;
+  for (std::size_t i = kColumns; i < fields.size(); ++i) columns += (i > kColumns ? "," : "") + fields[i];
+  double length = 0.0;
+  if (parse_number(fields[kLength], length) != NumberStatus::Ok || !(length >= 0.0 && length <= kMaxByteValue)) {
+    return std::unexpected(text_error(number, kLength + 1, "FMT length \"" + quote_input(fields[kLength]) +
+                                                               "\" is not a message length (0 to 255 bytes)"));
+  }
+  std::expected<Format, std::string> made =
+      make_format(fields[kName], fields[kTypes], columns, static_cast<std::size_t>(length), true);
+  if (!made) return std::unexpected(text_error(number, 0, made.error()));
+  formats[made->name] = std::move(*made);
+  return {};
+}
+
+// A text message line of a wanted format: its values into the series.
+std::expected<void, ParseError> read_text_sample(const std::vector<std::string>& fields, std::size_t number,
+                                                 const Format& format, Messages& messages) {
+  const std::string& name = fields[0];
+  if (fields.size() - 1 != format.types.size()) {
+    return std::unexpected(text_error(number, std::min(fields.size(), format.types.size() + 1) + 1,
+                                      quote_input(name) + " has " + std::to_string(fields.size() - 1) +
+                                          " values where its FMT has " + std::to_string(format.types.size())));
+  }
+  Series& series = messages.series[name];
+  if (series.columns.empty()) {
+    series.columns = format.columns;
+    series.values.resize(series.columns.size());
+  } else if (series.columns != format.columns) {
+    return std::unexpected(text_error(number, 1, "two FMT lines define \"" + quote_input(name) +
+                                                     "\" with different columns"));
+  }
+  for (const NumericField& field : format.numeric) {
+    const std::size_t k = field.column;
+    double value = 0.0;
+    const NumberStatus status = parse_number(fields[k + 1], value);
+    if (status != NumberStatus::Ok) {
+      ParseError error = number_error(status, fields[k + 1], number, k + 2, name + "." + series.columns[k]);
+      error.kind = status == NumberStatus::NonFinite ? ParseError::Kind::NonFinite : ParseError::Kind::BadDataFlash;
+      return std::unexpected(std::move(error));
+    }
+    series.values[k].push_back(value);
+  }
+  series.where.push_back(number);
+  return {};
+}
+
+// The text form, line by line: nothing of a line is kept but its values.
+std::expected<Messages, ParseError> read_text(ChunkReader& reader) {
   Messages messages;
   messages.text = true;
   std::map<std::string, Format, std::less<>> formats;
-  std::size_t pos = 0;
-  std::size_t number = 0;
   std::vector<std::string> fields;
-  while (pos < bytes.size()) {
-    const std::size_t end = bytes.find('\n', pos);
-    const std::size_t stop = end == std::string_view::npos ? bytes.size() : end;
-    const std::string_view line = trim(bytes.substr(pos, stop - pos));
-    pos = stop + 1;
-    ++number;
+  for (;;) {
+    std::expected<std::optional<std::string_view>, ParseError> next = reader.next_line();
+    if (!next) return std::unexpected(std::move(next.error()));
+    if (!*next) return messages;
+    const std::size_t number = reader.line_number();
+    const std::string_view line = trim(**next);
     if (line.empty()) continue;
     fields = split_columns(line);
-    const std::string& name = fields[0];
-    if (name == "FMT") {
-      if (fields.size() < 5) return std::unexpected(text_error(number, 0, "a FMT line needs Type, Length, Name, Format and Columns"));
-      std::string columns;
-      for (std::size_t i = 5; i < fields.size(); ++i) columns += (i > 5 ? "," : "") + fields[i];
-      double length = 0.0;
-      if (parse_number(fields[2], length) != NumberStatus::Ok || !(length >= 0.0 && length <= kMaxByteValue)) {
-        return std::unexpected(text_error(number, 3, "FMT length \"" + quote_input(fields[2]) +
-                                                         "\" is not a message length (0 to 255 bytes)"));
-      }
-      std::expected<Format, std::string> made =
-          make_format(fields[3], fields[4], columns, static_cast<std::size_t>(length), true);
-      if (!made) return std::unexpected(text_error(number, 0, made.error()));
-      formats[made->name] = std::move(*made);
-      continue;
+    std::expected<void, ParseError> read;
+    if (fields[0] == "FMT") {
+      read = read_text_fmt(fields, number, formats);
+    } else if (const auto format = formats.find(fields[0]); format == formats.end()) {
+      read = std::unexpected(text_error(number, 1, "message \"" + quote_input(fields[0]) +
+                                                       "\" has no FMT line before it"));
+    } else if (format->second.wanted) {
+      read = read_text_sample(fields, number, format->second, messages);
     }
-    const auto format = formats.find(name);
-    if (format == formats.end()) {
-      return std::unexpected(text_error(number, 1, "message \"" + quote_input(name) + "\" has no FMT line before it"));
-    }
-    if (!format->second.wanted) continue;
-    if (fields.size() - 1 != format->second.types.size()) {
-      return std::unexpected(text_error(number, std::min(fields.size(), format->second.types.size() + 1) + 1,
-                                        quote_input(name) + " has " + std::to_string(fields.size() - 1) +
-                                            " values where its FMT has " +
-                                            std::to_string(format->second.types.size())));
-    }
-    Series& series = messages.series[name];
-    if (series.columns.empty()) {
-      series.columns = format->second.columns;
-      series.values.resize(series.columns.size());
-    } else if (series.columns != format->second.columns) {
-      return std::unexpected(text_error(number, 1, "two FMT lines define \"" + quote_input(name) +
-                                                       "\" with different columns"));
-    }
-    for (std::size_t k = 0; k < format->second.types.size(); ++k) {
-      if (!type_char(format->second.types[k])->numeric) continue;
-      double value = 0.0;
-      const NumberStatus status = parse_number(fields[k + 1], value);
-      if (status != NumberStatus::Ok) {
-        ParseError error = number_error(status, fields[k + 1], number, k + 2, name + "." + series.columns[k]);
-        error.kind = status == NumberStatus::NonFinite ? ParseError::Kind::NonFinite : ParseError::Kind::BadDataFlash;
-        return std::unexpected(std::move(error));
-      }
-      series.values[k].push_back(value);
-    }
-    series.where.push_back(number);
+    if (!read) return std::unexpected(std::move(read.error()));
   }
-  return messages;
 }
 
 // The time column of a series in seconds: TimeUS, or TimeMS in older logs.
@@ -367,74 +446,87 @@ std::vector<std::size_t> instances_of(const Messages& messages) {
   return found;
 }
 
-std::expected<ParsedLog, ParseError> assemble(Messages&& messages, const ParseOptions& options) {
-  ParsedLog log;
-  log.format = LogFormat::DataFlash;
-  log.metadata = std::move(messages.metadata);
-  log.time_unit = TimeUnit::Microseconds;
-  const std::vector<std::size_t> instances = instances_of(messages);
-  if (instances.empty()) {
+// The compass read: its series (the rows of its instance), the message it
+// comes from, and the instances of the log.
+struct Compass {
+  Series mag;
+  std::string name;
+  bool by_field = false;  // instances by the I field of MAG, not MAG2/MAG3
+  std::size_t instance = 0;
+  std::vector<std::size_t> instances;
+};
+
+std::expected<Compass, ParseError> choose_compass(const Messages& messages, const ParseOptions& options) {
+  Compass compass;
+  compass.instances = instances_of(messages);
+  if (compass.instances.empty()) {
     return std::unexpected(make_error(ParseError::Kind::MissingColumns,
                                       "the DataFlash log holds no MAG messages (compass not logged: "
                                       "set LOG_BITMASK to include the compass)"));
   }
-  std::size_t instance = instances.front();
-  std::string list;
-  for (std::size_t id : instances) list += (list.empty() ? "" : ", ") + std::to_string(id);
+  compass.instance = compass.instances.front();
   if (options.instance) {
-    if (std::find(instances.begin(), instances.end(), *options.instance) == instances.end()) {
+    if (std::find(compass.instances.begin(), compass.instances.end(), *options.instance) == compass.instances.end()) {
+      std::string list;
+      for (std::size_t id : compass.instances) list += (list.empty() ? "" : ", ") + std::to_string(id);
       return std::unexpected(make_error(ParseError::Kind::MissingColumns,
                                         "the log has no compass instance " + std::to_string(*options.instance) +
                                             "; it has instance(s) " + list));
     }
-    instance = *options.instance;
+    compass.instance = *options.instance;
   }
-  log.instance = instance;
   const auto first_mag = messages.series.find("MAG");
-  const bool by_field = first_mag != messages.series.end() && first_mag->second.column("I") != nullptr;
-  const std::string mag_name = by_field || instance == 0 ? "MAG" : "MAG" + std::to_string(instance + 1);
-  const Series mag = by_field ? select_instance(first_mag->second, instance) : messages.series.at(mag_name);
-  add_warning(log.warnings, "dataflash_source",
-              "magnetometer from " + mag_name + (by_field ? " I=" + std::to_string(instance) : std::string()) +
+  compass.by_field = first_mag != messages.series.end() && first_mag->second.column("I") != nullptr;
+  compass.name = compass.by_field || compass.instance == 0 ? "MAG" : "MAG" + std::to_string(compass.instance + 1);
+  compass.mag =
+      compass.by_field ? select_instance(first_mag->second, compass.instance) : messages.series.at(compass.name);
+  return compass;
+}
+
+void say_source(const Compass& compass, std::vector<ParseWarning>& warnings) {
+  std::string list;
+  for (std::size_t id : compass.instances) list += (list.empty() ? "" : ", ") + std::to_string(id);
+  add_warning(warnings, "dataflash_source",
+              "magnetometer from " + compass.name +
+                  (compass.by_field ? " I=" + std::to_string(compass.instance) : std::string()) +
                   " (MagX, MagY, MagZ in mG)" +
-                  (instances.size() > 1 ? "; the log has compass instances " + list + ": choose another with instance=N"
-                                        : std::string()));
+                  (compass.instances.size() > 1
+                       ? "; the log has compass instances " + list + ": choose another with instance=N"
+                       : std::string()));
+}
+
+// A refusal of the compass sample at `where`: a byte offset (binary) or a line (text).
+ParseError sample_error(ParseError::Kind kind, bool text, std::size_t where, const std::string& message) {
+  ParseError error = make_error(kind, std::string(text ? "line " : "byte ") + std::to_string(where) + ": " + message);
+  if (text) {
+    error.line = where;
+  } else {
+    error.byte_offset = where;
+  }
+  return error;
+}
+
+// t, mx, my, mz of the compass: finite fields, times that never go back.
+std::expected<NamedTable, ParseError> compass_table(const Compass& compass, bool text) {
+  const Series& mag = compass.mag;
   const std::vector<double> t = times_of(mag);
   std::array<const std::vector<double>*, 3> axes = {mag.column("MagX"), mag.column("MagY"), mag.column("MagZ")};
   if (t.empty() || !axes[0] || !axes[1] || !axes[2]) {
+    std::string names;
+    for (const std::string& c : mag.columns) names += (names.empty() ? "" : ", ") + c;
     return std::unexpected(make_error(ParseError::Kind::MissingColumns,
-                                      mag_name + " lacks TimeUS (or TimeMS), MagX, MagY or MagZ; its columns are " +
-                                          [&] {
-                                            std::string names;
-                                            for (const std::string& c : mag.columns) names += (names.empty() ? "" : ", ") + c;
-                                            return names;
-                                          }()));
+                                      compass.name + " lacks TimeUS (or TimeMS), MagX, MagY or MagZ; its columns are " +
+                                          names));
   }
   for (std::size_t i = 0; i < t.size(); ++i) {
     if (!std::isfinite((*axes[0])[i]) || !std::isfinite((*axes[1])[i]) || !std::isfinite((*axes[2])[i])) {
-      const std::size_t where = mag.where[i];
-      ParseError error = make_error(ParseError::Kind::NonFinite,
-                                    std::string(messages.text ? "line " : "byte ") + std::to_string(where) + ": " +
-                                        mag_name + " holds a NaN or infinite field value");
-      if (messages.text) {
-        error.line = where;
-      } else {
-        error.byte_offset = where;
-      }
-      return std::unexpected(std::move(error));
+      return std::unexpected(sample_error(ParseError::Kind::NonFinite, text, mag.where[i],
+                                          compass.name + " holds a NaN or infinite field value"));
     }
     if (i > 0 && t[i] < t[i - 1]) {
-      const std::size_t where = mag.where[i];
-      ParseError error = make_error(ParseError::Kind::TimeBackwards,
-                                    std::string(messages.text ? "line " : "byte ") + std::to_string(where) + ": " +
-                                        mag_name + " time goes backwards from " + format_double(t[i - 1]) +
-                                        " s to " + format_double(t[i]) + " s");
-      if (messages.text) {
-        error.line = where;
-      } else {
-        error.byte_offset = where;
-      }
-      return std::unexpected(std::move(error));
+      return std::unexpected(sample_error(ParseError::Kind::TimeBackwards, text, mag.where[i],
+                                          compass.name + " time goes backwards from " + format_double(t[i - 1]) +
+                                              " s to " + format_double(t[i]) + " s"));
     }
   }
   NamedTable table;
@@ -451,42 +543,65 @@ std::expected<ParsedLog, ParseError> assemble(Messages&& messages, const ParseOp
     table.names.push_back("MAG." + name);
     table.columns.push_back(mag.values[k]);
   }
-  if (const auto att = messages.series.find("ATT"); att != messages.series.end()) {
-    const std::vector<double> at = times_of(att->second);
-    const std::vector<double>* pitch = att->second.column("Pitch");
-    const std::vector<double>* roll = att->second.column("Roll");
-    const std::vector<double>* yaw = att->second.column("Yaw");
-    if (!at.empty() && pitch && roll) {
-      table.names.insert(table.names.end(), {"pitch", "roll"});
-      table.columns.push_back(resample(at, *pitch, t));
-      table.columns.push_back(resample(at, *roll, t));
-      if (yaw) {
-        table.names.emplace_back("yaw");
-        table.columns.push_back(resample(at, *yaw, t, true));
-      }
-      add_warning(log.warnings, "dataflash_attitude",
-                  "pitch and roll from ATT; its Yaw is the column \"yaw\", not used as reference unless mapped "
-                  "(columns=ref:yaw): the EKF fuses this compass");
-    }
+  return table;
+}
+
+// Pitch, roll and yaw from ATT at the compass's times.
+void add_attitude(const Messages& messages, const std::vector<double>& t, NamedTable& table,
+                  std::vector<ParseWarning>& warnings) {
+  const auto att = messages.series.find("ATT");
+  if (att == messages.series.end()) return;
+  const std::vector<double> at = times_of(att->second);
+  const std::vector<double>* pitch = att->second.column("Pitch");
+  const std::vector<double>* roll = att->second.column("Roll");
+  const std::vector<double>* yaw = att->second.column("Yaw");
+  if (at.empty() || !pitch || !roll) return;
+  table.names.insert(table.names.end(), {"pitch", "roll"});
+  table.columns.push_back(resample(at, *pitch, t));
+  table.columns.push_back(resample(at, *roll, t));
+  if (yaw) {
+    table.names.emplace_back("yaw");
+    table.columns.push_back(resample(at, *yaw, t, true));
   }
+  add_warning(warnings, "dataflash_attitude",
+              "pitch and roll from ATT; its Yaw is the column \"yaw\", not used as reference unless mapped "
+              "(columns=ref:yaw): the EKF fuses this compass");
+}
+
+// Accelerometer and gyro from the first IMU at the compass's times.
+void add_imu(const Messages& messages, const std::vector<double>& t, NamedTable& table) {
   const auto imu_all = messages.series.find("IMU");
-  if (imu_all != messages.series.end()) {
-    const Series imu = select_instance(imu_all->second, 0);
-    const std::vector<double> it = times_of(imu);
-    // IMU GyrX.. are rad/s; the unit in the name converts them to deg/s (gx, gy, gz).
-    const std::array<std::pair<std::string_view, std::string_view>, 6> wanted = {{
-        {"AccX", "ax"}, {"AccY", "ay"}, {"AccZ", "az"}, {"GyrX", "gyro_x (rad/s)"}, {"GyrY", "gyro_y (rad/s)"},
-        {"GyrZ", "gyro_z (rad/s)"}}};
-    if (!it.empty()) {
-      for (const auto& [source, name] : wanted) {
-        const std::vector<double>* values = imu.column(source);
-        if (values == nullptr) continue;
-        table.names.emplace_back(name);
-        table.columns.push_back(resample(it, *values, t));
-      }
-    }
+  if (imu_all == messages.series.end()) return;
+  const Series imu = select_instance(imu_all->second, 0);
+  const std::vector<double> it = times_of(imu);
+  if (it.empty()) return;
+  // IMU GyrX.. are rad/s; the unit in the name converts them to deg/s (gx, gy, gz).
+  const std::array<std::pair<std::string_view, std::string_view>, 6> wanted = {{
+      {"AccX", "ax"}, {"AccY", "ay"}, {"AccZ", "az"}, {"GyrX", "gyro_x (rad/s)"}, {"GyrY", "gyro_y (rad/s)"},
+      {"GyrZ", "gyro_z (rad/s)"}}};
+  for (const auto& [source, name] : wanted) {
+    const std::vector<double>* values = imu.column(source);
+    if (values == nullptr) continue;
+    table.names.emplace_back(name);
+    table.columns.push_back(resample(it, *values, t));
   }
-  if (auto assembled = assemble_table(std::move(table), options, log); !assembled) {
+}
+
+std::expected<ParsedLog, ParseError> assemble(Messages&& messages, const ParseOptions& options) {
+  ParsedLog log;
+  log.format = LogFormat::DataFlash;
+  log.metadata = std::move(messages.metadata);
+  log.time_unit = TimeUnit::Microseconds;
+  std::expected<Compass, ParseError> compass = choose_compass(messages, options);
+  if (!compass) return std::unexpected(std::move(compass.error()));
+  log.instance = compass->instance;
+  say_source(*compass, log.warnings);
+  std::expected<NamedTable, ParseError> table = compass_table(*compass, messages.text);
+  if (!table) return std::unexpected(std::move(table.error()));
+  const std::vector<double> t = table->columns[0];  // a copy: table->columns grows below
+  add_attitude(messages, t, *table, log.warnings);
+  add_imu(messages, t, *table);
+  if (auto assembled = assemble_table(std::move(*table), options, log); !assembled) {
     return std::unexpected(std::move(assembled.error()));
   }
   log.unit = "mG";
@@ -511,14 +626,14 @@ bool looks_like_dataflash_text(std::string_view line) {
   return line.starts_with(',');
 }
 
-std::expected<ParsedLog, ParseError> parse_dataflash(std::string_view bytes, const ParseOptions& options) {
-  std::expected<Messages, ParseError> messages = read_binary(bytes);
+std::expected<ParsedLog, ParseError> parse_dataflash(ChunkReader& reader, const ParseOptions& options) {
+  std::expected<Messages, ParseError> messages = BinaryReader(reader).run();
   if (!messages) return std::unexpected(std::move(messages.error()));
   return assemble(std::move(*messages), options);
 }
 
-std::expected<ParsedLog, ParseError> parse_dataflash_text(std::string_view bytes, const ParseOptions& options) {
-  std::expected<Messages, ParseError> messages = read_text(bytes);
+std::expected<ParsedLog, ParseError> parse_dataflash_text(ChunkReader& reader, const ParseOptions& options) {
+  std::expected<Messages, ParseError> messages = read_text(reader);
   if (!messages) return std::unexpected(std::move(messages.error()));
   return assemble(std::move(*messages), options);
 }

@@ -183,19 +183,17 @@ std::string_view trim(std::string_view text);
 
 class ChunkReader;
 
-// The individual parsers; bytes are already size-checked and BOM-stripped.
-// The text parsers that take a reader read it from its position (after the
-// byte order mark, begin_text called): line by line, JSON through its window.
+// The individual parsers. The text parsers read from the reader's position (after the byte order
+// mark, begin_text called): line by line, JSON through its window.
 std::expected<ParsedLog, ParseError> parse_delimited(ChunkReader& reader, const ParseOptions& options);
 std::expected<ParsedLog, ParseError> parse_json(ChunkReader& reader, const ParseOptions& options);
 std::expected<ParsedLog, ParseError> parse_nmea(ChunkReader& reader, const ParseOptions& options);
-// Binary formats: bytes are the whole file (no size check, no BOM handling).
-std::expected<ParsedLog, ParseError> parse_ulog(std::string_view bytes, const ParseOptions& options);
-std::expected<ParsedLog, ParseError> parse_dataflash(std::string_view bytes,
-                                                     const ParseOptions& options);
-// The text form of DataFlash ("FMT, 128, 89, FMT, BBnNZ, ..." lines).
-std::expected<ParsedLog, ParseError> parse_dataflash_text(std::string_view bytes,
-                                                          const ParseOptions& options);
+// The text form of DataFlash ("FMT, 128, 89, FMT, BBnNZ, ..." lines), line by line.
+std::expected<ParsedLog, ParseError> parse_dataflash_text(ChunkReader& reader, const ParseOptions& options);
+// Binary formats: the reader is at file offset 0 (no BOM handling); they read
+// message by message.
+std::expected<ParsedLog, ParseError> parse_ulog(ChunkReader& reader, const ParseOptions& options);
+std::expected<ParsedLog, ParseError> parse_dataflash(ChunkReader& reader, const ParseOptions& options);
 // "ULog\x01\x12\x35": the ULog magic; 0xA3 0x95: a DataFlash message header.
 bool looks_like_ulog(std::string_view bytes);
 bool looks_like_dataflash(std::string_view bytes);

@@ -8,7 +8,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <limits>
 #include <optional>
 #include <utility>
 
@@ -74,23 +73,6 @@ std::expected<LogFormat, ParseError> detect(detail::ChunkReader& reader) {
   return LogFormat::Delimited;
 }
 
-// A parser still written for the whole text in one view: the rest of the
-// input is read into the window and the parser's offsets made file offsets.
-template <typename Parser>
-std::expected<ParsedLog, ParseError> parse_whole(detail::ChunkReader& reader, const ParseOptions& options,
-                                                 Parser parser) {
-  // Past the limit by one byte, so that a larger input is TooLarge.
-  const std::size_t all = options.max_bytes == std::numeric_limits<std::size_t>::max() ? options.max_bytes
-                                                                                      : options.max_bytes + 1;
-  std::expected<std::string_view, ParseError> rest = reader.peek(all);
-  if (!rest) return std::unexpected(std::move(rest.error()));
-  const std::size_t origin = reader.offset();
-  std::expected<ParsedLog, ParseError> parsed = parser(*rest, options);
-  if (!parsed && parsed.error().byte_offset) *parsed.error().byte_offset += origin;
-  reader.consume(rest->size());
-  return parsed;
-}
-
 // Byte order mark, UTF-16, encoding checks, format detection and dispatch of
 // a text log.
 std::expected<ParsedLog, ParseError> parse_text(detail::ChunkReader& reader, const ParseOptions& options) {
@@ -114,8 +96,8 @@ std::expected<ParsedLog, ParseError> parse_text(detail::ChunkReader& reader, con
   switch (format) {
     case LogFormat::Json: return detail::parse_json(reader, options);
     case LogFormat::Nmea: return detail::parse_nmea(reader, options);
-    case LogFormat::DataFlash: return parse_whole(reader, options, detail::parse_dataflash_text);
-    case LogFormat::ULog: return parse_whole(reader, options, detail::parse_ulog);
+    case LogFormat::DataFlash: return detail::parse_dataflash_text(reader, options);
+    case LogFormat::ULog: return detail::parse_ulog(reader, options);
     case LogFormat::Delimited:
     case LogFormat::Auto: break;
   }
@@ -264,9 +246,9 @@ std::expected<ParsedLog, ParseError> parse_from(detail::ChunkReader& reader, con
       (options.format == LogFormat::DataFlash || options.format == LogFormat::Auto) &&
       detail::looks_like_dataflash(*head);
   if (ulog) {
-    parsed = parse_whole(reader, options, detail::parse_ulog);
+    parsed = detail::parse_ulog(reader, options);
   } else if (dataflash_binary) {
-    parsed = parse_whole(reader, options, detail::parse_dataflash);
+    parsed = detail::parse_dataflash(reader, options);
   } else {
     parsed = parse_text(reader, options);
   }

@@ -5,8 +5,10 @@
 // subscribes to them (A), carries their samples (D) and log text (L, C), sync
 // markers (S), dropouts (O) and unsubscriptions (R). Little-endian throughout.
 #include "ingest/detail.hpp"
+#include "ingest/reader.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -145,13 +147,31 @@ std::string_view message_name(char type) {
   }
 }
 
+// A topic that carries the magnetometer: its x, y, z fields and the field
+// that its time is relative to "timestamp" by (empty: none).
+struct MagSource {
+  std::string topic;
+  std::array<std::string, 3> fields;
+  std::string relative;
+};
+
+// The magnetometer topic read, its instances in the log and the one chosen.
+struct MagChoice {
+  const MagSource* source = nullptr;
+  std::vector<std::uint8_t> instances;
+  std::uint8_t instance = 0;
+};
+
 class ULogReader {
  public:
-  ULogReader(std::string_view bytes, const ParseOptions& options) : bytes_(bytes), options_(options) {}
+  ULogReader(ChunkReader& reader, const ParseOptions& options) : reader_(reader), options_(options) {}
 
   std::expected<ParsedLog, ParseError> run();
 
  private:
+  std::expected<void, ParseError> read_header();
+  std::expected<void, ParseError> read_messages();
+  std::expected<void, ParseError> read_message(std::size_t offset, char type, std::string_view body);
   std::expected<void, ParseError> read_format(std::size_t offset, std::string_view body);
   std::expected<void, ParseError> read_info(std::size_t offset, std::string_view body, bool multi);
   std::expected<void, ParseError> read_subscription(std::size_t offset, std::string_view body);
@@ -159,8 +179,15 @@ class ULogReader {
   std::expected<const Layout*, ParseError> layout_of(const std::string& format, std::size_t offset,
                                                       int depth);
   std::expected<ParsedLog, ParseError> assemble();
+  std::expected<MagChoice, ParseError> choose_magnetometer() const;
+  std::expected<NamedTable, ParseError> magnetometer_table(const MagChoice& choice, const Series& mag,
+                                                           std::vector<ParseWarning>& warnings) const;
+  void add_attitude(NamedTable& table, const std::vector<double>& t, std::vector<ParseWarning>& warnings) const;
+  void add_motion(NamedTable& table, const std::vector<double>& t, std::uint8_t instance) const;
 
-  std::string_view bytes_;
+  // Bodies are views into the reader's window, valid only while their
+  // message is read: everything kept is copied out of them.
+  ChunkReader& reader_;
   const ParseOptions& options_;
   std::map<std::string, FormatDef, std::less<>> formats_;
   std::map<std::string, Layout, std::less<>> layouts_;
@@ -354,66 +381,88 @@ std::expected<void, ParseError> ULogReader::read_data(std::size_t offset, std::s
   return {};
 }
 
-std::expected<ParsedLog, ParseError> ULogReader::run() {
-  if (bytes_.size() < kHeaderSize) {
-    if (!bytes_.starts_with(kMagic.substr(0, std::min(bytes_.size(), kMagic.size())))) {
-      return std::unexpected(ulog_error(0, "not a ULog file: it does not start with \"ULog\" 01 12 35"));
-    }
-    return std::unexpected(ulog_error(bytes_.size(), "the file ends inside the 16-byte ULog header"));
-  }
-  if (!bytes_.starts_with(kMagic)) {
+std::expected<void, ParseError> ULogReader::read_header() {
+  // After the magic: the version byte, then the start time (uint64, µs).
+  constexpr std::size_t kVersionAt = 7;
+  constexpr std::size_t kStartTimeAt = 8;
+  std::expected<std::string_view, ParseError> head = reader_.peek(kHeaderSize);
+  if (!head) return std::unexpected(std::move(head.error()));
+  const std::string_view bytes = head->substr(0, kHeaderSize);
+  if (!bytes.starts_with(kMagic.substr(0, std::min(bytes.size(), kMagic.size())))) {
     return std::unexpected(ulog_error(0, "not a ULog file: it does not start with \"ULog\" 01 12 35"));
   }
-  const auto start_us = read_le<std::uint64_t>(bytes_.data() + 8);
-  metadata_["ulog_version"] = std::to_string(static_cast<unsigned>(static_cast<unsigned char>(bytes_[7])));
-  metadata_["ulog_start_us"] = std::to_string(start_us);
-  std::size_t pos = kHeaderSize;
-  while (pos < bytes_.size()) {
-    if (bytes_.size() - pos < kMessageHeader) {
-      return std::unexpected(ulog_error(pos, "the file ends inside a message header (" +
-                                                 std::to_string(bytes_.size() - pos) + " of 3 bytes)"));
-    }
-    const auto size = read_le<std::uint16_t>(bytes_.data() + pos);
-    const char type = bytes_[pos + 2];
-    if (bytes_.size() - pos - kMessageHeader < size) {
-      return std::unexpected(ulog_error(
-          pos, "the file ends inside a " + std::string(message_name(type)) + " message of " +
-                   std::to_string(size) + " bytes (" + std::to_string(bytes_.size() - pos - kMessageHeader) +
-                   " left): the log is truncated"));
-    }
-    const std::string_view body = bytes_.substr(pos + kMessageHeader, size);
-    std::expected<void, ParseError> read;
-    switch (type) {
-      case 'B':
-        if (body.size() < 16) {
-          read = std::unexpected(ulog_error(pos, "flag bits message shorter than 16 bytes"));
-        } else if ((static_cast<unsigned char>(body[8]) & ~1U) != 0 ||
-                   std::any_of(body.begin() + 9, body.begin() + 16, [](char c) { return c != 0; })) {
-          read = std::unexpected(ulog_error(pos, "the log sets incompatible flag bits this reader does not know"));
-        }
-        break;
-      case 'F': read = read_format(pos, body); break;
-      case 'I': read = read_info(pos, body, false); break;
-      case 'M': read = read_info(pos, body, true); break;
-      case 'P':
-      case 'Q': break;  // parameters: not needed for the samples
-      case 'A': read = read_subscription(pos, body); break;
-      case 'R':
-        if (body.size() >= 2) subscriptions_.erase(read_le<std::uint16_t>(body.data()));
-        break;
-      case 'D': read = read_data(pos, body); break;
-      case 'O':
-        ++dropouts_;
-        if (body.size() >= 2) dropout_ms_ += read_le<std::uint16_t>(body.data());
-        break;
-      case 'L':
-      case 'C':
-      case 'S':
-      default: break;  // log text, sync markers and unknown types are skipped, as the spec asks
-    }
-    if (!read) return std::unexpected(std::move(read.error()));
-    pos += kMessageHeader + size;
+  if (bytes.size() < kHeaderSize) {
+    return std::unexpected(ulog_error(reader_.offset() + bytes.size(), "the file ends inside the 16-byte ULog header"));
   }
+  metadata_["ulog_version"] = std::to_string(static_cast<unsigned>(static_cast<unsigned char>(bytes[kVersionAt])));
+  metadata_["ulog_start_us"] = std::to_string(read_le<std::uint64_t>(bytes.data() + kStartTimeAt));
+  reader_.consume(kHeaderSize);
+  return {};
+}
+
+// Each message is read whole into the window (at most 3 + 65535 bytes), handled, then left.
+std::expected<void, ParseError> ULogReader::read_messages() {
+  for (;;) {
+    std::expected<std::string_view, ParseError> head = reader_.peek(kMessageHeader);
+    if (!head) return std::unexpected(std::move(head.error()));
+    if (head->empty()) return {};
+    const std::size_t offset = reader_.offset();
+    if (head->size() < kMessageHeader) {
+      return std::unexpected(ulog_error(offset, "the file ends inside a message header (" +
+                                                    std::to_string(head->size()) + " of 3 bytes)"));
+    }
+    const std::size_t size = read_le<std::uint16_t>(head->data());
+    const char type = (*head)[2];
+    std::expected<std::string_view, ParseError> message = reader_.peek(kMessageHeader + size);
+    if (!message) return std::unexpected(std::move(message.error()));
+    if (message->size() < kMessageHeader + size) {
+      return std::unexpected(ulog_error(
+          offset, "the file ends inside a " + std::string(message_name(type)) + " message of " +
+                      std::to_string(size) + " bytes (" + std::to_string(message->size() - kMessageHeader) +
+                      " left): the log is truncated"));
+    }
+    if (auto read = read_message(offset, type, message->substr(kMessageHeader, size)); !read) return read;
+    reader_.consume(kMessageHeader + size);
+  }
+}
+
+// The flag bits (B): 8 compat bytes, then 8 incompat bytes of which only bit 0
+// (appended data) is known; a reader must refuse any other.
+std::expected<void, ParseError> check_flag_bits(std::size_t offset, std::string_view body) {
+  constexpr std::size_t kIncompatAt = 8;
+  constexpr std::size_t kFlagsSize = 16;
+  if (body.size() < kFlagsSize) return std::unexpected(ulog_error(offset, "flag bits message shorter than 16 bytes"));
+  if ((static_cast<unsigned char>(body[kIncompatAt]) & ~1U) != 0 ||
+      std::any_of(body.begin() + kIncompatAt + 1, body.begin() + kFlagsSize, [](char c) { return c != 0; })) {
+    return std::unexpected(ulog_error(offset, "the log sets incompatible flag bits this reader does not know"));
+  }
+  return {};
+}
+
+std::expected<void, ParseError> ULogReader::read_message(std::size_t offset, char type, std::string_view body) {
+  // R and O start with a uint16 (msg_id, dropout duration in ms).
+  constexpr std::size_t kUint16 = 2;
+  switch (type) {
+    case 'B': return check_flag_bits(offset, body);
+    case 'F': return read_format(offset, body);
+    case 'I': return read_info(offset, body, false);
+    case 'M': return read_info(offset, body, true);
+    case 'A': return read_subscription(offset, body);
+    case 'R':
+      if (body.size() >= kUint16) subscriptions_.erase(read_le<std::uint16_t>(body.data()));
+      return {};
+    case 'D': return read_data(offset, body);
+    case 'O':
+      ++dropouts_;
+      if (body.size() >= kUint16) dropout_ms_ += read_le<std::uint16_t>(body.data());
+      return {};
+    default: return {};  // parameters (P, Q), log text (L, C), sync (S), unknown types: skipped, as the spec asks
+  }
+}
+
+std::expected<ParsedLog, ParseError> ULogReader::run() {
+  if (auto header = read_header(); !header) return std::unexpected(std::move(header.error()));
+  if (auto messages = read_messages(); !messages) return std::unexpected(std::move(messages.error()));
   return assemble();
 }
 
@@ -432,81 +481,84 @@ std::vector<double> times_of(const Series& series, std::string_view relative) {
   return t;
 }
 
-std::expected<ParsedLog, ParseError> ULogReader::assemble() {
-  ParsedLog log;
-  log.format = LogFormat::ULog;
-  log.metadata = std::move(metadata_);
-  log.warnings = std::move(warnings_);
-  log.time_unit = TimeUnit::Microseconds;
+std::string instance_list(const std::vector<std::uint8_t>& instances) {
+  std::string list;
+  for (std::uint8_t id : instances) list += (list.empty() ? "" : ", ") + std::to_string(id);
+  return list;
+}
 
-  // The magnetometer: raw sensor_mag first (what a calibration wants), then
-  // the calibrated vehicle_magnetometer, then sensor_combined.
-  struct Source {
-    std::string topic;
-    std::array<std::string, 3> fields;
-    std::string relative;
-  };
-  const std::array<Source, 3> sources = {{
+// The magnetometer: raw sensor_mag first (what a calibration wants), then
+// the calibrated vehicle_magnetometer, then sensor_combined; the first
+// instance unless options.instance names another.
+std::expected<MagChoice, ParseError> ULogReader::choose_magnetometer() const {
+  static const std::array<MagSource, 3> kSources = {{
       {"sensor_mag", {"x", "y", "z"}, ""},
       {"vehicle_magnetometer", {"magnetometer_ga[0]", "magnetometer_ga[1]", "magnetometer_ga[2]"}, ""},
       {"sensor_combined", {"magnetometer_ga[0]", "magnetometer_ga[1]", "magnetometer_ga[2]"},
        "magnetometer_timestamp_relative"},
   }};
-  const Source* chosen = nullptr;
-  std::vector<std::uint8_t> instances;
-  for (const Source& source : sources) {
-    instances.clear();
+  MagChoice choice;
+  for (const MagSource& source : kSources) {
+    choice.instances.clear();
     for (const auto& [key, series] : series_) {
       if (key.first == source.topic && series.column(source.fields[0]) != nullptr &&
           series.column(source.fields[1]) != nullptr && series.column(source.fields[2]) != nullptr &&
           series.column("timestamp") != nullptr && !series.offsets.empty()) {
-        instances.push_back(key.second);
+        choice.instances.push_back(key.second);
       }
     }
-    if (!instances.empty()) {
-      chosen = &source;
+    if (!choice.instances.empty()) {
+      choice.source = &source;
       break;
     }
   }
-  if (chosen == nullptr) {
+  if (choice.source == nullptr) {
     return std::unexpected(make_error(
         ParseError::Kind::MissingColumns,
         "the ULog holds no magnetometer samples: none of sensor_mag, vehicle_magnetometer or "
         "sensor_combined (magnetometer_ga) was logged"));
   }
-  std::uint8_t instance = instances.front();
+  choice.instance = choice.instances.front();
   if (options_.instance) {
-    const auto wanted = std::find(instances.begin(), instances.end(), *options_.instance);
-    if (wanted == instances.end()) {
-      std::string list;
-      for (std::uint8_t id : instances) list += (list.empty() ? "" : ", ") + std::to_string(id);
+    const auto wanted = std::find(choice.instances.begin(), choice.instances.end(), *options_.instance);
+    if (wanted == choice.instances.end()) {
       return std::unexpected(make_error(ParseError::Kind::MissingColumns,
-                                        chosen->topic + " has no instance " + std::to_string(*options_.instance) +
-                                            "; the log has instance(s) " + list));
+                                        choice.source->topic + " has no instance " +
+                                            std::to_string(*options_.instance) + "; the log has instance(s) " +
+                                            instance_list(choice.instances)));
     }
-    instance = *wanted;
+    choice.instance = *wanted;
   }
-  log.instance = instance;
-  const Series& mag = series_.at({chosen->topic, instance});
-  {
-    std::string list;
-    for (std::uint8_t id : instances) list += (list.empty() ? "" : ", ") + std::to_string(id);
-    std::string said = "magnetometer from " + chosen->topic + " instance " + std::to_string(instance);
-    if (const std::vector<double>* device = mag.column("device_id"); device && !device->empty()) {
-      said += " (device_id " + format_double((*device)[0]) + ")";
-    }
-    if (instances.size() > 1) {
-      said += "; the log has instances " + list + ": choose another with instance=N";
-    }
-    if (chosen->topic != "sensor_mag") said += "; PX4 has already applied its own calibration (CAL_MAG*) to these values";
-    add_warning(log.warnings, "ulog_source", said);
-  }
+  return choice;
+}
 
-  // Samples: strictly increasing times; a repeated time is the same sample
-  // again (sensor_combined repeats the last magnetometer value).
-  const std::vector<double> mag_t = times_of(mag, chosen->relative);
+void say_source(const MagChoice& choice, const Series& mag, std::vector<ParseWarning>& warnings) {
+  const std::string& topic = choice.source->topic;
+  std::string said = "magnetometer from " + topic + " instance " + std::to_string(choice.instance);
+  if (const std::vector<double>* device = mag.column("device_id"); device && !device->empty()) {
+    said += " (device_id " + format_double((*device)[0]) + ")";
+  }
+  if (choice.instances.size() > 1) {
+    said += "; the log has instances " + instance_list(choice.instances) + ": choose another with instance=N";
+  }
+  if (topic != "sensor_mag") said += "; PX4 has already applied its own calibration (CAL_MAG*) to these values";
+  add_warning(warnings, "ulog_source", said);
+}
+
+ParseError sample_error(ParseError::Kind kind, std::size_t offset, const std::string& message) {
+  ParseError error = make_error(kind, "byte " + std::to_string(offset) + ": " + message);
+  error.byte_offset = offset;
+  return error;
+}
+
+// t, mx, my, mz: strictly increasing times; a repeated time is the same
+// sample again (sensor_combined repeats the last magnetometer value).
+std::expected<NamedTable, ParseError> ULogReader::magnetometer_table(const MagChoice& choice, const Series& mag,
+                                                                     std::vector<ParseWarning>& warnings) const {
+  const std::string& topic = choice.source->topic;
+  const std::vector<double> mag_t = times_of(mag, choice.source->relative);
   std::array<const std::vector<double>*, 3> axes{};
-  for (std::size_t k = 0; k < 3; ++k) axes[k] = mag.column(chosen->fields[k]);
+  for (std::size_t k = 0; k < 3; ++k) axes[k] = mag.column(choice.source->fields[k]);
   NamedTable table;
   table.names = {"t", "mx", "my", "mz"};
   table.columns.resize(4);
@@ -519,59 +571,59 @@ std::expected<ParsedLog, ParseError> ULogReader::assemble() {
         continue;
       }
       if (mag_t[i] < last) {
-        ParseError error = make_error(
-            ParseError::Kind::TimeBackwards,
-            "byte " + std::to_string(mag.offsets[i]) + ": " + chosen->topic + " time goes backwards from " +
-                format_double(last) + " s to " + format_double(mag_t[i]) + " s");
-        error.byte_offset = mag.offsets[i];
-        return std::unexpected(std::move(error));
+        return std::unexpected(sample_error(ParseError::Kind::TimeBackwards, mag.offsets[i],
+                                            topic + " time goes backwards from " + format_double(last) +
+                                                " s to " + format_double(mag_t[i]) + " s"));
       }
     }
     bool finite = std::isfinite(mag_t[i]);
     for (std::size_t k = 0; k < 3; ++k) finite = finite && std::isfinite((*axes[k])[i]);
     if (!finite) {
-      ParseError error = make_error(ParseError::Kind::NonFinite,
-                                    "byte " + std::to_string(mag.offsets[i]) + ": " + chosen->topic +
-                                        " sample holds a NaN or infinite value");
-      error.byte_offset = mag.offsets[i];
-      return std::unexpected(std::move(error));
+      return std::unexpected(sample_error(ParseError::Kind::NonFinite, mag.offsets[i],
+                                          topic + " sample holds a NaN or infinite value"));
     }
     table.columns[0].push_back(mag_t[i]);
     for (std::size_t k = 0; k < 3; ++k) table.columns[k + 1].push_back((*axes[k])[i]);
   }
   if (repeated > 0) {
-    add_warning(log.warnings, "repeated_samples",
-                std::to_string(repeated) + " " + chosen->topic +
+    add_warning(warnings, "repeated_samples",
+                std::to_string(repeated) + " " + topic +
                     " messages repeat the previous magnetometer sample (same time) and were left out");
   }
-  const std::vector<double> t = table.columns[0];  // a copy: table.columns grows below
+  return table;
+}
 
-  // Attitude from the EKF quaternion (w, x, y, z), at the magnetometer's times.
-  if (const auto att = series_.find({"vehicle_attitude", 0}); att != series_.end() && !att->second.offsets.empty()) {
-    const Series& series = att->second;
-    std::array<const std::vector<double>*, 4> q{};
-    for (std::size_t k = 0; k < 4; ++k) q[k] = series.column("q[" + std::to_string(k) + "]");
-    if (q[0] && q[1] && q[2] && q[3]) {
-      const std::vector<double> at = times_of(series, "");
-      std::vector<double> roll, pitch, yaw;
-      for (std::size_t i = 0; i < at.size(); ++i) {
-        const double w = (*q[0])[i], x = (*q[1])[i], y = (*q[2])[i], z = (*q[3])[i];
-        roll.push_back(std::atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)) * kDegreesPerRadian);
-        pitch.push_back(std::asin(std::clamp(2.0 * (w * y - z * x), -1.0, 1.0)) * kDegreesPerRadian);
-        double heading = std::atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)) * kDegreesPerRadian;
-        if (heading < 0.0) heading += 360.0;
-        yaw.push_back(heading);
-      }
-      table.names.insert(table.names.end(), {"pitch", "roll", "yaw"});
-      table.columns.push_back(resample(at, pitch, t));
-      table.columns.push_back(resample(at, roll, t));
-      table.columns.push_back(resample(at, yaw, t, true));
-      add_warning(log.warnings, "ulog_attitude",
-                  "pitch and roll from vehicle_attitude (EKF quaternion); its yaw is the column \"yaw\", "
-                  "not used as reference unless mapped (columns=ref:yaw): the EKF fuses this magnetometer");
-    }
+// Attitude from the EKF quaternion (w, x, y, z), at the magnetometer's times.
+void ULogReader::add_attitude(NamedTable& table, const std::vector<double>& t,
+                              std::vector<ParseWarning>& warnings) const {
+  const auto att = series_.find({"vehicle_attitude", 0});
+  if (att == series_.end() || att->second.offsets.empty()) return;
+  const Series& series = att->second;
+  std::array<const std::vector<double>*, 4> q{};
+  for (std::size_t k = 0; k < 4; ++k) q[k] = series.column("q[" + std::to_string(k) + "]");
+  if (!q[0] || !q[1] || !q[2] || !q[3]) return;
+  const std::vector<double> at = times_of(series, "");
+  std::vector<double> roll, pitch, yaw;
+  for (std::size_t i = 0; i < at.size(); ++i) {
+    const double w = (*q[0])[i], x = (*q[1])[i], y = (*q[2])[i], z = (*q[3])[i];
+    roll.push_back(std::atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)) * kDegreesPerRadian);
+    pitch.push_back(std::asin(std::clamp(2.0 * (w * y - z * x), -1.0, 1.0)) * kDegreesPerRadian);
+    double heading = std::atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)) * kDegreesPerRadian;
+    if (heading < 0.0) heading += 360.0;
+    yaw.push_back(heading);
   }
-  // Accelerometer and gyro: sensor_combined, else sensor_accel / sensor_gyro.
+  table.names.insert(table.names.end(), {"pitch", "roll", "yaw"});
+  table.columns.push_back(resample(at, pitch, t));
+  table.columns.push_back(resample(at, roll, t));
+  table.columns.push_back(resample(at, yaw, t, true));
+  add_warning(warnings, "ulog_attitude",
+              "pitch and roll from vehicle_attitude (EKF quaternion); its yaw is the column \"yaw\", "
+              "not used as reference unless mapped (columns=ref:yaw): the EKF fuses this magnetometer");
+}
+
+// Accelerometer and gyro: sensor_combined, else sensor_accel / sensor_gyro of
+// the magnetometer's instance.
+void ULogReader::add_motion(NamedTable& table, const std::vector<double>& t, std::uint8_t instance) const {
   auto add_triplet = [&](const Series& series, const std::string& prefix, std::string_view relative,
                          const std::array<std::string_view, 3>& names) {
     std::array<const std::vector<double>*, 3> columns{};
@@ -586,34 +638,47 @@ std::expected<ParsedLog, ParseError> ULogReader::assemble() {
     }
     return true;
   };
-  const auto combined = series_.find({"sensor_combined", 0});
-  const bool have_combined = combined != series_.end() && !combined->second.offsets.empty();
-  bool accel = have_combined && add_triplet(combined->second, "accelerometer_m_s2",
-                                            "accelerometer_timestamp_relative", {"ax", "ay", "az"});
-  if (!accel) {
-    if (const auto found = series_.find({"sensor_accel", instance}); found != series_.end() && !found->second.offsets.empty()) {
-      add_triplet(found->second, "", "", {"ax", "ay", "az"});
-    }
+  auto logged = [&](const std::string& topic, std::uint8_t id) -> const Series* {
+    const auto found = series_.find({topic, id});
+    return found != series_.end() && !found->second.offsets.empty() ? &found->second : nullptr;
+  };
+  const Series* combined = logged("sensor_combined", 0);
+  const bool accel = combined && add_triplet(*combined, "accelerometer_m_s2", "accelerometer_timestamp_relative",
+                                             {"ax", "ay", "az"});
+  if (const Series* series = logged("sensor_accel", instance); !accel && series) {
+    add_triplet(*series, "", "", {"ax", "ay", "az"});
   }
   // PX4 logs the body rate in rad/s; the unit in the name converts it to deg/s (gx, gy, gz).
   const std::array<std::string_view, 3> gyro_names = {"gyro_x (rad/s)", "gyro_y (rad/s)", "gyro_z (rad/s)"};
-  bool gyro = have_combined && add_triplet(combined->second, "gyro_rad", "", gyro_names);
-  if (!gyro) {
-    if (const auto found = series_.find({"sensor_gyro", instance}); found != series_.end() && !found->second.offsets.empty()) {
-      add_triplet(found->second, "", "", gyro_names);
-    }
-  }
+  const bool gyro = combined && add_triplet(*combined, "gyro_rad", "", gyro_names);
+  if (const Series* series = logged("sensor_gyro", instance); !gyro && series) add_triplet(*series, "", "", gyro_names);
+}
+
+std::expected<ParsedLog, ParseError> ULogReader::assemble() {
+  ParsedLog log;
+  log.format = LogFormat::ULog;
+  log.metadata = std::move(metadata_);
+  log.warnings = std::move(warnings_);
+  log.time_unit = TimeUnit::Microseconds;
+  std::expected<MagChoice, ParseError> choice = choose_magnetometer();
+  if (!choice) return std::unexpected(std::move(choice.error()));
+  log.instance = choice->instance;
+  const Series& mag = series_.at({choice->source->topic, choice->instance});
+  say_source(*choice, mag, log.warnings);
+  std::expected<NamedTable, ParseError> table = magnetometer_table(*choice, mag, log.warnings);
+  if (!table) return std::unexpected(std::move(table.error()));
+  const std::vector<double> t = table->columns[0];  // a copy: table->columns grows below
+  add_attitude(*table, t, log.warnings);
+  add_motion(*table, t, choice->instance);
   if (dropouts_ > 0) {
     add_warning(log.warnings, "ulog_dropouts",
                 std::to_string(dropouts_) + " dropout(s) in the log, " + format_double(dropout_ms_) +
                     " ms of data lost in all");
   }
-  const std::size_t rows = t.size();
-  if (auto assembled = assemble_table(std::move(table), options_, log); !assembled) {
+  if (auto assembled = assemble_table(std::move(*table), options_, log); !assembled) {
     return std::unexpected(std::move(assembled.error()));
   }
   log.unit = "G";
-  (void)rows;
   if (auto counted = check_sample_count(log.samples, options_); !counted) {
     return std::unexpected(std::move(counted.error()));
   }
@@ -624,9 +689,9 @@ std::expected<ParsedLog, ParseError> ULogReader::assemble() {
 
 bool looks_like_ulog(std::string_view bytes) { return bytes.starts_with(kMagic); }
 
-std::expected<ParsedLog, ParseError> parse_ulog(std::string_view bytes, const ParseOptions& options) {
-  ULogReader reader(bytes, options);
-  return reader.run();
+std::expected<ParsedLog, ParseError> parse_ulog(ChunkReader& reader, const ParseOptions& options) {
+  ULogReader ulog(reader, options);
+  return ulog.run();
 }
 
 }  // namespace swinglab::ingest::detail
