@@ -8,6 +8,8 @@
 
 #include <benchmark/benchmark.h>
 
+#include "bench/bench_main.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -231,4 +233,4 @@ BENCHMARK(BM_ParseDataFlash)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_ParseDataFlashStreamed)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_ParseRealPx4Sample)->Unit(benchmark::kMillisecond);
 
-BENCHMARK_MAIN();
+SWINGLAB_BENCHMARK_MAIN()

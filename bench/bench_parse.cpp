@@ -1,9 +1,16 @@
 // Parsing throughput of parse_log on ~100 MB logs generated in memory: the
 // canonical CSV (shortest round-trip digits), a logger-style CSV with fixed
-// decimals, and a smaller JSON columns file for comparison.
+// decimals, and a smaller JSON columns file for comparison; each parsed from
+// memory and streamed from a source that hands out the bytes as a pipe would.
 #include "ingest/parse.hpp"
+#include "ingest/source.hpp"
 
 #include <benchmark/benchmark.h>
+
+#include "bench/bench_main.hpp"
+
+#include <algorithm>
+#include <cstring>
 
 #include <cmath>
 #include <cstdio>
@@ -96,12 +103,32 @@ const std::string& columns_json() {
   return json;
 }
 
-void run(benchmark::State& state, const std::string& bytes) {
+// The bytes of a string copied out as read(2) would copy them from a pipe.
+class StringSource final : public swinglab::ingest::ByteSource {
+ public:
+  explicit StringSource(const std::string& bytes) : bytes_(bytes) {}
+  std::expected<std::size_t, std::string> read(std::span<char> out) override {
+    const std::size_t n = std::min(out.size(), bytes_.size() - given_);
+    std::memcpy(out.data(), bytes_.data() + given_, n);
+    given_ += n;
+    return n;
+  }
+
+ private:
+  const std::string& bytes_;
+  std::size_t given_ = 0;
+};
+
+enum class Read { InMemory, Streamed };
+
+void run(benchmark::State& state, const std::string& bytes, Read read = Read::InMemory) {
   swinglab::ingest::ParseOptions options;
   options.max_bytes = bytes.size();  // the generated files exceed the 64 MiB default
   std::size_t samples = 0;
   for (auto _ : state) {
-    auto parsed = swinglab::ingest::parse_log(bytes, options);
+    StringSource source(bytes);
+    auto parsed = read == Read::InMemory ? swinglab::ingest::parse_log(bytes, options)
+                                         : swinglab::ingest::parse_log(source, options);
     if (!parsed) {
       state.SkipWithError(parsed.error().message.c_str());
       return;
@@ -117,11 +144,17 @@ void run(benchmark::State& state, const std::string& bytes) {
 void BM_ParseCanonicalCsv(benchmark::State& state) { run(state, canonical_csv()); }
 void BM_ParseFixedDecimalCsv(benchmark::State& state) { run(state, fixed_decimal_csv()); }
 void BM_ParseColumnsJson(benchmark::State& state) { run(state, columns_json()); }
+void BM_ParseCanonicalCsvStreamed(benchmark::State& state) { run(state, canonical_csv(), Read::Streamed); }
+void BM_ParseFixedDecimalCsvStreamed(benchmark::State& state) { run(state, fixed_decimal_csv(), Read::Streamed); }
+void BM_ParseColumnsJsonStreamed(benchmark::State& state) { run(state, columns_json(), Read::Streamed); }
 
 BENCHMARK(BM_ParseCanonicalCsv)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK(BM_ParseFixedDecimalCsv)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK(BM_ParseColumnsJson)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_ParseCanonicalCsvStreamed)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_ParseFixedDecimalCsvStreamed)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_ParseColumnsJsonStreamed)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 }  // namespace
 
-BENCHMARK_MAIN();
+SWINGLAB_BENCHMARK_MAIN()
