@@ -165,23 +165,6 @@ const std::string& dataflash_log() {
   return bytes;
 }
 
-// The bytes of a string handed out as a file or pipe would: copied into the
-// reader's window a chunk at a time.
-class MemorySource final : public swinglab::ingest::ByteSource {
- public:
-  explicit MemorySource(std::string_view bytes) : bytes_(bytes) {}
-  std::expected<std::size_t, std::string> read(std::span<char> out) override {
-    const std::size_t n = std::min(out.size(), bytes_.size() - given_);
-    std::memcpy(out.data(), bytes_.data() + given_, n);
-    given_ += n;
-    return n;
-  }
-
- private:
-  std::string_view bytes_;
-  std::size_t given_ = 0;
-};
-
 enum class Mode { Whole, Streamed };
 
 void run(benchmark::State& state, const std::string& bytes, Mode mode = Mode::Whole) {
@@ -189,7 +172,7 @@ void run(benchmark::State& state, const std::string& bytes, Mode mode = Mode::Wh
   options.max_bytes = bytes.size() + 1;
   std::size_t samples = 0;
   for (auto _ : state) {
-    MemorySource source(bytes);
+    swinglab::ingest::MemorySource source(bytes);
     auto parsed = mode == Mode::Whole ? swinglab::ingest::parse_log(bytes, options)
                                       : swinglab::ingest::parse_log(source, options);
     if (!parsed) {

@@ -103,22 +103,6 @@ const std::string& columns_json() {
   return json;
 }
 
-// The bytes of a string copied out as read(2) would copy them from a pipe.
-class StringSource final : public swinglab::ingest::ByteSource {
- public:
-  explicit StringSource(const std::string& bytes) : bytes_(bytes) {}
-  std::expected<std::size_t, std::string> read(std::span<char> out) override {
-    const std::size_t n = std::min(out.size(), bytes_.size() - given_);
-    std::memcpy(out.data(), bytes_.data() + given_, n);
-    given_ += n;
-    return n;
-  }
-
- private:
-  const std::string& bytes_;
-  std::size_t given_ = 0;
-};
-
 enum class Read { InMemory, Streamed };
 
 void run(benchmark::State& state, const std::string& bytes, Read read = Read::InMemory) {
@@ -126,7 +110,7 @@ void run(benchmark::State& state, const std::string& bytes, Read read = Read::In
   options.max_bytes = bytes.size();  // the generated files exceed the 64 MiB default
   std::size_t samples = 0;
   for (auto _ : state) {
-    StringSource source(bytes);
+    swinglab::ingest::MemorySource source(bytes);
     auto parsed = read == Read::InMemory ? swinglab::ingest::parse_log(bytes, options)
                                          : swinglab::ingest::parse_log(source, options);
     if (!parsed) {

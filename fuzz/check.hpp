@@ -9,11 +9,6 @@
 #include <string_view>
 #include <vector>
 
-#include <algorithm>
-#include <cstring>
-#include <span>
-#include <string>
-
 #include "ingest/parse.hpp"
 #include "ingest/source.hpp"
 
@@ -48,23 +43,6 @@ inline void check_parse_result(const std::expected<ingest::ParsedLog, ingest::Pa
   for (std::size_t i = 1; i < t.size(); ++i) check(t[i] >= t[i - 1], "time never goes backwards");
 }
 
-// Hands out the bytes a few at a time, like a slow pipe.
-class TrickleSource final : public ingest::ByteSource {
- public:
-  TrickleSource(std::string_view bytes, std::size_t step) : bytes_(bytes), step_(step) {}
-  std::expected<std::size_t, std::string> read(std::span<char> out) override {
-    const std::size_t n = std::min({out.size(), step_, bytes_.size() - given_});
-    std::memcpy(out.data(), bytes_.data() + given_, n);
-    given_ += n;
-    return n;
-  }
-
- private:
-  std::string_view bytes_;
-  std::size_t step_;
-  std::size_t given_ = 0;
-};
-
 // Parses the bytes in memory and streamed (reads and window chunks of a size
 // taken from the input), checks both results, and that the streamed parse
 // accepts exactly what the in-memory one accepts, with the same samples.
@@ -77,7 +55,7 @@ inline std::expected<ingest::ParsedLog, ingest::ParseError> check_parse(std::str
   std::expected<ingest::ParsedLog, ingest::ParseError> whole = ingest::parse_log(bytes, options);
   check_parse_result(whole, options);
   const std::size_t step = 1 + bytes.size() % kMaxStep;
-  TrickleSource source(bytes, step);
+  ingest::MemorySource source(bytes, step);
   const std::expected<ingest::ParsedLog, ingest::ParseError> streamed = ingest::parse_log(source, options, step);
   check_parse_result(streamed, options);
   check(whole.has_value() == streamed.has_value(), "the streamed parse accepts what the in-memory parse accepts");

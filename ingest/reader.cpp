@@ -17,6 +17,13 @@ std::expected<std::size_t, std::string> DescriptorSource::read(std::span<char> o
   }
 }
 
+std::expected<std::size_t, std::string> MemorySource::read(std::span<char> out) {
+  const std::size_t n = std::min({out.size(), step_, bytes_.size() - given_});
+  std::memcpy(out.data(), bytes_.data() + given_, n);
+  given_ += n;
+  return n;
+}
+
 }  // namespace swinglab::ingest
 
 namespace swinglab::ingest::detail {

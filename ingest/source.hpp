@@ -6,8 +6,10 @@
 
 #include <cstddef>
 #include <expected>
+#include <limits>
 #include <span>
 #include <string>
+#include <string_view>
 
 namespace swinglab::ingest {
 
@@ -40,6 +42,23 @@ class DescriptorSource final : public ByteSource {
 
  private:
   int fd_;
+};
+
+// Bytes already in memory, handed out at most `step` per read: a pipe that
+// delivers little at a time, for tests, the fuzz harnesses and benchmarks
+// (parse_log(std::string_view) reads memory without this copy).
+class MemorySource final : public ByteSource {
+ public:
+  explicit MemorySource(std::string_view bytes, std::size_t step = std::numeric_limits<std::size_t>::max())
+      : bytes_(bytes), step_(step) {}
+  std::expected<std::size_t, std::string> read(std::span<char> out) override;
+  // Bytes handed out so far.
+  std::size_t given() const { return given_; }
+
+ private:
+  std::string_view bytes_;
+  std::size_t step_;
+  std::size_t given_ = 0;
 };
 
 }  // namespace swinglab::ingest

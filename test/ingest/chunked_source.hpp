@@ -16,24 +16,8 @@
 
 namespace swinglab::ingest::testing {
 
-// Hands out `bytes` at most `step` bytes per read (a pipe that delivers
-// little at a time), counting what it gave.
-class ChunkedSource final : public ByteSource {
- public:
-  ChunkedSource(std::string_view bytes, std::size_t step) : bytes_(bytes), step_(step) {}
-  std::expected<std::size_t, std::string> read(std::span<char> out) override {
-    const std::size_t n = std::min({out.size(), step_, bytes_.size() - given_});
-    std::memcpy(out.data(), bytes_.data() + given_, n);
-    given_ += n;
-    return n;
-  }
-  std::size_t given() const { return given_; }
-
- private:
-  std::string_view bytes_;
-  std::size_t step_;
-  std::size_t given_ = 0;
-};
+// Bytes handed out at most `step` per read, counting what was given.
+using ChunkedSource = MemorySource;
 
 // A head, then `repeat` copies of `body` made on the fly: a log of many
 // megabytes that never exists in memory. Counts the bytes it gave.
