@@ -59,6 +59,26 @@ bool all_numbers(const std::vector<std::string>& fields, bool comma_decimals) {
   });
 }
 
+std::size_t count_content_lines(std::string_view text);
+
+// The rows to reserve the channels for. In memory: the count of non-blank
+// lines, an upper bound (no regrowth; a flood of blank lines reserves
+// nothing). Streamed from a source that knows its size: the rows of the
+// window scaled to the bytes still to come, plus kRowEstimateSlack, so that
+// a uniform log never regrows; otherwise nothing (the channels grow).
+std::size_t rows_to_reserve(const ChunkReader& reader, std::size_t max_bytes) {
+  // A sixteenth more than the window's line density predicts: rows a little
+  // longer than the first ones are still read without a regrowth.
+  constexpr double kRowEstimateSlack = 1.0 / 16.0;
+  const std::string_view window = reader.available();
+  if (reader.whole()) return count_content_lines(window);
+  const std::optional<std::size_t> remaining = reader.remaining();
+  if (!remaining || window.empty()) return 0;
+  const std::size_t bytes = std::min(*remaining, max_bytes);
+  const double per_byte = static_cast<double>(count_content_lines(window)) / static_cast<double>(window.size());
+  return static_cast<std::size_t>(per_byte * static_cast<double>(bytes) * (1.0 + kRowEstimateSlack)) + 1;
+}
+
 // Lines holding anything but blanks: an upper bound on the data rows.
 std::size_t count_content_lines(std::string_view text) {
   std::size_t count = 0;
@@ -634,10 +654,7 @@ std::expected<ParsedLog, ParseError> parse_delimited(ChunkReader& reader, const 
   auto bound = bind_header(*header, delimiter, options, log, headerless);
   if (!bound) return std::unexpected(std::move(bound.error()));
 
-  // In memory the channels are reserved from the count of non-blank lines:
-  // no regrowth, and a flood of blank lines reserves nothing. Streamed, they grow.
-  const std::size_t estimated_rows =
-      reader.whole() ? count_content_lines(reader.available()) + (headerless ? 1U : 0U) : 0;
+  const std::size_t estimated_rows = rows_to_reserve(reader, options.max_bytes) + (headerless ? 1U : 0U);
   RowReader rows(log, *bound, delimiter, estimated_rows, reader.whole());
   if (headerless) {
     if (auto read = rows.read_line(header->text, header->line); !read) return std::unexpected(std::move(read.error()));

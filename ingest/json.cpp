@@ -173,6 +173,8 @@ bool Input::refill() {
   std::expected<std::string_view, ParseError> view = reader_.peek(1);
   if (!view) {
     failure_ = std::move(view.error());
+    // The window may have moved: nothing more to read, and no pointer into the old one.
+    read_next(reader_.available().substr(0, 0));
     return false;
   }
   read_next(*view);

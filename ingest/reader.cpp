@@ -5,14 +5,31 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
+#include <sys/stat.h>
 #include <unistd.h>
 
 namespace swinglab::ingest {
 
+DescriptorSource::DescriptorSource(int fd) : fd_(fd) {
+  struct stat info {};
+  const off_t at = ::lseek(fd, 0, SEEK_CUR);
+  if (::fstat(fd, &info) == 0 && S_ISREG(info.st_mode) && at >= 0 && info.st_size >= at) {
+    size_ = static_cast<std::size_t>(info.st_size - at);
+  }
+}
+
+std::optional<std::size_t> DescriptorSource::remaining() const {
+  if (!size_) return std::nullopt;
+  return *size_ - std::min(*size_, given_);
+}
+
 std::expected<std::size_t, std::string> DescriptorSource::read(std::span<char> out) {
   for (;;) {
     const ssize_t got = ::read(fd_, out.data(), out.size());
-    if (got >= 0) return static_cast<std::size_t>(got);
+    if (got >= 0) {
+      given_ += static_cast<std::size_t>(got);
+      return static_cast<std::size_t>(got);
+    }
     if (errno != EINTR) return std::unexpected(std::string("read failed: ") + std::strerror(errno));
   }
 }
@@ -54,6 +71,13 @@ ChunkReader::ChunkReader(std::string_view bytes)
 
 ChunkReader::ChunkReader(ByteSource& source, std::size_t max_bytes, std::size_t chunk_bytes)
     : source_(&source), max_bytes_(max_bytes), chunk_bytes_(std::max<std::size_t>(chunk_bytes, 1)) {}
+
+std::optional<std::size_t> ChunkReader::remaining() const {
+  if (whole()) return end_ - begin_;
+  const std::optional<std::size_t> unread = source_->remaining();
+  if (!unread) return std::nullopt;
+  return end_ - begin_ + *unread;
+}
 
 std::string_view ChunkReader::available() const { return {data() + begin_, end_ - begin_}; }
 
@@ -102,7 +126,11 @@ std::expected<void, ParseError> ChunkReader::fill(std::size_t n) {
   const std::size_t pinned = pin_ ? (*pin_ > base_ ? *pin_ - base_ : 0) : begin_;
   discard_front(std::min(pinned, begin_));
   while (end_ - begin_ < n && !ended_) {
-    if (buffer_.size() < end_ + chunk_bytes_) buffer_.resize(std::max(end_ + chunk_bytes_, buffer_.size() * 2));
+    // Room for a chunk after the bytes kept (a partial line or message): the
+    // buffer grows beyond a chunk and a sixteenth only for a longer record.
+    if (buffer_.size() < end_ + chunk_bytes_) {
+      buffer_.resize(std::max(end_ + chunk_bytes_ + chunk_bytes_ / 16, buffer_.size() * 2));
+    }
     std::expected<std::size_t, std::string> got =
         source_->read(std::span(buffer_.data() + end_, buffer_.size() - end_));
     if (!got) {

@@ -35,6 +35,9 @@ class ChunkReader {
   void consume(std::size_t n);
   // File offset of the current position.
   std::size_t offset() const { return base_ + begin_; }
+  // Bytes from the current position to the end of the input, when the
+  // source knows (ByteSource::remaining); a hint for reservations.
+  std::optional<std::size_t> remaining() const;
   // True when the whole input is in the window (the in-memory form).
   bool whole() const { return source_ == nullptr; }
   // True when the input has ended and every byte was consumed.

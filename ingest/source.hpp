@@ -7,6 +7,7 @@
 #include <cstddef>
 #include <expected>
 #include <limits>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -27,6 +28,9 @@ class ByteSource {
   // Copies the next bytes into `out` (at most out.size()) and says how many;
   // 0 only at the end of the input. A failure to read is a message.
   virtual std::expected<std::size_t, std::string> read(std::span<char> out) = 0;
+  // How many bytes are still to come, when the source knows (a regular file,
+  // memory): the parsers reserve their columns from it. Only a hint.
+  virtual std::optional<std::size_t> remaining() const { return std::nullopt; }
 
  protected:
   ByteSource(ByteSource&&) = default;
@@ -37,11 +41,14 @@ class ByteSource {
 // retrying interrupted calls. Does not own or close it.
 class DescriptorSource final : public ByteSource {
  public:
-  explicit DescriptorSource(int fd) : fd_(fd) {}
+  explicit DescriptorSource(int fd);
   std::expected<std::size_t, std::string> read(std::span<char> out) override;
+  std::optional<std::size_t> remaining() const override;
 
  private:
   int fd_;
+  std::optional<std::size_t> size_;  // a regular file's size from its offset at the start
+  std::size_t given_ = 0;
 };
 
 // Bytes already in memory, handed out at most `step` per read: a pipe that
@@ -52,6 +59,7 @@ class MemorySource final : public ByteSource {
   explicit MemorySource(std::string_view bytes, std::size_t step = std::numeric_limits<std::size_t>::max())
       : bytes_(bytes), step_(step) {}
   std::expected<std::size_t, std::string> read(std::span<char> out) override;
+  std::optional<std::size_t> remaining() const override { return bytes_.size() - given_; }
   // Bytes handed out so far.
   std::size_t given() const { return given_; }
 

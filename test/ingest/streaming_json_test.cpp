@@ -407,5 +407,34 @@ TEST(StreamingJson, AThirtyMegabyteRowsDocumentIsReadWhole) {
   EXPECT_EQ(body.given(), body.total());
 }
 
+TEST(StreamingJson, AnEncodingFaultMetByARefillLeavesNoPointerIntoTheOldWindow) {
+  // Found by fuzz_json and fuzz_parse: the refill that met the bad bytes
+  // moved the window, and the number token before it was then searched for
+  // in the old one. Read sizes 25 and 33 are the harnesses' own for these.
+  const std::string columns = std::string("{\"mx\": [1, 2, 3, 4,-5], \"my\": [1, 2, 3 3, 4,-\x01""5], \"my\": [1, , 4]") + std::string(80, '\xFF') + "}\n";
+  const std::string rows = "[\n  {\"t\": 0, \"mx\": 10.5, \"my\": -3, \"heading\": 0},\n  {\"t\": \xB0"".5, \"mx\": 11, \"my\": -2.5, \"heading\": 90},\n  {(\"t\": 1, \"mx\": 12, \"my\": \"heading\": 270},\n  { t\": 2, \"mx\": 14, \"my\": -1, \"heading\xB6""\": 360, \"comment\": \"last\"}\n]\n";
+  // Two faults each: which one a read meets first depends on the chunk, so
+  // each read must be refused for one of them, at its offset.
+  struct Case {
+    const std::string& bytes;
+    std::size_t syntax_offset;    // nlohmann's error
+    std::size_t encoding_offset;  // the first bad byte
+  };
+  for (const Case& c : {Case{columns, 39, 64}, Case{rows, 58, 58}}) {
+    for (const std::size_t step : {1, 8, 25, 33, 35, 64, 4096}) {
+      ChunkedSource source(c.bytes, step);
+      const auto refused = parse_log(source, {}, step);
+      ASSERT_FALSE(refused) << step;
+      const ParseError& error = refused.error();
+      if (error.kind == Kind::BadJson) {
+        EXPECT_EQ(error.byte_offset, c.syntax_offset) << step << ": " << error.message;
+      } else {
+        EXPECT_EQ(error.kind, Kind::BadEncoding) << step << ": " << error.message;
+        EXPECT_EQ(error.byte_offset, c.encoding_offset) << step << ": " << error.message;
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace swinglab::ingest
