@@ -126,7 +126,7 @@ void add_import_command(CLI::App& app) {
   auto options = std::make_shared<ImportOptions>();
   CLI::App* command = app.add_subcommand("import", "Store rotation log files in the archive");
   command->add_option("files", options->files, "Log files (CSV/TSV, JSON, HMR3000 NMEA, PX4 ULog, ArduPilot DataFlash)")->required()->check(CLI::ExistingFile);
-  command->add_option("--db", options->db, "SQLite database file")->envname("SWINGLAB_DB");
+  command->add_option("--db", options->db, kDatabaseOptionHelp)->envname("SWINGLAB_DB");
   command->add_option("--format", options->format, "auto, csv, json, nmea, ulog or dataflash");
   add_read_flags(*command, options->read, false);
   command->add_option("--max-bytes", options->max_bytes,
@@ -148,7 +148,7 @@ void add_import_command(CLI::App& app) {
 void add_logs_command(CLI::App& app) {
   auto options = std::make_shared<ListOptions>();
   CLI::App* command = app.add_subcommand("logs", "List stored logs");
-  command->add_option("--db", options->db, "SQLite database file")->envname("SWINGLAB_DB");
+  command->add_option("--db", options->db, kDatabaseOptionHelp)->envname("SWINGLAB_DB");
   add_log_filter_options(*command, options->filter);
   command->add_option("--sort", options->sort, "uploaded_at, id, file_name, device_id, case_label, sample_count");
   command->add_flag("--asc", options->ascending, "Ascending order (default: descending)");
@@ -166,7 +166,7 @@ void add_export_command(CLI::App& app) {
   auto options = std::make_shared<ExportOptions>();
   CLI::App* command = app.add_subcommand("export", "Write a stored log's original bytes back out, byte for byte");
   command->add_option("id", options->id, "Log id")->required();
-  command->add_option("--db", options->db, "SQLite database file")->envname("SWINGLAB_DB");
+  command->add_option("--db", options->db, kDatabaseOptionHelp)->envname("SWINGLAB_DB");
   command->add_option("-o,--output", options->output, "Output file (default: standard output)");
   command->callback([options] {
     storage::Store store = open_store(options->db);

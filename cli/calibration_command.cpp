@@ -22,7 +22,7 @@ void add_calibration_command(CLI::App& app) {
   auto options = std::make_shared<CalibrationOptions>();
   CLI::App* command = app.add_subcommand("calibration", "Export a stored log's ellipsoid calibration");
   command->add_option("id", options->id, "Log id")->required();
-  command->add_option("--db", options->db, "SQLite database file")->envname("SWINGLAB_DB");
+  command->add_option("--db", options->db, kDatabaseOptionHelp)->envname("SWINGLAB_DB");
   command->add_option("--format", options->format, std::string("Format: ") + pipeline::calibration_format_list())
       ->capture_default_str();
   command->add_option("-o,--output", options->output, "Output file (default: standard output)");

@@ -20,6 +20,9 @@ namespace swinglab::cli {
 
 // The database used when --db is not given (and SWINGLAB_DB is unset).
 inline constexpr const char* kDefaultDatabasePath = "swinglab.db";
+// The help of every --db: the archive is a SQLite file or a PostgreSQL database.
+inline constexpr const char* kDatabaseOptionHelp =
+    "SQLite database file, or a PostgreSQL URL (postgresql://user@host/db)";
 
 // How to read log files, from --format, --map, --time-unit, --unit and
 // --instance (docs/log-formats.md); throws CommandFailed (exit 2) naming the

@@ -108,7 +108,7 @@ void add_reprocess_command(CLI::App& app) {
   auto options = std::make_shared<ReprocessOptions>();
   CLI::App* command = app.add_subcommand(
       "reprocess", "Re-analyse the matching stored logs with the current analysis version (offline)");
-  command->add_option("--db", options->db, "SQLite database file")->envname("SWINGLAB_DB");
+  command->add_option("--db", options->db, kDatabaseOptionHelp)->envname("SWINGLAB_DB");
   add_log_filter_options(*command, options->filter);
   command->add_option("--parameters", options->parameters,
                       "Analysis parameters as JSON, e.g. {\"reference_mode\":\"uniform_rotation\",\"axes\":\"x,y\"}");

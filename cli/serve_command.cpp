@@ -1,5 +1,6 @@
 // `swinglab serve`: flags and environment variables for the HTTP server.
 #include "cli/commands.hpp"
+#include "cli/cli_support.hpp"
 
 #include <CLI/CLI.hpp>
 
@@ -17,7 +18,7 @@ void add_serve_command(CLI::App& app) {
   serve->add_option("--port", config->port, "Listen port (0 = any free port)")
       ->envname("SWINGLAB_PORT")
       ->capture_default_str();
-  serve->add_option("--db", config->db_path, "SQLite database file")->envname("SWINGLAB_DB")->capture_default_str();
+  serve->add_option("--db", config->db_path, kDatabaseOptionHelp)->envname("SWINGLAB_DB")->capture_default_str();
   serve->add_option("--web-root", config->web_root, "Folder with the web UI")
       ->envname("SWINGLAB_WEB_ROOT")
       ->capture_default_str();

@@ -1,6 +1,7 @@
-# The SQLite archive: the only module that speaks SQL. Migrations from
-# migrations/ are embedded in the library at build time.
-file(GLOB swinglab_migration_files CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/migrations/*.sql)
+# The archive, on SQLite or PostgreSQL: the only module that speaks SQL.
+# Migrations from migrations/sqlite and migrations/postgres are embedded in the
+# library at build time.
+file(GLOB swinglab_migration_files CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/migrations/*/*.sql)
 set(swinglab_embedded_migrations ${CMAKE_CURRENT_BINARY_DIR}/embedded_migrations.cpp)
 add_custom_command(
   OUTPUT ${swinglab_embedded_migrations}
@@ -15,4 +16,4 @@ file(GLOB swinglab_storage_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}
 add_library(swinglab_storage ${swinglab_storage_sources} ${swinglab_embedded_migrations})
 add_library(swinglab::storage ALIAS swinglab_storage)
 target_include_directories(swinglab_storage PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(swinglab_storage PUBLIC swinglab::core PRIVATE SQLite::SQLite3 OpenSSL::Crypto)
+target_link_libraries(swinglab_storage PUBLIC swinglab::core PRIVATE SQLite::SQLite3 PostgreSQL::PostgreSQL OpenSSL::Crypto)

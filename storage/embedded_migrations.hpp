@@ -1,5 +1,6 @@
 // The SQL migrations compiled into the binary (generated at build time from
-// migrations/*.sql), in file-name order.
+// migrations/sqlite/*.sql and migrations/postgres/*.sql), in file-name order.
+// The two sets are numbered together: version N is the same schema in both.
 #pragma once
 
 #include <string_view>
@@ -12,6 +13,7 @@ struct EmbeddedMigration {
   std::string_view sql;
 };
 
-const std::vector<EmbeddedMigration>& embedded_migrations();
+const std::vector<EmbeddedMigration>& embedded_sqlite_migrations();
+const std::vector<EmbeddedMigration>& embedded_postgres_migrations();
 
 }  // namespace swinglab::storage

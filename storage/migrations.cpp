@@ -1,7 +1,7 @@
 // Migration runner; see migrations.hpp.
 #include "storage/migrations.hpp"
 
-#include "storage/sqlite_db.hpp"
+#include "storage/database.hpp"
 
 #include <algorithm>
 #include <charconv>
@@ -17,11 +17,12 @@ constexpr std::string_view kSuffix = ".sql";
 
 // Created by the runner itself: it must exist before migration 0001 can be
 // recorded, and its shape never changes.
-constexpr const char* kCreateSchemaVersion =
-    "CREATE TABLE IF NOT EXISTS schema_version ("
-    " version INTEGER PRIMARY KEY,"
-    " name TEXT NOT NULL,"
-    " applied_at TEXT NOT NULL) STRICT";
+std::string create_schema_version(sql::Dialect dialect) {
+  const bool sqlite = dialect == sql::Dialect::Sqlite;
+  return std::string("CREATE TABLE IF NOT EXISTS schema_version (") +
+         (sqlite ? "version INTEGER PRIMARY KEY, name TEXT NOT NULL, applied_at TEXT NOT NULL) STRICT"
+                 : "version BIGINT PRIMARY KEY, name TEXT NOT NULL, applied_at TEXT NOT NULL)");
+}
 
 bool is_snake(std::string_view text) {
   if (text.empty() || text.front() == '_' || text.back() == '_') return false;
@@ -87,7 +88,7 @@ Result<int> migrate(sql::Connection& connection, std::span<const Migration> migr
   {
     auto transaction = sql::Transaction::begin(connection, sql::Transaction::Mode::Immediate);
     if (!transaction) return std::unexpected(transaction.error());
-    if (auto ok = connection.exec(kCreateSchemaVersion); !ok) return std::unexpected(ok.error());
+    if (auto ok = connection.exec(create_schema_version(connection.dialect())); !ok) return std::unexpected(ok.error());
     auto version = current_version(connection);
     if (!version) return std::unexpected(version.error());
     if (*version > newest) {

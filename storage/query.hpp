@@ -3,7 +3,7 @@
 // member reads as its SQL plus its mapping. Every failure is a StorageError.
 #pragma once
 
-#include "storage/sqlite_db.hpp"
+#include "storage/database.hpp"
 #include "storage/store.hpp"
 
 #include <cstdint>

@@ -68,7 +68,9 @@ Store& Store::operator=(Store&&) noexcept = default;
 Store::~Store() = default;
 
 Result<Store> Store::open(const std::string& path, const OpenOptions& options) {
-  auto migrations = validate_migrations(options.migrations);
+  const bool postgres = sql::is_postgres_url(path);
+  auto migrations = validate_migrations(options.migrations.value_or(
+      postgres ? embedded_postgres_migrations() : embedded_sqlite_migrations()));
   if (!migrations) return std::unexpected(migrations.error());
   auto impl = std::make_unique<Impl>();
   impl->path = path.empty() ? ":memory:" : path;

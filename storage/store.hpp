@@ -1,6 +1,8 @@
-// The SQLite archive of rotation logs, their analyses and the job table.
-// Store is the only way to reach the database: domain functions, no SQL outside
-// storage/. One Store may be shared by many threads; two processes may share a file.
+// The archive of rotation logs, their analyses and the job table, in a SQLite
+// file (the default, embedded) or a PostgreSQL database (a fleet's servers
+// sharing one archive). Store is the only way to reach the database: domain
+// functions, no SQL outside storage/. One Store may be shared by many threads;
+// several processes may share one file or one PostgreSQL database.
 #pragma once
 
 #include "core/sample_table.hpp"
@@ -306,8 +308,9 @@ struct StaleJobRecovery {
 };
 
 struct OpenOptions {
-  // The schema to migrate to; tests pass their own lists.
-  std::span<const EmbeddedMigration> migrations = embedded_migrations();
+  // The schema to migrate to; tests pass their own lists. Absent: the
+  // embedded set of the database's engine.
+  std::optional<std::span<const EmbeddedMigration>> migrations = std::nullopt;
   std::size_t pool_size = kDefaultPoolSize;  // ":memory:" always uses 1
   std::chrono::milliseconds busy_timeout = kBusyTimeout;
 };
@@ -318,9 +321,11 @@ struct OpenOptions {
 // connection for its duration, so a Store is shared freely between threads.
 class Store {
  public:
-  // Opens (creating if needed) the database at path (":memory:" for a private
-  // in-memory database) and applies the missing migrations, each in its own
-  // transaction. Fails with Invalid for a bad migration list (gap, duplicate,
+  // Opens (creating if needed) the SQLite database at path (":memory:" for a
+  // private in-memory database), or connects to the PostgreSQL database of a
+  // "postgresql://…" URL, and applies the missing migrations, each in its own
+  // transaction (on PostgreSQL under the writer lock, so that servers starting
+  // at once apply each migration once). Fails with Invalid for a bad migration list (gap, duplicate,
   // bad name), SchemaTooNew when the file holds a newer schema than the
   // newest migration, Corrupt for a file that is not a database, Io otherwise.
   static Result<Store> open(const std::string& path, const OpenOptions& options = {});

@@ -43,9 +43,9 @@ StorageError stale_revision(sql::Connection& db, std::int64_t analysis_id, std::
 Result<std::optional<AnalysisRecord>> latest_of_version(sql::Connection& db, std::int64_t log_id,
                                                         const std::string& analysis_version, const char* columns) {
   const std::string text =
-      "SELECT found.*, EXISTS (SELECT 1 FROM logs WHERE id = ?1) FROM (SELECT 0) LEFT JOIN (" +
+      "SELECT found.*, EXISTS (SELECT 1 FROM logs WHERE id = ?1) FROM (SELECT 0) AS anchor LEFT JOIN (" +
       select_analyses(columns, "log_id = ?1 AND analysis_version = ?2 ORDER BY created_at DESC, id DESC LIMIT 1") +
-      ") AS found ON 1";
+      ") AS found ON TRUE";
   constexpr int kLogExists = 7;  // after the seven columns of an analysis row
   const auto read = [log_id](const sql::Statement& row) -> Result<std::optional<AnalysisRecord>> {
     if (row.int64_at(kLogExists) == 0) return std::unexpected(sql::not_found("log", log_id));

@@ -3,7 +3,7 @@
 #pragma once
 
 #include "storage/query.hpp"
-#include "storage/sqlite_db.hpp"
+#include "storage/database.hpp"
 #include "storage/store.hpp"
 
 #include <condition_variable>

@@ -113,6 +113,20 @@ Result<void> check_steps(std::span<const BatchStep> steps) {
   return {};
 }
 
+// PostgreSQL, where servers share the queue: one statement takes the oldest
+// queued job that no other claim holds (FOR UPDATE SKIP LOCKED), without the
+// writer lock, so that claims of many workers never wait for each other. The
+// schema's CHECK on kind is enforced by the server there, so no unknown kind
+// can be met.
+Result<std::optional<JobRecord>> claim_skipping_locked(sql::Connection& db, std::chrono::seconds lease) {
+  return sql::query_optional(
+      db,
+      returning_job("UPDATE jobs SET state = 'running', attempts = attempts + 1, started_at = ?1, "
+                    "lease_expires_at = ?2, error = NULL WHERE state = 'queued' AND id = (SELECT id FROM jobs "
+                    "WHERE state = 'queued' ORDER BY created_at, id LIMIT 1 FOR UPDATE SKIP LOCKED)"),
+      read_job_row, codec::now_text(), codec::lease_end(lease));
+}
+
 }  // namespace
 
 JobProgress advanced(JobProgress progress, std::span<const BatchStep> steps) {
@@ -177,6 +191,7 @@ Result<JobRecord> Store::create_job(JobKind kind, std::optional<std::int64_t> lo
 
 Result<std::optional<JobRecord>> Store::claim_next_job(std::chrono::seconds lease) {
   SWINGLAB_LEASE(db);
+  if (db.dialect() == sql::Dialect::Postgres) return claim_skipping_locked(db, lease);
   SWINGLAB_BEGIN(transaction, db, Immediate);
   struct Queued {
     std::int64_t id;
@@ -229,7 +244,7 @@ Result<JobRecord> Store::requeue_job(std::int64_t id) {
   SWINGLAB_TRY(require_running(db, id, "requeue"));
   return sql::commit(*transaction,
                      sql::query_one(db,
-                                    returning_job("UPDATE jobs SET state = 'queued', attempts = max(attempts - 1, 0), "
+                                    returning_job("UPDATE jobs SET state = 'queued', attempts = CASE WHEN attempts > 0 THEN attempts - 1 ELSE 0 END, "
                                                   "started_at = NULL, lease_expires_at = NULL WHERE id = ?1"),
                                     read_job_row, not_found("job", id), id));
 }
@@ -331,14 +346,15 @@ Result<JobPage> Store::list_jobs(std::optional<JobState> state, const Page& page
   SWINGLAB_TRY(detail::check_page(page));
   SWINGLAB_LEASE(db);
   SWINGLAB_BEGIN(transaction, db, Deferred);
-  // ?1 IS NULL selects every state.
+  // ?1 IS NULL selects every state (the CAST names the parameter's type,
+  // which PostgreSQL cannot infer from IS NULL).
   const std::optional<std::string> state_text =
       state ? std::optional<std::string>(std::string(to_string(*state))) : std::nullopt;
-  auto total = sql::query_one(db, "SELECT count(*) FROM jobs WHERE ?1 IS NULL OR state = ?1", sql::int64_column,
+  auto total = sql::query_one(db, "SELECT count(*) FROM jobs WHERE CAST(?1 AS TEXT) IS NULL OR state = ?1", sql::int64_column,
                               error(Kind::Io, "SELECT count(*) returned no row"), state_text);
   if (!total) return std::unexpected(total.error());
   auto rows = sql::query_all(
-      db, select_jobs("WHERE ?1 IS NULL OR state = ?1 ORDER BY created_at DESC, id DESC LIMIT ?2 OFFSET ?3"),
+      db, select_jobs("WHERE CAST(?1 AS TEXT) IS NULL OR state = ?1 ORDER BY created_at DESC, id DESC LIMIT ?2 OFFSET ?3"),
       read_job_row, state_text, page.limit, page.offset);
   if (!rows) return std::unexpected(rows.error());
   return JobPage{std::move(*rows), *total};

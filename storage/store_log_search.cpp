@@ -25,7 +25,10 @@ std::string like_pattern(std::string_view text) {
   return pattern + "%";
 }
 
-FilterSql filter_sql(const LogFilter& filter) {
+// The filter's WHERE clause; the two engines differ in reading a member of
+// a JSON text and in LIKE (case-insensitive for ASCII in SQLite only).
+FilterSql filter_sql(const LogFilter& filter, sql::Dialect dialect) {
+  const bool sqlite = dialect == sql::Dialect::Sqlite;
   FilterSql out;
   std::vector<std::string> clauses;
   auto add = [&](const std::optional<std::string>& value, const char* clause) {
@@ -44,7 +47,9 @@ FilterSql filter_sql(const LogFilter& filter) {
     // The outcome rule of LogFilter::outcome, in the order it is stated there;
     // a result without a status member is an "ok" one (older documents).
     clauses.emplace_back(
-        "coalesce((SELECT coalesce(json_extract(a.result, '$.status'), 'ok') FROM analyses a "
+        std::string("coalesce((SELECT coalesce(") +
+        (sqlite ? "json_extract(a.result, '$.status')" : "a.result::jsonb ->> 'status'") +
+        ", 'ok') FROM analyses a "
         "WHERE a.log_id = logs.id AND a.analysis_version = ? ORDER BY a.created_at DESC, a.id DESC LIMIT 1), "
         "(SELECT j.state FROM jobs j WHERE j.log_id = logs.id ORDER BY j.created_at DESC, j.id DESC LIMIT 1), "
         "'none') = ?");
@@ -52,7 +57,8 @@ FilterSql filter_sql(const LogFilter& filter) {
     out.values.push_back(*filter.outcome);
   }
   if (filter.text) {
-    clauses.emplace_back("(file_name LIKE ? ESCAPE '\\' OR notes LIKE ? ESCAPE '\\')");
+    clauses.emplace_back(sqlite ? "(file_name LIKE ? ESCAPE '\\' OR notes LIKE ? ESCAPE '\\')"
+                                : "(file_name ILIKE ? ESCAPE '\\' OR notes ILIKE ? ESCAPE '\\')");
     out.values.push_back(like_pattern(*filter.text));
     out.values.push_back(like_pattern(*filter.text));
   }
@@ -127,8 +133,8 @@ std::optional<SortField> sort_field_from_string(std::string_view text) {
 
 Result<LogPage> Store::find_logs(const LogFilter& filter, const Sort& sort, const Page& page) {
   SWINGLAB_TRY(detail::check_page(page));
-  const FilterSql where = filter_sql(filter);
   SWINGLAB_LEASE(db);
+  const FilterSql where = filter_sql(filter, db.dialect());
   SWINGLAB_BEGIN(transaction, db, Deferred);
   auto total = count_matching(db, where);
   if (!total) return std::unexpected(total.error());
@@ -138,8 +144,8 @@ Result<LogPage> Store::find_logs(const LogFilter& filter, const Sort& sort, cons
 }
 
 Result<std::vector<std::int64_t>> Store::find_log_ids(const LogFilter& filter) {
-  const FilterSql where = filter_sql(filter);
   SWINGLAB_LEASE(db);
+  const FilterSql where = filter_sql(filter, db.dialect());
   auto select = filtered(db, "SELECT id FROM logs" + where.where + " ORDER BY id", where);
   if (!select) return std::unexpected(select.error());
   return sql::collect(*select, sql::int64_column);

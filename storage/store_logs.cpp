@@ -115,16 +115,15 @@ Result<void> insert_tags(sql::Connection& db, std::int64_t log_id, const std::ve
 // The row of logs for a new record; returns its id.
 Result<std::int64_t> insert_log_row(sql::Connection& db, const LogRecord& record) {
   const LogMetadata& m = record.metadata;
-  SWINGLAB_TRY(sql::execute(
+  return sql::query_one(
       db,
       "INSERT INTO logs (content_hash, file_name, source_format, unit, device_id, platform, "
       "case_label, session_id, notes, uploaded_at, sample_count, channels, byte_size, column_mapping, "
       "time_unit, instance) "
-      "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16)",
-      record.content_hash, m.file_name, m.source_format, m.unit, m.device_id, m.platform, m.case_label,
+      "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16) RETURNING id",
+      sql::int64_column, sql::error(Kind::Io, "INSERT INTO logs returned no row"), record.content_hash, m.file_name, m.source_format, m.unit, m.device_id, m.platform, m.case_label,
       m.session_id, m.notes, record.uploaded_at, record.sample_count, codec::join_channels(record.channels),
-      record.byte_size, m.column_mapping, m.time_unit, m.instance));
-  return db.last_insert_rowid();
+      record.byte_size, m.column_mapping, m.time_unit, m.instance);
 }
 
 // The original bytes and one blob per present channel.
