@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages swinglab needs to build, run and test.
 # Idempotent: only missing packages are installed. Flags, combinable:
-#   --test  the test tools (Chromium, curl, Node.js)
+#   --test  the test tools (Chromium, curl, Node.js) and the PostgreSQL 15
+#           server that scripts/pg-cluster.sh runs a throw-away cluster of
+#           (Debian may also create and start its own main cluster on install:
+#           harmless, the tests never use it)
 #   --fuzz  clang 16 with libc++ and its sanitizer/libFuzzer runtimes (scripts/fuzz.sh)
 #   --bench the peers the benchmarks compare against, never needed by CI:
 #           numpy, scikit-image and OpenCV for bench/peers, wrk and nginx for bench/http
@@ -9,12 +12,12 @@ set -euo pipefail
 
 packages=(cmake g++ make pkg-config
   libboost-dev libsqlite3-dev libeigen3-dev nlohmann-json3-dev
-  libcli11-dev libfast-float-dev libssl-dev zlib1g-dev
+  libcli11-dev libfast-float-dev libssl-dev zlib1g-dev libpq-dev
   libgtest-dev libgmock-dev libbenchmark-dev sqlite3)
 for flag in "$@"; do
   case "$flag" in
     --test)
-      packages+=(chromium curl python3)
+      packages+=(chromium curl python3 postgresql)
       command -v npm >/dev/null 2>&1 || packages+=(nodejs npm)
       ;;
     --fuzz)

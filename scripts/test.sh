@@ -4,6 +4,10 @@
 # same suites again under ASan+UBSan (scripts/sanitize.sh), and every fuzz
 # harness for 30 s (scripts/fuzz.sh). Locally, SWINGLAB_SKIP_SANITIZE=1 and
 # SWINGLAB_SKIP_FUZZ=1 leave out the last two; .ci/run never does.
+# Before the tests, a throw-away PostgreSQL cluster is started in a temporary
+# directory (scripts/pg-cluster.sh) for the PostgreSQL storage tests, of ctest
+# and of the sanitizer stage alike; it is stopped and removed when this script
+# ends, however it ends.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -21,6 +25,21 @@ fuzz_seconds=30
 build_dir=${BUILD_DIR:-build}
 stage install-deps scripts/install-deps.sh --test
 stage build env BUILD_DIR="$build_dir" scripts/build.sh -DSWINGLAB_WERROR=ON
+
+# The PostgreSQL storage tests connect to SWINGLAB_TEST_POSTGRES_URL and, with
+# SWINGLAB_REQUIRE_POSTGRES=1, fail rather than skip without it. The stages
+# below, scripts/sanitize.sh too, inherit both.
+pg_dir=$(mktemp -d "${TMPDIR:-/tmp}/swinglab-pg.XXXXXX")
+stop_pg() { scripts/pg-cluster.sh stop "$pg_dir" || true; }
+trap stop_pg EXIT
+trap 'exit 130' INT
+trap 'exit 143' TERM
+trap 'exit 129' HUP
+start=$SECONDS
+SWINGLAB_TEST_POSTGRES_URL=$(scripts/pg-cluster.sh start "$pg_dir")
+export SWINGLAB_TEST_POSTGRES_URL SWINGLAB_REQUIRE_POSTGRES=1
+echo "stage pg-cluster: $((SECONDS - start)) s ($SWINGLAB_TEST_POSTGRES_URL)"
+
 stage ctest ctest --test-dir "$build_dir" --output-on-failure -j2 --timeout 600
 if [[ -f test/web/package.json ]]; then
   [[ -x web/install.sh ]] && stage web-install web/install.sh

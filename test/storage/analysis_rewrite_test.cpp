@@ -3,6 +3,8 @@
 // among the log's results.
 #include "storage/store.hpp"
 
+#include "test/storage/backends.hpp"
+
 #include <gtest/gtest.h>
 
 #include <stdexcept>
@@ -13,11 +15,10 @@ namespace {
 
 using Kind = StorageError::Kind;
 
-Store open_memory() {
-  auto store = Store::open(":memory:");
-  if (!store) throw std::runtime_error(store.error().message);
-  return std::move(*store);
-}
+using testing_backends::OnEachBackend;
+
+class AnalysisRewrite : public OnEachBackend {};
+SWINGLAB_ON_EACH_BACKEND(AnalysisRewrite);
 
 std::int64_t add_log(Store& store) {
   NewLog log;
@@ -27,8 +28,8 @@ std::int64_t add_log(Store& store) {
   return store.insert_log(log).value().log.id;
 }
 
-TEST(AnalysisRewrite, ReplacesTheTextAtTheRevisionItWasReadAt) {
-  Store store = open_memory();
+TEST_P(AnalysisRewrite, ReplacesTheTextAtTheRevisionItWasReadAt) {
+  Store store = open_store();
   const std::int64_t log = add_log(store);
   const AnalysisRecord saved = store.save_analysis(log, "v1", "default", R"({"a":1})").value();
   const AnalysisRecord rewritten = store.replace_analysis_result(saved.id, saved.revision, R"({"a":2})").value();
@@ -49,8 +50,8 @@ TEST(AnalysisRewrite, ReplacesTheTextAtTheRevisionItWasReadAt) {
   EXPECT_EQ(gone.error().kind, Kind::NotFound);
 }
 
-TEST(AnalysisRewrite, ARewrittenOlderResultStaysOlder) {
-  Store store = open_memory();
+TEST_P(AnalysisRewrite, ARewrittenOlderResultStaysOlder) {
+  Store store = open_store();
   const std::int64_t log = add_log(store);
   const AnalysisRecord older = store.save_analysis(log, "v1", "a", R"({"a":1})").value();
   // created_at has milliseconds: the second result is strictly newer.

@@ -3,6 +3,8 @@
 // revisions.
 #include "storage/store.hpp"
 
+#include "test/storage/backends.hpp"
+
 #include <gtest/gtest.h>
 
 #include <stdexcept>
@@ -16,11 +18,12 @@ using Kind = StorageError::Kind;
 // Long enough that no lease expires while a test runs.
 constexpr std::chrono::seconds kLease{600};
 
-Store open_memory() {
-  auto store = Store::open(":memory:");
-  if (!store) throw std::runtime_error(store.error().message);
-  return std::move(*store);
-}
+using testing_backends::OnEachBackend;
+
+class BatchCursor : public OnEachBackend {};
+SWINGLAB_ON_EACH_BACKEND(BatchCursor);
+class AnalysisRevision : public OnEachBackend {};
+SWINGLAB_ON_EACH_BACKEND(AnalysisRevision);
 
 std::int64_t add_log(Store& store, int seed) {
   NewLog log;
@@ -40,8 +43,8 @@ std::int64_t running_batch(Store& store) {
 
 NewAnalysis result(const std::string& text) { return NewAnalysis{"v1", "default", text}; }
 
-TEST(BatchCursor, StepSavesTheResultAndMovesTheCursorTogether) {
-  Store store = open_memory();
+TEST_P(BatchCursor, StepSavesTheResultAndMovesTheCursorTogether) {
+  Store store = open_store();
   const std::int64_t a = add_log(store, 1);
   const std::int64_t b = add_log(store, 2);
   const std::int64_t job = running_batch(store);
@@ -56,8 +59,8 @@ TEST(BatchCursor, StepSavesTheResultAndMovesTheCursorTogether) {
   EXPECT_EQ(store.find_analysis(b, "v1", "default").value()->result, "{\"b\":0}");
 }
 
-TEST(BatchCursor, CursorNeverMovesBackSoNoLogIsSavedTwice) {
-  Store store = open_memory();
+TEST_P(BatchCursor, CursorNeverMovesBackSoNoLogIsSavedTwice) {
+  Store store = open_store();
   const std::int64_t a = add_log(store, 1);
   const std::int64_t b = add_log(store, 2);
   const std::int64_t job = running_batch(store);
@@ -75,8 +78,8 @@ TEST(BatchCursor, CursorNeverMovesBackSoNoLogIsSavedTwice) {
   EXPECT_EQ(store.get_job(job).value().progress.done, 1);
 }
 
-TEST(BatchCursor, DeletedLogIsNotFoundWithAResultAndCountsAsSkippedWithout) {
-  Store store = open_memory();
+TEST_P(BatchCursor, DeletedLogIsNotFoundWithAResultAndCountsAsSkippedWithout) {
+  Store store = open_store();
   const std::int64_t a = add_log(store, 1);
   const std::int64_t job = running_batch(store);
   ASSERT_TRUE(store.delete_log(a).has_value());
@@ -93,8 +96,8 @@ TEST(BatchCursor, DeletedLogIsNotFoundWithAResultAndCountsAsSkippedWithout) {
   EXPECT_EQ(invalid.error().kind, Kind::Invalid);
 }
 
-TEST(BatchCursor, OnlyARunningJobRecordsSteps) {
-  Store store = open_memory();
+TEST_P(BatchCursor, OnlyARunningJobRecordsSteps) {
+  Store store = open_store();
   const std::int64_t a = add_log(store, 1);
   const JobRecord queued = store.create_job(JobKind::Reprocess, std::nullopt, "{}").value();
   EXPECT_EQ(store.record_batch_step(queued.id, {a, BatchStepKind::Skipped}).error().kind, Kind::Conflict);
@@ -102,8 +105,8 @@ TEST(BatchCursor, OnlyARunningJobRecordsSteps) {
   EXPECT_EQ(store.record_batch_step(999, {a, BatchStepKind::Skipped}).error().kind, Kind::NotFound);
 }
 
-TEST(BatchCursor, FullProgressSurvivesRequeueAndClaim) {
-  Store store = open_memory();
+TEST_P(BatchCursor, FullProgressSurvivesRequeueAndClaim) {
+  Store store = open_store();
   const std::int64_t job = running_batch(store);
   const JobProgress progress{.done = 7, .total = 12, .failed = 2, .skipped = 3, .cursor = 41, .through = 50};
   ASSERT_TRUE(store.update_job_progress(job, progress).has_value());
@@ -112,8 +115,8 @@ TEST(BatchCursor, FullProgressSurvivesRequeueAndClaim) {
   EXPECT_EQ(store.claim_next_job(kLease).value()->progress, progress);
 }
 
-TEST(BatchCursor, StepsOfAGroupAreSavedAndCountedWithTheCursorMovedOnce) {
-  Store store = open_memory();
+TEST_P(BatchCursor, StepsOfAGroupAreSavedAndCountedWithTheCursorMovedOnce) {
+  Store store = open_store();
   const std::int64_t a = add_log(store, 1);
   const std::int64_t b = add_log(store, 2);
   const std::int64_t c = add_log(store, 3);
@@ -136,8 +139,8 @@ TEST(BatchCursor, StepsOfAGroupAreSavedAndCountedWithTheCursorMovedOnce) {
   EXPECT_EQ(store.record_batch_steps(job, {}).value(), progress);
 }
 
-TEST(BatchCursor, AGroupWithADeletedLogSavesNothing) {
-  Store store = open_memory();
+TEST_P(BatchCursor, AGroupWithADeletedLogSavesNothing) {
+  Store store = open_store();
   const std::int64_t a = add_log(store, 1);
   const std::int64_t b = add_log(store, 2);
   const std::int64_t c = add_log(store, 3);
@@ -161,8 +164,8 @@ TEST(BatchCursor, AGroupWithADeletedLogSavesNothing) {
   EXPECT_EQ(store.find_analysis(c, "v1", "default").value()->result, "c");
 }
 
-TEST(BatchCursor, AGroupOutOfLogOrderIsInvalid) {
-  Store store = open_memory();
+TEST_P(BatchCursor, AGroupOutOfLogOrderIsInvalid) {
+  Store store = open_store();
   const std::int64_t a = add_log(store, 1);
   const std::int64_t b = add_log(store, 2);
   const std::int64_t job = running_batch(store);
@@ -172,8 +175,8 @@ TEST(BatchCursor, AGroupOutOfLogOrderIsInvalid) {
   EXPECT_FALSE(store.find_analysis(b, "v1", "default").value().has_value());
 }
 
-TEST(AnalysisRevision, EachReplacingSaveAddsOne) {
-  Store store = open_memory();
+TEST_P(AnalysisRevision, EachReplacingSaveAddsOne) {
+  Store store = open_store();
   const std::int64_t a = add_log(store, 1);
   EXPECT_EQ(store.save_analysis(a, "v1", "default", "one").value().revision, 1);
   EXPECT_EQ(store.save_analysis(a, "v1", "default", "two").value().revision, 2);

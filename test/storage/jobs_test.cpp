@@ -2,6 +2,8 @@
 // progress, stale-job recovery, listing, and concurrent claiming.
 #include "storage/store.hpp"
 
+#include "test/storage/backends.hpp"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -21,11 +23,10 @@ using namespace std::chrono_literals;
 // Long enough that no lease expires while a test runs.
 constexpr std::chrono::seconds kLease{600};
 
-Store open_memory() {
-  auto store = Store::open(":memory:");
-  if (!store) throw std::runtime_error(store.error().message);
-  return std::move(*store);
-}
+using testing_backends::OnEachBackend;
+
+class Jobs : public OnEachBackend {};
+SWINGLAB_ON_EACH_BACKEND(Jobs);
 
 std::int64_t add_log(Store& store, int seed) {
   NewLog log;
@@ -35,8 +36,8 @@ std::int64_t add_log(Store& store, int seed) {
   return store.insert_log(log).value().log.id;
 }
 
-TEST(Jobs, ClaimTakesOldestQueuedFirstAndCountsAttempts) {
-  Store store = open_memory();
+TEST_P(Jobs, ClaimTakesOldestQueuedFirstAndCountsAttempts) {
+  Store store = open_store();
   const std::int64_t log = add_log(store, 1);
   auto a = store.create_job(JobKind::Analyze, log, "a").value();
   auto b = store.create_job(JobKind::Reprocess, std::nullopt, "b").value();
@@ -62,8 +63,8 @@ TEST(Jobs, ClaimTakesOldestQueuedFirstAndCountsAttempts) {
   EXPECT_EQ(store.claim_next_job(kLease).value(), std::nullopt);
 }
 
-TEST(Jobs, FinishOnlyFromRunning) {
-  Store store = open_memory();
+TEST_P(Jobs, FinishOnlyFromRunning) {
+  Store store = open_store();
   auto job = store.create_job(JobKind::Analyze, std::nullopt, "{}").value();
   auto early = store.finish_job(job.id, JobOutcome::Succeeded);
   ASSERT_FALSE(early.has_value());
@@ -86,8 +87,8 @@ TEST(Jobs, FinishOnlyFromRunning) {
   EXPECT_EQ(store.finish_job(4242, JobOutcome::Succeeded).error().kind, Kind::NotFound);
 }
 
-TEST(Jobs, FailedJobKeepsItsReason) {
-  Store store = open_memory();
+TEST_P(Jobs, FailedJobKeepsItsReason) {
+  Store store = open_store();
   auto job = store.create_job(JobKind::Analyze, std::nullopt, "{}").value();
   ASSERT_TRUE(store.claim_next_job(kLease).value().has_value());
   auto failed = store.finish_job(job.id, JobOutcome::Failed, "fit: points are collinear");
@@ -97,8 +98,8 @@ TEST(Jobs, FailedJobKeepsItsReason) {
   EXPECT_EQ(store.claim_next_job(kLease).value(), std::nullopt);  // never retried
 }
 
-TEST(Jobs, RequeueReturnsRunningJobWithoutCountingTheAttempt) {
-  Store store = open_memory();
+TEST_P(Jobs, RequeueReturnsRunningJobWithoutCountingTheAttempt) {
+  Store store = open_store();
   auto job = store.create_job(JobKind::Analyze, std::nullopt, "{}").value();
   EXPECT_EQ(store.requeue_job(job.id).error().kind, Kind::Conflict);
   ASSERT_TRUE(store.claim_next_job(kLease).value().has_value());
@@ -114,8 +115,8 @@ TEST(Jobs, RequeueReturnsRunningJobWithoutCountingTheAttempt) {
   EXPECT_EQ(again->attempts, 1);
 }
 
-TEST(Jobs, ProgressAndLeaseOnlyWhileRunning) {
-  Store store = open_memory();
+TEST_P(Jobs, ProgressAndLeaseOnlyWhileRunning) {
+  Store store = open_store();
   auto job = store.create_job(JobKind::Reprocess, std::nullopt, "{}").value();
   EXPECT_EQ(store.update_job_progress(job.id, 1, 10, 0).error().kind, Kind::Conflict);
   EXPECT_EQ(store.extend_job_lease(job.id, kLease).error().kind, Kind::Conflict);
@@ -128,8 +129,8 @@ TEST(Jobs, ProgressAndLeaseOnlyWhileRunning) {
   EXPECT_EQ(store.update_job_progress(999, 1, 1, 1).error().kind, Kind::NotFound);
 }
 
-TEST(Jobs, RecoversStaleJobsAfterACrash) {
-  Store store = open_memory();
+TEST_P(Jobs, RecoversStaleJobsAfterACrash) {
+  Store store = open_store();
   const auto now = std::chrono::system_clock::now();
   const auto later = now + 1h;  // every short lease below has ended by then
   auto retry = store.create_job(JobKind::Analyze, std::nullopt, "retry", 2).value();
@@ -163,8 +164,8 @@ TEST(Jobs, RecoversStaleJobsAfterACrash) {
   EXPECT_EQ(store.recover_stale_jobs(now).value().requeued, 0);
 }
 
-TEST(Jobs, ListsNewestFirstAndCountsByState) {
-  Store store = open_memory();
+TEST_P(Jobs, ListsNewestFirstAndCountsByState) {
+  Store store = open_store();
   std::vector<std::int64_t> ids;
   for (int i = 0; i < 5; ++i) ids.push_back(store.create_job(JobKind::Analyze, std::nullopt, "{}").value().id);
   auto running = store.claim_next_job(kLease).value().value();
@@ -185,8 +186,8 @@ TEST(Jobs, ListsNewestFirstAndCountsByState) {
   EXPECT_EQ(store.list_jobs(std::nullopt, Page{.limit = 0, .offset = 0}).error().kind, Kind::Invalid);
 }
 
-TEST(Jobs, CreateRefusesUnknownLogAndBadAttempts) {
-  Store store = open_memory();
+TEST_P(Jobs, CreateRefusesUnknownLogAndBadAttempts) {
+  Store store = open_store();
   auto missing = store.create_job(JobKind::Analyze, 12345, "{}");
   ASSERT_FALSE(missing.has_value());
   EXPECT_EQ(missing.error().kind, Kind::NotFound);
@@ -197,13 +198,9 @@ TEST(Jobs, CreateRefusesUnknownLogAndBadAttempts) {
   EXPECT_EQ(job_state_from_string("paused"), std::nullopt);
 }
 
-TEST(Jobs, ConcurrentWorkersClaimEachJobOnce) {
-  const fs::path dir = fs::temp_directory_path() / ("swinglab-jobs-" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+TEST_P(Jobs, ConcurrentWorkersClaimEachJobOnce) {
   {
-    auto opened = Store::open((dir / "jobs.db").string());
-    ASSERT_TRUE(opened.has_value()) << opened.error().message;
-    Store& store = *opened;
+    Store store = open_store();
     constexpr int kJobs = 200;
     constexpr int kWorkers = 6;
     for (int i = 0; i < kJobs; ++i) ASSERT_TRUE(store.create_job(JobKind::Analyze, std::nullopt, "{}").has_value());
@@ -229,7 +226,6 @@ TEST(Jobs, ConcurrentWorkersClaimEachJobOnce) {
     EXPECT_EQ(std::set<std::int64_t>(claimed.begin(), claimed.end()).size(), static_cast<std::size_t>(kJobs));
     EXPECT_EQ(store.count_jobs_by_state().value().succeeded, kJobs);
   }
-  fs::remove_all(dir);
 }
 
 }  // namespace

@@ -72,13 +72,13 @@ bool table_exists(const std::string& path, const std::string& table) {
 }
 
 std::vector<EmbeddedMigration> embedded_plus(std::vector<EmbeddedMigration> extra) {
-  std::vector<EmbeddedMigration> all(embedded_migrations().begin(), embedded_migrations().end());
+  std::vector<EmbeddedMigration> all(embedded_sqlite_migrations().begin(), embedded_sqlite_migrations().end());
   all.insert(all.end(), extra.begin(), extra.end());
   return all;
 }
 
 TEST(Migrations, EmbeddedListIsValidAndStartsWithInitial) {
-  auto migrations = validate_migrations(embedded_migrations());
+  auto migrations = validate_migrations(embedded_sqlite_migrations());
   ASSERT_TRUE(migrations.has_value()) << migrations.error().message;
   ASSERT_FALSE(migrations->empty());
   EXPECT_EQ(migrations->front().version, 1);
@@ -126,10 +126,10 @@ TEST(Migrations, MigratesEmptyFileToLatest) {
   const std::string path = dir.file("swinglab.db");
   auto store = Store::open(path);
   ASSERT_TRUE(store.has_value()) << store.error().message;
-  const auto latest = static_cast<int>(embedded_migrations().size());
+  const auto latest = static_cast<int>(embedded_sqlite_migrations().size());
   EXPECT_EQ(store->schema_version().value(), latest);
   const auto rows = read_versions(path);
-  ASSERT_EQ(rows.size(), embedded_migrations().size());
+  ASSERT_EQ(rows.size(), embedded_sqlite_migrations().size());
   EXPECT_EQ(rows[0].version, 1);
   EXPECT_EQ(rows[0].name, "initial");
   for (const char* table : {"logs", "log_tags", "log_files", "log_samples", "analyses", "jobs"}) {
@@ -140,7 +140,7 @@ TEST(Migrations, MigratesEmptyFileToLatest) {
 TEST(Migrations, MemoryDatabaseMigratesToLatest) {
   auto store = Store::open(":memory:");
   ASSERT_TRUE(store.has_value()) << store.error().message;
-  EXPECT_EQ(store->schema_version().value(), static_cast<int>(embedded_migrations().size()));
+  EXPECT_EQ(store->schema_version().value(), static_cast<int>(embedded_sqlite_migrations().size()));
   EXPECT_EQ(store->count_logs().value(), 0);
 }
 
@@ -160,7 +160,7 @@ TEST(Migrations, AppliesOnlyWhatIsMissing) {
   const std::string path = dir.file("swinglab.db");
   ASSERT_TRUE(Store::open(path).has_value());
   const auto before = read_versions(path);
-  const auto next = static_cast<int>(embedded_migrations().size()) + 1;
+  const auto next = static_cast<int>(embedded_sqlite_migrations().size()) + 1;
   char name[32];
   std::snprintf(name, sizeof name, "%04d_extra_table.sql", next);
   const std::string file_name = name;
@@ -178,7 +178,7 @@ TEST(Migrations, AppliesOnlyWhatIsMissing) {
 TEST(Migrations, RefusesDatabaseNewerThanBinary) {
   TempDir dir;
   const std::string path = dir.file("swinglab.db");
-  const auto next = static_cast<int>(embedded_migrations().size()) + 1;
+  const auto next = static_cast<int>(embedded_sqlite_migrations().size()) + 1;
   char name[32];
   std::snprintf(name, sizeof name, "%04d_from_the_future.sql", next);
   const std::string file_name = name;
@@ -198,7 +198,7 @@ TEST(Migrations, FailedMigrationLeavesNothingBehind) {
   TempDir dir;
   const std::string path = dir.file("swinglab.db");
   ASSERT_TRUE(Store::open(path).has_value());
-  const auto next = static_cast<int>(embedded_migrations().size()) + 1;
+  const auto next = static_cast<int>(embedded_sqlite_migrations().size()) + 1;
   char name[32];
   std::snprintf(name, sizeof name, "%04d_broken.sql", next);
   const std::string file_name = name;
@@ -208,7 +208,7 @@ TEST(Migrations, FailedMigrationLeavesNothingBehind) {
   ASSERT_FALSE(store.has_value());
   EXPECT_NE(store.error().message.find("broken failed"), std::string::npos) << store.error().message;
   EXPECT_FALSE(table_exists(path, "half"));
-  EXPECT_EQ(read_versions(path).size(), embedded_migrations().size());
+  EXPECT_EQ(read_versions(path).size(), embedded_sqlite_migrations().size());
 }
 
 TEST(Migrations, RefusesMigrationRenamedAfterApplying) {

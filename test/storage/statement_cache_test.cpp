@@ -1,4 +1,4 @@
-// The compiled-statement cache of sql::Connection: a statement taken back from
+// The compiled-statement cache of sql::SqliteConnection: a statement taken back from
 // the cache reads fresh bindings, two live statements of one text stay apart,
 // a schema change between uses is seen, and a released statement holds no read.
 #include "storage/sqlite_db.hpp"
@@ -22,7 +22,7 @@ class StatementCache : public ::testing::Test {
     path_ = std::filesystem::path(::testing::TempDir()) /
             ("statement_cache_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + ".db");
     std::filesystem::remove(path_);
-    auto opened = Connection::open(path_.string(), std::chrono::milliseconds(1000));
+    auto opened = SqliteConnection::open(path_.string(), std::chrono::milliseconds(1000));
     ASSERT_TRUE(opened) << opened.error().message;
     db_ = std::move(*opened);
     ASSERT_TRUE(db_->exec("CREATE TABLE t (k INTEGER PRIMARY KEY, v TEXT NOT NULL)"));
@@ -72,7 +72,7 @@ class StatementCache : public ::testing::Test {
   }
 
   std::filesystem::path path_;
-  std::unique_ptr<Connection> db_;
+  std::unique_ptr<SqliteConnection> db_;
 };
 
 TEST_F(StatementCache, AReusedStatementReadsItsNewBindingsAndIsCompiledOnce) {

@@ -4,6 +4,8 @@
 
 #include "ingest/parse.hpp"
 
+#include "test/storage/backends.hpp"
+
 #include <gtest/gtest.h>
 
 #include <sys/mman.h>
@@ -60,11 +62,10 @@ NewLog make_log(int seed, std::size_t samples = 16) {
   return log;
 }
 
-Store open_memory() {
-  auto store = Store::open(":memory:");
-  if (!store) throw std::runtime_error(store.error().message);
-  return std::move(*store);
-}
+using testing_backends::OnEachBackend;
+
+class Archive : public OnEachBackend {};
+SWINGLAB_ON_EACH_BACKEND(Archive);
 
 std::int64_t insert(Store& store, const NewLog& log) {
   auto outcome = store.insert_log(log);
@@ -105,8 +106,8 @@ TEST(Store, RealLogRoundTripsBytesAndSamples) {
   EXPECT_EQ(*stored, outcome->log);
 }
 
-TEST(Store, ContentHashIsSha256OfTheBytes) {
-  Store store = open_memory();
+TEST_P(Archive, ContentHashIsSha256OfTheBytes) {
+  Store store = open_store();
   NewLog log = make_log(1);
   log.bytes = "abc";  // FIPS 180-2 test vector
   auto outcome = store.insert_log(log);
@@ -114,8 +115,8 @@ TEST(Store, ContentHashIsSha256OfTheBytes) {
   EXPECT_EQ(outcome->log.content_hash, "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
 }
 
-TEST(Store, BorrowedBytesAreStoredAsOwnedOnes) {
-  Store store = open_memory();
+TEST_P(Archive, BorrowedBytesAreStoredAsOwnedOnes) {
+  Store store = open_store();
   NewLog log = make_log(3);
   const std::string original = "t,mx,my\n# borrowed\n";
   log.bytes = LogBytes::borrowed(original);
@@ -130,8 +131,8 @@ TEST(Store, BorrowedBytesAreStoredAsOwnedOnes) {
   EXPECT_TRUE(again->duplicate);
 }
 
-TEST(Store, AFileLargerThanTheArchiveKeepsIsRefusedBeforeAnyWrite) {
-  Store store = open_memory();
+TEST_P(Archive, AFileLargerThanTheArchiveKeepsIsRefusedBeforeAnyWrite) {
+  Store store = open_store();
   // Address space only: the pages are never touched, the refusal comes first.
   const std::size_t size = kMaxStoredBytes + 1;
   void* pages = ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE | MAP_ANONYMOUS | MAP_NORESERVE, -1, 0);
@@ -148,8 +149,8 @@ TEST(Store, AFileLargerThanTheArchiveKeepsIsRefusedBeforeAnyWrite) {
   EXPECT_EQ(listed->total, 0);
 }
 
-TEST(Store, SamplesAreBitIdentical) {
-  Store store = open_memory();
+TEST_P(Archive, SamplesAreBitIdentical) {
+  Store store = open_store();
   NewLog log = make_log(2, 8);
   log.samples[Channel::mx] = {-0.0,
                               std::numeric_limits<double>::denorm_min(),
@@ -178,8 +179,8 @@ TEST(Store, SamplesAreBitIdentical) {
             (std::vector<Channel>{Channel::t, Channel::mx, Channel::my, Channel::heading_ref}));
 }
 
-TEST(Store, DuplicateReturnsSameLogAndListsMetadataDifferences) {
-  Store store = open_memory();
+TEST_P(Archive, DuplicateReturnsSameLogAndListsMetadataDifferences) {
+  Store store = open_store();
   NewLog first = make_log(3);
   first.metadata.device_id = "hmr-1";
   first.metadata.tags = {"lab"};
@@ -211,8 +212,8 @@ TEST(Store, DuplicateReturnsSameLogAndListsMetadataDifferences) {
   EXPECT_TRUE(identical->metadata_differences.empty());
 }
 
-TEST(Store, InsertWithAnalysisQueuesJobInSameTransaction) {
-  Store store = open_memory();
+TEST_P(Archive, InsertWithAnalysisQueuesJobInSameTransaction) {
+  Store store = open_store();
   NewLog log = make_log(4);
   log.enqueue_analysis = true;
   log.analysis_payload = R"({"parameters":"default"})";
@@ -228,8 +229,8 @@ TEST(Store, InsertWithAnalysisQueuesJobInSameTransaction) {
   EXPECT_EQ(*latest, outcome->job);
 }
 
-TEST(Store, RejectsBadInputAndStoresNothing) {
-  Store store = open_memory();
+TEST_P(Archive, RejectsBadInputAndStoresNothing) {
+  Store store = open_store();
   auto expect_invalid = [&](const NewLog& log, const std::string& message) {
     auto outcome = store.insert_log(log);
     ASSERT_FALSE(outcome.has_value()) << message;
@@ -260,9 +261,12 @@ TEST(Store, RejectsBadInputAndStoresNothing) {
   EXPECT_EQ(store.count_jobs_by_state().value(), JobCounts{});
 }
 
-class StoreQueries : public ::testing::Test {
+class StoreQueries : public OnEachBackend {
  protected:
   void SetUp() override {
+    OnEachBackend::SetUp();
+    if (IsSkipped() || HasFatalFailure()) return;
+    holder.emplace(open_store());
     // Five logs, two devices, two sessions; uploaded a day apart.
     const char* devices[] = {"hmr-1", "hmr-1", "hmr-2", "hmr-2", "hmr-1"};
     const char* cases[] = {"original", "hard_iron", "soft_iron", "combined", "original"};
@@ -276,7 +280,7 @@ class StoreQueries : public ::testing::Test {
       log.metadata.tags = i % 2 == 0 ? std::vector<std::string>{"even", "paper"}
                                      : std::vector<std::string>{"odd"};
       log.uploaded_at = "2026-12-0" + std::to_string(i + 1) + "T10:00:00.000Z";
-      ids.push_back(insert(store, log));
+      ids.push_back(insert(store(), log));
     }
   }
 
@@ -286,124 +290,127 @@ class StoreQueries : public ::testing::Test {
     return out;
   }
 
-  Store store = open_memory();
+  Store& store() { return *holder; }
+
+  std::optional<Store> holder;
   std::vector<std::int64_t> ids;
 };
+SWINGLAB_ON_EACH_BACKEND(StoreQueries);
 
-TEST_F(StoreQueries, FiltersCombineAndCount) {
-  auto page = store.find_logs(LogFilter{.device = "hmr-1"});
+TEST_P(StoreQueries, FiltersCombineAndCount) {
+  auto page = store().find_logs(LogFilter{.device = "hmr-1"});
   ASSERT_TRUE(page.has_value());
   EXPECT_EQ(page->total, 3);
   EXPECT_EQ(ids_of(*page), (std::vector<std::int64_t>{ids[4], ids[1], ids[0]}));  // newest first
 
-  page = store.find_logs(LogFilter{.device = "hmr-1", .session = "ship"});
+  page = store().find_logs(LogFilter{.device = "hmr-1", .session = "ship"});
   EXPECT_EQ(ids_of(*page), (std::vector<std::int64_t>{ids[4]}));
-  page = store.find_logs(LogFilter{.case_label = "soft_iron"});
+  page = store().find_logs(LogFilter{.case_label = "soft_iron"});
   EXPECT_EQ(ids_of(*page), (std::vector<std::int64_t>{ids[2]}));
-  page = store.find_logs(LogFilter{.platform = "vessel"});
+  page = store().find_logs(LogFilter{.platform = "vessel"});
   EXPECT_EQ(page->total, 2);
-  page = store.find_logs(LogFilter{.tag = "paper"}, Sort{SortField::Id, false});
+  page = store().find_logs(LogFilter{.tag = "paper"}, Sort{SortField::Id, false});
   EXPECT_EQ(ids_of(*page), (std::vector<std::int64_t>{ids[0], ids[2], ids[4]}));
-  page = store.find_logs(LogFilter{.uploaded_from = "2026-12-02T10:00:00.000Z",
+  page = store().find_logs(LogFilter{.uploaded_from = "2026-12-02T10:00:00.000Z",
                                    .uploaded_to = "2026-12-04T10:00:00.000Z"},
                          Sort{SortField::UploadedAt, false});
   EXPECT_EQ(ids_of(*page), (std::vector<std::int64_t>{ids[1], ids[2]}));
-  page = store.find_logs(LogFilter{.device = "nobody"});
+  page = store().find_logs(LogFilter{.device = "nobody"});
   EXPECT_EQ(page->total, 0);
   EXPECT_TRUE(page->rows.empty());
   EXPECT_EQ(page->rows.size(), 0U);
-  auto all = store.find_log_ids(LogFilter{.tag = "odd"});
+  auto all = store().find_log_ids(LogFilter{.tag = "odd"});
   ASSERT_TRUE(all.has_value());
   EXPECT_EQ(*all, (std::vector<std::int64_t>{ids[1], ids[3]}));
 }
 
-TEST_F(StoreQueries, SortsAndPaginatesWithTotal) {
-  auto page = store.find_logs({}, Sort{SortField::SampleCount, true}, Page{.limit = 2, .offset = 0});
+TEST_P(StoreQueries, SortsAndPaginatesWithTotal) {
+  auto page = store().find_logs({}, Sort{SortField::SampleCount, true}, Page{.limit = 2, .offset = 0});
   ASSERT_TRUE(page.has_value());
   EXPECT_EQ(page->total, 5);
   EXPECT_EQ(ids_of(*page), (std::vector<std::int64_t>{ids[4], ids[3]}));
-  page = store.find_logs({}, Sort{SortField::SampleCount, true}, Page{.limit = 2, .offset = 4});
+  page = store().find_logs({}, Sort{SortField::SampleCount, true}, Page{.limit = 2, .offset = 4});
   EXPECT_EQ(page->total, 5);
   EXPECT_EQ(ids_of(*page), (std::vector<std::int64_t>{ids[0]}));
-  page = store.find_logs({}, Sort{SortField::CaseLabel, false}, Page{.limit = 10, .offset = 0});
+  page = store().find_logs({}, Sort{SortField::CaseLabel, false}, Page{.limit = 10, .offset = 0});
   // combined, hard_iron, original (ids 0 then 4), soft_iron.
   EXPECT_EQ(ids_of(*page), (std::vector<std::int64_t>{ids[3], ids[1], ids[0], ids[4], ids[2]}));
   EXPECT_EQ(page->rows[0].metadata.tags, (std::vector<std::string>{"odd"}));
 
-  auto bad = store.find_logs({}, {}, Page{.limit = 0, .offset = 0});
+  auto bad = store().find_logs({}, {}, Page{.limit = 0, .offset = 0});
   ASSERT_FALSE(bad.has_value());
   EXPECT_EQ(bad.error().kind, Kind::Invalid);
-  bad = store.find_logs({}, {}, Page{.limit = 5, .offset = -1});
+  bad = store().find_logs({}, {}, Page{.limit = 5, .offset = -1});
   EXPECT_EQ(bad.error().kind, Kind::Invalid);
   EXPECT_EQ(sort_field_from_string("sample_count"), SortField::SampleCount);
   EXPECT_EQ(sort_field_from_string("content_hash; DROP TABLE logs"), std::nullopt);
 }
 
-TEST_F(StoreQueries, TextSearchTreatsWildcardsLiterally) {
-  ASSERT_TRUE(store.update_log_metadata(ids[1], LogPatch{.notes = "magnet at 50% power"}).has_value());
-  ASSERT_TRUE(store.update_log_metadata(ids[2], LogPatch{.notes = "magnet at 505 mm"}).has_value());
-  auto page = store.find_logs(LogFilter{.text = "50%"});
+TEST_P(StoreQueries, TextSearchTreatsWildcardsLiterally) {
+  ASSERT_TRUE(store().update_log_metadata(ids[1], LogPatch{.notes = "magnet at 50% power"}).has_value());
+  ASSERT_TRUE(store().update_log_metadata(ids[2], LogPatch{.notes = "magnet at 505 mm"}).has_value());
+  auto page = store().find_logs(LogFilter{.text = "50%"});
   ASSERT_TRUE(page.has_value());
   EXPECT_EQ(ids_of(*page), (std::vector<std::int64_t>{ids[1]}));
-  page = store.find_logs(LogFilter{.text = "MAGNET"});
+  page = store().find_logs(LogFilter{.text = "MAGNET"});
   EXPECT_EQ(page->total, 2);
-  page = store.find_logs(LogFilter{.text = "swing-10_"});
+  page = store().find_logs(LogFilter{.text = "swing-10_"});
   EXPECT_EQ(page->total, 0);
-  page = store.find_logs(LogFilter{.text = "swing-103"});  // file name
+  page = store().find_logs(LogFilter{.text = "swing-103"});  // file name
   EXPECT_EQ(ids_of(*page), (std::vector<std::int64_t>{ids[3]}));
 }
 
-TEST_F(StoreQueries, LogsInSessionOldestFirst) {
-  auto logs = store.logs_in_session("lab");
+TEST_P(StoreQueries, LogsInSessionOldestFirst) {
+  auto logs = store().logs_in_session("lab");
   ASSERT_TRUE(logs.has_value());
   ASSERT_EQ(logs->size(), 3U);
   EXPECT_EQ((*logs)[0].id, ids[0]);
   EXPECT_EQ((*logs)[2].id, ids[2]);
-  EXPECT_TRUE(store.logs_in_session("none").value().empty());
+  EXPECT_TRUE(store().logs_in_session("none").value().empty());
 }
 
-TEST_F(StoreQueries, UpdateChangesOnlyGivenFields) {
-  auto before = store.get_log(ids[0]).value();
-  auto updated = store.update_log_metadata(ids[0], LogPatch{.case_label = "hard_iron",
+TEST_P(StoreQueries, UpdateChangesOnlyGivenFields) {
+  auto before = store().get_log(ids[0]).value();
+  auto updated = store().update_log_metadata(ids[0], LogPatch{.case_label = "hard_iron",
                                                             .tags = std::vector<std::string>{"z", "a", "z"}});
   ASSERT_TRUE(updated.has_value()) << updated.error().message;
   EXPECT_EQ(updated->metadata.case_label, "hard_iron");
   EXPECT_EQ(updated->metadata.tags, (std::vector<std::string>{"a", "z"}));
   EXPECT_EQ(updated->metadata.device_id, before.metadata.device_id);
   EXPECT_EQ(updated->content_hash, before.content_hash);
-  EXPECT_EQ(store.find_logs(LogFilter{.tag = "paper"})->total, 2);
-  EXPECT_EQ(store.get_log(ids[0]).value(), *updated);
+  EXPECT_EQ(store().find_logs(LogFilter{.tag = "paper"})->total, 2);
+  EXPECT_EQ(store().get_log(ids[0]).value(), *updated);
 
-  auto missing = store.update_log_metadata(9999, LogPatch{.notes = "x"});
+  auto missing = store().update_log_metadata(9999, LogPatch{.notes = "x"});
   ASSERT_FALSE(missing.has_value());
   EXPECT_EQ(missing.error().kind, Kind::NotFound);
-  auto bad = store.update_log_metadata(ids[0], LogPatch{.tags = std::vector<std::string>{""}});
+  auto bad = store().update_log_metadata(ids[0], LogPatch{.tags = std::vector<std::string>{""}});
   EXPECT_EQ(bad.error().kind, Kind::Invalid);
 }
 
-TEST_F(StoreQueries, DeleteCascadesToBytesSamplesAnalysesAndJobs) {
+TEST_P(StoreQueries, DeleteCascadesToBytesSamplesAnalysesAndJobs) {
   const std::int64_t id = ids[2];
-  ASSERT_TRUE(store.save_analysis(id, "1", "default", "{}").has_value());
-  auto job = store.create_job(JobKind::Analyze, id, "{}");
+  ASSERT_TRUE(store().save_analysis(id, "1", "default", "{}").has_value());
+  auto job = store().create_job(JobKind::Analyze, id, "{}");
   ASSERT_TRUE(job.has_value());
-  ASSERT_TRUE(store.delete_log(id).has_value());
+  ASSERT_TRUE(store().delete_log(id).has_value());
 
-  EXPECT_EQ(store.get_log(id).error().kind, Kind::NotFound);
-  EXPECT_EQ(store.load_original(id).error().kind, Kind::NotFound);
-  EXPECT_EQ(store.load_samples(id).error().kind, Kind::NotFound);
-  EXPECT_EQ(store.find_analysis(id, "1", "default").error().kind, Kind::NotFound);
-  EXPECT_EQ(store.get_job(job->id).error().kind, Kind::NotFound);
-  EXPECT_EQ(store.find_logs(LogFilter{.tag = "paper"})->total, 2);
-  EXPECT_EQ(store.count_logs().value(), 4);
-  EXPECT_EQ(store.delete_log(id).error().kind, Kind::NotFound);
+  EXPECT_EQ(store().get_log(id).error().kind, Kind::NotFound);
+  EXPECT_EQ(store().load_original(id).error().kind, Kind::NotFound);
+  EXPECT_EQ(store().load_samples(id).error().kind, Kind::NotFound);
+  EXPECT_EQ(store().find_analysis(id, "1", "default").error().kind, Kind::NotFound);
+  EXPECT_EQ(store().get_job(job->id).error().kind, Kind::NotFound);
+  EXPECT_EQ(store().find_logs(LogFilter{.tag = "paper"})->total, 2);
+  EXPECT_EQ(store().count_logs().value(), 4);
+  EXPECT_EQ(store().delete_log(id).error().kind, Kind::NotFound);
   // The same bytes can be uploaded again once deleted.
-  auto again = store.insert_log(make_log(102, 12));
+  auto again = store().insert_log(make_log(102, 12));
   ASSERT_TRUE(again.has_value());
   EXPECT_FALSE(again->duplicate);
 }
 
-TEST(Store, AnalysisSaveIsIdempotentPerKey) {
-  Store store = open_memory();
+TEST_P(Archive, AnalysisSaveIsIdempotentPerKey) {
+  Store store = open_store();
   const std::int64_t id = insert(store, make_log(20));
   EXPECT_EQ(store.latest_analysis(id, "1").value(), std::nullopt);
   auto first = store.save_analysis(id, "1", "default", R"({"rx":1})");
@@ -425,8 +432,8 @@ TEST(Store, AnalysisSaveIsIdempotentPerKey) {
   EXPECT_EQ(store.save_analysis(777, "1", "default", "{}").error().kind, Kind::NotFound);
 }
 
-TEST(Store, LatestAnalysisAndItsStampTellAMissingLogFromAMissingResult) {
-  Store store = open_memory();
+TEST_P(Archive, LatestAnalysisAndItsStampTellAMissingLogFromAMissingResult) {
+  Store store = open_store();
   const std::int64_t id = insert(store, make_log(21));
   EXPECT_EQ(store.latest_analysis(id + 100, "1").error().kind, Kind::NotFound);
   EXPECT_EQ(store.latest_analysis_stamp(id + 100, "1").error().kind, Kind::NotFound);
