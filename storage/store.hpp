@@ -174,6 +174,8 @@ struct JobRecord {
   std::optional<std::string> started_at;
   std::optional<std::string> finished_at;
   std::optional<std::string> lease_expires_at;
+  // A part of a split batch (split_batch_job): the batch job it belongs to.
+  std::optional<std::int64_t> parent_id;
 
   friend bool operator==(const JobRecord&, const JobRecord&) = default;
 };
@@ -440,6 +442,19 @@ class Store {
   // does each (a batch outside the job queue). All or nothing: NotFound when
   // any step names a deleted log.
   Result<void> save_batch_results(std::span<const BatchStep> steps);
+  // Splits a running batch job into parts that any worker of any server may
+  // claim, in one transaction: one queued reprocess job per element of parts,
+  // with the parent's payload and that progress (its scope: the logs after its
+  // cursor up to its through, total of them), and parent_id = id. The parent
+  // keeps running, its progress the parts' scope summed (cursor none, through
+  // the last part's), and from then on every step a part records, and every
+  // change of a part's counts, is added to the parent's counts in the same
+  // transaction. Returns the parts in log order. Conflict if the job is not
+  // running or was split before; Invalid for no parts, parts out of log order,
+  // or a part without a through; NotFound.
+  Result<std::vector<JobRecord>> split_batch_job(std::int64_t id, std::span<const JobProgress> parts);
+  // The parts of a split batch job, in log order; empty for any other job.
+  Result<std::vector<JobRecord>> batch_parts(std::int64_t id);
   // Pushes a running job's lease to now + lease (long batch jobs). Conflict/NotFound.
   Result<void> extend_job_lease(std::int64_t id, std::chrono::seconds lease);
   // At startup: running jobs whose lease ended before now go back to queued

@@ -22,7 +22,7 @@ using sql::not_found;
 constexpr const char* kJobColumns =
     "id, kind, state, log_id, payload, attempts, max_attempts, error, progress_done, progress_total, "
     "progress_failed, created_at, started_at, finished_at, lease_expires_at, progress_skipped, "
-    "progress_cursor, progress_through";
+    "progress_cursor, progress_through, parent_id";
 
 std::string select_jobs(const char* rest) { return std::string("SELECT ") + kJobColumns + " FROM jobs " + rest; }
 std::string returning_job(const char* statement) { return std::string(statement) + " RETURNING " + kJobColumns; }
@@ -58,6 +58,7 @@ Result<JobRecord> read_job_row(const sql::Statement& row) {
   job.started_at = row.optional_text_at(12);
   job.finished_at = row.optional_text_at(13);
   job.lease_expires_at = row.optional_text_at(14);
+  job.parent_id = row.optional_int64_at(18);
   return job;
 }
 
@@ -125,6 +126,44 @@ Result<std::optional<JobRecord>> claim_skipping_locked(sql::Connection& db, std:
                     "lease_expires_at = ?2, error = NULL WHERE state = 'queued' AND id = (SELECT id FROM jobs "
                     "WHERE state = 'queued' ORDER BY created_at, id LIMIT 1 FOR UPDATE SKIP LOCKED)"),
       read_job_row, codec::now_text(), codec::lease_end(lease));
+}
+
+// Adds a part's change of counts to the batch job it belongs to, if any
+// (split_batch_job), inside the caller's transaction.
+Result<void> add_to_parent(sql::Connection& db, std::int64_t part_id, const JobProgress& change) {
+  return sql::execute(db,
+                      "UPDATE jobs SET progress_done = progress_done + ?2, progress_total = progress_total + ?3, "
+                      "progress_failed = progress_failed + ?4, progress_skipped = progress_skipped + ?5 "
+                      "WHERE id = (SELECT parent_id FROM jobs WHERE id = ?1)",
+                      part_id, change.done, change.total, change.failed, change.skipped);
+}
+
+JobProgress difference(const JobProgress& after, const JobProgress& before) {
+  return JobProgress{after.done - before.done, after.total - before.total, after.failed - before.failed,
+                     after.skipped - before.skipped};
+}
+
+// Invalid unless there are parts, each with a through, in ascending log order.
+Result<void> check_parts(std::span<const JobProgress> parts) {
+  if (parts.empty()) return std::unexpected(error(Kind::Invalid, "a batch is split into one part or more"));
+  for (std::size_t i = 0; i < parts.size(); ++i) {
+    if (!parts[i].through) return std::unexpected(error(Kind::Invalid, "every part of a batch names its last log"));
+    const bool after_previous = i == 0 || (parts[i].cursor && *parts[i].cursor >= *parts[i - 1].through);
+    if (!after_previous || (parts[i].cursor && *parts[i].cursor >= *parts[i].through)) {
+      return std::unexpected(error(Kind::Invalid, "the parts of a batch must cover ascending, disjoint log ranges"));
+    }
+  }
+  return {};
+}
+
+Result<JobRecord> insert_part(sql::Connection& db, const JobRecord& parent, const JobProgress& part) {
+  return sql::query_one(
+      db,
+      returning_job("INSERT INTO jobs (kind, state, payload, max_attempts, created_at, parent_id, progress_total, "
+                    "progress_cursor, progress_through) VALUES (?1, 'queued', ?2, ?3, ?4, ?5, ?6, ?7, ?8)"),
+      read_job_row, error(Kind::Io, "INSERT INTO jobs returned no row"), to_string(JobKind::Reprocess),
+      parent.payload, std::int64_t{parent.max_attempts}, codec::now_text(), parent.id, part.total, part.cursor,
+      part.through);
 }
 
 }  // namespace
@@ -266,6 +305,10 @@ Result<void> Store::update_job_progress(std::int64_t id, const JobProgress& prog
   SWINGLAB_LEASE(db);
   SWINGLAB_BEGIN(transaction, db, Immediate);
   SWINGLAB_TRY(require_running(db, id, "update the progress of"));
+  const std::string select = "SELECT " + std::string(kProgressColumns) + " FROM jobs WHERE id = ?1";
+  auto before = sql::query_one(db, select, read_progress_row, not_found("job", id), id);
+  if (!before) return std::unexpected(before.error());
+  SWINGLAB_TRY(add_to_parent(db, id, difference(progress, *before)));
   return sql::commit(*transaction,
                      sql::execute(db,
                                   "UPDATE jobs SET progress_done = ?2, progress_total = ?3, progress_failed = ?4, "
@@ -290,6 +333,7 @@ Result<JobProgress> Store::record_batch_steps(std::int64_t job_id, std::span<con
   SWINGLAB_TRY(require_before_cursor(db, job_id, steps.front().log_id));
   SWINGLAB_TRY(detail::upsert_step_results(db, steps));
   const JobProgress counts = advanced({}, steps);
+  SWINGLAB_TRY(add_to_parent(db, job_id, counts));
   const std::string update =
       "UPDATE jobs SET progress_cursor = ?2, progress_done = progress_done + ?3, "
       "progress_failed = progress_failed + ?4, progress_skipped = progress_skipped + ?5 WHERE id = ?1 RETURNING " +
@@ -298,6 +342,39 @@ Result<JobProgress> Store::record_batch_steps(std::int64_t job_id, std::span<con
                      sql::query_one(db, update, read_progress_row,
                                     error(Kind::Io, "recording a batch step returned no row"), job_id,
                                     steps.back().log_id, counts.done, counts.failed, counts.skipped));
+}
+
+Result<std::vector<JobRecord>> Store::split_batch_job(std::int64_t id, std::span<const JobProgress> parts) {
+  SWINGLAB_TRY(check_parts(parts));
+  SWINGLAB_LEASE(db);
+  SWINGLAB_BEGIN(transaction, db, Immediate);
+  SWINGLAB_TRY(require_running(db, id, "split"));
+  auto split_before = sql::query_one(db, "SELECT count(*) FROM jobs WHERE parent_id = ?1", sql::int64_column,
+                                     error(Kind::Io, "SELECT count(*) returned no row"), id);
+  if (!split_before) return std::unexpected(split_before.error());
+  if (*split_before > 0) {
+    return std::unexpected(error(Kind::Conflict, "job " + std::to_string(id) + " was split into parts before"));
+  }
+  auto parent = sql::query_one(db, select_jobs("WHERE id = ?1"), read_job_row, not_found("job", id), id);
+  if (!parent) return std::unexpected(parent.error());
+  std::vector<JobRecord> out;
+  std::int64_t total = 0;
+  for (const JobProgress& part : parts) {
+    auto inserted = insert_part(db, *parent, part);
+    if (!inserted) return std::unexpected(inserted.error());
+    out.push_back(std::move(*inserted));
+    total += part.total;
+  }
+  SWINGLAB_TRY(sql::execute(db,
+                            "UPDATE jobs SET progress_done = 0, progress_total = ?2, progress_failed = 0, "
+                            "progress_skipped = 0, progress_cursor = NULL, progress_through = ?3 WHERE id = ?1",
+                            id, total, parts.back().through));
+  return sql::commit(*transaction, Result<std::vector<JobRecord>>(std::move(out)));
+}
+
+Result<std::vector<JobRecord>> Store::batch_parts(std::int64_t id) {
+  SWINGLAB_LEASE(db);
+  return sql::query_all(db, select_jobs("WHERE parent_id = ?1 ORDER BY id"), read_job_row, id);
 }
 
 Result<void> Store::extend_job_lease(std::int64_t id, std::chrono::seconds lease) {

@@ -175,6 +175,63 @@ TEST_P(BatchCursor, AGroupOutOfLogOrderIsInvalid) {
   EXPECT_FALSE(store.find_analysis(b, "v1", "default").value().has_value());
 }
 
+class BatchParts : public OnEachBackend {};
+SWINGLAB_ON_EACH_BACKEND(BatchParts);
+
+TEST_P(BatchParts, APartsStepsAndCountsAddToItsBatch) {
+  Store store = open_store();
+  std::vector<std::int64_t> logs;
+  for (int i = 0; i < 5; ++i) logs.push_back(add_log(store, 10 + i));
+  const std::int64_t batch = running_batch(store);
+  // Logs 0-2 in the first part, 3-4 in the second.
+  const std::vector<JobProgress> scopes = {JobProgress{.total = 3, .through = logs[2]},
+                                           JobProgress{.total = 2, .cursor = logs[2], .through = logs[4]}};
+  const std::vector<JobRecord> parts = store.split_batch_job(batch, scopes).value();
+  ASSERT_EQ(parts.size(), 2U);
+  EXPECT_EQ(parts[0].parent_id, batch);
+  EXPECT_EQ(parts[1].state, JobState::Queued);
+  EXPECT_EQ(parts[1].progress, scopes[1]);
+  EXPECT_EQ(store.batch_parts(batch).value(), parts);
+  EXPECT_EQ(store.get_job(batch).value().progress, (JobProgress{.total = 5, .through = logs[4]}));
+  EXPECT_EQ(store.split_batch_job(batch, scopes).error().kind, Kind::Conflict);
+
+  // Both parts are claimed (by any worker) and record their logs.
+  const JobRecord first = store.claim_next_job(kLease).value().value();
+  const JobRecord second = store.claim_next_job(kLease).value().value();
+  EXPECT_EQ(first.id, parts[0].id);
+  EXPECT_EQ(second.id, parts[1].id);
+  ASSERT_TRUE(store.record_batch_step(second.id, {logs[3], BatchStepKind::Failed, result("{}")}).has_value());
+  const std::vector<BatchStep> steps = {{logs[0], BatchStepKind::Analysed, result("{}")},
+                                        {logs[1], BatchStepKind::Skipped}};
+  auto recorded = store.record_batch_steps(first.id, steps);
+  ASSERT_TRUE(recorded.has_value()) << recorded.error().message;
+  // A resumed part rewrites its counts: only the change reaches the batch.
+  JobProgress rewritten = store.get_job(second.id).value().progress;
+  rewritten.skipped += 1;
+  ASSERT_TRUE(store.update_job_progress(second.id, rewritten).has_value());
+  EXPECT_EQ(store.get_job(batch).value().progress,
+            (JobProgress{.done = 2, .total = 5, .failed = 1, .skipped = 2, .through = logs[4]}));
+  EXPECT_TRUE(store.batch_parts(parts[0].id).value().empty());  // a part has no parts
+}
+
+TEST_P(BatchParts, PartsMustCoverAscendingDisjointRangesOfARunningJob) {
+  Store store = open_store();
+  const std::int64_t a = add_log(store, 1);
+  const std::int64_t b = add_log(store, 2);
+  const JobRecord queued = store.create_job(JobKind::Reprocess, std::nullopt, "{}").value();
+  const std::vector<JobProgress> one = {JobProgress{.total = 2, .through = b}};
+  EXPECT_EQ(store.split_batch_job(queued.id, one).error().kind, Kind::Conflict);
+  const std::int64_t batch = store.claim_next_job(kLease).value().value().id;
+  ASSERT_EQ(batch, queued.id);
+  EXPECT_EQ(store.split_batch_job(batch, {}).error().kind, Kind::Invalid);
+  const std::vector<JobProgress> overlapping = {JobProgress{.total = 2, .through = b},
+                                                JobProgress{.total = 1, .cursor = a, .through = b}};
+  EXPECT_EQ(store.split_batch_job(batch, overlapping).error().kind, Kind::Invalid);
+  const std::vector<JobProgress> open_ended = {JobProgress{.total = 2}};
+  EXPECT_EQ(store.split_batch_job(batch, open_ended).error().kind, Kind::Invalid);
+  EXPECT_TRUE(store.batch_parts(batch).value().empty());
+}
+
 TEST_P(AnalysisRevision, EachReplacingSaveAddsOne) {
   Store store = open_store();
   const std::int64_t a = add_log(store, 1);
