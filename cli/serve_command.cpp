@@ -34,6 +34,23 @@ void add_serve_command(CLI::App& app) {
       ->envname("SWINGLAB_WORKERS")
       ->check(CLI::Range(1, 64))
       ->capture_default_str();
+  auto job_lease = std::make_shared<long long>(config->job_lease.count());
+  serve->add_option("--job-lease", *job_lease,
+                    "Seconds a claimed job stays this server's without a renewal; after a crash another server "
+                    "takes it over within about 1.5 leases")
+      ->envname("SWINGLAB_JOB_LEASE")
+      ->check(CLI::Range(3LL, 3600LL))
+      ->capture_default_str();
+  auto job_poll = std::make_shared<long long>(config->job_poll.count());
+  serve->add_option("--job-poll-ms", *job_poll, "Milliseconds between an idle worker's looks for jobs queued by "
+                                                "another server")
+      ->envname("SWINGLAB_JOB_POLL_MS")
+      ->check(CLI::Range(10LL, 60000LL))
+      ->capture_default_str();
+  serve->add_option("--batch-part-logs", config->batch_part_logs,
+                    "Logs per part of a batch reprocess, parts that every server's workers share (0: one job; "
+                    "default: " + std::to_string(server::kSharedBatchPartLogs) + " on PostgreSQL, 0 on SQLite)")
+      ->envname("SWINGLAB_BATCH_PART_LOGS");
   serve->add_option("--body-limit", config->body_limit, "Largest request body in bytes (413 above)")
       ->envname("SWINGLAB_BODY_LIMIT")
       ->capture_default_str();
@@ -97,7 +114,9 @@ void add_serve_command(CLI::App& app) {
       ->envname("SWINGLAB_TOKEN");
   serve->add_option("--read-token", config->read_token, "Bearer token required for reads as well")
       ->envname("SWINGLAB_READ_TOKEN");
-  serve->callback([config, header_timeout, read_timeout, idle_timeout, no_keep_alive] {
+  serve->callback([config, header_timeout, read_timeout, idle_timeout, no_keep_alive, job_lease, job_poll] {
+    config->job_lease = std::chrono::seconds(*job_lease);
+    config->job_poll = std::chrono::milliseconds(*job_poll);
     config->header_timeout = std::chrono::seconds(*header_timeout);
     config->read_timeout = std::chrono::seconds(*read_timeout);
     config->idle_timeout = std::chrono::seconds(*idle_timeout);

@@ -114,6 +114,20 @@ storage::JobProgress batch_scope(std::span<const std::int64_t> ids, const storag
   return scope;
 }
 
+std::vector<storage::JobProgress> batch_parts_of(std::span<const std::int64_t> ids, std::size_t logs_per_part) {
+  const std::size_t size = std::max<std::size_t>(1, logs_per_part);
+  std::vector<storage::JobProgress> parts;
+  for (std::size_t first = 0; first < ids.size(); first += size) {
+    const std::size_t count = std::min(size, ids.size() - first);
+    storage::JobProgress part;
+    part.total = static_cast<std::int64_t>(count);
+    if (first > 0) part.cursor = ids[first - 1];
+    part.through = ids[first + count - 1];
+    parts.push_back(part);
+  }
+  return parts;
+}
+
 std::span<const std::int64_t> pending_logs(std::span<const std::int64_t> ids, const storage::JobProgress& progress) {
   if (!progress.through) return {};
   const auto first = progress.cursor ? std::upper_bound(ids.begin(), ids.end(), *progress.cursor) : ids.begin();

@@ -76,6 +76,13 @@ storage::JobProgress batch_scope(std::span<const std::int64_t> ids, const storag
 // The ids still to process: after progress.cursor, up to progress.through.
 std::span<const std::int64_t> pending_logs(std::span<const std::int64_t> ids, const storage::JobProgress& progress);
 
+// The scopes of the parts a batch over these ascending ids is split into
+// (Store::split_batch_job) so that several servers share it: runs of
+// logs_per_part consecutive ids (the last may be shorter), each after the
+// previous part's last log. Empty when there are no ids; logs_per_part 0 is
+// taken as 1.
+std::vector<storage::JobProgress> batch_parts_of(std::span<const std::int64_t> ids, std::size_t logs_per_part);
+
 // Re-analyses every log matching the request, in ascending id order (analysed
 // by callbacks.analysis_threads at once, saved in order), from
 // resume_from (the progress a batch job last saved; {} for a fresh batch, see

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -13,6 +14,11 @@
 #endif
 
 namespace swinglab::server {
+
+// Logs per part of a shared batch: enough that a part's transactions and its
+// device refresh are amortised (a few seconds of analysis), few enough that
+// two servers' workers get parts to share in a batch of a thousand logs.
+inline constexpr std::size_t kSharedBatchPartLogs = 128;
 
 struct ServerConfig {
   // Loopback by default: the archive is not meant to be exposed without a token.
@@ -31,6 +37,16 @@ struct ServerConfig {
   int handler_threads = 4;
   // Analysis is CPU-bound: one worker per core is the useful maximum.
   int worker_threads = 2;
+  // How long a claimed job stays this server's without a renewal (renewed
+  // every third of it): after a crash, another server (or the next start)
+  // takes the job over within about one and a half leases.
+  std::chrono::seconds job_lease{60};
+  // How often an idle worker looks for jobs queued by another server.
+  std::chrono::milliseconds job_poll{1000};
+  // Logs per part of a batch reprocess (JobEngineOptions::batch_part_logs);
+  // absent: kSharedBatchPartLogs on PostgreSQL, where several servers share
+  // the work, and 0 (one job) on SQLite.
+  std::optional<std::size_t> batch_part_logs;
   // Matches ingest's 64 MiB file limit, so every file the parser accepts can be
   // uploaded; a multipart envelope adds only a few hundred bytes.
   std::size_t body_limit = 64U * 1024U * 1024U + 64U * 1024U;

@@ -67,6 +67,12 @@ std::expected<void, std::string> serve(const ServerConfig& config) {
 
   jobs::JobEngineOptions engine_options;
   engine_options.workers = std::max(1, config.worker_threads);
+  engine_options.lease = config.job_lease;
+  engine_options.poll_interval = config.job_poll;
+  engine_options.lease_renewal = std::chrono::duration_cast<std::chrono::milliseconds>(config.job_lease) / 3;
+  engine_options.stale_check_interval = std::chrono::duration_cast<std::chrono::milliseconds>(config.job_lease) / 2;
+  engine_options.batch_part_logs =
+      config.batch_part_logs.value_or(storage::is_postgres_url(config.db_path) ? kSharedBatchPartLogs : 0);
   jobs::JobEngine engine(store, engine_options);
   std::expected<storage::StaleJobRecovery, storage::StorageError> recovered = engine.start();
   if (!recovered) return std::unexpected("cannot recover the job queue: " + recovered.error().message);

@@ -8,10 +8,6 @@
 
 namespace swinglab::storage::sql {
 
-bool is_postgres_url(std::string_view name) {
-  return name.starts_with("postgresql://") || name.starts_with("postgres://");
-}
-
 Result<void> Statement::run() {
   while (true) {
     auto row = step();

@@ -19,10 +19,6 @@ namespace swinglab::storage::sql {
 
 enum class Dialect { Sqlite, Postgres };
 
-// True for a libpq connection URL ("postgresql://…" or "postgres://…"); any
-// other database name is a SQLite file (or ":memory:").
-bool is_postgres_url(std::string_view name);
-
 // What a driver does for one compiled statement. Parameters are 1-based.
 class Cursor {
  public:

@@ -13,6 +13,10 @@ namespace swinglab::storage {
 
 using Kind = StorageError::Kind;
 
+bool is_postgres_url(std::string_view name) {
+  return name.starts_with("postgresql://") || name.starts_with("postgres://");
+}
+
 std::string_view to_string(StorageError::Kind kind) {
   switch (kind) {
     case Kind::NotFound: return "not_found";
@@ -68,7 +72,7 @@ Store& Store::operator=(Store&&) noexcept = default;
 Store::~Store() = default;
 
 Result<Store> Store::open(const std::string& path, const OpenOptions& options) {
-  const bool postgres = sql::is_postgres_url(path);
+  const bool postgres = is_postgres_url(path);
   auto migrations = validate_migrations(options.migrations.value_or(
       postgres ? embedded_postgres_migrations() : embedded_sqlite_migrations()));
   if (!migrations) return std::unexpected(migrations.error());

@@ -35,6 +35,10 @@ struct StorageError {
   std::string message;
 };
 
+// True for a libpq connection URL ("postgresql://…" or "postgres://…"); any
+// other database name is a SQLite file (or ":memory:").
+bool is_postgres_url(std::string_view name);
+
 // "not_found", "conflict", "busy", "corrupt", "schema_too_new", "invalid", "io".
 std::string_view to_string(StorageError::Kind kind);
 

@@ -23,5 +23,6 @@ swinglab_add_module_test(io swinglab::io)
 swinglab_add_module_test(ingest swinglab::ingest)
 swinglab_add_module_test(storage swinglab::storage swinglab::ingest PostgreSQL::PostgreSQL)
 swinglab_add_module_test(pipeline swinglab::pipeline swinglab::simulation nlohmann_json::nlohmann_json)
-swinglab_add_module_test(server swinglab::server swinglab::simulation nlohmann_json::nlohmann_json ZLIB::ZLIB)
+swinglab_add_module_test(server swinglab::server swinglab::simulation nlohmann_json::nlohmann_json ZLIB::ZLIB
+                         PostgreSQL::PostgreSQL)
 swinglab_add_module_test(cli swinglab::cli swinglab::simulation nlohmann_json::nlohmann_json)

@@ -193,6 +193,11 @@ void JobEngine::run_reprocess_job(const storage::JobRecord& job) {
     finish(job, storage::JobOutcome::Failed, "invalid reprocess request: " + request.error().message);
     return;
   }
+  // A part runs as a batch of its own over its scope (its progress).
+  if (!job.parent_id && options_.batch_part_logs > 0) {
+    run_split_batch(job, *request);
+    return;
+  }
   pipeline::BatchCallbacks callbacks;
   callbacks.should_stop = [this] { return stopping(); };
   // Each log's result is saved with the job's cursor, so the progress in the
@@ -223,6 +228,68 @@ void JobEngine::run_reprocess_job(const storage::JobRecord& job) {
   // Logs refused by the analysis are counted in progress.failed and have their
   // refusal stored as their result; the batch itself succeeded.
   finish(job, storage::JobOutcome::Succeeded, {});
+}
+
+void JobEngine::run_split_batch(const storage::JobRecord& job, const pipeline::ReprocessRequest& request) {
+  storage::Result<std::vector<storage::JobRecord>> parts = store_.batch_parts(job.id);
+  if (parts && parts->empty()) {
+    // The first run: the logs are listed once and the parts queued; a batch
+    // resumed after a crash finds its parts and only waits for them.
+    storage::Result<std::vector<std::int64_t>> ids = store_.find_log_ids(request.filter);
+    if (!ids) {
+      finish(job, storage::JobOutcome::Failed, "cannot list the batch's logs: " + ids.error().message);
+      return;
+    }
+    if (ids->empty()) {
+      (void)store_.update_job_progress(job.id, storage::JobProgress{});
+      finish(job, storage::JobOutcome::Succeeded, {});
+      return;
+    }
+    const std::vector<storage::JobProgress> scopes = pipeline::batch_parts_of(*ids, options_.batch_part_logs);
+    parts = store_.split_batch_job(job.id, scopes);
+    wake();  // this server's idle workers join at once; the others' poll
+
+  }
+  if (!parts) {
+    finish(job, storage::JobOutcome::Failed, "cannot split the batch into parts: " + parts.error().message);
+    return;
+  }
+  if (help_until_parts_finish(job)) return;
+  if (store_.requeue_job(job.id)) {
+    std::lock_guard lock(mutex_);
+    ++stats_.requeued;
+  }
+}
+
+bool JobEngine::help_until_parts_finish(const storage::JobRecord& job) {
+  while (!stopping()) {
+    storage::Result<std::vector<storage::JobRecord>> parts = store_.batch_parts(job.id);
+    const bool finished = parts && std::all_of(parts->begin(), parts->end(), [](const storage::JobRecord& part) {
+      return part.state == storage::JobState::Succeeded || part.state == storage::JobState::Failed;
+    });
+    if (finished) {
+      finish_split_batch(job, *parts);
+      return true;
+    }
+    storage::Result<std::optional<storage::JobRecord>> claimed = store_.claim_next_job(options_.lease);
+    if (claimed && *claimed) {
+      run_job(**claimed);
+      continue;
+    }
+    std::unique_lock lock(mutex_);
+    wake_cv_.wait_for(lock, options_.poll_interval, [&] { return stopping_.load(); });
+  }
+  return false;
+}
+
+void JobEngine::finish_split_batch(const storage::JobRecord& job, const std::vector<storage::JobRecord>& parts) {
+  std::string failures;
+  for (const storage::JobRecord& part : parts) {
+    if (part.state != storage::JobState::Failed) continue;
+    if (!failures.empty()) failures += "; ";
+    failures += "part " + std::to_string(part.id) + ": " + part.error.value_or("failed");
+  }
+  finish(job, failures.empty() ? storage::JobOutcome::Succeeded : storage::JobOutcome::Failed, failures);
 }
 
 void JobEngine::finish(const storage::JobRecord& job, storage::JobOutcome outcome, const std::string& error) {

@@ -15,6 +15,7 @@
 #include <thread>
 #include <vector>
 
+#include "pipeline/batch.hpp"
 #include "pipeline/result_document.hpp"
 #include "storage/store.hpp"
 
@@ -38,6 +39,12 @@ struct JobEngineOptions {
   // When a Busy failure is retried, the next try waits this long.
   std::chrono::milliseconds busy_backoff{200};
   std::size_t series_points = pipeline::kStoredSeriesPoints;
+  // 0: a batch reprocess runs as one job on the worker that claims it (one
+  // server). N: its first run splits it into parts of N logs
+  // (Store::split_batch_job), queued jobs that the workers of every server
+  // sharing the database claim; the batch's worker helps with queued work and
+  // finishes the batch when its last part has finished.
+  std::size_t batch_part_logs = 0;
   // Called in the worker right after a job is claimed (tests count executions).
   std::function<void(const storage::JobRecord&)> on_claimed;
 };
@@ -79,6 +86,11 @@ class JobEngine {
   void run_job(const storage::JobRecord& job);
   void run_analyze_job(const storage::JobRecord& job);
   void run_reprocess_job(const storage::JobRecord& job);
+  void run_split_batch(const storage::JobRecord& job, const pipeline::ReprocessRequest& request);
+  // Until every part of the batch has finished: runs a queued job when there
+  // is one, else waits a poll interval. false when the engine stops first.
+  bool help_until_parts_finish(const storage::JobRecord& job);
+  void finish_split_batch(const storage::JobRecord& job, const std::vector<storage::JobRecord>& parts);
   void finish(const storage::JobRecord& job, storage::JobOutcome outcome, const std::string& error);
   // Writes a failed claim to stderr the first time its message is seen, so a
   // database that keeps refusing claims is reported without flooding the log.

@@ -68,5 +68,23 @@ TEST(BatchScope, AFinishedBatchHasNothingPending) {
   EXPECT_EQ(batch_scope(ids, saved), saved);
 }
 
+TEST(BatchParts, RunsOfConsecutiveIdsEachAfterThePreviousPartsLastLog) {
+  const std::vector<std::int64_t> ids = {2, 3, 5, 8, 13, 21, 34};
+  const std::vector<storage::JobProgress> parts = batch_parts_of(ids, 3);
+  ASSERT_EQ(parts.size(), 3U);
+  EXPECT_EQ(parts[0], (storage::JobProgress{.total = 3, .through = 5}));
+  EXPECT_EQ(parts[1], (storage::JobProgress{.total = 3, .cursor = 5, .through = 21}));
+  EXPECT_EQ(parts[2], (storage::JobProgress{.total = 1, .cursor = 21, .through = 34}));
+  // Each part resumes over exactly its own logs.
+  std::vector<std::int64_t> covered;
+  for (const storage::JobProgress& part : parts) {
+    for (std::int64_t id : pending_logs(ids, part)) covered.push_back(id);
+    EXPECT_EQ(batch_scope(ids, part), part);
+  }
+  EXPECT_EQ(covered, ids);
+  EXPECT_TRUE(batch_parts_of({}, 3).empty());
+  EXPECT_EQ(batch_parts_of(ids, 0).size(), ids.size());
+}
+
 }  // namespace
 }  // namespace swinglab::pipeline

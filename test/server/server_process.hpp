@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <map>
 #include <stdexcept>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -73,7 +74,11 @@ inline beast::tcp_stream connect_to(unsigned short port, const std::string& sour
 
 class ServerProcess {
  public:
-  explicit ServerProcess(const std::filesystem::path& db, std::vector<std::string> extra = {}) : log_(db.string() + ".log") {
+  // db: a SQLite file or a PostgreSQL URL; the server's stderr goes to log
+  // (default: beside the file, db + ".log").
+  explicit ServerProcess(const std::filesystem::path& db, std::vector<std::string> extra = {},
+                         const std::optional<std::filesystem::path>& log_file = std::nullopt)
+      : log_(log_file ? log_file->string() : db.string() + ".log") {
     std::vector<std::string> args = {SWINGLAB_EXECUTABLE, "serve", "--port", "0", "--db", db.string()};
     args.insert(args.end(), extra.begin(), extra.end());
     int out[2];
