@@ -7,6 +7,8 @@
 #include "storage/store_impl.hpp"
 
 #include <algorithm>
+#include <filesystem>
+#include <system_error>
 #include <utility>
 
 namespace swinglab::storage {
@@ -69,6 +71,10 @@ Store::~Store() = default;
 
 Result<Store> Store::open(const std::string& path, const OpenOptions& options) {
   const bool postgres = sql::is_postgres_url(path);
+  std::error_code ignored;
+  if (!options.create_missing && !postgres && !is_memory_path(path) && !std::filesystem::exists(path, ignored)) {
+    return std::unexpected(sql::error(Kind::NotFound, "no database file \"" + path + "\""));
+  }
   auto migrations = validate_migrations(options.migrations.value_or(
       postgres ? embedded_postgres_migrations() : embedded_sqlite_migrations()));
   if (!migrations) return std::unexpected(migrations.error());

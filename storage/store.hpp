@@ -11,6 +11,7 @@
 #include <chrono>
 #include <cstdint>
 #include <expected>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <span>
@@ -313,6 +314,18 @@ struct OpenOptions {
   std::optional<std::span<const EmbeddedMigration>> migrations = std::nullopt;
   std::size_t pool_size = kDefaultPoolSize;  // ":memory:" always uses 1
   std::chrono::milliseconds busy_timeout = kBusyTimeout;
+  // false: a SQLite file that does not exist is refused (NotFound) instead of
+  // created empty, for a database that is only read from (a copy's source).
+  bool create_missing = true;
+};
+
+// One log with everything the archive keeps of it, as a copy of the archive
+// moves it from one database to another (Store::read_archived_log).
+struct ArchivedLog {
+  LogRecord log;       // id, content hash, metadata, tags, uploaded_at, as stored
+  std::string bytes;   // the original file, byte for byte
+  SampleTable samples; // bit-exact
+  std::vector<AnalysisRecord> analyses;  // every stored result, ascending id
 };
 
 // Every member may also fail with Busy (another writer held the lock past the
@@ -366,6 +379,18 @@ class Store {
   Result<SampleTable> load_samples(std::int64_t id);
   // Number of stored logs.
   Result<std::int64_t> count_logs();
+
+  // The whole record of one log, read in one snapshot. NotFound; Corrupt as
+  // load_samples.
+  Result<ArchivedLog> read_archived_log(std::int64_t id);
+  // Stores a log read from another archive as it was, in one transaction: its
+  // id, content hash, metadata, tags, uploaded_at, bytes, samples and analyses
+  // (their ids, created_at and revisions too); jobs are not part of it. The id
+  // sequences then continue past the copied ids, so that a later insert_log
+  // gets a new id. Conflict when the id or the content hash is already stored;
+  // Corrupt when the bytes do not hash to the content hash or the samples do
+  // not match the record's channels and sample count (nothing written).
+  Result<void> write_archived_log(const ArchivedLog& log);
 
   // Saves a result; saving again under the same (log, version, parameters)
   // replaces it (idempotent re-runs) and adds 1 to its revision. NotFound for
@@ -461,5 +486,37 @@ class Store {
   explicit Store(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };
+
+// ---- copying an archive (store_archive.cpp) ---------------------------------
+
+// True when the two names open the same database: the same SQLite file (by
+// its canonical path), or the same PostgreSQL URL. ":memory:" is never shared.
+bool same_database(const std::string& a, const std::string& b);
+
+struct ArchiveCopyProgress {
+  std::int64_t done = 0;      // logs handled so far, skipped ones included
+  std::int64_t total = 0;     // logs in the source
+  std::int64_t copied = 0;    // logs written to the target
+  std::int64_t analyses = 0;  // analyses written with them
+  std::int64_t skipped = 0;   // logs a resumed copy found already in the target
+};
+
+struct ArchiveCopyOptions {
+  // Goes on with an interrupted copy: a log whose id the target already holds
+  // with the same content hash is skipped. Without it the target must be empty.
+  bool resume = false;
+  // Called after every `progress_every` logs (0: never) with the counts so far.
+  std::int64_t progress_every = 100;
+  std::function<void(const ArchiveCopyProgress&)> on_progress = {};
+};
+
+// Copies every log of source into target, one log at a time in ascending id,
+// each in its own transaction (Store::write_archived_log), so that memory
+// holds one log at a time and a failure leaves the logs before it committed.
+// Returns the final counts. Conflict (nothing written) when the target
+// already holds logs and resume is not set; with resume, Conflict when a log
+// id of the target holds another content hash. A failed log stops the copy
+// with its error, the message naming the log and how many were copied.
+Result<ArchiveCopyProgress> copy_archive(Store& source, Store& target, const ArchiveCopyOptions& options = {});
 
 }  // namespace swinglab::storage

@@ -82,6 +82,18 @@ Result<void> detail::upsert_step_results(sql::Connection& db, std::span<const Ba
   return {};
 }
 
+Result<std::vector<AnalysisRecord>> detail::analyses_of_log(sql::Connection& db, std::int64_t log_id) {
+  return sql::query_all(db, select_analyses(kAnalysisColumns, "log_id = ?1 ORDER BY id"), read_analysis_row, log_id);
+}
+
+Result<void> detail::insert_analysis_copy(sql::Connection& db, const AnalysisRecord& analysis) {
+  return sql::execute(db,
+                      std::string("INSERT INTO analyses (") + kAnalysisColumns +
+                          ") VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+                      analysis.id, analysis.log_id, analysis.analysis_version, analysis.parameters_key,
+                      analysis.result, analysis.created_at, analysis.revision);
+}
+
 Result<void> Store::save_batch_results(std::span<const BatchStep> steps) {
   SWINGLAB_LEASE(db);
   SWINGLAB_BEGIN(transaction, db, Immediate);

@@ -77,8 +77,22 @@ LogRecord read_log_row(const sql::Statement& row);
 Result<std::vector<LogRecord>> with_tags(sql::Connection& db, Result<std::vector<LogRecord>> logs);
 // Invalid for a page outside 1..kMaxPageLimit or a negative offset.
 Result<void> check_page(const Page& page);
+// The log with its tags; NotFound.
+Result<LogRecord> log_by_id(sql::Connection& db, std::int64_t id);
 // NotFound unless a log has this id.
 Result<void> require_log(sql::Connection& db, std::int64_t id);
+// The row of logs for a record; returns its id. New: the database picks the
+// id; Keep: the record's own id (a copied archive). Fails on a unique-key
+// clash: a stored content hash, or with Keep a taken id.
+enum class LogId { New, Keep };
+Result<std::int64_t> insert_log_row(sql::Connection& db, const LogRecord& record, LogId id);
+// The original bytes and one blob per present channel of samples.
+Result<void> insert_content(sql::Connection& db, std::int64_t id, std::string_view bytes,
+                            const SampleTable& samples, const std::vector<Channel>& channels);
+Result<void> insert_tags(sql::Connection& db, std::int64_t log_id, const std::vector<std::string>& tags);
+// Store::load_original and Store::load_samples on the caller's connection.
+Result<std::string> original_bytes(sql::Connection& db, std::int64_t id);
+Result<SampleTable> samples_of(sql::Connection& db, std::int64_t id);
 
 // ---- analyses (store_analyses.cpp) ----
 // Inserts or replaces a result inside the caller's transaction. NotFound for
@@ -87,6 +101,11 @@ Result<AnalysisRecord> upsert_analysis(sql::Connection& db, std::int64_t log_id,
 // Upserts the result of each step that has one, inside the caller's
 // transaction. NotFound for a step of an unknown log.
 Result<void> upsert_step_results(sql::Connection& db, std::span<const BatchStep> steps);
+// Every stored result of the log, ascending id.
+Result<std::vector<AnalysisRecord>> analyses_of_log(sql::Connection& db, std::int64_t log_id);
+// Inserts a copied row as it is (id, created_at and revision included) inside
+// the caller's transaction; fails on a unique-key clash.
+Result<void> insert_analysis_copy(sql::Connection& db, const AnalysisRecord& analysis);
 
 // ---- jobs (store_jobs.cpp) ----
 // A new queued job inside the caller's transaction.

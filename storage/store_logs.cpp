@@ -91,58 +91,6 @@ Result<std::optional<LogRecord>> log_with_hash(sql::Connection& db, const std::s
   return std::move(logs->front());
 }
 
-Result<LogRecord> log_by_id(sql::Connection& db, std::int64_t id) {
-  auto logs = detail::with_tags(
-      db, sql::query_all(db, std::string("SELECT ") + detail::kLogColumns + " FROM logs WHERE id = ?1",
-                         detail::read_log_row, id));
-  if (!logs) return std::unexpected(logs.error());
-  if (logs->empty()) return std::unexpected(not_found("log", id));
-  return std::move(logs->front());
-}
-
-Result<void> insert_tags(sql::Connection& db, std::int64_t log_id, const std::vector<std::string>& tags) {
-  auto statement = db.prepare("INSERT INTO log_tags (log_id, tag) VALUES (?1, ?2)");
-  if (!statement) return std::unexpected(statement.error());
-  for (const std::string& tag : tags) {
-    statement->reset();
-    statement->bind(1, log_id);
-    statement->bind(2, std::string_view(tag));
-    if (auto ok = statement->run(); !ok) return ok;
-  }
-  return {};
-}
-
-// The row of logs for a new record; returns its id.
-Result<std::int64_t> insert_log_row(sql::Connection& db, const LogRecord& record) {
-  const LogMetadata& m = record.metadata;
-  return sql::query_one(
-      db,
-      "INSERT INTO logs (content_hash, file_name, source_format, unit, device_id, platform, "
-      "case_label, session_id, notes, uploaded_at, sample_count, channels, byte_size, column_mapping, "
-      "time_unit, instance) "
-      "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16) RETURNING id",
-      sql::int64_column, sql::error(Kind::Io, "INSERT INTO logs returned no row"), record.content_hash, m.file_name, m.source_format, m.unit, m.device_id, m.platform, m.case_label,
-      m.session_id, m.notes, record.uploaded_at, record.sample_count, codec::join_channels(record.channels),
-      record.byte_size, m.column_mapping, m.time_unit, m.instance);
-}
-
-// The original bytes and one blob per present channel.
-Result<void> insert_content(sql::Connection& db, std::int64_t id, const NewLog& log,
-                            const std::vector<Channel>& channels) {
-  SWINGLAB_TRY(sql::execute(db, "INSERT INTO log_files (log_id, bytes) VALUES (?1, ?2)", id,
-                            sql::Blob{log.bytes.data(), log.bytes.size()}));
-  auto samples = db.prepare("INSERT INTO log_samples (log_id, channel, data) VALUES (?1, ?2, ?3)");
-  if (!samples) return std::unexpected(samples.error());
-  for (Channel channel : channels) {
-    const std::string blob = codec::encode_doubles(log.samples[channel]);
-    samples->reset();
-    samples->bind(1, id);
-    samples->bind(2, channel_name(channel));
-    samples->bind_blob(3, blob.data(), blob.size());
-    SWINGLAB_TRY(samples->run());
-  }
-  return {};
-}
 
 // The record a new log will be stored as, before it has an id.
 LogRecord new_record(const NewLog& log, std::string hash) {
@@ -216,6 +164,65 @@ Result<void> require_log(sql::Connection& db, std::int64_t id) {
   return {};
 }
 
+Result<LogRecord> log_by_id(sql::Connection& db, std::int64_t id) {
+  auto logs = detail::with_tags(
+      db, sql::query_all(db, std::string("SELECT ") + detail::kLogColumns + " FROM logs WHERE id = ?1",
+                         detail::read_log_row, id));
+  if (!logs) return std::unexpected(logs.error());
+  if (logs->empty()) return std::unexpected(not_found("log", id));
+  return std::move(logs->front());
+}
+
+Result<void> insert_tags(sql::Connection& db, std::int64_t log_id, const std::vector<std::string>& tags) {
+  auto statement = db.prepare("INSERT INTO log_tags (log_id, tag) VALUES (?1, ?2)");
+  if (!statement) return std::unexpected(statement.error());
+  for (const std::string& tag : tags) {
+    statement->reset();
+    statement->bind(1, log_id);
+    statement->bind(2, std::string_view(tag));
+    if (auto ok = statement->run(); !ok) return ok;
+  }
+  return {};
+}
+
+Result<std::int64_t> insert_log_row(sql::Connection& db, const LogRecord& record, LogId id) {
+  // ?17 is the id, given only when the record keeps its own.
+  constexpr const char* kColumns =
+      "content_hash, file_name, source_format, unit, device_id, platform, case_label, session_id, notes, "
+      "uploaded_at, sample_count, channels, byte_size, column_mapping, time_unit, instance";
+  constexpr const char* kValues = "?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16";
+  const bool keep = id == LogId::Keep;
+  const std::string text = std::string("INSERT INTO logs (") + (keep ? "id, " : "") + kColumns + ") VALUES (" +
+                           (keep ? "?17, " : "") + kValues + ") RETURNING id";
+  const LogMetadata& m = record.metadata;
+  const std::string channels = codec::join_channels(record.channels);
+  const StorageError missing = sql::error(Kind::Io, "INSERT INTO logs returned no row");
+  auto insert = [&](const auto&... id_argument) {
+    return sql::query_one(db, text, sql::int64_column, missing, record.content_hash, m.file_name, m.source_format,
+                          m.unit, m.device_id, m.platform, m.case_label, m.session_id, m.notes, record.uploaded_at,
+                          record.sample_count, channels, record.byte_size, m.column_mapping, m.time_unit,
+                          m.instance, id_argument...);
+  };
+  return keep ? insert(record.id) : insert();
+}
+
+Result<void> insert_content(sql::Connection& db, std::int64_t id, std::string_view bytes,
+                            const SampleTable& samples, const std::vector<Channel>& channels) {
+  SWINGLAB_TRY(sql::execute(db, "INSERT INTO log_files (log_id, bytes) VALUES (?1, ?2)", id,
+                            sql::Blob{bytes.data(), bytes.size()}));
+  auto statement = db.prepare("INSERT INTO log_samples (log_id, channel, data) VALUES (?1, ?2, ?3)");
+  if (!statement) return std::unexpected(statement.error());
+  for (Channel channel : channels) {
+    const std::string blob = codec::encode_doubles(samples[channel]);
+    statement->reset();
+    statement->bind(1, id);
+    statement->bind(2, channel_name(channel));
+    statement->bind_blob(3, blob.data(), blob.size());
+    SWINGLAB_TRY(statement->run());
+  }
+  return {};
+}
+
 }  // namespace detail
 
 Result<InsertOutcome> Store::insert_log(const NewLog& log) {
@@ -234,11 +241,11 @@ Result<InsertOutcome> Store::insert_log(const NewLog& log) {
   }
 
   LogRecord record = new_record(log, std::move(hash));
-  auto id = insert_log_row(db, record);
+  auto id = detail::insert_log_row(db, record, detail::LogId::New);
   if (!id) return std::unexpected(id.error());
   record.id = *id;
-  SWINGLAB_TRY(insert_content(db, record.id, log, record.channels));
-  SWINGLAB_TRY(insert_tags(db, record.id, record.metadata.tags));
+  SWINGLAB_TRY(detail::insert_content(db, record.id, log.bytes.view(), log.samples, record.channels));
+  SWINGLAB_TRY(detail::insert_tags(db, record.id, record.metadata.tags));
   if (log.enqueue_analysis) {
     auto job = detail::insert_job(db, JobKind::Analyze, record.id, log.analysis_payload, kDefaultMaxAttempts);
     if (!job) return std::unexpected(job.error());
@@ -252,7 +259,7 @@ Result<InsertOutcome> Store::insert_log(const NewLog& log) {
 Result<LogRecord> Store::get_log(std::int64_t id) {
   SWINGLAB_LEASE(db);
   SWINGLAB_BEGIN(transaction, db, Deferred);
-  return log_by_id(db, id);
+  return detail::log_by_id(db, id);
 }
 
 Result<LogRecord> Store::update_log_metadata(std::int64_t id, const LogPatch& patch) {
@@ -275,9 +282,9 @@ Result<LogRecord> Store::update_log_metadata(std::int64_t id, const LogPatch& pa
   }
   if (patch.tags) {
     SWINGLAB_TRY(sql::execute(db, "DELETE FROM log_tags WHERE log_id = ?1", id));
-    SWINGLAB_TRY(insert_tags(db, id, normalize_tags(*patch.tags)));
+    SWINGLAB_TRY(detail::insert_tags(db, id, normalize_tags(*patch.tags)));
   }
-  return sql::commit(*transaction, log_by_id(db, id));
+  return sql::commit(*transaction, detail::log_by_id(db, id));
 }
 
 Result<void> Store::delete_log(std::int64_t id) {
@@ -288,16 +295,13 @@ Result<void> Store::delete_log(std::int64_t id) {
   return transaction->commit();
 }
 
-Result<std::string> Store::load_original(std::int64_t id) {
-  SWINGLAB_LEASE(db);
+Result<std::string> detail::original_bytes(sql::Connection& db, std::int64_t id) {
   return sql::query_one(
       db, "SELECT bytes FROM log_files WHERE log_id = ?1", [](const sql::Statement& row) { return row.blob_at(0); },
       not_found("log", id), id);
 }
 
-Result<SampleTable> Store::load_samples(std::int64_t id) {
-  SWINGLAB_LEASE(db);
-  SWINGLAB_BEGIN(transaction, db, Deferred);
+Result<SampleTable> detail::samples_of(sql::Connection& db, std::int64_t id) {
   auto count = sql::query_one(db, "SELECT sample_count FROM logs WHERE id = ?1", sql::int64_column,
                               not_found("log", id), id);
   if (!count) return std::unexpected(count.error());
@@ -322,6 +326,17 @@ Result<SampleTable> Store::load_samples(std::int64_t id) {
     return std::unexpected(error(Kind::Corrupt, "log " + std::to_string(id) + " has no mx/my samples"));
   }
   return samples;
+}
+
+Result<std::string> Store::load_original(std::int64_t id) {
+  SWINGLAB_LEASE(db);
+  return detail::original_bytes(db, id);
+}
+
+Result<SampleTable> Store::load_samples(std::int64_t id) {
+  SWINGLAB_LEASE(db);
+  SWINGLAB_BEGIN(transaction, db, Deferred);
+  return detail::samples_of(db, id);
 }
 
 Result<std::int64_t> Store::count_logs() {
