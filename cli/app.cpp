@@ -17,6 +17,7 @@ int run(int argc, char** argv, std::span<const AddCommand> extra_commands) {
   add_import_command(app);
   add_logs_command(app);
   add_export_command(app);
+  add_migrate_archive_command(app);
   add_reprocess_command(app);
   add_calibration_command(app);
   for (AddCommand add : extra_commands) add(app);

@@ -30,6 +30,7 @@ void add_analyze_command(CLI::App& app);
 void add_import_command(CLI::App& app);
 void add_logs_command(CLI::App& app);
 void add_export_command(CLI::App& app);
+void add_migrate_archive_command(CLI::App& app);
 void add_reprocess_command(CLI::App& app);
 void add_calibration_command(CLI::App& app);
 
