@@ -343,3 +343,36 @@ TEST_F(CliTest, AnalyzeReadsThePx4ULog) {
 }
 
 }  // namespace
+
+TEST_F(CliTest, MigrateArchiveCopiesEveryLogAndRefusesANonEmptyTarget) {
+  ASSERT_EQ(run_swinglab("simulate --case hard1 --seed 2 -o " + path("hard1.csv")).exit_code, 0);
+  ASSERT_EQ(run_swinglab("simulate --case soft1 --seed 3 -o " + path("soft1.csv")).exit_code, 0);
+  const std::string source = path("source.db");
+  const std::string target = path("target.db");
+  ASSERT_EQ(run_swinglab("import --db " + source + " " + path("hard1.csv") + " " + path("soft1.csv") + " --tag lab").exit_code, 0);
+  CommandResult reprocessed = run_swinglab("reprocess --db " + source);
+  ASSERT_EQ(reprocessed.exit_code, 0) << reprocessed.output;
+
+  CommandResult migrated = run_swinglab("migrate-archive --progress-every 1 --from " + source + " --to " + target);
+  ASSERT_EQ(migrated.exit_code, 0) << migrated.output;
+  EXPECT_NE(migrated.output.find("migrate-archive: 1 of 2 logs"), std::string::npos) << migrated.output;
+  EXPECT_NE(migrated.output.find("migrated 2 logs, 2 analyses from " + source + " to " + target),
+            std::string::npos)
+      << migrated.output;
+  ASSERT_EQ(run_swinglab("export 2 --db " + target + " -o " + path("copy.csv")).exit_code, 0);
+  EXPECT_EQ(read_bytes(path("copy.csv")), read_bytes(path("soft1.csv")));
+  EXPECT_NE(run_swinglab("logs --db " + target + " --tag lab").output.find("2 of 2 logs"), std::string::npos);
+
+  CommandResult again = run_swinglab("migrate-archive --from " + source + " --to " + target);
+  EXPECT_EQ(again.exit_code, 1);
+  EXPECT_NE(again.output.find("already holds 2 logs"), std::string::npos) << again.output;
+  CommandResult resumed = run_swinglab("migrate-archive --resume --from " + source + " --to " + target);
+  EXPECT_EQ(resumed.exit_code, 0) << resumed.output;
+  EXPECT_NE(resumed.output.find("migrated 0 logs, 0 analyses"), std::string::npos) << resumed.output;
+
+  CommandResult missing = run_swinglab("migrate-archive --from " + path("missing.db") + " --to " + path("other.db"));
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_NE(missing.output.find("no database file"), std::string::npos) << missing.output;
+  EXPECT_FALSE(fs::exists(path("missing.db")));
+  EXPECT_EQ(run_swinglab("migrate-archive --from " + source + " --to " + source).exit_code, 2);
+}
