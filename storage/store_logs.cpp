@@ -91,7 +91,6 @@ Result<std::optional<LogRecord>> log_with_hash(sql::Connection& db, const std::s
   return std::move(logs->front());
 }
 
-
 // The record a new log will be stored as, before it has an id.
 LogRecord new_record(const NewLog& log, std::string hash) {
   LogRecord record;
