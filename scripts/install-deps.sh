@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages swinglab needs to build, run and test.
 # Idempotent: only missing packages are installed. Flags, combinable:
-#   --test  the test tools (Chromium, curl, Node.js) and the PostgreSQL 15
+#   --test  the test tools (Chromium, curl, Node.js), the PostgreSQL 15
 #           server that scripts/pg-cluster.sh runs a throw-away cluster of
 #           (Debian may also create and start its own main cluster on install:
-#           harmless, the tests never use it)
+#           harmless, the tests never use it), and nginx for test/deploy
+#           (Debian may start its own nginx on port 80 on install: harmless
+#           too, the test runs another on a free loopback port)
 #   --fuzz  clang 16 with libc++ and its sanitizer/libFuzzer runtimes (scripts/fuzz.sh)
 #   --bench the peers the benchmarks compare against, never needed by CI:
 #           numpy, scikit-image and OpenCV for bench/peers, wrk and nginx for bench/http
@@ -17,7 +19,7 @@ packages=(cmake g++ make pkg-config
 for flag in "$@"; do
   case "$flag" in
     --test)
-      packages+=(chromium curl python3 postgresql)
+      packages+=(chromium curl python3 postgresql nginx)
       command -v npm >/dev/null 2>&1 || packages+=(nodejs npm)
       ;;
     --fuzz)

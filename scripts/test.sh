@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Installs what is missing, builds with warnings as errors, and runs every test:
-# the GoogleTest suites through ctest, the browser tests of the web UI, the
-# same suites again under ASan+UBSan (scripts/sanitize.sh), and every fuzz
-# harness for 30 s (scripts/fuzz.sh). Locally, SWINGLAB_SKIP_SANITIZE=1 and
-# SWINGLAB_SKIP_FUZZ=1 leave out the last two; .ci/run never does.
+# the GoogleTest suites through ctest, the nginx deployment (test/deploy), the
+# browser tests of the web UI, the same suites again under ASan+UBSan
+# (scripts/sanitize.sh), and every fuzz harness for 30 s (scripts/fuzz.sh).
+# Locally, SWINGLAB_SKIP_SANITIZE=1 and SWINGLAB_SKIP_FUZZ=1 leave out the last
+# two; .ci/run never does.
 # Before the tests, a throw-away PostgreSQL cluster is started in a temporary
 # directory (scripts/pg-cluster.sh) for the PostgreSQL storage tests, of ctest
 # and of the sanitizer stage alike; it is stopped and removed when this script
@@ -41,6 +42,9 @@ export SWINGLAB_TEST_POSTGRES_URL SWINGLAB_REQUIRE_POSTGRES=1
 echo "stage pg-cluster: $((SECONDS - start)) s ($SWINGLAB_TEST_POSTGRES_URL)"
 
 stage ctest ctest --test-dir "$build_dir" --output-on-failure -j2 --timeout 600
+# deploy/nginx.conf in front of two servers on one archive: the PostgreSQL
+# cluster above, through SWINGLAB_TEST_POSTGRES_URL.
+stage deploy test/deploy/run.sh "$build_dir"
 if [[ -f test/web/package.json ]]; then
   [[ -x web/install.sh ]] && stage web-install web/install.sh
   stage web-tests test/web/run.sh "$build_dir"
