@@ -141,8 +141,8 @@ Result<void> Store::write_archived_log(const ArchivedLog& archived) {
 }
 
 bool same_database(const std::string& a, const std::string& b) {
-  const bool a_url = sql::is_postgres_url(a);
-  if (a_url || sql::is_postgres_url(b)) return a_url && a == b;
+  const bool a_url = is_postgres_url(a);
+  if (a_url || is_postgres_url(b)) return a_url && a == b;
   if (a.empty() || b.empty() || a == ":memory:" || b == ":memory:") return false;
   std::error_code failed;
   if (std::filesystem::equivalent(a, b, failed)) return true;
