@@ -88,6 +88,9 @@ class Connection {
   virtual ~Connection() = default;
 
   virtual Dialect dialect() const = 0;
+  // false once the connection cannot serve another caller (a PostgreSQL
+  // server restarted or the network dropped it): the pool opens a new one.
+  virtual bool usable() const { return true; }
   // Compiles one statement, or takes the idle compiled one of the same text.
   virtual Result<Statement> prepare(std::string_view text) = 0;
   // Runs a script of several statements without parameters (migrations).

@@ -263,6 +263,10 @@ Result<std::unique_ptr<PostgresConnection>> PostgresConnection::open(const std::
 
 PostgresConnection::~PostgresConnection() { PQfinish(conn_); }
 
+bool PostgresConnection::usable() const {
+  return PQstatus(conn_) == CONNECTION_OK && PQtransactionStatus(conn_) == PQTRANS_IDLE;
+}
+
 Result<Statement> PostgresConnection::prepare(std::string_view text) {
   auto found = prepared_.find(std::string(text));
   if (found == prepared_.end()) {

@@ -38,6 +38,8 @@ class PostgresConnection final : public Connection {
   ~PostgresConnection() override;
 
   Dialect dialect() const override { return Dialect::Postgres; }
+  // Connected, and outside any transaction.
+  bool usable() const override;
   Result<Statement> prepare(std::string_view text) override;
   Result<void> exec(const std::string& script) override;
   std::int64_t changes() const override { return changes_; }

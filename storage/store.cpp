@@ -57,7 +57,11 @@ Result<Store::Impl::Lease> Store::Impl::acquire() {
 void Store::Impl::give_back(std::unique_ptr<sql::Connection> connection) {
   {
     std::lock_guard lock(mutex);
-    idle.push_back(std::move(connection));
+    if (connection->usable()) {
+      idle.push_back(std::move(connection));
+    } else {
+      --open_count;  // a dropped connection is replaced by the next acquire
+    }
   }
   returned.notify_one();
 }

@@ -48,7 +48,8 @@ inline void run_admin(const std::string& url, const std::string& statement) {
     failure = PQerrorMessage(conn);
   } else {
     PGresult* result = PQexec(conn, statement.c_str());
-    if (PQresultStatus(result) != PGRES_COMMAND_OK) failure = PQresultErrorMessage(result);
+    const ExecStatusType status = PQresultStatus(result);
+    if (status != PGRES_COMMAND_OK && status != PGRES_TUPLES_OK) failure = PQresultErrorMessage(result);
     PQclear(result);
   }
   PQfinish(conn);
