@@ -116,6 +116,10 @@ const Object<storage::JobRecord>& job_table() {
         .field("state", "Where the job is", [](const J& j) { return storage::to_string(j.state); },
                Meta{.values = job_states()})
         .field("log_id", "The log of an analyze job; null for a batch", &J::log_id)
+        .field("parent_id",
+               "For a part of a batch shared by several servers: the batch job, whose progress sums its parts'; "
+               "null otherwise",
+               &J::parent_id)
         .field("attempts", "Runs started", &J::attempts)
         .field("max_attempts", "Runs allowed before the job fails", &J::max_attempts)
         .field("error", "Why it failed; null otherwise", &J::error)
