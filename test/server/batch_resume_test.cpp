@@ -24,6 +24,7 @@
 #include "simulation/presets.hpp"
 #include "simulation/simulator.hpp"
 #include "storage/store.hpp"
+#include "test/server/job_api.hpp"
 #include "test/server/server_process.hpp"
 
 namespace swinglab::server {
@@ -33,6 +34,8 @@ namespace http = boost::beast::http;
 using nlohmann::json;
 using testing::Reply;
 using testing::ServerProcess;
+using testing::get_job;
+using testing::jobs_in_state;
 
 constexpr int kLogs = 200;
 // Small logs keep the 200 uploads fast; each analysis still takes long enough
@@ -53,38 +56,11 @@ constexpr const char* kBatchParameters = R"({"baseline_zero_deg": 1.5})";
 constexpr std::chrono::seconds kJobDeadline{180};
 constexpr std::chrono::milliseconds kPoll{5};
 
-std::string simulated_csv(std::uint64_t seed) {
-  std::expected<simulation::SwingSpec, simulation::SimulationError> spec = simulation::preset("original");
-  if (!spec) throw std::runtime_error(spec.error().message);
-  spec->sample_count = kSamples;
-  std::expected<simulation::SimulatedLog, simulation::SimulationError> log = simulation::simulate(*spec, seed);
-  if (!log) throw std::runtime_error(log.error().message);
-  return ingest::write_csv(log->table, "counts");
-}
-
 std::string batch_parameters_key() {
   std::expected<pipeline::AnalysisParameters, pipeline::ParametersError> parameters =
       pipeline::parse_analysis_parameters(kBatchParameters);
   if (!parameters) throw std::runtime_error(parameters.error().message);
   return pipeline::parameters_key(*parameters);
-}
-
-std::int64_t jobs_in_state(const ServerProcess& server, const std::string& state) {
-  return server.get("/api/v1/jobs?limit=1&state=" + state).parsed().at("total").get<std::int64_t>();
-}
-
-// Waits until the upload's analyze jobs are all done.
-bool wait_until_idle(const ServerProcess& server) {
-  const auto deadline = std::chrono::steady_clock::now() + kJobDeadline;
-  while (std::chrono::steady_clock::now() < deadline) {
-    if (jobs_in_state(server, "queued") == 0 && jobs_in_state(server, "running") == 0) return true;
-    std::this_thread::sleep_for(kPoll);
-  }
-  return false;
-}
-
-json get_job(const ServerProcess& server, std::int64_t id) {
-  return server.get("/api/v1/jobs/" + std::to_string(id)).parsed();
 }
 
 json wait_for_finished_job(const ServerProcess& server, std::int64_t id) {
@@ -115,11 +91,11 @@ class BatchResume : public ::testing::Test {
   std::int64_t start_and_interrupt(int signal_number) {
     ServerProcess server(db());
     for (int i = 0; i < kLogs; ++i) {
-      const Reply created = server.request(http::verb::post, "/api/v1/logs", simulated_csv(1000 + i));
+      const Reply created = server.request(http::verb::post, "/api/v1/logs", testing::simulated_csv(1000 + i, kSamples));
       if (created.status != 201) ADD_FAILURE() << created.body;
       ids_.push_back(created.parsed().at("log").at("id").get<std::int64_t>());
     }
-    EXPECT_TRUE(wait_until_idle(server));
+    EXPECT_TRUE(testing::wait_until_idle(server, kJobDeadline, kPoll));
     const Reply queued = server.request(http::verb::post, "/api/v1/reprocess",
                                         std::string(R"({"parameters": )") + kBatchParameters + "}", "application/json");
     EXPECT_EQ(queued.status, 202) << queued.body;

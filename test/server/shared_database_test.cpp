@@ -26,6 +26,7 @@
 #include "simulation/presets.hpp"
 #include "simulation/simulator.hpp"
 #include "storage/store.hpp"
+#include "test/server/job_api.hpp"
 #include "test/server/server_process.hpp"
 #include "test/storage/backends.hpp"
 
@@ -38,6 +39,8 @@ using storage::testing_backends::Backend;
 using storage::testing_backends::TestArchive;
 using testing::Reply;
 using testing::ServerProcess;
+using testing::get_job;
+using testing::jobs_in_state;
 
 // The issue's floor for a batch shared by servers.
 constexpr int kLogs = 520;
@@ -60,32 +63,6 @@ constexpr std::int64_t kRunningWithBothServers = 4;
 constexpr const char* kBatchParameters = R"({"baseline_zero_deg": 2.5})";
 constexpr std::chrono::seconds kDeadline{240};
 constexpr std::chrono::milliseconds kPoll{20};
-
-std::string simulated_csv(std::uint64_t seed) {
-  std::expected<simulation::SwingSpec, simulation::SimulationError> spec = simulation::preset("original");
-  if (!spec) throw std::runtime_error(spec.error().message);
-  spec->sample_count = kSamples;
-  std::expected<simulation::SimulatedLog, simulation::SimulationError> log = simulation::simulate(*spec, seed);
-  if (!log) throw std::runtime_error(log.error().message);
-  return ingest::write_csv(log->table, "counts");
-}
-
-std::int64_t jobs_in_state(const ServerProcess& server, const std::string& state) {
-  return server.get("/api/v1/jobs?limit=1&state=" + state).parsed().at("total").get<std::int64_t>();
-}
-
-json get_job(const ServerProcess& server, std::int64_t id) {
-  return server.get("/api/v1/jobs/" + std::to_string(id)).parsed();
-}
-
-bool wait_until_idle(const ServerProcess& server) {
-  const auto deadline = std::chrono::steady_clock::now() + kDeadline;
-  while (std::chrono::steady_clock::now() < deadline) {
-    if (jobs_in_state(server, "queued") == 0 && jobs_in_state(server, "running") == 0) return true;
-    std::this_thread::sleep_for(kPoll);
-  }
-  return false;
-}
 
 class SharedDatabase : public ::testing::Test {
  protected:
@@ -123,13 +100,13 @@ TEST_F(SharedDatabase, TwoServersShareABatchAndOneKilledMidBatchLosesNothing) {
   std::vector<std::string> uploaded;
   for (int i = 0; i < kLogs; ++i) {
     const ServerProcess& server = i % 2 == 0 ? *a : *b;
-    std::string bytes = simulated_csv(7000 + static_cast<std::uint64_t>(i));
+    std::string bytes = testing::simulated_csv(7000 + static_cast<std::uint64_t>(i), kSamples);
     const Reply created = server.request(http::verb::post, "/api/v1/logs", bytes);
     ASSERT_EQ(created.status, 201) << created.body;
     ids.push_back(created.parsed().at("log").at("id").get<std::int64_t>());
     uploaded.push_back(std::move(bytes));
   }
-  ASSERT_TRUE(wait_until_idle(*a));
+  ASSERT_TRUE(testing::wait_until_idle(*a, kDeadline, kPoll));
 
   const Reply queued = a->request(http::verb::post, "/api/v1/reprocess",
                                   std::string(R"({"parameters": )") + kBatchParameters + "}", "application/json");
