@@ -91,7 +91,8 @@ Result<void> require_empty(Store& target) {
   if (!count) return std::unexpected(count.error());
   if (*count == 0) return {};
   return std::unexpected(error(Kind::Conflict, "the target archive already holds " + std::to_string(*count) +
-                                                   " logs; an archive is copied only into an empty one"));
+                                                   (*count == 1 ? " log" : " logs") +
+                                                   "; an archive is copied only into an empty one"));
 }
 
 }  // namespace

@@ -165,7 +165,7 @@ TEST_P(ArchiveCopy, RefusesATargetThatHoldsLogs) {
   auto copied = copy_archive(source.store(), target);
   ASSERT_FALSE(copied);
   EXPECT_EQ(copied.error().kind, Kind::Conflict);
-  EXPECT_NE(copied.error().message.find("already holds 1 logs"), std::string::npos) << copied.error().message;
+  EXPECT_NE(copied.error().message.find("already holds 1 log;"), std::string::npos) << copied.error().message;
   EXPECT_EQ(target.count_logs().value(), 1);
 }
 
