@@ -65,8 +65,6 @@ analysis::AttitudeEstimate angles(std::vector<double> pitch_deg, std::vector<dou
 Estimate estimate(const SampleTable& samples, AttitudeSource source) {
   const analysis::VectorColumns accel = columns(samples, Channel::ax, Channel::ay, Channel::az);
   switch (source) {
-    case AttitudeSource::PitchRollColumns:
-      return angles(samples[Channel::pitch], samples[Channel::roll]);
     case AttitudeSource::QuaternionColumns:
       return analysis::attitude_from_quaternion(
           {samples[Channel::qw], samples[Channel::qx], samples[Channel::qy], samples[Channel::qz]});
@@ -85,6 +83,7 @@ Estimate estimate(const SampleTable& samples, AttitudeSource source) {
         return own;
       }
       return analysis::smoothed_accelerometer_tilt(samples[Channel::t], accel);
+    case AttitudeSource::PitchRollColumns:  // viewed, not estimated (try_source)
     case AttitudeSource::Auto:
     case AttitudeSource::None: break;
   }
@@ -93,6 +92,11 @@ Estimate estimate(const SampleTable& samples, AttitudeSource source) {
 
 // Runs one source into the choice; false (with a warning) when it failed.
 bool try_source(const SampleTable& samples, AttitudeSource source, AttitudeChoice& choice) {
+  if (source == AttitudeSource::PitchRollColumns) {
+    choice.attitude.emplace(std::span<const double>(samples[Channel::pitch]),
+                            std::span<const double>(samples[Channel::roll]), std::string(to_string(source)), 0);
+    return true;
+  }
   Estimate result = estimate(samples, source);
   if (!result) {
     choice.warnings.push_back("attitude \"" + std::string(to_string(source)) + "\" not used: " + result.error().message);
@@ -100,8 +104,8 @@ bool try_source(const SampleTable& samples, AttitudeSource source, AttitudeChoic
   }
   if (!result->warning.empty()) choice.warnings.push_back(result->warning);
   if (source == AttitudeSource::GyroAccelerometer) choice.warnings.push_back(bias_note(result->gyro_bias_dps));
-  choice.attitude = Attitude{std::move(result->pitch_deg), std::move(result->roll_deg), std::string(to_string(source)),
-                             result->accelerating_samples};
+  choice.attitude.emplace(std::move(result->pitch_deg), std::move(result->roll_deg), std::string(to_string(source)),
+                          result->accelerating_samples);
   return true;
 }
 

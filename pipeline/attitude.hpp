@@ -5,22 +5,44 @@
 
 #include <cstddef>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "core/sample_table.hpp"
 
 namespace swinglab::pipeline {
 
-// Per-sample pitch θ and roll γ in degrees (analysis/tilt.hpp frames).
+// Per-sample pitch θ and roll γ in degrees (analysis/tilt.hpp frames): views
+// of the log's own pitch and roll columns (pitch_roll_columns: a long log's
+// attitude is not copied), valid while its SampleTable lives, or of the angles
+// an estimate owns. Moving keeps the views valid; copying would not, so an
+// Attitude is move-only.
 struct Attitude {
-  std::vector<double> pitch_deg;
-  std::vector<double> roll_deg;
+  Attitude(std::span<const double> pitch, std::span<const double> roll, std::string from, std::size_t moving)
+      : pitch_deg(pitch), roll_deg(roll), source(std::move(from)), moving_samples(moving) {}
+  Attitude(std::vector<double> pitch, std::vector<double> roll, std::string from, std::size_t moving)
+      : source(std::move(from)), moving_samples(moving), owned_pitch_(std::move(pitch)), owned_roll_(std::move(roll)) {
+    pitch_deg = owned_pitch_;
+    roll_deg = owned_roll_;
+  }
+  Attitude(Attitude&&) noexcept = default;
+  Attitude& operator=(Attitude&&) noexcept = default;
+  Attitude(const Attitude&) = delete;
+  Attitude& operator=(const Attitude&) = delete;
+
+  std::span<const double> pitch_deg;
+  std::span<const double> roll_deg;
   std::string source;  // to_string of the AttitudeSource that ran
   // Gyro fusion and accelerometer: samples whose |a| departs from 1 g
   // (analysis/tilt.hpp), whose accelerometer reading was left out.
   std::size_t moving_samples = 0;
+
+ private:
+  std::vector<double> owned_pitch_;
+  std::vector<double> owned_roll_;
 };
 
 // Where the attitude may come from (the "attitude" analysis parameter): auto
