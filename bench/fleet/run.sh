@@ -38,8 +38,18 @@ load_start=$(cut -d' ' -f1-3 /proc/loadavg)
 work=$(mktemp -d)
 pg_dir=""
 server_pids=()
+# CPU seconds of the servers stopped last (user + system, all threads).
+server_cpu=0
+# cpu_ticks PID [CHILDREN]: its user + system clock ticks, with those of its
+# waited-for children when CHILDREN is 1 (fields 14-17 of /proc/PID/stat).
+cpu_ticks() {
+  sed 's/.*) //' "/proc/$1/stat" | awk -v c="${2:-0}" '{ print $12 + $13 + c * ($14 + $15) }'
+}
+tck=$(getconf CLK_TCK)
 stop_servers() {
-  local pid
+  local pid ticks=0
+  for pid in "${server_pids[@]}"; do ticks=$((ticks + $(cpu_ticks "$pid" 2>/dev/null || echo 0))); done
+  server_cpu=$(awk -v t="$ticks" -v h="$tck" 'BEGIN { printf "%.1f", t / h }')
   for pid in "${server_pids[@]}"; do kill "$pid" 2>/dev/null || true; done
   for pid in "${server_pids[@]}"; do wait "$pid" 2>/dev/null || true; done
   server_pids=()
@@ -90,7 +100,7 @@ pg_start() {
   pg_url=$("$root/scripts/pg-cluster.sh" start "$pg_dir")
   if [[ $fsync == on ]]; then
     pg_admin -c "ALTER SYSTEM SET fsync = on" -c "ALTER SYSTEM SET full_page_writes = on" \
-      -c "ALTER SYSTEM SET synchronous_commit = on" -c "SELECT pg_reload_conf()"
+      -c "ALTER SYSTEM SET synchronous_commit = on" -c "SELECT pg_reload_conf()" > /dev/null
   fi
   echo "PostgreSQL: $(pg_admin -At -c "SELECT version()" | cut -d' ' -f1-2)," \
     "fsync $(pg_admin -At -c "SHOW fsync"), synchronous_commit $(pg_admin -At -c "SHOW synchronous_commit")" >&2
@@ -133,7 +143,8 @@ run_config() {
       "$work" "$i" >> "$config"
   done
 
-  local t0 t_up t_done t_re
+  local t0 t_up t_done t_re pg_ticks=0
+  [[ $kind == postgresql ]] && pg_ticks=$(cpu_ticks "$(head -1 "$pg_dir/data/postmaster.pid")" 1)
   t0=$(now)
   curl --config "$config" > "$work/$name.codes" 2> "$work/$name.curl.err" || true
   t_up=$(now)
@@ -160,10 +171,21 @@ run_config() {
   re_done=$(jq -r .progress.done <<< "$doc")
   re_failed=$(jq -r .progress.failed <<< "$doc")
   stop_servers
+  # PostgreSQL's CPU: the postmaster and its exited children, the backends
+  # that served these servers (its background processes still running are
+  # not counted).
+  local pg_cpu=-
+  if [[ $kind == postgresql ]]; then
+    sleep 0.5
+    pg_cpu=$(awk -v a="$pg_ticks" -v b="$(cpu_ticks "$(head -1 "$pg_dir/data/postmaster.pid")" 1)" -v h="$tck" \
+      'BEGIN { printf "%.1f", (b - a) / h }')
+  fi
 
-  printf '%s|%s|%s|%s|%s|%s|%s|%s|%s|%s|%s\n' "$name" "$created/$logs" "$(rate "$created" "$t0" "$t_up")" \
-    "$(secs "$t0" "$t_up")" "$(rate "$created" "$t0" "$t_done")" "$(secs "$t_up" "$t_done")" "$failed" \
-    "$(rate "$re_done" "$t_re" "$t_end")" "$(secs "$t_re" "$t_end")" "$state" "$re_done/$re_failed" >> "$results"
+  printf '%s|%s|%s|%s|%s|%s|%s|%s|%s|%s\n' "$name" "$created of $logs" \
+    "$(rate "$created" "$t0" "$t_up") ($(secs "$t0" "$t_up") s)" \
+    "$(rate "$created" "$t0" "$t_done") ($(secs "$t0" "$t_done") s)" "$(secs "$t_up" "$t_done") s" \
+    "$(rate "$re_done" "$t_re" "$t_end") ($(secs "$t_re" "$t_end") s)" "$state, $re_done done" \
+    "$failed / $re_failed" "$server_cpu" "$pg_cpu" >> "$results"
   tail -1 "$results" >&2
 }
 
@@ -177,6 +199,6 @@ echo
 echo "$logs logs of 3,600 samples ($((log_bytes / 1000000)) MB), $clients concurrent uploads," \
   "PostgreSQL fsync $fsync, $(nproc) cores; load average at the start $load_start, at the end $(cut -d' ' -f1-3 /proc/loadavg)"
 echo
-echo "| configuration | uploads 201 | uploads/s | upload s | analysed logs/s (from first upload) | drain s after last upload | analyze failed | reprocess logs/s | reprocess s | reprocess job | done/failed |"
-echo "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|"
+echo "| configuration | uploads 201 | uploads/s | analysed logs/s, from the first upload | all analysed, after the last upload | reprocess logs/s | reprocess job | failed jobs (analyze / reprocess logs) | CPU s swinglab | CPU s postgres |"
+echo "|---|---:|---:|---:|---:|---:|---|---:|---:|---:|"
 awk -F'|' '{ line = "|"; for (i = 1; i <= NF; i++) line = line " " $i " |"; print line }' "$results"
