@@ -263,6 +263,11 @@ void JobEngine::run_split_batch(const storage::JobRecord& job, const pipeline::R
 
 bool JobEngine::help_until_parts_finish(const storage::JobRecord& job) {
   while (!stopping()) {
+    std::uint64_t seen = 0;
+    {
+      std::lock_guard lock(mutex_);
+      seen = wake_count_;
+    }
     storage::Result<std::vector<storage::JobRecord>> parts = store_.batch_parts(job.id);
     const bool finished = parts && std::all_of(parts->begin(), parts->end(), [](const storage::JobRecord& part) {
       return part.state == storage::JobState::Succeeded || part.state == storage::JobState::Failed;
@@ -276,8 +281,10 @@ bool JobEngine::help_until_parts_finish(const storage::JobRecord& job) {
       run_job(**claimed);
       continue;
     }
+    // A part finished here wakes this wait at once; one finished on another
+    // server is seen at the next poll.
     std::unique_lock lock(mutex_);
-    wake_cv_.wait_for(lock, options_.poll_interval, [&] { return stopping_.load(); });
+    wake_cv_.wait_for(lock, options_.poll_interval, [&] { return stopping_.load() || wake_count_ != seen; });
   }
   return false;
 }
@@ -305,6 +312,11 @@ void JobEngine::finish(const storage::JobRecord& job, storage::JobOutcome outcom
     ++stats_.succeeded;
   } else {
     ++stats_.failed;
+  }
+  if (job.parent_id) {
+    // The batch's worker, if it waits here, looks at its parts again.
+    ++wake_count_;
+    wake_cv_.notify_all();
   }
 }
 
