@@ -3,6 +3,7 @@
 
 #include <libpq-fe.h>
 
+#include <algorithm>
 #include <bit>
 #include <charconv>
 #include <cstring>
@@ -84,7 +85,13 @@ std::int64_t numeric_integer(const char* bytes) {
 
 class PostgresCursor final : public Cursor {
  public:
-  PostgresCursor(PostgresConnection& owner, std::string name) : owner_(&owner), name_(std::move(name)) {}
+  PostgresCursor(PostgresConnection& owner, PostgresConnection::Prepared& prepared)
+      : owner_(&owner), prepared_(&prepared) {
+    ++prepared_->users;
+  }
+  PostgresCursor(const PostgresCursor&) = delete;
+  PostgresCursor& operator=(const PostgresCursor&) = delete;
+  ~PostgresCursor() override { --prepared_->users; }
 
   void bind_int64(int index, std::int64_t value) override { set(index, std::to_string(value), kTextFormat); }
   void bind_text(int index, std::string_view text) override { set(index, std::string(text), kTextFormat); }
@@ -177,7 +184,7 @@ class PostgresCursor final : public Cursor {
       formats[i] = param.format;
     }
     PGconn* conn = owner_->handle();
-    result_.reset(PQexecPrepared(conn, name_.c_str(), static_cast<int>(params_.size()), values.data(),
+    result_.reset(PQexecPrepared(conn, prepared_->name.c_str(), static_cast<int>(params_.size()), values.data(),
                                  lengths.data(), formats.data(), kBinaryFormat));
     if (!result_ || !succeeded(result_.get())) {
       StorageError error = result_error(conn, result_.get(), "running a statement");
@@ -193,7 +200,7 @@ class PostgresCursor final : public Cursor {
   }
 
   PostgresConnection* owner_;
-  std::string name_;
+  PostgresConnection::Prepared* prepared_;
   std::vector<Param> params_;
   ResultPtr result_;
   int row_ = -1;
@@ -271,8 +278,7 @@ Result<Statement> PostgresConnection::prepare(std::string_view text) {
   auto found = prepared_.find(std::string(text));
   if (found == prepared_.end()) {
     if (prepared_.size() >= kMaxPrepared) {
-      if (auto ok = run_simple(conn_, "DEALLOCATE ALL"); !ok) return std::unexpected(ok.error());
-      prepared_.clear();
+      if (auto ok = evict_one(); !ok) return std::unexpected(ok.error());
     }
     std::string name = "s" + std::to_string(++prepared_count_);
     const std::string translated = to_postgres_parameters(text);
@@ -280,9 +286,20 @@ Result<Statement> PostgresConnection::prepare(std::string_view text) {
     if (!result || !succeeded(result.get())) {
       return std::unexpected(result_error(conn_, result.get(), "preparing a statement"));
     }
-    found = prepared_.emplace(std::string(text), std::move(name)).first;
+    found = prepared_.emplace(std::string(text), Prepared{std::move(name)}).first;
   }
   return Statement(std::make_unique<PostgresCursor>(*this, found->second));
+}
+
+Result<void> PostgresConnection::evict_one() {
+  const auto unused = std::find_if(prepared_.begin(), prepared_.end(),
+                                   [](const auto& entry) { return entry.second.users == 0; });
+  // Every cached statement in use at once cannot happen with the Store's few
+  // live statements per call; the cache then grows past its bound instead.
+  if (unused == prepared_.end()) return {};
+  if (auto ok = run_simple(conn_, "DEALLOCATE " + unused->second.name); !ok) return ok;
+  prepared_.erase(unused);
+  return {};
 }
 
 Result<void> PostgresConnection::exec(const std::string& script) { return run_simple(conn_, script); }

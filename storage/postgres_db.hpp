@@ -50,14 +50,25 @@ class PostgresConnection final : public Connection {
   void rollback() override;
 
   pg_conn* handle() const { return conn_; }
+
+  // A server-side prepared statement, and how many live cursors use it: only
+  // an unused one may be deallocated to bound the cache.
+  struct Prepared {
+    std::string name;  // "s1", "s2", …
+    int users = 0;
+  };
   void set_changes(std::int64_t changes) { changes_ = changes; }
 
  private:
   explicit PostgresConnection(pg_conn* conn) : conn_(conn) {}
 
   pg_conn* conn_;
-  // Prepared statement names ("s1", "s2", …) by the text they were made from.
-  std::unordered_map<std::string, std::string> prepared_;
+  // Makes room for one more statement: deallocates one no cursor uses.
+  Result<void> evict_one();
+
+  // By the text they were made from (node addresses are stable, so cursors
+  // keep a pointer to theirs).
+  std::unordered_map<std::string, Prepared> prepared_;
   std::int64_t changes_ = 0;
   std::int64_t prepared_count_ = 0;
 };
