@@ -225,7 +225,7 @@ TEST_F(ServedHardening, InvalidUtf8PathsNeverEndTheProcess) {
     ASSERT_TRUE(server.alive()) << raw;
   }
   EXPECT_EQ(server.get("/healthz").status, 200);
-  const std::string log = server.log_text();
+  const std::string log = server.log_text_with("GET /api/%FF 404");
   EXPECT_NE(log.find("GET /api/%FF 404"), std::string::npos) << log;
   EXPECT_EQ(log.find('\xFF'), std::string::npos);
 }

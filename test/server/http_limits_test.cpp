@@ -87,7 +87,7 @@ TEST_F(HttpLimits, SlowClientsCannotLockOutANormalClient) {
       << metrics;
   EXPECT_NE(metrics.find("swinglab_http_requests_total{status=\"503\"} 1"), std::string::npos) << metrics;
   EXPECT_EQ(metrics.find("swinglab_http_connections_evicted_total 0"), std::string::npos) << metrics;
-  const std::string log = server.log_text();
+  const std::string log = server.log_text_with("max_connections_per_client");
   EXPECT_NE(log.find("- - 503 "), std::string::npos) << log;
   EXPECT_NE(log.find("max_connections_per_client"), std::string::npos) << log;
 }

@@ -15,6 +15,7 @@
 #include <stdexcept>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <boost/asio/ip/tcp.hpp>
@@ -142,6 +143,19 @@ class ServerProcess {
     std::size_t n = 0;
     while ((n = std::fread(chunk, 1, sizeof chunk, file)) > 0) text.append(chunk, n);
     std::fclose(file);
+    return text;
+  }
+
+  // The log once it holds `needle`, or as it is after `timeout`: a request's
+  // access line is written by a server thread after its response has gone.
+  std::string log_text_with(const std::string& needle,
+                            std::chrono::milliseconds timeout = std::chrono::milliseconds(5000)) const {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    std::string text = log_text();
+    while (text.find(needle) == std::string::npos && std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      text = log_text();
+    }
     return text;
   }
 

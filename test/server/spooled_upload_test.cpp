@@ -117,7 +117,8 @@ TEST_F(SpooledUpload, OnlyBodiesAboveTheThresholdGoThroughTheSpoolFolder) {
   const std::string large = turn_csv(1000, "large");
   const Reply refused = server.request(http::verb::post, "/api/v1/logs", large);
   EXPECT_EQ(refused.status, 500) << refused.body;
-  EXPECT_NE(server.log_text().find("cannot spool a request body"), std::string::npos) << server.log_text();
+  EXPECT_NE(server.log_text_with("cannot spool a request body").find("cannot spool a request body"), std::string::npos)
+      << server.log_text();
   EXPECT_EQ(server.get("/api/v1/logs").parsed().at("total"), 1);
   std::filesystem::create_directories(spool());
   expect_stored(server, server.request(http::verb::post, "/api/v1/logs", large), large, 1000);
@@ -194,7 +195,8 @@ TEST_F(SpoolWithoutRoom, ASpoolFileThatCannotGrowIsAnsweredAndStoresNothing) {
   EXPECT_EQ(refused.header("Content-Type"), "application/problem+json");
   EXPECT_NE(refused.body.find("nothing was stored"), std::string::npos) << refused.body;
   ASSERT_TRUE(server.alive()) << "a write past the file size limit must not end the server";
-  EXPECT_NE(server.log_text().find("cannot spool a request body"), std::string::npos) << server.log_text();
+  EXPECT_NE(server.log_text_with("cannot spool a request body").find("cannot spool a request body"), std::string::npos)
+      << server.log_text();
   EXPECT_EQ(server.get("/api/v1/logs").parsed().at("total"), 0);
   const std::string small = turn_csv(1000, "fits");
   expect_stored(server, server.request(http::verb::post, "/api/v1/logs", small), small, 1000);
