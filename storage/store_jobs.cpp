@@ -283,7 +283,8 @@ Result<JobRecord> Store::requeue_job(std::int64_t id) {
   SWINGLAB_TRY(require_running(db, id, "requeue"));
   return sql::commit(*transaction,
                      sql::query_one(db,
-                                    returning_job("UPDATE jobs SET state = 'queued', attempts = CASE WHEN attempts > 0 THEN attempts - 1 ELSE 0 END, "
+                                    returning_job("UPDATE jobs SET state = 'queued', "
+                                                  "attempts = CASE WHEN attempts > 0 THEN attempts - 1 ELSE 0 END, "
                                                   "started_at = NULL, lease_expires_at = NULL WHERE id = ?1"),
                                     read_job_row, not_found("job", id), id));
 }

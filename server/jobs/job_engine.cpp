@@ -193,7 +193,8 @@ void JobEngine::run_reprocess_job(const storage::JobRecord& job) {
     finish(job, storage::JobOutcome::Failed, "invalid reprocess request: " + request.error().message);
     return;
   }
-  // A part runs as a batch of its own over its scope (its progress).
+  // A batch to share is split into parts; a part, like an unshared batch,
+  // runs below as a batch of its own over its scope (its progress).
   if (!job.parent_id && options_.batch_part_logs > 0) {
     run_split_batch(job, *request);
     return;
@@ -248,7 +249,6 @@ void JobEngine::run_split_batch(const storage::JobRecord& job, const pipeline::R
     const std::vector<storage::JobProgress> scopes = pipeline::batch_parts_of(*ids, options_.batch_part_logs);
     parts = store_.split_batch_job(job.id, scopes);
     wake();  // this server's idle workers join at once; the others' poll
-
   }
   if (!parts) {
     finish(job, storage::JobOutcome::Failed, "cannot split the batch into parts: " + parts.error().message);
