@@ -12,8 +12,13 @@
 #include <algorithm>
 #include <cstring>
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <limits>
 #include <numbers>
 #include <random>
 #include <string>
@@ -138,6 +143,59 @@ BENCHMARK(BM_ParseColumnsJson)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK(BM_ParseCanonicalCsvStreamed)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK(BM_ParseFixedDecimalCsvStreamed)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK(BM_ParseColumnsJsonStreamed)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+// A file named by SWINGLAB_BENCH_CSV (bench/peers/parse_peers.py writes one and
+// parses it with numpy and pandas too): read into memory once, then parsed from
+// memory and streamed from the file, as `swinglab analyze FILE` reads it.
+void BM_ParseFile(benchmark::State& state, const std::string& path) {
+  static const std::string bytes = [&] {
+    std::string out;
+    if (std::FILE* f = std::fopen(path.c_str(), "rb")) {
+      char block[1 << 16];
+      for (std::size_t n; (n = std::fread(block, 1, sizeof block, f)) > 0;) out.append(block, n);
+      std::fclose(f);
+    }
+    return out;
+  }();
+  if (bytes.empty()) {
+    state.SkipWithError(("cannot read " + path).c_str());
+    return;
+  }
+  run(state, bytes);
+}
+
+void BM_ParseFileStreamed(benchmark::State& state, const std::string& path) {
+  swinglab::ingest::ParseOptions options;
+  options.max_bytes = std::numeric_limits<std::size_t>::max();
+  std::size_t bytes = 0;
+  for (auto _ : state) {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) {
+      state.SkipWithError(("cannot open " + path).c_str());
+      return;
+    }
+    swinglab::ingest::DescriptorSource source(fd);
+    bytes = source.remaining().value_or(0);
+    auto parsed = swinglab::ingest::parse_log(source, options);
+    ::close(fd);
+    if (!parsed) {
+      state.SkipWithError(parsed.error().message.c_str());
+      return;
+    }
+    benchmark::DoNotOptimize(parsed->samples.channels.data());
+  }
+  state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations() * bytes));
+}
+
+const bool kFileRegistered = [] {
+  const char* path = std::getenv("SWINGLAB_BENCH_CSV");
+  if (path == nullptr) return false;
+  benchmark::RegisterBenchmark("BM_ParseFile", BM_ParseFile, std::string(path))
+      ->Unit(benchmark::kMillisecond)->Iterations(3);
+  benchmark::RegisterBenchmark("BM_ParseFileStreamed", BM_ParseFileStreamed, std::string(path))
+      ->Unit(benchmark::kMillisecond)->Iterations(3);
+  return true;
+}();
 
 }  // namespace
 

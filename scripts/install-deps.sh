@@ -9,7 +9,7 @@
 #           too, the test runs another on a free loopback port)
 #   --fuzz  clang 16 with libc++ and its sanitizer/libFuzzer runtimes (scripts/fuzz.sh)
 #   --bench the peers the benchmarks compare against, never needed by CI:
-#           numpy, scikit-image and OpenCV for bench/peers, wrk and nginx for bench/http
+#           numpy, pandas, scikit-image and OpenCV for bench/peers, wrk and nginx for bench/http
 set -euo pipefail
 
 packages=(cmake g++ make pkg-config
@@ -29,7 +29,7 @@ for flag in "$@"; do
       packages+=(clang-16 libc++-16-dev libc++abi-16-dev libclang-rt-16-dev llvm-16)
       ;;
     --bench)
-      packages+=(python3-numpy python3-skimage python3-opencv wrk nginx)
+      packages+=(python3-numpy python3-pandas python3-skimage python3-opencv wrk nginx)
       ;;
     *)
       echo "usage: $0 [--test] [--fuzz] [--bench]" >&2
