@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <expected>
+#include <optional>
 #include <vector>
 
 #include "server/http_message.hpp"
@@ -30,6 +31,9 @@ Response handle_log_raw(const Request& request, Services& services);
 Response handle_log_calibration(const Request& request, Services& services);
 Response handle_log_samples(const Request& request, Services& services);
 Response handle_log_analysis(const Request& request, Services& services);
+// The analysis GET of a result whose served bytes are cached (the result row's
+// stamp read, then the cache): nullopt for anything else.
+std::optional<Response> quick_log_analysis(const Request& request, Services& services);
 Response handle_reprocess_log(const Request& request, Services& services);
 
 Response handle_post_comparison(const Request& request, Services& services);

@@ -574,17 +574,21 @@ Response stored_result_response(const storage::AnalysisRecord& record, const Req
 // A read never queues work: the current version's result, else the job that
 // is computing it (202), else an older version's result marked stale, else 404.
 // Reprocessing is explicit (POST .../analysis or POST /reprocess).
+std::optional<Response> quick_log_analysis(const Request& request, Services& services) {
+  const std::optional<std::int64_t> id = parse_id(request.path_param("id"));
+  if (!id || services.response_cache == nullptr) return std::nullopt;
+  storage::Result<std::optional<storage::AnalysisRecord>> stamp =
+      services.store.latest_analysis_stamp(*id, std::string(analysis::kAnalysisVersion));
+  // A failed read is explained by the full handler, which reads again.
+  if (!stamp || !*stamp) return std::nullopt;
+  return cached_result_response(**stamp, request, services);
+}
+
 Response handle_log_analysis(const Request& request, Services& services) {
   const std::optional<std::int64_t> id = parse_id(request.path_param("id"));
   if (!id) return problem_response({ApiErrorKind::NotFound, "No log with this id.", {}, {}}, request.path);
   const std::string version(analysis::kAnalysisVersion);
-  if (services.response_cache != nullptr) {
-    storage::Result<std::optional<storage::AnalysisRecord>> stamp = services.store.latest_analysis_stamp(*id, version);
-    if (!stamp) return storage_problem(stamp.error(), request);
-    if (*stamp) {
-      if (std::optional<Response> cached = cached_result_response(**stamp, request, services)) return *cached;
-    }
-  }
+  if (std::optional<Response> cached = quick_log_analysis(request, services)) return *cached;
   storage::Result<std::optional<storage::AnalysisRecord>> result = services.store.latest_analysis(*id, version);
   if (!result) return storage_problem(result.error(), request);
   if (*result) return stored_result_response(**result, request, services);

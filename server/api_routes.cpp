@@ -108,7 +108,7 @@ const std::vector<Route>& routes() {
        {choice("include", {"series"},
                "series: add the per-sample series (raw and compensated field, headings, deviation, outlier flags; "
                "about 130 kB for 720 points) that the charts draw; without it the document holds the figures only")},
-       {{200, "AnalysisResponse"}, {202, "JobResponse"}}},
+       {{200, "AnalysisResponse"}, {202, "JobResponse"}}, "", quick_log_analysis},
       {"POST", "/api/v1/logs/{id}/analysis", handle_reprocess_log, Access::Write,
        "Queue the analysis of this log with the current analysis version (202 with the job); optional body "
        "{parameters}, else the parameters of its latest result. A job already queued or running for the log "

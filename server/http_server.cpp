@@ -382,6 +382,9 @@ class Session : public std::enable_shared_from_this<Session> {
     const bool head = message.method() == http::verb::head;
     const bool client_keep_alive = message.keep_alive();
     const unsigned version = message.version();
+    if (std::optional<Response> quick = answer_quickly(request, state_->services)) {
+      return write(std::move(*quick), version, head, !client_keep_alive);
+    }
     // The handler runs on the handler pool; the work guard keeps io.run()
     // going (graceful shutdown included) until the response is back on this
     // session's strand and written.

@@ -25,17 +25,6 @@ constexpr std::string_view kApiPrefix = "/api/";
 constexpr std::size_t kQuotedValueLimit = 64;
 constexpr std::string_view kBearerPrefix = "Bearer ";
 
-std::vector<std::string_view> split_segments(std::string_view path) {
-  std::vector<std::string_view> out;
-  std::size_t start = 0;
-  while (start <= path.size()) {
-    const std::size_t end = std::min(path.find('/', start), path.size());
-    out.push_back(path.substr(start, end - start));
-    start = end + 1;
-  }
-  return out;
-}
-
 // nullopt when the request may proceed, else the 401/403 problem.
 std::optional<ApiError> check_access(const Request& request, Access access, const ServerConfig& config) {
   if (access == Access::Open) return std::nullopt;
@@ -253,18 +242,26 @@ bool constant_time_equal(std::string_view a, std::string_view b) {
 
 bool match_pattern(const std::string& pattern, const std::string& path,
                    std::map<std::string, std::string, std::less<>>& params) {
-  const std::vector<std::string_view> want = split_segments(pattern);
-  const std::vector<std::string_view> have = split_segments(path);
-  if (want.size() != have.size()) return false;
+  // Segment by segment, without splitting either string: every request is
+  // matched against every route until one fits.
+  if (std::ranges::count(pattern, '/') != std::ranges::count(path, '/')) return false;
   std::map<std::string, std::string, std::less<>> captured;
-  for (std::size_t i = 0; i < want.size(); ++i) {
-    const std::string_view w = want[i];
-    if (w.size() >= 2 && w.front() == '{' && w.back() == '}') {
-      if (have[i].empty()) return false;
-      captured.emplace(std::string(w.substr(1, w.size() - 2)), std::string(have[i]));
-    } else if (w != have[i]) {
+  std::size_t p = 0;
+  std::size_t q = 0;
+  while (true) {
+    const std::size_t p_end = std::min(pattern.find('/', p), pattern.size());
+    const std::size_t q_end = std::min(path.find('/', q), path.size());
+    const std::string_view want(pattern.data() + p, p_end - p);
+    const std::string_view have(path.data() + q, q_end - q);
+    if (want.size() >= 2 && want.front() == '{' && want.back() == '}') {
+      if (have.empty()) return false;
+      captured.emplace(std::string(want.substr(1, want.size() - 2)), std::string(have));
+    } else if (want != have) {
       return false;
     }
+    if (p_end == pattern.size()) break;  // both end together: they hold as many '/'
+    p = p_end + 1;
+    q = q_end + 1;
   }
   params = std::move(captured);
   return true;
@@ -310,7 +307,26 @@ std::optional<std::string> query_param_error(const QueryParam& param, std::strin
 
 namespace {
 
-Response dispatch_unguarded(Request request, Services& services, const std::vector<Route>& table) {
+// Which part of a request dispatch runs: a quick route's quick handler only
+// (anything else is nullopt, for the handler pool), or the full handlers.
+enum class Stage { Quick, Full };
+
+// The route's handler, with a JSON error as 400 and any other exception as 500.
+template <typename Call>
+auto run_handler(const Call& call, Request& request, Services& services, const std::string& instance)
+    -> decltype(call(request, services)) {
+  try {
+    return call(request, services);
+  } catch (const nlohmann::json::exception& error) {
+    return problem_response({ApiErrorKind::MalformedRequest, std::string("Invalid JSON body: ") + error.what(), {}, {}},
+                            instance);
+  } catch (const std::exception& error) {
+    return problem_response({ApiErrorKind::Internal, error.what(), {}, {}}, instance);
+  }
+}
+
+std::optional<Response> dispatch_unguarded(Request& request, Services& services, const std::vector<Route>& table,
+                                           Stage stage) {
   const std::string instance = request.path;
   // HEAD is answered like GET; the session drops the body.
   const std::string method = request.method == "HEAD" ? "GET" : request.method;
@@ -325,20 +341,16 @@ Response dispatch_unguarded(Request request, Services& services, const std::vect
       allow.push_back(route.method);
       continue;
     }
+    if (stage == Stage::Quick && !route.quick) return std::nullopt;
     if (std::optional<ApiError> denied = check_access(request, route.access, services.config)) {
       return problem_response(*denied, instance);
     }
     if (std::optional<ApiError> refused = refuse_query(request, route)) return problem_response(*refused, instance);
     request.path_params = std::move(params);
-    try {
-      return route.handler(request, services);
-    } catch (const nlohmann::json::exception& error) {
-      return problem_response({ApiErrorKind::MalformedRequest, std::string("Invalid JSON body: ") + error.what(), {}, {}},
-                              instance);
-    } catch (const std::exception& error) {
-      return problem_response({ApiErrorKind::Internal, error.what(), {}, {}}, instance);
-    }
+    if (stage == Stage::Quick) return run_handler(route.quick, request, services, instance);
+    return run_handler(route.handler, request, services, instance);
   }
+  if (stage == Stage::Quick) return std::nullopt;
   if (!allow.empty() && request.method == "OPTIONS") return options_response(request, allow, services.config);
   if (!allow.empty()) {
     return problem_response({ApiErrorKind::MethodNotAllowed, request.method + " is not allowed on this path.", {}, allow},
@@ -356,9 +368,10 @@ Response dispatch_unguarded(Request request, Services& services, const std::vect
   return serve_static(services.config.web_root, request.path);
 }
 
-}  // namespace
-
-Response dispatch(Request request, Services& services, const std::vector<Route>& table) {
+// dispatch_unguarded with what every answer gets: absolute problem types, the
+// conditional GET and gzip, CORS.
+std::optional<Response> dispatch_staged(Request& request, Services& services, const std::vector<Route>& table,
+                                        Stage stage) {
   // The route catch blocks build problems themselves; should that (or the
   // matching, or static files) throw, the client still gets a problem.
   try {
@@ -366,17 +379,34 @@ Response dispatch(Request request, Services& services, const std::vector<Route>&
     const std::optional<std::string> origin =
         request.path.starts_with(kApiPrefix) ? allowed_origin(request, services.config) : std::nullopt;
     const ConditionalRequest conditions = conditional_request(request);
-    Response response = dispatch_unguarded(std::move(request), services, table);
+    std::optional<Response> answered = dispatch_unguarded(request, services, table, stage);
+    if (!answered) return std::nullopt;
+    Response& response = *answered;
     make_problem_type_absolute(response, base);
     finish_get(conditions, response, services.response_cache);
     if (origin) add_cors_headers(response, *origin);
-    return response;
+    return answered;
   } catch (const std::exception& error) {
     std::cerr << "error: dispatch failed: " << error.what() << '\n';
   } catch (...) {
     std::cerr << "error: dispatch failed with a non-standard exception\n";
   }
   return internal_error_response();
+}
+
+}  // namespace
+
+Response dispatch(Request request, Services& services, const std::vector<Route>& table) {
+  return *dispatch_staged(request, services, table, Stage::Full);
+}
+
+std::optional<Response> answer_quickly(Request& request, Services& services) {
+  return answer_quickly(request, services, routes());
+}
+
+std::optional<Response> answer_quickly(Request& request, Services& services, const std::vector<Route>& table) {
+  if (!services.quick_reads) return std::nullopt;
+  return dispatch_staged(request, services, table, Stage::Quick);
 }
 
 }  // namespace swinglab::server

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -22,6 +23,11 @@ struct Services;
 enum class Access { Open, Read, Write };
 
 using Handler = std::function<Response(const Request&, Services&)>;
+// A route's answer from memory and at most one indexed read of an embedded
+// archive, tried on the I/O thread before the request goes to the handler
+// pool; nullopt when the request needs the full handler (a cache miss, an
+// error to explain, any real work).
+using QuickHandler = std::function<std::optional<Response>(const Request&, Services&)>;
 
 // The type of a query parameter, checked by dispatch before the handler runs
 // and written to the OpenAPI document: one table for both.
@@ -49,6 +55,7 @@ struct Route {
   // (api_dto.cpp's api_schemas()); error statuses are problems.
   std::vector<std::pair<int, std::string>> bodies = {};
   std::string request_body = {};  // the components/schemas name of a JSON request body
+  QuickHandler quick = {};        // see QuickHandler; most routes have none
 };
 
 // Every API route of the server, in the order the OpenAPI document lists them.
@@ -71,6 +78,13 @@ Response dispatch(Request request, Services& services);
 
 // Same, against a caller's table (tests use small tables).
 Response dispatch(Request request, Services& services, const std::vector<Route>& table);
+
+// The answer of the matching route's quick handler, with everything dispatch
+// adds to a response (access and query checks, conditional GET, gzip, CORS),
+// or nullopt when the request must go to dispatch on the handler pool: no
+// quick handler, or it declined, or Services::quick_reads is off. Never throws.
+std::optional<Response> answer_quickly(Request& request, Services& services);
+std::optional<Response> answer_quickly(Request& request, Services& services, const std::vector<Route>& table);
 
 // True when a and b are equal, in time independent of where they differ.
 bool constant_time_equal(std::string_view a, std::string_view b);

@@ -83,7 +83,8 @@ std::expected<void, std::string> serve(const ServerConfig& config) {
 
   Metrics metrics;
   ResponseCache response_cache(config.response_cache_bytes);
-  Services services{store, config, metrics, [&engine] { engine.wake(); }, &response_cache};
+  Services services{store, config, metrics, [&engine] { engine.wake(); }, &response_cache,
+                    !storage::is_postgres_url(config.db_path)};
 
   const int io_threads = std::max(1, config.io_threads);
   boost::asio::io_context io(io_threads);

@@ -20,6 +20,11 @@ struct Services {
   std::function<void()> wake_workers;
   // Serialised and compressed GET bodies; none in tests that do not set it.
   ResponseCache* response_cache = nullptr;
+  // Whether routes' quick handlers run on the I/O threads: a read of an
+  // embedded SQLite archive takes microseconds, while one of a network
+  // database is a round trip that would hold up every connection of the
+  // thread, so serve turns this on for SQLite only.
+  bool quick_reads = false;
 };
 
 }  // namespace swinglab::server

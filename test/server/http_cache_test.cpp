@@ -128,12 +128,51 @@ class AnalysisCaching : public ::testing::Test {
                     services);
   }
 
+  // The I/O thread's try: nullopt when the request must go to the handler pool.
+  std::optional<Response> get_quickly(const std::string& query, Headers headers = {}) {
+    Services services{*store_, config_, metrics_, {}, &cache_, true};
+    Request request = make_request("GET", "/api/v1/logs/" + std::to_string(id_) + "/analysis" + query,
+                                   std::move(headers), {});
+    return answer_quickly(request, services);
+  }
+
   std::optional<storage::Store> store_;
   ServerConfig config_;
   Metrics metrics_;
   ResponseCache cache_{1U << 24U};
   std::int64_t id_ = 0;
 };
+
+TEST_F(AnalysisCaching, TheQuickPathServesOnlyCachedBytesOfTheLatestResult) {
+  EXPECT_FALSE(get_quickly("?include=series")) << "nothing cached yet: the handler pool builds the document";
+  const Response full = get("?include=series");
+  ASSERT_EQ(full.status, 200);
+  std::optional<Response> quick = get_quickly("?include=series");
+  ASSERT_TRUE(quick);
+  EXPECT_EQ(quick->status, 200);
+  EXPECT_EQ(quick->content(), full.content());
+  EXPECT_EQ(quick->header("etag"), full.header("etag"));
+  EXPECT_FALSE(get_quickly("")) << "the figures alone are another document, not cached yet";
+  std::optional<Response> revalidated = get_quickly("?include=series", {{"if-none-match", std::string(*full.header("etag"))}});
+  ASSERT_TRUE(revalidated);
+  EXPECT_EQ(revalidated->status, 304);
+  std::optional<Response> packed = get_quickly("?include=series", {{"accept-encoding", "gzip"}});
+  ASSERT_TRUE(packed);
+  EXPECT_EQ(packed->header("content-encoding"), "gzip");
+  EXPECT_EQ(gunzip(std::string(packed->content())), full.content());
+  std::optional<Response> refused = get_quickly("?include=everything");
+  ASSERT_TRUE(refused) << "a bad query is refused by the checks every route gets";
+  EXPECT_EQ(refused->status, 400);
+
+  // A new result has a new stamp: its bytes are not cached, so the pool answers.
+  ASSERT_TRUE(store_->save_analysis(id_, std::string(analysis::kAnalysisVersion), "other parameters",
+                                    "{\"status\":\"ok\",\"log_id\":1}"));
+  EXPECT_FALSE(get_quickly("?include=series"));
+  const Response changed = get("?include=series");
+  EXPECT_NE(changed.header("etag"), full.header("etag"));
+  ASSERT_TRUE(get_quickly("?include=series"));
+  EXPECT_EQ(get_quickly("?include=series")->header("etag"), changed.header("etag"));
+}
 
 TEST_F(AnalysisCaching, TheSeriesIsSentOnlyWhenAskedFor) {
   const Response figures = get("");

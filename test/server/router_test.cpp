@@ -61,6 +61,80 @@ TEST(MatchPattern, CapturesNamedSegments) {
   EXPECT_FALSE(match_pattern("/api/v1/logs/{id}", "/api/v1/logs/42/raw", params));
   EXPECT_FALSE(match_pattern("/api/v1/logs/{id}", "/api/v1/logs/", params));
   EXPECT_FALSE(match_pattern("/api/v1/logs", "/api/v1/jobs", params));
+  EXPECT_FALSE(match_pattern("/api/v1/logs/{id}", "/api/v1/logs/42/", params));
+  EXPECT_FALSE(match_pattern("/api/v1/logs/{id}/raw", "/api/v1/logs//raw", params));
+  EXPECT_FALSE(match_pattern("/api/v1/logs/{id}/raw", "/api/v1/logs/42/rawx", params));
+  EXPECT_FALSE(match_pattern("/api/v1/logs", "/api/v1/log", params));
+  EXPECT_FALSE(match_pattern("/api/v1/logs", "", params));
+  EXPECT_EQ(params.at("id"), "42") << "a failed match leaves the last captures alone";
+  ASSERT_TRUE(match_pattern("/a/{x}/b/{y}", "/a/1/b/22", params));
+  EXPECT_EQ(params, (std::map<std::string, std::string, std::less<>>{{"x", "1"}, {"y", "22"}}));
+  ASSERT_TRUE(match_pattern("/healthz", "/healthz", params));
+  EXPECT_TRUE(params.empty());
+}
+
+// A small table: one route with a quick handler that answers only for id 1,
+// one without, so that what goes to the handler pool is visible.
+std::vector<Route> quick_table(int& quick_calls, int& full_calls) {
+  const auto full = [&full_calls](const Request& request, Services&) {
+    ++full_calls;
+    return json_response(200, "{\"full\":\"" + std::string(request.path_param("id")) + "\"}");
+  };
+  const auto quick = [&quick_calls](const Request& request, Services&) -> std::optional<Response> {
+    ++quick_calls;
+    if (request.path_param("id") != "1") return std::nullopt;
+    Response response = json_response(200, "{\"quick\":1}");
+    response.headers.emplace_back("ETag", "\"q1\"");
+    return response;
+  };
+  std::vector<Route> table;
+  table.push_back({"GET", "/api/v1/things/{id}", full, Access::Read, "with a quick handler", {200}, {}, {}, "", quick});
+  table.push_back({"GET", "/api/v1/other/{id}", full, Access::Read, "without", {200}});
+  return table;
+}
+
+TEST_F(DispatchTest, QuickHandlersAnswerOnlyWhenTurnedOnAndTheyAccept) {
+  int quick_calls = 0;
+  int full_calls = 0;
+  const std::vector<Route> table = quick_table(quick_calls, full_calls);
+  const auto quickly = [&](std::string_view target, std::vector<std::pair<std::string, std::string>> headers = {}) {
+    Request request = make_request("GET", target, std::move(headers), std::string());
+    return answer_quickly(request, services_, table);
+  };
+  EXPECT_FALSE(quickly("/api/v1/things/1")) << "off unless the archive is embedded";
+  EXPECT_EQ(quick_calls, 0);
+  services_.quick_reads = true;
+  std::optional<Response> answered = quickly("/api/v1/things/1");
+  ASSERT_TRUE(answered);
+  EXPECT_EQ(answered->status, 200);
+  EXPECT_EQ(answered->content(), "{\"quick\":1}");
+  EXPECT_FALSE(quickly("/api/v1/things/2")) << "declined: the full handler answers";
+  EXPECT_FALSE(quickly("/api/v1/other/1")) << "no quick handler";
+  EXPECT_FALSE(quickly("/api/v1/nothing")) << "404s and static files are the full dispatch's";
+  EXPECT_EQ(quick_calls, 2);
+  EXPECT_EQ(full_calls, 0) << "the quick stage never runs a full handler";
+  // What dispatch adds to every answer applies to quick ones too.
+  std::optional<Response> revalidated = quickly("/api/v1/things/1", {{"If-None-Match", "\"q1\""}});
+  ASSERT_TRUE(revalidated);
+  EXPECT_EQ(revalidated->status, 304);
+  config_.read_token = "secret";
+  std::optional<Response> denied = quickly("/api/v1/things/1");
+  ASSERT_TRUE(denied);
+  EXPECT_EQ(denied->status, 401);
+  EXPECT_EQ(quick_calls, 3);
+}
+
+TEST_F(DispatchTest, AQuickHandlerThatThrowsIsAProblemNotACrash) {
+  std::vector<Route> table = {{"GET", "/api/v1/boom", [](const Request&, Services&) { return json_response(200, "{}"); },
+                               Access::Read, "throws", {200}, {}, {}, "",
+                               [](const Request&, Services&) -> std::optional<Response> {
+                                 throw std::runtime_error("quick handler failed");
+                               }}};
+  services_.quick_reads = true;
+  Request request = make_request("GET", "/api/v1/boom", {}, std::string());
+  std::optional<Response> answered = answer_quickly(request, services_, table);
+  ASSERT_TRUE(answered);
+  EXPECT_EQ(answered->status, 500);
 }
 
 TEST(Problem, MapsEveryKindToItsStatus) {
