@@ -304,14 +304,6 @@ std::string to_lower(std::string_view text) {
   return out;
 }
 
-std::string_view trim(std::string_view text) {
-  while (!text.empty() && (text.front() == ' ' || text.front() == '\t')) text.remove_prefix(1);
-  while (!text.empty() && (text.back() == ' ' || text.back() == '\t' || text.back() == '\r')) {
-    text.remove_suffix(1);
-  }
-  return text;
-}
-
 NormalizedName normalize_name(std::string_view raw) {
   std::string_view text = trim(raw);
   if (text.starts_with(kUtf8Bom)) text = trim(text.substr(kUtf8Bom.size()));
@@ -680,22 +672,6 @@ void guess_clock(ParsedLog& log, const std::vector<ColumnBinding>& bindings,
                     std::string(to_string(unit)) + "; give time_unit=s (or ms, us, ns) if that is wrong");
     return;
   }
-}
-
-NumberStatus parse_number(std::string_view text, double& value, char decimal_point) {
-  text = trim(text);
-  if (text.size() > 1 && text.front() == '+' && text[1] != '-' && text[1] != '+') {
-    text.remove_prefix(1);
-  }
-  if (text.empty()) return NumberStatus::NotANumber;
-  const char* first = text.data();
-  const char* last = first + text.size();
-  const fast_float::parse_options format(fast_float::chars_format::general, decimal_point);
-  const fast_float::from_chars_result result =
-      fast_float::from_chars_advanced(first, last, value, format);
-  if (result.ec != std::errc() || result.ptr != last) return NumberStatus::NotANumber;
-  if (!std::isfinite(value)) return NumberStatus::NonFinite;
-  return NumberStatus::Ok;
 }
 
 std::string format_double(double value) {

@@ -7,6 +7,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
+#include <system_error>
 #include <utility>
 
 namespace swinglab::ingest::detail {
@@ -79,24 +81,36 @@ std::size_t rows_to_reserve(const ChunkReader& reader, std::size_t max_bytes) {
   return static_cast<std::size_t>(per_byte * static_cast<double>(bytes) * (1.0 + kRowEstimateSlack)) + 1;
 }
 
-// Lines holding anything but blanks: an upper bound on the data rows.
+// The bytes of a blank line: what trim() removes from its end.
+constexpr std::string_view kBlankBytes = " \t\r";
+
+// Lines holding anything but blanks: an upper bound on the data rows. A line
+// at a time (memchr), and a data row is known by its first byte.
 std::size_t count_content_lines(std::string_view text) {
   std::size_t count = 0;
-  bool content = false;
-  for (const char c : text) {
-    if (c == '\n') {
-      count += content ? 1U : 0U;
-      content = false;
-    } else if (c != ' ' && c != '\t' && c != '\r') {
-      content = true;
-    }
+  std::size_t pos = 0;
+  while (pos < text.size()) {
+    const std::size_t stop = std::min(text.find('\n', pos), text.size());
+    const std::string_view line = text.substr(pos, stop - pos);
+    count += line.find_first_not_of(kBlankBytes) != std::string_view::npos ? 1U : 0U;
+    pos = stop + 1;
   }
-  return count + (content ? 1U : 0U);
+  return count;
 }
 
 bool is_comment(std::string_view line) {
   const std::string_view text = trim(line);
   return text.starts_with('#') || text.starts_with("//");
+}
+
+// is_blank(line) || is_comment(line) in one look, for every data row: a row
+// is known by its first byte.
+bool is_skipped(std::string_view line) {
+  std::size_t first = 0;
+  while (first < line.size() && (line[first] == ' ' || line[first] == '\t')) ++first;
+  const std::string_view text = line.substr(first);
+  if (text.starts_with('#') || text.starts_with("//")) return true;
+  return text.find_first_not_of(kBlankBytes) == std::string_view::npos;
 }
 
 Delimiter detect_delimiter(std::string_view header) {
@@ -425,6 +439,10 @@ class RowReader {
     return status == NumberStatus::Ok && std::isfinite(value);
   }
   bool read_time(std::string_view field, std::size_t number, double& value);
+  // The fast path of read_line (see there); false leaves no trace.
+  bool read_plain_row(std::string_view line, std::size_t number);
+  bool read_plain_cell(std::size_t column, const char*& cell, const char* end);
+  void keep_plain_row(std::string_view time_cell, std::size_t number);
   ParseError cell_error(std::size_t column, std::string_view field, std::size_t number) const;
   ParseError time_error(std::string_view field, std::size_t number) const;
   void read_extras();
@@ -459,6 +477,13 @@ class RowReader {
   double previous_time_ = 0.0;
   std::vector<std::string_view> fields_;
   std::size_t rows_ = 0;
+  // read_plain_row: the separator ('\0' for blanks, which it leaves to
+  // split_fields), each column's index in extras_ (kNoExtra if none), and the
+  // row's values until every cell was read.
+  static constexpr std::size_t kNoExtra = static_cast<std::size_t>(-1);
+  char separator_;
+  std::vector<std::size_t> extra_of_column_;
+  std::vector<double> row_;
 };
 
 RowReader::RowReader(ParsedLog& log, const std::vector<ColumnBinding>& bindings, Delimiter delimiter,
@@ -468,10 +493,14 @@ RowReader::RowReader(ParsedLog& log, const std::vector<ColumnBinding>& bindings,
       delimiter_(delimiter),
       comma_decimals_(delimiter != Delimiter::Comma),
       targets_(bindings.size(), nullptr),
-      lines_stay_(lines_stay) {
+      lines_stay_(lines_stay),
+      separator_(delimiter == Delimiter::Whitespace ? '\0' : delimiter_char(delimiter)),
+      extra_of_column_(bindings.size(), kNoExtra),
+      row_(bindings.size(), 0.0) {
   for (std::size_t i = 0; i < bindings.size(); ++i) {
     if (!bindings[i].channel) {
       if (extra_count_ < kMaxExtraColumns) {
+        extra_of_column_[i] = extras_.size();
         extras_.emplace_back();
         extra_alive_.push_back(true);
         extra_column_.push_back(i);
@@ -487,7 +516,8 @@ RowReader::RowReader(ParsedLog& log, const std::vector<ColumnBinding>& bindings,
 }
 
 std::expected<void, ParseError> RowReader::read_line(std::string_view line, std::size_t number) {
-  if (is_blank(line) || is_comment(line)) {
+  if (read_plain_row(line, number)) return {};
+  if (is_skipped(line)) {
     ++log_.skipped_lines;
     return {};
   }
@@ -510,6 +540,81 @@ std::expected<void, ParseError> RowReader::read_line(std::string_view line, std:
   read_extras();
   ++rows_;
   return {};
+}
+
+// A row of plain cells read straight from the line: every cell a number
+// (or, in a column neither bound nor kept, any text not starting with a
+// blank or quote) that fast_float
+// reads up to the separator, with no blank, quote or '+' around it, and the
+// time after the previous one. That is what split_fields, read_number and
+// read_time would make of it; anything else (a first row, calendar time, a
+// comma decimal point, a blank or comment line, a fault) is false, with
+// nothing kept, and read_line reads the line field by field.
+bool RowReader::read_plain_row(std::string_view line, std::size_t number) {
+  if (separator_ == '\0' || rows_ == 0 || calendar_time_) return false;
+  if (line.starts_with('#') || line.starts_with('/') || line.starts_with('\r')) return false;  // is_skipped's
+  const char* cell = line.data();
+  const char* const end = cell + line.size();
+  const char* time_cell = nullptr;
+  const char* time_end = nullptr;
+  for (std::size_t i = 0; i < bindings_.size(); ++i) {
+    if (i > 0) {
+      if (cell == end || *cell != separator_) return false;
+      ++cell;
+    }
+    const char* const start = cell;
+    if (!read_plain_cell(i, cell, end)) return false;
+    if (time_column_ == i) {
+      time_cell = start;
+      time_end = cell;
+    }
+  }
+  if (cell != end) return false;
+  if (time_column_ && row_[*time_column_] < previous_time_) return false;
+  keep_plain_row(time_cell == nullptr ? std::string_view() : std::string_view(time_cell, time_end), number);
+  return true;
+}
+
+// One cell of read_plain_row into row_[column]; `cell` moves to its end.
+bool RowReader::read_plain_cell(std::size_t column, const char*& cell, const char* end) {
+  if (cell == end || *cell == ' ' || *cell == '\t' || *cell == '"' || *cell == '+') return false;
+  const std::size_t extra = extra_of_column_[column];
+  if (targets_[column] == nullptr && (extra == kNoExtra || !extra_alive_[extra])) {
+    const void* stop = std::memchr(cell, separator_, static_cast<std::size_t>(end - cell));
+    cell = stop == nullptr ? end : static_cast<const char*>(stop);
+    return true;
+  }
+  double& value = row_[column];
+  const fast_float::from_chars_result read = fast_float::from_chars(cell, end, value);
+  if (read.ec != std::errc() || !std::isfinite(value)) return false;
+  if (targets_[column] != nullptr) {
+    value *= bindings_[column].scale;
+    if (!std::isfinite(value)) return false;
+  }
+  cell = read.ptr;
+  return true;
+}
+
+// The values of a row read_plain_row accepted, and its time as the previous one.
+void RowReader::keep_plain_row(std::string_view time_cell, std::size_t number) {
+  for (std::size_t i = 0; i < bindings_.size(); ++i) {
+    if (targets_[i] != nullptr) {
+      targets_[i]->push_back(row_[i]);
+    } else if (const std::size_t extra = extra_of_column_[i]; extra != kNoExtra && extra_alive_[extra]) {
+      extras_[extra].push_back(row_[i]);
+    }
+  }
+  if (time_column_) {
+    previous_time_ = row_[*time_column_];
+    if (lines_stay_) {
+      previous_time_cell_ = time_cell;
+    } else {
+      previous_time_copy_.assign(time_cell);
+      previous_time_cell_ = previous_time_copy_;
+    }
+    previous_time_line_ = number;
+  }
+  ++rows_;
 }
 
 bool RowReader::read_time(std::string_view field, std::size_t number, double& value) {

@@ -4,12 +4,16 @@
 
 #include "ingest/parse.hpp"
 
+#include <fast_float/fast_float.h>
+
+#include <cmath>
 #include <cstddef>
 #include <expected>
 #include <optional>
 #include <span>
 #include <string>
 #include <string_view>
+#include <system_error>
 #include <utility>
 #include <vector>
 
@@ -148,10 +152,33 @@ std::expected<void, ParseError> assemble_table(NamedTable&& table, const ParseOp
 std::vector<double> resample(std::span<const double> x, std::span<const double> values,
                              std::span<const double> at, bool angle = false);
 
+// Without the blanks (space, tab) before and the blanks and '\r' after.
+// Inline, with parse_number: both run for every cell of a delimited log.
+inline std::string_view trim(std::string_view text) {
+  while (!text.empty() && (text.front() == ' ' || text.front() == '\t')) text.remove_prefix(1);
+  while (!text.empty() && (text.back() == ' ' || text.back() == '\t' || text.back() == '\r')) {
+    text.remove_suffix(1);
+  }
+  return text;
+}
+
 enum class NumberStatus { Ok, NotANumber, NonFinite };
 // Parses the whole of `text` (surrounding blanks allowed, a leading '+' allowed)
 // as a double; decimal_point is '.' or ','.
-NumberStatus parse_number(std::string_view text, double& value, char decimal_point = '.');
+inline NumberStatus parse_number(std::string_view text, double& value, char decimal_point = '.') {
+  text = trim(text);
+  if (text.size() > 1 && text.front() == '+' && text[1] != '-' && text[1] != '+') {
+    text.remove_prefix(1);
+  }
+  if (text.empty()) return NumberStatus::NotANumber;
+  const char* first = text.data();
+  const char* last = first + text.size();
+  const fast_float::parse_options format(fast_float::chars_format::general, decimal_point);
+  const fast_float::from_chars_result result = fast_float::from_chars_advanced(first, last, value, format);
+  if (result.ec != std::errc() || result.ptr != last) return NumberStatus::NotANumber;
+  if (!std::isfinite(value)) return NumberStatus::NonFinite;
+  return NumberStatus::Ok;
+}
 
 // Shortest text that reads back to the same double.
 std::string format_double(double value);
@@ -179,7 +206,6 @@ std::expected<void, ParseError> check_sample_count(const SampleTable& samples,
 
 // ASCII lower-case copy.
 std::string to_lower(std::string_view text);
-std::string_view trim(std::string_view text);
 
 class ChunkReader;
 
