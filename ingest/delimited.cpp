@@ -8,7 +8,9 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <stop_token>
 #include <system_error>
+#include <thread>
 #include <utility>
 
 namespace swinglab::ingest::detail {
@@ -425,6 +427,12 @@ class RowReader {
   // One line after the header: blank and comment lines are skipped.
   std::expected<void, ParseError> read_line(std::string_view line, std::size_t number);
   std::size_t rows() const { return rows_; }
+  // Appends the rows that `later` (over a log of its own) read from the
+  // lines after these, its first line being line_base + 1: true when they
+  // are what read_line would have read here, false (nothing changed) when
+  // the time goes backwards across the join or the calendar test of the
+  // first time cell decided otherwise. Its columns are emptied.
+  bool append(RowReader& later, std::size_t line_base);
   // Time from the sample rate or the calendar, or its clock guessed; the
   // swing table's headings, the extra columns that stayed numbers.
   std::expected<void, ParseError> finish(const std::map<std::string, std::size_t>& metadata_lines);
@@ -723,6 +731,39 @@ void RowReader::keep_extras() {
   }
 }
 
+bool RowReader::append(RowReader& later, std::size_t line_base) {
+  if (later.rows_ > 0 && rows_ > 0 && time_column_) {
+    if (later.calendar_time_ != calendar_time_) return false;
+    if (later.targets_[*time_column_]->front() < previous_time_) return false;
+  }
+  for (std::size_t i = 0; i < targets_.size(); ++i) {
+    if (targets_[i] == nullptr) continue;
+    std::vector<double>& from = *later.targets_[i];
+    targets_[i]->insert(targets_[i]->end(), from.begin(), from.end());
+    std::vector<double>().swap(from);
+  }
+  for (std::size_t k = 0; k < extras_.size(); ++k) {
+    extra_alive_[k] = extra_alive_[k] && later.extra_alive_[k];
+    if (extra_alive_[k]) {
+      extras_[k].insert(extras_[k].end(), later.extras_[k].begin(), later.extras_[k].end());
+    } else {
+      std::vector<double>().swap(extras_[k]);
+    }
+  }
+  log_.skipped_lines += later.log_.skipped_lines;
+  if (later.rows_ > 0) {
+    if (rows_ == 0) {
+      calendar_time_ = later.calendar_time_;
+      first_time_text_ = later.first_time_text_;
+    }
+    previous_time_ = later.previous_time_;
+    previous_time_cell_ = later.previous_time_cell_;  // both views into the text in memory
+    previous_time_line_ = line_base + later.previous_time_line_;
+  }
+  rows_ += later.rows_;
+  return true;
+}
+
 std::expected<void, ParseError> RowReader::finish(const std::map<std::string, std::size_t>& metadata_lines) {
   if (!time_column_) {
     if (auto timed = time_from_rate(log_, rows_, metadata_lines); !timed) return timed;
@@ -736,14 +777,112 @@ std::expected<void, ParseError> RowReader::finish(const std::map<std::string, st
   return {};
 }
 
-// Every line after the header, read as it arrives.
-std::expected<void, ParseError> read_rows(ChunkReader& reader, RowReader& rows) {
+// Every line after the header, read as it arrives; the reader's first line
+// is line line_base + 1 of the text.
+std::expected<void, ParseError> read_rows(ChunkReader& reader, RowReader& rows, std::size_t line_base = 0) {
   for (;;) {
     std::expected<std::optional<std::string_view>, ParseError> next = next_text_line(reader);
     if (!next) return std::unexpected(std::move(next.error()));
     if (!*next) return {};
-    if (auto read = rows.read_line(**next, reader.line_number()); !read) return read;
+    if (auto read = rows.read_line(**next, line_base + reader.line_number()); !read) return read;
   }
+}
+
+// How many runs of lines `bytes` of rows are read in (ParseOptions::threads).
+std::size_t run_count(std::size_t bytes, std::size_t requested) {
+  if (requested > 0) return std::min(requested, kMaxParseThreads);
+  const std::size_t hardware = std::max(1U, std::thread::hardware_concurrency());
+  return std::clamp<std::size_t>(bytes / kMinChunkBytes, 1, std::min(hardware, kMaxParseThreads));
+}
+
+// `text` cut into `count` runs of whole lines (each but the last ends after a
+// '\n'), about equally long; a short text leaves some empty.
+std::vector<std::string_view> split_lines(std::string_view text, std::size_t count) {
+  std::vector<std::string_view> runs;
+  std::size_t begin = 0;
+  for (std::size_t k = 1; k <= count; ++k) {
+    std::size_t end = text.size();
+    if (k < count) {
+      const std::size_t newline = text.find('\n', std::max(begin, text.size() / count * k));
+      end = newline == std::string_view::npos ? text.size() : newline + 1;
+    }
+    runs.push_back(text.substr(begin, end - begin));
+    begin = end;
+  }
+  return runs;
+}
+
+// A run of lines after the first, read by a thread of its own into a log of
+// its own, later appended to the first run's rows.
+struct Run {
+  std::string_view text;
+  ParsedLog log;
+  std::optional<RowReader> rows;
+  std::size_t lines = 0;
+  bool clean = false;  // every line read; otherwise the run is read again, in order
+};
+
+// A worker's failure is a value: any fault, even a failed allocation, leaves
+// the run unclean, and the reading in order then meets it where it is. A
+// stop (the first run was refused) ends it at the next line.
+void read_run(Run& run, const std::vector<ColumnBinding>& bindings, Delimiter delimiter,
+              const std::vector<std::string>& names, const std::stop_token& stop) noexcept {
+  try {
+    run.log.source_columns = names;  // for the messages of a refused cell
+    run.rows.emplace(run.log, bindings, delimiter, count_content_lines(run.text), true);
+    ChunkReader reader(run.text);
+    for (;;) {
+      std::expected<std::optional<std::string_view>, ParseError> next = next_text_line(reader);
+      if (stop.stop_requested() || !next) return;
+      if (!*next) break;
+      if (!run.rows->read_line(**next, reader.line_number())) return;
+    }
+    run.lines = reader.line_number();
+    run.clean = true;
+  } catch (...) {
+    run.clean = false;
+  }
+}
+
+// The rows of a text held in memory, from the reader's position on, in runs
+// of lines read at once (run_count): the first by `rows` on this thread, the
+// others by threads of their own, appended in file order. From the first run
+// that was not read cleanly or does not follow on, the rest is read here line
+// by line: a refusal is the one that reading in order gives, the first fault
+// in the file, with its line and column.
+std::expected<void, ParseError> read_rows_in_runs(ChunkReader& reader, RowReader& rows,
+                                                  const std::vector<ColumnBinding>& bindings, Delimiter delimiter,
+                                                  const ParsedLog& log, std::size_t threads) {
+  const std::string_view text = reader.available();
+  std::size_t line_base = reader.line_number();
+  reader.consume(text.size());
+  const std::vector<std::string_view> texts = split_lines(text, run_count(text.size(), threads));
+  std::vector<Run> runs(texts.size() - 1);
+  {
+    std::vector<std::jthread> workers;
+    workers.reserve(runs.size());
+    for (std::size_t k = 0; k < runs.size(); ++k) {
+      runs[k].text = texts[k + 1];
+      try {
+        workers.emplace_back([&, k](const std::stop_token& stop) {
+          read_run(runs[k], bindings, delimiter, log.source_columns, stop);
+        });
+      } catch (const std::system_error&) {
+        break;  // no thread: this run and the later ones are read in order below
+      }
+    }
+    ChunkReader first(texts.front());
+    if (auto read = read_rows(first, rows, line_base); !read) return read;  // the workers stop and are joined
+    line_base += first.line_number();
+  }
+  for (Run& run : runs) {
+    if (!run.clean || !rows.append(*run.rows, line_base)) {
+      ChunkReader rest(text.substr(static_cast<std::size_t>(run.text.data() - text.data())));
+      return read_rows(rest, rows, line_base);
+    }
+    line_base += run.lines;
+  }
+  return {};
 }
 
 }  // namespace
@@ -764,7 +903,9 @@ std::expected<ParsedLog, ParseError> parse_delimited(ChunkReader& reader, const 
   if (headerless) {
     if (auto read = rows.read_line(header->text, header->line); !read) return std::unexpected(std::move(read.error()));
   }
-  if (auto read = read_rows(reader, rows); !read) return std::unexpected(std::move(read.error()));
+  std::expected<void, ParseError> read =
+      reader.whole() ? read_rows_in_runs(reader, rows, *bound, delimiter, log, options.threads) : read_rows(reader, rows);
+  if (!read) return std::unexpected(std::move(read.error()));
   if (rows.rows() == 0) {
     return std::unexpected(make_error(ParseError::Kind::Empty,
                                       "header on line " + std::to_string(header->line) + " but no data rows",

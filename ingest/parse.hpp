@@ -44,6 +44,13 @@ using ColumnMapping = std::map<std::string, std::string>;
 inline constexpr std::size_t kDefaultMaxBytes = 64U * 1024U * 1024U;
 // The ellipse fit has 5 free parameters: fewer samples cannot determine it.
 inline constexpr std::size_t kDefaultMinSamples = 5;
+// ParseOptions::threads = 0 gives a thread no fewer bytes than this: starting
+// one costs tens of microseconds and its columns are copied once more when
+// the runs are joined, while a MiB of CSV takes over a millisecond to read.
+inline constexpr std::size_t kMinChunkBytes = 1024U * 1024U;
+// ParseOptions::threads is capped here: the row loop is bound by memory
+// bandwidth long before, and a request must not start hundreds of threads.
+inline constexpr std::size_t kMaxParseThreads = 16;
 
 struct ParseOptions {
   LogFormat format = LogFormat::Auto;
@@ -62,6 +69,12 @@ struct ParseOptions {
   // ULog / DataFlash: which magnetometer instance to read (0-based); default
   // the first, and the log says which it took.
   std::optional<std::size_t> instance;
+  // Threads that read the rows of a delimited log held in memory, each a run
+  // of whole lines: 0 one per hardware thread, as many as the text gives
+  // kMinChunkBytes each; N exactly N runs however short (1: one thread). At
+  // most kMaxParseThreads. The result, or the refusal, is the same for any.
+  // A streamed log is read by one thread.
+  std::size_t threads = 0;
 };
 
 // Something accepted but worth telling the uploader (bad NMEA sentence,
