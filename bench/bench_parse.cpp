@@ -105,9 +105,11 @@ const std::string& columns_json() {
 
 enum class Read { InMemory, Streamed };
 
-void run(benchmark::State& state, const std::string& bytes, Read read = Read::InMemory) {
+// threads: ParseOptions::threads (0: one per hardware thread for a log in memory).
+void run(benchmark::State& state, const std::string& bytes, Read read = Read::InMemory, std::size_t threads = 0) {
   swinglab::ingest::ParseOptions options;
   options.max_bytes = bytes.size();  // the generated files exceed the 64 MiB default
+  options.threads = threads;
   std::size_t samples = 0;
   for (auto _ : state) {
     swinglab::ingest::MemorySource source(bytes);
@@ -131,13 +133,25 @@ void BM_ParseColumnsJson(benchmark::State& state) { run(state, columns_json()); 
 void BM_ParseCanonicalCsvStreamed(benchmark::State& state) { run(state, canonical_csv(), Read::Streamed); }
 void BM_ParseFixedDecimalCsvStreamed(benchmark::State& state) { run(state, fixed_decimal_csv(), Read::Streamed); }
 void BM_ParseColumnsJsonStreamed(benchmark::State& state) { run(state, columns_json(), Read::Streamed); }
+// The in-memory CSV with the thread count fixed (the argument): one thread, the
+// row loop alone, and two, the runs of lines read at once.
+void BM_ParseCanonicalCsvThreads(benchmark::State& state) {
+  run(state, canonical_csv(), Read::InMemory, static_cast<std::size_t>(state.range(0)));
+}
+void BM_ParseFixedDecimalCsvThreads(benchmark::State& state) {
+  run(state, fixed_decimal_csv(), Read::InMemory, static_cast<std::size_t>(state.range(0)));
+}
 
-BENCHMARK(BM_ParseCanonicalCsv)->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK(BM_ParseFixedDecimalCsv)->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK(BM_ParseColumnsJson)->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK(BM_ParseCanonicalCsvStreamed)->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK(BM_ParseFixedDecimalCsvStreamed)->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK(BM_ParseColumnsJsonStreamed)->Unit(benchmark::kMillisecond)->Iterations(3);
+// Wall time, not the CPU time of the benchmark's thread: a parse that runs on
+// several threads is as fast as its wall time says.
+BENCHMARK(BM_ParseCanonicalCsv)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
+BENCHMARK(BM_ParseFixedDecimalCsv)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
+BENCHMARK(BM_ParseColumnsJson)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
+BENCHMARK(BM_ParseCanonicalCsvStreamed)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
+BENCHMARK(BM_ParseFixedDecimalCsvStreamed)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
+BENCHMARK(BM_ParseColumnsJsonStreamed)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
+BENCHMARK(BM_ParseCanonicalCsvThreads)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
+BENCHMARK(BM_ParseFixedDecimalCsvThreads)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
 
 }  // namespace
 
