@@ -5,6 +5,7 @@
 #include "ingest/reader.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -812,8 +813,8 @@ std::vector<std::string_view> split_lines(std::string_view text, std::size_t cou
   return runs;
 }
 
-// A run of lines after the first, read by a thread of its own into a log of
-// its own, later appended to the first run's rows.
+// A run of lines after the first share, read by whichever thread takes it
+// into a log of its own, later appended to the first share's rows.
 struct Run {
   std::string_view text;
   ParsedLog log;
@@ -844,36 +845,51 @@ void read_run(Run& run, const std::vector<ColumnBinding>& bindings, Delimiter de
   }
 }
 
-// The rows of a text held in memory, from the reader's position on, in runs
-// of lines read at once (run_count): the first by `rows` on this thread, the
-// others by threads of their own, appended in file order. From the first run
-// that was not read cleanly or does not follow on, the rest is read here line
-// by line: a refusal is the one that reading in order gives, the first fault
-// in the file, with its line and column.
+// The runs after the first are cut this much finer than one per thread, and
+// each thread takes the next one when it is done: a thread slowed by other
+// work on its core (a shared machine) leaves the rest of its share to the
+// others, the first run's thread included, instead of keeping them waiting.
+constexpr std::size_t kRunsPerThread = 4;
+
+// The rows of a text held in memory, from the reader's position on, on
+// run_count threads: the first thread's share by `rows` on this thread, the
+// rest in runs (kRunsPerThread to a share) that the threads, this one too,
+// take in turn, each into a log of its own; they are appended in file
+// order. From the first run that was not read cleanly or does not follow on,
+// the rest is read here line by line: a refusal is the one that reading in
+// order gives, the first fault in the file, with its line and column.
 std::expected<void, ParseError> read_rows_in_runs(ChunkReader& reader, RowReader& rows,
                                                   const std::vector<ColumnBinding>& bindings, Delimiter delimiter,
                                                   const ParsedLog& log, std::size_t threads) {
   const std::string_view text = reader.available();
   std::size_t line_base = reader.line_number();
   reader.consume(text.size());
-  const std::vector<std::string_view> texts = split_lines(text, run_count(text.size(), threads));
-  std::vector<Run> runs(texts.size() - 1);
+  const std::size_t thread_count = run_count(text.size(), threads);
+  const std::vector<std::string_view> pieces = split_lines(text, thread_count * kRunsPerThread);
+  std::size_t first_bytes = 0;
+  for (std::size_t k = 0; k < kRunsPerThread; ++k) first_bytes += pieces[k].size();
+  std::vector<Run> runs(pieces.size() - kRunsPerThread);
+  for (std::size_t k = 0; k < runs.size(); ++k) runs[k].text = pieces[kRunsPerThread + k];
+  std::atomic<std::size_t> next{0};
+  const auto take_runs = [&](const std::stop_token& stop) {
+    for (std::size_t k = next++; k < runs.size() && !stop.stop_requested(); k = next++) {
+      read_run(runs[k], bindings, delimiter, log.source_columns, stop);
+    }
+  };
   {
     std::vector<std::jthread> workers;
-    workers.reserve(runs.size());
-    for (std::size_t k = 0; k < runs.size(); ++k) {
-      runs[k].text = texts[k + 1];
+    workers.reserve(thread_count - 1);
+    for (std::size_t k = 1; k < thread_count; ++k) {
       try {
-        workers.emplace_back([&, k](const std::stop_token& stop) {
-          read_run(runs[k], bindings, delimiter, log.source_columns, stop);
-        });
+        workers.emplace_back(take_runs);
       } catch (const std::system_error&) {
-        break;  // no thread: this run and the later ones are read in order below
+        break;  // fewer threads: this one takes more runs
       }
     }
-    ChunkReader first(texts.front());
+    ChunkReader first(text.substr(0, first_bytes));
     if (auto read = read_rows(first, rows, line_base); !read) return read;  // the workers stop and are joined
     line_base += first.line_number();
+    take_runs(std::stop_token());
   }
   for (Run& run : runs) {
     if (!run.clean || !rows.append(*run.rows, line_base)) {
