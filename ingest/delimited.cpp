@@ -5,8 +5,13 @@
 #include "ingest/reader.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
+#include <stop_token>
+#include <system_error>
+#include <thread>
 #include <utility>
 
 namespace swinglab::ingest::detail {
@@ -79,24 +84,36 @@ std::size_t rows_to_reserve(const ChunkReader& reader, std::size_t max_bytes) {
   return static_cast<std::size_t>(per_byte * static_cast<double>(bytes) * (1.0 + kRowEstimateSlack)) + 1;
 }
 
-// Lines holding anything but blanks: an upper bound on the data rows.
+// The bytes of a blank line: what trim() removes from its end.
+constexpr std::string_view kBlankBytes = " \t\r";
+
+// Lines holding anything but blanks: an upper bound on the data rows. A line
+// at a time (memchr), and a data row is known by its first byte.
 std::size_t count_content_lines(std::string_view text) {
   std::size_t count = 0;
-  bool content = false;
-  for (const char c : text) {
-    if (c == '\n') {
-      count += content ? 1U : 0U;
-      content = false;
-    } else if (c != ' ' && c != '\t' && c != '\r') {
-      content = true;
-    }
+  std::size_t pos = 0;
+  while (pos < text.size()) {
+    const std::size_t stop = std::min(text.find('\n', pos), text.size());
+    const std::string_view line = text.substr(pos, stop - pos);
+    count += line.find_first_not_of(kBlankBytes) != std::string_view::npos ? 1U : 0U;
+    pos = stop + 1;
   }
-  return count + (content ? 1U : 0U);
+  return count;
 }
 
 bool is_comment(std::string_view line) {
   const std::string_view text = trim(line);
   return text.starts_with('#') || text.starts_with("//");
+}
+
+// is_blank(line) || is_comment(line) in one look, for every data row: a row
+// is known by its first byte.
+bool is_skipped(std::string_view line) {
+  std::size_t first = 0;
+  while (first < line.size() && (line[first] == ' ' || line[first] == '\t')) ++first;
+  const std::string_view text = line.substr(first);
+  if (text.starts_with('#') || text.starts_with("//")) return true;
+  return text.find_first_not_of(kBlankBytes) == std::string_view::npos;
 }
 
 Delimiter detect_delimiter(std::string_view header) {
@@ -411,6 +428,12 @@ class RowReader {
   // One line after the header: blank and comment lines are skipped.
   std::expected<void, ParseError> read_line(std::string_view line, std::size_t number);
   std::size_t rows() const { return rows_; }
+  // Appends the rows that `later` (over a log of its own) read from the
+  // lines after these, its first line being line_base + 1: true when they
+  // are what read_line would have read here, false (nothing changed) when
+  // the time goes backwards across the join or the calendar test of the
+  // first time cell decided otherwise. Its columns are emptied.
+  bool append(RowReader& later, std::size_t line_base);
   // Time from the sample rate or the calendar, or its clock guessed; the
   // swing table's headings, the extra columns that stayed numbers.
   std::expected<void, ParseError> finish(const std::map<std::string, std::size_t>& metadata_lines);
@@ -425,6 +448,10 @@ class RowReader {
     return status == NumberStatus::Ok && std::isfinite(value);
   }
   bool read_time(std::string_view field, std::size_t number, double& value);
+  // The fast path of read_line (see there); false leaves no trace.
+  bool read_plain_row(std::string_view line, std::size_t number);
+  bool read_plain_cell(std::size_t column, const char*& cell, const char* end);
+  void keep_plain_row(std::string_view time_cell, std::size_t number);
   ParseError cell_error(std::size_t column, std::string_view field, std::size_t number) const;
   ParseError time_error(std::string_view field, std::size_t number) const;
   void read_extras();
@@ -459,6 +486,13 @@ class RowReader {
   double previous_time_ = 0.0;
   std::vector<std::string_view> fields_;
   std::size_t rows_ = 0;
+  // read_plain_row: the separator ('\0' for blanks, which it leaves to
+  // split_fields), each column's index in extras_ (kNoExtra if none), and the
+  // row's values until every cell was read.
+  static constexpr std::size_t kNoExtra = static_cast<std::size_t>(-1);
+  char separator_;
+  std::vector<std::size_t> extra_of_column_;
+  std::vector<double> row_;
 };
 
 RowReader::RowReader(ParsedLog& log, const std::vector<ColumnBinding>& bindings, Delimiter delimiter,
@@ -468,10 +502,14 @@ RowReader::RowReader(ParsedLog& log, const std::vector<ColumnBinding>& bindings,
       delimiter_(delimiter),
       comma_decimals_(delimiter != Delimiter::Comma),
       targets_(bindings.size(), nullptr),
-      lines_stay_(lines_stay) {
+      lines_stay_(lines_stay),
+      separator_(delimiter == Delimiter::Whitespace ? '\0' : delimiter_char(delimiter)),
+      extra_of_column_(bindings.size(), kNoExtra),
+      row_(bindings.size(), 0.0) {
   for (std::size_t i = 0; i < bindings.size(); ++i) {
     if (!bindings[i].channel) {
       if (extra_count_ < kMaxExtraColumns) {
+        extra_of_column_[i] = extras_.size();
         extras_.emplace_back();
         extra_alive_.push_back(true);
         extra_column_.push_back(i);
@@ -487,7 +525,8 @@ RowReader::RowReader(ParsedLog& log, const std::vector<ColumnBinding>& bindings,
 }
 
 std::expected<void, ParseError> RowReader::read_line(std::string_view line, std::size_t number) {
-  if (is_blank(line) || is_comment(line)) {
+  if (read_plain_row(line, number)) return {};
+  if (is_skipped(line)) {
     ++log_.skipped_lines;
     return {};
   }
@@ -510,6 +549,81 @@ std::expected<void, ParseError> RowReader::read_line(std::string_view line, std:
   read_extras();
   ++rows_;
   return {};
+}
+
+// A row of plain cells read straight from the line: every cell a number
+// (or, in a column neither bound nor kept, any text not starting with a
+// blank or quote) that fast_float
+// reads up to the separator, with no blank, quote or '+' around it, and the
+// time after the previous one. That is what split_fields, read_number and
+// read_time would make of it; anything else (a first row, calendar time, a
+// comma decimal point, a blank or comment line, a fault) is false, with
+// nothing kept, and read_line reads the line field by field.
+bool RowReader::read_plain_row(std::string_view line, std::size_t number) {
+  if (separator_ == '\0' || rows_ == 0 || calendar_time_) return false;
+  if (line.starts_with('#') || line.starts_with('/') || line.starts_with('\r')) return false;  // is_skipped's
+  const char* cell = line.data();
+  const char* const end = cell + line.size();
+  const char* time_cell = nullptr;
+  const char* time_end = nullptr;
+  for (std::size_t i = 0; i < bindings_.size(); ++i) {
+    if (i > 0) {
+      if (cell == end || *cell != separator_) return false;
+      ++cell;
+    }
+    const char* const start = cell;
+    if (!read_plain_cell(i, cell, end)) return false;
+    if (time_column_ == i) {
+      time_cell = start;
+      time_end = cell;
+    }
+  }
+  if (cell != end) return false;
+  if (time_column_ && row_[*time_column_] < previous_time_) return false;
+  keep_plain_row(time_cell == nullptr ? std::string_view() : std::string_view(time_cell, time_end), number);
+  return true;
+}
+
+// One cell of read_plain_row into row_[column]; `cell` moves to its end.
+bool RowReader::read_plain_cell(std::size_t column, const char*& cell, const char* end) {
+  if (cell == end || *cell == ' ' || *cell == '\t' || *cell == '"' || *cell == '+') return false;
+  const std::size_t extra = extra_of_column_[column];
+  if (targets_[column] == nullptr && (extra == kNoExtra || !extra_alive_[extra])) {
+    const void* stop = std::memchr(cell, separator_, static_cast<std::size_t>(end - cell));
+    cell = stop == nullptr ? end : static_cast<const char*>(stop);
+    return true;
+  }
+  double& value = row_[column];
+  const fast_float::from_chars_result read = fast_float::from_chars(cell, end, value);
+  if (read.ec != std::errc() || !std::isfinite(value)) return false;
+  if (targets_[column] != nullptr) {
+    value *= bindings_[column].scale;
+    if (!std::isfinite(value)) return false;
+  }
+  cell = read.ptr;
+  return true;
+}
+
+// The values of a row read_plain_row accepted, and its time as the previous one.
+void RowReader::keep_plain_row(std::string_view time_cell, std::size_t number) {
+  for (std::size_t i = 0; i < bindings_.size(); ++i) {
+    if (targets_[i] != nullptr) {
+      targets_[i]->push_back(row_[i]);
+    } else if (const std::size_t extra = extra_of_column_[i]; extra != kNoExtra && extra_alive_[extra]) {
+      extras_[extra].push_back(row_[i]);
+    }
+  }
+  if (time_column_) {
+    previous_time_ = row_[*time_column_];
+    if (lines_stay_) {
+      previous_time_cell_ = time_cell;
+    } else {
+      previous_time_copy_.assign(time_cell);
+      previous_time_cell_ = previous_time_copy_;
+    }
+    previous_time_line_ = number;
+  }
+  ++rows_;
 }
 
 bool RowReader::read_time(std::string_view field, std::size_t number, double& value) {
@@ -618,6 +732,39 @@ void RowReader::keep_extras() {
   }
 }
 
+bool RowReader::append(RowReader& later, std::size_t line_base) {
+  if (later.rows_ > 0 && rows_ > 0 && time_column_) {
+    if (later.calendar_time_ != calendar_time_) return false;
+    if (later.targets_[*time_column_]->front() < previous_time_) return false;
+  }
+  for (std::size_t i = 0; i < targets_.size(); ++i) {
+    if (targets_[i] == nullptr) continue;
+    std::vector<double>& from = *later.targets_[i];
+    targets_[i]->insert(targets_[i]->end(), from.begin(), from.end());
+    std::vector<double>().swap(from);
+  }
+  for (std::size_t k = 0; k < extras_.size(); ++k) {
+    extra_alive_[k] = extra_alive_[k] && later.extra_alive_[k];
+    if (extra_alive_[k]) {
+      extras_[k].insert(extras_[k].end(), later.extras_[k].begin(), later.extras_[k].end());
+    } else {
+      std::vector<double>().swap(extras_[k]);
+    }
+  }
+  log_.skipped_lines += later.log_.skipped_lines;
+  if (later.rows_ > 0) {
+    if (rows_ == 0) {
+      calendar_time_ = later.calendar_time_;
+      first_time_text_ = later.first_time_text_;
+    }
+    previous_time_ = later.previous_time_;
+    previous_time_cell_ = later.previous_time_cell_;  // both views into the text in memory
+    previous_time_line_ = line_base + later.previous_time_line_;
+  }
+  rows_ += later.rows_;
+  return true;
+}
+
 std::expected<void, ParseError> RowReader::finish(const std::map<std::string, std::size_t>& metadata_lines) {
   if (!time_column_) {
     if (auto timed = time_from_rate(log_, rows_, metadata_lines); !timed) return timed;
@@ -631,14 +778,127 @@ std::expected<void, ParseError> RowReader::finish(const std::map<std::string, st
   return {};
 }
 
-// Every line after the header, read as it arrives.
-std::expected<void, ParseError> read_rows(ChunkReader& reader, RowReader& rows) {
+// Every line after the header, read as it arrives; the reader's first line
+// is line line_base + 1 of the text.
+std::expected<void, ParseError> read_rows(ChunkReader& reader, RowReader& rows, std::size_t line_base = 0) {
   for (;;) {
     std::expected<std::optional<std::string_view>, ParseError> next = next_text_line(reader);
     if (!next) return std::unexpected(std::move(next.error()));
     if (!*next) return {};
-    if (auto read = rows.read_line(**next, reader.line_number()); !read) return read;
+    if (auto read = rows.read_line(**next, line_base + reader.line_number()); !read) return read;
   }
+}
+
+// How many runs of lines `bytes` of rows are read in (ParseOptions::threads).
+std::size_t run_count(std::size_t bytes, std::size_t requested) {
+  if (requested > 0) return std::min(requested, kMaxParseThreads);
+  const std::size_t hardware = std::max(1U, std::thread::hardware_concurrency());
+  return std::clamp<std::size_t>(bytes / kMinChunkBytes, 1, std::min(hardware, kMaxParseThreads));
+}
+
+// `text` cut into `count` runs of whole lines (each but the last ends after a
+// '\n'), about equally long; a short text leaves some empty.
+std::vector<std::string_view> split_lines(std::string_view text, std::size_t count) {
+  std::vector<std::string_view> runs;
+  std::size_t begin = 0;
+  for (std::size_t k = 1; k <= count; ++k) {
+    std::size_t end = text.size();
+    if (k < count) {
+      const std::size_t newline = text.find('\n', std::max(begin, text.size() / count * k));
+      end = newline == std::string_view::npos ? text.size() : newline + 1;
+    }
+    runs.push_back(text.substr(begin, end - begin));
+    begin = end;
+  }
+  return runs;
+}
+
+// A run of lines after the first share, read by whichever thread takes it
+// into a log of its own, later appended to the first share's rows.
+struct Run {
+  std::string_view text;
+  ParsedLog log;
+  std::optional<RowReader> rows;
+  std::size_t lines = 0;
+  bool clean = false;  // every line read; otherwise the run is read again, in order
+};
+
+// A worker's failure is a value: any fault, even a failed allocation, leaves
+// the run unclean, and the reading in order then meets it where it is. A
+// stop (the first run was refused) ends it at the next line.
+void read_run(Run& run, const std::vector<ColumnBinding>& bindings, Delimiter delimiter,
+              const std::vector<std::string>& names, const std::stop_token& stop) noexcept {
+  try {
+    run.log.source_columns = names;  // for the messages of a refused cell
+    run.rows.emplace(run.log, bindings, delimiter, count_content_lines(run.text), true);
+    ChunkReader reader(run.text);
+    for (;;) {
+      std::expected<std::optional<std::string_view>, ParseError> next = next_text_line(reader);
+      if (stop.stop_requested() || !next) return;
+      if (!*next) break;
+      if (!run.rows->read_line(**next, reader.line_number())) return;
+    }
+    run.lines = reader.line_number();
+    run.clean = true;
+  } catch (...) {
+    run.clean = false;
+  }
+}
+
+// The runs after the first are cut this much finer than one per thread, and
+// each thread takes the next one when it is done: a thread slowed by other
+// work on its core (a shared machine) leaves the rest of its share to the
+// others, the first run's thread included, instead of keeping them waiting.
+constexpr std::size_t kRunsPerThread = 4;
+
+// The rows of a text held in memory, from the reader's position on, on
+// run_count threads: the first thread's share by `rows` on this thread, the
+// rest in runs (kRunsPerThread to a share) that the threads, this one too,
+// take in turn, each into a log of its own; they are appended in file
+// order. From the first run that was not read cleanly or does not follow on,
+// the rest is read here line by line: a refusal is the one that reading in
+// order gives, the first fault in the file, with its line and column.
+std::expected<void, ParseError> read_rows_in_runs(ChunkReader& reader, RowReader& rows,
+                                                  const std::vector<ColumnBinding>& bindings, Delimiter delimiter,
+                                                  const ParsedLog& log, std::size_t threads) {
+  const std::string_view text = reader.available();
+  std::size_t line_base = reader.line_number();
+  reader.consume(text.size());
+  const std::size_t thread_count = run_count(text.size(), threads);
+  const std::vector<std::string_view> pieces = split_lines(text, thread_count * kRunsPerThread);
+  std::size_t first_bytes = 0;
+  for (std::size_t k = 0; k < kRunsPerThread; ++k) first_bytes += pieces[k].size();
+  std::vector<Run> runs(pieces.size() - kRunsPerThread);
+  for (std::size_t k = 0; k < runs.size(); ++k) runs[k].text = pieces[kRunsPerThread + k];
+  std::atomic<std::size_t> next{0};
+  const auto take_runs = [&](const std::stop_token& stop) {
+    for (std::size_t k = next++; k < runs.size() && !stop.stop_requested(); k = next++) {
+      read_run(runs[k], bindings, delimiter, log.source_columns, stop);
+    }
+  };
+  {
+    std::vector<std::jthread> workers;
+    workers.reserve(thread_count - 1);
+    for (std::size_t k = 1; k < thread_count; ++k) {
+      try {
+        workers.emplace_back(take_runs);
+      } catch (const std::system_error&) {
+        break;  // fewer threads: this one takes more runs
+      }
+    }
+    ChunkReader first(text.substr(0, first_bytes));
+    if (auto read = read_rows(first, rows, line_base); !read) return read;  // the workers stop and are joined
+    line_base += first.line_number();
+    take_runs(std::stop_token());
+  }
+  for (Run& run : runs) {
+    if (!run.clean || !rows.append(*run.rows, line_base)) {
+      ChunkReader rest(text.substr(static_cast<std::size_t>(run.text.data() - text.data())));
+      return read_rows(rest, rows, line_base);
+    }
+    line_base += run.lines;
+  }
+  return {};
 }
 
 }  // namespace
@@ -659,7 +919,9 @@ std::expected<ParsedLog, ParseError> parse_delimited(ChunkReader& reader, const 
   if (headerless) {
     if (auto read = rows.read_line(header->text, header->line); !read) return std::unexpected(std::move(read.error()));
   }
-  if (auto read = read_rows(reader, rows); !read) return std::unexpected(std::move(read.error()));
+  std::expected<void, ParseError> read =
+      reader.whole() ? read_rows_in_runs(reader, rows, *bound, delimiter, log, options.threads) : read_rows(reader, rows);
+  if (!read) return std::unexpected(std::move(read.error()));
   if (rows.rows() == 0) {
     return std::unexpected(make_error(ParseError::Kind::Empty,
                                       "header on line " + std::to_string(header->line) + " but no data rows",
