@@ -161,7 +161,7 @@ BENCHMARK(BM_ParseFixedDecimalCsvThreads)->Arg(1)->Arg(2)->Unit(benchmark::kMill
 // A file named by SWINGLAB_BENCH_CSV (bench/peers/parse_peers.py writes one and
 // parses it with numpy and pandas too): read into memory once, then parsed from
 // memory and streamed from the file, as `swinglab analyze FILE` reads it.
-void BM_ParseFile(benchmark::State& state, const std::string& path) {
+void BM_ParseFile(benchmark::State& state, const std::string& path, std::size_t threads) {
   static const std::string bytes = [&] {
     std::string out;
     if (std::FILE* f = std::fopen(path.c_str(), "rb")) {
@@ -175,7 +175,7 @@ void BM_ParseFile(benchmark::State& state, const std::string& path) {
     state.SkipWithError(("cannot read " + path).c_str());
     return;
   }
-  run(state, bytes);
+  run(state, bytes, Read::InMemory, threads);
 }
 
 void BM_ParseFileStreamed(benchmark::State& state, const std::string& path) {
@@ -204,10 +204,12 @@ void BM_ParseFileStreamed(benchmark::State& state, const std::string& path) {
 const bool kFileRegistered = [] {
   const char* path = std::getenv("SWINGLAB_BENCH_CSV");
   if (path == nullptr) return false;
-  benchmark::RegisterBenchmark("BM_ParseFile", BM_ParseFile, std::string(path))
-      ->Unit(benchmark::kMillisecond)->Iterations(3);
+  benchmark::RegisterBenchmark("BM_ParseFile", BM_ParseFile, std::string(path), std::size_t{0})
+      ->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
+  benchmark::RegisterBenchmark("BM_ParseFileOneThread", BM_ParseFile, std::string(path), std::size_t{1})
+      ->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
   benchmark::RegisterBenchmark("BM_ParseFileStreamed", BM_ParseFileStreamed, std::string(path))
-      ->Unit(benchmark::kMillisecond)->Iterations(3);
+      ->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
   return true;
 }();
 
