@@ -81,7 +81,7 @@ def main():
         except ImportError:
             print("pandas not installed: its row is left out")
     print(f"{size / 1e6:.1f} MB, {samples} samples")
-    print(f"{"parser":<50} {'s':>7} {'MB/s':>8} {'vs numpy':>9}")
+    print(f"{'parser':<50} {'s':>7} {'MB/s':>8} {'vs numpy':>9}")
     for name, seconds in rows.items():
         print(f"{name:<50} {seconds:>7.3f} {size / 1e6 / seconds:>8.1f} "
               f"{rows['numpy loadtxt'] / seconds:>9.2f}")
