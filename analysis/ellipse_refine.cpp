@@ -233,11 +233,16 @@ SWINGLAB_VECTOR_CLONES Pass accumulate(Eigen::Ref<const Eigen::Matrix2Xd> points
 // reduced to what summarise reads: J'J, sum r^2 and the count. With
 // q = 1 / |grad G / 2|^2 the residual is r^2 = q G^2 / 4 and J = sqrt(q) K,
 // K free of square roots, so J'J = sum q K K' needs one division per sample and
-// no square root. K is accumulate's J / sqrt(q) simplified: the centre's two
-// entries are K_uv = (ur (1 - h / rx^2), vr (1 - h / ry^2)), h = G q / 2, turned
-// by the constant rotation (to_centre, applied to the sums once), and
-// K_phi = u v (1/rx^2 - 1/ry^2) (1 - h (1/rx^2 + 1/ry^2)). The same sums as
-// accumulate's, to rounding.
+// no square root. K is accumulate's J / sqrt(q) simplified, in (ur, vr) =
+// (u / rx^2, v / ry^2) and h = G q / 2: the centre's two entries are
+// K_uv = (ur (1 - h / rx^2), vr (1 - h / ry^2)), turned by the constant rotation
+// (to_centre, applied to the sums once), K_rx = ur^2 (2 h - rx^2) / rx,
+// K_ry = vr^2 (2 h - ry^2) / ry and K_phi = u v (1/rx^2 - 1/ry^2) (1 - h (1/rx^2
+// + 1/ry^2)) = ur vr (ry^2 - rx^2) (1 - h (1/rx^2 + 1/ry^2)). The loop sums K
+// without its constant factors (1 / rx, 1 / ry, ry^2 - rx^2), which scale the
+// sums once after it: the loop is bound by its multiplications, and this way it
+// does 41 of them per sample instead of 50. The same sums as accumulate's, to
+// rounding.
 // Samples per block of the plain pass: their offsets from the centre (8 KiB on
 // the stack) go to the sink after each block's vectorised loop.
 constexpr Eigen::Index kCentredBlock = 512;
@@ -245,9 +250,11 @@ constexpr Eigen::Index kCentredBlock = 512;
 SWINGLAB_VECTOR_CLONES Pass plain_pass(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean,
                                        double inv_spread, const EllipseGeometry& g, CentredBlockSink* sink) {
   const double cphi = std::cos(g.phi), sphi = std::sin(g.phi);
-  const double irx = 1.0 / g.rx, iry = 1.0 / g.ry;
-  const double irx2 = irx * irx, iry2 = iry * iry;
-  const double axis_difference = irx2 - iry2, axis_sum = irx2 + iry2;
+  const double rx2 = g.rx * g.rx, ry2 = g.ry * g.ry;
+  const double irx2 = 1.0 / rx2, iry2 = 1.0 / ry2;
+  // (ur, vr) from (dx, dy): the rotation by -phi and the division by the squared semi-axes in one.
+  const double uxr = cphi * irx2, uyr = sphi * irx2, vxr = -sphi * iry2, vyr = cphi * iry2;
+  const double half_irx2 = 0.5 * irx2, half_iry2 = 0.5 * iry2, half_axis_sum = 0.5 * (irx2 + iry2);
   const double mx = mean.x(), my = mean.y();
   const double cx = g.cx, cy = g.cy;
   const double* const data = points.data();  // contiguous: the callers make sure (stride 2)
@@ -261,27 +268,26 @@ SWINGLAB_VECTOR_CLONES Pass plain_pass(Eigen::Ref<const Eigen::Matrix2Xd> points
 #pragma omp simd reduction(+ : h00, h10, h11, h20, h21, h22, h30, h31, h32, h33, h40, h41, h42, h43, h44, g2_sum, \
                                measured)
     for (Eigen::Index i = begin; i < end; ++i) {
-      const double x = (data[2 * i] - mx) * inv_spread;
-      const double y = (data[2 * i + 1] - my) * inv_spread;
-      const double dx = x - cx, dy = y - cy;
+      const double dx = (data[2 * i] - mx) * inv_spread - cx;
+      const double dy = (data[2 * i + 1] - my) * inv_spread - cy;
       block_dx[static_cast<std::size_t>(i - begin)] = dx;
       block_dy[static_cast<std::size_t>(i - begin)] = dy;
-      const double u = cphi * dx + sphi * dy;
-      const double v = -sphi * dx + cphi * dy;
-      const double ur = u * irx2, vr = v * iry2;
-      const double gradient2 = ur * ur + vr * vr;  // |grad G / 2|^2
+      const double ur = uxr * dx + uyr * dy;
+      const double vr = vxr * dx + vyr * dy;
+      const double ur2 = ur * ur, vr2 = vr * vr;
+      const double gradient2 = ur2 + vr2;  // |grad G / 2|^2
       // A point at the exact centre has no direction to measure along: it counts nowhere.
       const double measurable = static_cast<double>(gradient2 > 0.0);
       const double q = measurable / (gradient2 + (1.0 - measurable));
-      const double G = u * ur + v * vr - 1.0;
-      g2_sum += q * G * G;
+      const double G = rx2 * ur2 + ry2 * vr2 - 1.0;  // u ur + v vr - 1
+      const double qG = q * G;                        // 2 h
+      g2_sum += qG * G;
       measured += measurable;
-      const double h = 0.5 * G * q;
-      const double k0 = ur * (1.0 - h * irx2);
-      const double k1 = vr * (1.0 - h * iry2);
-      const double k2 = irx * ur * (2.0 * h * ur - u);
-      const double k3 = iry * vr * (2.0 * h * vr - v);
-      const double k4 = u * v * axis_difference * (1.0 - h * axis_sum);
+      const double k0 = ur * (1.0 - qG * half_irx2);
+      const double k1 = vr * (1.0 - qG * half_iry2);
+      const double k2 = ur2 * (qG - rx2);
+      const double k3 = vr2 * (qG - ry2);
+      const double k4 = ur * vr * (1.0 - qG * half_axis_sum);
       const double q0 = q * k0, q1 = q * k1, q2 = q * k2, q3 = q * k3, q4 = q * k4;
       h00 += q0 * k0;
       h10 += q1 * k0;
@@ -307,8 +313,10 @@ SWINGLAB_VECTOR_CLONES Pass plain_pass(Eigen::Ref<const Eigen::Matrix2Xd> points
       h20, h21, h22, h32, h42,            //
       h30, h31, h32, h33, h43,            //
       h40, h41, h42, h43, h44;
-  // d/d(cx, cy) = -R d/d(u, v), R the rotation by phi.
-  Matrix5d to_centre = Matrix5d::Identity();
+  // The constant factors of K left out of the loop; then d/d(cx, cy) = -R d/d(u, v), R the rotation by phi.
+  Vector5d factors;
+  factors << 1.0, 1.0, 1.0 / g.rx, 1.0 / g.ry, ry2 - rx2;
+  Matrix5d to_centre = factors.asDiagonal();
   to_centre.topLeftCorner<2, 2>() << -cphi, sphi, -sphi, -cphi;
   const double r2_sum = 0.25 * g2_sum;
   Pass pass;
