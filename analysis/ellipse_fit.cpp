@@ -432,21 +432,33 @@ SWINGLAB_VECTOR_CLONES void bin_block(const double* dxs, const double* dys, Eige
   }
 }
 
-// Per fine bin, the samples and the smallest and largest angle seen: the widest
-// empty arc lies between one occupied bin's last angle and the next one's first.
-struct Bin {
-  std::size_t count = 0;
-  double lo = std::numeric_limits<double>::infinity();
-  double hi = -std::numeric_limits<double>::infinity();
+// Per fine bin, the smallest angle seen, the largest one negated, the samples
+// (a double counts exactly up to 2^53) and a lane that is never read: one
+// vector of four doubles, so that a sample updates its bin with one addition
+// and one minimum, one load and one store, and no branch (noisy samples hop
+// between neighbouring bins, which no branch predicts). The widest empty arc
+// lies between one occupied bin's largest angle and the next one's smallest.
+// (Aligned in a struct: as a template argument, std::vector's, the vector type
+// would lose its alignment.)
+using BinLanes = double __attribute__((vector_size(4 * sizeof(double))));
+constexpr int kBinLow = 0, kBinNegatedHigh = 1, kBinCount = 2;
+constexpr double kInfinity = std::numeric_limits<double>::infinity();
+
+struct alignas(sizeof(BinLanes)) Bin {
+  BinLanes lanes = {kInfinity, kInfinity, 0.0, kInfinity};
 };
 
-// Adds samples in bin with angles within [lo, hi], without a branch: noisy
-// samples hop between neighbouring bins, which no branch predicts.
-void add_to(std::vector<Bin>& bins, int bin, std::size_t samples, double lo, double hi) {
-  Bin& b = bins[static_cast<std::size_t>(bin)];
-  b.count += samples;
-  b.lo = std::min(b.lo, lo);
-  b.hi = std::max(b.hi, hi);
+// Adds `samples` samples with angles within [lo, hi] to bin.
+inline void add_to(Bin& bin, double samples, double lo, double hi) {
+  const BinLanes raised = bin.lanes + BinLanes{0.0, 0.0, samples, 0.0};
+  const BinLanes seen = {lo, -hi, kInfinity, kInfinity};
+  bin.lanes = raised < seen ? raised : seen;
+}
+
+// Adds each sample of [begin, end) to its bin.
+SWINGLAB_VECTOR_CLONES void add_each(Bin* fine, const int* bins, const double* angles, Eigen::Index begin,
+                                     Eigen::Index end) {
+  for (Eigen::Index i = begin; i < end; ++i) add_to(fine[bins[i]], 1.0, angles[i], angles[i]);
 }
 
 // The coverage of offsets from a centre, added block by block.
@@ -467,12 +479,9 @@ class CoverageTally final : public CentredBlockSink {
       const ChunkSpan& span = spans_[static_cast<std::size_t>(begin / kRunChunk)];
       const Eigen::Index end = std::min(begin + kRunChunk, count);
       if (span.lo_bin == span.hi_bin) {
-        add_to(fine_, span.lo_bin, static_cast<std::size_t>(end - begin), span.lo, span.hi);
-        continue;
-      }
-      for (Eigen::Index i = begin; i < end; ++i) {
-        const auto k = static_cast<std::size_t>(i);
-        add_to(fine_, bins_[k], 1, angles_[k], angles_[k]);
+        add_to(fine_[static_cast<std::size_t>(span.lo_bin)], static_cast<double>(end - begin), span.lo, span.hi);
+      } else {
+        add_each(fine_.data(), bins_.data(), angles_.data(), begin, end);
       }
     }
   }
@@ -486,7 +495,7 @@ class CoverageTally final : public CentredBlockSink {
 Coverage CoverageTally::result() const {
   Coverage coverage;
   for (std::size_t bin = 0; bin < static_cast<std::size_t>(kGapBins); ++bin)
-    coverage.samples_per_sector[bin / kBinsPerSector] += fine_[bin].count;
+    coverage.samples_per_sector[bin / kBinsPerSector] += static_cast<std::size_t>(fine_[bin].lanes[kBinCount]);
   coverage.occupied_sectors = static_cast<int>(std::count_if(
       coverage.samples_per_sector.begin(), coverage.samples_per_sector.end(), [](std::size_t n) { return n > 0; }));
   coverage.full_turn = coverage.occupied_sectors == Coverage::kSectorCount;
@@ -497,8 +506,8 @@ Coverage CoverageTally::result() const {
   double gap = 0.0;
   for (int bin = 0; bin < kGapBins; ++bin) {
     const auto b = static_cast<std::size_t>(bin);
-    if (fine_[b].count == 0) continue;
-    const double lowest = fine_[b].lo, highest = fine_[b].hi;
+    if (fine_[b].lanes[kBinCount] == 0.0) continue;
+    const double lowest = fine_[b].lanes[kBinLow], highest = -fine_[b].lanes[kBinNegatedHigh];
     if (!any) {
       first_min = lowest;
       any = true;
