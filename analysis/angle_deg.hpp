@@ -1,6 +1,7 @@
 // The direction of a plane vector in degrees, counter-clockwise from +x in
 // [0, 360), without a call to atan2 per sample, so that loops over it
-// vectorise: the coverage bins of the fit and the headings of a swing.
+// vectorise: the headings of a swing to a unit in the last place, and the
+// coverage bins of the fit to the precision they need.
 // Not part of the module's API.
 #pragma once
 
@@ -30,12 +31,34 @@ inline double atan_small(double x) {
   return x - x * (z * even + w * odd);
 }
 
+// atan(x) for |x| <= tan(pi/8), to 5.2e-12 rad (3.0e-10 deg), as x + x z P(z),
+// z = x^2: a polynomial of degree 13 fitted to atan on the interval by Lawson's
+// iteration (weighted least squares that converge to the minimax error), with
+// 4 multiply-adds fewer than atan_small. Enough for the coverage of a fit, not
+// for a heading: see kCoverageAngleErrorDeg.
+inline double atan_coverage(double x) {
+  const double z = x * x, w = z * z;
+  const double even = -3.33333317922546670e-01 + w * (-1.42808860497609320e-01 + w * -8.41703214939213700e-02);
+  const double odd = 1.99998562013543520e-01 + w * (1.10327334742046260e-01 + w * 4.63318528108747300e-02);
+  return x + x * z * (even + z * odd);
+}
+
+// The largest error of coverage_angle_deg against atan2 * 180 / pi (+ 360),
+// deg: atan_coverage's, and the roundings of the quadrant's sum (below 1e-13).
+// A sample then lands in the 0.1-deg bin of its exact angle unless it lies
+// within 3e-10 deg of the bin's edge (a tie, physically), and a gap between
+// two samples is measured to within twice this: 6e-10 deg, below the 1e-9 deg
+// to which the coverage's figures are asserted.
+inline constexpr double kCoverageAngleErrorDeg = 3.1e-10;
+
 // The angle of (x, y) in [0, 360) deg, as atan2(y, x) * 180 / pi (+ 360 when
-// negative) gives it, to within a unit in the last place: the quadrant from the signs, then
+// negative) gives it, to within the error of atan_reduced on |t| <= tan(pi/8)
+// and a unit in the last place: the quadrant from the signs, then
 // a = atan(min / max) of |x|, |y| in [0, 45] deg, which lies along the
 // quadrant's first axis or back from its second (90 - a). Selects, not
 // branches. (0, 0) and -0 are 0; a NaN coordinate gives its quadrant's start.
-inline double angle_deg(double x, double y) {
+template <double (*atan_reduced)(double)>
+inline double angle_deg_with(double x, double y) {
   constexpr double kRadToDeg = 180.0 / std::numbers::pi;
   const double ax = std::abs(x), ay = std::abs(y);
   // Quadrants 0 and 2 start on the x axis (the angle is atan(ay / ax)), 1 and 3 on the y axis.
@@ -47,9 +70,15 @@ inline double angle_deg(double x, double y) {
   const double denominator = wide ? lo + hi : hi;
   double t = (wide ? lo - hi : lo) / (denominator > 0.0 ? denominator : 1.0);
   t = ((t >= -1.0) & (t <= 1.0)) ? t : 0.0;  // NaN coordinates: at the quadrant's start
-  const double a = ((wide ? std::numbers::pi / 4.0 : 0.0) + atan_small(t)) * kRadToDeg;
+  const double a = ((wide ? std::numbers::pi / 4.0 : 0.0) + atan_reduced(t)) * kRadToDeg;
   const double angle = 90.0 * quadrant + (along <= lo ? a : 90.0 - a);
   return angle < 360.0 ? angle : 0.0;  // 360 - a rounded to 360: the turn's start, as atan2 + 360 is
 }
+
+// To within a unit in the last place of atan2's.
+inline double angle_deg(double x, double y) { return angle_deg_with<atan_small>(x, y); }
+
+// To within kCoverageAngleErrorDeg: the coverage bins and gaps of a fit.
+inline double coverage_angle_deg(double x, double y) { return angle_deg_with<atan_coverage>(x, y); }
 
 }  // namespace swinglab::analysis::internal

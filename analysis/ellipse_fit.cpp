@@ -394,7 +394,7 @@ constexpr int kBinsPerSector = kGapBins / Coverage::kSectorCount;
 constexpr double kBinsPerDeg = kGapBins / 360.0;
 
 // Bin (0.1 deg, counter-clockwise from +x) and angle in [0, 360) deg of each
-// offset (dx, dy) of a block, without atan2 (internal::angle_deg).
+// offset (dx, dy) of a block, without atan2 (internal::coverage_angle_deg).
 constexpr Eigen::Index kCoverageBlock = 512;
 
 // The bins and angles of each kRunChunk samples of a block, summarised: a chunk
@@ -412,7 +412,7 @@ SWINGLAB_VECTOR_CLONES void bin_block(const double* dxs, const double* dys, Eige
                                       double* angles, ChunkSpan* spans) {
 #pragma omp simd
   for (Eigen::Index i = 0; i < count; ++i) {
-    const double angle = internal::angle_deg(dxs[i], dys[i]);
+    const double angle = internal::coverage_angle_deg(dxs[i], dys[i]);
     const int bin = static_cast<int>(angle * kBinsPerDeg);
     bins[i] = bin < kGapBins ? bin : kGapBins - 1;
     angles[i] = angle;

@@ -101,7 +101,8 @@ struct FitOptions {
 std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, FitOptions options = {});
 
 // Coverage of the points around a given centre (used by fit_ellipse). Never fails;
-// no points give largest_gap_deg = 360. The gap is exact above 0.1 deg (fixed bins).
+// no points give largest_gap_deg = 360. The gap is exact above 0.1 deg (fixed bins),
+// to within 1e-9 deg.
 Coverage angular_coverage(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& center);
 
 }  // namespace swinglab::analysis

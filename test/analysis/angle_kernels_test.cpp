@@ -125,5 +125,38 @@ TEST(AngleDeg, GivesTheAxesExactlyAndStaysInsideATurn) {
   EXPECT_LT(a, 360.0);
 }
 
+// The coverage's angle: within its named bound of atan2 all round the turn, and
+// most of the bound used (the bound is the polynomial's, not a loose guess). On
+// the octants' edges, where the reduction switches, and densely inside the
+// interval of atan_coverage, where its error oscillates.
+TEST(CoverageAngleDeg, MatchesLongDoubleAtan2WithinItsBound) {
+  std::mt19937_64 random(29);
+  std::uniform_real_distribution<double> turn(0.0, 2.0 * std::numbers::pi);
+  std::uniform_real_distribution<double> decade(-6.0, 6.0);
+  double worst = 0.0;
+  for (int i = 0; i < 400000; ++i) {
+    const double t = turn(random);
+    const double r = std::pow(10.0, decade(random));
+    const double x = r * std::cos(t), y = r * std::sin(t);
+    double error = std::abs(static_cast<double>(coverage_angle_deg(x, y) - exact_angle(x, y)));
+    error = std::min(error, 360.0 - error);
+    worst = std::max(worst, error);
+  }
+  EXPECT_LT(worst, kCoverageAngleErrorDeg);
+  EXPECT_GT(worst, 0.5 * kCoverageAngleErrorDeg);
+  for (int k = 0; k < 16; ++k) {
+    for (const double delta : {-1e-12, -1e-15, 0.0, 1e-15, 1e-12}) {
+      const double t = k * std::numbers::pi / 8.0 + delta;
+      const double x = std::cos(t), y = std::sin(t);
+      const double error = std::abs(static_cast<double>(coverage_angle_deg(x, y) - exact_angle(x, y)));
+      EXPECT_LT(std::min(error, 360.0 - error), kCoverageAngleErrorDeg) << k << " " << delta;
+    }
+  }
+  EXPECT_EQ(coverage_angle_deg(1.0, 0.0), 0.0);
+  EXPECT_EQ(coverage_angle_deg(0.0, -1.0), 270.0);
+  EXPECT_EQ(coverage_angle_deg(1.0, 1.0), 45.0);
+  EXPECT_EQ(coverage_angle_deg(1.0, -1e-300), 0.0);  // 360 - 6e-299 rounds to 360: the turn's start
+}
+
 }  // namespace
 }  // namespace swinglab::analysis::internal

@@ -11,6 +11,8 @@
 
 #include <gtest/gtest.h>
 
+#include "analysis/angle_deg.hpp"
+
 namespace swinglab::analysis {
 namespace {
 
@@ -90,7 +92,8 @@ TEST(Coverage, MeasuredAroundTheGivenCentre) {
 
 TEST(Coverage, SectorsAndGapAgreeWithAtan2OnScatteredPoints) {
   // The bins come from the octant and tan(a) = min/max, not from atan2: on
-  // points in every octant, at every radius, they must count as atan2 does.
+  // points in every octant, at every radius, they must count as atan2 does,
+  // and the gap must be atan2's to within the angle's bound at either end.
   std::mt19937 rng(13);
   std::uniform_real_distribution<double> angle(0.0, 360.0);
   std::uniform_real_distribution<double> radius(1e-3, 1e3);
@@ -126,7 +129,8 @@ TEST(Coverage, SectorsAndGapAgreeWithAtan2OnScatteredPoints) {
 
   const Coverage coverage = angular_coverage(subset, center);
   for (std::size_t s = 0; s < expected.size(); ++s) EXPECT_EQ(coverage.samples_per_sector[s], expected[s]) << s;
-  EXPECT_NEAR(coverage.largest_gap_deg, above - below, 1e-9);
+  // Each end of the gap within the coverage angle's bound of atan2's.
+  EXPECT_NEAR(coverage.largest_gap_deg, above - below, 2.0 * internal::kCoverageAngleErrorDeg);
 }
 
 TEST(Coverage, SingleAndNoSamples) {
