@@ -241,7 +241,7 @@ SWINGLAB_VECTOR_CLONES Pass accumulate(Eigen::Ref<const Eigen::Matrix2Xd> points
 // + 1/ry^2)) = ur vr (ry^2 - rx^2) (1 - h (1/rx^2 + 1/ry^2)). The loop sums K
 // without its constant factors (1 / rx, 1 / ry, ry^2 - rx^2), which scale the
 // sums once after it: the loop is bound by its multiplications, and this way it
-// does 41 of them per sample instead of 50. The same sums as accumulate's, to
+// does 39 of them per sample instead of 50. The same sums as accumulate's, to
 // rounding.
 // Samples per block of the plain pass: their offsets from the centre (8 KiB on
 // the stack) go to the sink after each block's vectorised loop.
@@ -252,11 +252,13 @@ SWINGLAB_VECTOR_CLONES Pass plain_pass(Eigen::Ref<const Eigen::Matrix2Xd> points
   const double cphi = std::cos(g.phi), sphi = std::sin(g.phi);
   const double rx2 = g.rx * g.rx, ry2 = g.ry * g.ry;
   const double irx2 = 1.0 / rx2, iry2 = 1.0 / ry2;
-  // (ur, vr) from (dx, dy): the rotation by -phi and the division by the squared semi-axes in one.
-  const double uxr = cphi * irx2, uyr = sphi * irx2, vxr = -sphi * iry2, vyr = cphi * iry2;
+  // (ur, vr) from the offsets (dx, dy) in input units: the normalisation, the
+  // rotation by -phi and the division by the squared semi-axes in one.
+  const double uxr = cphi * irx2 * inv_spread, uyr = sphi * irx2 * inv_spread;
+  const double vxr = -sphi * iry2 * inv_spread, vyr = cphi * iry2 * inv_spread;
   const double half_irx2 = 0.5 * irx2, half_iry2 = 0.5 * iry2, half_axis_sum = 0.5 * (irx2 + iry2);
   const double mx = mean.x(), my = mean.y();
-  const double cx = g.cx, cy = g.cy;
+  const double cx = g.cx / inv_spread, cy = g.cy / inv_spread;  // from the mean, input units
   const double* const data = points.data();  // contiguous: the callers make sure (stride 2)
   double h00 = 0, h10 = 0, h11 = 0, h20 = 0, h21 = 0, h22 = 0, h30 = 0, h31 = 0, h32 = 0, h33 = 0, h40 = 0, h41 = 0,
          h42 = 0, h43 = 0, h44 = 0;  // lower triangle of sum K K' q, the centre along the axes (u, v)
@@ -268,8 +270,9 @@ SWINGLAB_VECTOR_CLONES Pass plain_pass(Eigen::Ref<const Eigen::Matrix2Xd> points
 #pragma omp simd reduction(+ : h00, h10, h11, h20, h21, h22, h30, h31, h32, h33, h40, h41, h42, h43, h44, g2_sum, \
                                measured)
     for (Eigen::Index i = begin; i < end; ++i) {
-      const double dx = (data[2 * i] - mx) * inv_spread - cx;
-      const double dy = (data[2 * i + 1] - my) * inv_spread - cy;
+      // Centred on the mean first, then on the centre: no multiplication (the loop's bound).
+      const double dx = (data[2 * i] - mx) - cx;
+      const double dy = (data[2 * i + 1] - my) - cy;
       block_dx[static_cast<std::size_t>(i - begin)] = dx;
       block_dy[static_cast<std::size_t>(i - begin)] = dy;
       const double ur = uxr * dx + uyr * dy;

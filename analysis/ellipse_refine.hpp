@@ -57,7 +57,7 @@ RefinedEllipse refine_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, const E
                               const EllipseGeometry& start, double start_scale = 0.0);
 
 // Receives the samples block by block, as offsets (dx, dy) from the ellipse's
-// centre in normalised units, from the pass that computes them anyway (the
+// centre in input units (a direction, for the coverage), from the pass that computes them anyway (the
 // angular coverage around the direct fit's centre costs no read of its own).
 class CentredBlockSink {
  public:
