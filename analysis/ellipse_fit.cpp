@@ -324,8 +324,9 @@ struct Samples {
   Eigen::Index n;
 };
 
-// Pass 1: sums and ranges of the raw coordinates, vectorised (min/max ignore a
-// NaN, the sum does not, so a non-finite coordinate shows in the sum).
+// The scan when the guessed frame cannot serve: sums and ranges of the raw
+// coordinates, vectorised (min/max ignore a NaN, the sum does not, so a
+// non-finite coordinate shows in the sum).
 struct Scan {
   double sum_x = 0.0, sum_y = 0.0;
   double min_x = 0.0, max_x = 0.0, min_y = 0.0, max_y = 0.0;
@@ -347,7 +348,7 @@ SWINGLAB_VECTOR_CLONES Scan scan(Samples s) {
   return {sx, sy, lox, hix, loy, hiy};
 }
 
-// Pass 2: the 14 moments x^i y^j (0 < i + j <= 4) of (p - mean) / scale, in one
+// The 14 moments x^i y^j (0 < i + j <= 4) of (p - origin) / scale, in one
 // vectorised pass (14 separate sums, so no reassociation of any one of them
 // beyond the SIMD lanes).
 struct Moments {
@@ -355,8 +356,8 @@ struct Moments {
          m02 = 0, m10 = 0, m01 = 0;
 };
 
-SWINGLAB_VECTOR_CLONES Moments moments(Samples s, const Eigen::Vector2d& mean, double inv_scale) {
-  const double mx = mean.x(), my = mean.y();
+SWINGLAB_VECTOR_CLONES Moments moments(Samples s, const Eigen::Vector2d& origin, double inv_scale) {
+  const double mx = origin.x(), my = origin.y();
   double m40 = 0, m31 = 0, m22 = 0, m13 = 0, m04 = 0, m30 = 0, m21 = 0, m12 = 0, m03 = 0, m20 = 0, m11 = 0,
          m02 = 0, m10 = 0, m01 = 0;
 #pragma omp simd reduction(+ : m40, m31, m22, m13, m04, m30, m21, m12, m03, m20, m11, m02, m10, m01)
@@ -388,6 +389,93 @@ Moments rescaled(Moments m, double ratio) {
   const double r2 = ratio * ratio, r3 = r2 * ratio, r4 = r2 * r2;
   return {m.m40 * r4, m.m31 * r4, m.m22 * r4, m.m13 * r4, m.m04 * r4, m.m30 * r3, m.m21 * r3,
           m.m12 * r3, m.m03 * r3, m.m20 * r2, m.m11 * r2, m.m02 * r2, m.m10 * ratio, m.m01 * ratio};
+}
+
+// Every this many samples, the frame of pass 1 is guessed from: a subsample
+// spread over the whole turn, read in a few hundred cache lines, not a pass.
+constexpr Eigen::Index kFrameSubsample = 1024;
+
+// The origin the moments pass centres the samples on and the scale that keeps
+// their fourth powers in range.
+struct Frame {
+  Eigen::Vector2d origin;
+  double scale = 0.0;
+};
+
+// The mean and half-range of every (n / kFrameSubsample)-th sample, or nullopt
+// when they cannot serve (not finite, or no range). Any origin within the
+// points' spread of their mean centres them as well as the mean itself.
+std::optional<Frame> guessed_frame(Samples s) {
+  const Eigen::Index step = std::max<Eigen::Index>(1, s.n / kFrameSubsample);
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  Eigen::Index taken = 0;
+  for (Eigen::Index i = 0; i < s.n; i += step, ++taken) {
+    const Eigen::Vector2d p(s.xy[2 * i], s.xy[2 * i + 1]);
+    sum += p;
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const Frame frame{sum / static_cast<double>(taken), 0.5 * (hi - lo).maxCoeff()};
+  if (!frame.origin.allFinite() || !std::isfinite(frame.scale) || !(frame.scale > 0.0)) return std::nullopt;
+  return frame;
+}
+
+bool all_finite(const Moments& m) {
+  return std::isfinite(m.m40 + m.m31 + m.m22 + m.m13 + m.m04 + m.m30 + m.m21 + m.m12 + m.m03 + m.m20 + m.m11 +
+                       m.m02 + m.m10 + m.m01);
+}
+
+// Moments about the origin moved to the points' own mean, (m10, m01) / n away,
+// by the binomial theorem: sum (x - a)^i (y - b)^j = sum_k sum_l C(i, k) C(j, l)
+// (-a)^(i-k) (-b)^(j-l) sum x^k y^l. The shift is a fraction of the spread, so
+// no term cancels more than a few digits' worth of rounding.
+Moments about_mean(const Moments& m, double count) {
+  const double a = m.m10 / count, b = m.m01 / count;
+  const double raw[5][5] = {{count, m.m01, m.m02, m.m03, m.m04},
+                            {m.m10, m.m11, m.m12, m.m13, 0.0},
+                            {m.m20, m.m21, m.m22, 0.0, 0.0},
+                            {m.m30, m.m31, 0.0, 0.0, 0.0},
+                            {m.m40, 0.0, 0.0, 0.0, 0.0}};
+  constexpr double kBinomial[5][5] = {{1, 0, 0, 0, 0}, {1, 1, 0, 0, 0}, {1, 2, 1, 0, 0}, {1, 3, 3, 1, 0}, {1, 4, 6, 4, 1}};
+  const auto central = [&](int i, int j) {
+    double sum = 0.0;
+    for (int k = 0; k <= i; ++k)
+      for (int l = 0; l <= j; ++l)
+        sum += kBinomial[i][k] * kBinomial[j][l] * std::pow(-a, i - k) * std::pow(-b, j - l) * raw[k][l];
+    return sum;
+  };
+  return {central(4, 0), central(3, 1), central(2, 2), central(1, 3), central(0, 4), central(3, 0), central(2, 1),
+          central(1, 2), central(0, 3), central(2, 0), central(1, 1), central(0, 2), central(1, 0), central(0, 1)};
+}
+
+// Pass 1 (and one more, when the guessed frame cannot serve): the mean, the scale and
+// the moments about the mean, or the refusal of input no scaling can fit or
+// that does not move.
+struct CentredMoments {
+  Eigen::Vector2d mean;
+  double scale = 0.0;
+  Moments moments;
+};
+
+std::expected<CentredMoments, FitError> centred_moments(Eigen::Ref<const Eigen::Matrix2Xd> points, Samples s) {
+  const double count = static_cast<double>(s.n);
+  // One read of the samples: the moments in a guessed frame, moved to the mean.
+  if (const std::optional<Frame> frame = guessed_frame(s)) {
+    const Moments guessed = moments(s, frame->origin, 1.0 / frame->scale);
+    if (all_finite(guessed)) {
+      const Eigen::Vector2d mean = frame->origin + frame->scale * Eigen::Vector2d(guessed.m10, guessed.m01) / count;
+      return CentredMoments{mean, frame->scale, about_mean(guessed, count)};
+    }
+  }
+  // Two: the mean and the range first (a non-finite coordinate, an overflow or
+  // points that do not move are refused on this path, named as such).
+  const Scan range = scan(s);
+  const Eigen::Vector2d mean(range.sum_x / count, range.sum_y / count);
+  const double scale = 0.5 * std::max(range.max_x - range.min_x, range.max_y - range.min_y);
+  if (!std::isfinite(mean.x()) || !std::isfinite(mean.y()) || !std::isfinite(scale)) return input_failure(points);
+  if (!(scale > 0.0)) return static_points(0.0, mean);
+  return CentredMoments{mean, scale, moments(s, mean, 1.0 / scale)};
 }
 
 constexpr int kBinsPerSector = kGapBins / Coverage::kSectorCount;
@@ -549,21 +637,17 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
   if (points.outerStride() != 2) return fit_ellipse(Eigen::Matrix2Xd(points), options);
   const Samples samples{points.data(), points.cols()};
 
-  // Pass 1: the mean (the centring of Halir Sec. 3) and the range, which scales
-  // pass 2 so that no power up to the fourth can overflow.
-  const Scan range = scan(samples);
+  // Pass 1: the 14 moments x^i y^j (0 < i + j <= 4) of the points centred on
+  // their mean (the centring of Halir Sec. 3), scaled by a half-range so that no
+  // power up to the fourth can overflow, give the RMS spread (the scaling of
+  // Halir Sec. 3, from m20 + m02) and, rescaled to it, the scatter matrices
+  // S1 = D1'D1, S2 = D1'D2, S3 = D2'D2 (Halir eq. 16) without building the
+  // N x 6 design matrix.
+  const std::expected<CentredMoments, FitError> centred = centred_moments(points, samples);
+  if (!centred) return std::unexpected(centred.error());
+  const auto& [mean, scale, ranged] = *centred;
   const double count = static_cast<double>(n);
-  const Eigen::Vector2d mean(range.sum_x / count, range.sum_y / count);
-  const double scale = 0.5 * std::max(range.max_x - range.min_x, range.max_y - range.min_y);
-  if (!std::isfinite(mean.x()) || !std::isfinite(mean.y()) || !std::isfinite(scale)) return input_failure(points);
   const double magnitude = mean.cwiseAbs().maxCoeff();
-  if (!(scale > 0.0)) return static_points(0.0, mean);
-
-  // Pass 2: the 14 moments x^i y^j (0 < i + j <= 4) of the centred points give
-  // the RMS spread (the scaling of Halir Sec. 3, from m20 + m02) and, rescaled
-  // to it, the scatter matrices S1 = D1'D1, S2 = D1'D2, S3 = D2'D2 (Halir eq. 16)
-  // without building the N x 6 design matrix.
-  const Moments ranged = moments(samples, mean, 1.0 / scale);
   const double spread = scale * std::sqrt((ranged.m20 + ranged.m02) / count);
   // Finite coordinates can still overflow the squares (one 1e308 outlier):
   // normalising by an infinite spread would collapse every point to the origin
@@ -655,7 +739,7 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
                                                 number(disc / (qn[0] * qn[0] + qn[2] * qn[2])) +
                                                 " relative to a^2 + c^2");
   }
-  // Pass 3: Sampson residuals r = G / |grad G| of the direct fit, G = u^2/rx^2 +
+  // Pass 2: Sampson residuals r = G / |grad G| of the direct fit, G = u^2/rx^2 +
   // v^2/ry^2 - 1 (u, v along the axes), fused with their information matrix (the
   // direct fit's covariance when it is not refined): do the points trace an
   // ellipse at all? The refinement takes its first scale from this pass.
@@ -691,7 +775,7 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
                     number(spread * g->ry) + ", above the " + number(100.0 * kMaxResidualFraction, 3) + "% limit");
   }
 
-  // Passes 4+: robust geometric refinement from the direct fit.
+  // Passes 3+: robust geometric refinement from the direct fit.
   const RefinedEllipse refined =
       options.refine ? refine_ellipse(points, mean, spread, *g, direct.scale) : direct;
   const Geometry& h = refined.geometry;
