@@ -498,21 +498,21 @@ struct ChunkSpan {
 
 SWINGLAB_VECTOR_CLONES void bin_block(const double* dxs, const double* dys, Eigen::Index count, int* bins,
                                       double* angles, ChunkSpan* spans) {
+  // The angles alone first: a loop of doubles only, four samples per AVX2
+  // vector (an int among them would make it eight, in twice the registers).
 #pragma omp simd
-  for (Eigen::Index i = 0; i < count; ++i) {
-    const double angle = internal::coverage_angle_deg(dxs[i], dys[i]);
-    const int bin = static_cast<int>(angle * kBinsPerDeg);
-    bins[i] = bin < kGapBins ? bin : kGapBins - 1;
-    angles[i] = angle;
-  }
+  for (Eigen::Index i = 0; i < count; ++i) angles[i] = internal::coverage_angle_deg(dxs[i], dys[i]);
   for (Eigen::Index begin = 0; begin < count; begin += kRunChunk) {
     const Eigen::Index end = std::min(begin + kRunChunk, count);
     int lo_bin = kGapBins, hi_bin = -1;
     double lo = std::numeric_limits<double>::infinity(), hi = -lo;
 #pragma omp simd reduction(min : lo_bin, lo) reduction(max : hi_bin, hi)
     for (Eigen::Index i = begin; i < end; ++i) {
-      lo_bin = bins[i] < lo_bin ? bins[i] : lo_bin;
-      hi_bin = bins[i] > hi_bin ? bins[i] : hi_bin;
+      const int raw_bin = static_cast<int>(angles[i] * kBinsPerDeg);
+      const int bin = raw_bin < kGapBins ? raw_bin : kGapBins - 1;
+      bins[i] = bin;
+      lo_bin = bin < lo_bin ? bin : lo_bin;
+      hi_bin = bin > hi_bin ? bin : hi_bin;
       lo = angles[i] < lo ? angles[i] : lo;
       hi = angles[i] > hi ? angles[i] : hi;
     }
