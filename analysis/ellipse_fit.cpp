@@ -391,8 +391,9 @@ Moments rescaled(Moments m, double ratio) {
           m.m12 * r3, m.m03 * r3, m.m20 * r2, m.m11 * r2, m.m02 * r2, m.m10 * ratio, m.m01 * ratio};
 }
 
-// Every this many samples, the frame of pass 1 is guessed from: a subsample
-// spread over the whole turn, read in a few hundred cache lines, not a pass.
+// The samples the frame of pass 1 is guessed from, evenly strided: spread over
+// the whole turn when the samples come in turn order, and read in about as many
+// cache lines, not a pass.
 constexpr Eigen::Index kFrameSubsample = 1024;
 
 // The origin the moments pass centres the samples on and the scale that keeps
@@ -431,18 +432,25 @@ bool all_finite(const Moments& m) {
 // (-a)^(i-k) (-b)^(j-l) sum x^k y^l. The shift is a fraction of the spread, so
 // no term cancels more than a few digits' worth of rounding.
 Moments about_mean(const Moments& m, double count) {
-  const double a = m.m10 / count, b = m.m01 / count;
   const double raw[5][5] = {{count, m.m01, m.m02, m.m03, m.m04},
                             {m.m10, m.m11, m.m12, m.m13, 0.0},
                             {m.m20, m.m21, m.m22, 0.0, 0.0},
                             {m.m30, m.m31, 0.0, 0.0, 0.0},
                             {m.m40, 0.0, 0.0, 0.0, 0.0}};
-  constexpr double kBinomial[5][5] = {{1, 0, 0, 0, 0}, {1, 1, 0, 0, 0}, {1, 2, 1, 0, 0}, {1, 3, 3, 1, 0}, {1, 4, 6, 4, 1}};
+  constexpr double kBinomial[5][5] = {
+      {1, 0, 0, 0, 0}, {1, 1, 0, 0, 0}, {1, 2, 1, 0, 0}, {1, 3, 3, 1, 0}, {1, 4, 6, 4, 1}};
+  double shift_x[5] = {1.0}, shift_y[5] = {1.0};  // (-a)^k, (-b)^k
+  for (int k = 1; k < 5; ++k) {
+    shift_x[k] = shift_x[k - 1] * -(m.m10 / count);
+    shift_y[k] = shift_y[k - 1] * -(m.m01 / count);
+  }
   const auto central = [&](int i, int j) {
     double sum = 0.0;
-    for (int k = 0; k <= i; ++k)
-      for (int l = 0; l <= j; ++l)
-        sum += kBinomial[i][k] * kBinomial[j][l] * std::pow(-a, i - k) * std::pow(-b, j - l) * raw[k][l];
+    for (int k = 0; k <= i; ++k) {
+      for (int l = 0; l <= j; ++l) {
+        sum += kBinomial[i][k] * kBinomial[j][l] * shift_x[i - k] * shift_y[j - l] * raw[k][l];
+      }
+    }
     return sum;
   };
   return {central(4, 0), central(3, 1), central(2, 2), central(1, 3), central(0, 4), central(3, 0), central(2, 1),

@@ -108,6 +108,32 @@ TEST(EllipseFit, FitsFarFromOrigin) {
   EXPECT_NEAR(4.0 * fit->conic[0] * fit->conic[2] - fit->conic[1] * fit->conic[1], 1.0, 1e-9);
 }
 
+// The moments are taken around a frame guessed from every (N / 1024)-th sample,
+// then moved to the mean by the binomial theorem: with every guessing sample on
+// one eighth of the turn (a guess a radius off the centre), far from the origin
+// where the centring matters, the direct fit is the one of the samples in turn
+// order, to rounding.
+TEST(EllipseFit, DoesNotDependOnWhichSamplesGuessTheFrame) {
+  const Truth truth{1e6, -1e6, 6497.2, 6127.7, 0.7};
+  constexpr int kCount = 8192, kStride = kCount / 1024;
+  const Eigen::Matrix2Xd points = ellipse_points(truth, kCount, 0.005 * truth.rx, 7);
+  Eigen::Matrix2Xd skewed(2, kCount);
+  int first_eighth = 0, rest = kCount / kStride;
+  for (int i = 0; i < kCount; ++i) skewed.col(i) = points.col(i % kStride == 0 ? first_eighth++ : rest++);
+  const std::expected<EllipseFit, FitError> in_turn = fit_ellipse(points, {.refine = false});
+  const std::expected<EllipseFit, FitError> guessed_off = fit_ellipse(skewed, {.refine = false});
+  ASSERT_TRUE(in_turn) << in_turn.error().message;
+  ASSERT_TRUE(guessed_off) << guessed_off.error().message;
+  const double tolerance = 1e-9 * truth.rx;  // rounding of sums of 8192 fourth powers, not a digit of the fit
+  EXPECT_NEAR(guessed_off->ellipse.center.x(), in_turn->ellipse.center.x(), tolerance);
+  EXPECT_NEAR(guessed_off->ellipse.center.y(), in_turn->ellipse.center.y(), tolerance);
+  EXPECT_NEAR(guessed_off->ellipse.rx, in_turn->ellipse.rx, tolerance);
+  EXPECT_NEAR(guessed_off->ellipse.ry, in_turn->ellipse.ry, tolerance);
+  EXPECT_NEAR(guessed_off->ellipse.phi, in_turn->ellipse.phi, 1e-9);
+  EXPECT_NEAR(guessed_off->rms_residual, in_turn->rms_residual, tolerance);
+  EXPECT_NEAR(in_turn->ellipse.rx / truth.rx, 1.0, 1e-3);
+}
+
 TEST(EllipseFit, NoisyFitWithinTolerance) {
   // Table 1's soft iron (2) case: axis ratio 1.053, so phi is determined.
   const Truth truth{-104.0, 558.5, 6550.9, 6218.3, 0.3};
