@@ -404,10 +404,12 @@ struct Frame {
 };
 
 // The mean and half-range of every (n / kFrameSubsample)-th sample, or nullopt
-// when they cannot serve (not finite, or no range). Any origin within the
-// points' spread of their mean centres them as well as the mean itself.
+// when they cannot serve (not finite, or no range) or would be every sample
+// (the scan reads them faster). Any origin within the points' spread of their
+// mean centres them as well as the mean itself.
 std::optional<Frame> guessed_frame(Samples s) {
-  const Eigen::Index step = std::max<Eigen::Index>(1, s.n / kFrameSubsample);
+  const Eigen::Index step = s.n / kFrameSubsample;
+  if (step < 2) return std::nullopt;
   Eigen::Vector2d sum = Eigen::Vector2d::Zero();
   Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
   Eigen::Index taken = 0;
