@@ -5,7 +5,9 @@
 #include "analysis/ellipse_fit.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <limits>
 #include <numbers>
@@ -553,10 +555,24 @@ inline void add_to(Bin& bin, double samples, double lo, double hi) {
   bin.lanes = raised < seen ? raised : seen;
 }
 
-// Adds each sample of [begin, end) to its bin.
+// Adds each sample of [begin, end) to its bin. Its lanes (a, -a, NaN, NaN) are
+// the angle a >= 0 in every lane with bits set by one OR: the sign (-a) and a
+// quiet NaN's (a NaN lane leaves the bin's own lane to the minimum below, the
+// count raised by one).
 SWINGLAB_VECTOR_CLONES void add_each(Bin* fine, const int* bins, const double* angles, Eigen::Index begin,
                                      Eigen::Index end) {
-  for (Eigen::Index i = begin; i < end; ++i) add_to(fine[bins[i]], 1.0, angles[i], angles[i]);
+  using BitLanes = std::int64_t __attribute__((vector_size(sizeof(BinLanes))));
+  constexpr std::int64_t kSign = std::numeric_limits<std::int64_t>::min();
+  constexpr auto kQuietNaN = std::bit_cast<std::int64_t>(std::numeric_limits<double>::quiet_NaN());
+  constexpr BitLanes kSetBits = {0, kSign, kQuietNaN, kQuietNaN};
+  constexpr BinLanes kOneSample = {0.0, 0.0, 1.0, 0.0};
+  for (Eigen::Index i = begin; i < end; ++i) {
+    BinLanes& bin = fine[bins[i]].lanes;
+    const BinLanes raised = bin + kOneSample;
+    const double a = angles[i];
+    const BinLanes seen = reinterpret_cast<BinLanes>(reinterpret_cast<BitLanes>(BinLanes{a, a, a, a}) | kSetBits);
+    bin = seen < raised ? seen : raised;  // a NaN lane compares false: raised
+  }
 }
 
 // The coverage of offsets from a centre, added block by block.
