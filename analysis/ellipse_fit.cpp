@@ -433,8 +433,11 @@ bool all_finite(const Moments& m) {
 
 // Moments about the origin moved to the points' own mean, (m10, m01) / n away,
 // by the binomial theorem: sum (x - a)^i (y - b)^j = sum_k sum_l C(i, k) C(j, l)
-// (-a)^(i-k) (-b)^(j-l) sum x^k y^l. The shift is a fraction of the spread, so
-// no term cancels more than a few digits' worth of rounding.
+// (-a)^(i-k) (-b)^(j-l) sum x^k y^l. The origin lies among the points, so the
+// shift is within their extent, and a term is at most (|a| + |x|)^4 against a
+// central moment of order (x - a)^4: a few of double's 53 bits lost to
+// cancellation where the subsample guesses badly (all of it on one arc), none
+// to speak of where it is spread over the turn.
 Moments about_mean(const Moments& m, double count) {
   const double raw[5][5] = {{count, m.m01, m.m02, m.m03, m.m04},
                             {m.m10, m.m11, m.m12, m.m13, 0.0},
@@ -461,9 +464,9 @@ Moments about_mean(const Moments& m, double count) {
           central(1, 2), central(0, 3), central(2, 0), central(1, 1), central(0, 2), central(1, 0), central(0, 1)};
 }
 
-// Pass 1 (and one more, when the guessed frame cannot serve): the mean, the scale and
-// the moments about the mean, or the refusal of input no scaling can fit or
-// that does not move.
+// Pass 1 (and one more, when the guessed frame cannot serve): the mean, the
+// scale and the moments about the mean, or the refusal of input that no
+// scaling can fit or that does not move.
 struct CentredMoments {
   Eigen::Vector2d mean;
   double scale = 0.0;
