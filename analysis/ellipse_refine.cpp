@@ -280,8 +280,9 @@ SWINGLAB_VECTOR_CLONES Pass plain_pass(Eigen::Ref<const Eigen::Matrix2Xd> points
       const double ur2 = ur * ur, vr2 = vr * vr;
       const double gradient2 = ur2 + vr2;  // |grad G / 2|^2
       // A point at the exact centre has no direction to measure along: it counts nowhere.
-      const double measurable = static_cast<double>(gradient2 > 0.0);
-      const double q = measurable / (gradient2 + (1.0 - measurable));
+      const bool centred = !(gradient2 > 0.0);
+      const double measurable = centred ? 0.0 : 1.0;
+      const double q = centred ? 0.0 : 1.0 / gradient2;  // computed on every lane, then selected
       const double G = rx2 * ur2 + ry2 * vr2 - 1.0;  // u ur + v vr - 1
       const double qG = q * G;                        // 2 h
       g2_sum += qG * G;
