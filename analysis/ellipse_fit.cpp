@@ -5,7 +5,9 @@
 #include "analysis/ellipse_fit.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <limits>
 #include <numbers>
@@ -324,8 +326,9 @@ struct Samples {
   Eigen::Index n;
 };
 
-// Pass 1: sums and ranges of the raw coordinates, vectorised (min/max ignore a
-// NaN, the sum does not, so a non-finite coordinate shows in the sum).
+// The scan when the guessed frame cannot serve: sums and ranges of the raw
+// coordinates, vectorised (min/max ignore a NaN, the sum does not, so a
+// non-finite coordinate shows in the sum).
 struct Scan {
   double sum_x = 0.0, sum_y = 0.0;
   double min_x = 0.0, max_x = 0.0, min_y = 0.0, max_y = 0.0;
@@ -347,7 +350,7 @@ SWINGLAB_VECTOR_CLONES Scan scan(Samples s) {
   return {sx, sy, lox, hix, loy, hiy};
 }
 
-// Pass 2: the 14 moments x^i y^j (0 < i + j <= 4) of (p - mean) / scale, in one
+// The 14 moments x^i y^j (0 < i + j <= 4) of (p - origin) / scale, in one
 // vectorised pass (14 separate sums, so no reassociation of any one of them
 // beyond the SIMD lanes).
 struct Moments {
@@ -355,8 +358,8 @@ struct Moments {
          m02 = 0, m10 = 0, m01 = 0;
 };
 
-SWINGLAB_VECTOR_CLONES Moments moments(Samples s, const Eigen::Vector2d& mean, double inv_scale) {
-  const double mx = mean.x(), my = mean.y();
+SWINGLAB_VECTOR_CLONES Moments moments(Samples s, const Eigen::Vector2d& origin, double inv_scale) {
+  const double mx = origin.x(), my = origin.y();
   double m40 = 0, m31 = 0, m22 = 0, m13 = 0, m04 = 0, m30 = 0, m21 = 0, m12 = 0, m03 = 0, m20 = 0, m11 = 0,
          m02 = 0, m10 = 0, m01 = 0;
 #pragma omp simd reduction(+ : m40, m31, m22, m13, m04, m30, m21, m12, m03, m20, m11, m02, m10, m01)
@@ -390,11 +393,111 @@ Moments rescaled(Moments m, double ratio) {
           m.m12 * r3, m.m03 * r3, m.m20 * r2, m.m11 * r2, m.m02 * r2, m.m10 * ratio, m.m01 * ratio};
 }
 
+// The samples the frame of pass 1 is guessed from, evenly strided: spread over
+// the whole turn when the samples come in turn order, and read in about as many
+// cache lines, not a pass.
+constexpr Eigen::Index kFrameSubsample = 1024;
+
+// The origin the moments pass centres the samples on and the scale that keeps
+// their fourth powers in range.
+struct Frame {
+  Eigen::Vector2d origin;
+  double scale = 0.0;
+};
+
+// The mean and half-range of every (n / kFrameSubsample)-th sample, or nullopt
+// when they cannot serve (not finite, or no range) or would be every sample
+// (the scan reads them faster). Any origin within the points' spread of their
+// mean centres them as well as the mean itself.
+std::optional<Frame> guessed_frame(Samples s) {
+  const Eigen::Index step = s.n / kFrameSubsample;
+  if (step < 2) return std::nullopt;
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  Eigen::Index taken = 0;
+  for (Eigen::Index i = 0; i < s.n; i += step, ++taken) {
+    const Eigen::Vector2d p(s.xy[2 * i], s.xy[2 * i + 1]);
+    sum += p;
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const Frame frame{sum / static_cast<double>(taken), 0.5 * (hi - lo).maxCoeff()};
+  if (!frame.origin.allFinite() || !std::isfinite(frame.scale) || !(frame.scale > 0.0)) return std::nullopt;
+  return frame;
+}
+
+bool all_finite(const Moments& m) {
+  return std::isfinite(m.m40 + m.m31 + m.m22 + m.m13 + m.m04 + m.m30 + m.m21 + m.m12 + m.m03 + m.m20 + m.m11 +
+                       m.m02 + m.m10 + m.m01);
+}
+
+// Moments about the origin moved to the points' own mean, (m10, m01) / n away,
+// by the binomial theorem: sum (x - a)^i (y - b)^j = sum_k sum_l C(i, k) C(j, l)
+// (-a)^(i-k) (-b)^(j-l) sum x^k y^l. The origin lies among the points, so the
+// shift is within their extent, and a term is at most (|a| + |x|)^4 against a
+// central moment of order (x - a)^4: a few of double's 53 bits lost to
+// cancellation where the subsample guesses badly (all of it on one arc), none
+// to speak of where it is spread over the turn.
+Moments about_mean(const Moments& m, double count) {
+  const double raw[5][5] = {{count, m.m01, m.m02, m.m03, m.m04},
+                            {m.m10, m.m11, m.m12, m.m13, 0.0},
+                            {m.m20, m.m21, m.m22, 0.0, 0.0},
+                            {m.m30, m.m31, 0.0, 0.0, 0.0},
+                            {m.m40, 0.0, 0.0, 0.0, 0.0}};
+  constexpr double kBinomial[5][5] = {
+      {1, 0, 0, 0, 0}, {1, 1, 0, 0, 0}, {1, 2, 1, 0, 0}, {1, 3, 3, 1, 0}, {1, 4, 6, 4, 1}};
+  double shift_x[5] = {1.0}, shift_y[5] = {1.0};  // (-a)^k, (-b)^k
+  for (int k = 1; k < 5; ++k) {
+    shift_x[k] = shift_x[k - 1] * -(m.m10 / count);
+    shift_y[k] = shift_y[k - 1] * -(m.m01 / count);
+  }
+  const auto central = [&](int i, int j) {
+    double sum = 0.0;
+    for (int k = 0; k <= i; ++k) {
+      for (int l = 0; l <= j; ++l) {
+        sum += kBinomial[i][k] * kBinomial[j][l] * shift_x[i - k] * shift_y[j - l] * raw[k][l];
+      }
+    }
+    return sum;
+  };
+  return {central(4, 0), central(3, 1), central(2, 2), central(1, 3), central(0, 4), central(3, 0), central(2, 1),
+          central(1, 2), central(0, 3), central(2, 0), central(1, 1), central(0, 2), central(1, 0), central(0, 1)};
+}
+
+// Pass 1 (and one more, when the guessed frame cannot serve): the mean, the
+// scale and the moments about the mean, or the refusal of input that no
+// scaling can fit or that does not move.
+struct CentredMoments {
+  Eigen::Vector2d mean;
+  double scale = 0.0;
+  Moments moments;
+};
+
+std::expected<CentredMoments, FitError> centred_moments(Eigen::Ref<const Eigen::Matrix2Xd> points, Samples s) {
+  const double count = static_cast<double>(s.n);
+  // One read of the samples: the moments in a guessed frame, moved to the mean.
+  if (const std::optional<Frame> frame = guessed_frame(s)) {
+    const Moments guessed = moments(s, frame->origin, 1.0 / frame->scale);
+    if (all_finite(guessed)) {
+      const Eigen::Vector2d mean = frame->origin + frame->scale * Eigen::Vector2d(guessed.m10, guessed.m01) / count;
+      return CentredMoments{mean, frame->scale, about_mean(guessed, count)};
+    }
+  }
+  // Two: the mean and the range first (a non-finite coordinate, an overflow or
+  // points that do not move are refused on this path, named as such).
+  const Scan range = scan(s);
+  const Eigen::Vector2d mean(range.sum_x / count, range.sum_y / count);
+  const double scale = 0.5 * std::max(range.max_x - range.min_x, range.max_y - range.min_y);
+  if (!std::isfinite(mean.x()) || !std::isfinite(mean.y()) || !std::isfinite(scale)) return input_failure(points);
+  if (!(scale > 0.0)) return static_points(0.0, mean);
+  return CentredMoments{mean, scale, moments(s, mean, 1.0 / scale)};
+}
+
 constexpr int kBinsPerSector = kGapBins / Coverage::kSectorCount;
 constexpr double kBinsPerDeg = kGapBins / 360.0;
 
 // Bin (0.1 deg, counter-clockwise from +x) and angle in [0, 360) deg of each
-// offset (dx, dy) of a block, without atan2 (internal::angle_deg).
+// offset (dx, dy) of a block, without atan2 (internal::coverage_angle_deg).
 constexpr Eigen::Index kCoverageBlock = 512;
 
 // The bins and angles of each kRunChunk samples of a block, summarised: a chunk
@@ -410,21 +513,21 @@ struct ChunkSpan {
 
 SWINGLAB_VECTOR_CLONES void bin_block(const double* dxs, const double* dys, Eigen::Index count, int* bins,
                                       double* angles, ChunkSpan* spans) {
+  // The angles alone first: a loop of doubles only, four samples per AVX2
+  // vector (an int among them would make it eight, in twice the registers).
 #pragma omp simd
-  for (Eigen::Index i = 0; i < count; ++i) {
-    const double angle = internal::angle_deg(dxs[i], dys[i]);
-    const int bin = static_cast<int>(angle * kBinsPerDeg);
-    bins[i] = bin < kGapBins ? bin : kGapBins - 1;
-    angles[i] = angle;
-  }
+  for (Eigen::Index i = 0; i < count; ++i) angles[i] = internal::coverage_angle_deg(dxs[i], dys[i]);
   for (Eigen::Index begin = 0; begin < count; begin += kRunChunk) {
     const Eigen::Index end = std::min(begin + kRunChunk, count);
     int lo_bin = kGapBins, hi_bin = -1;
     double lo = std::numeric_limits<double>::infinity(), hi = -lo;
 #pragma omp simd reduction(min : lo_bin, lo) reduction(max : hi_bin, hi)
     for (Eigen::Index i = begin; i < end; ++i) {
-      lo_bin = bins[i] < lo_bin ? bins[i] : lo_bin;
-      hi_bin = bins[i] > hi_bin ? bins[i] : hi_bin;
+      const int raw_bin = static_cast<int>(angles[i] * kBinsPerDeg);
+      const int bin = raw_bin < kGapBins ? raw_bin : kGapBins - 1;
+      bins[i] = bin;
+      lo_bin = bin < lo_bin ? bin : lo_bin;
+      hi_bin = bin > hi_bin ? bin : hi_bin;
       lo = angles[i] < lo ? angles[i] : lo;
       hi = angles[i] > hi ? angles[i] : hi;
     }
@@ -432,21 +535,47 @@ SWINGLAB_VECTOR_CLONES void bin_block(const double* dxs, const double* dys, Eige
   }
 }
 
-// Per fine bin, the samples and the smallest and largest angle seen: the widest
-// empty arc lies between one occupied bin's last angle and the next one's first.
-struct Bin {
-  std::size_t count = 0;
-  double lo = std::numeric_limits<double>::infinity();
-  double hi = -std::numeric_limits<double>::infinity();
+// Per fine bin, the smallest angle seen, the largest one negated, the samples
+// (a double counts exactly up to 2^53) and a lane that is never read: one
+// vector of four doubles, so that a sample updates its bin with one addition
+// and one minimum, one load and one store, and no branch (noisy samples hop
+// between neighbouring bins, which no branch predicts). The widest empty arc
+// lies between one occupied bin's largest angle and the next one's smallest.
+// (Aligned in a struct: as a template argument, std::vector's, the vector type
+// would lose its alignment.)
+using BinLanes = double __attribute__((vector_size(4 * sizeof(double))));
+constexpr int kBinLow = 0, kBinNegatedHigh = 1, kBinCount = 2;
+constexpr double kInfinity = std::numeric_limits<double>::infinity();
+
+struct alignas(sizeof(BinLanes)) Bin {
+  BinLanes lanes = {kInfinity, kInfinity, 0.0, kInfinity};
 };
 
-// Adds samples in bin with angles within [lo, hi], without a branch: noisy
-// samples hop between neighbouring bins, which no branch predicts.
-void add_to(std::vector<Bin>& bins, int bin, std::size_t samples, double lo, double hi) {
-  Bin& b = bins[static_cast<std::size_t>(bin)];
-  b.count += samples;
-  b.lo = std::min(b.lo, lo);
-  b.hi = std::max(b.hi, hi);
+// Adds `samples` samples with angles within [lo, hi] to bin.
+inline void add_to(Bin& bin, double samples, double lo, double hi) {
+  const BinLanes raised = bin.lanes + BinLanes{0.0, 0.0, samples, 0.0};
+  const BinLanes seen = {lo, -hi, kInfinity, kInfinity};
+  bin.lanes = raised < seen ? raised : seen;
+}
+
+// Adds each sample of [begin, end) to its bin. Its lanes (a, -a, NaN, NaN) are
+// the angle a >= 0 in every lane with bits set by one OR: the sign (-a) and a
+// quiet NaN's (a NaN lane leaves the bin's own lane to the minimum below, the
+// count raised by one).
+SWINGLAB_VECTOR_CLONES void add_each(Bin* fine, const int* bins, const double* angles, Eigen::Index begin,
+                                     Eigen::Index end) {
+  using BitLanes = std::int64_t __attribute__((vector_size(sizeof(BinLanes))));
+  constexpr std::int64_t kSign = std::numeric_limits<std::int64_t>::min();
+  constexpr auto kQuietNaN = std::bit_cast<std::int64_t>(std::numeric_limits<double>::quiet_NaN());
+  constexpr BitLanes kSetBits = {0, kSign, kQuietNaN, kQuietNaN};
+  constexpr BinLanes kOneSample = {0.0, 0.0, 1.0, 0.0};
+  for (Eigen::Index i = begin; i < end; ++i) {
+    BinLanes& bin = fine[bins[i]].lanes;
+    const BinLanes raised = bin + kOneSample;
+    const double a = angles[i];
+    const BinLanes seen = reinterpret_cast<BinLanes>(reinterpret_cast<BitLanes>(BinLanes{a, a, a, a}) | kSetBits);
+    bin = seen < raised ? seen : raised;  // a NaN lane compares false: raised
+  }
 }
 
 // The coverage of offsets from a centre, added block by block.
@@ -467,12 +596,9 @@ class CoverageTally final : public CentredBlockSink {
       const ChunkSpan& span = spans_[static_cast<std::size_t>(begin / kRunChunk)];
       const Eigen::Index end = std::min(begin + kRunChunk, count);
       if (span.lo_bin == span.hi_bin) {
-        add_to(fine_, span.lo_bin, static_cast<std::size_t>(end - begin), span.lo, span.hi);
-        continue;
-      }
-      for (Eigen::Index i = begin; i < end; ++i) {
-        const auto k = static_cast<std::size_t>(i);
-        add_to(fine_, bins_[k], 1, angles_[k], angles_[k]);
+        add_to(fine_[static_cast<std::size_t>(span.lo_bin)], static_cast<double>(end - begin), span.lo, span.hi);
+      } else {
+        add_each(fine_.data(), bins_.data(), angles_.data(), begin, end);
       }
     }
   }
@@ -486,7 +612,7 @@ class CoverageTally final : public CentredBlockSink {
 Coverage CoverageTally::result() const {
   Coverage coverage;
   for (std::size_t bin = 0; bin < static_cast<std::size_t>(kGapBins); ++bin)
-    coverage.samples_per_sector[bin / kBinsPerSector] += fine_[bin].count;
+    coverage.samples_per_sector[bin / kBinsPerSector] += static_cast<std::size_t>(fine_[bin].lanes[kBinCount]);
   coverage.occupied_sectors = static_cast<int>(std::count_if(
       coverage.samples_per_sector.begin(), coverage.samples_per_sector.end(), [](std::size_t n) { return n > 0; }));
   coverage.full_turn = coverage.occupied_sectors == Coverage::kSectorCount;
@@ -497,8 +623,8 @@ Coverage CoverageTally::result() const {
   double gap = 0.0;
   for (int bin = 0; bin < kGapBins; ++bin) {
     const auto b = static_cast<std::size_t>(bin);
-    if (fine_[b].count == 0) continue;
-    const double lowest = fine_[b].lo, highest = fine_[b].hi;
+    if (fine_[b].lanes[kBinCount] == 0.0) continue;
+    const double lowest = fine_[b].lanes[kBinLow], highest = -fine_[b].lanes[kBinNegatedHigh];
     if (!any) {
       first_min = lowest;
       any = true;
@@ -540,21 +666,17 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
   if (points.outerStride() != 2) return fit_ellipse(Eigen::Matrix2Xd(points), options);
   const Samples samples{points.data(), points.cols()};
 
-  // Pass 1: the mean (the centring of Halir Sec. 3) and the range, which scales
-  // pass 2 so that no power up to the fourth can overflow.
-  const Scan range = scan(samples);
+  // Pass 1: the 14 moments x^i y^j (0 < i + j <= 4) of the points centred on
+  // their mean (the centring of Halir Sec. 3), scaled by a half-range so that no
+  // power up to the fourth can overflow, give the RMS spread (the scaling of
+  // Halir Sec. 3, from m20 + m02) and, rescaled to it, the scatter matrices
+  // S1 = D1'D1, S2 = D1'D2, S3 = D2'D2 (Halir eq. 16) without building the
+  // N x 6 design matrix.
+  const std::expected<CentredMoments, FitError> centred = centred_moments(points, samples);
+  if (!centred) return std::unexpected(centred.error());
+  const auto& [mean, scale, ranged] = *centred;
   const double count = static_cast<double>(n);
-  const Eigen::Vector2d mean(range.sum_x / count, range.sum_y / count);
-  const double scale = 0.5 * std::max(range.max_x - range.min_x, range.max_y - range.min_y);
-  if (!std::isfinite(mean.x()) || !std::isfinite(mean.y()) || !std::isfinite(scale)) return input_failure(points);
   const double magnitude = mean.cwiseAbs().maxCoeff();
-  if (!(scale > 0.0)) return static_points(0.0, mean);
-
-  // Pass 2: the 14 moments x^i y^j (0 < i + j <= 4) of the centred points give
-  // the RMS spread (the scaling of Halir Sec. 3, from m20 + m02) and, rescaled
-  // to it, the scatter matrices S1 = D1'D1, S2 = D1'D2, S3 = D2'D2 (Halir eq. 16)
-  // without building the N x 6 design matrix.
-  const Moments ranged = moments(samples, mean, 1.0 / scale);
   const double spread = scale * std::sqrt((ranged.m20 + ranged.m02) / count);
   // Finite coordinates can still overflow the squares (one 1e308 outlier):
   // normalising by an infinite spread would collapse every point to the origin
@@ -646,7 +768,7 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
                                                 number(disc / (qn[0] * qn[0] + qn[2] * qn[2])) +
                                                 " relative to a^2 + c^2");
   }
-  // Pass 3: Sampson residuals r = G / |grad G| of the direct fit, G = u^2/rx^2 +
+  // Pass 2: Sampson residuals r = G / |grad G| of the direct fit, G = u^2/rx^2 +
   // v^2/ry^2 - 1 (u, v along the axes), fused with their information matrix (the
   // direct fit's covariance when it is not refined): do the points trace an
   // ellipse at all? The refinement takes its first scale from this pass.
@@ -682,7 +804,7 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
                     number(spread * g->ry) + ", above the " + number(100.0 * kMaxResidualFraction, 3) + "% limit");
   }
 
-  // Passes 4+: robust geometric refinement from the direct fit.
+  // Passes 3+: robust geometric refinement from the direct fit.
   const RefinedEllipse refined =
       options.refine ? refine_ellipse(points, mean, spread, *g, direct.scale) : direct;
   const Geometry& h = refined.geometry;
