@@ -9,7 +9,6 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
-#include <stop_token>
 #include <system_error>
 #include <thread>
 #include <utility>
@@ -827,14 +826,14 @@ struct Run {
 // the run unclean, and the reading in order then meets it where it is. A
 // stop (the first run was refused) ends it at the next line.
 void read_run(Run& run, const std::vector<ColumnBinding>& bindings, Delimiter delimiter,
-              const std::vector<std::string>& names, const std::stop_token& stop) noexcept {
+              const std::vector<std::string>& names, const std::atomic<bool>& stop) noexcept {
   try {
     run.log.source_columns = names;  // for the messages of a refused cell
     run.rows.emplace(run.log, bindings, delimiter, count_content_lines(run.text), true);
     ChunkReader reader(run.text);
     for (;;) {
       std::expected<std::optional<std::string_view>, ParseError> next = next_text_line(reader);
-      if (stop.stop_requested() || !next) return;
+      if (stop.load(std::memory_order_relaxed) || !next) return;
       if (!*next) break;
       if (!run.rows->read_line(**next, reader.line_number())) return;
     }
@@ -850,6 +849,21 @@ void read_run(Run& run, const std::vector<ColumnBinding>& bindings, Delimiter de
 // work on its core (a shared machine) leaves the rest of its share to the
 // others, the first run's thread included, instead of keeping them waiting.
 constexpr std::size_t kRunsPerThread = 4;
+
+// Joins the workers on every way out of a scope (std::jthread would, but
+// libc++ 16, which the fuzz build uses, does not have it yet).
+class JoinOnExit {
+ public:
+  explicit JoinOnExit(std::vector<std::thread>& threads) : threads_(threads) {}
+  JoinOnExit(const JoinOnExit&) = delete;
+  JoinOnExit& operator=(const JoinOnExit&) = delete;
+  ~JoinOnExit() {
+    for (std::thread& thread : threads_) thread.join();
+  }
+
+ private:
+  std::vector<std::thread>& threads_;
+};
 
 // The rows of a text held in memory, from the reader's position on, on
 // run_count threads: the first thread's share by `rows` on this thread, the
@@ -871,14 +885,16 @@ std::expected<void, ParseError> read_rows_in_runs(ChunkReader& reader, RowReader
   std::vector<Run> runs(pieces.size() - kRunsPerThread);
   for (std::size_t k = 0; k < runs.size(); ++k) runs[k].text = pieces[kRunsPerThread + k];
   std::atomic<std::size_t> next{0};
-  const auto take_runs = [&](const std::stop_token& stop) {
-    for (std::size_t k = next++; k < runs.size() && !stop.stop_requested(); k = next++) {
+  std::atomic<bool> stop{false};  // the first share was refused: the runs are not needed
+  const auto take_runs = [&] {
+    for (std::size_t k = next++; k < runs.size() && !stop.load(std::memory_order_relaxed); k = next++) {
       read_run(runs[k], bindings, delimiter, log.source_columns, stop);
     }
   };
   {
-    std::vector<std::jthread> workers;
+    std::vector<std::thread> workers;
     workers.reserve(thread_count - 1);
+    const JoinOnExit join(workers);
     for (std::size_t k = 1; k < thread_count; ++k) {
       try {
         workers.emplace_back(take_runs);
@@ -887,9 +903,12 @@ std::expected<void, ParseError> read_rows_in_runs(ChunkReader& reader, RowReader
       }
     }
     ChunkReader first(text.substr(0, first_bytes));
-    if (auto read = read_rows(first, rows, line_base); !read) return read;  // the workers stop and are joined
+    if (auto read = read_rows(first, rows, line_base); !read) {
+      stop = true;  // the workers end at their next line and are joined
+      return read;
+    }
     line_base += first.line_number();
-    take_runs(std::stop_token());
+    take_runs();
   }
   for (Run& run : runs) {
     if (!run.clean || !rows.append(*run.rows, line_base)) {
