@@ -398,8 +398,8 @@ Moments rescaled(Moments m, double ratio) {
 // cache lines, not a pass.
 constexpr Eigen::Index kFrameSubsample = 1024;
 
-// The origin the moments pass centres the samples on and the scale that keeps
-// their fourth powers in range.
+// The origin the moments pass centres the samples on and the scale it divides
+// them by (a guess: the moments' finiteness is checked, not assumed).
 struct Frame {
   Eigen::Vector2d origin;
   double scale = 0.0;
@@ -407,8 +407,9 @@ struct Frame {
 
 // The mean and half-range of every (n / kFrameSubsample)-th sample, or nullopt
 // when they cannot serve (not finite, or no range) or would be every sample
-// (the scan reads them faster). Any origin within the points' spread of their
-// mean centres them as well as the mean itself.
+// (the scan reads them faster). The moments are then moved to the points' own
+// mean, which costs precision the further it lies from this origin
+// (kMaxFrameShift).
 std::optional<Frame> guessed_frame(Samples s) {
   const Eigen::Index step = s.n / kFrameSubsample;
   if (step < 2) return std::nullopt;
@@ -473,14 +474,23 @@ struct CentredMoments {
   Moments moments;
 };
 
+// How far the points' mean may lie from the guessed origin, in units of the
+// guessed scale, for the moments to be moved there: a term of the shift is up
+// to (1 + shift)^4 times a fourth moment, so 0.25 costs at most about 1.3 of
+// double's 53 bits. Further away (a subsample on one arc of the turn, an
+// outlier that the subsample missed) the samples are read again about their
+// own mean.
+constexpr double kMaxFrameShift = 0.25;
+
 std::expected<CentredMoments, FitError> centred_moments(Eigen::Ref<const Eigen::Matrix2Xd> points, Samples s) {
   const double count = static_cast<double>(s.n);
   // One read of the samples: the moments in a guessed frame, moved to the mean.
   if (const std::optional<Frame> frame = guessed_frame(s)) {
     const Moments guessed = moments(s, frame->origin, 1.0 / frame->scale);
-    if (all_finite(guessed)) {
-      const Eigen::Vector2d mean = frame->origin + frame->scale * Eigen::Vector2d(guessed.m10, guessed.m01) / count;
-      return CentredMoments{mean, frame->scale, about_mean(guessed, count)};
+    const Eigen::Vector2d shift = Eigen::Vector2d(guessed.m10, guessed.m01) / count;
+    if (all_finite(guessed) && shift.lpNorm<Eigen::Infinity>() <= kMaxFrameShift) {
+      const Moments central = about_mean(guessed, count);
+      if (all_finite(central)) return CentredMoments{frame->origin + frame->scale * shift, frame->scale, central};
     }
   }
   // Two: the mean and the range first (a non-finite coordinate, an overflow or
