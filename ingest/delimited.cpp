@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <exception>
 #include <system_error>
 #include <thread>
 #include <utility>
@@ -851,18 +852,23 @@ void read_run(Run& run, const std::vector<ColumnBinding>& bindings, Delimiter de
 constexpr std::size_t kRunsPerThread = 4;
 
 // Joins the workers on every way out of a scope (std::jthread would, but
-// libc++ 16, which the fuzz build uses, does not have it yet).
+// libc++ 16, which the fuzz build uses, does not have it yet); on a way out by
+// an exception it stops them first, at their next line.
 class JoinOnExit {
  public:
-  explicit JoinOnExit(std::vector<std::thread>& threads) : threads_(threads) {}
+  JoinOnExit(std::vector<std::thread>& threads, std::atomic<bool>& stop)
+      : threads_(threads), stop_(stop), exceptions_(std::uncaught_exceptions()) {}
   JoinOnExit(const JoinOnExit&) = delete;
   JoinOnExit& operator=(const JoinOnExit&) = delete;
   ~JoinOnExit() {
+    if (std::uncaught_exceptions() > exceptions_) stop_ = true;
     for (std::thread& thread : threads_) thread.join();
   }
 
  private:
   std::vector<std::thread>& threads_;
+  std::atomic<bool>& stop_;
+  int exceptions_;
 };
 
 // The rows of a text held in memory, from the reader's position on, on
@@ -894,7 +900,7 @@ std::expected<void, ParseError> read_rows_in_runs(ChunkReader& reader, RowReader
   {
     std::vector<std::thread> workers;
     workers.reserve(thread_count - 1);
-    const JoinOnExit join(workers);
+    const JoinOnExit join(workers, stop);
     for (std::size_t k = 1; k < thread_count; ++k) {
       try {
         workers.emplace_back(take_runs);

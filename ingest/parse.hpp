@@ -71,8 +71,9 @@ struct ParseOptions {
   std::optional<std::size_t> instance;
   // Threads that read the rows of a delimited log held in memory, each a run
   // of whole lines: 0 one per hardware thread, as many as the text gives
-  // kMinChunkBytes each; N exactly N runs however short (1: one thread). At
-  // most kMaxParseThreads. The result, or the refusal, is the same for any.
+  // kMinChunkBytes each; N exactly N threads however short their share (1:
+  // one thread). At most kMaxParseThreads. The result, or the refusal, is the
+  // same for any.
   // A streamed log is read by one thread.
   std::size_t threads = 0;
 };
