@@ -54,6 +54,14 @@ Result<Store::Impl::Lease> Store::Impl::acquire() {
   return Lease(this, std::move(*connection));
 }
 
+Result<Store::Impl::Lease> Store::Impl::acquire_idle() {
+  std::lock_guard lock(mutex);
+  if (idle.empty()) return std::unexpected(StorageError{StorageError::Kind::Busy, "no idle database connection"});
+  std::unique_ptr<sql::Connection> connection = std::move(idle.back());
+  idle.pop_back();
+  return Lease(this, std::move(connection));
+}
+
 void Store::Impl::give_back(std::unique_ptr<sql::Connection> connection) {
   {
     std::lock_guard lock(mutex);

@@ -422,8 +422,12 @@ class Store {
                                                         const std::string& analysis_version);
   // The row latest_analysis would return, without its result text (empty):
   // what a reader needs to tell whether a copy it holds is still current.
+  // With Acquire::IdleOnly it takes only a connection that is idle in the
+  // pool, else Busy at once: for a caller that must not wait (an I/O thread).
+  enum class Acquire { Wait, IdleOnly };
   Result<std::optional<AnalysisRecord>> latest_analysis_stamp(std::int64_t log_id,
-                                                              const std::string& analysis_version);
+                                                              const std::string& analysis_version,
+                                                              Acquire acquire = Acquire::Wait);
   // The most recently saved result of any version, any parameters (a result
   // archived under an older analysis version, served as stale).
   Result<std::optional<AnalysisRecord>> latest_analysis_any_version(std::int64_t log_id);

@@ -141,9 +141,11 @@ Result<std::optional<AnalysisRecord>> Store::latest_analysis(std::int64_t log_id
 }
 
 Result<std::optional<AnalysisRecord>> Store::latest_analysis_stamp(std::int64_t log_id,
-                                                                   const std::string& analysis_version) {
-  SWINGLAB_LEASE(db);
-  return latest_of_version(db, log_id, analysis_version, kAnalysisStampColumns);
+                                                                   const std::string& analysis_version,
+                                                                   Acquire acquire) {
+  auto lease = acquire == Acquire::IdleOnly ? impl_->acquire_idle() : impl_->acquire();
+  if (!lease) return std::unexpected(lease.error());
+  return latest_of_version(**lease, log_id, analysis_version, kAnalysisStampColumns);
 }
 
 Result<std::optional<AnalysisRecord>> Store::latest_analysis_any_version(std::int64_t log_id) {

@@ -46,6 +46,8 @@ struct Store::Impl {
 
   // Waits for an idle connection, or opens a new one while under the limit.
   Result<Lease> acquire();
+  // An idle connection, or Busy at once: neither waits nor opens one.
+  Result<Lease> acquire_idle();
   void give_back(std::unique_ptr<sql::Connection> connection);
 };
 

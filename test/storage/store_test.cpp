@@ -458,6 +458,20 @@ TEST_P(Archive, LatestAnalysisAndItsStampTellAMissingLogFromAMissingResult) {
   EXPECT_EQ(store.latest_analysis_stamp(id, "3").value(), std::nullopt);
 }
 
+TEST_P(Archive, AStampReadOnAnIdleConnectionOnlyIsTheSameStamp) {
+  Store store = open_store();
+  const std::int64_t id = insert(store, make_log(22));
+  auto saved = store.save_analysis(id, "1", "default", R"({"rx":1})");
+  ASSERT_TRUE(saved.has_value());
+  // Every call has given its connection back, so one is idle.
+  auto stamp = store.latest_analysis_stamp(id, "1", Store::Acquire::IdleOnly);
+  ASSERT_TRUE(stamp.has_value()) << stamp.error().message;
+  ASSERT_TRUE(stamp->has_value());
+  EXPECT_EQ((*stamp)->id, saved->id);
+  EXPECT_EQ((*stamp)->revision, saved->revision);
+  EXPECT_EQ(store.latest_analysis_stamp(id + 100, "1", Store::Acquire::IdleOnly).error().kind, Kind::NotFound);
+}
+
 TEST(Store, ErrorKindsHaveStableNames) {
   EXPECT_EQ(to_string(Kind::NotFound), "not_found");
   EXPECT_EQ(to_string(Kind::SchemaTooNew), "schema_too_new");
