@@ -569,26 +569,37 @@ Response stored_result_response(const storage::AnalysisRecord& record, const Req
   return tagged_result(std::move(body), tag);
 }
 
-}  // namespace
-
-// A read never queues work: the current version's result, else the job that
-// is computing it (202), else an older version's result marked stale, else 404.
-// Reprocessing is explicit (POST .../analysis or POST /reprocess).
-std::optional<Response> quick_log_analysis(const Request& request, Services& services) {
+// The cached bytes of the log's latest result, found by its stamp; nullopt
+// when they are not cached or the stamp cannot be read (the caller then reads
+// the whole row, and explains a failure).
+std::optional<Response> cached_latest_result(const Request& request, Services& services,
+                                             storage::Store::Acquire acquire) {
   const std::optional<std::int64_t> id = parse_id(request.path_param("id"));
   if (!id || services.response_cache == nullptr) return std::nullopt;
   storage::Result<std::optional<storage::AnalysisRecord>> stamp =
-      services.store.latest_analysis_stamp(*id, std::string(analysis::kAnalysisVersion));
-  // A failed read is explained by the full handler, which reads again.
+      services.store.latest_analysis_stamp(*id, std::string(analysis::kAnalysisVersion), acquire);
   if (!stamp || !*stamp) return std::nullopt;
   return cached_result_response(**stamp, request, services);
 }
 
+}  // namespace
+
+std::optional<Response> quick_log_analysis(const Request& request, Services& services) {
+  // Never waits for a connection: with none idle the handler pool answers.
+  return cached_latest_result(request, services, storage::Store::Acquire::IdleOnly);
+}
+
+// A read never queues work: the current version's result, else the job that
+// is computing it (202), else an older version's result marked stale, else 404.
+// Reprocessing is explicit (POST .../analysis or POST /reprocess).
 Response handle_log_analysis(const Request& request, Services& services) {
   const std::optional<std::int64_t> id = parse_id(request.path_param("id"));
   if (!id) return problem_response({ApiErrorKind::NotFound, "No log with this id.", {}, {}}, request.path);
   const std::string version(analysis::kAnalysisVersion);
-  if (std::optional<Response> cached = quick_log_analysis(request, services)) return *cached;
+  // With quick reads on, the I/O thread has looked for the cached bytes already.
+  if (!services.quick_reads) {
+    if (auto cached = cached_latest_result(request, services, storage::Store::Acquire::Wait)) return *cached;
+  }
   storage::Result<std::optional<storage::AnalysisRecord>> result = services.store.latest_analysis(*id, version);
   if (!result) return storage_problem(result.error(), request);
   if (*result) return stored_result_response(**result, request, services);

@@ -24,9 +24,11 @@ enum class Access { Open, Read, Write };
 
 using Handler = std::function<Response(const Request&, Services&)>;
 // A route's answer from memory and at most one indexed read of an embedded
-// archive, tried on the I/O thread before the request goes to the handler
-// pool; nullopt when the request needs the full handler (a cache miss, an
-// error to explain, any real work).
+// archive on a connection already idle in the pool, tried on the I/O thread
+// before the request goes to the handler pool; nullopt when the request needs
+// the full handler (a cache miss, no idle connection, an error to explain, any
+// real work). What dispatch adds to the answer runs there too: the first gzip
+// request of a cached body compresses it, once per tag.
 using QuickHandler = std::function<std::optional<Response>(const Request&, Services&)>;
 
 // The type of a query parameter, checked by dispatch before the handler runs
