@@ -5,7 +5,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <numbers>
 #include <random>
 
@@ -84,21 +86,28 @@ long double exact_angle(double x, double y) {
   return a;
 }
 
-TEST(AngleDeg, MatchesLongDoubleAtan2AllRoundTheTurn) {
-  std::mt19937_64 random(23);
+// The largest error of angle(x, y) against exact_angle over `count` random
+// directions, at radii from 1e-6 to 1e6, taken the short way round the turn
+// (just below 360 against just above 0).
+template <typename Angle>
+double worst_error_round_the_turn(Angle angle, std::uint64_t seed, int count) {
+  std::mt19937_64 random(seed);
   std::uniform_real_distribution<double> turn(0.0, 2.0 * std::numbers::pi);
   std::uniform_real_distribution<double> decade(-6.0, 6.0);
   double worst = 0.0;
-  for (int i = 0; i < 200000; ++i) {
+  for (int i = 0; i < count; ++i) {
     const double t = turn(random);
     const double r = std::pow(10.0, decade(random));
     const double x = r * std::cos(t), y = r * std::sin(t);
-    const long double exact = exact_angle(x, y);
-    double error = std::abs(static_cast<double>(angle_deg(x, y) - exact));
-    error = std::min(error, 360.0 - error);  // just below 360 against just above 0
-    worst = std::max(worst, error);
+    const double error = std::abs(static_cast<double>(angle(x, y) - exact_angle(x, y)));
+    worst = std::max(worst, std::min(error, 360.0 - error));
   }
-  EXPECT_LT(worst, kMaxAngleError);
+  return worst;
+}
+
+TEST(AngleDeg, MatchesLongDoubleAtan2AllRoundTheTurn) {
+  EXPECT_LT(worst_error_round_the_turn([](double x, double y) { return angle_deg(x, y); }, 23, 200000),
+            kMaxAngleError);
   // Around the axes and the diagonals, where the quadrant and the reduction switch.
   for (int k = 0; k < 8; ++k) {
     for (const double delta : {-1e-12, -1e-15, 0.0, 1e-15, 1e-12}) {
@@ -130,18 +139,8 @@ TEST(AngleDeg, GivesTheAxesExactlyAndStaysInsideATurn) {
 // the octants' edges, where the reduction switches, and densely inside the
 // interval of atan_coverage, where its error oscillates.
 TEST(CoverageAngleDeg, MatchesLongDoubleAtan2WithinItsBound) {
-  std::mt19937_64 random(29);
-  std::uniform_real_distribution<double> turn(0.0, 2.0 * std::numbers::pi);
-  std::uniform_real_distribution<double> decade(-6.0, 6.0);
-  double worst = 0.0;
-  for (int i = 0; i < 400000; ++i) {
-    const double t = turn(random);
-    const double r = std::pow(10.0, decade(random));
-    const double x = r * std::cos(t), y = r * std::sin(t);
-    double error = std::abs(static_cast<double>(coverage_angle_deg(x, y) - exact_angle(x, y)));
-    error = std::min(error, 360.0 - error);
-    worst = std::max(worst, error);
-  }
+  const double worst =
+      worst_error_round_the_turn([](double x, double y) { return coverage_angle_deg(x, y); }, 29, 400000);
   EXPECT_LT(worst, kCoverageAngleErrorDeg);
   EXPECT_GT(worst, 0.5 * kCoverageAngleErrorDeg);
   for (int k = 0; k < 16; ++k) {
