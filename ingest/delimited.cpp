@@ -110,7 +110,7 @@ bool is_comment(std::string_view line) {
 // is known by its first byte.
 bool is_skipped(std::string_view line) {
   std::size_t first = 0;
-  while (first < line.size() && (line[first] == ' ' || line[first] == '\t')) ++first;
+  while (first < line.size() && is_blank_char(line[first])) ++first;
   const std::string_view text = line.substr(first);
   if (text.starts_with('#') || text.starts_with("//")) return true;
   return text.find_first_not_of(kBlankBytes) == std::string_view::npos;
@@ -141,7 +141,7 @@ void split_fields(std::string_view line, Delimiter delimiter, std::vector<std::s
   if (delimiter == Delimiter::Whitespace) {
     std::size_t pos = 0;
     while (true) {
-      while (pos < line.size() && (line[pos] == ' ' || line[pos] == '\t')) ++pos;
+      while (pos < line.size() && is_blank_char(line[pos])) ++pos;
       if (pos >= line.size()) return;
       if (line[pos] == '"') {
         const std::size_t close = line.find('"', pos + 1);
@@ -151,7 +151,7 @@ void split_fields(std::string_view line, Delimiter delimiter, std::vector<std::s
         continue;
       }
       std::size_t end = pos;
-      while (end < line.size() && line[end] != ' ' && line[end] != '\t') ++end;
+      while (end < line.size() && !is_blank_char(line[end])) ++end;
       out.push_back(line.substr(pos, end - pos));
       pos = end;
     }
@@ -160,10 +160,7 @@ void split_fields(std::string_view line, Delimiter delimiter, std::vector<std::s
   std::size_t pos = 0;
   while (true) {
     std::size_t start = pos;
-    while (start < line.size() && (line[start] == ' ' || line[start] == '\t') &&
-           line[start] != separator) {
-      ++start;
-    }
+    while (start < line.size() && is_blank_char(line[start]) && line[start] != separator) ++start;
     if (start < line.size() && line[start] == '"') {
       std::size_t close = start + 1;
       while (true) {
@@ -586,7 +583,7 @@ bool RowReader::read_plain_row(std::string_view line, std::size_t number) {
 
 // One cell of read_plain_row into row_[column]; `cell` moves to its end.
 bool RowReader::read_plain_cell(std::size_t column, const char*& cell, const char* end) {
-  if (cell == end || *cell == ' ' || *cell == '\t' || *cell == '"' || *cell == '+') return false;
+  if (cell == end || is_blank_char(*cell) || *cell == '"' || *cell == '+') return false;
   const std::size_t extra = extra_of_column_[column];
   if (targets_[column] == nullptr && (extra == kNoExtra || !extra_alive_[extra])) {
     const void* stop = std::memchr(cell, separator_, static_cast<std::size_t>(end - cell));

@@ -152,13 +152,14 @@ std::expected<void, ParseError> assemble_table(NamedTable&& table, const ParseOp
 std::vector<double> resample(std::span<const double> x, std::span<const double> values,
                              std::span<const double> at, bool angle = false);
 
-// Without the blanks (space, tab) before and the blanks and '\r' after.
+// A blank between or around the fields of a line: space or tab.
+inline bool is_blank_char(char c) { return c == ' ' || c == '\t'; }
+
+// Without the blanks before and the blanks and '\r' after.
 // Inline, with parse_number: both run for every cell of a delimited log.
 inline std::string_view trim(std::string_view text) {
-  while (!text.empty() && (text.front() == ' ' || text.front() == '\t')) text.remove_prefix(1);
-  while (!text.empty() && (text.back() == ' ' || text.back() == '\t' || text.back() == '\r')) {
-    text.remove_suffix(1);
-  }
+  while (!text.empty() && is_blank_char(text.front())) text.remove_prefix(1);
+  while (!text.empty() && (is_blank_char(text.back()) || text.back() == '\r')) text.remove_suffix(1);
   return text;
 }
 
