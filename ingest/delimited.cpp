@@ -868,6 +868,21 @@ class JoinOnExit {
   int exceptions_;
 };
 
+// The runs' rows appended to `rows` in file order, the first of them at line
+// line_base + 1; from the first run not read cleanly or that does not follow
+// on, the rest of `text` is read line by line instead.
+std::expected<void, ParseError> append_in_order(std::vector<Run>& runs, std::string_view text, RowReader& rows,
+                                                std::size_t line_base) {
+  for (Run& run : runs) {
+    if (!run.clean || !rows.append(*run.rows, line_base)) {
+      ChunkReader rest(text.substr(static_cast<std::size_t>(run.text.data() - text.data())));
+      return read_rows(rest, rows, line_base);
+    }
+    line_base += run.lines;
+  }
+  return {};
+}
+
 // The rows of a text held in memory, from the reader's position on, on
 // run_count threads: the first thread's share by `rows` on this thread, the
 // rest in runs (kRunsPerThread to a share) that the threads, this one too,
@@ -913,14 +928,7 @@ std::expected<void, ParseError> read_rows_in_runs(ChunkReader& reader, RowReader
     line_base += first.line_number();
     take_runs();
   }
-  for (Run& run : runs) {
-    if (!run.clean || !rows.append(*run.rows, line_base)) {
-      ChunkReader rest(text.substr(static_cast<std::size_t>(run.text.data() - text.data())));
-      return read_rows(rest, rows, line_base);
-    }
-    line_base += run.lines;
-  }
-  return {};
+  return append_in_order(runs, text, rows, line_base);
 }
 
 }  // namespace
