@@ -20,6 +20,7 @@
 
 #include "analysis/angle_deg.hpp"
 #include "analysis/ellipse_refine.hpp"
+#include "analysis/parts.hpp"
 #include "analysis/simd.hpp"
 
 namespace swinglab::analysis {
@@ -385,6 +386,35 @@ SWINGLAB_VECTOR_CLONES Moments moments(Samples s, const Eigen::Vector2d& origin,
   return {m40, m31, m22, m13, m04, m30, m21, m12, m03, m20, m11, m02, m10, m01};
 }
 
+// The samples of one part.
+Samples part_of(Samples s, internal::Part part) { return {s.xy + 2 * part.begin, part.end - part.begin}; }
+
+// scan over the parts on `threads` threads, combined in part order.
+Scan scan_parts(Samples s, std::size_t threads) {
+  return internal::reduce_parts(
+      s.n, threads, [&](std::size_t, internal::Part part) noexcept { return scan(part_of(s, part)); },
+      [](Scan& total, const Scan& p) {
+        total.sum_x += p.sum_x;
+        total.sum_y += p.sum_y;
+        total.min_x = p.min_x < total.min_x ? p.min_x : total.min_x;
+        total.max_x = p.max_x > total.max_x ? p.max_x : total.max_x;
+        total.min_y = p.min_y < total.min_y ? p.min_y : total.min_y;
+        total.max_y = p.max_y > total.max_y ? p.max_y : total.max_y;
+      });
+}
+
+// moments over the parts on `threads` threads, their sums added in part order.
+Moments moments_parts(Samples s, const Eigen::Vector2d& origin, double inv_scale, std::size_t threads) {
+  return internal::reduce_parts(
+      s.n, threads,
+      [&](std::size_t, internal::Part part) noexcept { return moments(part_of(s, part), origin, inv_scale); },
+      [](Moments& t, const Moments& p) {
+        t = {t.m40 + p.m40, t.m31 + p.m31, t.m22 + p.m22, t.m13 + p.m13, t.m04 + p.m04,
+             t.m30 + p.m30, t.m21 + p.m21, t.m12 + p.m12, t.m03 + p.m03, t.m20 + p.m20,
+             t.m11 + p.m11, t.m02 + p.m02, t.m10 + p.m10, t.m01 + p.m01};
+      });
+}
+
 // Moments of (p - mean) / scale rescaled to (p - mean) / spread: x^i y^j by
 // (scale / spread)^(i + j).
 Moments rescaled(Moments m, double ratio) {
@@ -482,11 +512,12 @@ struct CentredMoments {
 // own mean.
 constexpr double kMaxFrameShift = 0.25;
 
-std::expected<CentredMoments, FitError> centred_moments(Eigen::Ref<const Eigen::Matrix2Xd> points, Samples s) {
+std::expected<CentredMoments, FitError> centred_moments(Eigen::Ref<const Eigen::Matrix2Xd> points, Samples s,
+                                                        std::size_t threads) {
   const double count = static_cast<double>(s.n);
   // One read of the samples: the moments in a guessed frame, moved to the mean.
   if (const std::optional<Frame> frame = guessed_frame(s)) {
-    const Moments guessed = moments(s, frame->origin, 1.0 / frame->scale);
+    const Moments guessed = moments_parts(s, frame->origin, 1.0 / frame->scale, threads);
     const Eigen::Vector2d shift = Eigen::Vector2d(guessed.m10, guessed.m01) / count;
     if (all_finite(guessed) && shift.lpNorm<Eigen::Infinity>() <= kMaxFrameShift) {
       const Moments central = about_mean(guessed, count);
@@ -495,12 +526,12 @@ std::expected<CentredMoments, FitError> centred_moments(Eigen::Ref<const Eigen::
   }
   // Two: the mean and the range first (a non-finite coordinate, an overflow or
   // points that do not move are refused on this path, named as such).
-  const Scan range = scan(s);
+  const Scan range = scan_parts(s, threads);
   const Eigen::Vector2d mean(range.sum_x / count, range.sum_y / count);
   const double scale = 0.5 * std::max(range.max_x - range.min_x, range.max_y - range.min_y);
   if (!std::isfinite(mean.x()) || !std::isfinite(mean.y()) || !std::isfinite(scale)) return input_failure(points);
   if (!(scale > 0.0)) return static_points(0.0, mean);
-  return CentredMoments{mean, scale, moments(s, mean, 1.0 / scale)};
+  return CentredMoments{mean, scale, moments_parts(s, mean, 1.0 / scale, threads)};
 }
 
 constexpr int kBinsPerSector = kGapBins / Coverage::kSectorCount;
@@ -588,41 +619,66 @@ SWINGLAB_VECTOR_CLONES void add_each(Bin* fine, const int* bins, const double* a
   }
 }
 
-// The coverage of offsets from a centre, added block by block.
+// The coverage of offsets from a centre, added block by block, on each worker
+// into bins of its own: their minima and counts (exact in a double up to 2^53)
+// combine to the same bins whichever worker added which block.
 class CoverageTally final : public CentredBlockSink {
  public:
-  void add(const double* dx, const double* dy, Eigen::Index count) override {
-    for (Eigen::Index start = 0; start < count; start += kCoverageBlock) {
-      const Eigen::Index size = std::min(kCoverageBlock, count - start);
-      bin_block(dx + start, dy + start, size, bins_.data(), angles_.data(), spans_.data());
-      add_block(size);
-    }
+  void start(std::size_t workers) override { workers_.resize(std::max<std::size_t>(workers, 1)); }
+  void add(std::size_t worker, const double* dx, const double* dy, Eigen::Index count) override {
+    workers_[worker].add(dx, dy, count);
   }
   Coverage result() const;
 
  private:
-  void add_block(Eigen::Index count) {
-    for (Eigen::Index begin = 0; begin < count; begin += kRunChunk) {
-      const ChunkSpan& span = spans_[static_cast<std::size_t>(begin / kRunChunk)];
-      const Eigen::Index end = std::min(begin + kRunChunk, count);
-      if (span.lo_bin == span.hi_bin) {
-        add_to(fine_[static_cast<std::size_t>(span.lo_bin)], static_cast<double>(end - begin), span.lo, span.hi);
-      } else {
-        add_each(fine_.data(), bins_.data(), angles_.data(), begin, end);
+  struct Worker {
+    void add(const double* dx, const double* dy, Eigen::Index count) {
+      for (Eigen::Index start = 0; start < count; start += kCoverageBlock) {
+        const Eigen::Index size = std::min(kCoverageBlock, count - start);
+        bin_block(dx + start, dy + start, size, bins.data(), angles.data(), spans.data());
+        add_block(size);
       }
     }
+    void add_block(Eigen::Index count) {
+      for (Eigen::Index begin = 0; begin < count; begin += kRunChunk) {
+        const ChunkSpan& span = spans[static_cast<std::size_t>(begin / kRunChunk)];
+        const Eigen::Index end = std::min(begin + kRunChunk, count);
+        if (span.lo_bin == span.hi_bin) {
+          add_to(fine[static_cast<std::size_t>(span.lo_bin)], static_cast<double>(end - begin), span.lo, span.hi);
+        } else {
+          add_each(fine.data(), bins.data(), angles.data(), begin, end);
+        }
+      }
+    }
+
+    std::vector<Bin> fine = std::vector<Bin>(kGapBins);
+    std::array<int, kCoverageBlock> bins;
+    std::array<double, kCoverageBlock> angles;
+    std::array<ChunkSpan, kCoverageBlock / kRunChunk> spans;
+  };
+
+  // Every worker's bins in one (a sample count of zero leaves a bin's minima at infinity).
+  std::vector<Bin> combined() const {
+    std::vector<Bin> fine = workers_.front().fine;
+    for (std::size_t w = 1; w < workers_.size(); ++w) {
+      for (std::size_t bin = 0; bin < fine.size(); ++bin) {
+        const BinLanes& other = workers_[w].fine[bin].lanes;
+        fine[bin].lanes = fine[bin].lanes + BinLanes{0.0, 0.0, other[kBinCount], 0.0};
+        fine[bin].lanes[kBinLow] = std::min(fine[bin].lanes[kBinLow], other[kBinLow]);
+        fine[bin].lanes[kBinNegatedHigh] = std::min(fine[bin].lanes[kBinNegatedHigh], other[kBinNegatedHigh]);
+      }
+    }
+    return fine;
   }
 
-  std::vector<Bin> fine_ = std::vector<Bin>(kGapBins);
-  std::array<int, kCoverageBlock> bins_;
-  std::array<double, kCoverageBlock> angles_;
-  std::array<ChunkSpan, kCoverageBlock / kRunChunk> spans_;
+  std::vector<Worker> workers_ = std::vector<Worker>(1);
 };
 
 Coverage CoverageTally::result() const {
+  const std::vector<Bin> fine = combined();
   Coverage coverage;
   for (std::size_t bin = 0; bin < static_cast<std::size_t>(kGapBins); ++bin)
-    coverage.samples_per_sector[bin / kBinsPerSector] += static_cast<std::size_t>(fine_[bin].lanes[kBinCount]);
+    coverage.samples_per_sector[bin / kBinsPerSector] += static_cast<std::size_t>(fine[bin].lanes[kBinCount]);
   coverage.occupied_sectors = static_cast<int>(std::count_if(
       coverage.samples_per_sector.begin(), coverage.samples_per_sector.end(), [](std::size_t n) { return n > 0; }));
   coverage.full_turn = coverage.occupied_sectors == Coverage::kSectorCount;
@@ -633,8 +689,8 @@ Coverage CoverageTally::result() const {
   double gap = 0.0;
   for (int bin = 0; bin < kGapBins; ++bin) {
     const auto b = static_cast<std::size_t>(bin);
-    if (fine_[b].lanes[kBinCount] == 0.0) continue;
-    const double lowest = fine_[b].lanes[kBinLow], highest = -fine_[b].lanes[kBinNegatedHigh];
+    if (fine[b].lanes[kBinCount] == 0.0) continue;
+    const double lowest = fine[b].lanes[kBinLow], highest = -fine[b].lanes[kBinNegatedHigh];
     if (!any) {
       first_min = lowest;
       any = true;
@@ -648,19 +704,31 @@ Coverage CoverageTally::result() const {
   return coverage;
 }
 
-}  // namespace
-
-Coverage angular_coverage(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& center) {
-  CoverageTally tally;
+// The offsets of one part's samples from a centre, block by block, to a tally.
+void add_offsets(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& center, internal::Part part,
+                 std::size_t worker, CoverageTally& tally) noexcept {
   std::array<double, kCoverageBlock> dx, dy;
-  for (Eigen::Index start = 0; start < points.cols(); start += kCoverageBlock) {
-    const Eigen::Index count = std::min(kCoverageBlock, points.cols() - start);
+  for (Eigen::Index start = part.begin; start < part.end; start += kCoverageBlock) {
+    const Eigen::Index count = std::min(kCoverageBlock, part.end - start);
     for (Eigen::Index i = 0; i < count; ++i) {
       dx[static_cast<std::size_t>(i)] = points(0, start + i) - center.x();
       dy[static_cast<std::size_t>(i)] = points(1, start + i) - center.y();
     }
-    tally.add(dx.data(), dy.data(), count);
+    tally.add(worker, dx.data(), dy.data(), count);
   }
+}
+
+}  // namespace
+
+Coverage angular_coverage(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& center,
+                          std::size_t threads) {
+  const std::size_t thread_count = internal::thread_count(points.cols(), threads);
+  CoverageTally tally;
+  tally.start(thread_count);
+  internal::for_each_part(internal::part_count(points.cols()), thread_count,
+                          [&](std::size_t worker, Eigen::Index k) noexcept {
+                            add_offsets(points, center, internal::part(k, points.cols()), worker, tally);
+                          });
   return tally.result();
 }
 
@@ -682,7 +750,8 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
   // Halir Sec. 3, from m20 + m02) and, rescaled to it, the scatter matrices
   // S1 = D1'D1, S2 = D1'D2, S3 = D2'D2 (Halir eq. 16) without building the
   // N x 6 design matrix.
-  const std::expected<CentredMoments, FitError> centred = centred_moments(points, samples);
+  const std::size_t threads = internal::thread_count(points.cols(), options.threads);
+  const std::expected<CentredMoments, FitError> centred = centred_moments(points, samples, threads);
   if (!centred) return std::unexpected(centred.error());
   const auto& [mean, scale, ranged] = *centred;
   const double count = static_cast<double>(n);
@@ -785,7 +854,7 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
   // Unrefined, the fit's centre is the direct one: its coverage comes from this pass.
   CoverageTally direct_coverage;
   const RefinedEllipse direct =
-      evaluate_ellipse(points, mean, spread, *g, options.refine, options.refine ? nullptr : &direct_coverage);
+      evaluate_ellipse(points, mean, spread, *g, options.refine, options.refine ? nullptr : &direct_coverage, threads);
   const double rms_n = std::sqrt(direct.inlier_r2 / count);
   const double direct_rms = spread * rms_n;
 
@@ -816,7 +885,7 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
 
   // Passes 3+: robust geometric refinement from the direct fit.
   const RefinedEllipse refined =
-      options.refine ? refine_ellipse(points, mean, spread, *g, direct.scale) : direct;
+      options.refine ? refine_ellipse(points, mean, spread, *g, direct.scale, threads) : direct;
   const Geometry& h = refined.geometry;
   EllipseFit fit;
   fit.point_count = n;
@@ -832,7 +901,7 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
   const double refined_rms_n = inliers > 0 ? std::sqrt(refined.inlier_r2 / static_cast<double>(inliers)) : 0.0;
   fit.rms_residual = spread * refined_rms_n;
   fit.rms_residual_pct = 100.0 * refined_rms_n / mean_radius_n;
-  fit.coverage = options.refine ? angular_coverage(points, fit.ellipse.center) : direct_coverage.result();
+  fit.coverage = options.refine ? angular_coverage(points, fit.ellipse.center, threads) : direct_coverage.result();
 
   // Covariance sigma^2 (J'J)^-1 over the inliers, sigma^2 the M-estimator's
   // residual variance floored at kMinNoiseFraction of the radius.

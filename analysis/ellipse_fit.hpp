@@ -83,6 +83,12 @@ struct FitOptions {
   // false: the direct fit alone, its covariance from the plain Sampson residuals
   // (no outliers); for comparison and benchmarks.
   bool refine = true;
+  // Threads the passes over the samples may run on: 0 one per hardware thread,
+  // N at most N. Fewer where the samples are few (analysis/parts.hpp: one per
+  // 65,536 samples, so a 3,600-sample log starts none) and at most 32. The
+  // result does not depend on it: the samples are summed in parts of a fixed
+  // size, and the parts' sums added in order.
+  std::size_t threads = 0;
 };
 
 // Fits the ellipse to the points (columns of a 2xN matrix, e.g. mx; my): the
@@ -102,7 +108,8 @@ std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2X
 
 // Coverage of the points around a given centre (used by fit_ellipse). Never fails;
 // no points give largest_gap_deg = 360. The gap is exact above 0.1 deg (fixed bins),
-// to within 1e-9 deg.
-Coverage angular_coverage(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& center);
+// to within 1e-9 deg. threads as in FitOptions.
+Coverage angular_coverage(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& center,
+                          std::size_t threads = 0);
 
 }  // namespace swinglab::analysis

@@ -9,11 +9,14 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <new>
 #include <numbers>
 #include <utility>
+#include <vector>
 
 #include <Eigen/Dense>
 
+#include "analysis/parts.hpp"
 #include "analysis/simd.hpp"
 
 namespace swinglab::analysis {
@@ -113,6 +116,25 @@ struct Tally {
   }
 };
 
+// What a pass over one part keeps of its residuals: their counts in its
+// thread's histogram, and its outliers. A failed allocation of them is a value
+// (lost): the part's outliers are then found again on the calling thread.
+struct PartTally {
+  MedianHistogram* histogram = nullptr;
+  std::vector<std::size_t> outliers;
+  bool lost = false;
+
+  void record_outliers(const double* abs_r, Eigen::Index begin, Eigen::Index end, double cut) noexcept {
+    if (lost) return;
+    try {
+      for (Eigen::Index i = begin; i < end; ++i)
+        if (!(abs_r[i - begin] < cut)) outliers.push_back(static_cast<std::size_t>(i));
+    } catch (const std::bad_alloc&) {
+      lost = true;
+    }
+  }
+};
+
 bool valid(const EllipseGeometry& g) {
   return std::isfinite(g.cx) && std::isfinite(g.cy) && std::isfinite(g.phi) && std::isfinite(g.rx) &&
          std::isfinite(g.ry) && g.rx > 0.0 && g.ry > 0.0;
@@ -126,10 +148,11 @@ bool valid(const EllipseGeometry& g) {
 // local scalar, so that `omp simd` vectorises it. It runs in blocks; with
 // kTally (a compile-time choice: a run-time test in the loop stops the
 // vectoriser) each block's |r| are then added to tally's histogram, and the
-// samples at or beyond the cut-off to its outliers.
+// samples at or beyond the cut-off to its outliers. One part of the samples.
 template <bool kTally>
-SWINGLAB_VECTOR_CLONES Pass accumulate(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean,
-                                       double inv_spread, const EllipseGeometry& g, double scale, Tally* tally) {
+SWINGLAB_VECTOR_CLONES Pass accumulate_part(const double* data, internal::Part part, const Eigen::Vector2d& mean,
+                                            double inv_spread, const EllipseGeometry& g, double scale,
+                                            PartTally* tally) noexcept {
   const double cphi = std::cos(g.phi), sphi = std::sin(g.phi);
   const double irx = 1.0 / g.rx, iry = 1.0 / g.ry;
   const double irx2 = irx * irx, iry2 = iry * iry;
@@ -138,15 +161,13 @@ SWINGLAB_VECTOR_CLONES Pass accumulate(Eigen::Ref<const Eigen::Matrix2Xd> points
   const double saturated = std::isfinite(cut) ? cut * cut / 6.0 : 0.0;
   const double mx = mean.x(), my = mean.y();
   const double cx = g.cx, cy = g.cy;
-  const double* const data = points.data();  // contiguous: the callers make sure (stride 2)
   double h00 = 0, h10 = 0, h11 = 0, h20 = 0, h21 = 0, h22 = 0, h30 = 0, h31 = 0, h32 = 0, h33 = 0, h40 = 0, h41 = 0,
          h42 = 0, h43 = 0, h44 = 0;  // lower triangle of sum w J J'
   double g0 = 0, g1 = 0, g2 = 0, g3 = 0, g4 = 0;
   double cost = 0.0, weight_sum = 0.0, psi2 = 0.0, psi_slope = 0.0, inlier_r2 = 0.0, inliers = 0.0;
-  const Eigen::Index n = points.cols();
   [[maybe_unused]] std::array<double, kTallyBlock> block_abs_r;
-  for (Eigen::Index begin = 0; begin < n; begin += kTallyBlock) {
-    const Eigen::Index end = std::min(begin + kTallyBlock, n);
+  for (Eigen::Index begin = part.begin; begin < part.end; begin += kTallyBlock) {
+    const Eigen::Index end = std::min(begin + kTallyBlock, part.end);
 #pragma omp simd reduction(+ : h00, h10, h11, h20, h21, h22, h30, h31, h32, h33, h40, h41, h42, h43, h44, g0, g1, \
                                g2, g3, g4, cost, weight_sum, psi2, psi_slope, inlier_r2, inliers)
     for (Eigen::Index i = begin; i < end; ++i) {
@@ -206,11 +227,9 @@ SWINGLAB_VECTOR_CLONES Pass accumulate(Eigen::Ref<const Eigen::Matrix2Xd> points
       h44 += w4 * j4;
     }
     if constexpr (kTally) {
-      for (Eigen::Index i = begin; i < end; ++i) {
-        const double a = block_abs_r[static_cast<std::size_t>(i - begin)];
-        tally->histogram.add(a);
-        if (!(a < cut)) tally->outliers.push_back(static_cast<std::size_t>(i));
-      }
+      for (Eigen::Index i = begin; i < end; ++i)
+        tally->histogram->add(block_abs_r[static_cast<std::size_t>(i - begin)]);
+      tally->record_outliers(block_abs_r.data(), begin, end, cut);
     }
   }
   Pass pass;
@@ -226,6 +245,64 @@ SWINGLAB_VECTOR_CLONES Pass accumulate(Eigen::Ref<const Eigen::Matrix2Xd> points
   pass.psi_slope = psi_slope;
   pass.inlier_r2 = inlier_r2;
   pass.inliers = static_cast<std::size_t>(inliers);
+  return pass;
+}
+
+// The outliers of a part whose worker could not keep them, found again on the
+// calling thread (where a failed allocation is thrown as usual).
+PartTally lost_outliers(const double* data, internal::Part part, const Eigen::Vector2d& mean, double inv_spread,
+                        const EllipseGeometry& g, double scale) {
+  MedianHistogram scratch = MedianHistogram::coarse();
+  PartTally again{&scratch, {}, false};
+  accumulate_part<true>(data, part, mean, inv_spread, g, scale, &again);
+  if (again.lost) throw std::bad_alloc();
+  return again;
+}
+
+void add(Pass& total, const Pass& p) {
+  total.information += p.information;
+  total.gradient += p.gradient;
+  total.cost += p.cost;
+  total.weight_sum += p.weight_sum;
+  total.psi2 += p.psi2;
+  total.psi_slope += p.psi_slope;
+  total.inlier_r2 += p.inlier_r2;
+  total.inliers += p.inliers;
+}
+
+// The pass over the parts on `threads` threads, the parts' sums added in part
+// order. With kTally their |r| go to a histogram per thread, added to tally's
+// (counts: the same in any order), and their outliers to tally's in part order.
+template <bool kTally>
+Pass accumulate(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double inv_spread,
+                const EllipseGeometry& g, double scale, Tally* tally, std::size_t threads) {
+  struct Partial {
+    Pass pass;
+    PartTally tally;
+  };
+  const double* const data = points.data();  // contiguous: the callers make sure (stride 2)
+  const Eigen::Index n = points.cols();
+  threads = internal::thread_count(n, threads);
+  std::vector<MedianHistogram> histograms;  // of the threads but the calling one, which fills tally's
+  if constexpr (kTally) histograms.assign(threads - 1, tally->histogram);
+  for (MedianHistogram& histogram : histograms) histogram.clear();
+  std::vector<Partial> partials(static_cast<std::size_t>(internal::part_count(n)));
+  internal::for_each_part(internal::part_count(n), threads, [&](std::size_t worker, Eigen::Index k) noexcept {
+    Partial& partial = partials[static_cast<std::size_t>(k)];
+    if constexpr (kTally) partial.tally.histogram = worker == 0 ? &tally->histogram : &histograms[worker - 1];
+    partial.pass = accumulate_part<kTally>(data, internal::part(k, n), mean, inv_spread, g, scale, &partial.tally);
+  });
+  Pass pass = partials.front().pass;
+  for (std::size_t k = 1; k < partials.size(); ++k) add(pass, partials[k].pass);
+  if constexpr (kTally) {
+    for (const MedianHistogram& histogram : histograms) tally->histogram.merge(histogram);
+    for (std::size_t k = 0; k < partials.size(); ++k) {
+      const internal::Part part = internal::part(static_cast<Eigen::Index>(k), n);
+      if (partials[k].tally.lost) partials[k].tally = lost_outliers(data, part, mean, inv_spread, g, scale);
+      const std::vector<std::size_t>& outliers = partials[k].tally.outliers;
+      tally->outliers.insert(tally->outliers.end(), outliers.begin(), outliers.end());
+    }
+  }
   return pass;
 }
 
@@ -247,8 +324,16 @@ SWINGLAB_VECTOR_CLONES Pass accumulate(Eigen::Ref<const Eigen::Matrix2Xd> points
 // the stack) go to the sink after each block's vectorised loop.
 constexpr Eigen::Index kCentredBlock = 512;
 
-SWINGLAB_VECTOR_CLONES Pass plain_pass(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean,
-                                       double inv_spread, const EllipseGeometry& g, CentredBlockSink* sink) {
+// plain_pass's sums over one part: the lower triangle of sum K K' q (the
+// centre along the axes), sum G^2 q and the measurable samples.
+struct PlainSums {
+  std::array<double, 15> h{};
+  double g2_sum = 0.0, measured = 0.0;
+};
+
+SWINGLAB_VECTOR_CLONES PlainSums plain_sums(const double* data, internal::Part part, const Eigen::Vector2d& mean,
+                                            double inv_spread, const EllipseGeometry& g, CentredBlockSink* sink,
+                                            std::size_t worker) noexcept {
   const double cphi = std::cos(g.phi), sphi = std::sin(g.phi);
   const double rx2 = g.rx * g.rx, ry2 = g.ry * g.ry;
   const double irx2 = 1.0 / rx2, iry2 = 1.0 / ry2;
@@ -259,14 +344,12 @@ SWINGLAB_VECTOR_CLONES Pass plain_pass(Eigen::Ref<const Eigen::Matrix2Xd> points
   const double half_irx2 = 0.5 * irx2, half_iry2 = 0.5 * iry2, half_axis_sum = 0.5 * (irx2 + iry2);
   const double mx = mean.x(), my = mean.y();
   const double cx = g.cx / inv_spread, cy = g.cy / inv_spread;  // from the mean, input units
-  const double* const data = points.data();  // contiguous: the callers make sure (stride 2)
   double h00 = 0, h10 = 0, h11 = 0, h20 = 0, h21 = 0, h22 = 0, h30 = 0, h31 = 0, h32 = 0, h33 = 0, h40 = 0, h41 = 0,
          h42 = 0, h43 = 0, h44 = 0;  // lower triangle of sum K K' q, the centre along the axes (u, v)
   double g2_sum = 0.0, measured = 0.0;
-  const Eigen::Index n = points.cols();
   std::array<double, kCentredBlock> block_dx, block_dy;
-  for (Eigen::Index begin = 0; begin < n; begin += kCentredBlock) {
-    const Eigen::Index end = std::min(begin + kCentredBlock, n);
+  for (Eigen::Index begin = part.begin; begin < part.end; begin += kCentredBlock) {
+    const Eigen::Index end = std::min(begin + kCentredBlock, part.end);
 #pragma omp simd reduction(+ : h00, h10, h11, h20, h21, h22, h30, h31, h32, h33, h40, h41, h42, h43, h44, g2_sum, \
                                measured)
     for (Eigen::Index i = begin; i < end; ++i) {
@@ -309,8 +392,32 @@ SWINGLAB_VECTOR_CLONES Pass plain_pass(Eigen::Ref<const Eigen::Matrix2Xd> points
       h43 += q4 * k3;
       h44 += q4 * k4;
     }
-    if (sink) sink->add(block_dx.data(), block_dy.data(), end - begin);
+    if (sink) sink->add(worker, block_dx.data(), block_dy.data(), end - begin);
   }
+  return {{h00, h10, h11, h20, h21, h22, h30, h31, h32, h33, h40, h41, h42, h43, h44}, g2_sum, measured};
+}
+
+// The plain pass (see plain_sums) over the parts on `threads` threads, their
+// sums added in part order, then scaled and turned to the geometry's parameters.
+Pass plain_pass(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double inv_spread,
+                const EllipseGeometry& g, CentredBlockSink* sink, std::size_t threads) {
+  const double* const data = points.data();  // contiguous: the callers make sure (stride 2)
+  threads = internal::thread_count(points.cols(), threads);
+  if (sink) sink->start(threads);
+  const PlainSums sums = internal::reduce_parts(
+      points.cols(), threads,
+      [&](std::size_t worker, internal::Part part) noexcept {
+        return plain_sums(data, part, mean, inv_spread, g, sink, worker);
+      },
+      [](PlainSums& total, const PlainSums& p) {
+        for (std::size_t k = 0; k < total.h.size(); ++k) total.h[k] += p.h[k];
+        total.g2_sum += p.g2_sum;
+        total.measured += p.measured;
+      });
+  const auto& [h00, h10, h11, h20, h21, h22, h30, h31, h32, h33, h40, h41, h42, h43, h44] = sums.h;
+  const double cphi = std::cos(g.phi), sphi = std::sin(g.phi);
+  const double rx2 = g.rx * g.rx, ry2 = g.ry * g.ry;
+  const double g2_sum = sums.g2_sum, measured = sums.measured;
   Matrix5d along_axes;
   along_axes << h00, h10, h20, h30, h40,  //
       h10, h11, h21, h31, h41,            //
@@ -366,17 +473,18 @@ double median_of_scale(double scale) { return scale / kMadToSigma; }
 // there at scale; a median outside its window is located by a coarse pass and
 // read from a fine one around it (passes counts them). Floored at kMinScale.
 double scale_from(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double inv_spread,
-                  const EllipseGeometry& geometry, double scale, const Tally& tally, int& passes) {
+                  const EllipseGeometry& geometry, double scale, const Tally& tally, int& passes,
+                  std::size_t threads) {
   std::optional<double> median = tally.histogram.median();
   if (!median) {
     Tally search;
     search.histogram = MedianHistogram::coarse();
-    accumulate<true>(points, mean, inv_spread, geometry, scale, &search);
+    accumulate<true>(points, mean, inv_spread, geometry, scale, &search, threads);
     ++passes;
     const double binade = search.histogram.median().value_or(0.0);  // the coarse window holds every double
     if (!(kMadToSigma * binade * MedianHistogram::kWindowFactor > kMinScale)) return kMinScale;
     search.reset(binade);
-    accumulate<true>(points, mean, inv_spread, geometry, scale, &search);
+    accumulate<true>(points, mean, inv_spread, geometry, scale, &search, threads);
     ++passes;
     median = search.histogram.median();
   }
@@ -386,24 +494,24 @@ double scale_from(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector
 // The robust scale of the residuals at geometry (one pass at an infinite scale),
 // its window centred on the median of a subsample's residuals.
 double scale_at(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double inv_spread,
-                const EllipseGeometry& geometry, Pass& pass, int& passes) {
+                const EllipseGeometry& geometry, Pass& pass, int& passes, std::size_t threads) {
   const double inf = std::numeric_limits<double>::infinity();
   const Eigen::Index stride = std::max<Eigen::Index>(points.cols() / kScaleSubsample, 1);
   Eigen::Matrix2Xd subsample(2, (points.cols() + stride - 1) / stride);
   for (Eigen::Index i = 0; i < subsample.cols(); ++i) subsample.col(i) = points.col(i * stride);
   Tally tally;
   tally.histogram = MedianHistogram::coarse();
-  accumulate<true>(subsample, mean, inv_spread, geometry, inf, &tally);
+  accumulate<true>(subsample, mean, inv_spread, geometry, inf, &tally, 1);
   tally.reset(tally.histogram.median().value_or(0.0));
-  pass = accumulate<true>(points, mean, inv_spread, geometry, inf, &tally);
+  pass = accumulate<true>(points, mean, inv_spread, geometry, inf, &tally, threads);
   ++passes;
-  return scale_from(points, mean, inv_spread, geometry, inf, tally, passes);
+  return scale_from(points, mean, inv_spread, geometry, inf, tally, passes, threads);
 }
 
 // Levenberg-Marquardt at a fixed scale from state, until it converges or an
 // accepted step moves the scale; returns the number of passes.
 int minimise(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double inv_spread, double scale,
-             State& state, Tally& trial_tally) {
+             State& state, Tally& trial_tally, std::size_t threads) {
   double lambda = kInitialDamping;
   int passes = 0;
   for (int iteration = 0; iteration < kMaxIterations && lambda <= kMaxDamping; ++iteration) {
@@ -421,7 +529,7 @@ int minimise(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& m
       continue;
     }
     trial_tally.reset(median_of_scale(scale));
-    Pass trial_pass = accumulate<true>(points, mean, inv_spread, trial, scale, &trial_tally);
+    Pass trial_pass = accumulate<true>(points, mean, inv_spread, trial, scale, &trial_tally, threads);
     ++passes;
     if (trial_pass.cost <= state.pass.cost) {
       state.geometry = trial;
@@ -473,26 +581,27 @@ RefinedEllipse summarise(const EllipseGeometry& geometry, const Pass& pass) {
 }  // namespace
 
 RefinedEllipse refine_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double spread,
-                              const EllipseGeometry& start, double start_scale) {
-  if (points.outerStride() != 2) return refine_ellipse(Eigen::Matrix2Xd(points), mean, spread, start, start_scale);
+                              const EllipseGeometry& start, double start_scale, std::size_t threads) {
+  if (points.outerStride() != 2)
+    return refine_ellipse(Eigen::Matrix2Xd(points), mean, spread, start, start_scale, threads);
   const double inv_spread = 1.0 / spread;
   int passes = 0;
   State state{start, {}, {}};
   // The first scale comes from the direct fit's residuals, from the caller's
   // pass when it gave it.
   double scale = start_scale;
-  if (!(scale > 0.0)) scale = scale_at(points, mean, inv_spread, start, state.pass, passes);
+  if (!(scale > 0.0)) scale = scale_at(points, mean, inv_spread, start, state.pass, passes, threads);
   state.tally.reset(median_of_scale(scale));
-  state.pass = accumulate<true>(points, mean, inv_spread, start, scale, &state.tally);
+  state.pass = accumulate<true>(points, mean, inv_spread, start, scale, &state.tally, threads);
   ++passes;
   Tally trial_tally;
   for (int round = 0; round < kMaxScaleRounds; ++round) {
-    passes += minimise(points, mean, inv_spread, scale, state, trial_tally);
-    const double next = scale_from(points, mean, inv_spread, state.geometry, scale, state.tally, passes);
+    passes += minimise(points, mean, inv_spread, scale, state, trial_tally, threads);
+    const double next = scale_from(points, mean, inv_spread, state.geometry, scale, state.tally, passes, threads);
     if (std::abs(next - scale) <= kScaleTolerance * scale) break;
     scale = next;
     state.tally.reset(median_of_scale(scale));
-    state.pass = accumulate<true>(points, mean, inv_spread, state.geometry, scale, &state.tally);
+    state.pass = accumulate<true>(points, mean, inv_spread, state.geometry, scale, &state.tally, threads);
     ++passes;
   }
 
@@ -504,16 +613,17 @@ RefinedEllipse refine_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, const E
 }
 
 RefinedEllipse evaluate_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double spread,
-                                const EllipseGeometry& geometry, bool with_scale, CentredBlockSink* sink) {
+                                const EllipseGeometry& geometry, bool with_scale, CentredBlockSink* sink,
+                                std::size_t threads) {
   if (points.outerStride() != 2)
-    return evaluate_ellipse(Eigen::Matrix2Xd(points), mean, spread, geometry, with_scale, sink);
+    return evaluate_ellipse(Eigen::Matrix2Xd(points), mean, spread, geometry, with_scale, sink, threads);
   Pass pass;
   int passes = 0;
   double scale = 0.0;
   if (with_scale) {
-    scale = scale_at(points, mean, 1.0 / spread, geometry, pass, passes);
+    scale = scale_at(points, mean, 1.0 / spread, geometry, pass, passes, threads);
   } else {
-    pass = plain_pass(points, mean, 1.0 / spread, geometry, sink);
+    pass = plain_pass(points, mean, 1.0 / spread, geometry, sink, threads);
     passes = 1;
   }
   RefinedEllipse out = summarise(geometry, pass);

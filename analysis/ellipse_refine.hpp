@@ -51,17 +51,22 @@ struct RefinedEllipse {
 // iterations until it settles. start_scale > 0 is the robust scale of the
 // residuals at start (evaluate_ellipse's, when asked for it): the first scale
 // then costs no pass of its own. Never fails: a step that does not lower the
-// cost is damped, and start itself is returned when none does. Memory: fixed
-// (two histograms) plus the outliers' indices.
+// cost is damped, and start itself is returned when none does. threads as in
+// FitOptions (ellipse_fit.hpp): every pass runs on them. Memory: fixed (two
+// histograms per thread) plus the outliers' indices and a few hundred bytes
+// per 16,384 samples (the parts' sums).
 RefinedEllipse refine_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double spread,
-                              const EllipseGeometry& start, double start_scale = 0.0);
+                              const EllipseGeometry& start, double start_scale = 0.0, std::size_t threads = 1);
 
 // Receives the samples block by block, as offsets (dx, dy) from the ellipse's
 // centre in input units (a direction, for the coverage), from the pass that computes them anyway (the
 // angular coverage around the direct fit's centre costs no read of its own).
+// A pass on several threads first calls start with their number; each then
+// calls add with its own worker < workers, at the same time as the others.
 class CentredBlockSink {
  public:
-  virtual void add(const double* dx, const double* dy, Eigen::Index count) = 0;
+  virtual void start(std::size_t workers) = 0;
+  virtual void add(std::size_t worker, const double* dx, const double* dy, Eigen::Index count) = 0;
 
  protected:
   ~CentredBlockSink() = default;
@@ -71,9 +76,10 @@ class CentredBlockSink {
 // weight 1, no outliers): what the direct fit alone determines. With
 // with_scale, the pass also gives the robust scale of its residuals (scale);
 // without it, sink (if any) receives every sample's offset from the centre.
+// threads as in FitOptions (ellipse_fit.hpp): the passes run on them.
 RefinedEllipse evaluate_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, const Eigen::Vector2d& mean, double spread,
                                 const EllipseGeometry& geometry, bool with_scale = false,
-                                CentredBlockSink* sink = nullptr);
+                                CentredBlockSink* sink = nullptr, std::size_t threads = 1);
 
 // The median of many non-negative values (|residuals|) in one pass and fixed
 // memory: a bin is a double's exponent and its top 10 mantissa bits, so it spans
@@ -100,6 +106,12 @@ class MedianHistogram {
   // interpolated within its bin as if its values were evenly spread over it;
   // nullopt when it lies outside the window.
   std::optional<double> median() const;
+  // Every count zero, the window kept (a thread's histogram of one pass).
+  void clear() { std::fill(counts_.begin(), counts_.end(), std::uint64_t{0}); }
+  // Adds the counts of other, a histogram of the same window.
+  void merge(const MedianHistogram& other) {
+    for (std::size_t k = 0; k < counts_.size(); ++k) counts_[k] += other.counts_[k];
+  }
 
  private:
   MedianHistogram();  // coarse

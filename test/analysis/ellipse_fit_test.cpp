@@ -134,6 +134,41 @@ TEST(EllipseFit, DoesNotDependOnWhichSamplesGuessTheFrame) {
   EXPECT_NEAR(in_turn->ellipse.rx / truth.rx, 1.0, 1e-3);
 }
 
+// The passes over many samples sum them in parts of a fixed size, added in
+// part order whichever thread summed them: one thread, two or three give the
+// same fit to the bit, direct or refined.
+TEST(EllipseFit, DoesNotDependOnTheThreadCount) {
+  const Truth truth{-104.0, 558.5, 6550.9, 6218.3, 0.3};
+  const Eigen::Matrix2Xd points = ellipse_points(truth, 600'000, 0.005 * truth.rx, 11);
+  for (const bool refine : {false, true}) {
+    const std::expected<EllipseFit, FitError> one = fit_ellipse(points, {.refine = refine, .threads = 1});
+    ASSERT_TRUE(one) << one.error().message;
+    for (const std::size_t threads : {std::size_t{2}, std::size_t{3}}) {
+      SCOPED_TRACE(testing::Message() << "refine " << refine << ", threads " << threads);
+      const std::expected<EllipseFit, FitError> more = fit_ellipse(points, {.refine = refine, .threads = threads});
+      ASSERT_TRUE(more) << more.error().message;
+      EXPECT_EQ(more->ellipse.center.x(), one->ellipse.center.x());
+      EXPECT_EQ(more->ellipse.center.y(), one->ellipse.center.y());
+      EXPECT_EQ(more->ellipse.rx, one->ellipse.rx);
+      EXPECT_EQ(more->ellipse.ry, one->ellipse.ry);
+      EXPECT_EQ(more->ellipse.phi, one->ellipse.phi);
+      EXPECT_EQ(more->sigma.cx, one->sigma.cx);
+      EXPECT_EQ(more->sigma.cy, one->sigma.cy);
+      EXPECT_EQ(more->sigma.rx, one->sigma.rx);
+      EXPECT_EQ(more->sigma.ry, one->sigma.ry);
+      EXPECT_EQ(more->sigma.phi, one->sigma.phi);
+      EXPECT_EQ(more->rms_residual, one->rms_residual);
+      EXPECT_EQ(more->predicted_heading_error_deg, one->predicted_heading_error_deg);
+      EXPECT_EQ(more->outliers, one->outliers);
+      EXPECT_EQ(more->coverage.samples_per_sector, one->coverage.samples_per_sector);
+      EXPECT_EQ(more->coverage.occupied_sectors, one->coverage.occupied_sectors);
+      EXPECT_EQ(more->coverage.largest_gap_deg, one->coverage.largest_gap_deg);
+      EXPECT_EQ(more->coverage.full_turn, one->coverage.full_turn);
+    }
+    EXPECT_NEAR(one->ellipse.rx / truth.rx, 1.0, 1e-3);
+  }
+}
+
 TEST(EllipseFit, NoisyFitWithinTolerance) {
   // Table 1's soft iron (2) case: axis ratio 1.053, so phi is determined.
   const Truth truth{-104.0, 558.5, 6550.9, 6218.3, 0.3};
