@@ -3,6 +3,7 @@
 // (one fused pass per iteration, its scale from histograms the passes fill), and
 // both on data with 5% outliers.
 #include <cmath>
+#include <cstddef>
 #include <numbers>
 #include <random>
 
@@ -37,10 +38,11 @@ Eigen::Matrix2Xd make_points(Eigen::Index n, double outlier_fraction = 0.0) {
   return points;
 }
 
-void run_fit(benchmark::State& state, const Eigen::Matrix2Xd& points, bool refine) {
+// threads 0: one per hardware thread, the default.
+void run_fit(benchmark::State& state, const Eigen::Matrix2Xd& points, bool refine, std::size_t threads = 0) {
   for (auto _ : state) {
     std::expected<swinglab::analysis::EllipseFit, swinglab::analysis::FitError> fit =
-        swinglab::analysis::fit_ellipse(points, {.refine = refine});
+        swinglab::analysis::fit_ellipse(points, {.refine = refine, .threads = threads});
     if (!fit) state.SkipWithError(fit.error().message.c_str());
     benchmark::DoNotOptimize(fit);
   }
@@ -50,6 +52,10 @@ void run_fit(benchmark::State& state, const Eigen::Matrix2Xd& points, bool refin
 // The direct fit alone (Halir-Flusser, covariance from the plain residuals).
 void BM_FitEllipse(benchmark::State& state) { run_fit(state, make_points(state.range(0)), false); }
 BENCHMARK(BM_FitEllipse)->Arg(720)->Arg(100'000)->Arg(1'000'000)->Arg(10'000'000)->Unit(benchmark::kMillisecond);
+
+// The same on the calling thread alone: what the threads of BM_FitEllipse gain.
+void BM_FitEllipseOneThread(benchmark::State& state) { run_fit(state, make_points(state.range(0)), false, 1); }
+BENCHMARK(BM_FitEllipseOneThread)->Arg(720)->Arg(100'000)->Arg(1'000'000)->Arg(10'000'000)->Unit(benchmark::kMillisecond);
 
 // The default fit: direct fit, then the robust geometric refinement.
 void BM_FitEllipseRobust(benchmark::State& state) { run_fit(state, make_points(state.range(0)), true); }
