@@ -44,11 +44,14 @@ inline Part part(Eigen::Index k, Eigen::Index samples) {
 }
 
 // The threads a pass over `samples` runs on: `requested` (0: one per hardware
-// thread), at most one per kMinSamplesPerThread samples and kMaxThreads.
+// thread), at most one per kMinSamplesPerThread samples and kMaxThreads. The
+// hardware is asked only when the samples are enough for two (glibc reads a
+// file in /sys for it: microseconds, a tenth of a 720-sample fit).
 inline std::size_t thread_count(Eigen::Index samples, std::size_t requested) {
+  const auto by_size = static_cast<std::size_t>(std::max<Eigen::Index>(samples / kMinSamplesPerThread, 1));
+  if (by_size == 1) return 1;
   const std::size_t wanted =
       requested > 0 ? requested : std::max<std::size_t>(std::thread::hardware_concurrency(), 1);
-  const auto by_size = static_cast<std::size_t>(std::max<Eigen::Index>(samples / kMinSamplesPerThread, 1));
   return std::min({wanted, by_size, kMaxThreads});
 }
 
