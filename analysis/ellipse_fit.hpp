@@ -103,7 +103,8 @@ struct FitOptions {
 // thin ellipse hugging a noisy short arc); and on the refined fit:
 // InsufficientCoverage when the predicted heading error exceeds 1 deg, quoting
 // it (a short arc). Memory: independent of N (histograms for the robust
-// scale) but for the outliers' indices.
+// scale and coverage bins, per thread) but for the outliers' indices and the
+// parts' sums (a few hundred bytes per 16,384 samples).
 std::expected<EllipseFit, FitError> fit_ellipse(Eigen::Ref<const Eigen::Matrix2Xd> points, FitOptions options = {});
 
 // Coverage of the points around a given centre (used by fit_ellipse). Never fails;
