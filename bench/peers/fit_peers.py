@@ -6,11 +6,14 @@ Usage: bench/peers/fit_peers.py BUILD_DIR [N ...]   (default N: 1000000 10000000
 
 The points are the ones bench_fit times: the Table 1 "soft iron (2)" ellipse
 (centre (-104, 558.5), semi-axes 6550.9 and 6218.3, phi 0.3 rad) with 0.5% Gaussian
-noise, N samples over one turn. swinglab's figure is bench_fit's BM_FitEllipse/N
-(the direct fit with its covariance and coverage, CPU time), run from this script
-so that all three are measured under the same machine load; each peer is timed
-as the median of a few calls (process CPU time). Needs Debian's python3-numpy,
-python3-skimage and python3-opencv (scripts/install-deps.sh --bench).
+noise, N samples over one turn. swinglab's figures are bench_fit's BM_FitEllipse/N
+(the direct fit with its covariance and coverage, on every core: the default
+FitOptions::threads) and BM_FitEllipseOneThread/N (the calling thread alone),
+run from this script so that all are measured under the same machine load. Every
+figure is wall time, the median of a few calls: CPU time would hide swinglab's
+second thread, and count BLAS threads of the peers' that do run in parallel.
+Needs Debian's python3-numpy, python3-skimage and python3-opencv
+(scripts/install-deps.sh --bench).
 
 --accuracy: the heading RMS of RobustFit's cases (test/analysis/robust_fit_test.cpp:
 720 samples from 30 deg, 0.5% Gaussian noise of the mean radius per axis, the
@@ -43,12 +46,12 @@ def points(n, seed=42):
     return np.column_stack([x, y])
 
 
-def cpu_ms(call, repeats):
+def wall_ms(call, repeats):
     times = []
     for _ in range(repeats):
-        start = time.process_time()
+        start = time.perf_counter()
         call()
-        times.append(1e3 * (time.process_time() - start))
+        times.append(1e3 * (time.perf_counter() - start))
     return statistics.median(times)
 
 
@@ -143,7 +146,8 @@ def accuracy(seeds):
 
 
 def swinglab_ms(build_dir, sizes):
-    pattern = "BM_FitEllipse/(" + "|".join(str(n) for n in sizes) + ")$"
+    """{(benchmark, N): median wall ms} for BM_FitEllipse and BM_FitEllipseOneThread."""
+    pattern = "BM_FitEllipse(OneThread)?/(" + "|".join(str(n) for n in sizes) + ")$"
     out = subprocess.run([f"{build_dir}/bench/bench_fit", f"--benchmark_filter={pattern}",
                           "--benchmark_format=json", "--benchmark_repetitions=3",
                           "--benchmark_report_aggregates_only=true"],
@@ -151,8 +155,8 @@ def swinglab_ms(build_dir, sizes):
     result = {}
     for b in json.loads(out)["benchmarks"]:
         if b.get("aggregate_name") == "median":
-            n = int(b["run_name"].split("/")[1])
-            result[n] = b["cpu_time"]  # ms: the benchmark's unit
+            name, n = b["run_name"].split("/")
+            result[(name, int(n))] = b["real_time"]  # ms: the benchmark's unit
     return result
 
 
@@ -167,15 +171,18 @@ def main():
 
     sizes = [int(a) for a in sys.argv[2:]] or [1_000_000, 10_000_000]
     ours = swinglab_ms(sys.argv[1], sizes)
-    print(f"{'N':>10} {'swinglab ms':>12} {'skimage ms':>11} {'OpenCV ms':>10} {'skimage/swinglab':>17} {'OpenCV/swinglab':>16}")
+    print(f"{'N':>10} {'swinglab ms':>12} {'1 thread ms':>12} {'skimage ms':>11} {'OpenCV ms':>10} "
+          f"{'skimage/swinglab':>17} {'(1 thread)':>10} {'OpenCV/swinglab':>16} {'(1 thread)':>10}")
     for n in sizes:
         xy = points(n)
         xy32 = xy.astype(np.float32)  # fitEllipse takes float32 or int points
         repeats = 5 if n <= 1_000_000 else 3
         model = EllipseModel()
-        sk = cpu_ms(lambda: model.estimate(xy), repeats)
-        cv = cpu_ms(lambda: cv2.fitEllipse(xy32), repeats)
-        print(f"{n:>10} {ours[n]:>12.2f} {sk:>11.2f} {cv:>10.2f} {sk / ours[n]:>17.2f} {cv / ours[n]:>16.2f}")
+        sk = wall_ms(lambda: model.estimate(xy), repeats)
+        cv = wall_ms(lambda: cv2.fitEllipse(xy32), repeats)
+        all_cores, one = ours[("BM_FitEllipse", n)], ours[("BM_FitEllipseOneThread", n)]
+        print(f"{n:>10} {all_cores:>12.2f} {one:>12.2f} {sk:>11.2f} {cv:>10.2f} "
+              f"{sk / all_cores:>17.2f} {sk / one:>10.2f} {cv / all_cores:>16.2f} {cv / one:>10.2f}")
 
 
 if __name__ == "__main__":
