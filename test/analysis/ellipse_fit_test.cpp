@@ -139,7 +139,12 @@ TEST(EllipseFit, DoesNotDependOnWhichSamplesGuessTheFrame) {
 // same fit to the bit, direct or refined.
 TEST(EllipseFit, DoesNotDependOnTheThreadCount) {
   const Truth truth{-104.0, 558.5, 6550.9, 6218.3, 0.3};
-  const Eigen::Matrix2Xd points = ellipse_points(truth, 600'000, 0.005 * truth.rx, 11);
+  Eigen::Matrix2Xd points = ellipse_points(truth, 600'000, 0.005 * truth.rx, 11);
+  // Every 97th sample pulled 30% towards the centre: outliers in every part,
+  // which the refined fit lists in sample order whichever thread found them.
+  for (Eigen::Index i = 0; i < points.cols(); i += 97) {
+    points.col(i) = Eigen::Vector2d(truth.cx, truth.cy) + 0.7 * (points.col(i) - Eigen::Vector2d(truth.cx, truth.cy));
+  }
   for (const bool refine : {false, true}) {
     const std::expected<EllipseFit, FitError> one = fit_ellipse(points, {.refine = refine, .threads = 1});
     ASSERT_TRUE(one) << one.error().message;
@@ -165,7 +170,12 @@ TEST(EllipseFit, DoesNotDependOnTheThreadCount) {
       EXPECT_EQ(more->coverage.largest_gap_deg, one->coverage.largest_gap_deg);
       EXPECT_EQ(more->coverage.full_turn, one->coverage.full_turn);
     }
-    EXPECT_NEAR(one->ellipse.rx / truth.rx, 1.0, 1e-3);
+    EXPECT_NEAR(one->ellipse.rx / truth.rx, 1.0, refine ? 1e-3 : 2e-2);
+    if (refine) {
+      // Each pulled sample, and perhaps a few of the noise's far tail.
+      EXPECT_GE(one->outliers.size(), static_cast<std::size_t>((points.cols() + 96) / 97));
+      EXPECT_LE(one->outliers.size(), static_cast<std::size_t>((points.cols() + 96) / 97 + 20));
+    }
   }
 }
 
